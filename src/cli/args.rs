@@ -1,0 +1,105 @@
+//! What the user typed: the clap (derive) description of every subcommand and flag. Nothing here
+//! does work; `cli/mod.rs` resolves these into the library's option structs.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::footage::{FieldOrder, FrameRange};
+
+/// windcap: plant motion captured from a single video, retargeted to 3D plant models.
+#[derive(Debug, Parser)]
+#[command(name = "windcap", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Render a synthetic wind-blown shrub clip, its background clip and its ground truth.
+    Synth(SynthArgs),
+    /// Separate the plant from the background: per-frame masks and masked frames.
+    Mask(MaskArgs),
+    /// Run every stage on a synthetic clip, end to end.
+    Demo(DemoArgs),
+}
+
+/// How to read a clip: a folder of frames, a pattern such as `plate.%04d.exr`, or a video.
+#[derive(Debug, Args, Clone)]
+pub struct ClipArgs {
+    /// The plant clip: a folder of frames, a frame pattern (plate.%04d.exr) or a video file.
+    pub clip: PathBuf,
+    /// Only these frame numbers, inclusive (for example 1001-1100).
+    #[arg(long, value_name = "FIRST-LAST")]
+    pub frames: Option<FrameRange>,
+    /// Frame rate of image sequences (default 25), or instead of the video's own.
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// Split interlaced frames into two fields each, doubling the frame rate.
+    #[arg(long, value_name = "FIELD_ORDER", num_args = 0..=1, default_missing_value = "top")]
+    pub deinterlace: Option<FieldOrder>,
+}
+
+#[derive(Debug, Args)]
+pub struct SynthArgs {
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 640)]
+    pub width: usize,
+    #[arg(long, default_value_t = 480)]
+    pub height: usize,
+    /// Frames of the plant clip.
+    #[arg(long, default_value_t = 150)]
+    pub frames: usize,
+    /// Frames of the background-only clip.
+    #[arg(long, default_value_t = 30)]
+    pub background_frames: usize,
+    #[arg(long, default_value_t = 25.0)]
+    pub fps: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Terminal branches (branch ends carrying leaves).
+    #[arg(long, default_value_t = 8)]
+    pub terminals: usize,
+    /// Leaves on each terminal branch.
+    #[arg(long, default_value_t = 50)]
+    pub leaves: usize,
+    /// Standard deviation of the sensor noise, in [0, 1] sample units.
+    #[arg(long, default_value_t = 0.01)]
+    pub noise: f64,
+}
+
+#[derive(Debug, Args)]
+pub struct MaskArgs {
+    #[command(flatten)]
+    pub clip: ClipArgs,
+    /// A clip of the background alone (same camera), or `median` to estimate it from the clip.
+    #[arg(long)]
+    pub background: PathBuf,
+    /// Output folder: masks/, masked/ and mask.json are written into it.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Probability mass of each pixel's background Gaussian that counts as background.
+    #[arg(long, default_value_t = 0.95)]
+    pub confidence: f64,
+    /// Floor on each pixel's background standard deviation, in [0, 1] sample units.
+    #[arg(long, default_value_t = 0.004)]
+    pub min_sigma: f32,
+    /// Radius in pixels of the morphological open-then-close clean-up; 0 turns it off.
+    #[arg(long, default_value_t = 1)]
+    pub clean: usize,
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Output folder.
+    #[arg(long, default_value = "demo_out")]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Frames of the synthetic clip.
+    #[arg(long, default_value_t = 150)]
+    pub frames: usize,
+}

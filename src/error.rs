@@ -1,0 +1,95 @@
+//! The library's one error type.
+//!
+//! Every fallible function in windcap returns [`Result`]. An [`Error`] has one of a few broad
+//! kinds and always carries context: the file, frame or option it is about, and, where there is
+//! one, what the user can do about it. The binary maps the kind to an exit code
+//! ([`Error::exit_code`]), so scripts can tell bad input from a missing tool.
+
+use std::fmt;
+use std::path::Path;
+
+/// A windcap result.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// What went wrong, broadly.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The input is malformed, inconsistent or out of range (exit code 3).
+    Invalid,
+    /// The input is well formed but asks for something windcap does not do (exit code 3).
+    NotSupported,
+    /// An external program windcap needs is missing or failed (exit code 4).
+    Tool,
+    /// Reading or writing a file failed (exit code 5).
+    Io,
+}
+
+/// A windcap error: a kind, a message with its context, and an optional underlying cause.
+#[derive(Debug)]
+pub struct Error {
+    kind: ErrorKind,
+    message: String,
+    source: Option<Box<dyn std::error::Error + Send + Sync + 'static>>,
+}
+
+impl Error {
+    /// Bad input: `context` names the file, frame or option; `message` says what is wrong.
+    pub fn invalid(context: impl fmt::Display, message: impl fmt::Display) -> Self {
+        Self::new(ErrorKind::Invalid, format!("{context}: {message}"))
+    }
+
+    /// A request windcap cannot serve.
+    pub fn not_supported(context: impl fmt::Display, message: impl fmt::Display) -> Self {
+        Self::new(ErrorKind::NotSupported, format!("{context}: {message}"))
+    }
+
+    /// An external tool is missing or failed; `message` should say how to install or fix it.
+    pub fn tool(tool: &str, message: impl fmt::Display) -> Self {
+        Self::new(ErrorKind::Tool, format!("{tool}: {message}"))
+    }
+
+    /// An I/O failure on `path`.
+    pub fn io(path: &Path, action: &str, source: std::io::Error) -> Self {
+        Self {
+            kind: ErrorKind::Io,
+            message: format!("{}: cannot {action}: {source}", path.display()),
+            source: Some(Box::new(source)),
+        }
+    }
+
+    fn new(kind: ErrorKind, message: String) -> Self {
+        Self { kind, message, source: None }
+    }
+
+    /// Keeps `source` as the cause of this error.
+    pub fn with_source(mut self, source: impl std::error::Error + Send + Sync + 'static) -> Self {
+        self.source = Some(Box::new(source));
+        self
+    }
+
+    /// The broad kind of this error.
+    pub fn kind(&self) -> ErrorKind {
+        self.kind
+    }
+
+    /// The process exit code for this error: 3 bad input, 4 external tool, 5 I/O.
+    pub fn exit_code(&self) -> i32 {
+        match self.kind {
+            ErrorKind::Invalid | ErrorKind::NotSupported => 3,
+            ErrorKind::Tool => 4,
+            ErrorKind::Io => 5,
+        }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.source.as_deref().map(|e| e as &(dyn std::error::Error + 'static))
+    }
+}

@@ -1,0 +1,245 @@
+//! Stage 1, footage: reading a clip of frames from disk.
+//!
+//! A clip is a directory of frames, a printf-style pattern (`shot/plate.%04d.exr`, also
+//! `plate.####.exr`) or a video file decoded through `ffmpeg`. [`Clip::open`] resolves the
+//! source and checks it up front (every frame present, one size, a known format); then
+//! [`Clip::frames`] streams the frames one at a time, so no stage holds more of a clip than it
+//! asks to keep. Every frame comes as linear-or-display RGB `f32` samples in `[0, 1]` for
+//! integer formats (EXR values are passed through as stored).
+//!
+//! Start with [`Clip::open`]. The formats live in `image.rs` (PNG, JPEG, EXR), `sequence.rs`
+//! (directories and patterns), `video.rs` (ffmpeg) and `fields.rs` (deinterlacing).
+
+mod fields;
+mod image;
+mod sequence;
+mod video;
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+pub use fields::FieldOrder;
+pub use image::{read_image, write_exr, write_gray_png, write_image, write_png};
+pub use sequence::FrameRange;
+
+/// How the samples of a frame were stored, so outputs derived from it can keep the precision.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SampleDepth {
+    /// 8-bit integer samples (PNG, JPEG, most video).
+    U8,
+    /// 16-bit integer samples (16-bit PNG).
+    U16,
+    /// Floating-point samples (OpenEXR).
+    F32,
+}
+
+/// One decoded frame: `width * height` RGB triples, row-major, top row first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// The frame's position in the clip, from 0.
+    pub index: usize,
+    /// The name outputs derived from this frame are given (the input file's stem).
+    pub name: String,
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// How the source stored its samples.
+    pub depth: SampleDepth,
+    /// Interleaved RGB samples, `3 * width * height` of them.
+    pub rgb: Vec<f32>,
+}
+
+impl Frame {
+    /// The luminance plane (Rec. 709 weights) of this frame.
+    pub fn luma(&self) -> Vec<f32> {
+        self.rgb
+            .chunks_exact(3)
+            .map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2])
+            .collect()
+    }
+}
+
+/// What a clip is, known before any frame is decoded.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ClipInfo {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Frames per second.
+    pub fps: f64,
+    /// Number of frames (fields, when deinterlaced).
+    pub frame_count: usize,
+    /// The frame number of the first frame (from the file names, or 0).
+    pub first_frame: i64,
+    /// How the source stores its samples.
+    pub depth: SampleDepth,
+}
+
+/// How to open a clip: the choices a user makes on the command line.
+#[derive(Debug, Clone, Default)]
+pub struct OpenOptions {
+    /// Only these frame numbers (inclusive).
+    pub frames: Option<FrameRange>,
+    /// Frame rate to use instead of the video's own, or of the default 25 for sequences.
+    pub fps: Option<f64>,
+    /// Split each frame into two fields, in this order.
+    pub deinterlace: Option<FieldOrder>,
+}
+
+/// The frame rate assumed for image sequences when none is given.
+pub const DEFAULT_SEQUENCE_FPS: f64 = 25.0;
+
+/// An opened clip: its info, and where its frames come from.
+#[derive(Debug, Clone)]
+pub struct Clip {
+    info: ClipInfo,
+    /// One name per source frame.
+    source_names: Vec<String>,
+    /// One name per output frame (two per source frame when deinterlaced).
+    names: Vec<String>,
+    source: Source,
+    deinterlace: Option<FieldOrder>,
+}
+
+#[derive(Debug, Clone)]
+enum Source {
+    Images(Vec<PathBuf>),
+    Video(video::Video),
+}
+
+impl Clip {
+    /// Opens the clip at `spec`: a directory of frames, a frame pattern or a video file.
+    pub fn open(spec: &Path, options: &OpenOptions) -> Result<Self> {
+        if let Some(fps) = options.fps
+            && !(fps.is_finite() && fps > 0.0)
+        {
+            return Err(Error::invalid("--fps", format!("{fps} is not a positive frame rate")));
+        }
+        let (mut info, source_names, source) = if let Some(pattern) = sequence::Pattern::parse(spec) {
+            let seq = pattern.resolve(options.frames)?;
+            open_images(seq, options)?
+        } else if spec.is_dir() {
+            let seq = sequence::list_directory(spec, options.frames)?;
+            open_images(seq, options)?
+        } else if video::is_video(spec) {
+            let v = video::Video::probe(spec, options.frames)?;
+            let names = (0..v.frame_count).map(|i| format!("frame.{:04}", v.first_frame as usize + i)).collect();
+            let info = ClipInfo {
+                width: v.width,
+                height: v.height,
+                fps: options.fps.unwrap_or(v.fps),
+                frame_count: v.frame_count,
+                first_frame: v.first_frame,
+                depth: SampleDepth::U8,
+            };
+            (info, names, Source::Video(v))
+        } else if !spec.exists() {
+            return Err(Error::invalid(spec.display(), "no such file or folder"));
+        } else if image::is_image(spec) {
+            let seq = sequence::Sequence { paths: vec![spec.to_path_buf()], first_frame: 0 };
+            open_images(seq, options)?
+        } else {
+            return Err(Error::not_supported(
+                spec.display(),
+                "unknown footage format: give a folder of frames (PNG, JPEG, EXR), a pattern \
+                 such as plate.%04d.exr, or a video (.mp4, .mov, .avi, .mkv)",
+            ));
+        };
+        let names = match options.deinterlace {
+            Some(_) => {
+                info.frame_count *= 2;
+                info.fps *= 2.0;
+                source_names.iter().flat_map(|n| [format!("{n}_f0"), format!("{n}_f1")]).collect()
+            }
+            None => source_names.clone(),
+        };
+        Ok(Self { info, source_names, names, source, deinterlace: options.deinterlace })
+    }
+
+    /// What the clip is.
+    pub fn info(&self) -> &ClipInfo {
+        &self.info
+    }
+
+    /// The name of each frame, for naming derived outputs.
+    pub fn frame_names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Streams the frames in order; each is decoded when the iterator reaches it.
+    pub fn frames(&self) -> Result<Frames> {
+        let inner: Box<dyn Iterator<Item = Result<Frame>> + Send> = match &self.source {
+            Source::Images(paths) => {
+                let (w, h) = (self.info.width, self.info.height);
+                let names = self.source_names.clone();
+                let paths = paths.clone();
+                Box::new(paths.into_iter().zip(names).enumerate().map(move |(index, (path, name))| {
+                    let frame = image::read_image(&path)?;
+                    if (frame.width, frame.height) != (w, h) {
+                        return Err(Error::invalid(
+                            path.display(),
+                            format!("frame is {}x{}, the clip is {w}x{h}", frame.width, frame.height),
+                        ));
+                    }
+                    Ok(Frame { index, name, ..frame })
+                }))
+            }
+            Source::Video(v) => Box::new(v.decode()?),
+        };
+        let inner = match self.deinterlace {
+            Some(order) => Box::new(fields::Fields::new(inner, order)),
+            None => inner,
+        };
+        Ok(Frames { inner })
+    }
+
+    /// Decodes every frame; for tests and small clips only.
+    pub fn read_all(&self) -> Result<Vec<Frame>> {
+        self.frames()?.collect()
+    }
+}
+
+fn open_images(seq: sequence::Sequence, options: &OpenOptions) -> Result<(ClipInfo, Vec<String>, Source)> {
+    let first = seq.paths.first().ok_or_else(|| Error::invalid("footage", "the clip has no frames"))?;
+    let (width, height, depth) = image::read_header(first)?;
+    for path in &seq.paths[1..] {
+        let (w, h, _) = image::read_header(path)?;
+        if (w, h) != (width, height) {
+            return Err(Error::invalid(
+                path.display(),
+                format!("frame is {w}x{h}, but {} is {width}x{height}: all frames of a clip must have one size", first.display()),
+            ));
+        }
+    }
+    let names = seq
+        .paths
+        .iter()
+        .map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default())
+        .collect();
+    let info = ClipInfo {
+        width,
+        height,
+        fps: options.fps.unwrap_or(DEFAULT_SEQUENCE_FPS),
+        frame_count: seq.paths.len(),
+        first_frame: seq.first_frame,
+        depth,
+    };
+    Ok((info, names, Source::Images(seq.paths)))
+}
+
+/// The frames of a clip, decoded one at a time.
+pub struct Frames {
+    inner: Box<dyn Iterator<Item = Result<Frame>> + Send>,
+}
+
+impl Iterator for Frames {
+    type Item = Result<Frame>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.inner.next()
+    }
+}

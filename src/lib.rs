@@ -1,0 +1,28 @@
+//! windcap: plant motion captured from a single video of a shrub in wind, retargeted to 3D
+//! plant models (after Diener, Reveret and Fiume, "Hierarchical retargetting of 2D motion
+//! fields to the animation of 3D plant models", SCA 2006).
+//!
+//! The pipeline, one module per stage, data flowing one way:
+//!
+//! ```text
+//! footage --> mask --> track --> cluster --> skeleton --> usd
+//!  frames     plant    feature    branch      joints      UsdSkel
+//!  of a clip  pixels   tracks     hierarchy   + motion    Skeleton + SkelAnimation
+//! ```
+//!
+//! - [`footage`]: clips from image sequences, EXR, patterns and video (ffmpeg), streamed.
+//! - [`mask`]: the per-pixel Gaussian background model; background pixels set to black.
+//! - [`synth`]: a synthetic wind-blown shrub clip with exact ground truth, for the demo and tests.
+//!
+//! [`cli`] turns a command line into calls of these; [`error`] is the one error type;
+//! [`output`] writes every file atomically.
+
+pub mod cli;
+pub mod error;
+pub mod footage;
+pub mod mask;
+pub mod output;
+pub mod progress;
+pub mod synth;
+
+pub use error::{Error, ErrorKind, Result};

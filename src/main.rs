@@ -1,0 +1,12 @@
+//! The `windcap` binary: parses the command line, runs it, maps the outcome to an exit code
+//! (0 success, 2 usage, 3 bad input, 4 missing or failing external tool, 5 I/O).
+
+use clap::Parser;
+
+fn main() {
+    let cli = windcap::cli::args::Cli::parse();
+    if let Err(err) = windcap::cli::run(cli.command) {
+        eprintln!("windcap: error: {err}");
+        std::process::exit(err.exit_code());
+    }
+}

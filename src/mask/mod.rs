@@ -1,0 +1,198 @@
+//! Stage 2, mask: separating the plant from the background.
+//!
+//! In: the plant clip and either a short clip of the background alone or nothing (then the
+//! background is estimated from the plant clip itself). Out: per frame an 8-bit mask (255 plant,
+//! 0 background) and the frame with its background set to black.
+//!
+//! Each pixel's background colour is modelled as an independent Gaussian per channel
+//! ([`BackgroundModel`]): mean and standard deviation over the background frames, the deviation
+//! floored so that a noise-free background still works. A pixel is background when its colour
+//! lies inside the `confidence` region of that Gaussian: its squared Mahalanobis distance is
+//! below the chi-square quantile with 3 degrees of freedom (7.81 for 95%). Start with
+//! [`run_mask`]; `model.rs` fits the Gaussians, `morphology.rs` cleans the mask.
+
+mod model;
+mod morphology;
+
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::footage::{self, Clip, Frame, SampleDepth};
+use crate::output::{create_dir, write_json};
+
+pub use model::{BackgroundModel, chi_square_quantile, fit_background, fit_median_background};
+pub use morphology::clean_mask;
+
+/// The mask value of plant pixels.
+pub const PLANT: u8 = 255;
+
+/// Where the background model comes from.
+#[derive(Debug, Clone)]
+pub enum Background {
+    /// A clip of the background alone, filmed with the same camera.
+    Clip(Clip),
+    /// The per-pixel temporal median of the plant clip itself: a weaker fallback, wrong
+    /// wherever the plant covers a pixel for more than half of the clip.
+    Median,
+}
+
+/// The choices of the mask stage.
+#[derive(Debug, Clone)]
+pub struct MaskOptions {
+    /// The probability mass of the background Gaussian counted as background.
+    pub confidence: f64,
+    /// The floor on each pixel's standard deviation, in sample units (1/255 is one 8-bit step).
+    pub min_sigma: f32,
+    /// Radius in pixels of the morphological open-then-close applied to each mask; 0 for none.
+    pub clean_radius: usize,
+}
+
+impl Default for MaskOptions {
+    fn default() -> Self {
+        Self { confidence: 0.95, min_sigma: 0.004, clean_radius: 1 }
+    }
+}
+
+/// What `windcap mask` did, written as `mask.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct MaskReport {
+    pub width: usize,
+    pub height: usize,
+    pub frames: usize,
+    /// `"clip"` or `"median"`.
+    pub background: String,
+    pub confidence: f64,
+    /// The squared Mahalanobis distance above which a pixel is plant.
+    pub threshold: f64,
+    pub clean_radius: usize,
+    /// The frame names, in order.
+    pub names: Vec<String>,
+    /// The share of plant pixels in each frame.
+    pub foreground_fraction: Vec<f64>,
+}
+
+/// The per-pixel plant mask of `frame` under `model`: 255 where the colour's squared
+/// Mahalanobis distance exceeds `threshold`, else 0.
+pub fn classify(model: &BackgroundModel, frame: &Frame, threshold: f32) -> Vec<u8> {
+    frame
+        .rgb
+        .par_chunks(3 * frame.width)
+        .zip(model.mean.par_chunks(3 * frame.width))
+        .zip(model.inv_sigma.par_chunks(3 * frame.width))
+        .flat_map_iter(|((px, mean), inv)| {
+            px.chunks_exact(3).zip(mean.chunks_exact(3)).zip(inv.chunks_exact(3)).map(|((p, m), s)| {
+                let d2: f32 = (0..3).map(|c| ((p[c] - m[c]) * s[c]).powi(2)).sum();
+                if d2 > threshold { PLANT } else { 0 }
+            })
+        })
+        .collect()
+}
+
+/// `frame`'s samples with every background pixel of `mask` set to black.
+pub fn apply_mask(frame: &Frame, mask: &[u8]) -> Vec<f32> {
+    frame
+        .rgb
+        .chunks_exact(3)
+        .zip(mask)
+        .flat_map(|(p, &m)| if m == PLANT { [p[0], p[1], p[2]] } else { [0.0; 3] })
+        .collect()
+}
+
+/// Fits the background model, then writes `out/masks/NAME.png`, `out/masked/NAME.{png,exr}`
+/// and `out/mask.json` for every frame of `clip`.
+pub fn run_mask(clip: &Clip, background: &Background, options: &MaskOptions, out: &Path) -> Result<MaskReport> {
+    if !(options.confidence > 0.0 && options.confidence < 1.0) {
+        return Err(Error::invalid("--confidence", format!("{} is not a probability in (0, 1)", options.confidence)));
+    }
+    let model = match background {
+        Background::Clip(bg) => fit_background(bg, options.min_sigma)?,
+        Background::Median => fit_median_background(clip, options.min_sigma)?,
+    };
+    let info = clip.info();
+    if (model.width, model.height) != (info.width, info.height) {
+        return Err(Error::invalid(
+            "--background",
+            format!(
+                "the background is {}x{} but the clip is {}x{}: both must come from the same camera",
+                model.width, model.height, info.width, info.height
+            ),
+        ));
+    }
+    let threshold = chi_square_quantile(3, options.confidence);
+    let (masks_dir, masked_dir) = (out.join("masks"), out.join("masked"));
+    create_dir(&masks_dir)?;
+    create_dir(&masked_dir)?;
+    let bar = crate::progress::bar(info.frame_count, "mask");
+    let mut foreground_fraction = Vec::with_capacity(info.frame_count);
+    let mut frames = clip.frames()?;
+    let batch = 2 * rayon::current_num_threads();
+    loop {
+        let chunk: Vec<Frame> = frames.by_ref().take(batch).collect::<Result<_>>()?;
+        if chunk.is_empty() {
+            break;
+        }
+        let fractions: Vec<f64> = chunk
+            .par_iter()
+            .map(|frame| {
+                let mut mask = classify(&model, frame, threshold as f32);
+                if options.clean_radius > 0 {
+                    mask = clean_mask(&mask, frame.width, frame.height, options.clean_radius);
+                }
+                write_masked(&masked_dir, frame, &mask)?;
+                let count = mask.iter().filter(|&&m| m == PLANT).count();
+                footage::write_gray_png(&masks_dir.join(format!("{}.png", frame.name)), frame.width, frame.height, mask)?;
+                Ok(count as f64 / (frame.width * frame.height) as f64)
+            })
+            .collect::<Result<_>>()?;
+        bar.inc(chunk.len() as u64);
+        foreground_fraction.extend(fractions);
+    }
+    bar.finish_and_clear();
+    let report = MaskReport {
+        width: info.width,
+        height: info.height,
+        frames: foreground_fraction.len(),
+        background: match background {
+            Background::Clip(_) => "clip".into(),
+            Background::Median => "median".into(),
+        },
+        confidence: options.confidence,
+        threshold,
+        clean_radius: options.clean_radius,
+        names: clip.frame_names().to_vec(),
+        foreground_fraction,
+    };
+    write_json(&out.join("mask.json"), &report)?;
+    Ok(report)
+}
+
+fn write_masked(dir: &Path, frame: &Frame, mask: &[u8]) -> Result<()> {
+    let rgb = apply_mask(frame, mask);
+    let path: PathBuf = match frame.depth {
+        SampleDepth::F32 => dir.join(format!("{}.exr", frame.name)),
+        _ => dir.join(format!("{}.png", frame.name)),
+    };
+    match frame.depth {
+        SampleDepth::F32 => footage::write_exr(&path, frame.width, frame.height, &rgb),
+        depth => footage::write_png(&path, frame.width, frame.height, &rgb, depth),
+    }
+}
+
+/// Reads the plant masks `windcap mask` wrote into `dir/masks`, one per name, checking sizes.
+pub fn read_mask(path: &Path, width: usize, height: usize) -> Result<Vec<u8>> {
+    let img = image::ImageReader::open(path)
+        .map_err(|e| Error::io(path, "open the mask", e))?
+        .decode()
+        .map_err(|e| Error::invalid(path.display(), format!("cannot decode the mask: {e}")))?
+        .to_luma8();
+    if (img.width() as usize, img.height() as usize) != (width, height) {
+        return Err(Error::invalid(
+            path.display(),
+            format!("the mask is {}x{} but the clip is {width}x{height}", img.width(), img.height()),
+        ));
+    }
+    Ok(img.into_raw())
+}

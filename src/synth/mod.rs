@@ -1,0 +1,280 @@
+//! The synthetic shrub clip, with exact ground truth, for the demo and for tests.
+//!
+//! There is no public footage of plants in wind on the machines windcap is built on, so the
+//! project films its own: [`Scene::build`] grows a procedural 3D shrub (`plant.rs`), blows a gusty
+//! wind through it (`wind.rs`) and [`Scene::render`] draws any frame with the crate's own
+//! rasteriser (`raster.rs`). [`write_synth`] writes the plant clip, a background-only clip,
+//! per-frame coverage masks and `truth.json` (`truth.rs`): the hierarchy, every joint's 2D and
+//! 3D path, and every leaf's per-frame image affine.
+//!
+//! The camera is orthographic, so a leaf's plane maps to the image by an affine map and any
+//! point on a leaf at frame 0 can be followed exactly to any later frame. Everything is drawn
+//! from one seed: the same seed gives the same bytes.
+
+pub mod plant;
+pub mod raster;
+pub mod truth;
+pub mod wind;
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::footage::{SampleDepth, write_gray_png, write_image, write_png};
+use crate::output::{create_dir, write_json};
+use plant::{Plant, PlantParams, grow_plant};
+use raster::{Affine, Canvas};
+use wind::{Pose, Wind, simulate};
+
+/// The choices of `windcap synth`.
+#[derive(Debug, Clone)]
+pub struct SynthOptions {
+    pub width: usize,
+    pub height: usize,
+    pub frames: usize,
+    pub background_frames: usize,
+    pub fps: f64,
+    pub seed: u64,
+    /// Number of terminal branches.
+    pub terminals: usize,
+    pub leaves_per_terminal: usize,
+    /// Standard deviation of the sensor noise, in sample units (`[0, 1]`).
+    pub noise_sigma: f64,
+}
+
+impl Default for SynthOptions {
+    fn default() -> Self {
+        Self {
+            width: 640,
+            height: 480,
+            frames: 150,
+            background_frames: 30,
+            fps: 25.0,
+            seed: 1,
+            terminals: 8,
+            leaves_per_terminal: 50,
+            noise_sigma: 0.01,
+        }
+    }
+}
+
+/// The orthographic camera: world X to the right, world Y up, looking down -Z.
+#[derive(Debug, Clone, Copy)]
+pub struct Camera {
+    pub pixels_per_meter: f64,
+    /// The image position of the world origin (the trunk base), pixels.
+    pub origin_px: (f64, f64),
+}
+
+impl Camera {
+    /// The image position of a world point, pixels (OpenCV's convention: the centre of the
+    /// top-left pixel is (0, 0), y down).
+    pub fn image_from_world(&self, p: &Vector3<f64>) -> (f64, f64) {
+        (self.origin_px.0 + self.pixels_per_meter * p.x, self.origin_px.1 - self.pixels_per_meter * p.y)
+    }
+}
+
+/// A whole synthetic shot: the plant, its wind, its pose at every frame and the camera.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub options: SynthOptions,
+    pub plant: Plant,
+    pub wind: Wind,
+    pub poses: Vec<Pose>,
+    pub camera: Camera,
+}
+
+/// What one rendered frame holds besides its colours.
+pub struct Rendered {
+    pub rgb: Vec<f32>,
+    /// Plant coverage of each pixel in `[0, 1]`.
+    pub coverage: Vec<f32>,
+    /// The leaf on top at each pixel's centre, or -1.
+    pub leaf_ids: Vec<i32>,
+}
+
+/// Which of the shot's two clips a frame belongs to, for drawing its noise.
+#[derive(Debug, Clone, Copy)]
+pub enum Take {
+    Plant,
+    Background,
+}
+
+impl Scene {
+    /// Grows the plant, draws the wind and simulates the clip.
+    pub fn build(options: &SynthOptions) -> Result<Self> {
+        check(options)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
+        let plant = grow_plant(
+            &PlantParams { terminals: options.terminals, leaves_per_terminal: options.leaves_per_terminal },
+            &mut rng,
+        );
+        let wind = Wind::generate(options.frames, options.fps, &mut rng);
+        let poses = simulate(&plant, &wind, options.frames, options.fps, &mut rng);
+        let camera = frame_camera(&plant, &poses, options.width, options.height);
+        Ok(Self { options: options.clone(), plant, wind, poses, camera })
+    }
+
+    /// The affine map from leaf `leaf`'s plane (metres) to the image (pixels) at `frame`.
+    pub fn image_from_leaf(&self, leaf: usize, frame: usize) -> Affine {
+        let pose = &self.poses[frame];
+        let r = pose.world_from_leaf[leaf].to_rotation_matrix();
+        let s = self.camera.pixels_per_meter;
+        let (tx, ty) = self.camera.image_from_world(&pose.leaf_positions[leaf]);
+        [s * r[(0, 0)], s * r[(0, 1)], tx, -s * r[(1, 0)], -s * r[(1, 1)], ty]
+    }
+
+    /// The affine map taking a point of leaf `leaf` from its image position at frame 0 to its
+    /// image position at `frame`.
+    pub fn leaf_motion(&self, leaf: usize, frame: usize) -> Option<Affine> {
+        let first = raster::invert(&self.image_from_leaf(leaf, 0))?;
+        Some(raster::compose(&self.image_from_leaf(leaf, frame), &first))
+    }
+
+    /// Draws `frame` of the plant clip, or of the background clip, with sensor noise if `noisy`.
+    pub fn render(&self, frame: usize, take: Take, noisy: bool) -> Rendered {
+        let o = &self.options;
+        let mut canvas = Canvas::new(o.width, o.height);
+        if let Take::Plant = take {
+            self.draw_plant(&mut canvas, frame);
+        }
+        if noisy && o.noise_sigma > 0.0 {
+            let stream = match take {
+                Take::Plant => 1u64,
+                Take::Background => 2u64,
+            };
+            let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
+            rng.set_stream(stream << 32 | frame as u64);
+            let normal = Normal::new(0.0f32, o.noise_sigma as f32).expect("sigma is finite and positive");
+            for v in canvas.rgb.iter_mut() {
+                *v = (*v + normal.sample(&mut rng)).clamp(0.0, 1.0);
+            }
+        }
+        Rendered { rgb: canvas.rgb, coverage: canvas.coverage, leaf_ids: canvas.leaf_ids }
+    }
+
+    fn draw_plant(&self, canvas: &mut Canvas, frame: usize) {
+        enum Item {
+            Branch(usize),
+            Leaf(usize),
+        }
+        let pose = &self.poses[frame];
+        let mut items: Vec<(f64, Item)> = Vec::new();
+        for (i, j) in self.plant.joints.iter().enumerate().skip(1) {
+            let start = pose.joint_positions[j.parent.expect("only the base has no parent")];
+            items.push((0.5 * (start.z + pose.joint_positions[i].z), Item::Branch(i)));
+        }
+        for (i, leaf) in self.plant.leaves.iter().enumerate() {
+            let centre = pose.leaf_positions[i] + pose.world_from_leaf[i] * Vector3::new(leaf.length_m / 2.0, 0.0, 0.0);
+            items.push((centre.z, Item::Leaf(i)));
+        }
+        items.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let s = self.camera.pixels_per_meter;
+        for (_, item) in items {
+            match item {
+                Item::Branch(i) => {
+                    let j = &self.plant.joints[i];
+                    let start = pose.joint_positions[j.parent.expect("only the base has no parent")];
+                    let a = self.camera.image_from_world(&start);
+                    let b = self.camera.image_from_world(&pose.joint_positions[i]);
+                    canvas.draw_branch(a, b, (s * j.radius_m.0).max(1.5), (s * j.radius_m.1).max(1.5));
+                }
+                Item::Leaf(i) => canvas.draw_leaf(&self.image_from_leaf(i, frame), &self.plant.leaves[i], i as i32),
+            }
+        }
+    }
+}
+
+fn check(o: &SynthOptions) -> Result<()> {
+    let bad = |flag: &str, why: String| Err(Error::invalid(flag, why));
+    if o.width < 64 || o.height < 48 || o.width > 16384 || o.height > 16384 {
+        return bad("--width/--height", format!("{}x{} is outside 64x48 to 16384x16384", o.width, o.height));
+    }
+    if o.frames < 2 {
+        return bad("--frames", format!("{} frames: a clip needs at least 2", o.frames));
+    }
+    if o.background_frames < 2 {
+        return bad("--background-frames", format!("{}: the background model needs at least 2", o.background_frames));
+    }
+    if !(1..=64).contains(&o.terminals) {
+        return bad("--terminals", format!("{} is outside 1 to 64", o.terminals));
+    }
+    if !(1..=400).contains(&o.leaves_per_terminal) {
+        return bad("--leaves", format!("{} is outside 1 to 400", o.leaves_per_terminal));
+    }
+    if !(o.noise_sigma.is_finite() && (0.0..0.5).contains(&o.noise_sigma)) {
+        return bad("--noise", format!("{} is outside 0 to 0.5", o.noise_sigma));
+    }
+    if !(o.fps.is_finite() && o.fps > 0.0) {
+        return bad("--fps", format!("{} is not a positive frame rate", o.fps));
+    }
+    Ok(())
+}
+
+/// Frames the whole clip: the scale that fits the plant's extent over every frame into the
+/// picture with a margin, the trunk base centred horizontally.
+fn frame_camera(plant: &Plant, poses: &[Pose], width: usize, height: usize) -> Camera {
+    let (mut lo, mut hi) = (Vector3::repeat(f64::MAX), Vector3::repeat(f64::MIN));
+    for pose in poses {
+        let reach = plant.leaves.iter().map(|l| l.length_m).fold(0.0, f64::max);
+        for p in &pose.joint_positions {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        for p in &pose.leaf_positions {
+            lo = lo.inf(&(p - Vector3::repeat(reach)));
+            hi = hi.sup(&(p + Vector3::repeat(reach)));
+        }
+    }
+    let half_width = lo.x.abs().max(hi.x.abs());
+    let scale = (0.92 * height as f64 / (hi.y - lo.y)).min(0.94 * width as f64 / (2.0 * half_width));
+    let mid_y = 0.5 * (lo.y + hi.y);
+    Camera { pixels_per_meter: scale, origin_px: ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0 + scale * mid_y) }
+}
+
+/// Writes the synthetic shot into `out`: `frames/`, `background/`, `coverage/`,
+/// `leaf_ids.png` and `truth.json`. Returns the scene.
+pub fn write_synth(options: &SynthOptions, out: &Path) -> Result<Scene> {
+    let scene = Scene::build(options)?;
+    let (frames_dir, background_dir, coverage_dir) = (out.join("frames"), out.join("background"), out.join("coverage"));
+    for dir in [&frames_dir, &background_dir, &coverage_dir] {
+        create_dir(dir)?;
+    }
+    let (w, h) = (options.width, options.height);
+    let bar = crate::progress::bar(options.frames + options.background_frames, "synth");
+    (0..options.frames).into_par_iter().try_for_each(|f| -> Result<()> {
+        let r = scene.render(f, Take::Plant, true);
+        write_png(&frames_dir.join(format!("frame.{f:04}.png")), w, h, &r.rgb, SampleDepth::U8)?;
+        let mask = r.coverage.iter().map(|&c| if c >= 0.5 { 255 } else { 0 }).collect();
+        write_gray_png(&coverage_dir.join(format!("frame.{f:04}.png")), w, h, mask)?;
+        if f == 0 {
+            write_leaf_ids(&out.join("leaf_ids.png"), w, h, &r.leaf_ids)?;
+        }
+        bar.inc(1);
+        Ok(())
+    })?;
+    (0..options.background_frames).into_par_iter().try_for_each(|f| -> Result<()> {
+        let r = scene.render(f, Take::Background, true);
+        bar.inc(1);
+        write_png(&background_dir.join(format!("background.{f:04}.png")), w, h, &r.rgb, SampleDepth::U8)
+    })?;
+    bar.finish_and_clear();
+    write_json(&out.join("truth.json"), &truth::Truth::of(&scene))?;
+    Ok(scene)
+}
+
+/// Frame 0's topmost leaf per pixel as a 16-bit PNG: the leaf index plus one, 0 where no leaf.
+fn write_leaf_ids(path: &Path, width: usize, height: usize, ids: &[i32]) -> Result<()> {
+    let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
+        width as u32,
+        height as u32,
+        ids.iter().map(|&i| (i + 1) as u16).collect::<Vec<u16>>(),
+    )
+    .expect("one id per pixel");
+    write_image(path, &img.into())
+}
