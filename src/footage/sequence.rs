@@ -104,7 +104,7 @@ impl Pattern {
     /// The frame files of this pattern: every frame of `range`, or every matching file in its
     /// folder. A gap in the numbers is a missing frame and an error.
     pub fn resolve(&self, range: Option<FrameRange>) -> Result<Sequence> {
-        if !is_image(Path::new(&self.suffix)) {
+        if !is_image(Path::new(&format!("frame{}", self.suffix))) {
             return Err(Error::not_supported(
                 self.shown(),
                 format!("unknown image extension; windcap reads {}", IMAGE_EXTENSIONS.join(", ")),

@@ -1,0 +1,53 @@
+//! The command line: subcommands run end to end, exit codes tell failures apart.
+
+use crate::common::{stderr, windcap};
+
+#[test]
+fn synth_then_mask_through_the_binary() {
+    let dir = tempfile::tempdir().unwrap();
+    let synth = dir.path().join("synth");
+    let s = synth.to_str().unwrap();
+    let out = windcap(&["synth", "--out", s, "--width", "128", "--height", "96", "--frames", "5", "--background-frames", "4"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let masks = dir.path().join("masks");
+    let out = windcap(&[
+        "mask",
+        &format!("{s}/frames/frame.%04d.png"),
+        "--frames",
+        "1-3",
+        "--background",
+        &format!("{s}/background"),
+        "--out",
+        masks.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let written: Vec<_> = std::fs::read_dir(masks.join("masks")).unwrap().collect();
+    assert_eq!(written.len(), 3);
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(masks.join("mask.json")).unwrap()).unwrap();
+    assert_eq!(report["names"], serde_json::json!(["frame.0001", "frame.0002", "frame.0003"]));
+}
+
+#[test]
+fn demo_runs_every_stage_so_far() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = windcap(&["demo", "--out", dir.path().to_str().unwrap(), "--frames", "6"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    for p in ["synth/truth.json", "synth/frames/frame.0005.png", "masks/frame.0005.png", "masked/frame.0000.png", "mask.json"] {
+        assert!(dir.path().join(p).is_file(), "demo should write {p}");
+    }
+}
+
+#[test]
+fn bad_input_exits_3_with_the_file_named_and_usage_errors_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nothing-here");
+    let out = windcap(&["mask", missing.to_str().unwrap(), "--background", "median", "--out", dir.path().to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(stderr(&out).contains("nothing-here"), "{}", stderr(&out));
+    let out = windcap(&["synth", "--out", dir.path().to_str().unwrap(), "--terminals", "0"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(stderr(&out).contains("--terminals"), "{}", stderr(&out));
+    let out = windcap(&["mask", "x", "--frames", "9-3", "--background", "median", "--out", "o"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("ends before it starts"), "{}", stderr(&out));
+}

@@ -1,0 +1,7 @@
+//! windcap's integration tests, one binary, one module per stage.
+
+mod common;
+mod footage;
+mod mask;
+mod synth;
+mod cli;
