@@ -16,10 +16,7 @@ pub fn create_dir(dir: &Path) -> Result<()> {
 
 /// Writes `path` through `fill`, atomically: the bytes go to a temporary file beside `path`,
 /// which is flushed, synced and renamed over `path` only when `fill` succeeded.
-pub fn write_atomic(
-    path: &Path,
-    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-) -> Result<()> {
+pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -29,9 +26,7 @@ pub fn write_atomic(
     // A temporary file is private by default; the output is an ordinary file others may read.
     #[cfg(unix)]
     builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644));
-    let tmp = builder
-        .tempfile_in(dir)
-        .map_err(|e| Error::io(path, "create a temporary file beside", e))?;
+    let tmp = builder.tempfile_in(dir).map_err(|e| Error::io(path, "create a temporary file beside", e))?;
     {
         let mut w = BufWriter::new(tmp.as_file());
         fill(&mut w).map_err(|e| Error::io(path, "write", e))?;

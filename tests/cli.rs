@@ -7,7 +7,19 @@ fn synth_then_mask_through_the_binary() {
     let dir = tempfile::tempdir().unwrap();
     let synth = dir.path().join("synth");
     let s = synth.to_str().unwrap();
-    let out = windcap(&["synth", "--out", s, "--width", "128", "--height", "96", "--frames", "5", "--background-frames", "4"]);
+    let out = windcap(&[
+        "synth",
+        "--out",
+        s,
+        "--width",
+        "128",
+        "--height",
+        "96",
+        "--frames",
+        "5",
+        "--background-frames",
+        "4",
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let masks = dir.path().join("masks");
     let out = windcap(&[
@@ -32,7 +44,13 @@ fn demo_runs_every_stage_so_far() {
     let dir = tempfile::tempdir().unwrap();
     let out = windcap(&["demo", "--out", dir.path().to_str().unwrap(), "--frames", "6"]);
     assert!(out.status.success(), "{}", stderr(&out));
-    for p in ["synth/truth.json", "synth/frames/frame.0005.png", "masks/frame.0005.png", "masked/frame.0000.png", "mask.json"] {
+    for p in [
+        "synth/truth.json",
+        "synth/frames/frame.0005.png",
+        "masks/frame.0005.png",
+        "masked/frame.0000.png",
+        "mask.json",
+    ] {
         assert!(dir.path().join(p).is_file(), "demo should write {p}");
     }
 }
@@ -41,7 +59,8 @@ fn demo_runs_every_stage_so_far() {
 fn bad_input_exits_3_with_the_file_named_and_usage_errors_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let missing = dir.path().join("nothing-here");
-    let out = windcap(&["mask", missing.to_str().unwrap(), "--background", "median", "--out", dir.path().to_str().unwrap()]);
+    let out =
+        windcap(&["mask", missing.to_str().unwrap(), "--background", "median", "--out", dir.path().to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(3));
     assert!(stderr(&out).contains("nothing-here"), "{}", stderr(&out));
     let out = windcap(&["synth", "--out", dir.path().to_str().unwrap(), "--terminals", "0"]);

@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
-use windcap::footage::{Clip, FieldOrder, FrameRange, OpenOptions, SampleDepth, write_exr, write_png};
 use windcap::ErrorKind;
+use windcap::footage::{Clip, FieldOrder, FrameRange, OpenOptions, SampleDepth, write_exr, write_png};
 
 use crate::common::{ffmpeg, small_frames, stderr, windcap_with_path, write_png_sequence};
 
@@ -63,7 +63,19 @@ fn mp4_through_ffmpeg_reads_back_within_codec_tolerance() {
     write_png_sequence(&dir.path().join("png"), "plate", 0, &frames);
     let video = dir.path().join("clip.mp4");
     let pattern = dir.path().join("png/plate.%04d.png");
-    ffmpeg(&["-framerate", "24", "-i", pattern.to_str().unwrap(), "-c:v", "libx264", "-crf", "12", "-pix_fmt", "yuv444p", video.to_str().unwrap()]);
+    ffmpeg(&[
+        "-framerate",
+        "24",
+        "-i",
+        pattern.to_str().unwrap(),
+        "-c:v",
+        "libx264",
+        "-crf",
+        "12",
+        "-pix_fmt",
+        "yuv444p",
+        video.to_str().unwrap(),
+    ]);
     let clip = open(&video).unwrap();
     let info = clip.info();
     assert_eq!((info.width, info.height, info.frame_count), (96, 72, 12));
@@ -75,7 +87,8 @@ fn mp4_through_ffmpeg_reads_back_within_codec_tolerance() {
         assert!(mean < 0.02, "frame {} differs from its source by {mean} on average", a.index);
     }
     // A frame range picks frames by number from the video.
-    let part = Clip::open(&video, &OpenOptions { frames: Some("4-6".parse().unwrap()), ..OpenOptions::default() }).unwrap();
+    let part =
+        Clip::open(&video, &OpenOptions { frames: Some("4-6".parse().unwrap()), ..OpenOptions::default() }).unwrap();
     let part_frames = part.read_all().unwrap();
     assert_eq!(part_frames.len(), 3);
     assert_eq!(part_frames[0].rgb, read[4].rgb);
@@ -103,7 +116,8 @@ fn frame_range_pattern_selects_frames() {
     write_png_sequence(dir.path(), "plate", 1001, &frames);
     let range: FrameRange = "1002-1004".parse().unwrap();
     for spec in ["plate.%04d.png", "plate.####.png"] {
-        let clip = Clip::open(&dir.path().join(spec), &OpenOptions { frames: Some(range), ..OpenOptions::default() }).unwrap();
+        let clip =
+            Clip::open(&dir.path().join(spec), &OpenOptions { frames: Some(range), ..OpenOptions::default() }).unwrap();
         assert_eq!((clip.info().frame_count, clip.info().first_frame), (3, 1002));
         let read = clip.read_all().unwrap();
         assert_eq!(read[0].rgb, frames[1].rgb);
@@ -122,7 +136,8 @@ fn deinterlacing_doubles_frames_and_rate() {
     let dir = tempfile::tempdir().unwrap();
     let frames = small_frames(2);
     write_png_sequence(dir.path(), "plate", 1, &frames);
-    let clip = Clip::open(dir.path(), &OpenOptions { deinterlace: Some(FieldOrder::Top), ..OpenOptions::default() }).unwrap();
+    let clip =
+        Clip::open(dir.path(), &OpenOptions { deinterlace: Some(FieldOrder::Top), ..OpenOptions::default() }).unwrap();
     assert_eq!((clip.info().frame_count, clip.info().fps), (4, 50.0));
     let fields = clip.read_all().unwrap();
     assert_eq!(fields.len(), 4);
@@ -157,7 +172,10 @@ fn bad_footage_gives_clear_errors() {
     let written = write_png_sequence(&gap, "plate", 1, &frames);
     std::fs::remove_file(&written[1]).unwrap();
     let range = Some("1-3".parse().unwrap());
-    assert_invalid(Clip::open(&gap.join("plate.%04d.png"), &OpenOptions { frames: range, ..OpenOptions::default() }), &["plate.0002.png", "missing"]);
+    assert_invalid(
+        Clip::open(&gap.join("plate.%04d.png"), &OpenOptions { frames: range, ..OpenOptions::default() }),
+        &["plate.0002.png", "missing"],
+    );
     assert_invalid(open(&gap.join("plate.%04d.png")), &["plate.0002.png", "missing"]);
 
     let sizes = d.join("sizes");

@@ -24,7 +24,8 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 #[test]
 fn same_seed_same_bytes_other_seed_other_bytes() {
     let dir = tempfile::tempdir().unwrap();
-    let o = SynthOptions { width: 160, height: 120, frames: 8, background_frames: 3, seed: 3, ..SynthOptions::default() };
+    let o =
+        SynthOptions { width: 160, height: 120, frames: 8, background_frames: 3, seed: 3, ..SynthOptions::default() };
     write_synth(&o, &dir.path().join("a")).unwrap();
     write_synth(&o, &dir.path().join("b")).unwrap();
     write_synth(&SynthOptions { seed: 4, ..o.clone() }, &dir.path().join("c")).unwrap();
@@ -145,7 +146,9 @@ fn points_followed_through_leaf_affines_keep_their_leaf_and_colour() {
     let share_visible = same_leaf as f64 / followed as f64;
     let (good, bad) = (median(&mut colour_error), median(&mut wrong_leaf_error));
     let within = colour_error.iter().filter(|&&e| e < 0.06).count() as f64 / colour_error.len() as f64;
-    println!("followed {followed}, on their own leaf {share_visible:.3}, median colour error {good:.4} (another leaf's map: {bad:.4}), {within:.3} within 0.06");
+    println!(
+        "followed {followed}, on their own leaf {share_visible:.3}, median colour error {good:.4} (another leaf's map: {bad:.4}), {within:.3} within 0.06"
+    );
     assert!(share_visible > 0.5);
     assert!(good < 0.02, "median colour error {good}");
     assert!(within > 0.9, "only {within} of followed points keep their colour");

@@ -1,7 +1,7 @@
 //! windcap's integration tests, one binary, one module per stage.
 
+mod cli;
 mod common;
 mod footage;
 mod mask;
 mod synth;
-mod cli;

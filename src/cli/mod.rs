@@ -71,12 +71,7 @@ fn mask(a: &MaskArgs) -> Result<()> {
 fn run_mask_and_report(clip: &Clip, background: &Background, options: &MaskOptions, out: &Path) -> Result<()> {
     let report = run_mask(clip, background, options, out)?;
     let mean = report.foreground_fraction.iter().sum::<f64>() / report.frames.max(1) as f64;
-    println!(
-        "mask: {} frames, {:.1}% plant on average -> {}",
-        report.frames,
-        100.0 * mean,
-        out.display()
-    );
+    println!("mask: {} frames, {:.1}% plant on average -> {}", report.frames, 100.0 * mean, out.display());
     Ok(())
 }
 

@@ -31,16 +31,12 @@ pub fn read_header(path: &Path) -> Result<(usize, usize, SampleDepth)> {
     if is_exr(path) {
         let meta = exr::meta::MetaData::read_from_file(path, false)
             .map_err(|e| Error::invalid(path.display(), format!("not a readable OpenEXR file: {e}")))?;
-        let header = meta
-            .headers
-            .first()
-            .ok_or_else(|| Error::invalid(path.display(), "OpenEXR file has no layer"))?;
+        let header = meta.headers.first().ok_or_else(|| Error::invalid(path.display(), "OpenEXR file has no layer"))?;
         return Ok((header.layer_size.width(), header.layer_size.height(), SampleDepth::F32));
     }
     let reader = open_reader(path)?;
-    let decoder = reader
-        .into_decoder()
-        .map_err(|e| Error::invalid(path.display(), format!("not a readable image: {e}")))?;
+    let decoder =
+        reader.into_decoder().map_err(|e| Error::invalid(path.display(), format!("not a readable image: {e}")))?;
     let (w, h) = image::ImageDecoder::dimensions(&decoder);
     let depth = match image::ImageDecoder::color_type(&decoder).bytes_per_pixel()
         / image::ImageDecoder::color_type(&decoder).channel_count()
@@ -80,10 +76,16 @@ pub fn read_image(path: &Path) -> Result<Frame> {
         .map_err(|e| Error::invalid(path.display(), format!("cannot decode image (corrupt or truncated?): {e}")))?;
     let (width, height) = (img.width() as usize, img.height() as usize);
     let (depth, rgb) = match img {
-        image::DynamicImage::ImageLuma8(_) | image::DynamicImage::ImageLumaA8(_) | image::DynamicImage::ImageRgb8(_) | image::DynamicImage::ImageRgba8(_) => {
+        image::DynamicImage::ImageLuma8(_)
+        | image::DynamicImage::ImageLumaA8(_)
+        | image::DynamicImage::ImageRgb8(_)
+        | image::DynamicImage::ImageRgba8(_) => {
             (SampleDepth::U8, img.to_rgb8().into_raw().into_iter().map(|v| v as f32 / 255.0).collect())
         }
-        image::DynamicImage::ImageLuma16(_) | image::DynamicImage::ImageLumaA16(_) | image::DynamicImage::ImageRgb16(_) | image::DynamicImage::ImageRgba16(_) => {
+        image::DynamicImage::ImageLuma16(_)
+        | image::DynamicImage::ImageLumaA16(_)
+        | image::DynamicImage::ImageRgb16(_)
+        | image::DynamicImage::ImageRgba16(_) => {
             (SampleDepth::U16, img.to_rgb16().into_raw().into_iter().map(|v| v as f32 / 65535.0).collect())
         }
         _ => (SampleDepth::F32, img.to_rgb32f().into_raw()),
@@ -103,7 +105,12 @@ fn read_exr(path: &Path, name: String) -> Result<Frame> {
             rgb[i + 2] = b;
         },
     )
-    .map_err(|e| crate::error::Error::invalid(path.display(), format!("cannot read OpenEXR RGB layer (corrupt, truncated, or no R, G, B channels?): {e}")))?;
+    .map_err(|e| {
+        crate::error::Error::invalid(
+            path.display(),
+            format!("cannot read OpenEXR RGB layer (corrupt, truncated, or no R, G, B channels?): {e}"),
+        )
+    })?;
     let size = image.layer_data.size;
     let (_, rgb) = image.layer_data.channel_data.pixels;
     Ok(Frame { index: 0, name, width: size.width(), height: size.height(), depth: SampleDepth::F32, rgb })
@@ -113,10 +120,15 @@ fn read_exr(path: &Path, name: String) -> Result<Frame> {
 pub fn write_png(path: &Path, width: usize, height: usize, rgb: &[f32], depth: SampleDepth) -> Result<()> {
     let (w, h) = (width as u32, height as u32);
     let encoded: image::DynamicImage = match depth {
-        SampleDepth::U8 => image::RgbImage::from_raw(w, h, rgb.iter().map(|&v| quantize(v, 255.0) as u8).collect())
-            .map(Into::into),
-        _ => image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(w, h, rgb.iter().map(|&v| quantize(v, 65535.0) as u16).collect())
-            .map(Into::into),
+        SampleDepth::U8 => {
+            image::RgbImage::from_raw(w, h, rgb.iter().map(|&v| quantize(v, 255.0) as u8).collect()).map(Into::into)
+        }
+        _ => image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(
+            w,
+            h,
+            rgb.iter().map(|&v| quantize(v, 65535.0) as u16).collect(),
+        )
+        .map(Into::into),
     }
     .ok_or_else(|| Error::invalid(path.display(), "sample count does not match the image size"))?;
     write_image(path, &encoded)

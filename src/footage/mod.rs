@@ -55,10 +55,7 @@ pub struct Frame {
 impl Frame {
     /// The luminance plane (Rec. 709 weights) of this frame.
     pub fn luma(&self) -> Vec<f32> {
-        self.rgb
-            .chunks_exact(3)
-            .map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2])
-            .collect()
+        self.rgb.chunks_exact(3).map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]).collect()
     }
 }
 
@@ -211,15 +208,15 @@ fn open_images(seq: sequence::Sequence, options: &OpenOptions) -> Result<(ClipIn
         if (w, h) != (width, height) {
             return Err(Error::invalid(
                 path.display(),
-                format!("frame is {w}x{h}, but {} is {width}x{height}: all frames of a clip must have one size", first.display()),
+                format!(
+                    "frame is {w}x{h}, but {} is {width}x{height}: all frames of a clip must have one size",
+                    first.display()
+                ),
             ));
         }
     }
-    let names = seq
-        .paths
-        .iter()
-        .map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default())
-        .collect();
+    let names =
+        seq.paths.iter().map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()).collect();
     let info = ClipInfo {
         width,
         height,

@@ -66,12 +66,7 @@ impl Pattern {
         }
         let start = name.find('#')?;
         let padding = name[start..].chars().take_while(|&c| c == '#').count();
-        Some(Self {
-            dir,
-            prefix: name[..start].to_string(),
-            suffix: name[start + padding..].to_string(),
-            padding,
-        })
+        Some(Self { dir, prefix: name[..start].to_string(), suffix: name[start + padding..].to_string(), padding })
     }
 
     fn path_of(&self, frame: i64) -> PathBuf {
@@ -131,11 +126,7 @@ impl Pattern {
         if let Some(m) = missing.first() {
             return Err(Error::invalid(
                 m.display(),
-                format!(
-                    "missing frame ({} of frames {first}-{last} of {} are missing)",
-                    missing.len(),
-                    self.shown()
-                ),
+                format!("missing frame ({} of frames {first}-{last} of {} are missing)", missing.len(), self.shown()),
             ));
         }
         Ok(Sequence { paths, first_frame: first })
@@ -171,10 +162,8 @@ pub fn list_directory(dir: &Path, range: Option<FrameRange>) -> Result<Sequence>
             format!("the folder holds no frames ({} files)", IMAGE_EXTENSIONS.join(", ")),
         ));
     }
-    let numbers: Option<Vec<i64>> = names
-        .iter()
-        .map(|n| Path::new(n).file_stem().and_then(|s| s.to_str()).and_then(trailing_number))
-        .collect();
+    let numbers: Option<Vec<i64>> =
+        names.iter().map(|n| Path::new(n).file_stem().and_then(|s| s.to_str()).and_then(trailing_number)).collect();
     let (names, first_frame) = match (numbers, range) {
         (Some(numbers), Some(r)) => {
             let kept: Vec<(String, i64)> =

@@ -78,10 +78,8 @@ impl Video {
         }
         let probe: Probe = serde_json::from_slice(&output.stdout)
             .map_err(|e| Error::tool("ffprobe", format!("unexpected output for {}: {e}", path.display())))?;
-        let stream = probe
-            .streams
-            .first()
-            .ok_or_else(|| Error::invalid(path.display(), "the file has no video stream"))?;
+        let stream =
+            probe.streams.first().ok_or_else(|| Error::invalid(path.display(), "the file has no video stream"))?;
         let (width, height) = match (stream.width, stream.height) {
             (Some(w), Some(h)) if w > 0 && h > 0 => (w, h),
             _ => return Err(Error::invalid(path.display(), "the video stream has no frame size")),
@@ -120,9 +118,7 @@ impl Video {
                 std::io::ErrorKind::NotFound => Error::tool("ffmpeg", INSTALL_HINT),
                 _ => Error::tool("ffmpeg", format!("cannot run: {e}")),
             })?;
-        let events = child
-            .iter()
-            .map_err(|e| Error::tool("ffmpeg", format!("cannot read its output: {e}")))?;
+        let events = child.iter().map_err(|e| Error::tool("ffmpeg", format!("cannot read its output: {e}")))?;
         Ok(Decoded { video: self.clone(), events: Box::new(events), child, next: 0, errors: Vec::new(), done: false })
     }
 }
@@ -159,7 +155,10 @@ impl Iterator for Decoded {
                         self.done = true;
                         return Some(Err(Error::invalid(
                             v.path.display(),
-                            format!("frame {number} is {}x{}, the video is {}x{}", f.width, f.height, v.width, v.height),
+                            format!(
+                                "frame {number} is {}x{}, the video is {}x{}",
+                                f.width, f.height, v.width, v.height
+                            ),
                         )));
                     }
                     if self.next >= end {

@@ -143,7 +143,12 @@ pub fn run_mask(clip: &Clip, background: &Background, options: &MaskOptions, out
                 }
                 write_masked(&masked_dir, frame, &mask)?;
                 let count = mask.iter().filter(|&&m| m == PLANT).count();
-                footage::write_gray_png(&masks_dir.join(format!("{}.png", frame.name)), frame.width, frame.height, mask)?;
+                footage::write_gray_png(
+                    &masks_dir.join(format!("{}.png", frame.name)),
+                    frame.width,
+                    frame.height,
+                    mask,
+                )?;
                 Ok(count as f64 / (frame.width * frame.height) as f64)
             })
             .collect::<Result<_>>()?;

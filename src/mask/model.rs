@@ -40,7 +40,12 @@ pub fn fit_background(background: &Clip, min_sigma: f32) -> Result<BackgroundMod
         ));
     }
     let inv_sigma = m2.iter().map(|&s| 1.0 / ((s / (count - 1) as f64).sqrt() as f32).max(min_sigma)).collect();
-    Ok(BackgroundModel { width: info.width, height: info.height, mean: mean.into_iter().map(|m| m as f32).collect(), inv_sigma })
+    Ok(BackgroundModel {
+        width: info.width,
+        height: info.height,
+        mean: mean.into_iter().map(|m| m as f32).collect(),
+        inv_sigma,
+    })
 }
 
 /// The most frames the median fallback keeps in memory at once.
@@ -53,11 +58,7 @@ const MEDIAN_SAMPLES: usize = 31;
 pub fn fit_median_background(clip: &Clip, min_sigma: f32) -> Result<BackgroundModel> {
     let info = clip.info();
     let step = info.frame_count.div_ceil(MEDIAN_SAMPLES).max(1);
-    let samples: Vec<Vec<f32>> = clip
-        .frames()?
-        .step_by(step)
-        .map(|f| f.map(|f| f.rgb))
-        .collect::<Result<_>>()?;
+    let samples: Vec<Vec<f32>> = clip.frames()?.step_by(step).map(|f| f.map(|f| f.rgb)).collect::<Result<_>>()?;
     if samples.len() < 3 {
         return Err(Error::invalid(
             "--background median",

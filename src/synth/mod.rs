@@ -234,7 +234,10 @@ fn frame_camera(plant: &Plant, poses: &[Pose], width: usize, height: usize) -> C
     let half_width = lo.x.abs().max(hi.x.abs());
     let scale = (0.92 * height as f64 / (hi.y - lo.y)).min(0.94 * width as f64 / (2.0 * half_width));
     let mid_y = 0.5 * (lo.y + hi.y);
-    Camera { pixels_per_meter: scale, origin_px: ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0 + scale * mid_y) }
+    Camera {
+        pixels_per_meter: scale,
+        origin_px: ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0 + scale * mid_y),
+    }
 }
 
 /// Writes the synthetic shot into `out`: `frames/`, `background/`, `coverage/`,

@@ -107,7 +107,11 @@ pub fn grow_plant(params: &PlantParams, rng: &mut impl Rng) -> Plant {
         let k = if room >= 3 && rng.random::<f64>() < 0.35 { 3 } else { 2 };
         joints[p].terminal = false;
         let toward_camera = rng.random::<f64>() < 0.5;
-        let azimuth0 = if toward_camera { std::f64::consts::FRAC_PI_2 + uniform(rng, -0.5, 0.5) } else { uniform(rng, 0.0, std::f64::consts::TAU) };
+        let azimuth0 = if toward_camera {
+            std::f64::consts::FRAC_PI_2 + uniform(rng, -0.5, 0.5)
+        } else {
+            uniform(rng, 0.0, std::f64::consts::TAU)
+        };
         let parent = joints[p].clone();
         for i in 0..k {
             let azimuth = azimuth0 + i as f64 * std::f64::consts::TAU / k as f64 + uniform(rng, -0.3, 0.3);
@@ -161,7 +165,12 @@ pub fn grow_plant(params: &PlantParams, rng: &mut impl Rng) -> Plant {
                 width_m: uniform(rng, 0.017, 0.022),
                 colour: [green * uniform(rng, 0.35, 0.6) as f32, green, green * uniform(rng, 0.2, 0.45) as f32],
                 texture_seed: rng.random(),
-                flutter: [uniform(rng, 1.5, 3.5), uniform(rng, 0.0, std::f64::consts::TAU), uniform(rng, 0.6, 1.2), uniform(rng, 0.3, 0.7)],
+                flutter: [
+                    uniform(rng, 1.5, 3.5),
+                    uniform(rng, 0.0, std::f64::consts::TAU),
+                    uniform(rng, 0.6, 1.2),
+                    uniform(rng, 0.3, 0.7),
+                ],
             });
         }
     }

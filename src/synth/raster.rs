@@ -79,13 +79,14 @@ impl Canvas {
         let y0 = lo.1.floor().max(0.0) as usize;
         let x1 = (hi.0.ceil() + 1.0).min(self.width as f64);
         let y1 = (hi.1.ceil() + 1.0).min(self.height as f64);
-        (x1 > x0 as f64 && y1 > y0 as f64).then(|| (x0, x1 as usize, y0, y1 as usize))
+        (x1 > x0 as f64 && y1 > y0 as f64).then_some((x0, x1 as usize, y0, y1 as usize))
     }
 
     /// A tapered capsule from `a` (radius `ra` px) to `b` (radius `rb` px), shaded as a tube.
     pub fn draw_branch(&mut self, a: (f64, f64), b: (f64, f64), ra: f64, rb: f64) {
         let r = ra.max(rb) + 1.0;
-        let Some((x0, x1, y0, y1)) = self.clip((a.0.min(b.0) - r, a.1.min(b.1) - r), (a.0.max(b.0) + r, a.1.max(b.1) + r))
+        let Some((x0, x1, y0, y1)) =
+            self.clip((a.0.min(b.0) - r, a.1.min(b.1) - r), (a.0.max(b.0) + r, a.1.max(b.1) + r))
         else {
             return;
         };
@@ -125,7 +126,13 @@ impl Canvas {
                 let (gu, gv) = (2.0 * eu / a, 2.0 * ev / b);
                 let (gx, gy) = (gu * m[0] + gv * m[3], gu * m[1] + gv * m[4]);
                 let g = (gx * gx + gy * gy).sqrt();
-                let alpha = if g > 1e-9 { (0.5 - f / g).clamp(0.0, 1.0) } else if f < 0.0 { 1.0 } else { 0.0 } as f32;
+                let alpha = if g > 1e-9 {
+                    (0.5 - f / g).clamp(0.0, 1.0)
+                } else if f < 0.0 {
+                    1.0
+                } else {
+                    0.0
+                } as f32;
                 if alpha <= 0.0 {
                     continue;
                 }

@@ -42,7 +42,8 @@ impl Wind {
             gusts.push((centre, 0.9 + 0.4 * rng.random::<f64>()));
         }
         let breeze_phase = [rng.random::<f64>() * std::f64::consts::TAU, rng.random::<f64>() * std::f64::consts::TAU];
-        let mut wind = Self { strength: Vec::new(), calm_frames: Vec::new(), gust_frames: Vec::new(), breeze_phase, calm, gusts };
+        let mut wind =
+            Self { strength: Vec::new(), calm_frames: Vec::new(), gust_frames: Vec::new(), breeze_phase, calm, gusts };
         wind.strength = (0..frames).map(|f| wind.at(f as f64 / fps)).collect();
         wind.calm_frames = (0..frames).filter(|&f| wind.strength[f] < CALM_BELOW).collect();
         wind.gust_frames = (0..frames).filter(|&f| wind.strength[f] > GUST_ABOVE).collect();
@@ -52,7 +53,9 @@ impl Wind {
     /// Wind strength at time `t` seconds (negative times are the pre-roll, a plain breeze).
     pub fn at(&self, t: f64) -> f64 {
         use std::f64::consts::TAU;
-        let breeze = 0.3 + 0.1 * (TAU * t / 3.1 + self.breeze_phase[0]).sin() + 0.06 * (TAU * t / 1.3 + self.breeze_phase[1]).sin();
+        let breeze = 0.3
+            + 0.1 * (TAU * t / 3.1 + self.breeze_phase[0]).sin()
+            + 0.06 * (TAU * t / 1.3 + self.breeze_phase[1]).sin();
         let ramp = 0.35;
         let (a, b) = self.calm;
         let calm_depth = if t < a - ramp || t > b + ramp {
@@ -83,12 +86,16 @@ struct Turbulence {
 
 impl Turbulence {
     fn draw(rng: &mut impl Rng) -> Self {
-        let mut wave = || (0.4 + 2.2 * rng.random::<f64>(), rng.random::<f64>() * std::f64::consts::TAU, 0.5 + rng.random::<f64>());
+        let mut wave = || {
+            (0.4 + 2.2 * rng.random::<f64>(), rng.random::<f64>() * std::f64::consts::TAU, 0.5 + rng.random::<f64>())
+        };
         Self { waves: [[wave(), wave(), wave()], [wave(), wave(), wave()]] }
     }
 
     fn at(&self, t: f64) -> Vector2<f64> {
-        let axis = |w: &[(f64, f64, f64); 3]| w.iter().map(|&(f, p, a)| a * (std::f64::consts::TAU * f * t + p).sin()).sum::<f64>() / 3.0;
+        let axis = |w: &[(f64, f64, f64); 3]| {
+            w.iter().map(|&(f, p, a)| a * (std::f64::consts::TAU * f * t + p).sin()).sum::<f64>() / 3.0
+        };
         Vector2::new(axis(&self.waves[0]), axis(&self.waves[1]))
     }
 }
@@ -120,7 +127,7 @@ pub fn simulate(plant: &Plant, wind: &Wind, frames: usize, fps: f64, rng: &mut i
     let mut world = vec![UnitQuaternion::identity(); n];
     for step in 0..pre_roll_steps + frames * SUBSTEPS {
         let t = (step as f64 - pre_roll_steps as f64) * dt;
-        if step >= pre_roll_steps && (step - pre_roll_steps) % SUBSTEPS == 0 {
+        if step >= pre_roll_steps && (step - pre_roll_steps).is_multiple_of(SUBSTEPS) {
             poses.push(pose_of(plant, &world_from_angles(plant, &angle), wind.at(t), t));
         }
         let strength = wind.at(t);

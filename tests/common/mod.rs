@@ -63,8 +63,10 @@ pub fn write_png_sequence(dir: &Path, name: &str, first: i64, frames: &[Frame]) 
 
 /// Runs `ffmpeg` with `args`, panicking with its output if it fails.
 pub fn ffmpeg(args: &[&str]) {
-    let out = Command::new("ffmpeg").args(["-hide_banner", "-loglevel", "error", "-y"]).args(args).output().expect(
-        "ffmpeg is installed (tools/test.sh installs it)",
-    );
+    let out = Command::new("ffmpeg")
+        .args(["-hide_banner", "-loglevel", "error", "-y"])
+        .args(args)
+        .output()
+        .expect("ffmpeg is installed (tools/test.sh installs it)");
     assert!(out.status.success(), "ffmpeg failed: {}", String::from_utf8_lossy(&out.stderr));
 }

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# windcap's whole test suite on a fresh machine: installs what the tests need when it is
+# missing (Debian packages, a Python virtual environment in .venv with the oracles), builds
+# once in release mode, then runs the Rust tests and the Python oracle tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+sudo=""
+[[ $(id -u) -eq 0 ]] || sudo="sudo"
+
+packages=()
+command -v ffmpeg >/dev/null && command -v ffprobe >/dev/null || packages+=(ffmpeg)
+python3 -c "import venv, ensurepip" 2>/dev/null || packages+=(python3-venv)
+if ((${#packages[@]})); then
+  echo "tools/test.sh: installing Debian packages: ${packages[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $sudo apt-get update -qq
+  $sudo apt-get install -y -qq --no-install-recommends "${packages[@]}" >/dev/null
+fi
+
+stamp=.venv/.requirements-test.txt
+if [[ ! -x .venv/bin/python ]] || ! cmp -s tools/requirements-test.txt "$stamp"; then
+  echo "tools/test.sh: preparing .venv with tools/requirements-test.txt"
+  python3 -m venv .venv
+  .venv/bin/python -m pip install -q --upgrade pip
+  .venv/bin/python -m pip install -q -r tools/requirements-test.txt
+  cp tools/requirements-test.txt "$stamp"
+fi
+
+cargo build --release --locked
+cargo test --release --locked
+WINDCAP="$PWD/target/release/windcap" .venv/bin/python -m pytest -q tools/tests

@@ -1,0 +1,38 @@
+"""Shared fixtures of the Python oracle tests: the windcap binary and small outputs of it."""
+
+import json
+import os
+import pathlib
+import subprocess
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="session")
+def windcap():
+    exe = os.environ.get("WINDCAP", str(ROOT / "target" / "release" / "windcap"))
+    assert pathlib.Path(exe).is_file(), f"build windcap first (cargo build --release): {exe}"
+
+    def run(*args):
+        return subprocess.run([exe, *map(str, args)], check=True, capture_output=True, text=True)
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def schema():
+    def load(name):
+        return json.loads((ROOT / "schemas" / name).read_text())
+
+    return load
+
+
+@pytest.fixture(scope="session")
+def small_shot(windcap, tmp_path_factory):
+    """A small synthetic shot and its masks."""
+    out = tmp_path_factory.mktemp("shot")
+    windcap("synth", "--out", out / "synth", "--width", 160, "--height", 120, "--frames", 6, "--background-frames", 5)
+    windcap("mask", out / "synth" / "frames", "--background", out / "synth" / "background", "--out", out / "mask")
+    return out

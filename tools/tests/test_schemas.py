@@ -1,0 +1,39 @@
+"""Every JSON file windcap writes validates against its schema in schemas/, and the schemas
+are strict enough to reject a broken file."""
+
+import copy
+import json
+
+import jsonschema
+import pytest
+
+
+def validator(schema, name):
+    s = schema(name)
+    jsonschema.Draft202012Validator.check_schema(s)
+    return jsonschema.Draft202012Validator(s)
+
+
+def test_truth_json_validates(schema, small_shot):
+    truth = json.loads((small_shot / "synth" / "truth.json").read_text())
+    v = validator(schema, "truth.schema.json")
+    v.validate(truth)
+    assert len(truth["joints"][0]["positions_2d"]) == truth["frames"] == 6
+    broken = copy.deepcopy(truth)
+    del broken["leaves"][0]["motion"]
+    with pytest.raises(jsonschema.ValidationError):
+        v.validate(broken)
+    broken = copy.deepcopy(truth)
+    broken["leaves"][0]["motion"][0] = [1, 0, 0]
+    with pytest.raises(jsonschema.ValidationError):
+        v.validate(broken)
+
+
+def test_mask_json_validates(schema, small_shot):
+    report = json.loads((small_shot / "mask" / "mask.json").read_text())
+    v = validator(schema, "mask.schema.json")
+    v.validate(report)
+    assert report["frames"] == len(report["names"]) == len(report["foreground_fraction"]) == 6
+    broken = dict(report, background="guess")
+    with pytest.raises(jsonschema.ValidationError):
+        v.validate(broken)
