@@ -12,6 +12,7 @@
 //!
 //! - [`footage`]: clips from image sequences, EXR, patterns and video (ffmpeg), streamed.
 //! - [`mask`]: the per-pixel Gaussian background model; background pixels set to black.
+//! - [`track`]: Shi-Tomasi features followed by pyramidal Lucas-Kanade with template refinement.
 //! - [`synth`]: a synthetic wind-blown shrub clip with exact ground truth, for the demo and tests.
 //!
 //! [`cli`] turns a command line into calls of these; [`error`] is the one error type;
@@ -24,5 +25,6 @@ pub mod mask;
 pub mod output;
 pub mod progress;
 pub mod synth;
+pub mod track;
 
 pub use error::{Error, ErrorKind, Result};

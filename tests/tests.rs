@@ -5,3 +5,4 @@ mod common;
 mod footage;
 mod mask;
 mod synth;
+mod track;

@@ -21,6 +21,8 @@ pub enum Command {
     Synth(SynthArgs),
     /// Separate the plant from the background: per-frame masks and masked frames.
     Mask(MaskArgs),
+    /// Follow features on the plant through the whole clip: tracks.json and overlays.
+    Track(TrackArgs),
     /// Run every stage on a synthetic clip, end to end.
     Demo(DemoArgs),
 }
@@ -64,7 +66,7 @@ pub struct SynthArgs {
     #[arg(long, default_value_t = 8)]
     pub terminals: usize,
     /// Leaves on each terminal branch.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 36)]
     pub leaves: usize,
     /// Standard deviation of the sensor noise, in [0, 1] sample units.
     #[arg(long, default_value_t = 0.01)]
@@ -81,6 +83,13 @@ pub struct MaskArgs {
     /// Output folder: masks/, masked/ and mask.json are written into it.
     #[arg(long)]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub mask: MaskFlags,
+}
+
+/// The background model's options, shared by every stage that masks.
+#[derive(Debug, Args, Clone)]
+pub struct MaskFlags {
     /// Probability mass of each pixel's background Gaussian that counts as background.
     #[arg(long, default_value_t = 0.95)]
     pub confidence: f64,
@@ -90,6 +99,75 @@ pub struct MaskArgs {
     /// Radius in pixels of the morphological open-then-close clean-up; 0 turns it off.
     #[arg(long, default_value_t = 1)]
     pub clean: usize,
+}
+
+/// How features are matched from frame to frame: with or without re-alignment to their
+/// original window.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Refine {
+    /// Re-align each feature to its original window by an affine warp after every frame.
+    Affine,
+    /// Frame-to-frame Lucas-Kanade only (drifts over long clips).
+    None,
+}
+
+#[derive(Debug, Args)]
+pub struct TrackArgs {
+    #[command(flatten)]
+    pub clip: ClipArgs,
+    /// A clip of the background alone (same camera), or `median` to estimate it from the clip.
+    #[arg(long)]
+    pub background: PathBuf,
+    /// Output folder: tracks.json is written into it.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Complete tracks to keep.
+    #[arg(long, default_value_t = 200)]
+    pub features: usize,
+    /// Candidates followed, as a multiple of --features.
+    #[arg(long, default_value_t = 8)]
+    pub candidates: usize,
+    /// Minimum distance between kept features at the first frame, pixels.
+    #[arg(long, default_value_t = 15.0)]
+    pub min_distance: f32,
+    /// Minimum corner response relative to the strongest.
+    #[arg(long, default_value_t = 0.01)]
+    pub quality: f32,
+    /// Block the structure tensor is summed over (odd).
+    #[arg(long, default_value_t = 3)]
+    pub block_size: usize,
+    /// Pyramid levels above the full-resolution image.
+    #[arg(long, default_value_t = 3)]
+    pub levels: usize,
+    /// Tracking window side, pixels (odd).
+    #[arg(long, default_value_t = 21)]
+    pub window: usize,
+    /// Lucas-Kanade iterations per pyramid level.
+    #[arg(long, default_value_t = 30)]
+    pub iterations: usize,
+    /// Lucas-Kanade stops when an update is smaller than this, pixels.
+    #[arg(long, default_value_t = 0.01)]
+    pub epsilon: f32,
+    /// Minimum eigenvalue of the spatial gradient matrix per window pixel.
+    #[arg(long, default_value_t = 1e-5)]
+    pub min_eigen: f32,
+    /// Forward-backward check: drop a feature whose round trip misses by more, pixels.
+    #[arg(long, default_value_t = 1.0)]
+    pub fb_threshold: f32,
+    /// Template refinement against drift.
+    #[arg(long, value_enum, default_value_t = Refine::Affine)]
+    pub refine: Refine,
+    /// Drop a feature whose aligned window's residual exceeds this share of its contrast.
+    #[arg(long, default_value_t = 0.7)]
+    pub max_residual: f32,
+    /// Keep every candidate's track, with null after it is lost, not only complete ones.
+    #[arg(long)]
+    pub all_tracks: bool,
+    /// Also write overlay pictures into this folder (overlay/ and dots/).
+    #[arg(long)]
+    pub overlay: Option<PathBuf>,
+    #[command(flatten)]
+    pub mask: MaskFlags,
 }
 
 #[derive(Debug, Args)]

@@ -9,13 +9,15 @@ use crate::error::Result;
 use crate::footage::{Clip, OpenOptions};
 use crate::mask::{Background, MaskOptions, run_mask};
 use crate::synth::{SynthOptions, write_synth};
-use args::{ClipArgs, Command, DemoArgs, MaskArgs, SynthArgs};
+use crate::track::{TrackOptions, Tracks, track_clip, write_overlays, write_tracks};
+use args::{ClipArgs, Command, DemoArgs, MaskArgs, MaskFlags, Refine, SynthArgs, TrackArgs};
 
 /// Runs one parsed command line.
 pub fn run(command: Command) -> Result<()> {
     match command {
         Command::Synth(a) => synth(&a),
         Command::Mask(a) => mask(&a),
+        Command::Track(a) => track(&a),
         Command::Demo(a) => demo(&a),
     }
 }
@@ -56,16 +58,100 @@ fn synth(a: &SynthArgs) -> Result<()> {
     Ok(())
 }
 
-fn mask(a: &MaskArgs) -> Result<()> {
-    let open = open_options(&a.clip);
-    let clip = Clip::open(&a.clip.clip, &open)?;
-    let background = if a.background.as_os_str() == "median" {
+fn mask_options(a: &MaskFlags) -> MaskOptions {
+    MaskOptions { confidence: a.confidence, min_sigma: a.min_sigma, clean_radius: a.clean }
+}
+
+/// Opens the plant clip and its background (the same reading options, all its frames).
+fn open_clip_and_background(clip: &ClipArgs, background: &Path) -> Result<(Clip, Background)> {
+    let open = open_options(clip);
+    let plant = Clip::open(&clip.clip, &open)?;
+    let background = if background.as_os_str() == "median" {
         Background::Median
     } else {
-        Background::Clip(Clip::open(&a.background, &OpenOptions { frames: None, ..open })?)
+        Background::Clip(Clip::open(background, &OpenOptions { frames: None, ..open })?)
     };
-    let options = MaskOptions { confidence: a.confidence, min_sigma: a.min_sigma, clean_radius: a.clean };
-    run_mask_and_report(&clip, &background, &options, &a.out)
+    Ok((plant, background))
+}
+
+fn mask(a: &MaskArgs) -> Result<()> {
+    let (clip, background) = open_clip_and_background(&a.clip, &a.background)?;
+    run_mask_and_report(&clip, &background, &mask_options(&a.mask), &a.out)
+}
+
+fn track_options(a: &TrackArgs) -> Result<TrackOptions> {
+    if a.window.is_multiple_of(2) {
+        return Err(crate::Error::invalid(
+            "--window",
+            format!("{} is even; the window needs a centre pixel", a.window),
+        ));
+    }
+    let defaults = TrackOptions::default();
+    let mut o = TrackOptions {
+        features: a.features,
+        candidates_factor: a.candidates,
+        levels: a.levels,
+        mask: mask_options(&a.mask),
+        keep_partial: a.all_tracks,
+        ..defaults
+    };
+    o.detect.block_size = a.block_size;
+    o.detect.quality = a.quality;
+    o.detect.min_distance = a.min_distance;
+    o.step.lk.half_window = a.window / 2;
+    o.step.lk.max_iterations = a.iterations;
+    o.step.lk.epsilon = a.epsilon;
+    o.step.lk.min_eigen = a.min_eigen;
+    o.step.fb_threshold = a.fb_threshold;
+    o.step.refine = match a.refine {
+        Refine::Affine => {
+            o.step.refine.map(|r| crate::track::refine::RefineOptions { max_residual: a.max_residual, ..r })
+        }
+        Refine::None => None,
+    };
+    Ok(o)
+}
+
+fn track(a: &TrackArgs) -> Result<()> {
+    let options = track_options(a)?;
+    let (clip, background) = open_clip_and_background(&a.clip, &a.background)?;
+    run_track_and_report(&clip, &background, &options, &a.out, a.overlay.as_deref())?;
+    Ok(())
+}
+
+fn run_track_and_report(
+    clip: &Clip,
+    background: &Background,
+    options: &TrackOptions,
+    out: &Path,
+    overlay: Option<&Path>,
+) -> Result<Tracks> {
+    let tracks = track_clip(clip, background, options)?;
+    crate::output::create_dir(out)?;
+    write_tracks(&out.join("tracks.json"), &tracks)?;
+    let kept = tracks.complete_tracks().count();
+    if kept < options.features {
+        eprintln!(
+            "windcap: warning: only {kept} of the {} requested features were tracked over the whole clip ({} candidates); all of them are kept",
+            options.features, tracks.candidates
+        );
+    }
+    println!(
+        "track: {kept} complete tracks over {} frames ({} candidates, {} complete; lost: {} matching, {} forward-backward, {} residual, {} background) -> {}",
+        tracks.frames,
+        tracks.candidates,
+        tracks.complete,
+        tracks.losses.matching,
+        tracks.losses.forward_backward,
+        tracks.losses.residual,
+        tracks.losses.background,
+        out.join("tracks.json").display()
+    );
+    if let Some(dir) = overlay {
+        write_overlays(clip, &tracks, dir)?;
+        println!("track: overlays -> {}", dir.display());
+    }
+    Ok(tracks)
 }
 
 fn run_mask_and_report(clip: &Clip, background: &Background, options: &MaskOptions, out: &Path) -> Result<()> {
@@ -78,12 +164,14 @@ fn run_mask_and_report(clip: &Clip, background: &Background, options: &MaskOptio
 fn demo(a: &DemoArgs) -> Result<()> {
     let synth_dir = a.out.join("synth");
     let options = SynthOptions { seed: a.seed, frames: a.frames, ..SynthOptions::default() };
-    println!("demo 1/2: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display());
+    println!("demo 1/3: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display());
     write_synth(&options, &synth_dir)?;
-    println!("demo 2/2: masking the plant against its background");
+    println!("demo 2/3: masking the plant against its background");
     let clip = Clip::open(&synth_dir.join("frames"), &OpenOptions::default())?;
     let background = Background::Clip(Clip::open(&synth_dir.join("background"), &OpenOptions::default())?);
     run_mask_and_report(&clip, &background, &MaskOptions::default(), &a.out)?;
+    println!("demo 3/3: tracking features over the clip");
+    run_track_and_report(&clip, &background, &TrackOptions::default(), &a.out, Some(&a.out.join("tracks")))?;
     println!("demo: done; outputs in {}", a.out.display());
     Ok(())
 }

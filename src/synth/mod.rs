@@ -57,7 +57,7 @@ impl Default for SynthOptions {
             fps: 25.0,
             seed: 1,
             terminals: 8,
-            leaves_per_terminal: 50,
+            leaves_per_terminal: 36,
             noise_sigma: 0.01,
         }
     }

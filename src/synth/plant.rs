@@ -96,7 +96,7 @@ pub fn grow_plant(params: &PlantParams, rng: &mut impl Rng) -> Plant {
             radius_m: (0.010, 0.0075),
             frequency_hz: uniform(rng, 0.8, 1.0),
             damping: 0.15,
-            gain: 0.05,
+            gain: 0.04,
             terminal: true,
         },
     ];
@@ -125,9 +125,9 @@ pub fn grow_plant(params: &PlantParams, rng: &mut impl Rng) -> Plant {
                     * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), tilt),
                 length_m: parent.length_m * uniform(rng, 0.78, 0.92),
                 radius_m: (r0 * 0.8, r0 * 0.6),
-                frequency_hz: 0.9 * 1.3f64.powi(depth as i32 - 1) * uniform(rng, 0.85, 1.15),
+                frequency_hz: 0.75 * 1.22f64.powi(depth as i32 - 1) * uniform(rng, 0.85, 1.15),
                 damping: uniform(rng, 0.10, 0.18),
-                gain: [0.05, 0.05, 0.1, 0.13, 0.16, 0.18][depth.min(5)],
+                gain: [0.04, 0.04, 0.07, 0.09, 0.11, 0.12][depth.min(5)],
                 terminal: true,
             });
             ends.push_back(joints.len() - 1);
@@ -161,8 +161,8 @@ pub fn grow_plant(params: &PlantParams, rng: &mut impl Rng) -> Plant {
                 terminal: t,
                 branch_offset,
                 branch_from_leaf: world_from_branch.inverse() * world_from_leaf,
-                length_m: uniform(rng, 0.036, 0.046),
-                width_m: uniform(rng, 0.017, 0.022),
+                length_m: uniform(rng, 0.048, 0.058),
+                width_m: uniform(rng, 0.023, 0.028),
                 colour: [green * uniform(rng, 0.35, 0.6) as f32, green, green * uniform(rng, 0.2, 0.45) as f32],
                 texture_seed: rng.random(),
                 flutter: [

@@ -173,7 +173,7 @@ fn pose_of(plant: &Plant, world: &[UnitQuaternion<f64>], strength: f64, t: f64) 
         let branch = world[leaf.terminal];
         let start = plant.joints[leaf.terminal].parent.map_or(Vector3::zeros(), |p| positions[p]);
         let [freq, phase, twist, bend] = leaf.flutter;
-        let amplitude = 0.05 + 0.1 * strength.min(1.5);
+        let amplitude = 0.02 + 0.035 * strength.min(1.5);
         let s = (std::f64::consts::TAU * freq * t + phase).sin();
         let c = (std::f64::consts::TAU * 0.7 * freq * t + 1.3 * phase).sin();
         let flutter = UnitQuaternion::from_euler_angles(twist * amplitude * s, bend * amplitude * c, 0.0);

@@ -1,0 +1,184 @@
+//! Following features through a clip: the frame-to-frame pyramidal LK step, its
+//! forward-backward check, the template refinement, the loss rules, and the final choice of
+//! complete, well-spread tracks.
+
+use rayon::prelude::*;
+
+use crate::track::detect::{Corner, keep_apart};
+use crate::track::lk::{LkOptions, Scratch, track_point};
+use crate::track::pyramid::{Plane, Pyramid};
+use crate::track::refine::{RefineOptions, Template, Warp};
+
+/// Why a feature stopped being tracked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Loss {
+    /// The Lucas-Kanade match failed (too little texture, or the window left the image).
+    Match,
+    /// Tracking forward then back missed the start by more than the threshold.
+    ForwardBackward,
+    /// The template no longer fits: occluded, folded or turned away.
+    Residual,
+    /// The feature left the plant's mask.
+    Background,
+}
+
+/// One feature being followed.
+#[derive(Debug, Clone)]
+pub struct Feature {
+    pub id: usize,
+    pub corner: Corner,
+    pub positions: Vec<Option<[f32; 2]>>,
+    pub lost: Option<(usize, Loss)>,
+    template: Option<Template>,
+    warp: Warp,
+    bias: f32,
+}
+
+impl Feature {
+    fn position(&self) -> (f32, f32) {
+        let [x, y] = self.positions.last().copied().flatten().expect("only live features are stepped");
+        (x, y)
+    }
+}
+
+/// The choices of the frame-to-frame step.
+#[derive(Debug, Clone, Copy)]
+pub struct StepOptions {
+    pub lk: LkOptions,
+    /// Forward-backward threshold, pixels.
+    pub fb_threshold: f32,
+    /// `None` turns the template refinement off.
+    pub refine: Option<RefineOptions>,
+}
+
+/// Starts a feature at each corner of frame 0; a corner whose window cannot serve as a
+/// template is skipped when refinement is on.
+pub fn start_features(corners: &[Corner], base: &Pyramid, frames: usize, o: &StepOptions) -> Vec<Feature> {
+    let level = &base.levels[0];
+    corners
+        .par_iter()
+        .enumerate()
+        .filter_map(|(id, &c)| {
+            let template = match o.refine {
+                Some(_) => Some(Template::take(&level.image, &level.dx, &level.dy, c.x, c.y, o.lk.half_window)?),
+                None => None,
+            };
+            let mut positions = Vec::with_capacity(frames);
+            positions.push(Some([c.x, c.y]));
+            Some(Feature { id, corner: c, positions, lost: None, template, warp: Warp::at(c.x, c.y), bias: 0.0 })
+        })
+        .collect()
+}
+
+/// Moves every live feature from `prev` to `next` (frame `frame`), marking lost ones.
+pub fn step_features(
+    features: &mut [Feature],
+    prev: &Pyramid,
+    next: &Pyramid,
+    on_plant: &(dyn Fn(f32, f32) -> bool + Sync),
+    frame: usize,
+    o: &StepOptions,
+) {
+    features.par_iter_mut().for_each_init(Scratch::default, |scratch, f| {
+        if f.lost.is_some() {
+            f.positions.push(None);
+            return;
+        }
+        let outcome = step_one(f, prev, next, on_plant, o, scratch);
+        match outcome {
+            Ok(p) => f.positions.push(Some([p.0, p.1])),
+            Err(loss) => {
+                f.lost = Some((frame, loss));
+                f.positions.push(None);
+            }
+        }
+    });
+}
+
+fn step_one(
+    f: &mut Feature,
+    prev: &Pyramid,
+    next: &Pyramid,
+    on_plant: &(dyn Fn(f32, f32) -> bool + Sync),
+    o: &StepOptions,
+    scratch: &mut Scratch,
+) -> Result<(f32, f32), Loss> {
+    let from = f.position();
+    let to = track_point(prev, next, from, from, &o.lk, scratch).ok_or(Loss::Match)?;
+    let back = track_point(next, prev, to, from, &o.lk, scratch).ok_or(Loss::ForwardBackward)?;
+    if (back.0 - from.0).powi(2) + (back.1 - from.1).powi(2) > o.fb_threshold * o.fb_threshold {
+        return Err(Loss::ForwardBackward);
+    }
+    let at = match (&f.template, &o.refine) {
+        (Some(template), Some(ro)) => {
+            let start = Warp { tx: to.0, ty: to.1, ..f.warp };
+            let (warp, bias, residual) =
+                template.align(&next.levels[0].image, start, f.bias, ro).ok_or(Loss::Residual)?;
+            let jump = (warp.tx - to.0).powi(2) + (warp.ty - to.1).powi(2);
+            if residual > ro.max_residual || jump > (o.lk.half_window as f32 / 2.0).powi(2) {
+                return Err(Loss::Residual);
+            }
+            f.warp = warp;
+            f.bias = bias;
+            (warp.tx, warp.ty)
+        }
+        _ => to,
+    };
+    if !on_plant(at.0, at.1) {
+        return Err(Loss::Background);
+    }
+    Ok(at)
+}
+
+/// Chooses up to `n` complete tracks (ids, ascending): the strongest first among those at
+/// least `min_distance` apart at frame 0, then, if that leaves fewer than `n`, the remaining
+/// complete tracks farthest from those already chosen, so the choice stays spread over the plant.
+/// `features` are in strongest-first order.
+pub fn choose_complete(features: &[Feature], n: usize, min_distance: f32, width: usize, height: usize) -> Vec<usize> {
+    let complete: Vec<&Feature> = features.iter().filter(|f| f.lost.is_none()).collect();
+    let mut chosen: Vec<&Feature> =
+        keep_apart(complete.iter().copied(), |f| (f.corner.x, f.corner.y), min_distance, n, width, height);
+    let mut rest: Vec<&Feature> = complete.into_iter().filter(|f| !chosen.iter().any(|c| c.id == f.id)).collect();
+    let mut nearest: Vec<f32> = rest
+        .iter()
+        .map(|f| chosen.iter().map(|c| distance2(&f.corner, &c.corner)).fold(f32::INFINITY, f32::min))
+        .collect();
+    while chosen.len() < n && !rest.is_empty() {
+        let best = (0..rest.len()).fold(0, |m, i| if nearest[i] > nearest[m] { i } else { m });
+        let picked = rest.swap_remove(best);
+        nearest.swap_remove(best);
+        for (f, d) in rest.iter().zip(nearest.iter_mut()) {
+            *d = d.min(distance2(&f.corner, &picked.corner));
+        }
+        chosen.push(picked);
+    }
+    let mut ids: Vec<usize> = chosen.iter().map(|f| f.id).collect();
+    ids.sort_unstable();
+    ids
+}
+
+fn distance2(a: &Corner, b: &Corner) -> f32 {
+    (a.x - b.x).powi(2) + (a.y - b.y).powi(2)
+}
+
+/// Whether the plant mask holds plant anywhere in the 3x3 neighbourhood of `(x, y)`: a feature
+/// on a leaf's anti-aliased rim may round onto a background pixel.
+pub fn near_plant(mask: &[u8], width: usize, height: usize, x: f32, y: f32) -> bool {
+    let (cx, cy) = (x.round() as isize, y.round() as isize);
+    (-1..=1).any(|oy| {
+        (-1..=1).any(|ox| {
+            let (px, py) = (cx + ox, cy + oy);
+            px >= 0
+                && py >= 0
+                && (px as usize) < width
+                && (py as usize) < height
+                && mask[py as usize * width + px as usize] != 0
+        })
+    })
+}
+
+/// The luminance plane of a frame.
+pub fn luma_plane(frame: &crate::footage::Frame) -> Plane {
+    Plane::new(frame.width, frame.height, frame.luma())
+}

@@ -1,0 +1,201 @@
+//! Tracking: accuracy against the synthetic shot's exact truth, sub-pixel recovery of a known
+//! shift, and clear reports for clips that cannot be tracked.
+
+use std::path::Path;
+
+use windcap::footage::{Clip, OpenOptions, SampleDepth, write_png};
+use windcap::mask::Background;
+use windcap::synth::raster::apply;
+use windcap::synth::{Scene, SynthOptions, Take, write_synth};
+use windcap::track::{TrackOptions, Tracks, read_tracks, track_clip, write_tracks};
+
+/// Every error (pixels) of the complete tracks on a leaf, over all frames, against the truth.
+fn truth_errors(scene: &Scene, tracks: &Tracks) -> (usize, Vec<f64>) {
+    let w = scene.options.width;
+    let ids = scene.render(0, Take::Plant, false).leaf_ids;
+    let mut errors = Vec::new();
+    let mut on_leaf = 0;
+    for t in tracks.complete_tracks() {
+        let [x0, y0] = t.positions[0].unwrap();
+        let leaf = ids[y0.round() as usize * w + x0.round() as usize];
+        if leaf < 0 {
+            continue; // on a branch, whose truth is not a leaf's
+        }
+        on_leaf += 1;
+        for (f, p) in t.positions.iter().enumerate() {
+            let [x, y] = p.unwrap();
+            let (tx, ty) = apply(&scene.leaf_motion(leaf as usize, f).unwrap(), x0 as f64, y0 as f64);
+            errors.push(((x as f64 - tx).powi(2) + (y as f64 - ty).powi(2)).sqrt());
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    (on_leaf, errors)
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+fn open(dir: &Path) -> (Clip, Background) {
+    let clip = Clip::open(&dir.join("frames"), &OpenOptions::default()).unwrap();
+    let bg = Background::Clip(Clip::open(&dir.join("background"), &OpenOptions::default()).unwrap());
+    (clip, bg)
+}
+
+#[test]
+fn default_clip_tracks_200_features_without_drift_and_refinement_is_what_removes_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = SynthOptions::default();
+    let scene = write_synth(&o, dir.path()).unwrap();
+    assert!(!scene.wind.gust_frames.is_empty());
+    let (clip, bg) = open(dir.path());
+    let tracks = track_clip(&clip, &bg, &TrackOptions::default()).unwrap();
+    assert_eq!(
+        tracks.complete_tracks().count(),
+        200,
+        "{} complete of {} candidates",
+        tracks.complete,
+        tracks.candidates
+    );
+    let (on_leaf, e) = truth_errors(&scene, &tracks);
+    let (median, p90) = (percentile(&e, 0.5), percentile(&e, 0.9));
+    println!(
+        "refined: {on_leaf} tracks on leaves, median error {median:.3} px, 90th percentile {p90:.3} px, max {:.2}",
+        e[e.len() - 1]
+    );
+    assert!(on_leaf >= 190);
+    assert!(median <= 0.3, "median {median}");
+    assert!(p90 <= 1.0, "90th percentile {p90}");
+
+    let mut plain = TrackOptions::default();
+    plain.step.refine = None;
+    let unrefined = track_clip(&clip, &bg, &plain).unwrap();
+    let (_, e0) = truth_errors(&scene, &unrefined);
+    let (median0, p900) = (percentile(&e0, 0.5), percentile(&e0, 0.9));
+    println!("--refine none: median error {median0:.3} px, 90th percentile {p900:.3} px");
+    assert!(median0 > 3.0 * median && p900 > 3.0 * p90, "refinement should cut the drift several times");
+
+    // tracks.json round-trips.
+    let path = dir.path().join("tracks.json");
+    write_tracks(&path, &tracks).unwrap();
+    assert_eq!(read_tracks(&path).unwrap(), tracks);
+}
+
+/// A smooth texture with detail at several scales, evaluated exactly at any point.
+fn texture(x: f64, y: f64) -> f64 {
+    let mut v = 0.5;
+    for (i, (fx, fy)) in [(0.21, 0.13), (-0.11, 0.27), (0.33, -0.19), (0.07, 0.41), (0.45, 0.05)].iter().enumerate() {
+        v += 0.08 * ((fx * x + fy * y) + i as f64 * 1.7).sin() * (0.9 * (fy * x - fx * y) + i as f64).cos();
+    }
+    v
+}
+
+#[test]
+fn known_subpixel_shift_is_recovered_within_two_hundredths_of_a_pixel() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (160usize, 120usize);
+    let frames_dir = dir.path().join("frames");
+    std::fs::create_dir_all(&frames_dir).unwrap();
+    let shift = [(0.0, 0.0), (0.37, -0.61), (1.12, -0.94)];
+    for (f, (dx, dy)) in shift.iter().enumerate() {
+        let rgb: Vec<f32> = (0..w * h)
+            .flat_map(|i| {
+                let v = texture((i % w) as f64 - dx, (i / w) as f64 - dy) as f32;
+                [v, v, v]
+            })
+            .collect();
+        write_png(&frames_dir.join(format!("f.{f:04}.png")), w, h, &rgb, SampleDepth::U16).unwrap();
+    }
+    let clip = Clip::open(&frames_dir, &OpenOptions::default()).unwrap();
+    let mut o = TrackOptions { features: 30, ..TrackOptions::default() };
+    o.mask.clean_radius = 0;
+    // With the median background every pixel is "background"; a black background clip makes
+    // every pixel plant, so features may sit anywhere.
+    let bg_dir = dir.path().join("bg");
+    std::fs::create_dir_all(&bg_dir).unwrap();
+    for f in 0..2 {
+        write_png(&bg_dir.join(format!("b.{f}.png")), w, h, &vec![0.0; 3 * w * h], SampleDepth::U8).unwrap();
+    }
+    let bg = Background::Clip(Clip::open(&bg_dir, &OpenOptions::default()).unwrap());
+    let tracks = track_clip(&clip, &bg, &o).unwrap();
+    assert!(tracks.complete_tracks().count() >= 20);
+    // Each feature's error in the recovered shift, and the shift all features agree on.
+    let mut errors = Vec::new();
+    for (f, (dx, dy)) in shift.iter().enumerate().skip(1) {
+        let (mut ex, mut ey) = (Vec::new(), Vec::new());
+        for t in tracks.complete_tracks() {
+            let ([x0, y0], [x, y]) = (t.positions[0].unwrap(), t.positions[f].unwrap());
+            ex.push((x - x0) as f64 - dx);
+            ey.push((y - y0) as f64 - dy);
+            errors.push(((x - x0) as f64 - dx).hypot((y - y0) as f64 - dy));
+        }
+        ex.sort_by(f64::total_cmp);
+        ey.sort_by(f64::total_cmp);
+        let (mx, my) = (ex[ex.len() / 2], ey[ey.len() / 2]);
+        println!("frame {f}: shift recovered to ({mx:+.4}, {my:+.4}) px");
+        assert!(mx.abs() < 0.02 && my.abs() < 0.02, "frame {f}: recovered shift off by ({mx}, {my})");
+    }
+    errors.sort_by(f64::total_cmp);
+    let (median, worst) = (errors[errors.len() / 2], errors[errors.len() - 1]);
+    println!("per-feature shift error: median {median:.4} px, worst {worst:.4} px");
+    assert!(median < 0.02, "median per-feature error {median}");
+    assert!(worst < 0.05, "worst per-feature error {worst}");
+}
+
+#[test]
+fn untrackable_clips_give_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = SynthOptions { width: 160, height: 120, frames: 3, background_frames: 4, ..SynthOptions::default() };
+    write_synth(&o, dir.path()).unwrap();
+    let (_, bg) = open(dir.path());
+
+    // One frame.
+    let one = Clip::open(
+        &dir.path().join("frames/frame.%04d.png"),
+        &OpenOptions { frames: Some("0-0".parse().unwrap()), ..OpenOptions::default() },
+    )
+    .unwrap();
+    let err = track_clip(&one, &bg, &TrackOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("at least 2"), "{err}");
+
+    // A blank clip: the background itself, so there is no plant.
+    let blank = Clip::open(&dir.path().join("background"), &OpenOptions::default()).unwrap();
+    let err = track_clip(&blank, &bg, &TrackOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("no plant"), "{err}");
+
+    // A background of another size.
+    let other = tempfile::tempdir().unwrap();
+    write_synth(&SynthOptions { width: 96, height: 72, ..o.clone() }, other.path()).unwrap();
+    let (clip, _) = open(dir.path());
+    let wrong = Background::Clip(Clip::open(&other.path().join("background"), &OpenOptions::default()).unwrap());
+    let err = track_clip(&clip, &wrong, &TrackOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("96x72") && err.to_string().contains("160x120"), "{err}");
+}
+
+#[test]
+fn a_plant_that_leaves_the_frame_loses_its_features_and_says_so() {
+    // The clip is the plant sliding out to the right, 12 px a frame, then gone.
+    let dir = tempfile::tempdir().unwrap();
+    let o = SynthOptions { width: 320, height: 240, frames: 2, background_frames: 4, ..SynthOptions::default() };
+    let scene = Scene::build(&o).unwrap();
+    let first = scene.render(0, Take::Plant, false).rgb;
+    let bgc = scene.render(0, Take::Background, false).rgb;
+    let frames_dir = dir.path().join("frames");
+    std::fs::create_dir_all(&frames_dir).unwrap();
+    for f in 0..30usize {
+        let shift = 12 * f;
+        let rgb: Vec<f32> = (0..o.width * o.height)
+            .flat_map(|i| {
+                let (x, y) = (i % o.width, i / o.width);
+                let src = if x >= shift { &first[3 * (y * o.width + x - shift)..][..3] } else { &bgc[3 * i..][..3] };
+                [src[0], src[1], src[2]]
+            })
+            .collect();
+        write_png(&frames_dir.join(format!("f.{f:04}.png")), o.width, o.height, &rgb, SampleDepth::U8).unwrap();
+    }
+    write_synth(&o, &dir.path().join("shot")).unwrap();
+    let clip = Clip::open(&frames_dir, &OpenOptions::default()).unwrap();
+    let bg = Background::Clip(Clip::open(&dir.path().join("shot/background"), &OpenOptions::default()).unwrap());
+    let err = track_clip(&clip, &bg, &TrackOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("leave the frame"), "{err}");
+}
