@@ -31,13 +31,12 @@ impl Default for LkOptions {
     }
 }
 
-/// Working memory of one matcher: the window's samples and derivatives, and the moved
-/// window. One per thread, reused for every feature it matches.
+/// Working memory of one matcher: the window's samples and derivatives. One per thread,
+/// reused for every feature it matches.
 pub struct Scratch {
     values: Vec<f32>,
     gx: Vec<f32>,
     gy: Vec<f32>,
-    moved: Vec<f32>,
 }
 
 impl Default for Scratch {
@@ -46,7 +45,6 @@ impl Default for Scratch {
             values: vec![0.0; MAX_WINDOW_PIXELS],
             gx: vec![0.0; MAX_WINDOW_PIXELS],
             gy: vec![0.0; MAX_WINDOW_PIXELS],
-            moved: vec![0.0; MAX_WINDOW_PIXELS],
         }
     }
 }
@@ -77,8 +75,7 @@ pub fn track_point(
     s: &mut Scratch,
 ) -> Option<(f32, f32)> {
     let half = o.half_window.min(MAX_HALF_WINDOW);
-    let pixels = (2 * half + 1) * (2 * half + 1);
-    let n = pixels as f32;
+    let n = ((2 * half + 1) * (2 * half + 1)) as f32;
     let top = prev.levels.len().min(next.levels.len()) - 1;
     let scale = 1.0 / (1u32 << top) as f32;
     let mut at = (guess.0 * scale, guess.1 * scale);
@@ -101,11 +98,7 @@ pub fn track_point(
                     if !ln.image.holds_window(at.0, at.1, reach) {
                         return None;
                     }
-                    ln.image.sample_window(at.0, at.1, half, &mut s.moved);
-                    for (m, v) in s.moved[..pixels].iter_mut().zip(&s.values[..pixels]) {
-                        *m = v - *m;
-                    }
-                    let (bx, by) = (dot(&s.moved[..pixels], &s.gx[..pixels]), dot(&s.moved[..pixels], &s.gy[..pixels]));
+                    let (bx, by) = ln.image.window_mismatch(at.0, at.1, half, &s.values, &s.gx, &s.gy);
                     let step = ((c * bx - b * by) / det, (a * by - b * bx) / det);
                     at = (at.0 + step.0, at.1 + step.1);
                     if step.0 * step.0 + step.1 * step.1 < o.epsilon * o.epsilon {

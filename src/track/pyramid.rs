@@ -54,6 +54,31 @@ impl Plane {
         }
     }
 
+    /// The mismatch of a window against this plane at `(x, y)`, projected on the window's
+    /// gradients: `(sum (values - J) gx, sum (values - J) gy)` with `J` the bilinear samples,
+    /// in one pass without storing them. The caller checks [`Plane::holds_window`].
+    #[inline]
+    pub fn window_mismatch(&self, x: f32, y: f32, half: usize, values: &[f32], gx: &[f32], gy: &[f32]) -> (f32, f32) {
+        let (fx0, fy0) = ((x - half as f32).floor(), (y - half as f32).floor());
+        let (fx, fy) = (x - half as f32 - fx0, y - half as f32 - fy0);
+        let (w00, w01, w10, w11) = ((1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy);
+        let (x0, y0) = (fx0 as usize, fy0 as usize);
+        let side = 2 * half + 1;
+        let (mut bx, mut by) = (0f32, 0f32);
+        for r in 0..side {
+            let top = &self.data[(y0 + r) * self.width + x0..][..side + 1];
+            let bottom = &self.data[(y0 + r + 1) * self.width + x0..][..side + 1];
+            let (v, dx, dy) = (&values[r * side..][..side], &gx[r * side..][..side], &gy[r * side..][..side]);
+            for i in 0..side {
+                let j = w00 * top[i] + w01 * top[i + 1] + w10 * bottom[i] + w11 * bottom[i + 1];
+                let d = v[i] - j;
+                bx += d * dx[i];
+                by += d * dy[i];
+            }
+        }
+        (bx, by)
+    }
+
     /// Whether a window of half-size `half` around `(x, y)` can be sampled bilinearly.
     #[inline]
     pub fn holds_window(&self, x: f32, y: f32, half: f32) -> bool {

@@ -17,8 +17,6 @@ type Mat7 = SMatrix<f32, 7, 7>;
 
 /// The window's Gaussian weight has this standard deviation, as a share of the half-window.
 const WEIGHT_SIGMA: f32 = 0.5;
-/// Iterations that solve for the shift and brightness only, before the full affine solve.
-const SHIFT_ITERATIONS: usize = 3;
 
 /// An affine warp of template coordinates (pixels from the feature's original position) into
 /// the current image: `x' = a x + b y + tx`, `y' = c x + d y + ty`.
@@ -78,8 +76,6 @@ pub struct Template {
     /// Gaussian weight of each window pixel: the centre, where the feature is, counts most.
     weights: Vec<f32>,
     inverse_hessian: Mat7,
-    /// The inverse of the Hessian's translation-and-brightness block, for the first stage.
-    inverse_shift_hessian: nalgebra::Matrix3<f32>,
     /// The standard deviation of the window's samples, to normalise residuals.
     contrast: f32,
 }
@@ -97,7 +93,7 @@ pub struct RefineOptions {
 
 impl Default for RefineOptions {
     fn default() -> Self {
-        Self { max_iterations: 15, epsilon: 0.002, max_residual: 0.7 }
+        Self { max_iterations: 10, epsilon: 0.01, max_residual: 0.7 }
     }
 }
 
@@ -131,14 +127,12 @@ impl Template {
         let mean = values.iter().zip(&weights).map(|(v, w)| v * w).sum::<f32>() / total;
         let contrast = (values.iter().zip(&weights).map(|(v, w)| w * (v - mean).powi(2)).sum::<f32>() / total).sqrt();
         let inverse_hessian = hessian.try_inverse()?;
-        let inverse_shift_hessian = hessian.fixed_view::<3, 3>(4, 4).into_owned().try_inverse()?;
         (contrast > 1e-4 && inverse_hessian.iter().all(|v| v.is_finite())).then_some(Self {
             half,
             values,
             descent,
             weights,
             inverse_hessian,
-            inverse_shift_hessian,
             contrast,
         })
     }
@@ -151,7 +145,7 @@ impl Template {
         let corner = self.half as f32;
         let (mut warp, mut bias) = (warp, bias);
         let mut residual = f32::INFINITY;
-        for iteration in 0..o.max_iterations + SHIFT_ITERATIONS {
+        for _ in 0..o.max_iterations {
             let mut b = Vec7::zeros();
             let (mut sum, mut sum2, mut total) = (0f32, 0f32, 0f32);
             // The warped window is a parallelogram: inside the image if its corners are.
@@ -183,14 +177,7 @@ impl Template {
                 }
             }
             residual = ((sum2 / total - (sum / total).powi(2)).max(0.0)).sqrt() / self.contrast;
-            // Shift and brightness first, holding the shape; then all seven parameters. Solving
-            // the shape from a window that is still off by a pixel or two would shear it.
-            let p = if iteration < SHIFT_ITERATIONS {
-                let q = self.inverse_shift_hessian * b.fixed_rows::<3>(4);
-                Vec7::from([0.0, 0.0, 0.0, 0.0, q[0], q[1], q[2]])
-            } else {
-                self.inverse_hessian * b
-            };
+            let p = self.inverse_hessian * b;
             warp = warp.compose_inverse(&p)?;
             bias += p[6];
             // How far the update moves the window's corners.
@@ -198,7 +185,7 @@ impl Template {
                 .iter()
                 .map(|&(u, v)| (p[0] * u + p[2] * v + p[4]).abs().max((p[1] * u + p[3] * v + p[5]).abs()))
                 .fold(0.0, f32::max);
-            if moved < o.epsilon && iteration >= SHIFT_ITERATIONS {
+            if moved < o.epsilon {
                 break;
             }
         }

@@ -35,4 +35,6 @@ def small_shot(windcap, tmp_path_factory):
     out = tmp_path_factory.mktemp("shot")
     windcap("synth", "--out", out / "synth", "--width", 160, "--height", 120, "--frames", 6, "--background-frames", 5)
     windcap("mask", out / "synth" / "frames", "--background", out / "synth" / "background", "--out", out / "mask")
+    windcap("track", out / "synth" / "frames", "--background", out / "synth" / "background", "--out", out / "track",
+            "--features", 20, "--all-tracks")
     return out

@@ -37,3 +37,20 @@ def test_mask_json_validates(schema, small_shot):
     broken = dict(report, background="guess")
     with pytest.raises(jsonschema.ValidationError):
         v.validate(broken)
+
+
+def test_tracks_json_validates(schema, small_shot):
+    tracks = json.loads((small_shot / "track" / "tracks.json").read_text())
+    v = validator(schema, "tracks.schema.json")
+    v.validate(tracks)
+    assert tracks["frames"] == 6
+    assert all(len(f["positions"]) == 6 for f in tracks["features"])
+    # --all-tracks keeps lost features: null from their loss on, never a guess after it.
+    for f in tracks["features"]:
+        p = f["positions"]
+        if None in p:
+            assert all(q is None for q in p[p.index(None):])
+    broken = copy.deepcopy(tracks)
+    broken["features"][0]["positions"][0] = [1.0]
+    with pytest.raises(jsonschema.ValidationError):
+        v.validate(broken)
