@@ -171,6 +171,12 @@ fn value_noise(seed: u64, x: f64, y: f64) -> f64 {
     top + (bottom - top) * sy
 }
 
+/// A smooth bump of width about 1 around 0, 1 at 0: a cheap stand-in for a Gaussian.
+fn bump(x: f64) -> f64 {
+    let t = 1.0 + 0.5 * x * x;
+    1.0 / (t * t)
+}
+
 /// Speckle cell sizes on the leaf, metres.
 const SPECKLE_M: [f64; 2] = [0.0042, 0.0026];
 
@@ -179,9 +185,9 @@ pub fn leaf_texture(leaf: &Leaf, u: f64, v: f64) -> [f32; 3] {
     let n1 = value_noise(leaf.texture_seed, u / SPECKLE_M[0], v / SPECKLE_M[0]);
     let n2 = value_noise(leaf.texture_seed ^ 0x5555, u / SPECKLE_M[1], v / SPECKLE_M[1]);
     let speckle = 1.0 + 0.38 * n1 + 0.2 * n2;
-    let midrib = (-(v / (0.06 * leaf.width_m)).powi(2)).exp();
+    let midrib = bump(v / (0.06 * leaf.width_m));
     let q = (u - 1.5 * v.abs()) / 0.008;
-    let vein = (-((q - q.round()) * 0.008 / 0.0006).powi(2)).exp() * (u / leaf.length_m).min(1.0);
+    let vein = bump((q - q.round()) * 0.008 / 0.0006) * (u / leaf.length_m).min(1.0);
     let light = (0.55 * midrib + 0.25 * vein).min(1.0) as f32;
     let base = leaf.colour.map(|c| (c as f64 * speckle) as f32);
     let rib = [0.72, 0.82, 0.45];
