@@ -11,34 +11,37 @@ pub fn clean_mask(mask: &[u8], width: usize, height: usize, radius: usize) -> Ve
 }
 
 fn erode(mask: &[u8], width: usize, height: usize, radius: usize) -> Vec<u8> {
-    filter(mask, width, height, radius, u8::min)
+    filter(mask, width, height, radius, |a: u8, b: u8| a.min(b))
 }
 
 fn dilate(mask: &[u8], width: usize, height: usize, radius: usize) -> Vec<u8> {
-    filter(mask, width, height, radius, u8::max)
+    filter(mask, width, height, radius, |a: u8, b: u8| a.max(b))
 }
 
-/// The square filter of `op` (min or max): along rows, then along columns.
-fn filter(mask: &[u8], width: usize, height: usize, radius: usize, op: fn(u8, u8) -> u8) -> Vec<u8> {
-    let mut rows = vec![0u8; mask.len()];
+/// The square filter of `op` (min or max): along rows, then along columns, each pass folding
+/// the picture with copies of itself shifted by 1 to `radius` pixels (slice-wide operations
+/// the compiler vectorises).
+fn filter(mask: &[u8], width: usize, height: usize, radius: usize, op: impl Fn(u8, u8) -> u8 + Copy) -> Vec<u8> {
+    let mut rows = mask.to_vec();
     for (src, dst) in mask.chunks_exact(width).zip(rows.chunks_exact_mut(width)) {
-        for (x, d) in dst.iter_mut().enumerate() {
-            let window = &src[x.saturating_sub(radius)..(x + radius + 1).min(width)];
-            *d = window.iter().copied().reduce(op).expect("a window holds its centre");
+        for k in 1..=radius.min(width - 1) {
+            combine(&mut dst[k..], &src[..width - k], op);
+            combine(&mut dst[..width - k], &src[k..], op);
         }
     }
-    let mut out = vec![0u8; mask.len()];
-    for y in 0..height {
-        let (lo, hi) = (y.saturating_sub(radius), (y + radius + 1).min(height));
-        let dst = &mut out[y * width..(y + 1) * width];
-        dst.copy_from_slice(&rows[lo * width..(lo + 1) * width]);
-        for yy in lo + 1..hi {
-            for (d, &s) in dst.iter_mut().zip(&rows[yy * width..(yy + 1) * width]) {
-                *d = op(*d, s);
-            }
-        }
+    let mut out = rows.clone();
+    for k in 1..=radius.min(height - 1) {
+        let shift = k * width;
+        combine(&mut out[shift..], &rows[..rows.len() - shift], op);
+        combine(&mut out[..rows.len() - shift], &rows[shift..], op);
     }
     out
+}
+
+fn combine(dst: &mut [u8], src: &[u8], op: impl Fn(u8, u8) -> u8) {
+    for (d, &s) in dst.iter_mut().zip(src) {
+        *d = op(*d, s);
+    }
 }
 
 #[cfg(test)]

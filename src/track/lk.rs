@@ -5,7 +5,7 @@
 //! The window, its derivatives and the image samples live in fixed-size stack buffers: no heap
 //! allocation per feature.
 
-use crate::track::pyramid::{Level, Pyramid};
+use crate::track::pyramid::{Level, Pyramid, dot};
 
 /// The largest half-window supported (a 41x41 window).
 pub const MAX_HALF_WINDOW: usize = 20;
@@ -57,11 +57,6 @@ fn window_at(level: &Level, x: f32, y: f32, half: usize, s: &mut Scratch) -> [f3
     level.dy.sample_window(x, y, half, &mut s.gy);
     let (gx, gy) = (&s.gx[..n], &s.gy[..n]);
     [dot(gx, gx), dot(gx, gy), dot(gy, gy)]
-}
-
-#[inline]
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Where the point `from` of `prev` lies in `next`, starting the search at `guess`; `None` when

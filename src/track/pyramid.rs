@@ -55,8 +55,8 @@ impl Plane {
     }
 
     /// The mismatch of a window against this plane at `(x, y)`, projected on the window's
-    /// gradients: `(sum (values - J) gx, sum (values - J) gy)` with `J` the bilinear samples,
-    /// in one pass without storing them. The caller checks [`Plane::holds_window`].
+    /// gradients: `(sum (values - J) gx, sum (values - J) gy)` with `J` the bilinear samples.
+    /// The caller checks [`Plane::holds_window`].
     #[inline]
     pub fn window_mismatch(&self, x: f32, y: f32, half: usize, values: &[f32], gx: &[f32], gy: &[f32]) -> (f32, f32) {
         let (fx0, fy0) = ((x - half as f32).floor(), (y - half as f32).floor());
@@ -64,17 +64,17 @@ impl Plane {
         let (w00, w01, w10, w11) = ((1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy);
         let (x0, y0) = (fx0 as usize, fy0 as usize);
         let side = 2 * half + 1;
+        let mut diff = [0f32; 2 * crate::track::lk::MAX_HALF_WINDOW + 1];
         let (mut bx, mut by) = (0f32, 0f32);
         for r in 0..side {
             let top = &self.data[(y0 + r) * self.width + x0..][..side + 1];
             let bottom = &self.data[(y0 + r + 1) * self.width + x0..][..side + 1];
-            let (v, dx, dy) = (&values[r * side..][..side], &gx[r * side..][..side], &gy[r * side..][..side]);
-            for i in 0..side {
-                let j = w00 * top[i] + w01 * top[i + 1] + w10 * bottom[i] + w11 * bottom[i + 1];
-                let d = v[i] - j;
-                bx += d * dx[i];
-                by += d * dy[i];
+            let v = &values[r * side..][..side];
+            for (i, d) in diff[..side].iter_mut().enumerate() {
+                *d = v[i] - (w00 * top[i] + w01 * top[i + 1] + w10 * bottom[i] + w11 * bottom[i + 1]);
             }
+            bx += dot(&diff[..side], &gx[r * side..][..side]);
+            by += dot(&diff[..side], &gy[r * side..][..side]);
         }
         (bx, by)
     }
@@ -84,6 +84,22 @@ impl Plane {
     pub fn holds_window(&self, x: f32, y: f32, half: f32) -> bool {
         x - half >= 0.0 && y - half >= 0.0 && x + half < (self.width - 1) as f32 && y + half < (self.height - 1) as f32
     }
+}
+
+/// The dot product of two equal-length slices, summed in eight independent lanes so the
+/// compiler can keep them in vector registers (a single running sum is a dependency chain it
+/// may not reorder).
+#[inline]
+pub fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut lanes = [0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            lanes[k] += x[k] * y[k];
+        }
+    }
+    lanes.iter().sum::<f32>() + tail
 }
 
 /// Reflect-101 index: -1 -> 1, n -> n - 2.
