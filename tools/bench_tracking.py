@@ -2,8 +2,9 @@
 
     .venv/bin/python tools/bench_tracking.py [--shot DIR] [--windcap PATH]
 
-Makes the default synthetic shot (unless --shot names one), then for 200 and 2,000 features,
-with 1 thread and with all cores:
+Makes the default synthetic shot (unless --shot names one), then for 200 features (200
+candidates, and the default 8 candidates per feature) and 2,000 candidates, with 1 thread and
+with all cores:
 - windcap: `windcap track` end to end (decode, mask, pyramids, selection, LK with the
   forward-backward check, and, in the `affine` rows, the template refinement);
 - OpenCV: decode, `goodFeaturesToTrack`-free (it is given windcap's own candidate points), then
@@ -84,7 +85,7 @@ def main():
     cores = os.cpu_count()
     print(f"machine: {cores} cores; OpenCV {cv2.__version__}; shot {shot}")
     print(f"{'case':34s} {'threads':>7s} {'windcap ms/f':>12s} {'OpenCV ms/f':>12s} {'ratio':>6s}  accuracy (windcap | OpenCV)")
-    for features, candidates, min_distance in [(200, 8, 15), (2000, 1, 6)]:
+    for features, candidates, min_distance in [(200, 1, 15), (200, 8, 15), (2000, 1, 6)]:
         for refine in ["none", "affine"]:
             for threads in sorted({1, cores}):
                 out = work / f"w{features}{refine}{threads}"

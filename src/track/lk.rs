@@ -31,12 +31,13 @@ impl Default for LkOptions {
     }
 }
 
-/// Working memory of one matcher: the window's samples and derivatives. One per thread,
-/// reused for every feature it matches.
+/// Working memory of one matcher: the window's samples and derivatives, and the window as it
+/// lies in the next frame. One per thread, reused for every feature it matches.
 pub struct Scratch {
     values: Vec<f32>,
     gx: Vec<f32>,
     gy: Vec<f32>,
+    moved: Vec<f32>,
 }
 
 impl Default for Scratch {
@@ -45,6 +46,7 @@ impl Default for Scratch {
             values: vec![0.0; MAX_WINDOW_PIXELS],
             gx: vec![0.0; MAX_WINDOW_PIXELS],
             gy: vec![0.0; MAX_WINDOW_PIXELS],
+            moved: vec![0.0; MAX_WINDOW_PIXELS],
         }
     }
 }
@@ -93,7 +95,7 @@ pub fn track_point(
                     if !ln.image.holds_window(at.0, at.1, reach) {
                         return None;
                     }
-                    let (bx, by) = ln.image.window_mismatch(at.0, at.1, half, &s.values, &s.gx, &s.gy);
+                    let (bx, by) = ln.image.window_mismatch(at.0, at.1, half, &s.values, &s.gx, &s.gy, &mut s.moved);
                     let step = ((c * bx - b * by) / det, (a * by - b * bx) / det);
                     at = (at.0 + step.0, at.1 + step.1);
                     if step.0 * step.0 + step.1 * step.1 < o.epsilon * o.epsilon {

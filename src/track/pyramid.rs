@@ -56,27 +56,24 @@ impl Plane {
 
     /// The mismatch of a window against this plane at `(x, y)`, projected on the window's
     /// gradients: `(sum (values - J) gx, sum (values - J) gy)` with `J` the bilinear samples.
-    /// The caller checks [`Plane::holds_window`].
+    /// The caller checks [`Plane::holds_window`]; `scratch` holds at least the window.
     #[inline]
-    pub fn window_mismatch(&self, x: f32, y: f32, half: usize, values: &[f32], gx: &[f32], gy: &[f32]) -> (f32, f32) {
-        let (fx0, fy0) = ((x - half as f32).floor(), (y - half as f32).floor());
-        let (fx, fy) = (x - half as f32 - fx0, y - half as f32 - fy0);
-        let (w00, w01, w10, w11) = ((1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy);
-        let (x0, y0) = (fx0 as usize, fy0 as usize);
-        let side = 2 * half + 1;
-        let mut diff = [0f32; 2 * crate::track::lk::MAX_HALF_WINDOW + 1];
-        let (mut bx, mut by) = (0f32, 0f32);
-        for r in 0..side {
-            let top = &self.data[(y0 + r) * self.width + x0..][..side + 1];
-            let bottom = &self.data[(y0 + r + 1) * self.width + x0..][..side + 1];
-            let v = &values[r * side..][..side];
-            for (i, d) in diff[..side].iter_mut().enumerate() {
-                *d = v[i] - (w00 * top[i] + w01 * top[i + 1] + w10 * bottom[i] + w11 * bottom[i + 1]);
-            }
-            bx += dot(&diff[..side], &gx[r * side..][..side]);
-            by += dot(&diff[..side], &gy[r * side..][..side]);
+    pub fn window_mismatch(
+        &self,
+        x: f32,
+        y: f32,
+        half: usize,
+        values: &[f32],
+        gx: &[f32],
+        gy: &[f32],
+        scratch: &mut [f32],
+    ) -> (f32, f32) {
+        let n = (2 * half + 1) * (2 * half + 1);
+        self.sample_window(x, y, half, scratch);
+        for (d, v) in scratch[..n].iter_mut().zip(&values[..n]) {
+            *d = v - *d;
         }
-        (bx, by)
+        dot2(&scratch[..n], &gx[..n], &gy[..n])
     }
 
     /// Whether a window of half-size `half` around `(x, y)` can be sampled bilinearly.
@@ -100,6 +97,25 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
         }
     }
     lanes.iter().sum::<f32>() + tail
+}
+
+/// `(dot(d, a), dot(d, b))` in one pass, in eight independent lanes each.
+#[inline]
+pub fn dot2(d: &[f32], a: &[f32], b: &[f32]) -> (f32, f32) {
+    let (mut la, mut lb) = ([0f32; 8], [0f32; 8]);
+    let (cd, ca, cb) = (d.chunks_exact(8), a.chunks_exact(8), b.chunks_exact(8));
+    let (mut ta, mut tb) = (0f32, 0f32);
+    for ((x, y), z) in cd.remainder().iter().zip(ca.remainder()).zip(cb.remainder()) {
+        ta += x * y;
+        tb += x * z;
+    }
+    for ((x, y), z) in cd.zip(ca).zip(cb) {
+        for k in 0..8 {
+            la[k] += x[k] * y[k];
+            lb[k] += x[k] * z[k];
+        }
+    }
+    (la.iter().sum::<f32>() + ta, lb.iter().sum::<f32>() + tb)
 }
 
 /// Reflect-101 index: -1 -> 1, n -> n - 2.
