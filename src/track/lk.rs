@@ -5,7 +5,7 @@
 //! The window, its derivatives and the image samples live in fixed-size stack buffers: no heap
 //! allocation per feature.
 
-use crate::track::pyramid::{Level, Pyramid, dot};
+use crate::track::pyramid::{Level, Plane, Pyramid, dot, dot2};
 
 /// The largest half-window supported (a 41x41 window).
 pub const MAX_HALF_WINDOW: usize = 20;
@@ -61,6 +61,17 @@ fn window_at(level: &Level, x: f32, y: f32, half: usize, s: &mut Scratch) -> [f3
     [dot(gx, gx), dot(gx, gy), dot(gy, gy)]
 }
 
+/// The window's mismatch against `plane` at `(x, y)`, projected on its gradients:
+/// `(sum (values - J) gx, sum (values - J) gy)` with `J` the bilinear samples there.
+fn mismatch(plane: &Plane, x: f32, y: f32, half: usize, s: &mut Scratch) -> (f32, f32) {
+    let n = (2 * half + 1) * (2 * half + 1);
+    plane.sample_window(x, y, half, &mut s.moved);
+    for (d, v) in s.moved[..n].iter_mut().zip(&s.values[..n]) {
+        *d = v - *d;
+    }
+    dot2(&s.moved[..n], &s.gx[..n], &s.gy[..n])
+}
+
 /// Where the point `from` of `prev` lies in `next`, starting the search at `guess`; `None` when
 /// the window has too little texture or leaves the image.
 pub fn track_point(
@@ -95,7 +106,7 @@ pub fn track_point(
                     if !ln.image.holds_window(at.0, at.1, reach) {
                         return None;
                     }
-                    let (bx, by) = ln.image.window_mismatch(at.0, at.1, half, &s.values, &s.gx, &s.gy, &mut s.moved);
+                    let (bx, by) = mismatch(&ln.image, at.0, at.1, half, s);
                     let step = ((c * bx - b * by) / det, (a * by - b * bx) / det);
                     at = (at.0 + step.0, at.1 + step.1);
                     if step.0 * step.0 + step.1 * step.1 < o.epsilon * o.epsilon {

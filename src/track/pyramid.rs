@@ -54,28 +54,6 @@ impl Plane {
         }
     }
 
-    /// The mismatch of a window against this plane at `(x, y)`, projected on the window's
-    /// gradients: `(sum (values - J) gx, sum (values - J) gy)` with `J` the bilinear samples.
-    /// The caller checks [`Plane::holds_window`]; `scratch` holds at least the window.
-    #[inline]
-    pub fn window_mismatch(
-        &self,
-        x: f32,
-        y: f32,
-        half: usize,
-        values: &[f32],
-        gx: &[f32],
-        gy: &[f32],
-        scratch: &mut [f32],
-    ) -> (f32, f32) {
-        let n = (2 * half + 1) * (2 * half + 1);
-        self.sample_window(x, y, half, scratch);
-        for (d, v) in scratch[..n].iter_mut().zip(&values[..n]) {
-            *d = v - *d;
-        }
-        dot2(&scratch[..n], &gx[..n], &gy[..n])
-    }
-
     /// Whether a window of half-size `half` around `(x, y)` can be sampled bilinearly.
     #[inline]
     pub fn holds_window(&self, x: f32, y: f32, half: f32) -> bool {
