@@ -170,21 +170,12 @@ impl Clip {
     /// Streams the frames in order; each is decoded when the iterator reaches it.
     pub fn frames(&self) -> Result<Frames> {
         let inner: Box<dyn Iterator<Item = Result<Frame>> + Send> = match &self.source {
-            Source::Images(paths) => {
-                let (w, h) = (self.info.width, self.info.height);
-                let names = self.source_names.clone();
-                let paths = paths.clone();
-                Box::new(paths.into_iter().zip(names).enumerate().map(move |(index, (path, name))| {
-                    let frame = image::read_image(&path)?;
-                    if (frame.width, frame.height) != (w, h) {
-                        return Err(Error::invalid(
-                            path.display(),
-                            format!("frame is {}x{}, the clip is {w}x{h}", frame.width, frame.height),
-                        ));
-                    }
-                    Ok(Frame { index, name, ..frame })
-                }))
-            }
+            Source::Images(paths) => Box::new(ImageFrames {
+                files: paths.iter().cloned().zip(self.source_names.iter().cloned()).collect(),
+                size: (self.info.width, self.info.height),
+                next: 0,
+                decoded: std::collections::VecDeque::new(),
+            }),
             Source::Video(v) => Box::new(v.decode()?),
         };
         let inner = match self.deinterlace {
@@ -226,6 +217,45 @@ fn open_images(seq: sequence::Sequence, options: &OpenOptions) -> Result<(ClipIn
         depth,
     };
     Ok((info, names, Source::Images(seq.paths)))
+}
+
+/// The frames of an image sequence, decoded a few at a time in parallel (one per thread, twice
+/// over), handed out in order.
+struct ImageFrames {
+    files: Vec<(PathBuf, String)>,
+    size: (usize, usize),
+    next: usize,
+    decoded: std::collections::VecDeque<Result<Frame>>,
+}
+
+impl ImageFrames {
+    fn decode(&self, index: usize) -> Result<Frame> {
+        let (path, name) = &self.files[index];
+        let frame = image::read_image(path)?;
+        let (w, h) = self.size;
+        if (frame.width, frame.height) != (w, h) {
+            return Err(Error::invalid(
+                path.display(),
+                format!("frame is {}x{}, the clip is {w}x{h}", frame.width, frame.height),
+            ));
+        }
+        Ok(Frame { index, name: name.clone(), ..frame })
+    }
+}
+
+impl Iterator for ImageFrames {
+    type Item = Result<Frame>;
+
+    fn next(&mut self) -> Option<Result<Frame>> {
+        use rayon::prelude::*;
+        if self.decoded.is_empty() && self.next < self.files.len() {
+            let end = (self.next + 2 * rayon::current_num_threads()).min(self.files.len());
+            let batch: Vec<Result<Frame>> = (self.next..end).into_par_iter().map(|i| self.decode(i)).collect();
+            self.decoded.extend(batch);
+            self.next = end;
+        }
+        self.decoded.pop_front()
+    }
 }
 
 /// The frames of a clip, decoded one at a time.

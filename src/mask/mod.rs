@@ -77,18 +77,21 @@ pub struct MaskReport {
 /// The per-pixel plant mask of `frame` under `model`: 255 where the colour's squared
 /// Mahalanobis distance exceeds `threshold`, else 0.
 pub fn classify(model: &BackgroundModel, frame: &Frame, threshold: f32) -> Vec<u8> {
-    frame
-        .rgb
-        .par_chunks(3 * frame.width)
-        .zip(model.mean.par_chunks(3 * frame.width))
-        .zip(model.inv_sigma.par_chunks(3 * frame.width))
-        .flat_map_iter(|((px, mean), inv)| {
-            px.chunks_exact(3).zip(mean.chunks_exact(3)).zip(inv.chunks_exact(3)).map(|((p, m), s)| {
-                let d2: f32 = (0..3).map(|c| ((p[c] - m[c]) * s[c]).powi(2)).sum();
-                if d2 > threshold { PLANT } else { 0 }
-            })
-        })
-        .collect()
+    let w = frame.width;
+    let mut mask = vec![0u8; w * frame.height];
+    mask.par_chunks_mut(w)
+        .zip(frame.rgb.par_chunks(3 * w))
+        .zip(model.mean.par_chunks(3 * w).zip(model.inv_sigma.par_chunks(3 * w)))
+        .for_each(|((out, px), (mean, inv))| {
+            for (((m, p), mu), s) in
+                out.iter_mut().zip(px.chunks_exact(3)).zip(mean.chunks_exact(3)).zip(inv.chunks_exact(3))
+            {
+                let d2 =
+                    ((p[0] - mu[0]) * s[0]).powi(2) + ((p[1] - mu[1]) * s[1]).powi(2) + ((p[2] - mu[2]) * s[2]).powi(2);
+                *m = if d2 > threshold { PLANT } else { 0 };
+            }
+        });
+    mask
 }
 
 /// `frame`'s samples with every background pixel of `mask` set to black.

@@ -218,13 +218,22 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     let frames = clip.frames()?;
     let (features, foreground) = std::thread::scope(|scope| -> Result<(Vec<Feature>, usize)> {
         scope.spawn(|| {
-            for frame in frames {
-                let prepared = frame.map(|f| prepare(&f, &model, o));
-                if sender.send(prepared).is_err() {
+            use rayon::prelude::*;
+            let mut frames = frames;
+            let batch = rayon::current_num_threads();
+            loop {
+                let chunk: Vec<Result<crate::footage::Frame>> = frames.by_ref().take(batch).collect();
+                if chunk.is_empty() {
                     break;
                 }
+                let prepared: Vec<Result<Prepared>> =
+                    chunk.into_par_iter().map(|f| f.map(|f| prepare(&f, &model, o))).collect();
+                for p in prepared {
+                    if sender.send(p).is_err() {
+                        return;
+                    }
+                }
             }
-            drop(sender);
         });
         let mut prev = receiver.recv().map_err(|_| Error::invalid("footage", "the clip has no frames"))??;
         let foreground = prev.mask.iter().filter(|&&m| m != 0).count();

@@ -120,36 +120,57 @@ pub fn downsample(src: &Plane) -> Plane {
     tmp.par_chunks_mut(nw).enumerate().for_each(|(y, row)| {
         let line = &src.data[y * w..(y + 1) * w];
         for (nx, out) in row.iter_mut().enumerate() {
-            let x = 2 * nx as isize;
-            *out = (0..5).map(|k| K[k] * line[reflect(x + k as isize - 2, w)]).sum();
+            let x = 2 * nx;
+            *out = if x >= 2 && x + 2 < w {
+                let l = &line[x - 2..x + 3];
+                K[0] * l[0] + K[1] * l[1] + K[2] * l[2] + K[3] * l[3] + K[4] * l[4]
+            } else {
+                (0..5).map(|k| K[k] * line[reflect(x as isize + k as isize - 2, w)]).sum()
+            };
         }
     });
     let mut data = vec![0f32; nw * nh];
-    data.par_chunks_mut(nw).enumerate().for_each(|(ny, row)| {
+    data.par_chunks_mut(nw).enumerate().for_each(|(ny, out)| {
         let y = 2 * ny as isize;
-        let rows: [usize; 5] = std::array::from_fn(|k| reflect(y + k as isize - 2, h));
-        for (nx, out) in row.iter_mut().enumerate() {
-            *out = (0..5).map(|k| K[k] * tmp[rows[k] * nw + nx]).sum();
+        let r: [&[f32]; 5] = std::array::from_fn(|k| {
+            let row = reflect(y + k as isize - 2, h);
+            &tmp[row * nw..(row + 1) * nw]
+        });
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = K[0] * r[0][i] + K[1] * r[1][i] + K[2] * r[2][i] + K[3] * r[3][i] + K[4] * r[4][i];
         }
     });
     Plane::new(nw, nh, data)
 }
 
 /// Scharr derivatives of `src` (per pixel, normalised so a unit ramp gives 1), borders reflected.
+/// The 3x3 kernels are separable: each row is first smoothed (for x) or differenced (for y)
+/// down the columns, then differenced or smoothed along the row.
 pub fn scharr(src: &Plane) -> (Plane, Plane) {
     let (w, h) = (src.width, src.height);
     let mut dx = vec![0f32; w * h];
     let mut dy = vec![0f32; w * h];
-    dx.par_chunks_mut(w).zip(dy.par_chunks_mut(w)).enumerate().for_each(|(y, (rx, ry))| {
-        let (ym, yp) = (reflect(y as isize - 1, h), reflect(y as isize + 1, h));
-        let (a, b, c) =
-            (&src.data[ym * w..(ym + 1) * w], &src.data[y * w..(y + 1) * w], &src.data[yp * w..(yp + 1) * w]);
-        for x in 0..w {
-            let (xm, xp) = (reflect(x as isize - 1, w), reflect(x as isize + 1, w));
-            rx[x] = (3.0 * (a[xp] - a[xm]) + 10.0 * (b[xp] - b[xm]) + 3.0 * (c[xp] - c[xm])) / 32.0;
-            ry[x] = (3.0 * (c[xm] - a[xm]) + 10.0 * (c[x] - a[x]) + 3.0 * (c[xp] - a[xp])) / 32.0;
-        }
-    });
+    dx.par_chunks_mut(w).zip(dy.par_chunks_mut(w)).enumerate().for_each_init(
+        || (vec![0f32; w], vec![0f32; w]),
+        |(smooth, diff), (y, (rx, ry))| {
+            let (ym, yp) = (reflect(y as isize - 1, h), reflect(y as isize + 1, h));
+            let (a, b, c) =
+                (&src.data[ym * w..(ym + 1) * w], &src.data[y * w..(y + 1) * w], &src.data[yp * w..(yp + 1) * w]);
+            for (((s, d), (&p, &q)), &r) in smooth.iter_mut().zip(diff.iter_mut()).zip(a.iter().zip(b)).zip(c) {
+                *s = (3.0 * p + 10.0 * q + 3.0 * r) / 32.0;
+                *d = (r - p) / 32.0;
+            }
+            let along = |x: usize, xm: usize, xp: usize| {
+                (smooth[xp] - smooth[xm], 3.0 * diff[xm] + 10.0 * diff[x] + 3.0 * diff[xp])
+            };
+            for x in 1..w.saturating_sub(1) {
+                (rx[x], ry[x]) = along(x, x - 1, x + 1);
+            }
+            for x in [0, w - 1] {
+                (rx[x], ry[x]) = along(x, reflect(x as isize - 1, w), reflect(x as isize + 1, w));
+            }
+        },
+    );
     (Plane::new(w, h, dx), Plane::new(w, h, dy))
 }
 
