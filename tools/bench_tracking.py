@@ -10,8 +10,9 @@ with all cores:
 - OpenCV: decode, `goodFeaturesToTrack`-free (it is given windcap's own candidate points), then
   `calcOpticalFlowPyrLK` forward and back on every frame with the same window (21), levels (3),
   iterations (30), epsilon (0.01) and forward-backward threshold (1 px).
-It prints wall time per frame, the ratio OpenCV time / windcap time (above 1: windcap faster),
-and both trackers' errors against the shot's exact truth (complete tracks on a leaf, all frames).
+It prints wall time per frame (the best of --repeat runs, as the machines are noisy), the ratio
+OpenCV time / windcap time (above 1: windcap faster), and both trackers' errors against the
+shot's exact truth (complete tracks on a leaf, all frames).
 """
 
 import argparse
@@ -76,6 +77,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--shot", type=pathlib.Path)
     ap.add_argument("--windcap", default=str(ROOT / "target" / "release" / "windcap"))
+    ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
     work = pathlib.Path(tempfile.mkdtemp(prefix="windcap-bench-"))
     shot = a.shot
@@ -89,11 +91,14 @@ def main():
         for refine in ["none", "affine"]:
             for threads in sorted({1, cores}):
                 out = work / f"w{features}{refine}{threads}"
-                wt, tracks = run_windcap(a.windcap, shot, out, threads, features, candidates, min_distance, refine)
+                runs = [run_windcap(a.windcap, shot, out, threads, features, candidates, min_distance, refine)
+                        for _ in range(a.repeat)]
+                wt, tracks = min(r[0] for r in runs), runs[0][1]
                 frames = tracks["frames"]
                 wpos = track_truth.tracks_array(tracks)
                 points = wpos[0].astype(np.float32)
-                ct, cpos = run_opencv(shot, points, threads, frames)
+                cruns = [run_opencv(shot, points, threads, frames) for _ in range(a.repeat)]
+                ct, cpos = min(r[0] for r in cruns), cruns[0][1]
                 case = f"{len(points)} candidates, refine {refine}"
                 print(f"{case:34s} {threads:7d} {1000 * wt / frames:12.2f} {1000 * ct / frames:12.2f} {ct / wt:6.2f}  "
                       f"{accuracy(shot, wpos)} | {accuracy(shot, cpos)}")

@@ -219,6 +219,28 @@ fn open_images(seq: sequence::Sequence, options: &OpenOptions) -> Result<(ClipIn
     Ok((info, names, Source::Images(seq.paths)))
 }
 
+/// Applies `f` to every frame of `clip`, a few frames at a time in parallel, with a progress
+/// bar labelled `label`; returns the results in frame order. At most two frames per thread are
+/// held at once.
+pub fn map_frames<T: Send>(clip: &Clip, label: &str, f: impl Fn(&Frame) -> Result<T> + Sync) -> Result<Vec<T>> {
+    use rayon::prelude::*;
+    let bar = crate::progress::bar(clip.info().frame_count, label);
+    let mut out = Vec::with_capacity(clip.info().frame_count);
+    let mut frames = clip.frames()?;
+    let batch = 2 * rayon::current_num_threads();
+    loop {
+        let chunk: Vec<Frame> = frames.by_ref().take(batch).collect::<Result<_>>()?;
+        if chunk.is_empty() {
+            break;
+        }
+        let results: Vec<T> = chunk.par_iter().map(&f).collect::<Result<_>>()?;
+        bar.inc(chunk.len() as u64);
+        out.extend(results);
+    }
+    bar.finish_and_clear();
+    Ok(out)
+}
+
 /// The frames of an image sequence, decoded a few at a time in parallel (one per thread, twice
 /// over), handed out in order.
 struct ImageFrames {

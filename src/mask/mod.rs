@@ -94,6 +94,26 @@ pub fn classify(model: &BackgroundModel, frame: &Frame, threshold: f32) -> Vec<u
     mask
 }
 
+/// Fits the background model `background` describes for `clip`, checking it covers the clip's
+/// frame size.
+pub fn fit_model(clip: &Clip, background: &Background, min_sigma: f32) -> Result<BackgroundModel> {
+    let model = match background {
+        Background::Clip(bg) => fit_background(bg, min_sigma)?,
+        Background::Median => fit_median_background(clip, min_sigma)?,
+    };
+    let info = clip.info();
+    if (model.width, model.height) != (info.width, info.height) {
+        return Err(Error::invalid(
+            "--background",
+            format!(
+                "the background is {}x{} but the clip is {}x{}: both must come from the same camera",
+                model.width, model.height, info.width, info.height
+            ),
+        ));
+    }
+    Ok(model)
+}
+
 /// `frame`'s samples with every background pixel of `mask` set to black.
 pub fn apply_mask(frame: &Frame, mask: &[u8]) -> Vec<f32> {
     frame
@@ -110,20 +130,8 @@ pub fn run_mask(clip: &Clip, background: &Background, options: &MaskOptions, out
     if !(options.confidence > 0.0 && options.confidence < 1.0) {
         return Err(Error::invalid("--confidence", format!("{} is not a probability in (0, 1)", options.confidence)));
     }
-    let model = match background {
-        Background::Clip(bg) => fit_background(bg, options.min_sigma)?,
-        Background::Median => fit_median_background(clip, options.min_sigma)?,
-    };
+    let model = fit_model(clip, background, options.min_sigma)?;
     let info = clip.info();
-    if (model.width, model.height) != (info.width, info.height) {
-        return Err(Error::invalid(
-            "--background",
-            format!(
-                "the background is {}x{} but the clip is {}x{}: both must come from the same camera",
-                model.width, model.height, info.width, info.height
-            ),
-        ));
-    }
     let threshold = chi_square_quantile(3, options.confidence);
     let (masks_dir, masked_dir) = (out.join("masks"), out.join("masked"));
     create_dir(&masks_dir)?;

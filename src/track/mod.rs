@@ -199,19 +199,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
             format!("the clip has {} frame; tracking needs at least 2", info.frame_count),
         ));
     }
-    let model = match background {
-        Background::Clip(bg) => mask::fit_background(bg, o.mask.min_sigma)?,
-        Background::Median => mask::fit_median_background(clip, o.mask.min_sigma)?,
-    };
-    if (model.width, model.height) != (info.width, info.height) {
-        return Err(Error::invalid(
-            "--background",
-            format!(
-                "the background is {}x{} but the clip is {}x{}",
-                model.width, model.height, info.width, info.height
-            ),
-        ));
-    }
+    let model = mask::fit_model(clip, background, o.mask.min_sigma)?;
     let (w, h) = (info.width, info.height);
     let bar = crate::progress::bar(info.frame_count, "track");
     let (sender, receiver) = std::sync::mpsc::sync_channel::<Result<Prepared>>(2);

@@ -5,10 +5,9 @@ use std::path::Path;
 
 use image::{Rgb, RgbImage};
 use imageproc::drawing::{draw_filled_circle_mut, draw_line_segment_mut};
-use rayon::prelude::*;
 
 use crate::error::Result;
-use crate::footage::{Clip, Frame, write_image};
+use crate::footage::{Clip, Frame, map_frames, write_image};
 use crate::output::create_dir;
 use crate::track::Tracks;
 
@@ -55,24 +54,13 @@ pub fn write_overlays(clip: &Clip, tracks: &Tracks, dir: &Path) -> Result<()> {
     let (overlay_dir, dots_dir) = (dir.join("overlay"), dir.join("dots"));
     create_dir(&overlay_dir)?;
     create_dir(&dots_dir)?;
-    let bar = crate::progress::bar(clip.info().frame_count, "overlay");
-    let mut frames = clip.frames()?;
-    let batch = 2 * rayon::current_num_threads();
-    loop {
-        let chunk: Vec<Frame> = frames.by_ref().take(batch).collect::<Result<_>>()?;
-        if chunk.is_empty() {
-            break;
-        }
-        chunk.par_iter().try_for_each(|frame| -> Result<()> {
-            let mut over = to_rgb8(frame);
-            draw(&mut over, tracks, frame.index, &feature_colour);
-            write_image(&overlay_dir.join(format!("{}.png", frame.name)), &over.into())?;
-            let mut dots = RgbImage::new(frame.width as u32, frame.height as u32);
-            draw(&mut dots, tracks, frame.index, &|_| Rgb([40, 255, 60]));
-            write_image(&dots_dir.join(format!("{}.png", frame.name)), &dots.into())
-        })?;
-        bar.inc(chunk.len() as u64);
-    }
-    bar.finish_and_clear();
+    map_frames(clip, "overlay", |frame| {
+        let mut over = to_rgb8(frame);
+        draw(&mut over, tracks, frame.index, &feature_colour);
+        write_image(&overlay_dir.join(format!("{}.png", frame.name)), &over.into())?;
+        let mut dots = RgbImage::new(frame.width as u32, frame.height as u32);
+        draw(&mut dots, tracks, frame.index, &|_| Rgb([40, 255, 60]));
+        write_image(&dots_dir.join(format!("{}.png", frame.name)), &dots.into())
+    })?;
     Ok(())
 }
