@@ -136,37 +136,16 @@ pub fn run_mask(clip: &Clip, background: &Background, options: &MaskOptions, out
     let (masks_dir, masked_dir) = (out.join("masks"), out.join("masked"));
     create_dir(&masks_dir)?;
     create_dir(&masked_dir)?;
-    let bar = crate::progress::bar(info.frame_count, "mask");
-    let mut foreground_fraction = Vec::with_capacity(info.frame_count);
-    let mut frames = clip.frames()?;
-    let batch = 2 * rayon::current_num_threads();
-    loop {
-        let chunk: Vec<Frame> = frames.by_ref().take(batch).collect::<Result<_>>()?;
-        if chunk.is_empty() {
-            break;
+    let foreground_fraction = footage::map_frames(clip, "mask", |frame| {
+        let mut mask = classify(&model, frame, threshold as f32);
+        if options.clean_radius > 0 {
+            mask = clean_mask(&mask, frame.width, frame.height, options.clean_radius);
         }
-        let fractions: Vec<f64> = chunk
-            .par_iter()
-            .map(|frame| {
-                let mut mask = classify(&model, frame, threshold as f32);
-                if options.clean_radius > 0 {
-                    mask = clean_mask(&mask, frame.width, frame.height, options.clean_radius);
-                }
-                write_masked(&masked_dir, frame, &mask)?;
-                let count = mask.iter().filter(|&&m| m == PLANT).count();
-                footage::write_gray_png(
-                    &masks_dir.join(format!("{}.png", frame.name)),
-                    frame.width,
-                    frame.height,
-                    mask,
-                )?;
-                Ok(count as f64 / (frame.width * frame.height) as f64)
-            })
-            .collect::<Result<_>>()?;
-        bar.inc(chunk.len() as u64);
-        foreground_fraction.extend(fractions);
-    }
-    bar.finish_and_clear();
+        write_masked(&masked_dir, frame, &mask)?;
+        let count = mask.iter().filter(|&&m| m == PLANT).count();
+        footage::write_gray_png(&masks_dir.join(format!("{}.png", frame.name)), frame.width, frame.height, mask)?;
+        Ok(count as f64 / (frame.width * frame.height) as f64)
+    })?;
     let report = MaskReport {
         width: info.width,
         height: info.height,
