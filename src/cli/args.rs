@@ -43,6 +43,16 @@ pub struct ClipArgs {
     pub deinterlace: Option<FieldOrder>,
 }
 
+/// A plant clip and its background, as every stage that masks reads them.
+#[derive(Debug, Args, Clone)]
+pub struct ClipAndBackground {
+    #[command(flatten)]
+    pub clip: ClipArgs,
+    /// A clip of the background alone (same camera), or `median` to estimate it from the clip.
+    #[arg(long)]
+    pub background: PathBuf,
+}
+
 #[derive(Debug, Args)]
 pub struct SynthArgs {
     /// Output folder.
@@ -76,10 +86,7 @@ pub struct SynthArgs {
 #[derive(Debug, Args)]
 pub struct MaskArgs {
     #[command(flatten)]
-    pub clip: ClipArgs,
-    /// A clip of the background alone (same camera), or `median` to estimate it from the clip.
-    #[arg(long)]
-    pub background: PathBuf,
+    pub input: ClipAndBackground,
     /// Output folder: masks/, masked/ and mask.json are written into it.
     #[arg(long)]
     pub out: PathBuf,
@@ -114,10 +121,7 @@ pub enum Refine {
 #[derive(Debug, Args)]
 pub struct TrackArgs {
     #[command(flatten)]
-    pub clip: ClipArgs,
-    /// A clip of the background alone (same camera), or `median` to estimate it from the clip.
-    #[arg(long)]
-    pub background: PathBuf,
+    pub input: ClipAndBackground,
     /// Output folder: tracks.json is written into it.
     #[arg(long)]
     pub out: PathBuf,

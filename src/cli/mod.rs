@@ -10,7 +10,7 @@ use crate::footage::{Clip, OpenOptions};
 use crate::mask::{Background, MaskOptions, run_mask};
 use crate::synth::{SynthOptions, write_synth};
 use crate::track::{TrackOptions, Tracks, track_clip, write_overlays, write_tracks};
-use args::{ClipArgs, Command, DemoArgs, MaskArgs, MaskFlags, Refine, SynthArgs, TrackArgs};
+use args::{ClipAndBackground, ClipArgs, Command, DemoArgs, MaskArgs, MaskFlags, Refine, SynthArgs, TrackArgs};
 
 /// Runs one parsed command line.
 pub fn run(command: Command) -> Result<()> {
@@ -63,19 +63,19 @@ fn mask_options(a: &MaskFlags) -> MaskOptions {
 }
 
 /// Opens the plant clip and its background (the same reading options, all its frames).
-fn open_clip_and_background(clip: &ClipArgs, background: &Path) -> Result<(Clip, Background)> {
-    let open = open_options(clip);
-    let plant = Clip::open(&clip.clip, &open)?;
-    let background = if background.as_os_str() == "median" {
+fn open_clip_and_background(input: &ClipAndBackground) -> Result<(Clip, Background)> {
+    let open = open_options(&input.clip);
+    let plant = Clip::open(&input.clip.clip, &open)?;
+    let background = if input.background.as_os_str() == "median" {
         Background::Median
     } else {
-        Background::Clip(Clip::open(background, &OpenOptions { frames: None, ..open })?)
+        Background::Clip(Clip::open(&input.background, &OpenOptions { frames: None, ..open })?)
     };
     Ok((plant, background))
 }
 
 fn mask(a: &MaskArgs) -> Result<()> {
-    let (clip, background) = open_clip_and_background(&a.clip, &a.background)?;
+    let (clip, background) = open_clip_and_background(&a.input)?;
     run_mask_and_report(&clip, &background, &mask_options(&a.mask), &a.out)
 }
 
@@ -114,7 +114,7 @@ fn track_options(a: &TrackArgs) -> Result<TrackOptions> {
 
 fn track(a: &TrackArgs) -> Result<()> {
     let options = track_options(a)?;
-    let (clip, background) = open_clip_and_background(&a.clip, &a.background)?;
+    let (clip, background) = open_clip_and_background(&a.input)?;
     run_track_and_report(&clip, &background, &options, &a.out, a.overlay.as_deref())?;
     Ok(())
 }
