@@ -199,3 +199,48 @@ fn a_plant_that_leaves_the_frame_loses_its_features_and_says_so() {
     let err = track_clip(&clip, &bg, &TrackOptions::default()).unwrap_err();
     assert!(err.to_string().contains("leave the frame"), "{err}");
 }
+
+#[test]
+fn a_video_tracks_like_its_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = SynthOptions { width: 320, height: 240, frames: 12, background_frames: 6, ..SynthOptions::default() };
+    write_synth(&o, dir.path()).unwrap();
+    for (sub, name) in [("frames", "frame"), ("background", "background")] {
+        let pattern = dir.path().join(format!("{sub}/{name}.%04d.png"));
+        let video = dir.path().join(format!("{sub}.mp4"));
+        crate::common::ffmpeg(&[
+            "-framerate",
+            "25",
+            "-i",
+            pattern.to_str().unwrap(),
+            "-c:v",
+            "libx264",
+            "-qp",
+            "0",
+            "-pix_fmt",
+            "yuv444p",
+            video.to_str().unwrap(),
+        ]);
+    }
+    let options = TrackOptions { features: 40, ..TrackOptions::default() };
+    let (clip, bg) = open(dir.path());
+    let from_frames = track_clip(&clip, &bg, &options).unwrap();
+    let video = Clip::open(&dir.path().join("frames.mp4"), &OpenOptions::default()).unwrap();
+    let video_bg = Background::Clip(Clip::open(&dir.path().join("background.mp4"), &OpenOptions::default()).unwrap());
+    let from_video = track_clip(&video, &video_bg, &options).unwrap();
+    assert_eq!(from_video.fps, 25.0);
+    assert!(from_video.complete_tracks().count() >= 20);
+    // The same features (by their start) follow the same paths, to the codec's precision.
+    let mut errors = Vec::new();
+    for a in from_video.complete_tracks() {
+        if let Some(b) = from_frames.complete_tracks().find(|b| b.positions[0] == a.positions[0]) {
+            let ([x0, y0], [x1, y1]) = (a.positions[11].unwrap(), b.positions[11].unwrap());
+            errors.push(((x0 - x1) as f64).hypot((y0 - y1) as f64));
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    assert!(errors.len() >= 10, "{} features common to both", errors.len());
+    let median = errors[errors.len() / 2];
+    println!("video against frames: {} common features, median end-point difference {median:.3} px", errors.len());
+    assert!(median < 0.1, "median {median}");
+}
