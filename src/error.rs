@@ -61,12 +61,6 @@ impl Error {
         Self { kind, message, source: None }
     }
 
-    /// Keeps `source` as the cause of this error.
-    pub fn with_source(mut self, source: impl std::error::Error + Send + Sync + 'static) -> Self {
-        self.source = Some(Box::new(source));
-        self
-    }
-
     /// The broad kind of this error.
     pub fn kind(&self) -> ErrorKind {
         self.kind
