@@ -111,6 +111,16 @@ pub struct LossCounts {
 pub struct Track {
     pub id: usize,
     pub positions: Vec<Option<[f32; 2]>>,
+    /// For a lost feature (kept with `--all-tracks`): the frame it was lost on, and why.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lost: Option<Lost>,
+}
+
+/// When and why a feature was lost.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct Lost {
+    pub frame: usize,
+    pub cause: Loss,
 }
 
 impl Tracks {
@@ -266,7 +276,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     let kept: Vec<Track> = features
         .into_iter()
         .filter(|f| o.keep_partial || chosen.binary_search(&f.id).is_ok())
-        .map(|f| Track { id: f.id, positions: f.positions })
+        .map(|f| Track { id: f.id, positions: f.positions, lost: f.lost.map(|(frame, cause)| Lost { frame, cause }) })
         .collect();
     Ok(Tracks {
         format: FORMAT.into(),

@@ -10,10 +10,11 @@ use crate::track::pyramid::{Plane, Pyramid};
 use crate::track::refine::{RefineOptions, Template, Warp};
 
 /// Why a feature stopped being tracked.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Loss {
     /// The Lucas-Kanade match failed (too little texture, or the window left the image).
+    #[serde(rename = "matching")]
     Match,
     /// Tracking forward then back missed the start by more than the threshold.
     ForwardBackward,

@@ -50,6 +50,9 @@ def test_tracks_json_validates(schema, small_shot):
         p = f["positions"]
         if None in p:
             assert all(q is None for q in p[p.index(None):])
+            assert f["lost"]["frame"] == p.index(None)
+        else:
+            assert "lost" not in f
     broken = copy.deepcopy(tracks)
     broken["features"][0]["positions"][0] = [1.0]
     with pytest.raises(jsonschema.ValidationError):
