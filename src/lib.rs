@@ -19,6 +19,7 @@
 //! [`output`] writes every file atomically.
 
 pub mod cli;
+pub mod cluster;
 pub mod error;
 pub mod footage;
 pub mod mask;

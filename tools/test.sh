@@ -27,6 +27,6 @@ if [[ ! -x .venv/bin/python ]] || ! cmp -s tools/requirements-test.txt "$stamp";
   cp tools/requirements-test.txt "$stamp"
 fi
 
-cargo build --release --locked
+cargo build --release --locked --all-targets
 cargo test --release --locked
 WINDCAP="$PWD/target/release/windcap" .venv/bin/python -m pytest -q tools/tests
