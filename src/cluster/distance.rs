@@ -254,9 +254,9 @@ mod tests {
         let dirs = directions(&p);
         let (i, j) = (1, 2);
         let mut expect = 0.0;
-        for t in 0..5 {
-            let pos = ((p.x[t][i] - p.x[t][j]).powi(2) + (p.y[t][i] - p.y[t][j]).powi(2)).sqrt() as f64;
-            expect += pos / d.sigma_position_px + angle_between(dirs[t][i], dirs[t][j]) as f64 / d.sigma_angle_rad;
+        for ((x, y), dir) in p.x.iter().zip(&p.y).zip(&dirs) {
+            let pos = ((x[i] - x[j]).powi(2) + (y[i] - y[j]).powi(2)).sqrt() as f64;
+            expect += pos / d.sigma_position_px + angle_between(dir[i], dir[j]) as f64 / d.sigma_angle_rad;
         }
         assert!((d.condensed[2] - expect / 5.0).abs() < 1e-5 * expect, "{} vs {}", d.condensed[2], expect / 5.0);
     }
