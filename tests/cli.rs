@@ -70,3 +70,57 @@ fn bad_input_exits_3_with_the_file_named_and_usage_errors_exit_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("ends before it starts"), "{}", stderr(&out));
 }
+
+#[test]
+fn cluster_refuses_more_groups_than_features_and_broken_tracks() {
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("shot");
+    let s = shot.to_str().unwrap();
+    let out = windcap(&[
+        "synth",
+        "--out",
+        s,
+        "--width",
+        "160",
+        "--height",
+        "120",
+        "--frames",
+        "8",
+        "--background-frames",
+        "4",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let t = dir.path().join("t");
+    let out = windcap(&[
+        "track",
+        &format!("{s}/frames"),
+        "--background",
+        &format!("{s}/background"),
+        "--out",
+        t.to_str().unwrap(),
+        "--features",
+        "20",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let tracks = t.join("tracks.json");
+    let out = windcap(&[
+        "cluster",
+        tracks.to_str().unwrap(),
+        "--out",
+        dir.path().join("c").to_str().unwrap(),
+        "--groups",
+        "500",
+    ]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(stderr(&out).contains("500 groups"), "{}", stderr(&out));
+    // A NaN in a track is refused when the file is read.
+    let text = std::fs::read_to_string(&tracks).unwrap();
+    let broken = dir.path().join("broken.json");
+    let at = text.find("\"positions\": [\n        [\n          ").map(|i| i + 35).unwrap();
+    let mut bad = text.clone();
+    bad.replace_range(at..at + 1, "NaN, ");
+    std::fs::write(&broken, bad).unwrap();
+    let out = windcap(&["cluster", broken.to_str().unwrap(), "--out", dir.path().join("c2").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    assert!(stderr(&out).contains("broken.json"), "{}", stderr(&out));
+}

@@ -23,6 +23,8 @@ pub enum Command {
     Mask(MaskArgs),
     /// Follow features on the plant through the whole clip: tracks.json and overlays.
     Track(TrackArgs),
+    /// Group tracked features into branches: hierarchy.json, the dendrogram and a picture.
+    Cluster(ClusterArgs),
     /// Run every stage on a synthetic clip, end to end.
     Demo(DemoArgs),
 }
@@ -172,6 +174,42 @@ pub struct TrackArgs {
     pub overlay: Option<PathBuf>,
     #[command(flatten)]
     pub mask: MaskFlags,
+}
+
+#[derive(Debug, Args)]
+pub struct ClusterArgs {
+    /// tracks.json from `windcap track`.
+    pub tracks: PathBuf,
+    /// Output folder: hierarchy.json, dendrogram.svg and groups.png are written into it.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// How position and velocity-angle distances combine.
+    #[arg(long, value_enum, default_value_t = crate::cluster::distance::Composite::Product)]
+    pub distance: crate::cluster::distance::Composite,
+    /// The merge criterion.
+    #[arg(long, value_enum, default_value_t = crate::cluster::linkage::Linkage::Ward)]
+    pub linkage: crate::cluster::linkage::Linkage,
+    /// Reject frames whose mean distance is further than this many standard deviations from the mean.
+    #[arg(long, default_value_t = 2.0)]
+    pub reject_sigmas: f64,
+    /// Cut the dendrogram into this many terminal groups.
+    #[arg(long, conflicts_with = "cut_height")]
+    pub groups: Option<usize>,
+    /// Cut the dendrogram at this height.
+    #[arg(long)]
+    pub cut_height: Option<f64>,
+    /// Fewest groups the automatic cut may choose.
+    #[arg(long, default_value_t = 3)]
+    pub min_groups: usize,
+    /// Most groups the automatic cut may choose.
+    #[arg(long, default_value_t = 16)]
+    pub max_groups: usize,
+    /// Further cuts to keep as levels of detail, for example 4,8,16.
+    #[arg(long, value_delimiter = ',')]
+    pub lod: Vec<usize>,
+    /// The clip the tracks came from, to draw the groups over its first frame.
+    #[arg(long)]
+    pub clip: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

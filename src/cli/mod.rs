@@ -5,12 +5,15 @@ pub mod args;
 
 use std::path::Path;
 
+use crate::cluster::hierarchy::{ClusterOptions, Cut, cluster_tracks};
 use crate::error::Result;
 use crate::footage::{Clip, OpenOptions};
 use crate::mask::{Background, MaskOptions, run_mask};
 use crate::synth::{SynthOptions, write_synth};
 use crate::track::{TrackOptions, Tracks, track_clip, write_overlays, write_tracks};
-use args::{ClipAndBackground, ClipArgs, Command, DemoArgs, MaskArgs, MaskFlags, Refine, SynthArgs, TrackArgs};
+use args::{
+    ClipAndBackground, ClipArgs, ClusterArgs, Command, DemoArgs, MaskArgs, MaskFlags, Refine, SynthArgs, TrackArgs,
+};
 
 /// Runs one parsed command line.
 pub fn run(command: Command) -> Result<()> {
@@ -18,6 +21,7 @@ pub fn run(command: Command) -> Result<()> {
         Command::Synth(a) => synth(&a),
         Command::Mask(a) => mask(&a),
         Command::Track(a) => track(&a),
+        Command::Cluster(a) => cluster(&a),
         Command::Demo(a) => demo(&a),
     }
 }
@@ -161,17 +165,74 @@ fn run_mask_and_report(clip: &Clip, background: &Background, options: &MaskOptio
     Ok(())
 }
 
+fn cluster(a: &ClusterArgs) -> Result<()> {
+    let options = ClusterOptions {
+        distance: a.distance,
+        linkage: a.linkage,
+        reject_sigmas: a.reject_sigmas,
+        cut: match (a.groups, a.cut_height) {
+            (Some(k), _) => Cut::Groups(k),
+            (None, Some(h)) => Cut::Height(h),
+            (None, None) => Cut::Auto { min: a.min_groups, max: a.max_groups },
+        },
+        lod: a.lod.clone(),
+    };
+    let tracks = crate::track::read_tracks(&a.tracks)?;
+    let first_frame = match &a.clip {
+        Some(c) => Some(Clip::open(c, &OpenOptions::default())?),
+        None => None,
+    };
+    run_cluster_and_report(&tracks, &options, &a.out, first_frame.as_ref())
+}
+
+fn run_cluster_and_report(tracks: &Tracks, options: &ClusterOptions, out: &Path, clip: Option<&Clip>) -> Result<()> {
+    let h = cluster_tracks(tracks, options)?;
+    crate::output::create_dir(out)?;
+    crate::output::write_json(&out.join("hierarchy.json"), &h)?;
+    let merges: Vec<crate::cluster::linkage::Merge> =
+        h.linkage.iter().map(|&(a, b, height, count)| crate::cluster::linkage::Merge { a, b, height, count }).collect();
+    crate::cluster::pictures::write_dendrogram_svg(
+        &out.join("dendrogram.svg"),
+        &merges,
+        &h.terminal_labels,
+        h.cut_height,
+    )?;
+    let background = match clip {
+        Some(c) => {
+            let frame =
+                c.frames()?.next().ok_or_else(|| crate::Error::invalid("--clip", "the clip has no frames"))??;
+            let bytes = frame.rgb.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect();
+            image::RgbImage::from_raw(frame.width as u32, frame.height as u32, bytes).expect("frame size")
+        }
+        None => image::RgbImage::new(tracks.width as u32, tracks.height as u32),
+    };
+    let positions: Vec<[f32; 2]> = tracks.complete_tracks().map(|t| t.positions[0].expect("complete")).collect();
+    crate::cluster::pictures::write_groups_png(&out.join("groups.png"), background, &positions, &h.terminal_labels)?;
+    println!(
+        "cluster: {} features, {} of {} velocity frames rejected, {}; -> {}",
+        h.features.len(),
+        h.rejected_frames.len(),
+        h.frame_means.len(),
+        h.cut_reason,
+        out.join("hierarchy.json").display()
+    );
+    Ok(())
+}
+
 fn demo(a: &DemoArgs) -> Result<()> {
     let synth_dir = a.out.join("synth");
     let options = SynthOptions { seed: a.seed, frames: a.frames, ..SynthOptions::default() };
-    println!("demo 1/3: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display());
+    println!("demo 1/4: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display());
     write_synth(&options, &synth_dir)?;
-    println!("demo 2/3: masking the plant against its background");
+    println!("demo 2/4: masking the plant against its background");
     let clip = Clip::open(&synth_dir.join("frames"), &OpenOptions::default())?;
     let background = Background::Clip(Clip::open(&synth_dir.join("background"), &OpenOptions::default())?);
     run_mask_and_report(&clip, &background, &MaskOptions::default(), &a.out)?;
-    println!("demo 3/3: tracking features over the clip");
-    run_track_and_report(&clip, &background, &TrackOptions::default(), &a.out, Some(&a.out.join("tracks")))?;
+    println!("demo 3/4: tracking features over the clip");
+    let tracks =
+        run_track_and_report(&clip, &background, &TrackOptions::default(), &a.out, Some(&a.out.join("tracks")))?;
+    println!("demo 4/4: clustering the features into branches");
+    run_cluster_and_report(&tracks, &ClusterOptions::default(), &a.out, Some(&clip))?;
     println!("demo: done; outputs in {}", a.out.display());
     Ok(())
 }

@@ -9,4 +9,6 @@
 
 pub mod cut;
 pub mod distance;
+pub mod hierarchy;
 pub mod linkage;
+pub mod pictures;

@@ -37,4 +37,5 @@ def small_shot(windcap, tmp_path_factory):
     windcap("mask", out / "synth" / "frames", "--background", out / "synth" / "background", "--out", out / "mask")
     windcap("track", out / "synth" / "frames", "--background", out / "synth" / "background", "--out", out / "track",
             "--features", 20, "--all-tracks")
+    windcap("cluster", out / "track" / "tracks.json", "--out", out / "cluster", "--lod", "2,4")
     return out

@@ -57,3 +57,21 @@ def test_tracks_json_validates(schema, small_shot):
     broken["features"][0]["positions"][0] = [1.0]
     with pytest.raises(jsonschema.ValidationError):
         v.validate(broken)
+
+
+def test_hierarchy_json_validates_and_its_cuts_nest(schema, small_shot):
+    h = json.loads((small_shot / "cluster" / "hierarchy.json").read_text())
+    v = validator(schema, "hierarchy.schema.json")
+    v.validate(h)
+    n = len(h["features"])
+    assert len(h["linkage"]) == n - 1
+    assert sorted(h["inlier_frames"] + h["rejected_frames"]) == list(range(h["frames"] - 1))
+    cuts = {c["groups"]: c["labels"] for c in h["cuts"]}
+    assert cuts[h["cuts"][0]["groups"]] == h["terminal_labels"]
+    assert set(cuts) >= {2, 4}
+    for fine, coarse in [(4, 2)]:
+        for g in set(cuts[fine]):
+            assert len({cuts[coarse][i] for i in range(n) if cuts[fine][i] == g}) == 1
+    broken = dict(h, linkage_method="single")
+    with pytest.raises(jsonschema.ValidationError):
+        v.validate(broken)

@@ -1,0 +1,153 @@
+//! `hierarchy.json`: the clustered features, the dendrogram, its cuts and the chosen terminal
+//! groups, and [`cluster_tracks`], which makes it from `tracks.json`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::cluster::cut::{choose_group_count, cut_at_height, cut_into_groups};
+use crate::cluster::distance::{Composite, Paths, compute_distances};
+use crate::cluster::linkage::{Linkage, compute_linkage};
+use crate::error::{Error, Result};
+use crate::track::Tracks;
+
+/// The identifier in `hierarchy.json`'s `format` field.
+pub const FORMAT: &str = "windcap-hierarchy";
+
+/// How the terminal groups are chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Cut {
+    /// This many groups.
+    Groups(usize),
+    /// Every merge up to this height.
+    Height(f64),
+    /// The largest relative gap between merge heights, with `min..=max` groups.
+    Auto { min: usize, max: usize },
+}
+
+/// The choices of the cluster stage.
+#[derive(Debug, Clone)]
+pub struct ClusterOptions {
+    pub distance: Composite,
+    pub linkage: Linkage,
+    /// Frames further than this many standard deviations from the mean are rejected.
+    pub reject_sigmas: f64,
+    pub cut: Cut,
+    /// Further group counts to keep as levels of detail.
+    pub lod: Vec<usize>,
+}
+
+impl Default for ClusterOptions {
+    fn default() -> Self {
+        Self {
+            distance: Composite::Product,
+            linkage: Linkage::Ward,
+            reject_sigmas: 2.0,
+            cut: Cut::Auto { min: 3, max: 16 },
+            lod: Vec::new(),
+        }
+    }
+}
+
+/// One cut of the dendrogram.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct CutLabels {
+    pub groups: usize,
+    /// A group per feature, aligned with `features`, numbered by first appearance.
+    pub labels: Vec<usize>,
+}
+
+/// The hierarchy of a clip's features, as written to `hierarchy.json`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Hierarchy {
+    pub format: String,
+    pub version: u32,
+    pub width: usize,
+    pub height: usize,
+    pub frames: usize,
+    pub distance: Composite,
+    pub linkage_method: Linkage,
+    /// The feature ids clustered (the complete tracks of `tracks.json`), in order.
+    pub features: Vec<usize>,
+    /// Velocity frames kept (frame t is the step from t to t + 1).
+    pub inlier_frames: Vec<usize>,
+    pub rejected_frames: Vec<usize>,
+    /// Each velocity frame's mean composite distance over all pairs.
+    pub frame_means: Vec<f64>,
+    /// `n - 1` rows `[a, b, height, count]` in SciPy's convention.
+    pub linkage: Vec<(usize, usize, f64, usize)>,
+    /// The chosen cut first, then the levels of detail, coarsest first.
+    pub cuts: Vec<CutLabels>,
+    /// The chosen cut's labels, aligned with `features`.
+    pub terminal_labels: Vec<usize>,
+    /// The height of the cut-off line.
+    pub cut_height: f64,
+    /// Why the cut has its number of groups.
+    pub cut_reason: String,
+}
+
+/// Clusters the complete tracks of `tracks`.
+pub fn cluster_tracks(tracks: &Tracks, o: &ClusterOptions) -> Result<Hierarchy> {
+    let complete: Vec<_> = tracks.complete_tracks().collect();
+    let n = complete.len();
+    let at =
+        |t: usize, k: usize| -> Vec<f32> { complete.iter().map(|tr| tr.positions[t].expect("complete")[k]).collect() };
+    let paths =
+        Paths { x: (0..tracks.frames).map(|t| at(t, 0)).collect(), y: (0..tracks.frames).map(|t| at(t, 1)).collect() };
+    let d = compute_distances(&paths, o.distance, o.reject_sigmas)?;
+    let merges = compute_linkage(&d.condensed, n, o.linkage)?;
+    let height_between = |k: usize| {
+        // The line between the last merge made with k groups left and the next one.
+        let below = if k < n { merges[n - k - 1].height } else { 0.0 };
+        let above = if k > 1 { merges[n - k].height } else { below };
+        0.5 * (below + above)
+    };
+    let (groups, reason) = match o.cut {
+        Cut::Groups(k) => (k, format!("{k} groups asked for (--groups)")),
+        Cut::Height(h) => {
+            let labels = cut_at_height(&merges, n, h)?;
+            let k = labels.iter().max().map_or(0, |m| m + 1);
+            (k, format!("cut at height {h} (--cut-height)"))
+        }
+        Cut::Auto { min, max } => {
+            if n < 3 {
+                return Err(Error::invalid("tracks", format!("{n} complete features; clustering needs at least 3")));
+            }
+            let (k, gap) = choose_group_count(&merges, n, min, max.min(n - 1))?;
+            (
+                k,
+                format!(
+                    "{k} groups: the largest jump between successive merge heights ({gap:.2} times) with {min} to {max} groups"
+                ),
+            )
+        }
+    };
+    let terminal_labels = cut_into_groups(&merges, n, groups)?;
+    let mut cuts = vec![CutLabels { groups, labels: terminal_labels.clone() }];
+    let mut lod = o.lod.clone();
+    lod.sort_unstable();
+    lod.dedup();
+    for k in lod.into_iter().filter(|&k| k != groups) {
+        cuts.push(CutLabels { groups: k, labels: cut_into_groups(&merges, n, k)? });
+    }
+    let cut_height = match o.cut {
+        Cut::Height(h) => h,
+        _ => height_between(groups),
+    };
+    Ok(Hierarchy {
+        format: FORMAT.into(),
+        version: 1,
+        width: tracks.width,
+        height: tracks.height,
+        frames: tracks.frames,
+        distance: o.distance,
+        linkage_method: o.linkage,
+        features: complete.iter().map(|t| t.id).collect(),
+        inlier_frames: d.inlier_frames,
+        rejected_frames: d.rejected_frames,
+        frame_means: d.frame_means,
+        linkage: merges.iter().map(|m| (m.a, m.b, m.height, m.count)).collect(),
+        cuts,
+        terminal_labels,
+        cut_height,
+        cut_reason: reason,
+    })
+}
