@@ -12,9 +12,14 @@ use windcap::cluster::linkage::{Linkage, compute_linkage};
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     anyhow::ensure!(args.len() == 5, "usage: linkage MATRIX.f64 N ward|average OUT.json");
-    let bytes = std::fs::read(&args[1])?;
-    let condensed: Vec<f64> =
-        bytes.chunks_exact(8).map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes"))).collect();
+    // Read straight into the matrix, so the file's bytes are not held beside it.
+    let file = std::fs::File::open(&args[1])?;
+    let mut condensed = Vec::with_capacity(file.metadata()?.len() as usize / 8);
+    let mut file = std::io::BufReader::new(file);
+    let mut word = [0u8; 8];
+    while std::io::Read::read_exact(&mut file, &mut word).is_ok() {
+        condensed.push(f64::from_le_bytes(word));
+    }
     let n: usize = args[2].parse()?;
     let method = match args[3].as_str() {
         "ward" => Linkage::Ward,
@@ -22,7 +27,7 @@ fn main() -> anyhow::Result<()> {
         other => anyhow::bail!("unknown method {other}"),
     };
     let start = Instant::now();
-    let merges = compute_linkage(&condensed, n, method)?;
+    let merges = compute_linkage(&mut condensed, n, method)?;
     let seconds = start.elapsed().as_secs_f64();
     let rows: Vec<(usize, usize, f64, usize)> = merges.iter().map(|m| (m.a, m.b, m.height, m.count)).collect();
     std::fs::write(&args[4], serde_json::to_vec(&serde_json::json!({ "linkage": rows, "seconds": seconds }))?)?;

@@ -97,8 +97,8 @@ mod tests {
 
     #[test]
     fn cuts_find_the_blobs_and_nest() {
-        let (d, n) = three_blobs();
-        let m = compute_linkage(&d, n, Linkage::Ward).unwrap();
+        let (mut d, n) = three_blobs();
+        let m = compute_linkage(&mut d, n, Linkage::Ward).unwrap();
         assert_eq!(cut_into_groups(&m, n, 3).unwrap(), [0, 0, 0, 1, 1, 1, 2, 2]);
         assert_eq!(cut_into_groups(&m, n, 1).unwrap(), [0; 8]);
         assert_eq!(cut_into_groups(&m, n, 8).unwrap(), (0..8).collect::<Vec<_>>());

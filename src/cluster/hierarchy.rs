@@ -92,8 +92,8 @@ pub fn cluster_tracks(tracks: &Tracks, o: &ClusterOptions) -> Result<Hierarchy> 
         |t: usize, k: usize| -> Vec<f32> { complete.iter().map(|tr| tr.positions[t].expect("complete")[k]).collect() };
     let paths =
         Paths { x: (0..tracks.frames).map(|t| at(t, 0)).collect(), y: (0..tracks.frames).map(|t| at(t, 1)).collect() };
-    let d = compute_distances(&paths, o.distance, o.reject_sigmas)?;
-    let merges = compute_linkage(&d.condensed, n, o.linkage)?;
+    let mut d = compute_distances(&paths, o.distance, o.reject_sigmas)?;
+    let merges = compute_linkage(&mut d.condensed, n, o.linkage)?;
     let height_between = |k: usize| {
         // The line between the last merge made with k groups left and the next one.
         let below = if k < n { merges[n - k - 1].height } else { 0.0 };

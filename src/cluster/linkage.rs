@@ -39,8 +39,9 @@ pub fn condensed_len(n: usize) -> usize {
 }
 
 /// Clusters `n` observations from their condensed dissimilarities (row-major upper triangle,
-/// as SciPy's `squareform`), which must be finite and non-negative.
-pub fn compute_linkage(condensed: &[f64], n: usize, linkage: Linkage) -> Result<Vec<Merge>> {
+/// as SciPy's `squareform`), which must be finite and non-negative. The matrix is the working
+/// memory of the algorithm and is overwritten, so no second O(n^2) copy is made.
+pub fn compute_linkage(condensed: &mut [f64], n: usize, linkage: Linkage) -> Result<Vec<Merge>> {
     if n < 2 {
         return Err(Error::invalid("linkage", format!("{n} observation(s): clustering needs at least 2")));
     }
@@ -57,9 +58,7 @@ pub fn compute_linkage(condensed: &[f64], n: usize, linkage: Linkage) -> Result<
         Linkage::Ward => kodama::Method::Ward,
         Linkage::Average => kodama::Method::Average,
     };
-    // kodama overwrites the matrix as it works.
-    let mut scratch = condensed.to_vec();
-    let dendrogram = kodama::linkage(&mut scratch, n, method);
+    let dendrogram = kodama::linkage(condensed, n, method);
     Ok(dendrogram
         .steps()
         .iter()
@@ -90,7 +89,7 @@ mod tests {
 
     #[test]
     fn average_linkage_of_points_on_a_line() {
-        let m = compute_linkage(&line(), 4, Linkage::Average).unwrap();
+        let m = compute_linkage(&mut line(), 4, Linkage::Average).unwrap();
         assert_eq!((m[0].a, m[0].b, m[0].height, m[0].count), (0, 1, 1.0, 2));
         assert_eq!((m[1].a, m[1].b, m[1].height, m[1].count), (2, 3, 1.0, 2));
         // The mean of |0-5|, |0-6|, |1-5|, |1-6|.
@@ -99,7 +98,7 @@ mod tests {
 
     #[test]
     fn ward_linkage_of_points_on_a_line() {
-        let m = compute_linkage(&line(), 4, Linkage::Ward).unwrap();
+        let m = compute_linkage(&mut line(), 4, Linkage::Ward).unwrap();
         // Ward's height for two clusters of two with centroids 0.5 and 5.5:
         // sqrt(2 * 2 * 2 / 4) * 5 = sqrt(2) * 5.
         assert!((m[2].height - 5.0 * 2f64.sqrt()).abs() < 1e-12, "{m:?}");
@@ -108,8 +107,8 @@ mod tests {
 
     #[test]
     fn bad_matrices_are_refused() {
-        assert!(compute_linkage(&[1.0], 1, Linkage::Ward).is_err());
-        assert!(compute_linkage(&[1.0, 2.0], 3, Linkage::Ward).is_err());
-        assert!(compute_linkage(&[1.0, f64::NAN, 2.0], 3, Linkage::Ward).unwrap_err().to_string().contains("NaN"));
+        assert!(compute_linkage(&mut [1.0], 1, Linkage::Ward).is_err());
+        assert!(compute_linkage(&mut [1.0, 2.0], 3, Linkage::Ward).is_err());
+        assert!(compute_linkage(&mut [1.0, f64::NAN, 2.0], 3, Linkage::Ward).unwrap_err().to_string().contains("NaN"));
     }
 }
