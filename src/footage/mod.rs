@@ -3,9 +3,9 @@
 //! A clip is a directory of frames, a printf-style pattern (`shot/plate.%04d.exr`, also
 //! `plate.####.exr`) or a video file decoded through `ffmpeg`. [`Clip::open`] resolves the
 //! source and checks it up front (every frame present, one size, a known format); then
-//! [`Clip::frames`] streams the frames one at a time, so no stage holds more of a clip than it
-//! asks to keep. Every frame comes as linear-or-display RGB `f32` samples in `[0, 1]` for
-//! integer formats (EXR values are passed through as stored).
+//! [`Clip::frames`] streams the frames in order, a few decoded ahead in parallel, so no stage
+//! holds more of a clip than it asks to keep. Every frame comes as RGB `f32` samples: integer
+//! formats scaled to `[0, 1]` as stored (display values), EXR values passed through (linear).
 //!
 //! Start with [`Clip::open`]. The formats live in `image.rs` (PNG, JPEG, EXR), `sequence.rs`
 //! (directories and patterns), `video.rs` (ffmpeg) and `fields.rs` (deinterlacing).

@@ -176,7 +176,7 @@ fn write_masked(dir: &Path, frame: &Frame, mask: &[u8]) -> Result<()> {
     }
 }
 
-/// Reads the plant masks `windcap mask` wrote into `dir/masks`, one per name, checking sizes.
+/// Reads one 8-bit mask (as `windcap mask` writes into `masks/`), checking it is `width` x `height`.
 pub fn read_mask(path: &Path, width: usize, height: usize) -> Result<Vec<u8>> {
     let img = image::ImageReader::open(path)
         .map_err(|e| Error::io(path, "open the mask", e))?
