@@ -201,8 +201,7 @@ fn run_cluster_and_report(tracks: &Tracks, options: &ClusterOptions, out: &Path,
         Some(c) => {
             let frame =
                 c.frames()?.next().ok_or_else(|| crate::Error::invalid("--clip", "the clip has no frames"))??;
-            let bytes = frame.rgb.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect();
-            image::RgbImage::from_raw(frame.width as u32, frame.height as u32, bytes).expect("frame size")
+            frame.to_rgb8()
         }
         None => image::RgbImage::new(tracks.width as u32, tracks.height as u32),
     };

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::cluster::cut::{choose_group_count, cut_at_height, cut_into_groups};
 use crate::cluster::distance::{Composite, Paths, compute_distances};
 use crate::cluster::linkage::{Linkage, compute_linkage};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::track::Tracks;
 
 /// The identifier in `hierarchy.json`'s `format` field.
@@ -108,9 +108,7 @@ pub fn cluster_tracks(tracks: &Tracks, o: &ClusterOptions) -> Result<Hierarchy> 
             (k, format!("cut at height {h} (--cut-height)"))
         }
         Cut::Auto { min, max } => {
-            if n < 3 {
-                return Err(Error::invalid("tracks", format!("{n} complete features; clustering needs at least 3")));
-            }
+            // compute_distances has already refused fewer than 3 features.
             let (k, gap) = choose_group_count(&merges, n, min, max.min(n - 1))?;
             (
                 k,

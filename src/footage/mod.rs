@@ -53,6 +53,12 @@ pub struct Frame {
 }
 
 impl Frame {
+    /// This frame as an 8-bit RGB image, samples clamped to `[0, 1]`, for pictures.
+    pub fn to_rgb8(&self) -> ::image::RgbImage {
+        let bytes = self.rgb.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect();
+        ::image::RgbImage::from_raw(self.width as u32, self.height as u32, bytes).expect("one RGB triple per pixel")
+    }
+
     /// The luminance plane (Rec. 709 weights) of this frame.
     pub fn luma(&self) -> Vec<f32> {
         self.rgb.chunks_exact(3).map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]).collect()

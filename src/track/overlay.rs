@@ -7,7 +7,7 @@ use image::{Rgb, RgbImage};
 use imageproc::drawing::{draw_filled_circle_mut, draw_line_segment_mut};
 
 use crate::error::Result;
-use crate::footage::{Clip, Frame, map_frames, write_image};
+use crate::footage::{Clip, map_frames, write_image};
 use crate::output::create_dir;
 use crate::track::Tracks;
 
@@ -43,11 +43,6 @@ fn draw(img: &mut RgbImage, tracks: &Tracks, t: usize, colour: &dyn Fn(usize) ->
     }
 }
 
-fn to_rgb8(frame: &Frame) -> RgbImage {
-    let bytes = frame.rgb.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect();
-    RgbImage::from_raw(frame.width as u32, frame.height as u32, bytes).expect("frame size")
-}
-
 /// Writes `dir/overlay/NAME.png` (the frame with dots and trails) and `dir/dots/NAME.png`
 /// (green dots on black) for every frame of `clip`.
 pub fn write_overlays(clip: &Clip, tracks: &Tracks, dir: &Path) -> Result<()> {
@@ -55,7 +50,7 @@ pub fn write_overlays(clip: &Clip, tracks: &Tracks, dir: &Path) -> Result<()> {
     create_dir(&overlay_dir)?;
     create_dir(&dots_dir)?;
     map_frames(clip, "overlay", |frame| {
-        let mut over = to_rgb8(frame);
+        let mut over = frame.to_rgb8();
         draw(&mut over, tracks, frame.index, &feature_colour);
         write_image(&overlay_dir.join(format!("{}.png", frame.name)), &over.into())?;
         let mut dots = RgbImage::new(frame.width as u32, frame.height as u32);
