@@ -50,6 +50,10 @@ fn demo_runs_every_stage_so_far() {
         "masks/frame.0005.png",
         "masked/frame.0000.png",
         "mask.json",
+        "tracks.json",
+        "hierarchy.json",
+        "dendrogram.svg",
+        "groups.png",
     ] {
         assert!(dir.path().join(p).is_file(), "demo should write {p}");
     }

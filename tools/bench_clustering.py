@@ -6,9 +6,10 @@ matrices, and windcap's distance accumulation.
 For n = 200, 2,000 and 10,000 it makes a random non-Euclidean condensed matrix (f64), runs
 Ward through windcap (examples/linkage.rs, timing the linkage alone, and /usr/bin/time for its
 peak memory), fastcluster.linkage and scipy.cluster.hierarchy.linkage, and prints the times and
-the ratios (above 1: windcap faster), each time the best of 3 runs. Then it times the composite distance for 200 and 2,000
-features over 250 frames (examples/distance_bench.rs). Build first:
-cargo build --release --examples.
+the ratios (above 1: windcap faster), each time the best of 3 runs. Then it times the distance
+accumulation, the default rigid variant and the paper's product, for 200, 2,000 and 10,000
+features over 250 frames (examples/distance_bench.rs; best of 3, of 1 at 10,000), with its peak
+memory. Build first: cargo build --release --examples.
 """
 
 import json
@@ -37,6 +38,13 @@ def windcap_ward(d, n, tmp):
     return result["seconds"], peak_kb / 1024, np.array(result["linkage"])
 
 
+def distance_run(n, frames, distance):
+    res = subprocess.run(["/usr/bin/time", "-v", str(EXAMPLES / "distance_bench"), str(n), str(frames), distance],
+                         check=True, capture_output=True, text=True)
+    peak_kb = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", res.stderr).group(1))
+    return float(res.stdout), peak_kb / 1024
+
+
 def timed(f):
     t0 = time.perf_counter()
     r = f()
@@ -57,10 +65,12 @@ def main():
         st = min(timed(lambda: linkage(d, method="ward"))[0] for _ in range(3))
         assert np.allclose(ours[:, 2], theirs[:, 2], rtol=1e-9)
         print(f"{n:6d} {wt:10.3f} {ft:14.3f} {st:9.3f} {ft / wt:10.2f} {st / wt:13.2f} {peak:15.0f} {d.nbytes / 2**20:9.0f}")
-    for n in [200, 2000]:
-        best = min(float(subprocess.run([str(EXAMPLES / "distance_bench"), str(n), "250"], check=True,
-                                        capture_output=True, text=True).stdout) for _ in range(3))
-        print(f"composite distance, {n} features x 250 frames: {best:.3f} s")
+    print(f"{'distance':>9s} {'n':>6s} {'frames':>6s} {'seconds':>8s} {'peak MB':>8s} {'matrix MB':>9s}")
+    for distance in ["rigid", "product"]:
+        for n in [200, 2000, 10000]:
+            runs = [distance_run(n, 250, distance) for _ in range(1 if n > 5000 else 3)]
+            best, peak = min(r[0] for r in runs), max(r[1] for r in runs)
+            print(f"{distance:>9s} {n:6d} {250:6d} {best:8.3f} {peak:8.0f} {n * (n - 1) // 2 * 8 / 2**20:9.0f}")
 
 
 if __name__ == "__main__":

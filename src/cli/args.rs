@@ -184,7 +184,7 @@ pub struct ClusterArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// How position and velocity-angle distances combine.
-    #[arg(long, value_enum, default_value_t = crate::cluster::distance::Composite::Product)]
+    #[arg(long, value_enum, default_value_t = crate::cluster::distance::Composite::Rigid)]
     pub distance: crate::cluster::distance::Composite,
     /// The merge criterion.
     #[arg(long, value_enum, default_value_t = crate::cluster::linkage::Linkage::Ward)]
@@ -210,6 +210,10 @@ pub struct ClusterArgs {
     /// The clip the tracks came from, to draw the groups over its first frame.
     #[arg(long)]
     pub clip: Option<PathBuf>,
+    /// Also write the condensed distance matrix here: n(n-1)/2 little-endian f64, SciPy's
+    /// pdist order, the features in hierarchy.json's order.
+    #[arg(long)]
+    pub save_distances: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -176,6 +176,7 @@ fn cluster(a: &ClusterArgs) -> Result<()> {
             (None, None) => Cut::Auto { min: a.min_groups, max: a.max_groups },
         },
         lod: a.lod.clone(),
+        save_distances: a.save_distances.clone(),
     };
     let tracks = crate::track::read_tracks(&a.tracks)?;
     let first_frame = match &a.clip {
@@ -186,8 +187,8 @@ fn cluster(a: &ClusterArgs) -> Result<()> {
 }
 
 fn run_cluster_and_report(tracks: &Tracks, options: &ClusterOptions, out: &Path, clip: Option<&Clip>) -> Result<()> {
-    let h = cluster_tracks(tracks, options)?;
     crate::output::create_dir(out)?;
+    let h = cluster_tracks(tracks, options)?;
     crate::output::write_json(&out.join("hierarchy.json"), &h)?;
     let merges: Vec<crate::cluster::linkage::Merge> =
         h.linkage.iter().map(|&(a, b, height, count)| crate::cluster::linkage::Merge { a, b, height, count }).collect();

@@ -53,9 +53,23 @@ fn labels_after(merges: &[Merge], n: usize, applied: usize) -> Vec<usize> {
         .collect()
 }
 
-/// The number of groups whose cut sits in the largest relative gap between successive merge
-/// heights, with `min..=max` groups; also that gap (the ratio of the heights either side).
-pub fn choose_group_count(merges: &[Merge], n: usize, min: usize, max: usize) -> Result<(usize, f64)> {
+/// How [`choose_group_count`] chose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Choice {
+    /// The elbow of the log dispersion curve, this far (natural log units) below its chord.
+    Elbow(f64),
+    /// The cut with this many groups already holds identical features only.
+    Exact,
+}
+
+/// The number of groups, within `min..=max`, at the elbow of the dendrogram's within-group
+/// dispersion. With k groups, the dispersion `W(k)` is the sum of the squared heights of the
+/// merges made (for Ward's criterion, twice the within-group sum of squares). `ln W(k)` falls
+/// steeply while merges join different branches and flattens once they only join features of
+/// one; the elbow is the k whose point lies furthest below the chord from k = 1 to k = `max`.
+/// A log scale, because the heights of a hierarchy fall by factors from level to level: the
+/// largest absolute drops are always among the first few merges, which split the trunk.
+pub fn choose_group_count(merges: &[Merge], n: usize, min: usize, max: usize) -> Result<(usize, Choice)> {
     let max = max.min(n);
     if min < 2 || min > max {
         return Err(Error::invalid(
@@ -63,20 +77,31 @@ pub fn choose_group_count(merges: &[Merge], n: usize, min: usize, max: usize) ->
             format!("no group count between {min} and {max} for {n} features"),
         ));
     }
-    // With k groups the last merge made is merges[n - k - 1] and the next is merges[n - k].
-    let gap = |k: usize| {
-        let below = merges[n - k - 1].height;
-        let above = merges[n - k].height;
-        if below > 0.0 {
-            above / below
-        } else if above > 0.0 {
-            f64::INFINITY
-        } else {
-            1.0
-        }
+    if merges.len() + 1 != n {
+        return Err(Error::invalid("dendrogram", format!("{} merges for {n} observations", merges.len())));
+    }
+    // dispersion[k - 1] = W(k): merges[..n - k] are made with k groups left.
+    let mut dispersion = vec![0f64; max];
+    let below: f64 = merges[..n - max].iter().map(|m| m.height * m.height).sum();
+    dispersion[max - 1] = below;
+    for k in (1..max).rev() {
+        let h = merges[n - k - 1].height;
+        dispersion[k - 1] = dispersion[k] + h * h;
+    }
+    if let Some(k) = (min..=max).find(|&k| dispersion[k - 1] <= 0.0) {
+        return Ok((k, Choice::Exact));
+    }
+    if dispersion[max - 1] <= 0.0 {
+        // Fewer than `min` groups are exact already: the finest allowed cut is as good as any.
+        return Ok((min, Choice::Exact));
+    }
+    let (first, last) = (dispersion[0].ln(), dispersion[max - 1].ln());
+    let below_chord = |k: usize| {
+        let chord = first + (last - first) * (k - 1) as f64 / (max - 1).max(1) as f64;
+        chord - dispersion[k - 1].ln()
     };
-    let k = (min..=max.min(n - 1)).max_by(|&a, &b| gap(a).total_cmp(&gap(b)).then(b.cmp(&a))).unwrap_or(min);
-    Ok((k, if k < n { gap(k) } else { 1.0 }))
+    let k = (min..=max).max_by(|&a, &b| below_chord(a).total_cmp(&below_chord(b)).then(b.cmp(&a))).unwrap_or(min);
+    Ok((k, Choice::Elbow(below_chord(k))))
 }
 
 #[cfg(test)]
@@ -111,6 +136,7 @@ mod tests {
         }
         assert_eq!(cut_at_height(&m, n, 2.0).unwrap(), [0, 0, 0, 1, 1, 1, 2, 2]);
         assert_eq!(choose_group_count(&m, n, 2, 6).unwrap().0, 3);
+        assert_eq!(choose_group_count(&m, n, 2, 7).unwrap().0, 3);
         assert!(cut_into_groups(&m, n, 9).unwrap_err().to_string().contains("--groups"));
     }
 }

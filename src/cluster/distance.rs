@@ -1,35 +1,49 @@
-//! The composite motion distance between features (the paper's section 3.2), its outlier
-//! frames, and its accumulation into a condensed matrix for the linkage.
+//! The composite motion distance between features (the paper's section 3.2, and windcap's
+//! rigidity variant), its outlier frames, and its accumulation into a condensed matrix for the
+//! linkage.
 //!
 //! At velocity frame `t` (the step from frame t to t + 1; a clip of F frames has F - 1), two
-//! features are apart by
-//! - position: the Euclidean distance between their image positions at t, and
-//! - velocity: the angle between their directions of motion at t, in `[0, pi]`.
+//! features i and j are apart by
+//! - a position term: the Euclidean distance `d_ij(t)` between their image positions at t
+//!   (the paper's), or, for [`Composite::Rigid`], how far that distance strays from its own
+//!   mean over the clip, `|d_ij(t) - mean_t d_ij|`: two points on one rigid branch keep their
+//!   distance however the branch sways, points on branches that move apart do not, and
+//!   branches that overlap on screen are not made near by it;
+//! - a velocity term: the angle between their directions of motion at t, in `[0, pi]`.
 //!
 //! A feature moving less than [`STILL_PX`] in a frame has no direction; its velocity term with
 //! any other feature is pi/2, the mean angle between unrelated directions, so stillness counts
 //! as neither near nor far. Each term is divided by its own standard deviation over all pairs
-//! and all frames; the composite is their product (the paper's choice), their sum, or the
-//! position term alone (the paper's Figure 1 baseline).
+//! and all frames; the composite is their product ([`Composite::Rigid`] and the paper's
+//! [`Composite::Product`]), their sum, or the position term alone (the paper's Figure 1
+//! baseline).
 //!
 //! A frame whose mean composite over all pairs lies more than `rejection_sigmas` standard
-//! deviations from the mean over frames is an outlier (calm air gives noise, a strong gust one
-//! motion for all, the paper's Figure 2); the distance between two features is the mean of
-//! their composite over the inlier frames. Two passes over the pairs: the first gathers each
-//! frame's sums, the second accumulates the inlier frames straight into the condensed matrix,
-//! the only O(n^2) memory.
+//! deviations from the mean over frames is an outlier: calm air gives noise, a strong gust one
+//! motion for all (the paper's Figure 2). For the rigid variant the paper's composite is the one
+//! averaged, since its own position term follows the plant's pose (how far it is bent from its
+//! mean), not the air. The distance between two features is the mean of their composite over
+//! the inlier frames.
+//!
+//! Every pass goes row by row over the condensed matrix (feature i against features i + 1..),
+//! one row to a task: the rigid variant's mean distances are first written into the matrix
+//! itself, a first pass gathers each frame's sums, a second accumulates the inlier frames and
+//! overwrites each row in place, so the matrix is the only O(n^2) memory.
 
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::track::pyramid::dot;
 
 /// Below this motion in a frame, pixels, a feature has no direction.
 pub const STILL_PX: f32 = 0.05;
 
-/// How the two terms combine.
+/// How the terms combine.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Composite {
+    /// The change of the pair's distance from its clip mean times the velocity angle.
+    Rigid,
     /// Position times velocity angle (the paper's).
     Product,
     /// Position plus velocity angle.
@@ -59,7 +73,7 @@ pub struct Distances {
     pub sigma_angle_rad: f64,
 }
 
-/// Per feature and velocity frame: the direction of motion, or NaN where the feature is still.
+/// Per velocity frame and feature: the direction of motion, or NaN where the feature is still.
 fn directions(paths: &Paths) -> Vec<Vec<f32>> {
     (0..paths.x.len() - 1)
         .map(|t| {
@@ -77,36 +91,98 @@ fn directions(paths: &Paths) -> Vec<Vec<f32>> {
 #[inline]
 fn angle_between(a: f32, b: f32) -> f32 {
     let d = (a - b).abs();
-    let d = if d > std::f32::consts::PI { std::f32::consts::TAU - d } else { d };
+    let d = d.min(std::f32::consts::TAU - d);
     if d.is_nan() { std::f32::consts::FRAC_PI_2 } else { d }
 }
 
-/// Per velocity frame: sums over pairs of position, position^2, angle, angle^2, their product.
-fn frame_sums(paths: &Paths, dirs: &[Vec<f32>]) -> Vec<[f64; 5]> {
-    dirs.par_iter()
-        .enumerate()
-        .map(|(t, dir)| {
-            let (x, y) = (&paths.x[t], &paths.y[t]);
-            let n = x.len();
-            let mut s = [0f64; 5];
-            for i in 0..n {
-                let mut row = [0f32; 5];
-                for j in i + 1..n {
-                    let p = ((x[i] - x[j]).powi(2) + (y[i] - y[j]).powi(2)).sqrt();
-                    let a = angle_between(dir[i], dir[j]);
-                    row[0] += p;
-                    row[1] += p * p;
-                    row[2] += a;
-                    row[3] += a * a;
-                    row[4] += p * a;
-                }
-                for (acc, v) in s.iter_mut().zip(row) {
-                    *acc += v as f64;
-                }
+/// One row of the condensed matrix: feature `i` against features `i + 1..`.
+struct Row<'a> {
+    paths: &'a Paths,
+    dirs: &'a [Vec<f32>],
+    i: usize,
+}
+
+impl Row<'_> {
+    fn len(&self) -> usize {
+        self.paths.x[0].len() - 1 - self.i
+    }
+
+    /// Fills `pos` with the pair distances at frame `t`.
+    fn distances(&self, t: usize, pos: &mut [f32]) {
+        let (i, x, y) = (self.i, &self.paths.x[t], &self.paths.y[t]);
+        let (xi, yi) = (x[i], y[i]);
+        for ((p, &xj), &yj) in pos.iter_mut().zip(&x[i + 1..]).zip(&y[i + 1..]) {
+            *p = ((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)).sqrt();
+        }
+    }
+
+    /// Fills `pos` and `ang` with the two terms at velocity frame `t`, before scaling; `mean`
+    /// holds the rigid variant's mean distances.
+    fn terms(&self, t: usize, composite: Composite, mean: &[f32], pos: &mut [f32], ang: &mut [f32]) {
+        self.distances(t, pos);
+        if composite == Composite::Rigid {
+            for (p, &m) in pos.iter_mut().zip(mean) {
+                *p = (*p - m).abs();
             }
-            s
-        })
-        .collect()
+        }
+        let (i, dir) = (self.i, &self.dirs[t]);
+        let di = dir[i];
+        for (a, &dj) in ang.iter_mut().zip(&dir[i + 1..]) {
+            *a = angle_between(di, dj);
+        }
+    }
+
+    /// The row's mean distance over all frames, into `mean`.
+    fn mean_distances(&self, pos: &mut [f32], mean: &mut [f32]) {
+        mean.fill(0.0);
+        for t in 0..self.paths.x.len() {
+            self.distances(t, pos);
+            for (m, &p) in mean.iter_mut().zip(pos.iter()) {
+                *m += p;
+            }
+        }
+        let scale = 1.0 / self.paths.x.len() as f32;
+        mean.iter_mut().for_each(|m| *m *= scale);
+    }
+}
+
+/// Per-task buffers, one feature count long.
+struct Scratch {
+    pos: Vec<f32>,
+    ang: Vec<f32>,
+    mean: Vec<f32>,
+    acc: Vec<f32>,
+}
+
+impl Scratch {
+    fn new(n: usize) -> Self {
+        Self { pos: vec![0.0; n], ang: vec![0.0; n], mean: vec![0.0; n], acc: vec![0.0; n] }
+    }
+}
+
+/// Splits the condensed matrix of `n` features into its rows.
+fn rows_of(condensed: &mut [f64], n: usize) -> Vec<(usize, &mut [f64])> {
+    let mut rest = condensed;
+    let mut rows = Vec::with_capacity(n.saturating_sub(1));
+    for i in 0..n.saturating_sub(1) {
+        let (row, tail) = rest.split_at_mut(n - 1 - i);
+        rows.push((i, row));
+        rest = tail;
+    }
+    rows
+}
+
+/// Sums of a slice in eight independent lanes (see [`dot`]).
+fn sum(a: &[f32]) -> f32 {
+    let mut lanes = [0f32; 8];
+    let chunks = a.chunks_exact(8);
+    let tail: f32 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for k in 0..8 {
+            lanes[k] += c[k];
+        }
+    }
+    lanes.iter().sum::<f32>() + tail
 }
 
 /// Computes the composite distances of the features in `paths`, rejecting outlier frames more
@@ -120,29 +196,64 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
     if frames < 2 {
         return Err(Error::invalid("tracks", format!("{frames} frame(s); motion needs at least 2")));
     }
+    if paths.x.iter().chain(&paths.y).flatten().any(|v| !v.is_finite()) {
+        return Err(Error::invalid("tracks", "a track position is not a finite number"));
+    }
     let dirs = directions(paths);
-    let sums = frame_sums(paths, &dirs);
+    let moving = dirs.iter().flatten().any(|d| !d.is_nan());
+    if composite != Composite::Position && !moving {
+        return Err(Error::invalid(
+            "tracks",
+            "the features do not move: the motion distance needs motion; try --distance position",
+        ));
+    }
+    let mut condensed = vec![0f64; n * (n - 1) / 2];
+    let row = |i: usize| Row { paths, dirs: &dirs, i };
+    if composite == Composite::Rigid {
+        rows_of(&mut condensed, n).into_par_iter().for_each_init(
+            || Scratch::new(n),
+            |s, (i, out)| {
+                let m = out.len();
+                row(i).mean_distances(&mut s.pos[..m], &mut s.mean[..m]);
+                for (o, &v) in out.iter_mut().zip(&s.mean[..m]) {
+                    *o = v as f64;
+                }
+            },
+        );
+    }
+    let sums = frame_sums(&condensed, n, &row, composite);
     let pairs = (n * (n - 1) / 2) as f64;
     let total = pairs * sums.len() as f64;
     let moment = |k: usize| sums.iter().map(|s| s[k]).sum::<f64>() / total;
-    let sigma_p = (moment(1) - moment(0).powi(2)).max(0.0).sqrt();
+    let sigma_d = (moment(1) - moment(0).powi(2)).max(0.0).sqrt();
     let sigma_a = (moment(3) - moment(2).powi(2)).max(0.0).sqrt();
-    if sigma_p <= 0.0 {
-        return Err(Error::invalid("tracks", "all features are at one place: there is nothing to cluster"));
-    }
-    let moving = dirs.iter().flatten().any(|d| !d.is_nan());
-    if composite != Composite::Position && (!moving || sigma_a <= 1e-9) {
+    let sigma_p = if composite == Composite::Rigid { (moment(6) - moment(5).powi(2)).max(0.0).sqrt() } else { sigma_d };
+    if sigma_d <= 0.0 || sigma_p <= 0.0 {
         return Err(Error::invalid(
             "tracks",
-            "the features do not move (or all move alike): the motion distance needs motion; try --distance position",
+            match composite {
+                _ if sigma_d <= 0.0 => "all features are at one place: there is nothing to cluster",
+                _ => {
+                    "every pair of features keeps its distance (the plant moves as one rigid body): try --distance product"
+                }
+            },
         ));
     }
+    if composite != Composite::Position && sigma_a <= 1e-9 {
+        return Err(Error::invalid(
+            "tracks",
+            "the features all move alike: the motion distance needs differing motion; try --distance position",
+        ));
+    }
+    // The rigid variant's position term follows the plant's pose (how far it is bent from its
+    // mean), not the air; the frames are judged by the paper's composite, which follows how
+    // alike the features move.
     let frame_means: Vec<f64> = sums
         .iter()
         .map(|s| match composite {
-            Composite::Product => s[4] / (sigma_p * sigma_a),
-            Composite::Sum => s[0] / sigma_p + s[2] / sigma_a,
-            Composite::Position => s[0] / sigma_p,
+            Composite::Rigid | Composite::Product => s[4] / (sigma_d * sigma_a),
+            Composite::Sum => s[0] / sigma_d + s[2] / sigma_a,
+            Composite::Position => s[0] / sigma_d,
         } / pairs)
         .collect();
     let mean = frame_means.iter().sum::<f64>() / frame_means.len() as f64;
@@ -152,7 +263,37 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
     if inlier_frames.is_empty() {
         return Err(Error::invalid("--reject-sigmas", format!("{rejection_sigmas} rejects every frame")));
     }
-    let condensed = accumulate(paths, &dirs, &inlier_frames, composite, sigma_p, sigma_a);
+    let (wp, wa) = ((1.0 / sigma_p) as f32, (1.0 / sigma_a) as f32);
+    let scale = 1.0 / inlier_frames.len() as f64;
+    rows_of(&mut condensed, n).into_par_iter().for_each_init(
+        || Scratch::new(n),
+        |s, (i, out)| {
+            let m = out.len();
+            let r = row(i);
+            let (pos, ang, mean, acc) = (&mut s.pos[..m], &mut s.ang[..m], &mut s.mean[..m], &mut s.acc[..m]);
+            for (v, &o) in mean.iter_mut().zip(out.iter()) {
+                *v = o as f32;
+            }
+            acc.fill(0.0);
+            for &t in &inlier_frames {
+                r.terms(t, composite, mean, pos, ang);
+                let terms = acc.iter_mut().zip(pos.iter()).zip(ang.iter());
+                match composite {
+                    Composite::Rigid | Composite::Product => terms.for_each(|((c, &p), &a)| *c += p * a),
+                    Composite::Sum => terms.for_each(|((c, &p), &a)| *c += p * wp + a * wa),
+                    Composite::Position => terms.for_each(|((c, &p), _)| *c += p),
+                }
+            }
+            let k = match composite {
+                Composite::Rigid | Composite::Product => (wp * wa) as f64,
+                Composite::Sum => 1.0,
+                Composite::Position => wp as f64,
+            } * scale;
+            for (o, &c) in out.iter_mut().zip(acc.iter()) {
+                *o = c as f64 * k;
+            }
+        },
+    );
     Ok(Distances {
         condensed,
         frame_means,
@@ -163,53 +304,65 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
     })
 }
 
-/// The mean composite over `frames` of every pair, straight into the condensed matrix; each
-/// thread fills whole rows.
-fn accumulate(
-    paths: &Paths,
-    dirs: &[Vec<f32>],
-    frames: &[usize],
+/// Per velocity frame, sums over all pairs of distance, distance^2, angle, angle^2, distance x
+/// angle and, for the rigid variant (whose mean distances `condensed` holds), the deviation
+/// from the mean distance and its square; all unscaled.
+fn frame_sums<'a>(
+    condensed: &[f64],
+    n: usize,
+    row: &(impl Fn(usize) -> Row<'a> + Sync),
     composite: Composite,
-    sigma_p: f64,
-    sigma_a: f64,
-) -> Vec<f64> {
-    let n = paths.x[0].len();
-    let mut condensed = vec![0f64; n * (n - 1) / 2];
-    let rows: Vec<(usize, &mut [f64])> = {
-        let mut rest = condensed.as_mut_slice();
-        let mut rows = Vec::with_capacity(n - 1);
-        for i in 0..n - 1 {
-            let (row, tail) = rest.split_at_mut(n - 1 - i);
-            rows.push((i, row));
-            rest = tail;
-        }
-        rows
-    };
-    let (wp, wa) = ((1.0 / sigma_p) as f32, (1.0 / sigma_a) as f32);
-    let scale = 1.0 / frames.len() as f64;
-    rows.into_par_iter().for_each_init(
-        || vec![0f32; n],
-        |acc, (i, row)| {
-            let acc = &mut acc[..row.len()];
-            acc.fill(0.0);
-            for &t in frames {
-                let (x, y, dir) = (&paths.x[t][i + 1..], &paths.y[t][i + 1..], &dirs[t][i + 1..]);
-                let (xi, yi, di) = (paths.x[t][i], paths.y[t][i], dirs[t][i]);
-                for (((a, &xj), &yj), &dj) in acc.iter_mut().zip(x).zip(y).zip(dir) {
-                    let p = ((xi - xj).powi(2) + (yi - yj).powi(2)).sqrt() * wp;
-                    *a += match composite {
-                        Composite::Product => p * angle_between(di, dj) * wa,
-                        Composite::Sum => p + angle_between(di, dj) * wa,
-                        Composite::Position => p,
-                    };
+) -> Vec<[f64; 7]> {
+    let velocity_frames = row(0).dirs.len();
+    let starts: Vec<usize> = (0..n - 1)
+        .scan(0, |at, i| {
+            let s = *at;
+            *at += n - 1 - i;
+            Some(s)
+        })
+        .collect();
+    (0..n - 1)
+        .into_par_iter()
+        .fold(
+            || (vec![[0f64; 7]; velocity_frames], Scratch::new(n)),
+            |(mut sums, mut s), i| {
+                let r = row(i);
+                let m = r.len();
+                let (pos, ang, mean) = (&mut s.pos[..m], &mut s.ang[..m], &mut s.mean[..m]);
+                if composite == Composite::Rigid {
+                    for (v, &o) in mean.iter_mut().zip(&condensed[starts[i]..starts[i] + m]) {
+                        *v = o as f32;
+                    }
                 }
-            }
-            for (r, a) in row.iter_mut().zip(acc.iter()) {
-                *r = *a as f64 * scale;
-            }
-        },
-    );
-    condensed
+                for (t, acc) in sums.iter_mut().enumerate() {
+                    r.terms(t, Composite::Product, mean, pos, ang);
+                    let v = [sum(pos), dot(pos, pos), sum(ang), dot(ang, ang), dot(pos, ang)];
+                    for (a, v) in acc.iter_mut().zip(v) {
+                        *a += v as f64;
+                    }
+                    if composite == Composite::Rigid {
+                        for (p, &m) in pos.iter_mut().zip(mean.iter()) {
+                            *p = (*p - m).abs();
+                        }
+                        acc[5] += sum(pos) as f64;
+                        acc[6] += dot(pos, pos) as f64;
+                    }
+                }
+                (sums, s)
+            },
+        )
+        .map(|(sums, _)| sums)
+        .reduce(
+            || vec![[0f64; 7]; velocity_frames],
+            |mut a, b| {
+                for (x, y) in a.iter_mut().zip(b) {
+                    for k in 0..7 {
+                        x[k] += y[k];
+                    }
+                }
+                a
+            },
+        )
 }
 
 #[cfg(test)]
@@ -262,11 +415,50 @@ mod tests {
     }
 
     #[test]
+    fn rigid_matches_a_direct_computation_and_ignores_overlap() {
+        // 0 and 1 ride one rigid body turning about the origin; 2 sits on 0's spot but moves
+        // on its own.
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        for t in 0..8 {
+            let a = 0.1 * (t as f32 * 0.9).sin();
+            let (c, s) = (a.cos(), a.sin());
+            x.push(vec![10.0 * c, 20.0 * c, 10.0 + (t as f32 * 1.7).sin()]);
+            y.push(vec![10.0 * s, 20.0 * s, 0.4 * t as f32]);
+        }
+        let p = Paths { x, y };
+        let d = compute_distances(&p, Composite::Rigid, 10.0).unwrap();
+        assert!(d.condensed[0] < 1e-4, "one rigid body: {}", d.condensed[0]);
+        assert!(d.condensed[1] > 10.0 * d.condensed[0].max(1e-6));
+        let dirs = directions(&p);
+        let dist = |t: usize, i: usize, j: usize| {
+            ((p.x[t][i] - p.x[t][j]).powi(2) + (p.y[t][i] - p.y[t][j]).powi(2)).sqrt() as f64
+        };
+        let (i, j) = (1, 2);
+        let mean = (0..8).map(|t| dist(t, i, j)).sum::<f64>() / 8.0;
+        let expect =
+            (0..7).map(|t| (dist(t, i, j) - mean).abs() * angle_between(dirs[t][i], dirs[t][j]) as f64).sum::<f64>()
+                / 7.0
+                / (d.sigma_position_px * d.sigma_angle_rad);
+        assert!((d.condensed[2] - expect).abs() < 1e-4 * expect, "{} vs {expect}", d.condensed[2]);
+    }
+
+    #[test]
     fn no_motion_and_too_few_features_are_errors() {
         let still = Paths { x: vec![vec![0.0, 1.0, 2.0]; 4], y: vec![vec![0.0; 3]; 4] };
         assert!(compute_distances(&still, Composite::Product, 2.0).unwrap_err().to_string().contains("do not move"));
         assert!(compute_distances(&still, Composite::Position, 2.0).is_ok());
         let two = Paths { x: vec![vec![0.0, 1.0]; 4], y: vec![vec![0.0; 2]; 4] };
         assert!(compute_distances(&two, Composite::Product, 2.0).unwrap_err().to_string().contains("at least 3"));
+        let mut nan = paths();
+        nan.y[3][1] = f32::NAN;
+        assert!(compute_distances(&nan, Composite::Rigid, 2.0).unwrap_err().to_string().contains("finite"));
+        // Everything sliding together keeps every distance: nothing for the rigid variant.
+        let slide = Paths {
+            x: (0..4).map(|t| vec![t as f32, 1.0 + t as f32, 5.0 + t as f32]).collect(),
+            y: vec![vec![0.0, 2.0, 1.0]; 4],
+        };
+        assert!(
+            compute_distances(&slide, Composite::Rigid, 2.0).unwrap_err().to_string().contains("keeps its distance")
+        );
     }
 }

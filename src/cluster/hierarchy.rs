@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::cluster::cut::{choose_group_count, cut_at_height, cut_into_groups};
+use crate::cluster::cut::{Choice, choose_group_count, cut_at_height, cut_into_groups};
 use crate::cluster::distance::{Composite, Paths, compute_distances};
 use crate::cluster::linkage::{Linkage, compute_linkage};
 use crate::error::Result;
@@ -19,7 +19,7 @@ pub enum Cut {
     Groups(usize),
     /// Every merge up to this height.
     Height(f64),
-    /// The largest relative gap between merge heights, with `min..=max` groups.
+    /// The elbow of the within-group dispersion, with `min..=max` groups.
     Auto { min: usize, max: usize },
 }
 
@@ -33,16 +33,19 @@ pub struct ClusterOptions {
     pub cut: Cut,
     /// Further group counts to keep as levels of detail.
     pub lod: Vec<usize>,
+    /// Where to write the condensed distance matrix before the linkage consumes it.
+    pub save_distances: Option<std::path::PathBuf>,
 }
 
 impl Default for ClusterOptions {
     fn default() -> Self {
         Self {
-            distance: Composite::Product,
+            distance: Composite::Rigid,
             linkage: Linkage::Ward,
             reject_sigmas: 2.0,
             cut: Cut::Auto { min: 3, max: 16 },
             lod: Vec::new(),
+            save_distances: None,
         }
     }
 }
@@ -84,6 +87,12 @@ pub struct Hierarchy {
     pub cut_reason: String,
 }
 
+/// Writes a condensed matrix as little-endian f64 in SciPy's `pdist` order (numpy reads it with
+/// `fromfile(path, "<f8")`).
+pub fn write_condensed(path: &std::path::Path, condensed: &[f64]) -> Result<()> {
+    crate::output::write_atomic(path, |w| condensed.iter().try_for_each(|v| w.write_all(&v.to_le_bytes())))
+}
+
 /// Clusters the complete tracks of `tracks`.
 pub fn cluster_tracks(tracks: &Tracks, o: &ClusterOptions) -> Result<Hierarchy> {
     let complete: Vec<_> = tracks.complete_tracks().collect();
@@ -93,6 +102,9 @@ pub fn cluster_tracks(tracks: &Tracks, o: &ClusterOptions) -> Result<Hierarchy> 
     let paths =
         Paths { x: (0..tracks.frames).map(|t| at(t, 0)).collect(), y: (0..tracks.frames).map(|t| at(t, 1)).collect() };
     let mut d = compute_distances(&paths, o.distance, o.reject_sigmas)?;
+    if let Some(path) = &o.save_distances {
+        write_condensed(path, &d.condensed)?;
+    }
     let merges = compute_linkage(&mut d.condensed, n, o.linkage)?;
     let height_between = |k: usize| {
         // The line between the last merge made with k groups left and the next one.
@@ -109,13 +121,15 @@ pub fn cluster_tracks(tracks: &Tracks, o: &ClusterOptions) -> Result<Hierarchy> 
         }
         Cut::Auto { min, max } => {
             // compute_distances has already refused fewer than 3 features.
-            let (k, gap) = choose_group_count(&merges, n, min, max.min(n - 1))?;
-            (
-                k,
-                format!(
-                    "{k} groups: the largest jump between successive merge heights ({gap:.2} times) with {min} to {max} groups"
+            let (k, choice) = choose_group_count(&merges, n, min, max.min(n - 1))?;
+            let why = match choice {
+                Choice::Elbow(depth) => format!(
+                    "the elbow of the within-group dispersion over {min} to {} groups ({depth:.2} below the chord of its log)",
+                    max.min(n - 1)
                 ),
-            )
+                Choice::Exact => "the fewest groups that hold identical features only".to_string(),
+            };
+            (k, format!("{k} groups: {why}"))
         }
     };
     let terminal_labels = cut_into_groups(&merges, n, groups)?;
