@@ -94,6 +94,35 @@ pub fn classify(model: &BackgroundModel, frame: &Frame, threshold: f32) -> Vec<u
     mask
 }
 
+/// Where the plant stands in one frame's mask, pixels: the bottom centre of its foreground (the
+/// trunk's base, for a plant standing on the ground) and its top row.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+pub struct PlantExtent {
+    pub base: [f32; 2],
+    pub top: f32,
+}
+
+/// The plant's extent in `mask` (`width` wide), or `None` where it holds no plant. The base is
+/// the mean column of the plant pixels in the lowest 2% of the plant's height (at least 2 rows),
+/// at its lowest row.
+pub fn plant_extent(mask: &[u8], width: usize) -> Option<PlantExtent> {
+    let row_has_plant = |y: usize| mask[y * width..(y + 1) * width].contains(&PLANT);
+    let rows = mask.len() / width.max(1);
+    let top = (0..rows).find(|&y| row_has_plant(y))?;
+    let bottom = (0..rows).rev().find(|&y| row_has_plant(y))?;
+    let band = ((bottom - top) / 50).max(1);
+    let (mut sum, mut count) = (0f64, 0usize);
+    for y in bottom.saturating_sub(band)..=bottom {
+        for (x, &m) in mask[y * width..(y + 1) * width].iter().enumerate() {
+            if m == PLANT {
+                sum += x as f64;
+                count += 1;
+            }
+        }
+    }
+    Some(PlantExtent { base: [(sum / count as f64) as f32, bottom as f32], top: top as f32 })
+}
+
 /// Fits the background model `background` describes for `clip`, checking it covers the clip's
 /// frame size.
 pub fn fit_model(clip: &Clip, background: &Background, min_sigma: f32) -> Result<BackgroundModel> {
@@ -190,4 +219,24 @@ pub fn read_mask(path: &Path, width: usize, height: usize) -> Result<Vec<u8>> {
         ));
     }
     Ok(img.into_raw())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plant_extent_finds_the_base_and_top() {
+        // A 7-wide mask: a trunk in column 3 from row 2 down to row 5, a crown on rows 1-2.
+        let mut m = vec![0u8; 7 * 7];
+        for y in 2..=5 {
+            m[y * 7 + 3] = PLANT;
+        }
+        for x in 1..6 {
+            m[7 + x] = PLANT;
+        }
+        let e = plant_extent(&m, 7).unwrap();
+        assert_eq!(e, PlantExtent { base: [3.0, 5.0], top: 1.0 });
+        assert_eq!(plant_extent(&[0u8; 49], 7), None);
+    }
 }

@@ -94,6 +94,8 @@ pub struct Tracks {
     pub complete: usize,
     /// How many candidates were lost to each cause.
     pub losses: LossCounts,
+    /// Where the plant's foreground stands in each frame (`None` where the mask is empty).
+    pub plant_extent: Vec<Option<mask::PlantExtent>>,
     pub features: Vec<Track>,
 }
 
@@ -137,6 +139,12 @@ pub fn read_tracks(path: &Path) -> Result<Tracks> {
         .map_err(|e| Error::invalid(path.display(), format!("not a windcap tracks.json: {e}")))?;
     if tracks.format != FORMAT {
         return Err(Error::invalid(path.display(), format!("format is '{}', expected '{FORMAT}'", tracks.format)));
+    }
+    if tracks.plant_extent.len() != tracks.frames {
+        return Err(Error::invalid(
+            path.display(),
+            format!("plant_extent has {} entries for {} frames", tracks.plant_extent.len(), tracks.frames),
+        ));
     }
     for t in &tracks.features {
         if t.positions.len() != tracks.frames {
@@ -187,6 +195,7 @@ fn check(o: &TrackOptions) -> Result<()> {
 struct Prepared {
     pyramid: Pyramid,
     mask: Vec<u8>,
+    extent: Option<mask::PlantExtent>,
 }
 
 fn prepare(frame: &crate::footage::Frame, model: &BackgroundModel, o: &TrackOptions) -> Prepared {
@@ -196,7 +205,8 @@ fn prepare(frame: &crate::footage::Frame, model: &BackgroundModel, o: &TrackOpti
         plant = mask::clean_mask(&plant, frame.width, frame.height, o.mask.clean_radius);
     }
     let min_size = 2 * o.step.lk.half_window + 3;
-    Prepared { pyramid: Pyramid::build(luma_plane(frame), o.levels, min_size), mask: plant }
+    let extent = mask::plant_extent(&plant, frame.width);
+    Prepared { pyramid: Pyramid::build(luma_plane(frame), o.levels, min_size), mask: plant, extent }
 }
 
 /// Tracks features over `clip`, keeping them on the plant as `background` separates it.
@@ -214,6 +224,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     let bar = crate::progress::bar(info.frame_count, "track");
     let (sender, receiver) = std::sync::mpsc::sync_channel::<Result<Prepared>>(2);
     let frames = clip.frames()?;
+    let mut plant_extent = Vec::with_capacity(info.frame_count);
     let (features, foreground) = std::thread::scope(|scope| -> Result<(Vec<Feature>, usize)> {
         scope.spawn(|| {
             use rayon::prelude::*;
@@ -235,6 +246,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
         });
         let mut prev = receiver.recv().map_err(|_| Error::invalid("footage", "the clip has no frames"))??;
         let foreground = prev.mask.iter().filter(|&&m| m != 0).count();
+        plant_extent.push(prev.extent);
         let level = &prev.pyramid.levels[0];
         let spacing = DetectOptions {
             min_distance: CANDIDATE_SPACING * o.detect.min_distance,
@@ -251,6 +263,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
             })??;
             let on_plant = |x: f32, y: f32| near_plant(&next.mask, w, h, x, y);
             step_features(&mut features, &prev.pyramid, &next.pyramid, &on_plant, frame, &o.step);
+            plant_extent.push(next.extent);
             prev = next;
             bar.inc(1);
         }
@@ -290,6 +303,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
         candidates,
         complete,
         losses,
+        plant_extent,
         features: kept,
     })
 }
