@@ -25,7 +25,9 @@ pub mod footage;
 pub mod mask;
 pub mod output;
 pub mod progress;
+pub mod skeleton;
 pub mod synth;
 pub mod track;
+pub mod usd;
 
 pub use error::{Error, ErrorKind, Result};

@@ -4,5 +4,6 @@ mod cli;
 mod common;
 mod footage;
 mod mask;
+mod skeleton;
 mod synth;
 mod track;

@@ -25,6 +25,8 @@ pub enum Command {
     Track(TrackArgs),
     /// Group tracked features into branches: hierarchy.json, the dendrogram and a picture.
     Cluster(ClusterArgs),
+    /// Footage to a USD asset in one go: mask, track, cluster and skeleton.
+    Extract(ExtractArgs),
     /// Run every stage on a synthetic clip, end to end.
     Demo(DemoArgs),
 }
@@ -127,6 +129,16 @@ pub struct TrackArgs {
     /// Output folder: tracks.json is written into it.
     #[arg(long)]
     pub out: PathBuf,
+    /// Also write overlay pictures into this folder (overlay/ and dots/).
+    #[arg(long)]
+    pub overlay: Option<PathBuf>,
+    #[command(flatten)]
+    pub track: TrackFlags,
+}
+
+/// The tracker's options, shared by `track` and `extract`.
+#[derive(Debug, Args, Clone)]
+pub struct TrackFlags {
     /// Complete tracks to keep.
     #[arg(long, default_value_t = 200)]
     pub features: usize,
@@ -169,9 +181,6 @@ pub struct TrackArgs {
     /// Keep every candidate's track, with null after it is lost, not only complete ones.
     #[arg(long)]
     pub all_tracks: bool,
-    /// Also write overlay pictures into this folder (overlay/ and dots/).
-    #[arg(long)]
-    pub overlay: Option<PathBuf>,
     #[command(flatten)]
     pub mask: MaskFlags,
 }
@@ -183,6 +192,20 @@ pub struct ClusterArgs {
     /// Output folder: hierarchy.json, dendrogram.svg and groups.png are written into it.
     #[arg(long)]
     pub out: PathBuf,
+    /// The clip the tracks came from, to draw the groups over its first frame.
+    #[arg(long)]
+    pub clip: Option<PathBuf>,
+    /// Also write the condensed distance matrix here: n(n-1)/2 little-endian f64, SciPy's
+    /// pdist order, the features in hierarchy.json's order.
+    #[arg(long)]
+    pub save_distances: Option<PathBuf>,
+    #[command(flatten)]
+    pub cluster: ClusterFlags,
+}
+
+/// The cluster stage's options, shared by `cluster` and `extract`.
+#[derive(Debug, Args, Clone)]
+pub struct ClusterFlags {
     /// How position and velocity-angle distances combine.
     #[arg(long, value_enum, default_value_t = crate::cluster::distance::Composite::Rigid)]
     pub distance: crate::cluster::distance::Composite,
@@ -207,13 +230,44 @@ pub struct ClusterArgs {
     /// Further cuts to keep as levels of detail, for example 4,8,16.
     #[arg(long, value_delimiter = ',')]
     pub lod: Vec<usize>,
-    /// The clip the tracks came from, to draw the groups over its first frame.
+}
+
+/// The skeleton stage's options.
+#[derive(Debug, Args, Clone)]
+pub struct SkeletonFlags {
+    /// How the skeleton gets its depth: from the plant's global ellipsoid, or none.
+    #[arg(long, value_enum, default_value_t = crate::skeleton::Depth::Auto)]
+    pub depth: crate::skeleton::Depth,
+    /// The trunk base in the image, pixels (default: the bottom centre of the plant's mask).
+    #[arg(long, value_name = "X,Y", value_delimiter = ',', num_args = 2)]
+    pub base: Option<Vec<f64>>,
+    /// The plant's height in metres, which scales pixels to scene units.
+    #[arg(long, default_value_t = 0.5)]
+    pub plant_height: f64,
+    /// A plane-edits file (JSON): per branch joint, an angle to turn its motion plane by.
     #[arg(long)]
-    pub clip: Option<PathBuf>,
-    /// Also write the condensed distance matrix here: n(n-1)/2 little-endian f64, SciPy's
-    /// pdist order, the features in hierarchy.json's order.
+    pub plane_edits: Option<PathBuf>,
+    /// The USD time code of the clip's first frame (default: the clip's own first frame number).
     #[arg(long)]
-    pub save_distances: Option<PathBuf>,
+    pub start_frame: Option<i64>,
+    /// The asset's root prim name (made a valid USD identifier).
+    #[arg(long, default_value = "Plant")]
+    pub name: String,
+}
+
+#[derive(Debug, Args)]
+pub struct ExtractArgs {
+    #[command(flatten)]
+    pub input: ClipAndBackground,
+    /// Output folder: tracks.json, hierarchy.json, skeleton.usda, skeleton.json and the pictures.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub track: TrackFlags,
+    #[command(flatten)]
+    pub cluster: ClusterFlags,
+    #[command(flatten)]
+    pub skeleton: SkeletonFlags,
 }
 
 #[derive(Debug, Args)]

@@ -5,14 +5,19 @@ pub mod args;
 
 use std::path::Path;
 
+use crate::cluster::hierarchy::Hierarchy;
 use crate::cluster::hierarchy::{ClusterOptions, Cut, cluster_tracks};
 use crate::error::Result;
 use crate::footage::{Clip, OpenOptions};
 use crate::mask::{Background, MaskOptions, run_mask};
+use crate::skeleton::json::{read_plane_edits, skeleton_file};
+use crate::skeleton::{SkeletonOptions, build_skeleton};
 use crate::synth::{SynthOptions, write_synth};
 use crate::track::{TrackOptions, Tracks, track_clip, write_overlays, write_tracks};
+use crate::usd::skel::{Asset, write_skeleton_usda};
 use args::{
-    ClipAndBackground, ClipArgs, ClusterArgs, Command, DemoArgs, MaskArgs, MaskFlags, Refine, SynthArgs, TrackArgs,
+    ClipAndBackground, ClipArgs, ClusterArgs, ClusterFlags, Command, DemoArgs, ExtractArgs, MaskArgs, MaskFlags,
+    Refine, SkeletonFlags, SynthArgs, TrackArgs, TrackFlags,
 };
 
 /// Runs one parsed command line.
@@ -22,6 +27,7 @@ pub fn run(command: Command) -> Result<()> {
         Command::Mask(a) => mask(&a),
         Command::Track(a) => track(&a),
         Command::Cluster(a) => cluster(&a),
+        Command::Extract(a) => extract(&a),
         Command::Demo(a) => demo(&a),
     }
 }
@@ -83,7 +89,7 @@ fn mask(a: &MaskArgs) -> Result<()> {
     run_mask_and_report(&clip, &background, &mask_options(&a.mask), &a.out)
 }
 
-fn track_options(a: &TrackArgs) -> Result<TrackOptions> {
+fn track_options(a: &TrackFlags) -> Result<TrackOptions> {
     if a.window.is_multiple_of(2) {
         return Err(crate::Error::invalid(
             "--window",
@@ -117,7 +123,7 @@ fn track_options(a: &TrackArgs) -> Result<TrackOptions> {
 }
 
 fn track(a: &TrackArgs) -> Result<()> {
-    let options = track_options(a)?;
+    let options = track_options(&a.track)?;
     let (clip, background) = open_clip_and_background(&a.input)?;
     run_track_and_report(&clip, &background, &options, &a.out, a.overlay.as_deref())?;
     Ok(())
@@ -165,8 +171,8 @@ fn run_mask_and_report(clip: &Clip, background: &Background, options: &MaskOptio
     Ok(())
 }
 
-fn cluster(a: &ClusterArgs) -> Result<()> {
-    let options = ClusterOptions {
+fn cluster_options(a: &ClusterFlags) -> ClusterOptions {
+    ClusterOptions {
         distance: a.distance,
         linkage: a.linkage,
         reject_sigmas: a.reject_sigmas,
@@ -176,17 +182,27 @@ fn cluster(a: &ClusterArgs) -> Result<()> {
             (None, None) => Cut::Auto { min: a.min_groups, max: a.max_groups },
         },
         lod: a.lod.clone(),
-        save_distances: a.save_distances.clone(),
-    };
+        save_distances: None,
+    }
+}
+
+fn cluster(a: &ClusterArgs) -> Result<()> {
+    let options = ClusterOptions { save_distances: a.save_distances.clone(), ..cluster_options(&a.cluster) };
     let tracks = crate::track::read_tracks(&a.tracks)?;
     let first_frame = match &a.clip {
         Some(c) => Some(Clip::open(c, &OpenOptions::default())?),
         None => None,
     };
-    run_cluster_and_report(&tracks, &options, &a.out, first_frame.as_ref())
+    run_cluster_and_report(&tracks, &options, &a.out, first_frame.as_ref())?;
+    Ok(())
 }
 
-fn run_cluster_and_report(tracks: &Tracks, options: &ClusterOptions, out: &Path, clip: Option<&Clip>) -> Result<()> {
+fn run_cluster_and_report(
+    tracks: &Tracks,
+    options: &ClusterOptions,
+    out: &Path,
+    clip: Option<&Clip>,
+) -> Result<Hierarchy> {
     crate::output::create_dir(out)?;
     let h = cluster_tracks(tracks, options)?;
     crate::output::write_json(&out.join("hierarchy.json"), &h)?;
@@ -216,23 +232,124 @@ fn run_cluster_and_report(tracks: &Tracks, options: &ClusterOptions, out: &Path,
         h.cut_reason,
         out.join("hierarchy.json").display()
     );
+    Ok(h)
+}
+
+fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonOptions> {
+    let plane_edits = match &a.plane_edits {
+        Some(path) => read_plane_edits(path)?,
+        None => Vec::new(),
+    };
+    Ok(SkeletonOptions {
+        depth: a.depth,
+        base_px: a.base.as_ref().map(|b| [b[0], b[1]]),
+        plant_height: a.plant_height,
+        fit_alpha: true,
+        plane_edits,
+    })
+}
+
+/// What the skeleton stage wrote.
+struct SkeletonReport {
+    groups: usize,
+    joints: usize,
+    variants: usize,
+}
+
+/// Builds the skeleton of every cut and writes `skeleton.usda` (a variant per cut, the chosen
+/// one the default) and `skeleton.json` (the chosen cut).
+fn run_skeleton_and_report(
+    tracks: &Tracks,
+    hierarchy: &Hierarchy,
+    options: &SkeletonOptions,
+    flags: &SkeletonFlags,
+    out: &Path,
+) -> Result<SkeletonReport> {
+    let bar = crate::progress::bar(hierarchy.cuts.len(), "skeleton");
+    let mut skeletons = Vec::new();
+    for cut in &hierarchy.cuts {
+        skeletons.push(build_skeleton(tracks, hierarchy, cut, options)?);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let start = flags.start_frame.unwrap_or(tracks.first_frame);
+    let chosen = &skeletons[0];
+    let asset = Asset {
+        name: flags.name.clone(),
+        fps: tracks.fps,
+        start_time_code: start,
+        variants: skeletons.iter().map(|s| (format!("groups{}", s.groups), s)).collect(),
+        point_width: 4.0 * chosen.scale,
+    };
+    crate::output::create_dir(out)?;
+    write_skeleton_usda(&out.join("skeleton.usda"), &asset)?;
+    crate::output::write_json(&out.join("skeleton.json"), &skeleton_file(chosen, tracks.fps, start, options.depth))?;
+    let report =
+        SkeletonReport { groups: chosen.groups, joints: chosen.animation.joints.len(), variants: skeletons.len() };
+    println!(
+        "skeleton: {} groups, {} joints, {} level(s) of detail, depth {:?}, {:.4} m per pixel -> {}",
+        report.groups,
+        report.joints,
+        report.variants,
+        options.depth,
+        chosen.scale,
+        out.join("skeleton.usda").display()
+    );
+    Ok(report)
+}
+
+fn extract(a: &ExtractArgs) -> Result<()> {
+    // Every option is resolved, and every input opened, before any work starts.
+    let track = track_options(&a.track)?;
+    let cluster = cluster_options(&a.cluster);
+    let skeleton = skeleton_options(&a.skeleton)?;
+    let (clip, background) = open_clip_and_background(&a.input)?;
+    let tracks = run_track_and_report(&clip, &background, &track, &a.out, None)?;
+    let hierarchy = run_cluster_and_report(&tracks, &cluster, &a.out, Some(&clip))?;
+    let report = run_skeleton_and_report(&tracks, &hierarchy, &skeleton, &a.skeleton, &a.out)?;
+    print_summary(&tracks, &hierarchy, &report, &a.out);
     Ok(())
+}
+
+fn print_summary(tracks: &Tracks, h: &Hierarchy, s: &SkeletonReport, out: &Path) {
+    println!();
+    println!("extract: summary");
+    println!("  frames           {} at {} fps", tracks.frames, tracks.fps);
+    println!("  features kept    {} complete tracks of {} candidates", h.features.len(), tracks.candidates);
+    println!("  frames rejected  {} of {} velocity frames", h.rejected_frames.len(), h.frame_means.len());
+    println!("  groups           {} ({})", s.groups, h.cut_reason);
+    println!("  joints           {} ({} level(s) of detail)", s.joints, s.variants);
+    println!("  files            {}", out.display());
+    for f in ["tracks.json", "hierarchy.json", "dendrogram.svg", "groups.png", "skeleton.usda", "skeleton.json"] {
+        println!("                   {f}");
+    }
 }
 
 fn demo(a: &DemoArgs) -> Result<()> {
     let synth_dir = a.out.join("synth");
     let options = SynthOptions { seed: a.seed, frames: a.frames, ..SynthOptions::default() };
-    println!("demo 1/4: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display());
+    println!("demo 1/5: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display());
     write_synth(&options, &synth_dir)?;
-    println!("demo 2/4: masking the plant against its background");
+    println!("demo 2/5: masking the plant against its background");
     let clip = Clip::open(&synth_dir.join("frames"), &OpenOptions::default())?;
     let background = Background::Clip(Clip::open(&synth_dir.join("background"), &OpenOptions::default())?);
     run_mask_and_report(&clip, &background, &MaskOptions::default(), &a.out)?;
-    println!("demo 3/4: tracking features over the clip");
+    println!("demo 3/5: tracking features over the clip");
     let tracks =
         run_track_and_report(&clip, &background, &TrackOptions::default(), &a.out, Some(&a.out.join("tracks")))?;
-    println!("demo 4/4: clustering the features into branches");
-    run_cluster_and_report(&tracks, &ClusterOptions::default(), &a.out, Some(&clip))?;
+    println!("demo 4/5: clustering the features into branches");
+    let cluster = ClusterOptions { lod: vec![3, 6], ..ClusterOptions::default() };
+    let hierarchy = run_cluster_and_report(&tracks, &cluster, &a.out, Some(&clip))?;
+    println!("demo 5/5: building the skeleton and writing it as UsdSkel");
+    let flags = SkeletonFlags {
+        depth: crate::skeleton::Depth::Auto,
+        base: None,
+        plant_height: 0.5,
+        plane_edits: None,
+        start_frame: Some(1001),
+        name: "Plant".into(),
+    };
+    run_skeleton_and_report(&tracks, &hierarchy, &skeleton_options(&flags)?, &flags, &a.out)?;
     println!("demo: done; outputs in {}", a.out.display());
     Ok(())
 }

@@ -1,0 +1,217 @@
+//! Stage 5, skeleton: from the hierarchy of groups to an animated 3D branch skeleton (the
+//! paper's section 4), in scene units, Y up.
+//!
+//! In: `tracks.json` (the features and the plant's extent per frame) and `hierarchy.json` (the
+//! dendrogram and its cuts). Out: a [`Skeleton`] per cut, which [`crate::usd`] writes as
+//! UsdSkel and [`json`] as `skeleton.json`. In pipeline order: [`topology`] builds the tree of
+//! groups above a cut, [`fit`] places the groups at every frame (terminal ellipses, depth,
+//! intermediate groups and their shifting coefficient alpha), [`animation`] turns the branches
+//! into fixed-length joints with rotation curves.
+//!
+//! Image to scene: pixels scale by `plant height / the foreground's height in pixels` (medians
+//! over frames); X is image x less the base's, Y is the base's image y less image y (image y
+//! points down), Z is the depth, towards the camera.
+
+pub mod animation;
+pub mod fit;
+pub mod json;
+pub mod topology;
+
+use nalgebra::{Vector2, Vector3};
+
+use crate::cluster::hierarchy::{CutLabels, Hierarchy};
+use crate::error::{Error, Result};
+use crate::skeleton::animation::{Animation, PlaneEdit, animate, name_joints};
+use crate::skeleton::fit::{Ellipse, ellipse, ellipsoid_depth, fit_alphas, initial_positions, sides};
+use crate::skeleton::topology::{Node, NodeKind, build_tree, terminals};
+use crate::track::Tracks;
+
+/// How the skeleton gets its third dimension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Depth {
+    /// Depth from one global ellipsoid over all features, mirrored to both sides.
+    Auto,
+    /// Every branch in the image plane (plane edits may turn them out of it).
+    Plane,
+}
+
+/// The choices of the skeleton stage.
+#[derive(Debug, Clone)]
+pub struct SkeletonOptions {
+    pub depth: Depth,
+    /// The trunk base in the image, pixels; by default the bottom centre of the foreground.
+    pub base_px: Option<[f64; 2]>,
+    /// The plant's height in scene units (metres).
+    pub plant_height: f64,
+    /// Whether to fit the shifting coefficient (off only to measure what it brings).
+    pub fit_alpha: bool,
+    pub plane_edits: Vec<PlaneEdit>,
+}
+
+impl Default for SkeletonOptions {
+    fn default() -> Self {
+        Self { depth: Depth::Auto, base_px: None, plant_height: 0.5, fit_alpha: true, plane_edits: Vec::new() }
+    }
+}
+
+/// The skeleton of one cut.
+#[derive(Debug, Clone)]
+pub struct Skeleton {
+    pub groups: usize,
+    pub nodes: Vec<Node>,
+    /// Each node's alpha (intermediate nodes only).
+    pub alphas: Vec<Option<f64>>,
+    /// `[node][frame]` positions after the alpha fit, before the lengths are fixed: image
+    /// pixels and depth (pixels, towards the camera; 0 with `--depth plane`).
+    pub fitted_px: Vec<Vec<Vector3<f64>>>,
+    /// `[node][frame]` ellipses of the terminal groups.
+    pub ellipses: Vec<Vec<Option<Ellipse>>>,
+    /// Scene units per pixel.
+    pub scale: f64,
+    pub base_px: [f64; 2],
+    pub animation: Animation,
+    /// The clustered features' positions at frame 0 in scene units, with their terminal node:
+    /// the replica's points, shifted with their group onto its tip joint.
+    pub replica: Vec<(usize, Vec<Vector3<f64>>)>,
+}
+
+/// The clip-wide frame: where the base is and how large a pixel is.
+fn base_and_scale(tracks: &Tracks, o: &SkeletonOptions) -> Result<([f64; 2], f64)> {
+    let median = |mut v: Vec<f64>| -> Option<f64> {
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        Some(v[v.len() / 2])
+    };
+    let extents: Vec<_> = tracks.plant_extent.iter().flatten().collect();
+    let base = match o.base_px {
+        Some(b) => b,
+        None => match (
+            median(extents.iter().map(|e| e.base[0] as f64).collect()),
+            median(extents.iter().map(|e| e.base[1] as f64).collect()),
+        ) {
+            (Some(x), Some(y)) => [x, y],
+            _ => {
+                return Err(Error::invalid(
+                    "tracks",
+                    "no frame has a plant mask to find the trunk base in; give --base X,Y",
+                ));
+            }
+        },
+    };
+    let height_px = median(extents.iter().map(|e| base[1] - e.top as f64).collect())
+        .ok_or_else(|| Error::invalid("tracks", "no frame has a plant mask to measure the plant's height in"))?;
+    if height_px.is_nan() || height_px < 1.0 {
+        return Err(Error::invalid(
+            "skeleton",
+            format!("the plant is {height_px:.1} px tall above the base: check --base"),
+        ));
+    }
+    if !(o.plant_height > 0.0 && o.plant_height.is_finite()) {
+        return Err(Error::invalid("--plant-height", format!("{} is not a height", o.plant_height)));
+    }
+    Ok((base, o.plant_height / height_px))
+}
+
+/// Checks that `hierarchy` was made from `tracks`, and returns the clustered features'
+/// positions `[feature][frame]`.
+fn clustered_paths(tracks: &Tracks, hierarchy: &Hierarchy) -> Result<Vec<Vec<Vector2<f64>>>> {
+    let mismatch = |what: String| Error::invalid("hierarchy.json", format!("does not match tracks.json: {what}"));
+    if (hierarchy.width, hierarchy.height, hierarchy.frames) != (tracks.width, tracks.height, tracks.frames) {
+        return Err(mismatch(format!(
+            "{}x{} over {} frames against {}x{} over {}",
+            hierarchy.width, hierarchy.height, hierarchy.frames, tracks.width, tracks.height, tracks.frames
+        )));
+    }
+    let by_id: std::collections::HashMap<usize, &crate::track::Track> =
+        tracks.complete_tracks().map(|t| (t.id, t)).collect();
+    hierarchy
+        .features
+        .iter()
+        .map(|id| {
+            let t = by_id.get(id).ok_or_else(|| mismatch(format!("feature {id} is not a complete track there")))?;
+            Ok(t.positions
+                .iter()
+                .map(|p| p.map_or(Vector2::zeros(), |[x, y]| Vector2::new(x as f64, y as f64)))
+                .collect())
+        })
+        .collect()
+}
+
+/// Builds the skeleton of `cut` (one of `hierarchy.cuts`).
+pub fn build_skeleton(
+    tracks: &Tracks,
+    hierarchy: &Hierarchy,
+    cut: &CutLabels,
+    o: &SkeletonOptions,
+) -> Result<Skeleton> {
+    let paths = clustered_paths(tracks, hierarchy)?;
+    let n = paths.len();
+    let frames = tracks.frames;
+    let nodes = build_tree(&hierarchy.linkage, n, cut.groups, &cut.labels)?;
+    let (base_px, scale) = base_and_scale(tracks, o)?;
+    let mut ellipses = vec![vec![None; frames]; nodes.len()];
+    for (i, node) in nodes.iter().enumerate() {
+        if let NodeKind::Terminal { features, .. } = &node.kind {
+            for (t, e) in ellipses[i].iter_mut().enumerate() {
+                *e = Some(ellipse(features.iter().map(|&f| paths[f][t])));
+            }
+        }
+    }
+    let depth = match o.depth {
+        Depth::Plane => None,
+        Depth::Auto => {
+            let mut d = vec![0.0; nodes.len() * frames];
+            let global: Vec<Ellipse> = (0..frames).map(|t| ellipse(paths.iter().map(|p| p[t]))).collect();
+            for (node, side) in sides(&terminals(&nodes)) {
+                for t in 0..frames {
+                    let c = ellipses[node][t].expect("terminal").centre;
+                    d[node * frames + t] = side * ellipsoid_depth(&global[t], &c);
+                }
+            }
+            Some(d)
+        }
+    };
+    let base = Vector3::new(base_px[0], base_px[1], 0.0);
+    let mut image = initial_positions(&nodes, &ellipses, depth.as_deref(), base, frames);
+    let alphas = if o.fit_alpha { fit_alphas(&nodes, &mut image) } else { vec![None; nodes.len()] };
+    let to_scene = |p: &Vector3<f64>| Vector3::new((p.x - base_px[0]) * scale, (base_px[1] - p.y) * scale, p.z * scale);
+    let world: Vec<Vec<Vector3<f64>>> = image.iter().map(|path| path.iter().map(to_scene).collect()).collect();
+    let animation = animate(&nodes, name_joints(&nodes), &world, &o.plane_edits)?;
+    let replica = nodes
+        .iter()
+        .enumerate()
+        .filter_map(|(i, node)| match &node.kind {
+            NodeKind::Terminal { features, .. } => {
+                let tip = animation
+                    .joints
+                    .iter()
+                    .position(|j| j.kind == animation::JointKind::Tip { node: i })
+                    .expect("every terminal has a tip");
+                let shift = animation.world[0][tip].translation - world[i][0];
+                let z = image[i][0].z;
+                Some((
+                    i,
+                    features
+                        .iter()
+                        .map(|&f| to_scene(&Vector3::new(paths[f][0].x, paths[f][0].y, z)) + shift)
+                        .collect(),
+                ))
+            }
+            _ => None,
+        })
+        .collect();
+    Ok(Skeleton { groups: cut.groups, fitted_px: image, nodes, alphas, ellipses, scale, base_px, animation, replica })
+}
+
+/// The summed standard deviation over the clip of the branch lengths of the fit (before the
+/// lengths are fixed), pixels: what the alpha fit lowers.
+pub fn summed_length_deviation(s: &Skeleton) -> f64 {
+    s.nodes
+        .iter()
+        .enumerate()
+        .filter_map(|(i, n)| n.parent.map(|p| fit::length_deviation(&s.fitted_px[i], &s.fitted_px[p])))
+        .sum()
+}
