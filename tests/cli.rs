@@ -54,6 +54,8 @@ fn demo_runs_every_stage_so_far() {
         "hierarchy.json",
         "dendrogram.svg",
         "groups.png",
+        "skeleton.usda",
+        "skeleton.json",
     ] {
         assert!(dir.path().join(p).is_file(), "demo should write {p}");
     }
@@ -127,4 +129,77 @@ fn cluster_refuses_more_groups_than_features_and_broken_tracks() {
     let out = windcap(&["cluster", broken.to_str().unwrap(), "--out", dir.path().join("c2").to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
     assert!(stderr(&out).contains("broken.json"), "{}", stderr(&out));
+}
+
+#[test]
+fn skeleton_refuses_mismatched_and_single_group_hierarchies_and_unwritable_folders() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |p: &str| dir.path().join(p).to_str().unwrap().to_string();
+    let ok = |out: &std::process::Output| assert!(out.status.success(), "{}", stderr(out));
+    ok(&windcap(&[
+        "synth",
+        "--out",
+        &d("s"),
+        "--width",
+        "160",
+        "--height",
+        "120",
+        "--frames",
+        "8",
+        "--background-frames",
+        "4",
+    ]));
+    ok(&windcap(&["track", &d("s/frames"), "--background", &d("s/background"), "--out", &d("t"), "--features", "20"]));
+    ok(&windcap(&["cluster", &d("t/tracks.json"), "--out", &d("c"), "--groups", "3"]));
+    ok(&windcap(&["skeleton", &d("t/tracks.json"), "--hierarchy", &d("c/hierarchy.json"), "--out", &d("k")]));
+    let usda = std::fs::read_to_string(dir.path().join("k/skeleton.usda")).unwrap();
+    assert!(usda.starts_with("#usda 1.0\n") && usda.contains("def SkelRoot \"Plant\""));
+
+    // A hierarchy of other features.
+    let h = std::fs::read_to_string(dir.path().join("c/hierarchy.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&h).unwrap();
+    v["features"][0] = serde_json::json!(999_999);
+    std::fs::write(dir.path().join("other.json"), v.to_string()).unwrap();
+    let out = windcap(&["skeleton", &d("t/tracks.json"), "--hierarchy", &d("other.json"), "--out", &d("k2")]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(stderr(&out).contains("does not match tracks.json") && stderr(&out).contains("999999"), "{}", stderr(&out));
+
+    // A single group has nothing to branch.
+    ok(&windcap(&["cluster", &d("t/tracks.json"), "--out", &d("c1"), "--groups", "1"]));
+    let out = windcap(&["skeleton", &d("t/tracks.json"), "--hierarchy", &d("c1/hierarchy.json"), "--out", &d("k3")]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(stderr(&out).contains("at least 2 groups"), "{}", stderr(&out));
+
+    // A plane edit naming no joint (here with a space and a non-ASCII letter).
+    std::fs::write(
+        dir.path().join("edits.json"),
+        r#"{"format": "windcap-plane-edits", "version": 1, "frame": 0, "edits": [{"joint": "trunk/é b", "angle_deg": 10}]}"#,
+    )
+    .unwrap();
+    let out = windcap(&[
+        "skeleton",
+        &d("t/tracks.json"),
+        "--hierarchy",
+        &d("c/hierarchy.json"),
+        "--out",
+        &d("k4"),
+        "--plane-edits",
+        &d("edits.json"),
+    ]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(stderr(&out).contains("trunk/é b") && stderr(&out).contains("the joints are trunk"), "{}", stderr(&out));
+
+    // An output folder that cannot be made: a file stands where it would go.
+    std::fs::write(dir.path().join("blocker"), "").unwrap();
+    let out =
+        windcap(&["skeleton", &d("t/tracks.json"), "--hierarchy", &d("c/hierarchy.json"), "--out", &d("blocker/k")]);
+    assert_eq!(out.status.code(), Some(5), "{}", stderr(&out));
+    assert!(stderr(&out).contains("blocker"), "{}", stderr(&out));
+    // Nothing half-written is left beside a finished file either.
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path().join("k"))
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().contains("partial"))
+        .collect();
+    assert!(leftovers.is_empty());
 }

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # windcap's whole test suite on a fresh machine: installs what the tests need when it is
 # missing (Debian packages, a Python virtual environment in .venv with the oracles), builds
-# once in release mode, then runs the Rust tests and the Python oracle tests.
+# once in release mode, then runs the Rust tests and the Python oracle tests. With
+# WINDCAP_BLENDER_TESTS=1 it also checks that Blender (PyPI bpy, a large download, in its own
+# Python 3.11 environment .venv-blender) imports the demo's skeleton.usda.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -30,3 +32,15 @@ fi
 cargo build --release --locked --all-targets
 cargo test --release --locked
 WINDCAP="$PWD/target/release/windcap" .venv/bin/python -m pytest -q tools/tests
+
+if [[ "${WINDCAP_BLENDER_TESTS:-}" == 1 ]]; then
+  if [[ ! -x .venv-blender/bin/python ]] || ! .venv-blender/bin/python -c "import bpy" 2>/dev/null; then
+    echo "tools/test.sh: preparing .venv-blender with bpy 5.0 (Python 3.11)"
+    python3.11 -m venv .venv-blender
+    .venv-blender/bin/python -m pip install -q "bpy==5.0.*"
+  fi
+  blender_out="$(mktemp -d)"
+  trap 'rm -rf "$blender_out"' EXIT
+  target/release/windcap demo --out "$blender_out" >/dev/null
+  .venv-blender/bin/python tools/blender_check.py "$blender_out/skeleton.usda" "$blender_out/skeleton.json"
+fi

@@ -25,6 +25,8 @@ pub enum Command {
     Track(TrackArgs),
     /// Group tracked features into branches: hierarchy.json, the dendrogram and a picture.
     Cluster(ClusterArgs),
+    /// Build the animated skeleton of a clustered clip: skeleton.usda and skeleton.json.
+    Skeleton(SkeletonArgs),
     /// Footage to a USD asset in one go: mask, track, cluster and skeleton.
     Extract(ExtractArgs),
     /// Run every stage on a synthetic clip, end to end.
@@ -253,6 +255,20 @@ pub struct SkeletonFlags {
     /// The asset's root prim name (made a valid USD identifier).
     #[arg(long, default_value = "Plant")]
     pub name: String,
+}
+
+#[derive(Debug, Args)]
+pub struct SkeletonArgs {
+    /// tracks.json from `windcap track`.
+    pub tracks: PathBuf,
+    /// hierarchy.json from `windcap cluster` on those tracks.
+    #[arg(long)]
+    pub hierarchy: PathBuf,
+    /// Output folder: skeleton.usda and skeleton.json are written into it.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub skeleton: SkeletonFlags,
 }
 
 #[derive(Debug, Args)]

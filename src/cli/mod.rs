@@ -17,7 +17,7 @@ use crate::track::{TrackOptions, Tracks, track_clip, write_overlays, write_track
 use crate::usd::skel::{Asset, write_skeleton_usda};
 use args::{
     ClipAndBackground, ClipArgs, ClusterArgs, ClusterFlags, Command, DemoArgs, ExtractArgs, MaskArgs, MaskFlags,
-    Refine, SkeletonFlags, SynthArgs, TrackArgs, TrackFlags,
+    Refine, SkeletonArgs, SkeletonFlags, SynthArgs, TrackArgs, TrackFlags,
 };
 
 /// Runs one parsed command line.
@@ -27,6 +27,7 @@ pub fn run(command: Command) -> Result<()> {
         Command::Mask(a) => mask(&a),
         Command::Track(a) => track(&a),
         Command::Cluster(a) => cluster(&a),
+        Command::Skeleton(a) => skeleton(&a),
         Command::Extract(a) => extract(&a),
         Command::Demo(a) => demo(&a),
     }
@@ -296,6 +297,14 @@ fn run_skeleton_and_report(
         out.join("skeleton.usda").display()
     );
     Ok(report)
+}
+
+fn skeleton(a: &SkeletonArgs) -> Result<()> {
+    let options = skeleton_options(&a.skeleton)?;
+    let tracks = crate::track::read_tracks(&a.tracks)?;
+    let hierarchy = crate::cluster::hierarchy::read_hierarchy(&a.hierarchy)?;
+    run_skeleton_and_report(&tracks, &hierarchy, &options, &a.skeleton, &a.out)?;
+    Ok(())
 }
 
 fn extract(a: &ExtractArgs) -> Result<()> {

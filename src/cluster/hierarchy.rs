@@ -87,6 +87,28 @@ pub struct Hierarchy {
     pub cut_reason: String,
 }
 
+/// Reads and checks `hierarchy.json`.
+pub fn read_hierarchy(path: &std::path::Path) -> Result<Hierarchy> {
+    let bytes = std::fs::read(path).map_err(|e| crate::Error::io(path, "read", e))?;
+    let h: Hierarchy = serde_json::from_slice(&bytes)
+        .map_err(|e| crate::Error::invalid(path.display(), format!("not a windcap hierarchy.json: {e}")))?;
+    if h.format != FORMAT {
+        return Err(crate::Error::invalid(path.display(), format!("format is '{}', expected '{FORMAT}'", h.format)));
+    }
+    let n = h.features.len();
+    let bad = |what: String| crate::Error::invalid(path.display(), what);
+    if n < 2 || h.linkage.len() + 1 != n {
+        return Err(bad(format!("{} linkage rows for {n} features", h.linkage.len())));
+    }
+    if let Some(c) = h.cuts.iter().find(|c| c.labels.len() != n) {
+        return Err(bad(format!("the {}-group cut has {} labels for {n} features", c.groups, c.labels.len())));
+    }
+    if h.cuts.is_empty() {
+        return Err(bad("no cuts".into()));
+    }
+    Ok(h)
+}
+
 /// Writes a condensed matrix as little-endian f64 in SciPy's `pdist` order (numpy reads it with
 /// `fromfile(path, "<f8")`).
 pub fn write_condensed(path: &std::path::Path, condensed: &[f64]) -> Result<()> {

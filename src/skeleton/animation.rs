@@ -49,7 +49,7 @@ pub enum JointKind {
 /// One joint of the skeleton; joints are stored parents first.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Joint {
-    /// The path token, from the root joint: `trunk`, `trunk/b2`, `trunk/b2/g0/tip`.
+    /// The path token, from the root joint: `trunk`, `trunk/b2`, `trunk/b2/g0/g0_tip` (each name unique, as Blender wants its bones).
     pub path: String,
     pub parent: Option<usize>,
     pub kind: JointKind,
@@ -78,7 +78,7 @@ pub struct Animation {
 
 /// Names and orders the joints of `nodes`: a branch joint per node but the base, named after
 /// the root (`trunk`), the intermediate groups (`b` and the node index) and the terminal groups
-/// (`g` and their label), and a `tip` under each terminal branch.
+/// (`g` and their label), and a tip joint under each terminal branch, named after it (`g0_tip`).
 pub fn name_joints(nodes: &[Node]) -> Vec<Joint> {
     let mut joints: Vec<Joint> = Vec::new();
     let mut joint_of_node = vec![None; nodes.len()];
@@ -94,7 +94,7 @@ pub fn name_joints(nodes: &[Node]) -> Vec<Joint> {
         joints.push(Joint { path: path.clone(), parent, kind: JointKind::Branch { node: i }, length: 0.0 });
         if matches!(node.kind, NodeKind::Terminal { .. }) {
             joints.push(Joint {
-                path: format!("{path}/tip"),
+                path: format!("{path}/{name}_tip"),
                 parent: Some(joints.len() - 1),
                 kind: JointKind::Tip { node: i },
                 length: 0.0,
@@ -238,7 +238,7 @@ mod tests {
         let nodes = build_tree(&[(0, 1, 1.0, 2)], 2, 2, &[0, 1]).unwrap();
         let joints = name_joints(&nodes);
         let paths: Vec<&str> = joints.iter().map(|j| j.path.as_str()).collect();
-        assert_eq!(paths, ["trunk", "trunk/g0", "trunk/g0/tip", "trunk/g1", "trunk/g1/tip"]);
+        assert_eq!(paths, ["trunk", "trunk/g0", "trunk/g0/g0_tip", "trunk/g1", "trunk/g1/g1_tip"]);
         let frames = 12;
         let mut p = vec![vec![Vector3::zeros(); frames]; nodes.len()];
         for t in 0..frames {

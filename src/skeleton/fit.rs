@@ -105,10 +105,15 @@ pub fn length_deviation(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
     (d.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / d.len() as f64).sqrt()
 }
 
-/// Shifts each intermediate node towards its (already shifted) parent by the alpha in [0, 1]
-/// minimising the summed standard deviation of its distances to its children, root first;
-/// returns each node's alpha (`None` for the base and terminals). A coarse grid of 1/100 finds
-/// the basin, a golden-section search refines it to 1e-6.
+/// The largest shifting coefficient: at 1 a node would sit on its parent and the branch
+/// between them would have no length (and no direction), so every branch keeps at least a
+/// tenth of the length it has at alpha = 0.
+pub const MAX_ALPHA: f64 = 0.9;
+
+/// Shifts each intermediate node towards its (already shifted) parent by the alpha in
+/// [0, [`MAX_ALPHA`]] minimising the summed standard deviation of its distances to its
+/// children, root first; returns each node's alpha (`None` for the base and terminals). A
+/// coarse grid of 1/100 finds the basin, a golden-section search refines it to 1e-6.
 pub fn fit_alphas(nodes: &[Node], p: &mut [Vec<Vector3<f64>>]) -> Vec<Option<f64>> {
     let mut alphas = vec![None; nodes.len()];
     for i in 0..nodes.len() {
@@ -122,8 +127,9 @@ pub fn fit_alphas(nodes: &[Node], p: &mut [Vec<Vector3<f64>>]) -> Vec<Option<f64
             let s = shifted(a);
             nodes[i].children.iter().map(|&c| length_deviation(&s, &p[c])).sum::<f64>()
         };
-        let grid = (0..=100).map(|k| k as f64 / 100.0).min_by(|a, b| cost(*a).total_cmp(&cost(*b))).unwrap_or(0.0);
-        let (mut lo, mut hi) = ((grid - 0.01).max(0.0), (grid + 0.01).min(1.0));
+        let steps = (MAX_ALPHA * 100.0).round() as usize;
+        let grid = (0..=steps).map(|k| k as f64 / 100.0).min_by(|a, b| cost(*a).total_cmp(&cost(*b))).unwrap_or(0.0);
+        let (mut lo, mut hi) = ((grid - 0.01).max(0.0), (grid + 0.01).min(MAX_ALPHA));
         let g = 0.5 * (5f64.sqrt() - 1.0);
         while hi - lo > 1e-6 {
             let (a, b) = (hi - g * (hi - lo), lo + g * (hi - lo));
@@ -160,10 +166,10 @@ mod tests {
 
     #[test]
     #[allow(clippy::needless_range_loop)] // frames index several node paths at once
-    fn alpha_recovers_a_shifted_junction() {
-        // A rigid Y: junction J at (0, 10), children at J + (+-5, 8), parent (the base) at the
-        // origin; the whole Y swings about the origin. The children's mean sits 8 px above J,
-        // so the fit must move it back down to J: alpha = 8 / 18 of the way to the base.
+    fn alpha_never_worsens_a_rigidly_swinging_y() {
+        // A rigid Y swinging about the base at the origin: its children at (+-5, 18) turned.
+        // Every point on its axis keeps its distances, so there is nothing to gain, and the fit
+        // must not lose anything either.
         let merges = [(0, 1, 1.0, 2)];
         let nodes = build_tree(&merges, 2, 2, &[0, 1]).unwrap();
         let frames = 40;
@@ -185,7 +191,7 @@ mod tests {
         // With the swing about the base any point on the axis keeps its distances; the fit
         // must not make them worse, and alpha stays in range.
         assert!(after <= before + 1e-12);
-        assert!((0.0..=1.0).contains(&alphas[1].unwrap()));
+        assert!((0.0..=MAX_ALPHA).contains(&alphas[1].unwrap()));
         assert_eq!(sides(&[2, 3]), vec![(2, 1.0), (3, -1.0)]);
     }
 
@@ -194,7 +200,7 @@ mod tests {
     fn alpha_fixes_a_t_junction_whose_children_swing_apart() {
         // The junction J is fixed at (0, 10), where the parent (the base) is; its children swing
         // about J each at its own pace, so their mean moves and only alpha = 1, back onto J,
-        // keeps both distances constant.
+        // would keep both distances constant: the fit goes as far as it may.
         let merges = [(0, 1, 1.0, 2)];
         let nodes = build_tree(&merges, 2, 2, &[0, 1]).unwrap();
         let frames = 50;
@@ -210,7 +216,11 @@ mod tests {
         let base = Vector3::new(j.x, j.y, 0.0);
         let mut p = initial_positions(&nodes, &ellipses, None, base, frames);
         let alphas = fit_alphas(&nodes, &mut p);
-        assert!((alphas[1].unwrap() - 1.0).abs() < 1e-5, "alpha {:?}", alphas[1]);
-        assert!((p[1][7] - base).norm() < 1e-4);
+        assert!((alphas[1].unwrap() - MAX_ALPHA).abs() < 1e-5, "alpha {:?}", alphas[1]);
+        let before = initial_positions(&nodes, &ellipses, None, base, frames);
+        for t in 0..frames {
+            let expect = before[1][t] + (base - before[1][t]) * MAX_ALPHA;
+            assert!((p[1][t] - expect).norm() < 1e-4);
+        }
     }
 }

@@ -41,4 +41,24 @@ def small_shot(windcap, tmp_path_factory):
     windcap("track", out / "synth" / "frames", "--background", out / "synth" / "background", "--out", out / "track",
             "--features", 20, "--all-tracks")
     windcap("cluster", out / "track" / "tracks.json", "--out", out / "cluster", "--lod", "2,4")
+    windcap("skeleton", out / "track" / "tracks.json", "--hierarchy", out / "cluster" / "hierarchy.json",
+            "--out", out / "skeleton")
+    return out
+
+
+@pytest.fixture(scope="session")
+def default_synth(windcap, tmp_path_factory):
+    """The default synthetic shot (640x480, 150 frames, seed 1)."""
+    out = tmp_path_factory.mktemp("default") / "synth"
+    windcap("synth", "--out", out)
+    return out
+
+
+@pytest.fixture(scope="session")
+def default_extract(windcap, default_synth, tmp_path_factory):
+    """`windcap extract` on the default shot, with levels of detail and the studio frame
+    numbering; returns the output folder."""
+    out = tmp_path_factory.mktemp("extract")
+    windcap("extract", default_synth / "frames", "--background", default_synth / "background", "--out", out,
+            "--lod", "3,6", "--start-frame", 1001)
     return out

@@ -14,10 +14,9 @@ from cluster_truth import adjusted_rand_index, agreement, gust_and_calm_overlap
 
 
 @pytest.fixture(scope="module")
-def default_shot(windcap, tmp_path_factory):
-    out = tmp_path_factory.mktemp("default")
-    shot, track = out / "synth", out / "track"
-    windcap("synth", "--out", shot)
+def default_shot(windcap, default_synth, tmp_path_factory):
+    out = tmp_path_factory.mktemp("clusters")
+    shot, track = default_synth, out / "track"
     windcap("track", shot / "frames", "--background", shot / "background", "--out", track)
     runs = {}
     for distance in ["rigid", "product", "sum", "position"]:

@@ -75,3 +75,29 @@ def test_hierarchy_json_validates_and_its_cuts_nest(schema, small_shot):
     broken = dict(h, linkage_method="single")
     with pytest.raises(jsonschema.ValidationError):
         v.validate(broken)
+
+
+def test_skeleton_json_validates(schema, small_shot):
+    s = json.loads((small_shot / "skeleton" / "skeleton.json").read_text())
+    v = validator(schema, "skeleton.schema.json")
+    v.validate(s)
+    n = len(s["joints"])
+    assert len(s["animation"]) == s["frames"] == 6
+    assert all(len(f["local"]) == len(f["world"]) == n for f in s["animation"])
+    assert s["joints"][0]["parent"] == -1 and all(0 <= j["parent"] < i for i, j in enumerate(s["joints"]) if i)
+    broken = copy.deepcopy(s)
+    broken["joints"][0]["name"] = "a joint"
+    with pytest.raises(jsonschema.ValidationError):
+        v.validate(broken)
+
+
+def test_plane_edits_schema_accepts_what_windcap_reads(schema, windcap, small_shot, tmp_path):
+    edits = {"format": "windcap-plane-edits", "version": 1, "frame": 2, "edits": [{"joint": "trunk", "angle_deg": 30}]}
+    v = validator(schema, "plane-edits.schema.json")
+    v.validate(edits)
+    path = tmp_path / "edits.json"
+    path.write_text(json.dumps(edits))
+    windcap("skeleton", small_shot / "track" / "tracks.json", "--hierarchy", small_shot / "cluster" / "hierarchy.json",
+            "--out", tmp_path / "edited", "--plane-edits", path, "--depth", "plane")
+    with pytest.raises(jsonschema.ValidationError):
+        v.validate(dict(edits, edits=[{"joint": "trunk"}]))
