@@ -56,6 +56,7 @@ fn demo_runs_every_stage_so_far() {
         "groups.png",
         "skeleton.usda",
         "skeleton.json",
+        "skeleton.png",
     ] {
         assert!(dir.path().join(p).is_file(), "demo should write {p}");
     }

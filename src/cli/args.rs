@@ -264,9 +264,12 @@ pub struct SkeletonArgs {
     /// hierarchy.json from `windcap cluster` on those tracks.
     #[arg(long)]
     pub hierarchy: PathBuf,
-    /// Output folder: skeleton.usda and skeleton.json are written into it.
+    /// Output folder: skeleton.usda, skeleton.json and skeleton.png are written into it.
     #[arg(long)]
     pub out: PathBuf,
+    /// The clip the tracks came from, to draw the skeleton over its first frame.
+    #[arg(long)]
+    pub clip: Option<PathBuf>,
     #[command(flatten)]
     pub skeleton: SkeletonFlags,
 }
@@ -275,7 +278,7 @@ pub struct SkeletonArgs {
 pub struct ExtractArgs {
     #[command(flatten)]
     pub input: ClipAndBackground,
-    /// Output folder: tracks.json, hierarchy.json, skeleton.usda, skeleton.json and the pictures.
+    /// Output folder: tracks.json, hierarchy.json, skeleton.usda, skeleton.json and pictures.
     #[arg(long)]
     pub out: PathBuf,
     #[command(flatten)]

@@ -215,14 +215,7 @@ fn run_cluster_and_report(
         &h.terminal_labels,
         h.cut_height,
     )?;
-    let background = match clip {
-        Some(c) => {
-            let frame =
-                c.frames()?.next().ok_or_else(|| crate::Error::invalid("--clip", "the clip has no frames"))??;
-            frame.to_rgb8()
-        }
-        None => image::RgbImage::new(tracks.width as u32, tracks.height as u32),
-    };
+    let background = first_frame_or_black(clip, tracks)?;
     let positions: Vec<[f32; 2]> = tracks.complete_tracks().map(|t| t.positions[0].expect("complete")).collect();
     crate::cluster::pictures::write_groups_png(&out.join("groups.png"), background, &positions, &h.terminal_labels)?;
     println!(
@@ -234,6 +227,18 @@ fn run_cluster_and_report(
         out.join("hierarchy.json").display()
     );
     Ok(h)
+}
+
+/// The first frame of `clip` as 8-bit RGB, to draw over; black when there is no clip.
+fn first_frame_or_black(clip: Option<&Clip>, tracks: &Tracks) -> Result<image::RgbImage> {
+    Ok(match clip {
+        Some(c) => {
+            let frame =
+                c.frames()?.next().ok_or_else(|| crate::Error::invalid("--clip", "the clip has no frames"))??;
+            frame.to_rgb8()
+        }
+        None => image::RgbImage::new(tracks.width as u32, tracks.height as u32),
+    })
 }
 
 fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonOptions> {
@@ -265,6 +270,7 @@ fn run_skeleton_and_report(
     options: &SkeletonOptions,
     flags: &SkeletonFlags,
     out: &Path,
+    clip: Option<&Clip>,
 ) -> Result<SkeletonReport> {
     let bar = crate::progress::bar(hierarchy.cuts.len(), "skeleton");
     let mut skeletons = Vec::new();
@@ -285,6 +291,11 @@ fn run_skeleton_and_report(
     crate::output::create_dir(out)?;
     write_skeleton_usda(&out.join("skeleton.usda"), &asset)?;
     crate::output::write_json(&out.join("skeleton.json"), &skeleton_file(chosen, tracks.fps, start, options.depth))?;
+    crate::skeleton::picture::write_skeleton_png(
+        &out.join("skeleton.png"),
+        first_frame_or_black(clip, tracks)?,
+        chosen,
+    )?;
     let report =
         SkeletonReport { groups: chosen.groups, joints: chosen.animation.joints.len(), variants: skeletons.len() };
     println!(
@@ -303,7 +314,11 @@ fn skeleton(a: &SkeletonArgs) -> Result<()> {
     let options = skeleton_options(&a.skeleton)?;
     let tracks = crate::track::read_tracks(&a.tracks)?;
     let hierarchy = crate::cluster::hierarchy::read_hierarchy(&a.hierarchy)?;
-    run_skeleton_and_report(&tracks, &hierarchy, &options, &a.skeleton, &a.out)?;
+    let clip = match &a.clip {
+        Some(c) => Some(Clip::open(c, &OpenOptions::default())?),
+        None => None,
+    };
+    run_skeleton_and_report(&tracks, &hierarchy, &options, &a.skeleton, &a.out, clip.as_ref())?;
     Ok(())
 }
 
@@ -315,7 +330,7 @@ fn extract(a: &ExtractArgs) -> Result<()> {
     let (clip, background) = open_clip_and_background(&a.input)?;
     let tracks = run_track_and_report(&clip, &background, &track, &a.out, None)?;
     let hierarchy = run_cluster_and_report(&tracks, &cluster, &a.out, Some(&clip))?;
-    let report = run_skeleton_and_report(&tracks, &hierarchy, &skeleton, &a.skeleton, &a.out)?;
+    let report = run_skeleton_and_report(&tracks, &hierarchy, &skeleton, &a.skeleton, &a.out, Some(&clip))?;
     print_summary(&tracks, &hierarchy, &report, &a.out);
     Ok(())
 }
@@ -329,7 +344,15 @@ fn print_summary(tracks: &Tracks, h: &Hierarchy, s: &SkeletonReport, out: &Path)
     println!("  groups           {} ({})", s.groups, h.cut_reason);
     println!("  joints           {} ({} level(s) of detail)", s.joints, s.variants);
     println!("  files            {}", out.display());
-    for f in ["tracks.json", "hierarchy.json", "dendrogram.svg", "groups.png", "skeleton.usda", "skeleton.json"] {
+    for f in [
+        "tracks.json",
+        "hierarchy.json",
+        "dendrogram.svg",
+        "groups.png",
+        "skeleton.usda",
+        "skeleton.json",
+        "skeleton.png",
+    ] {
         println!("                   {f}");
     }
 }
@@ -358,7 +381,7 @@ fn demo(a: &DemoArgs) -> Result<()> {
         start_frame: Some(1001),
         name: "Plant".into(),
     };
-    run_skeleton_and_report(&tracks, &hierarchy, &skeleton_options(&flags)?, &flags, &a.out)?;
+    run_skeleton_and_report(&tracks, &hierarchy, &skeleton_options(&flags)?, &flags, &a.out, Some(&clip))?;
     println!("demo: done; outputs in {}", a.out.display());
     Ok(())
 }

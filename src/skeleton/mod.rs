@@ -6,7 +6,7 @@
 //! UsdSkel and [`json`] as `skeleton.json`. In pipeline order: [`topology`] builds the tree of
 //! groups above a cut, [`fit`] places the groups at every frame (terminal ellipses, depth,
 //! intermediate groups and their shifting coefficient alpha), [`animation`] turns the branches
-//! into fixed-length joints with rotation curves.
+//! into fixed-length joints with rotation curves; [`picture`] draws it over the first frame.
 //!
 //! Image to scene: pixels scale by `plant height / the foreground's height in pixels` (medians
 //! over frames); X is image x less the base's, Y is the base's image y less image y (image y
@@ -15,6 +15,7 @@
 pub mod animation;
 pub mod fit;
 pub mod json;
+pub mod picture;
 pub mod topology;
 
 use nalgebra::{Vector2, Vector3};
