@@ -13,6 +13,9 @@
 //! - [`footage`]: clips from image sequences, EXR, patterns and video (ffmpeg), streamed.
 //! - [`mask`]: the per-pixel Gaussian background model; background pixels set to black.
 //! - [`track`]: Shi-Tomasi features followed by pyramidal Lucas-Kanade with template refinement.
+//! - [`cluster`]: the composite motion distance, Ward's dendrogram, its cuts and levels of detail.
+//! - [`skeleton`]: the animated branch skeleton: group ellipses, alpha, depth, rotation curves.
+//! - [`usd`]: the skeleton written as UsdSkel text.
 //! - [`synth`]: a synthetic wind-blown shrub clip with exact ground truth, for the demo and tests.
 //!
 //! [`cli`] turns a command line into calls of these; [`error`] is the one error type;

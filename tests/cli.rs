@@ -155,6 +155,15 @@ fn skeleton_refuses_mismatched_and_single_group_hierarchies_and_unwritable_folde
     ok(&windcap(&["skeleton", &d("t/tracks.json"), "--hierarchy", &d("c/hierarchy.json"), "--out", &d("k")]));
     let usda = std::fs::read_to_string(dir.path().join("k/skeleton.usda")).unwrap();
     assert!(usda.starts_with("#usda 1.0\n") && usda.contains("def SkelRoot \"Plant\""));
+    // The same inputs give the same bytes.
+    ok(&windcap(&["skeleton", &d("t/tracks.json"), "--hierarchy", &d("c/hierarchy.json"), "--out", &d("again")]));
+    for f in ["skeleton.usda", "skeleton.json", "skeleton.png"] {
+        assert_eq!(
+            std::fs::read(dir.path().join("k").join(f)).unwrap(),
+            std::fs::read(dir.path().join("again").join(f)).unwrap(),
+            "{f}"
+        );
+    }
 
     // A hierarchy of other features.
     let h = std::fs::read_to_string(dir.path().join("c/hierarchy.json")).unwrap();
