@@ -52,6 +52,11 @@ pub struct JointEntry {
     /// The joint's image position at every frame, pixels: the 2D hierarchy before the 3D
     /// extension and before the lengths are fixed.
     pub image_positions: Vec<[f64; 2]>,
+    /// For tip joints: the terminal group's 95% ellipse at every frame, pixels, as
+    /// `[centre x, centre y, longer semi-axis, shorter semi-axis, angle of the longer axis from
+    /// +x in radians]`; the group's ellipsoid adds a depth semi-axis as long as the shorter one.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub ellipses: Option<Vec<[f64; 5]>>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -115,6 +120,16 @@ pub fn skeleton_file(s: &Skeleton, fps: f64, start_time_code: i64, depth: Depth)
                     JointKind::Tip { .. } => None,
                 },
                 image_positions: s.fitted_px[at].iter().map(|p| [p.x, p.y]).collect(),
+                ellipses: match j.kind {
+                    JointKind::Tip { node } => Some(
+                        s.ellipses[node]
+                            .iter()
+                            .flatten()
+                            .map(|e| [e.centre.x, e.centre.y, e.semi_axes[0], e.semi_axes[1], e.angle])
+                            .collect(),
+                    ),
+                    JointKind::Branch { .. } => None,
+                },
             }
         })
         .collect();

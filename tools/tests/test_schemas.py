@@ -85,6 +85,8 @@ def test_skeleton_json_validates(schema, small_shot):
     assert len(s["animation"]) == s["frames"] == 6
     assert all(len(f["local"]) == len(f["world"]) == n for f in s["animation"])
     assert s["joints"][0]["parent"] == -1 and all(0 <= j["parent"] < i for i, j in enumerate(s["joints"]) if i)
+    tips = [j for j in s["joints"] if j["kind"] == "tip"]
+    assert tips and all(len(j["ellipses"]) == 6 and j["ellipses"][0][2] >= j["ellipses"][0][3] > 0 for j in tips)
     broken = copy.deepcopy(s)
     broken["joints"][0]["name"] = "a joint"
     with pytest.raises(jsonschema.ValidationError):
