@@ -26,6 +26,7 @@ pub mod cluster;
 pub mod error;
 pub mod footage;
 pub mod mask;
+pub mod mesh;
 pub mod output;
 pub mod progress;
 pub mod skeleton;

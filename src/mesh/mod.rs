@@ -1,0 +1,33 @@
+//! Stage 6's input: plant meshes read into one model ([`model`]), from Wavefront OBJ with MTL
+//! ([`obj`]), glTF 2.0 (`.gltf` and `.glb`, [`gltf`]) and PLY ([`ply`]). [`read_mesh`] picks the
+//! importer by the file's extension. Every importer checks what it reads (indices in range,
+//! counts the file can hold, finite points, paths inside the asset's folder) and reports a
+//! problem as an error naming the file.
+
+pub mod gltf;
+pub mod model;
+pub mod obj;
+pub mod ply;
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+pub use model::{Material, Mesh, Model};
+
+/// Reads the plant mesh at `path`, by its extension.
+pub fn read_mesh(path: &Path) -> Result<Model> {
+    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    match ext.as_str() {
+        "obj" => obj::read_obj(path),
+        "gltf" | "glb" => gltf::read_gltf(path),
+        "ply" => ply::read_ply(path),
+        "usd" | "usda" | "usdc" | "usdz" => Err(Error::not_supported(
+            path.display(),
+            "USD meshes are not read yet; export the plant as glTF, OBJ or PLY",
+        )),
+        _ => Err(Error::not_supported(
+            path.display(),
+            format!("unknown mesh format '.{ext}': windcap reads .obj, .gltf, .glb and .ply"),
+        )),
+    }
+}

@@ -1,0 +1,109 @@
+//! The one in-memory mesh model every importer fills and every writer reads: meshes in scene
+//! space (their transforms composed), polygons as counts and indices, and per-point normals and
+//! UVs, as USD's `Mesh` with `vertex` interpolation holds them.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+/// A surface material: what the bind stage carries over to UsdPreviewSurface.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Material {
+    pub name: String,
+    /// Base colour, linear RGB.
+    pub base_color: [f32; 3],
+    /// The base-colour texture, as the input referred to it (resolved against its folder).
+    pub base_color_texture: Option<PathBuf>,
+}
+
+/// One polygon mesh.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Mesh {
+    pub name: String,
+    pub points: Vec<[f32; 3]>,
+    /// Corners of each polygon.
+    pub face_vertex_counts: Vec<u32>,
+    /// Point indices of every polygon's corners, polygon after polygon.
+    pub face_vertex_indices: Vec<u32>,
+    /// Per point.
+    pub normals: Option<Vec<[f32; 3]>>,
+    /// Per point.
+    pub uvs: Option<Vec<[f32; 2]>>,
+    pub material: Option<Material>,
+}
+
+/// The meshes of one file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Model {
+    pub meshes: Vec<Mesh>,
+}
+
+impl Mesh {
+    /// Checks the mesh holds together: finite points, polygons of 3 corners or more whose
+    /// counts add up, indices in range, per-point attributes of the right length.
+    pub fn validate(&self, file: &Path) -> Result<()> {
+        let bad = |what: String| Error::invalid(file.display(), format!("mesh '{}': {what}", self.name));
+        if let Some(i) = self.points.iter().position(|p| p.iter().any(|v| !v.is_finite())) {
+            return Err(bad(format!("point {i} is {:?}, not a finite position", self.points[i])));
+        }
+        if let Some(c) = self.face_vertex_counts.iter().find(|&&c| c < 3) {
+            return Err(bad(format!("a polygon has {c} corner(s)")));
+        }
+        let corners: u64 = self.face_vertex_counts.iter().map(|&c| c as u64).sum();
+        if corners != self.face_vertex_indices.len() as u64 {
+            return Err(bad(format!(
+                "the polygons have {corners} corners but {} indices are given",
+                self.face_vertex_indices.len()
+            )));
+        }
+        if let Some(&i) = self.face_vertex_indices.iter().find(|&&i| i as usize >= self.points.len()) {
+            return Err(bad(format!("index {i} is out of range for {} points", self.points.len())));
+        }
+        for (what, len) in [("normals", self.normals.as_ref().map(Vec::len)), ("uvs", self.uvs.as_ref().map(Vec::len))]
+        {
+            if let Some(len) = len.filter(|&l| l != self.points.len()) {
+                return Err(bad(format!("{len} {what} for {} points", self.points.len())));
+            }
+        }
+        Ok(())
+    }
+
+    /// The number of triangles once every polygon is fanned.
+    pub fn triangle_count(&self) -> usize {
+        self.face_vertex_counts.iter().map(|&c| c as usize - 2).sum()
+    }
+}
+
+impl Model {
+    /// Validates every mesh, and that there is at least one point.
+    pub fn validate(&self, file: &Path) -> Result<()> {
+        if self.meshes.iter().all(|m| m.points.is_empty()) {
+            return Err(Error::invalid(file.display(), "the file holds no mesh with points"));
+        }
+        self.meshes.iter().try_for_each(|m| m.validate(file))
+    }
+
+    /// The axis-aligned bounds of every point: (min, max).
+    pub fn bounds(&self) -> ([f32; 3], [f32; 3]) {
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for p in self.meshes.iter().flat_map(|m| &m.points) {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        (lo, hi)
+    }
+
+    pub fn point_count(&self) -> usize {
+        self.meshes.iter().map(|m| m.points.len()).sum()
+    }
+}
+
+/// Runs a third-party parser, turning a panic inside it into an error naming the file: the
+/// importers validate what they are given, but a parser's own bugs must not take windcap down.
+pub fn guarded<T>(file: &Path, parse: impl FnOnce() -> Result<T>) -> Result<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(parse))
+        .unwrap_or_else(|_| Err(Error::invalid(file.display(), "the file is malformed (its parser gave up)")))
+}
