@@ -30,6 +30,7 @@ pub mod mesh;
 pub mod output;
 pub mod progress;
 pub mod skeleton;
+pub mod skin;
 pub mod synth;
 pub mod track;
 pub mod usd;

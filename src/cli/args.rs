@@ -27,6 +27,10 @@ pub enum Command {
     Cluster(ClusterArgs),
     /// Build the animated skeleton of a clustered clip: skeleton.usda and skeleton.json.
     Skeleton(SkeletonArgs),
+    /// Make a procedural target shrub mesh to bind (OBJ, glTF and USD).
+    SynthMesh(SynthMeshArgs),
+    /// Bind a plant mesh to an extracted skeleton: a skinned, animated USD plant.
+    Bind(BindArgs),
     /// Footage to a USD asset in one go: mask, track, cluster and skeleton.
     Extract(ExtractArgs),
     /// Run every stage on a synthetic clip, end to end.
@@ -272,6 +276,75 @@ pub struct SkeletonArgs {
     pub clip: Option<PathBuf>,
     #[command(flatten)]
     pub skeleton: SkeletonFlags,
+}
+
+#[derive(Debug, Args)]
+pub struct SynthMeshArgs {
+    /// Output folder: shrub.obj (with shrub.mtl), shrub.glb and shrub.ply are written into it.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Roughly how many triangles (20,000 to over 1,000,000).
+    #[arg(long, default_value_t = 20_000)]
+    pub triangles: usize,
+    /// Branch generations above the trunk.
+    #[arg(long, default_value_t = 4)]
+    pub levels: usize,
+    #[arg(long, default_value_t = 3)]
+    pub seed: u64,
+}
+
+/// How `bind` places the skeleton on the mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FitArg {
+    /// The skeleton's base on the mesh's lowest centre, scaled to the mesh's height.
+    Height,
+    /// The skeleton's bounding box onto the mesh's.
+    Bbox,
+    /// As it is.
+    None,
+}
+
+#[derive(Debug, Args)]
+pub struct BindArgs {
+    /// skeleton.usda from `windcap extract` or `windcap skeleton` (skeleton.json beside it is read).
+    #[arg(long)]
+    pub skeleton: PathBuf,
+    /// The plant mesh: .obj, .gltf, .glb or .ply.
+    #[arg(long)]
+    pub mesh: PathBuf,
+    /// The bound plant, .usda.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long, value_enum, default_value_t = FitArg::Height)]
+    pub fit: FitArg,
+    /// A world-from-skeleton matrix instead of --fit: 16 numbers, row-major in USD's row-vector
+    /// convention (the translation in the last row), as a .usda matrix4d reads.
+    #[arg(long, value_delimiter = ',', num_args = 16, allow_negative_numbers = true)]
+    pub skeleton_transform: Option<Vec<f64>>,
+    /// Weight falls as (1 / distance) to this power.
+    #[arg(long, default_value_t = 4.0)]
+    pub dropoff: f64,
+    /// Bones kept per point.
+    #[arg(long, default_value_t = 4)]
+    pub max_influences: usize,
+    /// Passes of weight smoothing over mesh neighbours.
+    #[arg(long, default_value_t = 0)]
+    pub smooth: usize,
+    /// Every connected piece (a leaf card) takes the weights of its attachment point.
+    #[arg(long)]
+    pub rigid_parts: bool,
+    /// Write the skeleton into the output instead of referencing the skeleton file.
+    #[arg(long)]
+    pub flatten: bool,
+    /// Also write the skinned points at these clip frames (0 is the first) as PLY files.
+    #[arg(long, value_delimiter = ',')]
+    pub bake_frames: Vec<usize>,
+    /// The folder for --bake-frames (default: beside --out).
+    #[arg(long)]
+    pub bake_dir: Option<PathBuf>,
+    /// The root prim's name (made a valid USD identifier).
+    #[arg(long, default_value = "PlantAnim")]
+    pub name: String,
 }
 
 #[derive(Debug, Args)]

@@ -16,8 +16,8 @@ use crate::synth::{SynthOptions, write_synth};
 use crate::track::{TrackOptions, Tracks, track_clip, write_overlays, write_tracks};
 use crate::usd::skel::{Asset, write_skeleton_usda};
 use args::{
-    ClipAndBackground, ClipArgs, ClusterArgs, ClusterFlags, Command, DemoArgs, ExtractArgs, MaskArgs, MaskFlags,
-    Refine, SkeletonArgs, SkeletonFlags, SynthArgs, TrackArgs, TrackFlags,
+    BindArgs, ClipAndBackground, ClipArgs, ClusterArgs, ClusterFlags, Command, DemoArgs, ExtractArgs, FitArg, MaskArgs,
+    MaskFlags, Refine, SkeletonArgs, SkeletonFlags, SynthArgs, SynthMeshArgs, TrackArgs, TrackFlags,
 };
 
 /// Runs one parsed command line.
@@ -28,6 +28,8 @@ pub fn run(command: Command) -> Result<()> {
         Command::Track(a) => track(&a),
         Command::Cluster(a) => cluster(&a),
         Command::Skeleton(a) => skeleton(&a),
+        Command::SynthMesh(a) => synth_mesh(&a),
+        Command::Bind(a) => bind(&a),
         Command::Extract(a) => extract(&a),
         Command::Demo(a) => demo(&a),
     }
@@ -319,6 +321,124 @@ fn skeleton(a: &SkeletonArgs) -> Result<()> {
         None => None,
     };
     run_skeleton_and_report(&tracks, &hierarchy, &options, &a.skeleton, &a.out, clip.as_ref())?;
+    Ok(())
+}
+
+fn synth_mesh(a: &SynthMeshArgs) -> Result<()> {
+    let o = crate::synth::target::TargetOptions {
+        levels: a.levels,
+        triangles: a.triangles,
+        seed: a.seed,
+        ..Default::default()
+    };
+    write_target(&o, &a.out)?;
+    Ok(())
+}
+
+/// Makes the target shrub and writes it as OBJ, GLB and PLY into `out`.
+fn write_target(o: &crate::synth::target::TargetOptions, out: &Path) -> Result<crate::mesh::Model> {
+    let model = crate::synth::target::make_target(o)?;
+    crate::output::create_dir(out)?;
+    crate::mesh::obj::write_obj(&out.join("shrub.obj"), &model)?;
+    crate::mesh::gltf_out::write_glb(&out.join("shrub.glb"), &model, None)?;
+    let merged = crate::mesh::Model { meshes: vec![crate::mesh::model::merge(&model.meshes)] };
+    crate::mesh::ply::write_ply(&out.join("shrub.ply"), &merged, true)?;
+    let triangles: usize = model.meshes.iter().map(crate::mesh::Mesh::triangle_count).sum();
+    println!(
+        "synth-mesh: {} points, {triangles} triangles in {} meshes -> {}",
+        model.point_count(),
+        model.meshes.len(),
+        out.join("shrub.{obj,glb,ply}").display()
+    );
+    Ok(model)
+}
+
+fn bind_options(a: &BindArgs) -> Result<(crate::skin::bind::Fit, crate::skin::weights::WeightOptions)> {
+    use crate::skin::bind::Fit;
+    let fit = match (&a.skeleton_transform, a.fit) {
+        (Some(m), _) => {
+            // Row-major rows of a row-vector matrix: its transpose is the column-vector matrix.
+            let rows = nalgebra::Matrix4::from_row_slice(m);
+            Fit::Matrix(rows.transpose())
+        }
+        (None, FitArg::Height) => Fit::Height,
+        (None, FitArg::Bbox) => Fit::Bbox,
+        (None, FitArg::None) => Fit::None,
+    };
+    let weights = crate::skin::weights::WeightOptions {
+        dropoff: a.dropoff,
+        max_influences: a.max_influences,
+        smooth: a.smooth,
+        rigid_parts: a.rigid_parts,
+    };
+    Ok((fit, weights))
+}
+
+fn bind(a: &BindArgs) -> Result<()> {
+    let (fit, weights) = bind_options(a)?;
+    if a.out.extension().is_none_or(|e| e != "usda") {
+        return Err(crate::Error::invalid(
+            "--out",
+            format!("{}: the bound plant is written as .usda", a.out.display()),
+        ));
+    }
+    let skeleton = crate::skin::bind::read_skeleton(&a.skeleton)?;
+    let model = crate::mesh::read_mesh(&a.mesh)?;
+    run_bind_and_report(&skeleton, &model, &fit, &weights, a)
+}
+
+fn run_bind_and_report(
+    skeleton: &crate::skin::bind::BoundSkeleton,
+    model: &crate::mesh::Model,
+    fit: &crate::skin::bind::Fit,
+    weights: &crate::skin::weights::WeightOptions,
+    a: &BindArgs,
+) -> Result<()> {
+    use crate::skin::bind::{bind_model, fit_transform, relative_path, skinned_frame};
+    let world_from_skel = fit_transform(skeleton, model, fit)?;
+    let bound = bind_model(skeleton, model, &world_from_skel, weights)?;
+    let out_dir = match a.out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    crate::output::create_dir(&out_dir)?;
+    let reference = (!a.flatten).then(|| relative_path(&out_dir, &a.skeleton).display().to_string());
+    let asset = crate::usd::binding::BoundAsset {
+        name: a.name.clone(),
+        skeleton,
+        skeleton_reference: reference,
+        world_from_skel,
+        model,
+        bound: &bound,
+        out_dir: &out_dir,
+    };
+    crate::usd::binding::write_bound_usda(&a.out, &asset)?;
+    let frames = skeleton.file.frames;
+    if let Some(f) = a.bake_frames.iter().find(|&&f| f >= frames) {
+        return Err(crate::Error::invalid("--bake-frames", format!("frame {f} is past the clip's {frames} frames")));
+    }
+    let bake_dir = a.bake_dir.clone().unwrap_or_else(|| out_dir.clone());
+    if !a.bake_frames.is_empty() {
+        crate::output::create_dir(&bake_dir)?;
+    }
+    for &f in &a.bake_frames {
+        let skinned = skinned_frame(skeleton, model, &bound, &world_from_skel, f);
+        let mut meshes = model.meshes.clone();
+        for (m, p) in meshes.iter_mut().zip(skinned) {
+            m.points = p;
+            m.normals = None;
+        }
+        let merged = crate::mesh::Model { meshes: vec![crate::mesh::model::merge(&meshes)] };
+        crate::mesh::ply::write_ply(&bake_dir.join(format!("skinned.{f:04}.ply")), &merged, true)?;
+    }
+    println!(
+        "bind: {} meshes, {} points, {} influences each, to {} joints -> {}",
+        model.meshes.len(),
+        model.point_count(),
+        weights.max_influences,
+        skeleton.joints.len(),
+        a.out.display()
+    );
     Ok(())
 }
 

@@ -123,7 +123,9 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
         .or_else(|| document.scenes().next())
         .ok_or_else(|| Error::invalid(path.display(), "the file has no scene"))?;
     let mut model = Model::default();
+    // Depth first in document order: children are pushed last first.
     let mut stack: Vec<(gltf::Node, Matrix4<f32>)> = scene.nodes().map(|n| (n, Matrix4::identity())).collect();
+    stack.reverse();
     let mut visited = 0usize;
     while let Some((node, parent)) = stack.pop() {
         visited += 1;
@@ -132,7 +134,8 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
         }
         let local = Matrix4::from(node.transform().matrix());
         let world = parent * local;
-        for child in node.children() {
+        let children: Vec<gltf::Node> = node.children().collect();
+        for child in children.into_iter().rev() {
             stack.push((child, world));
         }
         let Some(mesh) = node.mesh() else { continue };

@@ -107,3 +107,28 @@ pub fn guarded<T>(file: &Path, parse: impl FnOnce() -> Result<T>) -> Result<T> {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(parse))
         .unwrap_or_else(|_| Err(Error::invalid(file.display(), "the file is malformed (its parser gave up)")))
 }
+
+/// The meshes as one: points and polygons concatenated, normals and UVs kept where every mesh
+/// has them, the first material.
+pub fn merge(meshes: &[Mesh]) -> Mesh {
+    let mut out = Mesh {
+        name: meshes.first().map_or("mesh".into(), |m| m.name.clone()),
+        normals: meshes.iter().all(|m| m.normals.is_some()).then(Vec::new),
+        uvs: meshes.iter().all(|m| m.uvs.is_some()).then(Vec::new),
+        material: meshes.first().and_then(|m| m.material.clone()),
+        ..Mesh::default()
+    };
+    for m in meshes {
+        let base = out.points.len() as u32;
+        out.points.extend(&m.points);
+        out.face_vertex_counts.extend(&m.face_vertex_counts);
+        out.face_vertex_indices.extend(m.face_vertex_indices.iter().map(|i| i + base));
+        if let (Some(o), Some(n)) = (out.normals.as_mut(), &m.normals) {
+            o.extend(n);
+        }
+        if let (Some(o), Some(u)) = (out.uvs.as_mut(), &m.uvs) {
+            o.extend(u);
+        }
+    }
+    out
+}

@@ -13,6 +13,7 @@
 
 pub mod plant;
 pub mod raster;
+pub mod target;
 pub mod truth;
 pub mod wind;
 

@@ -6,6 +6,7 @@
 //! makes names valid identifiers. Pixar's own library is the oracle: `tools/usdcheck.py`
 //! validates a file, and the tests compare `UsdSkel`'s evaluation with windcap's.
 
+pub mod binding;
 pub mod skel;
 pub mod tokens;
 pub mod usda;

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use crate::error::Result;
 use crate::skeleton::Skeleton;
-use crate::skeleton::animation::JointKind;
+use crate::skeleton::animation::{JointKind, Transform};
 use crate::skeleton::topology::NodeKind;
 use crate::usd::tokens::{
     ANIMATION_PRIM, LOD_VARIANT_SET, POINTS, REPLICA_PRIM, SKEL_ANIMATION, SKEL_BINDING_API, SKEL_ROOT, SKELETON,
@@ -63,45 +63,71 @@ pub fn skeleton_usda(asset: &Asset) -> String {
     l.into_text()
 }
 
-fn write_skeleton(l: &mut Lines, root: &str, s: &Skeleton, asset: &Asset) {
-    let a = &s.animation;
-    let joints = array(a.joints.iter().map(|j| quoted(&j.path)));
+/// A skeleton's joints and poses, as the `Skeleton` and `SkelAnimation` prims hold them.
+#[derive(Debug, Clone, Copy)]
+pub struct SkelTables<'a> {
+    pub joints: &'a [String],
+    /// World transforms at the bind pose.
+    pub bind: &'a [Transform],
+    /// Local transforms at the rest pose.
+    pub rest: &'a [Transform],
+    /// Per frame, local transforms.
+    pub local: &'a [Vec<Transform>],
+}
+
+/// Writes a `Skeleton` prim named [`SKELETON_PRIM`] under `/root`, with its `SkelAnimation`
+/// sampled at `start_time_code` onwards, one sample per frame. `extra` is written inside the
+/// Skeleton's body (a transform, say).
+pub fn write_skeleton_prims(l: &mut Lines, root: &str, t: &SkelTables, start_time_code: i64, extra: &[String]) {
+    let joints = array(t.joints.iter().map(|j| quoted(j)));
     let skeleton_path = format!("/{root}/{SKELETON_PRIM}");
     l.open(format!("def {SKELETON} {} (", quoted(SKELETON_PRIM)));
     l.line(format!("prepend apiSchemas = [{}]", quoted(SKEL_BINDING_API)));
     l.close(")").open("{");
     l.line(format!(
         "uniform matrix4d[] bindTransforms = {}",
-        array(a.world[0].iter().map(|t| matrix4d(&t.rotation, &t.translation)))
+        array(t.bind.iter().map(|t| matrix4d(&t.rotation, &t.translation)))
     ));
     l.line(format!("uniform token[] joints = {joints}"));
     l.line(format!(
         "uniform matrix4d[] restTransforms = {}",
-        array(a.local[0].iter().map(|t| matrix4d(&t.rotation, &t.translation)))
+        array(t.rest.iter().map(|t| matrix4d(&t.rotation, &t.translation)))
     ));
     l.line(format!("rel skel:animationSource = <{skeleton_path}/{ANIMATION_PRIM}>"));
+    for e in extra {
+        l.line(e);
+    }
     l.line("");
     l.line(format!("def {SKEL_ANIMATION} {}", quoted(ANIMATION_PRIM))).open("{");
     l.line(format!("uniform token[] joints = {joints}"));
-    let time = |t: usize| asset.start_time_code + t as i64;
+    let time = |f: usize| start_time_code + f as i64;
     l.open("quatf[] rotations.timeSamples = {");
-    for (t, frame) in a.local.iter().enumerate() {
-        l.line(format!("{}: {},", time(t), array(frame.iter().map(|x| quatf(&x.rotation)))));
+    for (f, frame) in t.local.iter().enumerate() {
+        l.line(format!("{}: {},", time(f), array(frame.iter().map(|x| quatf(&x.rotation)))));
     }
     l.close("}");
     l.open("half3[] scales.timeSamples = {");
-    let ones = array(a.joints.iter().map(|_| "(1, 1, 1)".to_string()));
-    for t in 0..a.local.len() {
-        l.line(format!("{}: {ones},", time(t)));
+    let ones = array(t.joints.iter().map(|_| "(1, 1, 1)".to_string()));
+    for f in 0..t.local.len() {
+        l.line(format!("{}: {ones},", time(f)));
     }
     l.close("}");
     l.open("float3[] translations.timeSamples = {");
-    for (t, frame) in a.local.iter().enumerate() {
-        l.line(format!("{}: {},", time(t), array(frame.iter().map(|x| float3(&x.translation)))));
+    for (f, frame) in t.local.iter().enumerate() {
+        l.line(format!("{}: {},", time(f), array(frame.iter().map(|x| float3(&x.translation)))));
     }
     l.close("}");
     l.close("}");
-    l.close("}").line("");
+    l.close("}");
+}
+
+fn write_skeleton(l: &mut Lines, root: &str, s: &Skeleton, asset: &Asset) {
+    let a = &s.animation;
+    let skeleton_path = format!("/{root}/{SKELETON_PRIM}");
+    let names: Vec<String> = a.joints.iter().map(|j| j.path.clone()).collect();
+    let tables = SkelTables { joints: &names, bind: &a.world[0], rest: &a.local[0], local: &a.local };
+    write_skeleton_prims(l, root, &tables, asset.start_time_code, &[]);
+    l.line("");
     l.line(format!("def {XFORM} {}", quoted(REPLICA_PRIM))).open("{");
     for (node, points) in &s.replica {
         let NodeKind::Terminal { label, .. } = &s.nodes[*node].kind else { continue };

@@ -44,6 +44,33 @@ pub fn matrix4d(rotation: &UnitQuaternion<f64>, translation: &Vector3<f64>) -> S
     s
 }
 
+/// The `matrix4d` of the column-vector matrix `m`, in USD's row-vector convention (its
+/// transpose).
+pub fn matrix4d_of(m: &nalgebra::Matrix4<f64>) -> String {
+    let rows: Vec<String> = (0..4)
+        .map(|i| {
+            format!(
+                "({}, {}, {}, {})",
+                f64_text(m[(0, i)]),
+                f64_text(m[(1, i)]),
+                f64_text(m[(2, i)]),
+                f64_text(m[(3, i)])
+            )
+        })
+        .collect();
+    format!("( {} )", rows.join(", "))
+}
+
+/// `(x, y)` in single precision.
+pub fn float2(v: [f32; 2]) -> String {
+    format!("({}, {})", v[0] + 0.0, v[1] + 0.0)
+}
+
+/// `(x, y, z)` of an `f32` triple.
+pub fn float3_of(v: [f32; 3]) -> String {
+    format!("({}, {}, {})", v[0] + 0.0, v[1] + 0.0, v[2] + 0.0)
+}
+
 /// `[a, b, c]` of already formatted items.
 pub fn array(items: impl IntoIterator<Item = String>) -> String {
     let items: Vec<String> = items.into_iter().collect();

@@ -1,0 +1,236 @@
+//! glTF 2.0 out, as one `.glb`: the meshes (polygons fanned into triangles, UVs as `(u, 1 - t)`,
+//! glTF's v running down the image), their materials as metallic-roughness, and, when given a
+//! skin, the skeleton as a node hierarchy with its inverse bind matrices, `JOINTS_0` and
+//! `WEIGHTS_0` on every vertex (the strongest four influences), and the clip as an animation of
+//! every joint's rotation and translation.
+
+use std::path::Path;
+
+use nalgebra::Matrix4;
+use serde_json::{Value, json};
+
+use crate::error::{Error, Result};
+use crate::mesh::Model;
+use crate::skin::bind::{BoundSkeleton, matrix};
+use crate::skin::weights::Weights;
+
+/// A skinned export: the skeleton, each mesh's weights, the skeleton's placement.
+pub struct Skin<'a> {
+    pub skeleton: &'a BoundSkeleton,
+    pub weights: &'a [&'a Weights],
+    pub world_from_skel: Matrix4<f64>,
+}
+
+/// The binary chunk and the JSON arrays that describe it.
+#[derive(Default)]
+struct Builder {
+    bin: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Builder {
+    /// Appends `bytes` as a buffer view (4-byte aligned) and an accessor over it.
+    fn add(&mut self, bytes: &[u8], target: Option<u32>, accessor: Value) -> usize {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        let mut view = json!({ "buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len() });
+        if let Some(t) = target {
+            view["target"] = json!(t);
+        }
+        self.bin.extend_from_slice(bytes);
+        self.views.push(view);
+        let mut a = accessor;
+        a["bufferView"] = json!(self.views.len() - 1);
+        self.accessors.push(a);
+        self.accessors.len() - 1
+    }
+
+    fn floats(&mut self, values: &[f32], kind: &str, count: usize, target: Option<u32>, bounds: bool) -> usize {
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let mut a = json!({ "componentType": 5126, "count": count, "type": kind });
+        if bounds {
+            let width = values.len() / count.max(1);
+            let (mut lo, mut hi) = (vec![f32::INFINITY; width], vec![f32::NEG_INFINITY; width]);
+            for c in values.chunks_exact(width.max(1)) {
+                for k in 0..width {
+                    lo[k] = lo[k].min(c[k]);
+                    hi[k] = hi[k].max(c[k]);
+                }
+            }
+            a["min"] = json!(lo);
+            a["max"] = json!(hi);
+        }
+        self.add(&bytes, target, a)
+    }
+}
+
+fn trs_json(t: &crate::skeleton::animation::Transform) -> (Vec<f64>, Vec<f64>) {
+    let q = t.rotation.quaternion();
+    (vec![t.translation.x, t.translation.y, t.translation.z], vec![q.i, q.j, q.k, q.w])
+}
+
+/// Writes `model` as `path`, skinned and animated when `skin` is given.
+pub fn write_glb(path: &Path, model: &Model, skin: Option<&Skin>) -> Result<()> {
+    let mut b = Builder::default();
+    let mut meshes = Vec::new();
+    let mut materials = Vec::new();
+    let mut nodes: Vec<Value> = Vec::new();
+    let mut scene_nodes = Vec::new();
+    for (i, m) in model.meshes.iter().enumerate() {
+        let mut triangles: Vec<u32> = Vec::with_capacity(3 * m.triangle_count());
+        let mut at = 0;
+        for &c in &m.face_vertex_counts {
+            let f = &m.face_vertex_indices[at..at + c as usize];
+            for k in 1..f.len() - 1 {
+                triangles.extend([f[0], f[k], f[k + 1]]);
+            }
+            at += c as usize;
+        }
+        let n = m.points.len();
+        let flat: Vec<f32> = m.points.iter().flatten().copied().collect();
+        let mut attributes = json!({ "POSITION": b.floats(&flat, "VEC3", n, Some(34962), true) });
+        if let Some(normals) = &m.normals {
+            let flat: Vec<f32> = normals.iter().flatten().copied().collect();
+            attributes["NORMAL"] = json!(b.floats(&flat, "VEC3", n, Some(34962), false));
+        }
+        if let Some(uvs) = &m.uvs {
+            let flat: Vec<f32> = uvs.iter().flat_map(|[u, v]| [*u, 1.0 - *v]).collect();
+            attributes["TEXCOORD_0"] = json!(b.floats(&flat, "VEC2", n, Some(34962), false));
+        }
+        if let Some(s) = skin {
+            let w = s.weights[i];
+            let k = w.element_size;
+            let (mut joints, mut weights) = (Vec::with_capacity(8 * n), Vec::with_capacity(16 * n));
+            for v in 0..n {
+                let mut pairs: Vec<(u32, f32)> =
+                    (0..k).map(|s| (w.joint_indices[v * k + s], w.joint_weights[v * k + s])).collect();
+                pairs.sort_by(|a, b| b.1.total_cmp(&a.1));
+                pairs.resize(4, (0, 0.0));
+                pairs.truncate(4);
+                let total: f32 = pairs.iter().map(|p| p.1).sum();
+                for (j, wt) in pairs {
+                    joints.extend((j as u16).to_le_bytes());
+                    weights.extend((if total > 0.0 { wt / total } else { 0.0 }).to_le_bytes());
+                }
+            }
+            attributes["JOINTS_0"] =
+                json!(b.add(&joints, Some(34962), json!({ "componentType": 5123, "count": n, "type": "VEC4" })));
+            attributes["WEIGHTS_0"] =
+                json!(b.add(&weights, Some(34962), json!({ "componentType": 5126, "count": n, "type": "VEC4" })));
+        }
+        let index_bytes: Vec<u8> = triangles.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let indices = b.add(
+            &index_bytes,
+            Some(34963),
+            json!({ "componentType": 5125, "count": triangles.len(), "type": "SCALAR" }),
+        );
+        let mut primitive = json!({ "attributes": attributes, "indices": indices, "mode": 4 });
+        if let Some(mt) = &m.material {
+            let c = mt.base_color;
+            materials.push(json!({
+                "name": mt.name,
+                "pbrMetallicRoughness": { "baseColorFactor": [c[0], c[1], c[2], 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.8 },
+                "doubleSided": true,
+            }));
+            primitive["material"] = json!(materials.len() - 1);
+        }
+        meshes.push(json!({ "name": m.name, "primitives": [primitive] }));
+        let mut node = json!({ "name": m.name, "mesh": meshes.len() - 1 });
+        if skin.is_some() {
+            node["skin"] = json!(0);
+        }
+        nodes.push(node);
+        scene_nodes.push(nodes.len() - 1);
+    }
+    let mut root = json!({
+        "asset": { "version": "2.0", "generator": "windcap" },
+        "scene": 0,
+        "meshes": meshes,
+    });
+    if !materials.is_empty() {
+        root["materials"] = json!(materials);
+    }
+    if let Some(s) = skin {
+        let sk = s.skeleton;
+        let first = nodes.len();
+        // A node placing the skeleton on the mesh, then one node per joint, parents first.
+        let f = s.world_from_skel;
+        let scale = f.fixed_view::<3, 1>(0, 0).norm();
+        let joint_node = |j: usize| first + 1 + j;
+        let children = |parent: i64| -> Vec<usize> {
+            sk.file.joints.iter().enumerate().filter(|(_, e)| e.parent == parent).map(|(j, _)| joint_node(j)).collect()
+        };
+        nodes.push(json!({
+            "name": "skeleton",
+            "translation": [f[(0, 3)], f[(1, 3)], f[(2, 3)]],
+            "scale": [scale, scale, scale],
+            "children": children(-1),
+        }));
+        scene_nodes.push(first);
+        for (j, name) in sk.joints.iter().enumerate() {
+            let (t, r) = trs_json(&sk.rest[j]);
+            let mut node = json!({ "name": name.rsplit('/').next().unwrap_or(name), "translation": t, "rotation": r });
+            let c = children(j as i64);
+            if !c.is_empty() {
+                node["children"] = json!(c);
+            }
+            nodes.push(node);
+        }
+        let inverse_binds: Vec<f32> = sk
+            .bind
+            .iter()
+            .flat_map(|t| {
+                let m = (s.world_from_skel * matrix(t)).try_inverse().unwrap_or_else(Matrix4::identity);
+                m.as_slice().iter().map(|&v| v as f32).collect::<Vec<_>>()
+            })
+            .collect();
+        let ibm = b.floats(&inverse_binds, "MAT4", sk.joints.len(), None, false);
+        root["skins"] = json!([{ "inverseBindMatrices": ibm, "skeleton": first, "joints": (0..sk.joints.len()).map(joint_node).collect::<Vec<_>>() }]);
+        let times: Vec<f32> = (0..sk.local.len()).map(|f| (f as f64 / sk.file.fps) as f32).collect();
+        let input = b.floats(&times, "SCALAR", times.len(), None, true);
+        let (mut samplers, mut channels) = (Vec::new(), Vec::new());
+        for j in 0..sk.joints.len() {
+            let translations: Vec<f32> =
+                sk.local.iter().flat_map(|f| trs_json(&f[j]).0.into_iter().map(|v| v as f32)).collect();
+            let rotations: Vec<f32> =
+                sk.local.iter().flat_map(|f| trs_json(&f[j]).1.into_iter().map(|v| v as f32)).collect();
+            for (path_name, values, kind) in [("translation", translations, "VEC3"), ("rotation", rotations, "VEC4")] {
+                let output = b.floats(&values, kind, times.len(), None, false);
+                samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
+                channels.push(
+                    json!({ "sampler": samplers.len() - 1, "target": { "node": joint_node(j), "path": path_name } }),
+                );
+            }
+        }
+        root["animations"] = json!([{ "name": "wind", "samplers": samplers, "channels": channels }]);
+    }
+    root["nodes"] = json!(nodes);
+    root["scenes"] = json!([{ "nodes": scene_nodes }]);
+    while !b.bin.len().is_multiple_of(4) {
+        b.bin.push(0);
+    }
+    root["buffers"] = json!([{ "byteLength": b.bin.len() }]);
+    root["bufferViews"] = json!(b.views);
+    root["accessors"] = json!(b.accessors);
+    let mut text =
+        serde_json::to_vec(&root).map_err(|e| Error::invalid(path.display(), format!("cannot encode glTF: {e}")))?;
+    while !text.len().is_multiple_of(4) {
+        text.push(b' ');
+    }
+    let total = 12 + 8 + text.len() + 8 + b.bin.len();
+    let total32 = u32::try_from(total)
+        .map_err(|_| Error::invalid(path.display(), "the model is over 4 GiB, more than a GLB holds"))?;
+    crate::output::write_atomic(path, |w| {
+        w.write_all(b"glTF")?;
+        w.write_all(&2u32.to_le_bytes())?;
+        w.write_all(&total32.to_le_bytes())?;
+        w.write_all(&(text.len() as u32).to_le_bytes())?;
+        w.write_all(b"JSON")?;
+        w.write_all(&text)?;
+        w.write_all(&(b.bin.len() as u32).to_le_bytes())?;
+        w.write_all(b"BIN\0")?;
+        w.write_all(&b.bin)
+    })
+}

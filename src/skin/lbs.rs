@@ -1,0 +1,64 @@
+//! Linear blend skinning exactly as UsdSkel defines it: a point `p` of a prim with
+//! `geomBindTransform` G, at a time whose joint skeleton-space transforms are `W_j` and whose
+//! bind transforms are `B_j`, goes to `sum_j w_j * W_j * B_j^-1 * G * p` (column vectors), in
+//! skeleton space. Parallel over points.
+
+use nalgebra::{Matrix4, Point3};
+use rayon::prelude::*;
+
+use crate::skin::weights::Weights;
+
+/// The skinning transforms `W_j * B_j^-1` of every joint.
+pub fn skinning_transforms(world: &[Matrix4<f64>], bind: &[Matrix4<f64>]) -> Vec<Matrix4<f64>> {
+    world.iter().zip(bind).map(|(w, b)| w * b.try_inverse().unwrap_or_else(Matrix4::identity)).collect()
+}
+
+/// Skins `points` by `weights` under `transforms` (from [`skinning_transforms`]) after the
+/// geometry's bind transform `geom_bind`; the result is in skeleton space.
+pub fn skin_points_lbs(
+    points: &[[f32; 3]],
+    weights: &Weights,
+    transforms: &[Matrix4<f64>],
+    geom_bind: &Matrix4<f64>,
+) -> Vec<[f32; 3]> {
+    let k = weights.element_size;
+    points
+        .par_iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let bound = geom_bind.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+            let mut out = Point3::origin();
+            for slot in 0..k {
+                let w = weights.joint_weights[i * k + slot] as f64;
+                if w != 0.0 {
+                    let m = &transforms[weights.joint_indices[i * k + slot] as usize];
+                    out += m.transform_point(&bound).coords * w;
+                }
+            }
+            [out.x as f32, out.y as f32, out.z as f32]
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+    #[test]
+    fn bind_pose_is_identity_and_blends_are_linear() {
+        let bind = [Matrix4::identity(), Translation3::new(0.0, 1.0, 0.0).to_homogeneous()];
+        let weights =
+            Weights { element_size: 2, joint_indices: vec![0, 1, 1, 0], joint_weights: vec![0.5, 0.5, 1.0, 0.0] };
+        let pts = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
+        let at_bind = skin_points_lbs(&pts, &weights, &skinning_transforms(&bind, &bind), &Matrix4::identity());
+        assert_eq!(at_bind, pts.to_vec());
+        // Joint 1 turns a quarter about Z at its own position: point 1 (weight 1) swings to
+        // (0, 2, 0); point 0, sitting on the joint, stays whatever the blend.
+        let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
+        let world = [Matrix4::identity(), Translation3::new(0.0, 1.0, 0.0).to_homogeneous() * turn.to_homogeneous()];
+        let moved = skin_points_lbs(&pts, &weights, &skinning_transforms(&world, &bind), &Matrix4::identity());
+        assert!((moved[1][0] - 0.0).abs() < 1e-6 && (moved[1][1] - 2.0).abs() < 1e-6);
+        assert!((moved[0][1] - 1.0).abs() < 1e-6 && moved[0][0].abs() < 1e-6);
+    }
+}

@@ -1,0 +1,244 @@
+//! Distance-based skin weights, in the manner of Maya's smooth bind by closest distance: each
+//! point is weighted to the bones (branch segments at the bind pose) by `(1 / d)^dropoff`, the
+//! strongest `max_influences` kept and normalised to sum to 1.
+//!
+//! Every point is compared with every bone, in parallel over points: a skeleton has tens to a
+//! few hundred bones, and a flat pass over them, in cache and without branches, is faster than
+//! querying a spatial index for the nearest few (a 1M-point mesh against 64 bones takes well
+//! under the 2 s budget on two cores, `tools/bench_bind.py`).
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+
+/// A bone: the segment from `start` to `end` at the bind pose, in skeleton space, and the joint
+/// whose motion it follows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bone {
+    pub joint: usize,
+    pub start: Vector3<f64>,
+    pub end: Vector3<f64>,
+}
+
+/// The binding choices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WeightOptions {
+    pub dropoff: f64,
+    pub max_influences: usize,
+    /// Passes of averaging each point's weights with its mesh neighbours'.
+    pub smooth: usize,
+    /// Give every connected piece the weights of its attachment point (nearest a bone).
+    pub rigid_parts: bool,
+}
+
+impl Default for WeightOptions {
+    fn default() -> Self {
+        Self { dropoff: 4.0, max_influences: 4, smooth: 0, rigid_parts: false }
+    }
+}
+
+/// Per point, `element_size` (joint index, weight) pairs, the strongest first; unused slots
+/// have weight 0 and joint 0, as UsdSkel pads them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Weights {
+    pub element_size: usize,
+    pub joint_indices: Vec<u32>,
+    pub joint_weights: Vec<f32>,
+}
+
+/// The distance from `p` to the segment `a`-`b`.
+pub fn segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let ab = b - a;
+    let t = if ab.norm_squared() > 0.0 { ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + ab * t)).norm()
+}
+
+/// Keeps the `k` largest of `w` (indexed by bone) and normalises them.
+fn strongest(w: &mut Vec<(u32, f64)>, k: usize) {
+    w.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    w.truncate(k);
+    let total: f64 = w.iter().map(|x| x.1).sum();
+    if total > 0.0 && total.is_finite() {
+        w.iter_mut().for_each(|x| x.1 /= total);
+    } else if let Some(first) = w.first_mut() {
+        // Every influence underflowed: the nearest bone takes it all.
+        first.1 = 1.0;
+        w.truncate(1);
+    }
+}
+
+fn raw_weights(p: &Vector3<f64>, bones: &[Bone], o: &WeightOptions, floor: f64) -> (Vec<(u32, f64)>, f64) {
+    let d: Vec<f64> = bones.iter().map(|b| segment_distance(p, &b.start, &b.end).max(floor)).collect();
+    let nearest = d.iter().copied().fold(f64::INFINITY, f64::min);
+    // Relative to the nearest, so that (1/d)^dropoff cannot underflow for far points.
+    let mut w: Vec<(u32, f64)> =
+        d.iter().zip(bones).map(|(&d, b)| (b.joint as u32, (nearest / d).powf(o.dropoff))).collect();
+    strongest(&mut w, o.max_influences);
+    (w, nearest)
+}
+
+/// Weights for `points` (skeleton space), whose polygons `faces` (counts, indices) tie them into
+/// neighbours and pieces.
+pub fn compute_weights(
+    points: &[Vector3<f64>],
+    faces: (&[u32], &[u32]),
+    bones: &[Bone],
+    o: &WeightOptions,
+) -> Result<Weights> {
+    if bones.is_empty() {
+        return Err(Error::invalid("skeleton", "it has no bones to bind to"));
+    }
+    if !(o.dropoff.is_finite() && o.dropoff > 0.0) {
+        return Err(Error::invalid("--dropoff", format!("{} is not a positive number", o.dropoff)));
+    }
+    if o.max_influences == 0 || o.max_influences > 16 {
+        return Err(Error::invalid("--max-influences", format!("{}; give 1 to 16", o.max_influences)));
+    }
+    let size = bones.iter().flat_map(|b| [b.start.norm(), b.end.norm()]).fold(0.0, f64::max).max(1e-9);
+    let floor = 1e-6 * size;
+    let (mut per_point, nearest): (Vec<Vec<(u32, f64)>>, Vec<f64>) =
+        points.par_iter().map(|p| raw_weights(p, bones, o, floor)).unzip();
+    let (counts, indices) = faces;
+    if o.smooth > 0 {
+        let neighbours = neighbours(points.len(), counts, indices);
+        for _ in 0..o.smooth {
+            per_point = (0..points.len())
+                .into_par_iter()
+                .map(|i| {
+                    let mut acc: Vec<(u32, f64)> = per_point[i].clone();
+                    for &j in &neighbours[i] {
+                        for &(joint, w) in &per_point[j as usize] {
+                            match acc.iter_mut().find(|x| x.0 == joint) {
+                                Some(x) => x.1 += w,
+                                None => acc.push((joint, w)),
+                            }
+                        }
+                    }
+                    strongest(&mut acc, o.max_influences);
+                    acc
+                })
+                .collect();
+        }
+    }
+    if o.rigid_parts {
+        let piece = pieces(points.len(), counts, indices);
+        let mut anchor: std::collections::HashMap<usize, usize> = std::collections::HashMap::new();
+        for (i, &p) in piece.iter().enumerate() {
+            let a = anchor.entry(p).or_insert(i);
+            if nearest[i] < nearest[*a] {
+                *a = i;
+            }
+        }
+        per_point = piece.iter().map(|p| per_point[anchor[p]].clone()).collect();
+    }
+    let k = o.max_influences;
+    let mut out = Weights {
+        element_size: k,
+        joint_indices: vec![0; points.len() * k],
+        joint_weights: vec![0.0; points.len() * k],
+    };
+    for (i, w) in per_point.iter().enumerate() {
+        for (slot, &(joint, weight)) in w.iter().enumerate() {
+            out.joint_indices[i * k + slot] = joint;
+            out.joint_weights[i * k + slot] = weight as f32;
+        }
+    }
+    Ok(out)
+}
+
+/// Each point's neighbours along polygon edges.
+fn neighbours(n: usize, counts: &[u32], indices: &[u32]) -> Vec<Vec<u32>> {
+    let mut out = vec![Vec::new(); n];
+    let mut at = 0;
+    for &c in counts {
+        let face = &indices[at..at + c as usize];
+        for k in 0..face.len() {
+            let (a, b) = (face[k], face[(k + 1) % face.len()]);
+            out[a as usize].push(b);
+            out[b as usize].push(a);
+        }
+        at += c as usize;
+    }
+    for v in &mut out {
+        v.sort_unstable();
+        v.dedup();
+    }
+    out
+}
+
+/// Each point's connected piece (the smallest point index in it), by union-find over polygons.
+pub fn pieces(n: usize, counts: &[u32], indices: &[u32]) -> Vec<usize> {
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    let mut at = 0;
+    for &c in counts {
+        let face = &indices[at..at + c as usize];
+        for w in face.windows(2) {
+            let (a, b) = (root(&mut parent, w[0] as usize), root(&mut parent, w[1] as usize));
+            parent[a.max(b)] = a.min(b);
+        }
+        at += c as usize;
+    }
+    (0..n).map(|i| root(&mut parent, i)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearer_bones_weigh_more_and_weights_sum_to_one() {
+        let bones = [
+            Bone { joint: 0, start: Vector3::zeros(), end: Vector3::new(0.0, 1.0, 0.0) },
+            Bone { joint: 1, start: Vector3::new(0.0, 1.0, 0.0), end: Vector3::new(1.0, 1.0, 0.0) },
+        ];
+        assert!((segment_distance(&Vector3::new(0.5, 0.5, 0.0), &bones[0].start, &bones[0].end) - 0.5).abs() < 1e-12);
+        let points = [Vector3::new(0.1, 0.5, 0.0), Vector3::new(0.5, 1.1, 0.0), Vector3::new(0.0, 0.5, 0.0)];
+        let w =
+            compute_weights(&points, (&[], &[]), &bones, &WeightOptions { max_influences: 2, ..Default::default() })
+                .unwrap();
+        // Point 0: 0.1 from bone 0, 0.5 from bone 1: weights 0.5^4 : 0.1^4 inverted.
+        let expect0 = 1.0 / (1.0 + (0.1f64 / 0.5).powi(4));
+        assert_eq!(w.joint_indices[0..2], [0, 1]);
+        assert!((w.joint_weights[0] as f64 - expect0).abs() < 1e-6);
+        assert_eq!(w.joint_indices[2], 1);
+        // On a bone: all to it.
+        assert!((w.joint_weights[4] - 1.0).abs() < 1e-6);
+        for p in w.joint_weights.chunks(2) {
+            assert!((p.iter().sum::<f32>() - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn rigid_parts_share_their_anchor_weights_and_smoothing_mixes() {
+        let bones = [
+            Bone { joint: 0, start: Vector3::zeros(), end: Vector3::new(1.0, 0.0, 0.0) },
+            Bone { joint: 3, start: Vector3::new(0.0, 2.0, 0.0), end: Vector3::new(1.0, 2.0, 0.0) },
+        ];
+        // A quad from near bone 0 up towards bone 1.
+        let points =
+            [[0.0, 0.1, 0.0], [0.2, 0.1, 0.0], [0.2, 1.5, 0.0], [0.0, 1.5, 0.0]].map(|p: [f64; 3]| Vector3::from(p));
+        let faces: (&[u32], &[u32]) = (&[4], &[0, 1, 2, 3]);
+        let rigid = compute_weights(&points, faces, &bones, &WeightOptions { rigid_parts: true, ..Default::default() })
+            .unwrap();
+        let k = rigid.element_size;
+        for i in 1..4 {
+            assert_eq!(rigid.joint_weights[i * k..i * k + k], rigid.joint_weights[0..k]);
+            assert_eq!(rigid.joint_indices[i * k..i * k + k], rigid.joint_indices[0..k]);
+        }
+        let plain = compute_weights(&points, faces, &bones, &WeightOptions::default()).unwrap();
+        let smooth =
+            compute_weights(&points, faces, &bones, &WeightOptions { smooth: 3, ..Default::default() }).unwrap();
+        let top = |w: &Weights, i: usize| w.joint_weights[i * k];
+        assert!(top(&smooth, 0) < top(&plain, 0), "smoothing pulls the bottom towards the top's bone");
+        assert_eq!(pieces(4, &[4], &[0, 1, 2, 3]), vec![0; 4]);
+        assert!(compute_weights(&points, faces, &[], &WeightOptions::default()).is_err());
+    }
+}

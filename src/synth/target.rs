@@ -1,0 +1,184 @@
+//! The target plant: a procedural shrub mesh to bind an extracted skeleton to, different in
+//! structure from the filmed one (the paper's target was a program-generated, rather isotropic
+//! shrub): every branch splits into three, turned by the golden angle about its parent, into
+//! tapered tubes, and the outer branches carry leaf cards with UVs, each card its own piece.
+//! Y up, metres, the trunk base at the origin.
+
+use nalgebra::{Rotation3, Unit, Vector3};
+use rand::{RngExt, SeedableRng};
+
+use crate::error::{Error, Result};
+use crate::mesh::{Material, Mesh, Model};
+
+/// The target shrub's parameters.
+#[derive(Debug, Clone)]
+pub struct TargetOptions {
+    /// Branch generations above the trunk.
+    pub levels: usize,
+    /// Roughly how many triangles to make; the leaf count follows from it.
+    pub triangles: usize,
+    /// Height of the trunk segment, metres; the whole shrub is about 2.4 times as tall.
+    pub trunk_m: f64,
+    pub seed: u64,
+}
+
+impl Default for TargetOptions {
+    fn default() -> Self {
+        Self { levels: 4, triangles: 20_000, trunk_m: 0.2, seed: 3 }
+    }
+}
+
+const SIDES: usize = 8;
+const RINGS: usize = 4;
+
+struct Branch {
+    start: Vector3<f64>,
+    end: Vector3<f64>,
+    radius: (f64, f64),
+    level: usize,
+}
+
+fn grow(o: &TargetOptions) -> Vec<Branch> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let mut out = vec![Branch {
+        start: Vector3::zeros(),
+        end: Vector3::new(0.0, o.trunk_m, 0.0),
+        radius: (0.012, 0.009),
+        level: 0,
+    }];
+    let mut frontier = vec![0usize];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(o.seed);
+    for level in 1..=o.levels {
+        let mut next = Vec::new();
+        for &p in &frontier {
+            let (start, axis, r) = {
+                let b = &out[p];
+                (b.end, (b.end - b.start).normalize(), b.radius.1)
+            };
+            let length = (out[p].end - out[p].start).norm() * 0.78;
+            let side = if axis.x.abs() < 0.9 { Vector3::x() } else { Vector3::z() };
+            let perpendicular = axis.cross(&side).normalize();
+            for k in 0..3 {
+                let turn = Rotation3::from_axis_angle(
+                    &Unit::new_normalize(axis),
+                    golden * (3 * level + k) as f64 + rng.random::<f64>() * 0.4,
+                );
+                let tilt_axis = Unit::new_normalize(turn * perpendicular);
+                let tilt = 0.55 + 0.25 * rng.random::<f64>();
+                let dir = Rotation3::from_axis_angle(&tilt_axis, tilt) * axis;
+                // Keep growing upwards and outwards rather than down into the ground.
+                let dir = (dir + Vector3::new(0.0, 0.35, 0.0)).normalize();
+                out.push(Branch { start, end: start + dir * length, radius: (r, r * 0.7), level });
+                next.push(out.len() - 1);
+            }
+        }
+        frontier = next;
+    }
+    out
+}
+
+/// Makes the target shrub: a `bark` mesh of tubes and a `leaves` mesh of cards.
+pub fn make_target(o: &TargetOptions) -> Result<Model> {
+    if o.levels == 0 || o.levels > 7 {
+        return Err(Error::invalid("--levels", format!("{} branch generations; give 1 to 7", o.levels)));
+    }
+    if !(1_000..=20_000_000).contains(&o.triangles) {
+        return Err(Error::invalid("--triangles", format!("{}; give 1,000 to 20,000,000", o.triangles)));
+    }
+    let branches = grow(o);
+    let mut bark = Mesh {
+        name: "bark".into(),
+        normals: Some(Vec::new()),
+        uvs: Some(Vec::new()),
+        material: Some(Material { name: "bark".into(), base_color: [0.23, 0.14, 0.08], base_color_texture: None }),
+        ..Mesh::default()
+    };
+    for b in &branches {
+        let axis = (b.end - b.start).normalize();
+        let side = if axis.x.abs() < 0.9 { Vector3::x() } else { Vector3::z() };
+        let u = axis.cross(&side).normalize();
+        let v = axis.cross(&u);
+        let base = bark.points.len() as u32;
+        for ring in 0..=RINGS {
+            let f = ring as f64 / RINGS as f64;
+            let centre = b.start + (b.end - b.start) * f;
+            let r = b.radius.0 + (b.radius.1 - b.radius.0) * f;
+            for s in 0..SIDES {
+                let a = std::f64::consts::TAU * s as f64 / SIDES as f64;
+                let n = u * a.cos() + v * a.sin();
+                let p = centre + n * r;
+                bark.points.push([p.x as f32, p.y as f32, p.z as f32]);
+                bark.normals.as_mut().expect("set").push([n.x as f32, n.y as f32, n.z as f32]);
+                bark.uvs.as_mut().expect("set").push([s as f32 / SIDES as f32, f as f32]);
+            }
+        }
+        for ring in 0..RINGS as u32 {
+            for s in 0..SIDES as u32 {
+                let (a, b2) = (ring * SIDES as u32 + s, ring * SIDES as u32 + (s + 1) % SIDES as u32);
+                bark.face_vertex_counts.push(4);
+                bark.face_vertex_indices.extend([
+                    base + a,
+                    base + b2,
+                    base + b2 + SIDES as u32,
+                    base + a + SIDES as u32,
+                ]);
+            }
+        }
+    }
+    let bark_triangles = bark.triangle_count();
+    let outer: Vec<&Branch> = branches.iter().filter(|b| b.level + 1 >= o.levels).collect();
+    let cards = o.triangles.saturating_sub(bark_triangles).max(2 * outer.len()) / 2;
+    let mut leaves = Mesh {
+        name: "leaves".into(),
+        normals: Some(Vec::new()),
+        uvs: Some(Vec::new()),
+        material: Some(Material { name: "leaf".into(), base_color: [0.16, 0.42, 0.09], base_color_texture: None }),
+        ..Mesh::default()
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(o.seed ^ 0x5eed);
+    for k in 0..cards {
+        let b = outer[k % outer.len()];
+        let along = 0.25 + 0.75 * rng.random::<f64>();
+        let at = b.start + (b.end - b.start) * along;
+        let axis = (b.end - b.start).normalize();
+        let out_dir = Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.2, rng.random::<f64>() - 0.5);
+        let out_dir = (out_dir - axis * out_dir.dot(&axis)).try_normalize(1e-9).unwrap_or(Vector3::x());
+        let blade = (out_dir * 0.8 + axis * 0.6).normalize();
+        let across = blade.cross(&axis).try_normalize(1e-9).unwrap_or(Vector3::z());
+        let normal = blade.cross(&across).normalize();
+        let (length, width) = (0.045 + 0.01 * rng.random::<f64>(), 0.02);
+        let base = leaves.points.len() as u32;
+        let corners = [
+            (at - across * (width / 2.0), [0.0, 0.0]),
+            (at + across * (width / 2.0), [1.0, 0.0]),
+            (at + across * (width / 2.0) + blade * length, [1.0, 1.0]),
+            (at - across * (width / 2.0) + blade * length, [0.0, 1.0]),
+        ];
+        for (p, uv) in corners {
+            leaves.points.push([p.x as f32, p.y as f32, p.z as f32]);
+            leaves.normals.as_mut().expect("set").push([normal.x as f32, normal.y as f32, normal.z as f32]);
+            leaves.uvs.as_mut().expect("set").push(uv);
+        }
+        leaves.face_vertex_counts.extend([3, 3]);
+        leaves.face_vertex_indices.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
+    }
+    Ok(Model { meshes: vec![bark, leaves] })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn triangle_budget_and_validity() {
+        for triangles in [20_000, 100_000] {
+            let m = make_target(&TargetOptions { triangles, ..TargetOptions::default() }).unwrap();
+            m.validate(std::path::Path::new("target")).unwrap();
+            let total: usize = m.meshes.iter().map(Mesh::triangle_count).sum();
+            assert!(total.abs_diff(triangles) <= triangles / 50 + 2, "{total} for {triangles}");
+            let (lo, hi) = m.bounds();
+            assert!(lo[1] >= -1e-6 && hi[1] > 0.3, "{lo:?} {hi:?}");
+        }
+        assert!(make_target(&TargetOptions { levels: 0, ..TargetOptions::default() }).is_err());
+    }
+}
