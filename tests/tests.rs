@@ -4,6 +4,7 @@ mod cli;
 mod common;
 mod footage;
 mod mask;
+mod mesh;
 mod skeleton;
 mod synth;
 mod track;

@@ -336,6 +336,9 @@ pub struct BindArgs {
     /// Write the skeleton into the output instead of referencing the skeleton file.
     #[arg(long)]
     pub flatten: bool,
+    /// Also write a skinned, animated glTF binary (.glb) for real-time engines.
+    #[arg(long)]
+    pub gltf: Option<PathBuf>,
     /// Also write the skinned points at these clip frames (0 is the first) as PLY files.
     #[arg(long, value_delimiter = ',')]
     pub bake_frames: Vec<usize>,

@@ -413,6 +413,11 @@ fn run_bind_and_report(
         out_dir: &out_dir,
     };
     crate::usd::binding::write_bound_usda(&a.out, &asset)?;
+    if let Some(glb) = &a.gltf {
+        let weights: Vec<&crate::skin::weights::Weights> = bound.iter().map(|b| &b.weights).collect();
+        let skin = crate::mesh::gltf_out::Skin { skeleton, weights: &weights, world_from_skel };
+        crate::mesh::gltf_out::write_glb(glb, model, Some(&skin))?;
+    }
     let frames = skeleton.file.frames;
     if let Some(f) = a.bake_frames.iter().find(|&&f| f >= frames) {
         return Err(crate::Error::invalid("--bake-frames", format!("frame {f} is past the clip's {frames} frames")));

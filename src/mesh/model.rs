@@ -101,11 +101,27 @@ impl Model {
     }
 }
 
+thread_local! {
+    static GUARDED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 /// Runs a third-party parser, turning a panic inside it into an error naming the file: the
-/// importers validate what they are given, but a parser's own bugs must not take windcap down.
+/// importers validate what they are given, but a parser's own bugs must not take windcap down,
+/// nor print a panic message over its own clear error.
 pub fn guarded<T>(file: &Path, parse: impl FnOnce() -> Result<T>) -> Result<T> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(parse))
-        .unwrap_or_else(|_| Err(Error::invalid(file.display(), "the file is malformed (its parser gave up)")))
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let default = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !GUARDED.with(std::cell::Cell::get) {
+                default(info);
+            }
+        }));
+    });
+    let was = GUARDED.with(|g| g.replace(true));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(parse));
+    GUARDED.with(|g| g.set(was));
+    result.unwrap_or_else(|_| Err(Error::invalid(file.display(), "the file is malformed (its parser gave up)")))
 }
 
 /// The meshes as one: points and polygons concatenated, normals and UVs kept where every mesh

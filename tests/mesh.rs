@@ -1,0 +1,208 @@
+//! Mesh import: every format round-trips a known mesh; broken, truncated and mutated files give
+//! errors naming the file, never a panic or a huge allocation; glTF URIs stay in their folder.
+
+use std::path::Path;
+
+use rand::{RngExt, SeedableRng};
+use windcap::mesh::{Material, Mesh, Model, gltf_out::write_glb, obj::write_obj, ply::write_ply, read_mesh};
+
+/// Two quads and a triangle, with normals and UVs.
+fn known() -> Model {
+    let mesh = Mesh {
+        name: "card".into(),
+        points: vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.5, 2.0, 0.25],
+            [2.0, 0.5, -0.5],
+        ],
+        face_vertex_counts: vec![4, 3, 3],
+        face_vertex_indices: vec![0, 1, 2, 3, 3, 2, 4, 1, 5, 2],
+        normals: Some(vec![[0.0, 0.0, 1.0]; 6]),
+        uvs: Some(vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.75], [0.25, 0.5]]),
+        material: Some(Material { name: "leaf".into(), base_color: [0.2, 0.5, 0.1], base_color_texture: None }),
+    };
+    Model { meshes: vec![mesh] }
+}
+
+/// The mesh's triangles as sets of corner positions, whatever the polygon split.
+fn triangles(m: &Mesh) -> Vec<[[i64; 3]; 3]> {
+    let key = |i: u32| m.points[i as usize].map(|v| (v * 1e5).round() as i64);
+    let mut out = Vec::new();
+    let mut at = 0;
+    for &c in &m.face_vertex_counts {
+        let f = &m.face_vertex_indices[at..at + c as usize];
+        for k in 1..f.len() - 1 {
+            let mut t = [key(f[0]), key(f[k]), key(f[k + 1])];
+            t.sort();
+            out.push(t);
+        }
+        at += c as usize;
+    }
+    out.sort();
+    out
+}
+
+fn same_surface(a: &Mesh, b: &Mesh, what: &str) {
+    assert_eq!(triangles(a), triangles(b), "{what}: faces");
+    let mut pa: Vec<_> = a
+        .points
+        .iter()
+        .zip(a.uvs.as_ref().unwrap())
+        .map(|(p, t)| (p.map(|v| (v * 1e5).round() as i64), t.map(|v| (v * 1e5).round() as i64)))
+        .collect();
+    let mut pb: Vec<_> = b
+        .points
+        .iter()
+        .zip(b.uvs.as_ref().unwrap())
+        .map(|(p, t)| (p.map(|v| (v * 1e5).round() as i64), t.map(|v| (v * 1e5).round() as i64)))
+        .collect();
+    pa.sort();
+    pb.sort();
+    pa.dedup();
+    pb.dedup();
+    assert_eq!(pa, pb, "{what}: points and their UVs");
+}
+
+#[test]
+fn every_format_round_trips_a_known_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = known();
+    let obj = dir.path().join("m.obj");
+    write_obj(&obj, &model).unwrap();
+    let back = read_mesh(&obj).unwrap();
+    assert_eq!(back.meshes[0].face_vertex_counts, [4, 3, 3], "OBJ keeps polygons");
+    same_surface(&model.meshes[0], &back.meshes[0], "OBJ");
+    assert_eq!(back.meshes[0].material.as_ref().unwrap().base_color, [0.2, 0.5, 0.1]);
+    for binary in [false, true] {
+        let ply = dir.path().join(format!("m{binary}.ply"));
+        write_ply(&ply, &model, binary).unwrap();
+        let back = read_mesh(&ply).unwrap();
+        assert_eq!(
+            back.meshes[0],
+            Mesh { name: format!("m{binary}"), material: None, ..model.meshes[0].clone() },
+            "PLY binary={binary}"
+        );
+    }
+    let glb = dir.path().join("m.glb");
+    write_glb(&glb, &model, None).unwrap();
+    let back = read_mesh(&glb).unwrap();
+    same_surface(&model.meshes[0], &back.meshes[0], "GLB");
+    assert_eq!(back.meshes[0].normals.as_ref().unwrap()[0], [0.0, 0.0, 1.0]);
+}
+
+#[test]
+fn broken_files_are_errors_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let err = |p: &Path| read_mesh(p).unwrap_err().to_string();
+    let e = err(&write("range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"));
+    assert!(e.contains("range.obj"), "{e}");
+    let mut nan = known();
+    nan.meshes[0].points[2][1] = f32::NAN;
+    let nan_path = dir.path().join("nan.ply");
+    write_ply(&nan_path, &nan, true).unwrap();
+    let e = err(&nan_path);
+    assert!(e.contains("nan.ply") && e.contains("finite"), "{e}");
+    let e = err(&write(
+        "short.ply",
+        "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n\x00\x00",
+    ));
+    assert!(e.contains("short.ply"), "{e}");
+    let e = err(&write(
+        "index.ply",
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
+    ));
+    assert!(e.contains("out of range"), "{e}");
+    // A glTF whose buffer lives outside its folder is refused before anything is read.
+    std::fs::create_dir(dir.path().join("asset")).unwrap();
+    std::fs::write(dir.path().join("secret.bin"), [0u8; 64]).unwrap();
+    let gltf = r#"{"asset":{"version":"2.0"},"buffers":[{"uri":"../secret.bin","byteLength":36}],
+        "bufferViews":[{"buffer":0,"byteLength":36}],
+        "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[0,0,0]}],
+        "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],"nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0}"#;
+    let e = err(&write("asset/up.gltf", gltf));
+    assert!(e.contains("leaves the asset's folder"), "{e}");
+    let e = err(&write("asset/abs.gltf", &gltf.replace("../secret.bin", "/etc/passwd")));
+    assert!(e.contains("leaves the asset's folder"), "{e}");
+    let e = err(&write("asset/encoded.gltf", &gltf.replace("../secret.bin", "%2e%2e/secret.bin")));
+    assert!(e.contains("leaves the asset's folder"), "{e}");
+    // An accessor running past its buffer.
+    std::fs::write(dir.path().join("asset/small.bin"), [0u8; 12]).unwrap();
+    let e = err(&write(
+        "asset/past.gltf",
+        &gltf.replace("../secret.bin", "small.bin").replace("36", "12").replace("\"count\":3", "\"count\":3"),
+    ));
+    assert!(e.contains("past.gltf"), "{e}");
+    let e = err(&write("plant.fbx", "x"));
+    assert!(e.contains("unknown mesh format"), "{e}");
+}
+
+#[test]
+fn truncated_and_mutated_files_only_ever_give_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = windcap::synth::target::make_target(&windcap::synth::target::TargetOptions {
+        triangles: 2_000,
+        levels: 2,
+        ..Default::default()
+    })
+    .unwrap();
+    let small = Model {
+        meshes: vec![Mesh {
+            points: model.meshes[1].points[..40].to_vec(),
+            face_vertex_counts: vec![3; 20],
+            face_vertex_indices: model.meshes[1].face_vertex_indices[..60].to_vec(),
+            normals: None,
+            uvs: None,
+            ..model.meshes[1].clone()
+        }],
+    };
+    let sources = [("a.obj", 0), ("a.ply", 1), ("b.ply", 2), ("a.glb", 3)];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let (mut errors, mut oks, mut caught) = (0, 0, 0);
+    for (name, kind) in sources {
+        let path = dir.path().join(name);
+        match kind {
+            0 => write_obj(&path, &small).unwrap(),
+            1 => write_ply(&path, &small, false).unwrap(),
+            2 => write_ply(&path, &small, true).unwrap(),
+            _ => write_glb(&path, &small, None).unwrap(),
+        }
+        let original = std::fs::read(&path).unwrap();
+        assert!(read_mesh(&path).is_ok(), "{name} reads");
+        for trial in 0..120 {
+            let mut bytes = original.clone();
+            if trial % 3 == 0 {
+                bytes.truncate(rng.random_range(0..bytes.len()));
+            } else {
+                for _ in 0..1 + trial % 7 {
+                    let i = rng.random_range(0..bytes.len());
+                    bytes[i] = rng.random();
+                }
+            }
+            let mutated = dir.path().join(format!("m{trial}.{}", name.rsplit('.').next().unwrap()));
+            std::fs::write(&mutated, &bytes).unwrap();
+            match read_mesh(&mutated) {
+                Ok(m) => {
+                    oks += 1;
+                    // Whatever was read holds together.
+                    m.validate(&mutated).unwrap();
+                }
+                Err(e) => {
+                    errors += 1;
+                    let text = e.to_string();
+                    assert!(text.contains(&mutated.display().to_string()), "{text}");
+                    caught += text.contains("its parser gave up") as usize;
+                }
+            }
+        }
+    }
+    println!("mutated meshes: {errors} errors, {oks} still readable, {caught} of the errors a parser's panic caught");
+    assert!(errors > 100);
+}
