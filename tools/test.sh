@@ -13,6 +13,7 @@ sudo=""
 packages=()
 command -v ffmpeg >/dev/null && command -v ffprobe >/dev/null || packages+=(ffmpeg)
 python3 -c "import venv, ensurepip" 2>/dev/null || packages+=(python3-venv)
+command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 if ((${#packages[@]})); then
   echo "tools/test.sh: installing Debian packages: ${packages[*]}"
   export DEBIAN_FRONTEND=noninteractive
@@ -27,6 +28,12 @@ if [[ ! -x .venv/bin/python ]] || ! cmp -s tools/requirements-test.txt "$stamp";
   .venv/bin/python -m pip install -q --upgrade pip
   .venv/bin/python -m pip install -q -r tools/requirements-test.txt
   cp tools/requirements-test.txt "$stamp"
+fi
+
+# The Khronos glTF validator (npm gltf-validator), pinned by tools/gltf/package-lock.json.
+if [[ ! -d tools/gltf/node_modules/gltf-validator ]]; then
+  echo "tools/test.sh: installing the glTF validator into tools/gltf/node_modules"
+  npm ci --silent --prefix tools/gltf
 fi
 
 cargo build --release --locked --all-targets

@@ -330,7 +330,7 @@ pub struct BindArgs {
     /// Passes of weight smoothing over mesh neighbours.
     #[arg(long, default_value_t = 0)]
     pub smooth: usize,
-    /// Every connected piece (a leaf card) takes the weights of its attachment point.
+    /// Bind every connected piece (a leaf card) wholly to its attachment point's strongest bone.
     #[arg(long)]
     pub rigid_parts: bool,
     /// Write the skeleton into the output instead of referencing the skeleton file.

@@ -28,7 +28,8 @@ pub struct WeightOptions {
     pub max_influences: usize,
     /// Passes of averaging each point's weights with its mesh neighbours'.
     pub smooth: usize,
-    /// Give every connected piece the weights of its attachment point (nearest a bone).
+    /// Bind every connected piece wholly to the strongest bone of its attachment point (its
+    /// point nearest a bone), so that it moves rigidly.
     pub rigid_parts: bool,
 }
 
@@ -130,7 +131,8 @@ pub fn compute_weights(
                 *a = i;
             }
         }
-        per_point = piece.iter().map(|p| per_point[anchor[p]].clone()).collect();
+        // One joint per piece: a blend of rigid transforms is not rigid, a single one is.
+        per_point = piece.iter().map(|p| vec![(per_point[anchor[p]][0].0, 1.0)]).collect();
     }
     let k = o.max_influences;
     let mut out = Weights {
@@ -229,9 +231,9 @@ mod tests {
         let rigid = compute_weights(&points, faces, &bones, &WeightOptions { rigid_parts: true, ..Default::default() })
             .unwrap();
         let k = rigid.element_size;
-        for i in 1..4 {
-            assert_eq!(rigid.joint_weights[i * k..i * k + k], rigid.joint_weights[0..k]);
-            assert_eq!(rigid.joint_indices[i * k..i * k + k], rigid.joint_indices[0..k]);
+        for i in 0..4 {
+            assert_eq!(rigid.joint_weights[i * k..i * k + k], [1.0, 0.0, 0.0, 0.0]);
+            assert_eq!(rigid.joint_indices[i * k], 0, "the piece's anchor is nearest bone 0");
         }
         let plain = compute_weights(&points, faces, &bones, &WeightOptions::default()).unwrap();
         let smooth =

@@ -1,0 +1,190 @@
+"""Oracle tests of `windcap bind`: Pixar's library (usd-core) validates the bound plant and skins
+it as windcap does, for a mesh from each importer; the Khronos validator accepts the glTF, whose
+animation, evaluated here by glTF's own rules, equals the USD result."""
+
+import json
+import pathlib
+import struct
+import subprocess
+
+import numpy as np
+import pytest
+from pxr import Usd, UsdGeom, UsdShade, UsdSkel
+
+from usdcheck import validate
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+FRAMES = [0, 60, 120]
+
+
+@pytest.fixture(scope="module")
+def bound(windcap, default_extract, tmp_path_factory):
+    out = tmp_path_factory.mktemp("bind")
+    windcap("synth-mesh", "--out", out / "mesh")
+    skeleton = default_extract / "skeleton.usda"
+    frames = ",".join(map(str, FRAMES))
+    runs = {
+        "glb": ["--mesh", out / "mesh" / "shrub.glb", "--rigid-parts", "--gltf", out / "glb" / "plant_anim.glb"],
+        "obj": ["--mesh", out / "mesh" / "shrub.obj", "--smooth", "1"],
+        "ply": ["--mesh", out / "mesh" / "shrub.ply", "--flatten", "--fit", "bbox"],
+    }
+    for name, args in runs.items():
+        windcap("bind", "--skeleton", skeleton, "--out", out / name / "plant_anim.usda", "--bake-frames", frames, *args)
+    return out
+
+
+def read_ply_points(path):
+    data = path.read_bytes()
+    end = data.index(b"end_header\n") + len(b"end_header\n")
+    header = data[:end].decode().splitlines()
+    n = int(next(line for line in header if line.startswith("element vertex")).split()[2])
+    width = sum(1 for line in header if line.startswith("property float"))
+    return np.frombuffer(data[end:end + 4 * n * width], dtype="<f4").reshape(n, width)[:, :3].astype(np.float64)
+
+
+def usd_skinned_world(stage, t):
+    """Every mesh's points skinned by UsdSkel at clip frame t, taken to world space, in the
+    order windcap writes them; and the meshes."""
+    root = UsdSkel.Root(stage.GetDefaultPrim())
+    cache = UsdSkel.Cache()
+    cache.Populate(root, Usd.TraverseInstanceProxies())
+    skel = UsdSkel.Skeleton(stage.GetPrimAtPath(f"{root.GetPath()}/Skeleton"))
+    query = cache.GetSkelQuery(skel)
+    time = Usd.TimeCode(stage.GetStartTimeCode() + t)
+    xforms = query.ComputeSkinningTransforms(time)
+    world_from_skel = np.array(UsdGeom.Xformable(skel.GetPrim()).ComputeLocalToWorldTransform(time))
+    meshes = [p for p in stage.GetPrimAtPath(f"{root.GetPath()}/Geom").GetChildren()]
+    out = []
+    for prim in meshes:
+        points = UsdGeom.Mesh(prim).GetPointsAttr().Get()
+        assert cache.GetSkinningQuery(prim).ComputeSkinnedPoints(xforms, points, time)
+        p = np.c_[np.array(points, dtype=np.float64), np.ones(len(points))] @ world_from_skel
+        out.append(p[:, :3])
+    return out, meshes
+
+
+@pytest.mark.parametrize("name", ["glb", "obj", "ply"])
+def test_bound_plant_validates(bound, name):
+    assert validate(bound / name / "plant_anim.usda") == []
+
+
+@pytest.mark.parametrize("name", ["glb", "obj", "ply"])
+def test_usdskel_skins_like_windcap(bound, name):
+    stage = Usd.Stage.Open(str(bound / name / "plant_anim.usda"))
+    worst, size = 0.0, 0.0
+    for t in FRAMES:
+        ours = read_ply_points(bound / name / f"skinned.{t:04d}.ply")
+        theirs, _ = usd_skinned_world(stage, t)
+        theirs = np.vstack(theirs)
+        size = max(size, np.ptp(theirs, axis=0).max())
+        worst = max(worst, np.abs(ours - theirs).max())
+    print(f"{name}: largest difference between UsdSkel's and windcap's skinned points {worst:.2e} (mesh size {size:.2f})")
+    assert worst <= 1e-5 * size
+
+
+@pytest.mark.parametrize("name", ["glb", "obj", "ply"])
+def test_weights_are_a_partition_of_one(bound, name):
+    stage = Usd.Stage.Open(str(bound / name / "plant_anim.usda"))
+    for prim in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren():
+        binding = UsdSkel.BindingAPI(prim)
+        w = np.array(binding.GetJointWeightsPrimvar().Get(), dtype=np.float64)
+        k = binding.GetJointWeightsPrimvar().GetElementSize()
+        assert binding.GetJointWeightsPrimvar().GetInterpolation() == "vertex"
+        w = w.reshape(-1, k)
+        assert np.isfinite(w).all() and (w >= 0).all()
+        assert np.abs(w.sum(axis=1) - 1).max() <= 1e-6
+        material = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()[0]
+        if name == "ply":
+            assert not material, "PLY carries no material"
+        else:
+            assert material.ComputeSurfaceSource()[0].GetIdAttr().Get() == "UsdPreviewSurface"
+
+
+def test_rigid_parts_keep_every_leaf_card_rigid(bound):
+    stage = Usd.Stage.Open(str(bound / "glb" / "plant_anim.usda"))
+    rest, meshes = usd_skinned_world(stage, 0)
+    names = [m.GetName() for m in meshes]
+    leaves = names.index("leaves")
+    indices = np.array(UsdGeom.Mesh(meshes[leaves]).GetFaceVertexIndicesAttr().Get()).reshape(-1, 3)
+    edges = np.unique(np.sort(np.r_[indices[:, [0, 1]], indices[:, [1, 2]], indices[:, [2, 0]]], axis=1), axis=0)
+    length = lambda p: np.linalg.norm(p[edges[:, 0]] - p[edges[:, 1]], axis=1)  # noqa: E731
+    base = length(rest[leaves])
+    worst = 0.0
+    for t in FRAMES[1:]:
+        moved, _ = usd_skinned_world(stage, t)
+        worst = max(worst, (np.abs(length(moved[leaves]) - base) / base).max())
+    print(f"{len(indices) // 2} leaf cards: largest relative change of an edge {worst:.2e}")
+    assert worst <= 1e-5
+
+
+def read_glb(path):
+    data = path.read_bytes()
+    assert data[:4] == b"glTF"
+    (json_len,) = struct.unpack_from("<I", data, 12)
+    doc = json.loads(data[20:20 + json_len])
+    (bin_len,) = struct.unpack_from("<I", data, 20 + json_len)
+    blob = data[28 + json_len:28 + json_len + bin_len]
+    sizes = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+    types = {5126: "<f4", 5123: "<u2", 5125: "<u4"}
+
+    def accessor(i):
+        a = doc["accessors"][i]
+        v = doc["bufferViews"][a["bufferView"]]
+        n, width = a["count"], sizes[a["type"]]
+        arr = np.frombuffer(blob, dtype=types[a["componentType"]], count=n * width,
+                            offset=v.get("byteOffset", 0) + a.get("byteOffset", 0))
+        return arr.reshape(n, width).astype(np.float64)
+
+    return doc, accessor
+
+
+def quat(q):
+    x, y, z, w = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def test_gltf_is_valid_and_animates_like_usd(bound):
+    glb = bound / "glb" / "plant_anim.glb"
+    result = subprocess.run(["node", str(ROOT / "tools" / "gltf" / "validate.mjs"), str(glb)],
+                            capture_output=True, text=True)
+    print(result.stdout.strip())
+    assert result.returncode == 0, result.stdout
+    assert json.loads(result.stdout.splitlines()[0])["errors"] == 0
+    doc, accessor = read_glb(glb)
+    nodes = doc["nodes"]
+    anim = doc["animations"][0]
+    parent = {c: i for i, n in enumerate(nodes) for c in n.get("children", [])}
+    skin = doc["skins"][0]
+    ibm = accessor(skin["inverseBindMatrices"]).reshape(-1, 4, 4).transpose(0, 2, 1)  # column-major
+    stage = Usd.Stage.Open(str(bound / "glb" / "plant_anim.usda"))
+    worst = 0.0
+    for t in FRAMES:
+        trs = {i: [np.array(n.get("translation", [0, 0, 0])), np.array(n.get("rotation", [0, 0, 0, 1])),
+                   np.array(n.get("scale", [1, 1, 1]))] for i, n in enumerate(nodes)}
+        for ch in anim["channels"]:
+            sampler = anim["samplers"][ch["sampler"]]
+            value = accessor(sampler["output"])[t]
+            trs[ch["target"]["node"]][{"translation": 0, "rotation": 1, "scale": 2}[ch["target"]["path"]]] = value
+
+        def local(i):
+            m = np.eye(4)
+            m[:3, :3] = quat(trs[i][1]) * trs[i][2]
+            m[:3, 3] = trs[i][0]
+            return m
+
+        def world(i):
+            return world(parent[i]) @ local(i) if i in parent else local(i)
+
+        joints = [world(j) @ ibm[k] for k, j in enumerate(skin["joints"])]
+        theirs, _ = usd_skinned_world(stage, t)
+        for mesh, usd_points in zip(doc["meshes"], theirs):
+            attrs = mesh["primitives"][0]["attributes"]
+            p = np.c_[accessor(attrs["POSITION"]), np.ones(len(usd_points))]
+            j = accessor(attrs["JOINTS_0"]).astype(int)
+            w = accessor(attrs["WEIGHTS_0"])
+            skinned = sum(w[:, k:k + 1] * np.einsum("nij,nj->ni", np.array(joints)[j[:, k]], p) for k in range(4))
+            worst = max(worst, np.abs(skinned[:, :3] - usd_points).max())
+    print(f"largest difference between the glTF's animation and UsdSkel's: {worst:.2e}")
+    assert worst <= 1e-5
