@@ -57,6 +57,9 @@ fn demo_runs_every_stage_so_far() {
         "skeleton.usda",
         "skeleton.json",
         "skeleton.png",
+        "target/shrub.glb",
+        "plant_anim.usda",
+        "plant_anim.glb",
     ] {
         assert!(dir.path().join(p).is_file(), "demo should write {p}");
     }

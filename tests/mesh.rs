@@ -135,10 +135,7 @@ fn broken_files_are_errors_naming_the_file() {
     assert!(e.contains("leaves the asset's folder"), "{e}");
     // An accessor running past its buffer.
     std::fs::write(dir.path().join("asset/small.bin"), [0u8; 12]).unwrap();
-    let e = err(&write(
-        "asset/past.gltf",
-        &gltf.replace("../secret.bin", "small.bin").replace("36", "12").replace("\"count\":3", "\"count\":3"),
-    ));
+    let e = err(&write("asset/past.gltf", &gltf.replace("../secret.bin", "small.bin").replace("36", "12")));
     assert!(e.contains("past.gltf"), "{e}");
     let e = err(&write("plant.fbx", "x"));
     assert!(e.contains("unknown mesh format"), "{e}");

@@ -485,19 +485,19 @@ fn print_summary(tracks: &Tracks, h: &Hierarchy, s: &SkeletonReport, out: &Path)
 fn demo(a: &DemoArgs) -> Result<()> {
     let synth_dir = a.out.join("synth");
     let options = SynthOptions { seed: a.seed, frames: a.frames, ..SynthOptions::default() };
-    println!("demo 1/5: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display());
+    println!("demo 1/7: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display());
     write_synth(&options, &synth_dir)?;
-    println!("demo 2/5: masking the plant against its background");
+    println!("demo 2/7: masking the plant against its background");
     let clip = Clip::open(&synth_dir.join("frames"), &OpenOptions::default())?;
     let background = Background::Clip(Clip::open(&synth_dir.join("background"), &OpenOptions::default())?);
     run_mask_and_report(&clip, &background, &MaskOptions::default(), &a.out)?;
-    println!("demo 3/5: tracking features over the clip");
+    println!("demo 3/7: tracking features over the clip");
     let tracks =
         run_track_and_report(&clip, &background, &TrackOptions::default(), &a.out, Some(&a.out.join("tracks")))?;
-    println!("demo 4/5: clustering the features into branches");
+    println!("demo 4/7: clustering the features into branches");
     let cluster = ClusterOptions { lod: vec![3, 6], ..ClusterOptions::default() };
     let hierarchy = run_cluster_and_report(&tracks, &cluster, &a.out, Some(&clip))?;
-    println!("demo 5/5: building the skeleton and writing it as UsdSkel");
+    println!("demo 5/7: building the skeleton and writing it as UsdSkel");
     let flags = SkeletonFlags {
         depth: crate::skeleton::Depth::Auto,
         base: None,
@@ -507,6 +507,30 @@ fn demo(a: &DemoArgs) -> Result<()> {
         name: "Plant".into(),
     };
     run_skeleton_and_report(&tracks, &hierarchy, &skeleton_options(&flags)?, &flags, &a.out, Some(&clip))?;
+    println!("demo 6/7: making a target shrub mesh, different from the filmed one");
+    let target = a.out.join("target");
+    write_target(&crate::synth::target::TargetOptions::default(), &target)?;
+    println!("demo 7/7: binding it to the skeleton: plant_anim.usda and plant_anim.glb");
+    let bind_args = BindArgs {
+        skeleton: a.out.join("skeleton.usda"),
+        mesh: target.join("shrub.glb"),
+        out: a.out.join("plant_anim.usda"),
+        fit: FitArg::Height,
+        skeleton_transform: None,
+        dropoff: 4.0,
+        max_influences: 4,
+        smooth: 0,
+        rigid_parts: true,
+        flatten: false,
+        gltf: Some(a.out.join("plant_anim.glb")),
+        bake_frames: Vec::new(),
+        bake_dir: None,
+        name: "PlantAnim".into(),
+    };
+    let (fit, weights) = bind_options(&bind_args)?;
+    let skeleton = crate::skin::bind::read_skeleton(&bind_args.skeleton)?;
+    let model = crate::mesh::read_mesh(&bind_args.mesh)?;
+    run_bind_and_report(&skeleton, &model, &fit, &weights, &bind_args)?;
     println!("demo: done; outputs in {}", a.out.display());
     Ok(())
 }

@@ -188,21 +188,15 @@ pub fn skinned_frame(
 ) -> Vec<Vec<[f32; 3]>> {
     let world: Vec<Matrix4<f64>> = s.world[frame].iter().map(matrix).collect();
     let bind: Vec<Matrix4<f64>> = s.bind.iter().map(matrix).collect();
-    let transforms = skinning_transforms(&world, &bind);
+    // Skeleton space to world folded into every joint's map: one affine map per influence.
+    let transforms: Vec<Matrix4<f64>> =
+        skinning_transforms(&world, &bind).iter().map(|m| world_from_skel * m).collect();
     let geom_bind = world_from_skel.try_inverse().unwrap_or_else(Matrix4::identity);
     model
         .meshes
         .iter()
         .zip(bound)
-        .map(|(m, b)| {
-            skin_points_lbs(&m.points, &b.weights, &transforms, &geom_bind)
-                .into_iter()
-                .map(|p| {
-                    let q = world_from_skel.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
-                    [q.x as f32, q.y as f32, q.z as f32]
-                })
-                .collect()
-        })
+        .map(|(m, b)| skin_points_lbs(&m.points, &b.weights, &transforms, &geom_bind))
         .collect()
 }
 

@@ -3,7 +3,7 @@
 //! bind transforms are `B_j`, goes to `sum_j w_j * W_j * B_j^-1 * G * p` (column vectors), in
 //! skeleton space. Parallel over points.
 
-use nalgebra::{Matrix4, Point3};
+use nalgebra::Matrix4;
 use rayon::prelude::*;
 
 use crate::skin::weights::Weights;
@@ -13,8 +13,16 @@ pub fn skinning_transforms(world: &[Matrix4<f64>], bind: &[Matrix4<f64>]) -> Vec
     world.iter().zip(bind).map(|(w, b)| w * b.try_inverse().unwrap_or_else(Matrix4::identity)).collect()
 }
 
+/// The top three rows of an affine matrix, row-major.
+type Affine = [[f64; 4]; 3];
+
+fn affine(m: &Matrix4<f64>) -> Affine {
+    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
+}
+
 /// Skins `points` by `weights` under `transforms` (from [`skinning_transforms`]) after the
-/// geometry's bind transform `geom_bind`; the result is in skeleton space.
+/// geometry's bind transform `geom_bind`; the result is in skeleton space (or in whatever space
+/// `transforms` map to, when they are premultiplied by a placement).
 pub fn skin_points_lbs(
     points: &[[f32; 3]],
     weights: &Weights,
@@ -22,20 +30,24 @@ pub fn skin_points_lbs(
     geom_bind: &Matrix4<f64>,
 ) -> Vec<[f32; 3]> {
     let k = weights.element_size;
+    // One affine map per joint, the bind transform folded in.
+    let maps: Vec<Affine> = transforms.iter().map(|m| affine(&(m * geom_bind))).collect();
     points
         .par_iter()
         .enumerate()
         .map(|(i, p)| {
-            let bound = geom_bind.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
-            let mut out = Point3::origin();
+            let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
+            let mut out = [0f64; 3];
             for slot in 0..k {
                 let w = weights.joint_weights[i * k + slot] as f64;
                 if w != 0.0 {
-                    let m = &transforms[weights.joint_indices[i * k + slot] as usize];
-                    out += m.transform_point(&bound).coords * w;
+                    let m = &maps[weights.joint_indices[i * k + slot] as usize];
+                    for (o, row) in out.iter_mut().zip(m) {
+                        *o += w * (row[0] * x + row[1] * y + row[2] * z + row[3]);
+                    }
                 }
             }
-            [out.x as f32, out.y as f32, out.z as f32]
+            [out[0] as f32, out[1] as f32, out[2] as f32]
         })
         .collect()
 }

@@ -69,14 +69,38 @@ fn strongest(w: &mut Vec<(u32, f64)>, k: usize) {
     }
 }
 
-fn raw_weights(p: &Vector3<f64>, bones: &[Bone], o: &WeightOptions, floor: f64) -> (Vec<(u32, f64)>, f64) {
-    let d: Vec<f64> = bones.iter().map(|b| segment_distance(p, &b.start, &b.end).max(floor)).collect();
-    let nearest = d.iter().copied().fold(f64::INFINITY, f64::min);
+/// The `k` nearest bones of `p` and their weights, strongest first, normalised; and the
+/// nearest distance. Distances are kept in a small sorted array: no allocation per bone.
+fn raw_weights(p: &Vector3<f64>, bones: &[Prepared], o: &WeightOptions, floor: f64) -> (Vec<(u32, f64)>, f64) {
+    let k = o.max_influences.min(bones.len());
+    let mut best = [(f64::INFINITY, 0u32); 16];
+    for b in bones {
+        let ap = p - b.start;
+        let t = (ap.dot(&b.axis) * b.inverse_length2).clamp(0.0, 1.0);
+        let d2 = (ap - b.axis * t).norm_squared();
+        if d2 < best[k - 1].0 {
+            let mut i = k - 1;
+            while i > 0 && best[i - 1].0 > d2 {
+                best[i] = best[i - 1];
+                i -= 1;
+            }
+            best[i] = (d2, b.joint);
+        }
+    }
+    let nearest = best[0].0.sqrt().max(floor);
     // Relative to the nearest, so that (1/d)^dropoff cannot underflow for far points.
     let mut w: Vec<(u32, f64)> =
-        d.iter().zip(bones).map(|(&d, b)| (b.joint as u32, (nearest / d).powf(o.dropoff))).collect();
-    strongest(&mut w, o.max_influences);
+        best[..k].iter().map(|&(d2, joint)| (joint, (nearest / d2.sqrt().max(floor)).powf(o.dropoff))).collect();
+    strongest(&mut w, k);
     (w, nearest)
+}
+
+/// A bone made ready for distance queries.
+struct Prepared {
+    joint: u32,
+    start: Vector3<f64>,
+    axis: Vector3<f64>,
+    inverse_length2: f64,
 }
 
 /// Weights for `points` (skeleton space), whose polygons `faces` (counts, indices) tie them into
@@ -98,8 +122,21 @@ pub fn compute_weights(
     }
     let size = bones.iter().flat_map(|b| [b.start.norm(), b.end.norm()]).fold(0.0, f64::max).max(1e-9);
     let floor = 1e-6 * size;
+    let prepared: Vec<Prepared> = bones
+        .iter()
+        .map(|b| {
+            let axis = b.end - b.start;
+            let l2 = axis.norm_squared();
+            Prepared {
+                joint: b.joint as u32,
+                start: b.start,
+                axis,
+                inverse_length2: if l2 > 0.0 { 1.0 / l2 } else { 0.0 },
+            }
+        })
+        .collect();
     let (mut per_point, nearest): (Vec<Vec<(u32, f64)>>, Vec<f64>) =
-        points.par_iter().map(|p| raw_weights(p, bones, o, floor)).unzip();
+        points.par_iter().map(|p| raw_weights(p, &prepared, o, floor)).unzip();
     let (counts, indices) = faces;
     if o.smooth > 0 {
         let neighbours = neighbours(points.len(), counts, indices);
