@@ -86,6 +86,11 @@ fn every_format_round_trips_a_known_mesh() {
             "PLY binary={binary}"
         );
     }
+    let usda = dir.path().join("m.usda");
+    windcap::usd::binding::write_mesh_usda(&usda, &model, "Plant").unwrap();
+    let back = read_mesh(&usda).unwrap();
+    assert_eq!(back.meshes[0].face_vertex_counts, [4, 3, 3], "USD keeps polygons");
+    same_surface(&model.meshes[0], &back.meshes[0], "USD");
     let glb = dir.path().join("m.glb");
     write_glb(&glb, &model, None).unwrap();
     let back = read_mesh(&glb).unwrap();

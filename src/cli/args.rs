@@ -27,7 +27,7 @@ pub enum Command {
     Cluster(ClusterArgs),
     /// Build the animated skeleton of a clustered clip: skeleton.usda and skeleton.json.
     Skeleton(SkeletonArgs),
-    /// Make a procedural target shrub mesh to bind (OBJ, glTF and USD).
+    /// Make a procedural target shrub mesh to bind (OBJ, glTF, PLY and USD).
     SynthMesh(SynthMeshArgs),
     /// Bind a plant mesh to an extracted skeleton: a skinned, animated USD plant.
     Bind(BindArgs),
@@ -280,7 +280,7 @@ pub struct SkeletonArgs {
 
 #[derive(Debug, Args)]
 pub struct SynthMeshArgs {
-    /// Output folder: shrub.obj (with shrub.mtl), shrub.glb and shrub.ply are written into it.
+    /// Output folder: shrub.obj (with shrub.mtl), shrub.glb, shrub.ply and shrub.usda are written into it.
     #[arg(long)]
     pub out: PathBuf,
     /// Roughly how many triangles (20,000 to over 1,000,000).
@@ -309,7 +309,7 @@ pub struct BindArgs {
     /// skeleton.usda from `windcap extract` or `windcap skeleton` (skeleton.json beside it is read).
     #[arg(long)]
     pub skeleton: PathBuf,
-    /// The plant mesh: .obj, .gltf, .glb or .ply.
+    /// The plant mesh: .obj, .gltf, .glb, .ply, .usd, .usda, .usdc or .usdz.
     #[arg(long)]
     pub mesh: PathBuf,
     /// The bound plant, .usda.

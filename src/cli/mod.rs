@@ -343,12 +343,13 @@ fn write_target(o: &crate::synth::target::TargetOptions, out: &Path) -> Result<c
     crate::mesh::gltf_out::write_glb(&out.join("shrub.glb"), &model, None)?;
     let merged = crate::mesh::Model { meshes: vec![crate::mesh::model::merge(&model.meshes)] };
     crate::mesh::ply::write_ply(&out.join("shrub.ply"), &merged, true)?;
+    crate::usd::binding::write_mesh_usda(&out.join("shrub.usda"), &model, "Shrub")?;
     let triangles: usize = model.meshes.iter().map(crate::mesh::Mesh::triangle_count).sum();
     println!(
         "synth-mesh: {} points, {triangles} triangles in {} meshes -> {}",
         model.point_count(),
         model.meshes.len(),
-        out.join("shrub.{obj,glb,ply}").display()
+        out.join("shrub.{obj,glb,ply,usda}").display()
     );
     Ok(model)
 }

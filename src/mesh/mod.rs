@@ -1,5 +1,6 @@
 //! Stage 6's input: plant meshes read into one model ([`model`]), from Wavefront OBJ with MTL
-//! ([`obj`]), glTF 2.0 (`.gltf` and `.glb`, [`gltf`]) and PLY ([`ply`]). [`read_mesh`] picks the
+//! ([`obj`]), glTF 2.0 (`.gltf` and `.glb`, [`gltf`]), PLY ([`ply`]) and USD (`.usda`, `.usdc`,
+//! `.usdz`, [`usd`]). [`read_mesh`] picks the
 //! importer by the file's extension. Every importer checks what it reads (indices in range,
 //! counts the file can hold, finite points, paths inside the asset's folder) and reports a
 //! problem as an error naming the file.
@@ -9,6 +10,7 @@ pub mod gltf_out;
 pub mod model;
 pub mod obj;
 pub mod ply;
+pub mod usd;
 
 use std::path::Path;
 
@@ -22,13 +24,12 @@ pub fn read_mesh(path: &Path) -> Result<Model> {
         "obj" => obj::read_obj(path),
         "gltf" | "glb" => gltf::read_gltf(path),
         "ply" => ply::read_ply(path),
-        "usd" | "usda" | "usdc" | "usdz" => Err(Error::not_supported(
-            path.display(),
-            "USD meshes are not read yet; export the plant as glTF, OBJ or PLY",
-        )),
+        "usd" | "usda" | "usdc" | "usdz" => usd::read_usd(path),
         _ => Err(Error::not_supported(
             path.display(),
-            format!("unknown mesh format '.{ext}': windcap reads .obj, .gltf, .glb and .ply"),
+            format!(
+                "unknown mesh format '.{ext}': windcap reads .obj, .gltf, .glb, .ply, .usd, .usda, .usdc and .usdz"
+            ),
         )),
     }
 }

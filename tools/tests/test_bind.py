@@ -13,6 +13,10 @@ from pxr import Usd, UsdGeom, UsdShade, UsdSkel
 
 from usdcheck import validate
 
+
+def test_the_target_mesh_validates(bound):
+    assert validate(bound / "mesh" / "shrub.usda") == []
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FRAMES = [0, 60, 120]
 
@@ -27,6 +31,7 @@ def bound(windcap, default_extract, tmp_path_factory):
         "glb": ["--mesh", out / "mesh" / "shrub.glb", "--rigid-parts", "--gltf", out / "glb" / "plant_anim.glb"],
         "obj": ["--mesh", out / "mesh" / "shrub.obj", "--smooth", "1"],
         "ply": ["--mesh", out / "mesh" / "shrub.ply", "--flatten", "--fit", "bbox"],
+        "usda": ["--mesh", out / "mesh" / "shrub.usda", "--max-influences", "6"],
     }
     for name, args in runs.items():
         windcap("bind", "--skeleton", skeleton, "--out", out / name / "plant_anim.usda", "--bake-frames", frames, *args)
@@ -63,12 +68,12 @@ def usd_skinned_world(stage, t):
     return out, meshes
 
 
-@pytest.mark.parametrize("name", ["glb", "obj", "ply"])
+@pytest.mark.parametrize("name", ["glb", "obj", "ply", "usda"])
 def test_bound_plant_validates(bound, name):
     assert validate(bound / name / "plant_anim.usda") == []
 
 
-@pytest.mark.parametrize("name", ["glb", "obj", "ply"])
+@pytest.mark.parametrize("name", ["glb", "obj", "ply", "usda"])
 def test_usdskel_skins_like_windcap(bound, name):
     stage = Usd.Stage.Open(str(bound / name / "plant_anim.usda"))
     worst, size = 0.0, 0.0
@@ -82,7 +87,7 @@ def test_usdskel_skins_like_windcap(bound, name):
     assert worst <= 1e-5 * size
 
 
-@pytest.mark.parametrize("name", ["glb", "obj", "ply"])
+@pytest.mark.parametrize("name", ["glb", "obj", "ply", "usda"])
 def test_weights_are_a_partition_of_one(bound, name):
     stage = Usd.Stage.Open(str(bound / name / "plant_anim.usda"))
     for prim in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren():

@@ -1,0 +1,214 @@
+//! USD in: every active `Mesh` prim of a `.usda`, `.usdc` or `.usdz` stage, through the `openusd`
+//! crate (composition included), its points taken to world space by its own and its ancestors'
+//! `xformOp`s (at the default time, else the earliest sample). Normals and `primvars:st` are kept
+//! when per point (`vertex` or `varying`); face-varying ones are kept by giving each distinct
+//! (point, value) corner its own point, as the OBJ importer does.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+use openusd::schemas::geom::{Mesh as UsdMesh, PointBased, Xform, Xformable};
+use openusd::schemas::skel::SkelRoot;
+use openusd::sdf::Value;
+use openusd::usd::{PrimPredicate, SchemaBase, Stage, TimeCode};
+
+use crate::error::{Error, Result};
+use crate::mesh::model::{Mesh, Model, guarded};
+
+fn bad(path: &Path, what: impl std::fmt::Display) -> Error {
+    Error::invalid(path.display(), what)
+}
+
+/// A prim's local-to-parent matrix (column vectors), and whether it resets the stack.
+fn local(stage: &Stage, prim: &str, file: &Path) -> Result<(Matrix4<f64>, bool)> {
+    let to_matrix = |m: openusd::gf::Matrix4d| Matrix4::from_row_slice(&m.0).transpose();
+    let time = TimeCode::EARLIEST;
+    let wrap = |e: anyhow::Error| bad(file, format!("{prim}: {e}"));
+    if let Some(x) = Xform::get(stage, prim).map_err(wrap)? {
+        return Ok((
+            to_matrix(x.local_to_parent_transform(time).map_err(wrap)?),
+            x.resets_xform_stack().map_err(wrap)?,
+        ));
+    }
+    if let Some(x) = UsdMesh::get(stage, prim).map_err(wrap)? {
+        return Ok((
+            to_matrix(x.local_to_parent_transform(time).map_err(wrap)?),
+            x.resets_xform_stack().map_err(wrap)?,
+        ));
+    }
+    if let Some(x) = SkelRoot::get(stage, prim).map_err(wrap)? {
+        return Ok((
+            to_matrix(x.local_to_parent_transform(time).map_err(wrap)?),
+            x.resets_xform_stack().map_err(wrap)?,
+        ));
+    }
+    Ok((Matrix4::identity(), false))
+}
+
+/// The world matrix of `prim`: its and its ancestors' transforms.
+fn world(stage: &Stage, prim: &str, file: &Path) -> Result<Matrix4<f64>> {
+    let mut m = Matrix4::identity();
+    let mut at = prim.to_string();
+    loop {
+        let (l, resets) = local(stage, &at, file)?;
+        m = l * m;
+        if resets {
+            break;
+        }
+        match at.rfind('/') {
+            Some(0) | None => break,
+            Some(i) => at.truncate(i),
+        }
+    }
+    Ok(m)
+}
+
+/// The UsdPreviewSurface material bound to `prim`: its name, diffuse colour and the file of a
+/// texture connected to the colour (resolved against the USD file's folder, and refused if it
+/// leaves it).
+fn material_of(stage: &Stage, prim: &openusd::usd::Prim, file: &Path) -> Result<Option<crate::mesh::Material>> {
+    let Ok(targets) = prim.relationship("material:binding").targets() else { return Ok(None) };
+    let Some(material) = targets.first() else { return Ok(None) };
+    let name = material.as_str().rsplit('/').next().unwrap_or("material").to_string();
+    let token = |p: &openusd::usd::Prim, attr: &str| match p.attribute(attr).get::<Value>() {
+        Ok(Some(Value::Token(t))) => Some(t.as_str().to_string()),
+        _ => None,
+    };
+    let mut out = crate::mesh::Material { name, base_color: [0.8; 3], base_color_texture: None };
+    for shader in stage.prim(material.clone()).children().unwrap_or_default() {
+        if token(&shader, "info:id").as_deref() != Some("UsdPreviewSurface") {
+            continue;
+        }
+        let colour = shader.attribute("inputs:diffuseColor");
+        if let Ok(Some(c)) = colour.get::<[f32; 3]>() {
+            out.base_color = c;
+        }
+        for source in colour.connections().unwrap_or_default() {
+            let texture = stage.prim(source.prim_path());
+            if let Ok(Some(Value::AssetPath(a))) = texture.attribute("inputs:file").get::<Value>() {
+                let folder = file.parent().unwrap_or(Path::new("."));
+                out.base_color_texture = Some(crate::mesh::gltf::resolve_inside(folder, &a.authored_path, file)?);
+            }
+        }
+    }
+    Ok(Some(out))
+}
+
+/// Reads the meshes of a USD file.
+pub fn read_usd(path: &Path) -> Result<Model> {
+    guarded(path, || read_usd_unguarded(path))
+}
+
+fn read_usd_unguarded(path: &Path) -> Result<Model> {
+    let name = path.to_str().ok_or_else(|| bad(path, "the path is not UTF-8"))?;
+    if !path.is_file() {
+        return Err(Error::io(path, "read", std::io::Error::from(std::io::ErrorKind::NotFound)));
+    }
+    let stage = Stage::open(name).map_err(|e| bad(path, format!("not a readable USD stage: {e}")))?;
+    let mut prims = Vec::new();
+    stage.traverse(PrimPredicate::DEFAULT, |p| prims.push(p.as_str().to_string())).map_err(|e| bad(path, e))?;
+    let mut model = Model::default();
+    for prim in prims {
+        let Some(mesh) = UsdMesh::get(&stage, prim.as_str()).map_err(|e| bad(path, format!("{prim}: {e}")))? else {
+            continue;
+        };
+        let wrap = |e: anyhow::Error| bad(path, format!("{prim}: {e}"));
+        let points: Vec<[f32; 3]> = mesh.points_attr().get().map_err(wrap)?.unwrap_or_default();
+        let ints = |attr: openusd::usd::Attribute| -> Result<Vec<i32>> {
+            match attr.get::<Value>().map_err(wrap)? {
+                Some(Value::IntVec(v)) => Ok(v),
+                None => Ok(Vec::new()),
+                Some(_) => Err(bad(path, format!("{prim}: {} is not an int[]", attr.path().as_str()))),
+            }
+        };
+        let counts = ints(mesh.face_vertex_counts_attr())?;
+        let indices = ints(mesh.face_vertex_indices_attr())?;
+        if counts.iter().any(|&c| c < 3) || indices.iter().any(|&i| i < 0 || i as usize >= points.len()) {
+            return Err(bad(path, format!("{prim}: a polygon has fewer than 3 corners or an index out of range")));
+        }
+        let corners: usize = counts.iter().map(|&c| c as usize).sum();
+        if corners != indices.len() {
+            return Err(bad(path, format!("{prim}: {corners} corners but {} indices", indices.len())));
+        }
+        let m = world(&stage, &prim, path)?;
+        let normal_m: Matrix3<f64> =
+            m.fixed_view::<3, 3>(0, 0).try_inverse().map_or(Matrix3::identity(), |n| n.transpose());
+        let interpolation = |attr: &openusd::usd::Attribute| -> Option<String> {
+            attr.get_metadata::<openusd::tf::Token>("interpolation").ok().flatten().map(|t| t.as_str().to_string())
+        };
+        let normals_attr = mesh.normals_attr();
+        let normals: Option<Vec<[f32; 3]>> = normals_attr.get().ok().flatten();
+        let normals_mode = interpolation(&normals_attr).unwrap_or_else(|| "vertex".into());
+        let st_attr = mesh.prim().attribute("primvars:st");
+        let st: Option<Vec<[f32; 2]>> = st_attr.get().ok().flatten();
+        let st_mode = interpolation(&st_attr).unwrap_or_else(|| "vertex".into());
+        let st_indices: Option<Vec<i32>> = match mesh.prim().attribute("primvars:st:indices").get::<Value>() {
+            Ok(Some(Value::IntVec(v))) => Some(v),
+            _ => None,
+        };
+        // Per corner: (point, normal, uv) as given, resolved to per-point where they are.
+        let per_corner = |values: Option<&Vec<[f32; 3]>>, mode: &str, c: usize, p: usize| -> Option<[f32; 3]> {
+            let v = values?;
+            match mode {
+                "faceVarying" => v.get(c).copied(),
+                "vertex" | "varying" => v.get(p).copied(),
+                _ => None,
+            }
+        };
+        let uv_at = |c: usize, p: usize| -> Option<[f32; 2]> {
+            let v = st.as_ref()?;
+            let k = match st_mode.as_str() {
+                "faceVarying" => c,
+                "vertex" | "varying" => p,
+                _ => return None,
+            };
+            let k = match &st_indices {
+                Some(ix) => *ix.get(k)? as usize,
+                None => k,
+            };
+            v.get(k).copied()
+        };
+        let mut out = Mesh { name: prim.rsplit('/').next().unwrap_or("mesh").to_string(), ..Mesh::default() };
+        let has_normals = normals.is_some()
+            && per_corner(normals.as_ref(), &normals_mode, 0, indices.first().copied().unwrap_or(0) as usize).is_some();
+        let has_uvs = uv_at(0, indices.first().copied().unwrap_or(0) as usize).is_some();
+        let (mut ns, mut uvs) = (Vec::new(), Vec::new());
+        let mut seen: HashMap<(u32, [u32; 3], [u32; 2]), u32> = HashMap::new();
+        for (c, &p) in indices.iter().enumerate() {
+            let p = p as usize;
+            let n = if has_normals {
+                per_corner(normals.as_ref(), &normals_mode, c, p)
+                    .ok_or_else(|| bad(path, format!("{prim}: too few normals")))?
+            } else {
+                [0.0; 3]
+            };
+            let uv = if has_uvs {
+                uv_at(c, p).ok_or_else(|| bad(path, format!("{prim}: too few st values")))?
+            } else {
+                [0.0; 2]
+            };
+            let key = (p as u32, n.map(f32::to_bits), uv.map(f32::to_bits));
+            let next = out.points.len() as u32;
+            let index = *seen.entry(key).or_insert_with(|| {
+                let q = m * Vector4::new(points[p][0] as f64, points[p][1] as f64, points[p][2] as f64, 1.0);
+                out.points.push([q.x as f32, q.y as f32, q.z as f32]);
+                let wn = normal_m * Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+                let wn = wn.try_normalize(0.0).unwrap_or(wn);
+                ns.push([wn.x as f32, wn.y as f32, wn.z as f32]);
+                uvs.push(uv);
+                next
+            });
+            out.face_vertex_indices.push(index);
+        }
+        out.face_vertex_counts = counts.iter().map(|&c| c as u32).collect();
+        out.normals = has_normals.then_some(ns);
+        out.uvs = has_uvs.then_some(uvs);
+        out.material = material_of(&stage, mesh.prim(), path)?;
+        if !out.points.is_empty() {
+            model.meshes.push(out);
+        }
+    }
+    model.validate(path)?;
+    Ok(model)
+}
