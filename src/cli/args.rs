@@ -319,7 +319,7 @@ pub struct BindArgs {
     pub fit: FitArg,
     /// A world-from-skeleton matrix instead of --fit: 16 numbers, row-major in USD's row-vector
     /// convention (the translation in the last row), as a .usda matrix4d reads.
-    #[arg(long, value_delimiter = ',', num_args = 16, allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_name = "M00,...,M33")]
     pub skeleton_transform: Option<Vec<f64>>,
     /// Weight falls as (1 / distance) to this power.
     #[arg(long, default_value_t = 4.0)]

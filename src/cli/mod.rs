@@ -358,6 +358,12 @@ fn bind_options(a: &BindArgs) -> Result<(crate::skin::bind::Fit, crate::skin::we
     use crate::skin::bind::Fit;
     let fit = match (&a.skeleton_transform, a.fit) {
         (Some(m), _) => {
+            if m.len() != 16 || m.iter().any(|v| !v.is_finite()) {
+                return Err(crate::Error::invalid(
+                    "--skeleton-transform",
+                    format!("{} number(s); give the 16 finite entries of a 4x4 matrix", m.len()),
+                ));
+            }
             // Row-major rows of a row-vector matrix: its transpose is the column-vector matrix.
             let rows = nalgebra::Matrix4::from_row_slice(m);
             Fit::Matrix(rows.transpose())

@@ -9,7 +9,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from pxr import Usd, UsdGeom, UsdShade, UsdSkel
+from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdSkel, UsdUtils
 
 from usdcheck import validate
 
@@ -25,6 +25,9 @@ FRAMES = [0, 60, 120]
 def bound(windcap, default_extract, tmp_path_factory):
     out = tmp_path_factory.mktemp("bind")
     windcap("synth-mesh", "--out", out / "mesh")
+    # The binary and packaged forms, as Pixar's library writes them.
+    assert Sdf.Layer.FindOrOpen(str(out / "mesh" / "shrub.usda")).Export(str(out / "mesh" / "shrub.usdc"))
+    assert UsdUtils.CreateNewUsdzPackage(str(out / "mesh" / "shrub.usdc"), str(out / "mesh" / "shrub.usdz"))
     skeleton = default_extract / "skeleton.usda"
     frames = ",".join(map(str, FRAMES))
     runs = {
@@ -32,10 +35,31 @@ def bound(windcap, default_extract, tmp_path_factory):
         "obj": ["--mesh", out / "mesh" / "shrub.obj", "--smooth", "1"],
         "ply": ["--mesh", out / "mesh" / "shrub.ply", "--flatten", "--fit", "bbox"],
         "usda": ["--mesh", out / "mesh" / "shrub.usda", "--max-influences", "6"],
+        "usdc": ["--mesh", out / "mesh" / "shrub.usdc"],
+        "usdz": ["--mesh", out / "mesh" / "shrub.usdz"],
+        "matrix": ["--mesh", out / "mesh" / "shrub.glb", "--skeleton-transform", "2,0,0,0,0,2,0,0,0,0,2,0,0.1,-0.2,0.3,1"],
     }
     for name, args in runs.items():
         windcap("bind", "--skeleton", skeleton, "--out", out / name / "plant_anim.usda", "--bake-frames", frames, *args)
     return out
+
+
+def test_fits_place_the_skeleton(bound):
+    def placement(name):
+        stage = Usd.Stage.Open(str(bound / name / "plant_anim.usda"))
+        skel = stage.GetPrimAtPath("/PlantAnim/Skeleton")
+        return np.array(UsdGeom.Xformable(skel).ComputeLocalToWorldTransform(Usd.TimeCode(1001)))
+
+    m = placement("matrix")
+    np.testing.assert_allclose(m, [[2, 0, 0, 0], [0, 2, 0, 0], [0, 0, 2, 0], [0.1, -0.2, 0.3, 1]], atol=1e-12)
+    # --fit height: a uniform scale, the skeleton's base (its origin) on the mesh's lowest centre.
+    h = placement("glb")
+    assert abs(h[0, 0] - h[1, 1]) < 1e-12 and abs(h[1, 1] - h[2, 2]) < 1e-12 and h[0, 0] > 0
+    stage = Usd.Stage.Open(str(bound / "glb" / "plant_anim.usda"))
+    points = np.vstack([np.array(UsdGeom.Mesh(p).GetPointsAttr().Get())
+                        for p in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren()])
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    np.testing.assert_allclose(h[3, :3], [(lo[0] + hi[0]) / 2, lo[1], (lo[2] + hi[2]) / 2], atol=1e-6)
 
 
 def read_ply_points(path):
@@ -68,12 +92,12 @@ def usd_skinned_world(stage, t):
     return out, meshes
 
 
-@pytest.mark.parametrize("name", ["glb", "obj", "ply", "usda"])
+@pytest.mark.parametrize("name", ["glb", "obj", "ply", "usda", "usdc", "usdz"])
 def test_bound_plant_validates(bound, name):
     assert validate(bound / name / "plant_anim.usda") == []
 
 
-@pytest.mark.parametrize("name", ["glb", "obj", "ply", "usda"])
+@pytest.mark.parametrize("name", ["glb", "obj", "ply", "usda", "usdc", "usdz"])
 def test_usdskel_skins_like_windcap(bound, name):
     stage = Usd.Stage.Open(str(bound / name / "plant_anim.usda"))
     worst, size = 0.0, 0.0
@@ -87,7 +111,7 @@ def test_usdskel_skins_like_windcap(bound, name):
     assert worst <= 1e-5 * size
 
 
-@pytest.mark.parametrize("name", ["glb", "obj", "ply", "usda"])
+@pytest.mark.parametrize("name", ["glb", "obj", "ply", "usda", "usdc", "usdz"])
 def test_weights_are_a_partition_of_one(bound, name):
     stage = Usd.Stage.Open(str(bound / name / "plant_anim.usda"))
     for prim in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren():
