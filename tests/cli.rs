@@ -168,6 +168,38 @@ fn skeleton_refuses_mismatched_and_single_group_hierarchies_and_unwritable_folde
         );
     }
 
+    // Binding a target plant: the same inputs give the same bytes too.
+    ok(&windcap(&["synth-mesh", "--out", &d("m"), "--triangles", "2000", "--levels", "2"]));
+    for run in ["b1", "b2"] {
+        ok(&windcap(&[
+            "bind",
+            "--skeleton",
+            &d("k/skeleton.usda"),
+            "--mesh",
+            &d("m/shrub.glb"),
+            "--out",
+            &d(&format!("{run}/p.usda")),
+            "--gltf",
+            &d(&format!("{run}/p.glb")),
+            "--rigid-parts",
+        ]));
+    }
+    for f in ["p.usda", "p.glb"] {
+        assert_eq!(
+            std::fs::read(dir.path().join("b1").join(f)).unwrap(),
+            std::fs::read(dir.path().join("b2").join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let out =
+        windcap(&["bind", "--skeleton", &d("k/skeleton.usda"), "--mesh", &d("m/shrub.glb"), "--out", &d("b3/p.txt")]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(stderr(&out).contains(".usda"), "{}", stderr(&out));
+    let out =
+        windcap(&["bind", "--skeleton", &d("s/truth.json"), "--mesh", &d("m/shrub.glb"), "--out", &d("b4/p.usda")]);
+    assert_ne!(out.status.code(), Some(0));
+    assert!(stderr(&out).contains("skeleton.json"), "{}", stderr(&out));
+
     // A hierarchy of other features.
     let h = std::fs::read_to_string(dir.path().join("c/hierarchy.json")).unwrap();
     let mut v: serde_json::Value = serde_json::from_str(&h).unwrap();
