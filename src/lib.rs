@@ -29,6 +29,7 @@ pub mod mask;
 pub mod mesh;
 pub mod output;
 pub mod progress;
+pub mod render;
 pub mod skeleton;
 pub mod skin;
 pub mod synth;

@@ -5,6 +5,7 @@ mod common;
 mod footage;
 mod mask;
 mod mesh;
+mod render;
 mod skeleton;
 mod synth;
 mod track;

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # windcap's whole test suite on a fresh machine: installs what the tests need when it is
-# missing (Debian packages, a Python virtual environment in .venv with the oracles), builds
+# missing (Debian packages: ffmpeg, POV-Ray, node; a Python virtual environment in .venv with the
+# oracles and Mitsuba 3), builds
 # once in release mode, then runs the Rust tests and the Python oracle tests. With
 # WINDCAP_BLENDER_TESTS=1 it also checks that Blender (PyPI bpy, a large download, in its own
 # Python 3.11 environment .venv-blender) imports the demo's skeleton.usda.
@@ -14,6 +15,7 @@ packages=()
 command -v ffmpeg >/dev/null && command -v ffprobe >/dev/null || packages+=(ffmpeg)
 python3 -c "import venv, ensurepip" 2>/dev/null || packages+=(python3-venv)
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
+command -v povray >/dev/null || packages+=(povray)
 if ((${#packages[@]})); then
   echo "tools/test.sh: installing Debian packages: ${packages[*]}"
   export DEBIAN_FRONTEND=noninteractive

@@ -31,6 +31,8 @@ pub enum Command {
     SynthMesh(SynthMeshArgs),
     /// Bind a plant mesh to an extracted skeleton: a skinned, animated USD plant.
     Bind(BindArgs),
+    /// Render verification frames of a bound plant through Mitsuba 3 or POV-Ray.
+    Render(RenderArgs),
     /// Footage to a USD asset in one go: mask, track, cluster and skeleton.
     Extract(ExtractArgs),
     /// Run every stage on a synthetic clip, end to end.
@@ -348,6 +350,49 @@ pub struct BindArgs {
     /// The root prim's name (made a valid USD identifier).
     #[arg(long, default_value = "PlantAnim")]
     pub name: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RendererArg {
+    Mitsuba,
+    Povray,
+}
+
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// The bound plant, from `windcap bind`.
+    pub asset: PathBuf,
+    #[arg(long, value_enum, default_value_t = RendererArg::Povray)]
+    pub renderer: RendererArg,
+    #[arg(long, value_enum, default_value_t = crate::render::scene::CameraMove::Fixed)]
+    pub camera: crate::render::scene::CameraMove,
+    /// Frames by time code: 1001-1150, or 1001-1150x5 for every fifth (default: all).
+    #[arg(long, value_name = "FIRST-LAST[xSTEP]")]
+    pub frames: Option<crate::render::batch::FrameSpec>,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x480")]
+    pub resolution: String,
+    /// Samples per pixel (POV-Ray: anti-aliasing depth about its square root).
+    #[arg(long, default_value_t = 16)]
+    pub spp: usize,
+    /// Renderer processes at once.
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Render frames again even where their outputs are complete.
+    #[arg(long)]
+    pub force: bool,
+    /// The Mitsuba 3 program (default: mitsuba on PATH).
+    #[arg(long, default_value = "mitsuba")]
+    pub mitsuba: PathBuf,
+    /// Mitsuba's variant: scalar_rgb, or llvm_ad_rgb where an LLVM Mitsuba accepts is installed.
+    #[arg(long, default_value = "scalar_rgb")]
+    pub mitsuba_variant: String,
+    /// The POV-Ray program.
+    #[arg(long, default_value = "povray")]
+    pub povray: PathBuf,
+    /// Output folder: frame.NNNN.exr and .png, contact_sheet.png, scenes/NNNN/, logs/.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 #[derive(Debug, Args)]

@@ -17,7 +17,8 @@ use crate::track::{TrackOptions, Tracks, track_clip, write_overlays, write_track
 use crate::usd::skel::{Asset, write_skeleton_usda};
 use args::{
     BindArgs, ClipAndBackground, ClipArgs, ClusterArgs, ClusterFlags, Command, DemoArgs, ExtractArgs, FitArg, MaskArgs,
-    MaskFlags, Refine, SkeletonArgs, SkeletonFlags, SynthArgs, SynthMeshArgs, TrackArgs, TrackFlags,
+    MaskFlags, Refine, RenderArgs, RendererArg, SkeletonArgs, SkeletonFlags, SynthArgs, SynthMeshArgs, TrackArgs,
+    TrackFlags,
 };
 
 /// Runs one parsed command line.
@@ -30,6 +31,7 @@ pub fn run(command: Command) -> Result<()> {
         Command::Skeleton(a) => skeleton(&a),
         Command::SynthMesh(a) => synth_mesh(&a),
         Command::Bind(a) => bind(&a),
+        Command::Render(a) => render(&a),
         Command::Extract(a) => extract(&a),
         Command::Demo(a) => demo(&a),
     }
@@ -451,6 +453,58 @@ fn run_bind_and_report(
         skeleton.joints.len(),
         a.out.display()
     );
+    Ok(())
+}
+
+fn render(a: &RenderArgs) -> Result<()> {
+    use crate::render::backends::Renderer;
+    let (w, h) = a
+        .resolution
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.parse::<usize>().ok()?, h.parse::<usize>().ok()?)))
+        .ok_or_else(|| crate::Error::invalid("--resolution", format!("'{}' is not WIDTHxHEIGHT", a.resolution)))?;
+    // A program given by a path (not a name looked up on PATH) must not depend on the folder
+    // the renderer runs in.
+    let program = |p: &std::path::Path| match p.components().count() {
+        1 => p.to_path_buf(),
+        _ => std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()),
+    };
+    let renderer = match a.renderer {
+        RendererArg::Mitsuba => Renderer::Mitsuba { program: program(&a.mitsuba), variant: a.mitsuba_variant.clone() },
+        RendererArg::Povray => Renderer::PovRay { program: program(&a.povray) },
+    };
+    let options = crate::render::batch::RenderOptions {
+        renderer,
+        camera: a.camera,
+        frames: a.frames,
+        width: w,
+        height: h,
+        spp: a.spp,
+        jobs: a.jobs,
+        force: a.force,
+    };
+    let asset = crate::render::asset::read_asset(&a.asset)?;
+    let report = crate::render::batch::render_batch(&asset, &options, &a.out)?;
+    println!(
+        "render: {} rendered, {} already complete, {} failed -> {}",
+        report.rendered.len(),
+        report.skipped.len(),
+        report.failed.len(),
+        a.out.join("contact_sheet.png").display()
+    );
+    if let Some((code, e)) = report.failed.first() {
+        for (c, e) in &report.failed {
+            eprintln!("render: frame {c} failed: {e}");
+        }
+        return Err(crate::Error::tool(
+            "render",
+            format!(
+                "{} of {} frames failed, the first {code}: {e}",
+                report.failed.len(),
+                report.failed.len() + report.rendered.len() + report.skipped.len()
+            ),
+        ));
+    }
     Ok(())
 }
 

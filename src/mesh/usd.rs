@@ -67,7 +67,11 @@ fn world(stage: &Stage, prim: &str, file: &Path) -> Result<Matrix4<f64>> {
 /// The UsdPreviewSurface material bound to `prim`: its name, diffuse colour and the file of a
 /// texture connected to the colour (resolved against the USD file's folder, and refused if it
 /// leaves it).
-fn material_of(stage: &Stage, prim: &openusd::usd::Prim, file: &Path) -> Result<Option<crate::mesh::Material>> {
+pub(crate) fn material_of(
+    stage: &Stage,
+    prim: &openusd::usd::Prim,
+    file: &Path,
+) -> Result<Option<crate::mesh::Material>> {
     let Ok(targets) = prim.relationship("material:binding").targets() else { return Ok(None) };
     let Some(material) = targets.first() else { return Ok(None) };
     let name = material.as_str().rsplit('/').next().unwrap_or("material").to_string();

@@ -1,0 +1,191 @@
+//! The bound plant as the renderer sees it: read from the `.usda` that `windcap bind` wrote
+//! (through the `openusd` crate, references and variants composed), and deformed at any frame
+//! by windcap's own linear blend skinning, which matches UsdSkel's.
+
+use std::path::Path;
+
+use nalgebra::{Matrix4, Quaternion, UnitQuaternion, Vector3};
+use openusd::sdf::Value;
+use openusd::usd::{PrimPredicate, SchemaBase, Stage, TimeCode};
+
+use crate::error::{Error, Result};
+use crate::skin::lbs::{skin_points_lbs, skinning_transforms};
+use crate::skin::weights::Weights;
+
+/// One skinned mesh.
+#[derive(Debug, Clone)]
+pub struct SkinnedMesh {
+    pub name: String,
+    pub points: Vec<[f32; 3]>,
+    pub triangles: Vec<[u32; 3]>,
+    pub colour: [f32; 3],
+    pub weights: Weights,
+    pub geom_bind: Matrix4<f64>,
+}
+
+/// The plant: its skeleton's animation and its meshes.
+#[derive(Debug, Clone)]
+pub struct Asset {
+    pub start_time_code: i64,
+    pub frames: usize,
+    pub fps: f64,
+    pub parents: Vec<Option<usize>>,
+    pub bind: Vec<Matrix4<f64>>,
+    /// `[frame][joint]` local transforms.
+    pub local: Vec<Vec<Matrix4<f64>>>,
+    pub world_from_skel: Matrix4<f64>,
+    pub meshes: Vec<SkinnedMesh>,
+}
+
+fn matrix(m: &openusd::gf::Matrix4d) -> Matrix4<f64> {
+    Matrix4::from_row_slice(&m.0).transpose()
+}
+
+/// Reads the bound plant at `path`: its default prim must be a `SkelRoot` holding `Skeleton`
+/// (with its animation) and `Geom` meshes bound to it.
+pub fn read_asset(path: &Path) -> Result<Asset> {
+    let bad = |what: String| Error::invalid(path.display(), what);
+    let name = path.to_str().ok_or_else(|| bad("the path is not UTF-8".into()))?;
+    if !path.is_file() {
+        return Err(Error::io(path, "read", std::io::Error::from(std::io::ErrorKind::NotFound)));
+    }
+    let stage = Stage::open(name).map_err(|e| bad(format!("not a readable USD stage: {e}")))?;
+    let mut prims = Vec::new();
+    stage.traverse(PrimPredicate::DEFAULT, |p| prims.push(p.as_str().to_string())).map_err(|e| bad(e.to_string()))?;
+    let root = prims
+        .iter()
+        .find(|p| p.matches('/').count() == 1)
+        .cloned()
+        .ok_or_else(|| bad("the stage has no root prim".into()))?;
+    let get = |attr: &str| -> Result<Option<Value>> {
+        stage.attribute(attr).get::<Value>().map_err(|e| bad(format!("{attr}: {e}")))
+    };
+    let skeleton = format!("{root}/Skeleton");
+    let joints = match get(&format!("{skeleton}.joints"))? {
+        Some(Value::TokenVec(t)) => t.iter().map(|t| t.as_str().to_string()).collect::<Vec<_>>(),
+        _ => return Err(bad(format!("{skeleton} has no joints: is this a plant from windcap bind?"))),
+    };
+    let parents: Vec<Option<usize>> =
+        joints.iter().map(|j| j.rfind('/').and_then(|i| joints.iter().position(|p| p == &j[..i]))).collect();
+    let bind: Vec<Matrix4<f64>> = match get(&format!("{skeleton}.bindTransforms"))? {
+        Some(Value::Matrix4dVec(m)) if m.len() == joints.len() => m.iter().map(matrix).collect(),
+        _ => return Err(bad(format!("{skeleton}: bindTransforms do not match its {} joints", joints.len()))),
+    };
+    let world_from_skel = match get(&format!("{skeleton}.xformOp:transform"))? {
+        Some(Value::Matrix4d(m)) => matrix(&m),
+        _ => Matrix4::identity(),
+    };
+    let (start, end, fps) = (stage.start_time_code(), stage.end_time_code(), stage.time_codes_per_second());
+    if !(end >= start && end - start < 1e7) {
+        return Err(bad(format!("the stage's time codes run from {start} to {end}")));
+    }
+    let frames = (end - start).round() as usize + 1;
+    let animation = format!("{skeleton}/Animation");
+    let mut local = Vec::with_capacity(frames);
+    for f in 0..frames {
+        let time = TimeCode::new(start + f as f64);
+        let at = |attr: &str| {
+            stage
+                .attribute(format!("{animation}.{attr}").as_str())
+                .get_at::<Value>(time)
+                .map_err(|e| bad(format!("{attr}: {e}")))
+        };
+        let (Some(Value::QuatfVec(r)), Some(Value::Vec3fVec(t))) = (at("rotations")?, at("translations")?) else {
+            return Err(bad(format!("{animation} has no rotations and translations at time {}", start + f as f64)));
+        };
+        if r.len() != joints.len() || t.len() != joints.len() {
+            return Err(bad(format!(
+                "{animation}: {} rotations and {} translations for {} joints",
+                r.len(),
+                t.len(),
+                joints.len()
+            )));
+        }
+        local.push(
+            r.iter()
+                .zip(&t)
+                .map(|(q, t)| {
+                    let q = UnitQuaternion::from_quaternion(Quaternion::new(
+                        q.w as f64, q.x as f64, q.y as f64, q.z as f64,
+                    ));
+                    q.to_homogeneous().append_translation(&Vector3::new(t.x as f64, t.y as f64, t.z as f64))
+                })
+                .collect(),
+        );
+    }
+    let mut meshes = Vec::new();
+    for prim in prims.iter().filter(|p| p.starts_with(&format!("{root}/Geom/"))) {
+        let Some(mesh) = openusd::schemas::geom::Mesh::get(&stage, prim.as_str()).map_err(|e| bad(e.to_string()))?
+        else {
+            continue;
+        };
+        let a = |n: &str| get(&format!("{prim}.{n}"));
+        let (Some(Value::Vec3fVec(points)), Some(Value::IntVec(counts)), Some(Value::IntVec(indices))) =
+            (a("points")?, a("faceVertexCounts")?, a("faceVertexIndices")?)
+        else {
+            return Err(bad(format!("{prim}: a mesh without points and faces")));
+        };
+        let (Some(Value::IntVec(ji)), Some(Value::FloatVec(jw))) =
+            (a("primvars:skel:jointIndices")?, a("primvars:skel:jointWeights")?)
+        else {
+            return Err(bad(format!("{prim}: not bound to the skeleton (no joint indices and weights)")));
+        };
+        // Vertex interpolation: the element size is the influences per point.
+        let k = if points.is_empty() { 1 } else { (ji.len() / points.len()).max(1) };
+        if ji.len() != points.len() * k
+            || jw.len() != ji.len()
+            || ji.iter().any(|&j| j < 0 || j as usize >= joints.len())
+        {
+            return Err(bad(format!("{prim}: joint indices and weights do not match its {} points", points.len())));
+        }
+        let geom_bind = match a("primvars:skel:geomBindTransform")? {
+            Some(Value::Matrix4d(m)) => matrix(&m),
+            _ => Matrix4::identity(),
+        };
+        let mut triangles = Vec::new();
+        let mut at = 0usize;
+        for &c in &counts {
+            let c = c.max(0) as usize;
+            let f = indices.get(at..at + c).ok_or_else(|| bad(format!("{prim}: faces run past the indices")))?;
+            if f.iter().any(|&i| i < 0 || i as usize >= points.len()) {
+                return Err(bad(format!("{prim}: a face index is out of range")));
+            }
+            for q in 1..c.saturating_sub(1) {
+                triangles.push([f[0] as u32, f[q] as u32, f[q + 1] as u32]);
+            }
+            at += c;
+        }
+        let colour =
+            crate::mesh::usd::material_of(&stage, mesh.prim(), path)?.map_or([0.6, 0.6, 0.6], |m| m.base_color);
+        meshes.push(SkinnedMesh {
+            name: prim.rsplit('/').next().unwrap_or("mesh").to_string(),
+            points: points.iter().map(|p| [p.x, p.y, p.z]).collect(),
+            triangles,
+            colour,
+            weights: Weights {
+                element_size: k,
+                joint_indices: ji.iter().map(|&j| j as u32).collect(),
+                joint_weights: jw,
+            },
+            geom_bind,
+        });
+    }
+    if meshes.is_empty() {
+        return Err(bad(format!("{root}/Geom holds no bound mesh: render a plant from windcap bind")));
+    }
+    Ok(Asset { start_time_code: start.round() as i64, frames, fps, parents, bind, local, world_from_skel, meshes })
+}
+
+impl Asset {
+    /// Every mesh's points at clip frame `frame`, in world space.
+    pub fn deform(&self, frame: usize) -> Vec<Vec<[f32; 3]>> {
+        let local = &self.local[frame.min(self.frames - 1)];
+        let mut world: Vec<Matrix4<f64>> = Vec::with_capacity(local.len());
+        for (j, l) in local.iter().enumerate() {
+            world.push(self.parents[j].map_or(*l, |p| world[p] * l));
+        }
+        let transforms: Vec<Matrix4<f64>> =
+            skinning_transforms(&world, &self.bind).iter().map(|m| self.world_from_skel * m).collect();
+        self.meshes.iter().map(|m| skin_points_lbs(&m.points, &m.weights, &transforms, &m.geom_bind)).collect()
+    }
+}

@@ -1,0 +1,188 @@
+//! The renderer backends, one interface over the neutral [`Scene`]: each writes its files into
+//! a frame's folder and runs its renderer to an EXR there.
+//!
+//! - Mitsuba 3 (PyPI `mitsuba`): binary PLY meshes and an XML scene, from `scenes/mitsuba.xml`;
+//!   run as `mitsuba -m VARIANT -o render.exr scene.xml` (the variant always given: without it
+//!   Mitsuba picks an LLVM variant whenever it finds a libLLVM); float32 RGBA film.
+//! - POV-Ray 3.7 (Debian `povray`): `mesh2` includes and a scene from `scenes/povray.pov`; run
+//!   headless (`-D -V`) with `+FE +UA` for an EXR with alpha. POV-Ray is left-handed: every Z
+//!   (points, camera, sun) is negated on the way in, which mirrors nothing in the image.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use crate::error::{Error, Result};
+use crate::mesh::{Mesh, Model};
+use crate::render::scene::Scene;
+
+/// Which renderer, and how to run it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Renderer {
+    Mitsuba { program: PathBuf, variant: String },
+    PovRay { program: PathBuf },
+}
+
+const MITSUBA_TEMPLATE: &str = include_str!("../../scenes/mitsuba.xml");
+const POVRAY_TEMPLATE: &str = include_str!("../../scenes/povray.pov");
+
+fn fill(template: &str, pairs: &[(&str, String)]) -> String {
+    let mut out = template.to_string();
+    for (key, value) in pairs {
+        out = out.replace(&format!("{{{{{key}}}}}"), value);
+    }
+    out
+}
+
+fn v3(v: nalgebra::Vector3<f64>) -> String {
+    format!("{},{},{}", v.x, v.y, v.z)
+}
+
+impl Renderer {
+    /// The renderer's name as the command line gives it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Renderer::Mitsuba { .. } => "mitsuba",
+            Renderer::PovRay { .. } => "povray",
+        }
+    }
+
+    /// Checks the renderer can be run, saying how to install it when it cannot.
+    pub fn check(&self) -> Result<()> {
+        let (program, how) = match self {
+            Renderer::Mitsuba { program, .. } => (
+                program,
+                "Mitsuba 3 is not installed: `pip install mitsuba` (PyPI) into a virtual environment and give its bin/mitsuba with --mitsuba, or put it on PATH",
+            ),
+            Renderer::PovRay { program } => (
+                program,
+                "POV-Ray is not installed: `apt-get install povray` (Debian), or give the program with --povray",
+            ),
+        };
+        match Command::new(program).arg("--help").output() {
+            Ok(_) => Ok(()),
+            Err(_) => Err(Error::tool(self.name(), format!("cannot run '{}': {how}", program.display()))),
+        }
+    }
+
+    /// Writes the renderer's files for `scene` into `dir` and renders `dir/render.exr`; the
+    /// renderer's output goes to `log`.
+    pub fn render(&self, scene: &Scene, dir: &Path, log: &Path) -> Result<PathBuf> {
+        let c = &scene.camera;
+        let out = dir.join("render.exr");
+        let mut command = match self {
+            Renderer::Mitsuba { program, variant } => {
+                let mut shapes = String::new();
+                for (i, m) in scene.meshes.iter().enumerate() {
+                    let file = format!("mesh{i}.ply");
+                    write_mesh_ply(&dir.join(&file), m)?;
+                    let [r, g, b] = m.colour;
+                    let _ = writeln!(
+                        shapes,
+                        "    <shape type=\"ply\"><string name=\"filename\" value=\"{file}\"/><boolean name=\"face_normals\" value=\"true\"/><bsdf type=\"twosided\"><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"{r},{g},{b}\"/></bsdf></bsdf></shape>"
+                    );
+                }
+                let xml = fill(
+                    MITSUBA_TEMPLATE,
+                    &[
+                        ("origin", v3(c.origin)),
+                        ("target", v3(c.target)),
+                        ("up", v3(c.up)),
+                        ("fov", c.fov_x_deg.to_string()),
+                        ("width", c.width.to_string()),
+                        ("height", c.height.to_string()),
+                        ("spp", scene.spp.to_string()),
+                        ("sun_direction", v3(-scene.sun_direction)),
+                        ("sun_irradiance", scene.sun_irradiance.to_string()),
+                        ("sky_radiance", scene.sky_radiance.to_string()),
+                        ("shapes", shapes),
+                    ],
+                );
+                write_text(&dir.join("scene.xml"), &xml)?;
+                let mut cmd = Command::new(program);
+                cmd.current_dir(dir).args(["-m", variant, "-o", "render.exr", "scene.xml"]);
+                cmd
+            }
+            Renderer::PovRay { program } => {
+                let flip = |v: nalgebra::Vector3<f64>| format!("<{},{},{}>", v.x, v.y, -v.z);
+                let mut includes = String::new();
+                for (i, m) in scene.meshes.iter().enumerate() {
+                    let file = format!("mesh{i}.inc");
+                    write_text(&dir.join(&file), &mesh2(m))?;
+                    let _ = writeln!(includes, "#include \"{file}\"");
+                }
+                let pov = fill(
+                    POVRAY_TEMPLATE,
+                    &[
+                        ("origin", flip(c.origin)),
+                        ("target", flip(c.target)),
+                        ("up", flip(c.up)),
+                        ("fov", c.fov_x_deg.to_string()),
+                        ("aspect", (c.width as f64 / c.height as f64).to_string()),
+                        ("sun", flip(scene.sun_direction * 100.0 + c.target)),
+                        ("sun_irradiance", scene.sun_irradiance.to_string()),
+                        ("sky_radiance", scene.sky_radiance.to_string()),
+                        ("meshes", includes),
+                    ],
+                );
+                write_text(&dir.join("scene.pov"), &pov)?;
+                // POV-Ray's anti-aliasing stands in for samples per pixel: depth sqrt(spp).
+                let depth = (scene.spp as f64).sqrt().ceil().clamp(1.0, 9.0) as usize;
+                let mut cmd = Command::new(program);
+                cmd.current_dir(dir).args([
+                    "-D".to_string(),
+                    "-V".to_string(),
+                    "+Iscene.pov".to_string(),
+                    "+Orender.exr".to_string(),
+                    "+FE".to_string(),
+                    "+UA".to_string(),
+                    format!("+W{}", c.width),
+                    format!("+H{}", c.height),
+                    format!("+A0.0 +R{depth}"),
+                ]);
+                cmd
+            }
+        };
+        let output = command.output().map_err(|e| Error::tool(self.name(), format!("cannot run it: {e}")))?;
+        let mut text = String::from_utf8_lossy(&output.stdout).into_owned();
+        text.push_str(&String::from_utf8_lossy(&output.stderr));
+        crate::output::write_atomic(log, |w| w.write_all(text.as_bytes()))?;
+        if !output.status.success() || !out.is_file() {
+            return Err(Error::tool(
+                self.name(),
+                format!("failed on {} ({}); its output is in {}", dir.display(), output.status, log.display()),
+            ));
+        }
+        Ok(out)
+    }
+}
+
+fn write_text(path: &Path, text: &str) -> Result<()> {
+    crate::output::write_atomic(path, |w| w.write_all(text.as_bytes()))
+}
+
+fn write_mesh_ply(path: &Path, m: &crate::render::scene::SceneMesh) -> Result<()> {
+    let mesh = Mesh {
+        name: m.name.clone(),
+        points: m.points.clone(),
+        face_vertex_counts: vec![3; m.triangles.len()],
+        face_vertex_indices: m.triangles.iter().flatten().copied().collect(),
+        ..Mesh::default()
+    };
+    crate::mesh::ply::write_ply(path, &Model { meshes: vec![mesh] }, true)
+}
+
+fn mesh2(m: &crate::render::scene::SceneMesh) -> String {
+    let mut s = String::from("mesh2 {\n  vertex_vectors {\n    ");
+    let _ = write!(s, "{}", m.points.len());
+    for p in &m.points {
+        let _ = write!(s, ",\n    <{},{},{}>", p[0], p[1], -p[2]);
+    }
+    let _ = write!(s, "\n  }}\n  face_indices {{\n    {}", m.triangles.len());
+    for t in &m.triangles {
+        let _ = write!(s, ",\n    <{},{},{}>", t[0], t[1], t[2]);
+    }
+    let [r, g, b] = m.colour;
+    let _ = write!(s, "\n  }}\n  texture {{ pigment {{ rgb <{r},{g},{b}> }} finish {{ windcap_finish }} }}\n}}\n");
+    s
+}

@@ -1,0 +1,226 @@
+//! The batch: for each asked frame, deform the plant (windcap's LBS), build the scene, render
+//! it, keep the EXR and a PNG preview, and finally a contact sheet. Frames run `jobs` at a
+//! time; a frame whose outputs are complete is skipped (unless `force`); a frame that fails is
+//! reported and the others go on. Every output is written under a temporary name and renamed.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::render::asset::Asset;
+use crate::render::backends::Renderer;
+use crate::render::scene::{CameraMove, Scene, SceneMesh, camera_for};
+
+/// The frames to render: `A-B` or `A-BxN` (every Nth), in time codes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FrameSpec {
+    pub first: i64,
+    pub last: i64,
+    pub step: i64,
+}
+
+impl std::str::FromStr for FrameSpec {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let (range, step) = match s.split_once('x') {
+            Some((r, n)) => (r, n.parse::<i64>().map_err(|_| format!("'{n}' is not a frame step"))?),
+            None => (s, 1),
+        };
+        let (a, b) = range.split_once('-').ok_or_else(|| format!("'{s}' is not FIRST-LAST or FIRST-LASTxSTEP"))?;
+        let first = a.parse::<i64>().map_err(|_| format!("'{a}' is not a frame number"))?;
+        let last = b.parse::<i64>().map_err(|_| format!("'{b}' is not a frame number"))?;
+        if last < first || step < 1 {
+            return Err(format!("'{s}': the range ends before it starts, or the step is below 1"));
+        }
+        Ok(Self { first, last, step })
+    }
+}
+
+/// The batch's choices.
+#[derive(Debug, Clone)]
+pub struct RenderOptions {
+    pub renderer: Renderer,
+    pub camera: CameraMove,
+    pub frames: Option<FrameSpec>,
+    pub width: usize,
+    pub height: usize,
+    pub spp: usize,
+    pub jobs: usize,
+    pub force: bool,
+}
+
+/// What the batch did.
+#[derive(Debug, Clone, Default)]
+pub struct RenderReport {
+    pub rendered: Vec<i64>,
+    pub skipped: Vec<i64>,
+    pub failed: Vec<(i64, String)>,
+}
+
+/// The box the plant fills over the whole clip (every fifth frame, and the last).
+fn clip_bounds(asset: &Asset) -> (Vector3<f64>, Vector3<f64>) {
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    let frames: Vec<usize> = (0..asset.frames).step_by(5).chain([asset.frames - 1]).collect();
+    for f in frames {
+        for p in asset.deform(f).iter().flatten() {
+            let v = Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+            lo = lo.inf(&v);
+            hi = hi.sup(&v);
+        }
+    }
+    (lo, hi)
+}
+
+/// Reads an RGBA EXR as linear floats, row-major, top row first.
+pub fn read_rgba_exr(path: &Path) -> Result<(usize, usize, Vec<[f32; 4]>)> {
+    let image = exr::prelude::read_first_rgba_layer_from_file(
+        path,
+        |resolution, _| {
+            (resolution.width(), resolution.height(), vec![[0f32; 4]; resolution.width() * resolution.height()])
+        },
+        |(w, _, px): &mut (usize, usize, Vec<[f32; 4]>),
+         pos: exr::math::Vec2<usize>,
+         (r, g, b, a): (f32, f32, f32, f32)| { px[pos.y() * *w + pos.x()] = [r, g, b, a] },
+    )
+    .map_err(|e| Error::invalid(path.display(), format!("not a readable EXR: {e}")))?;
+    let (w, h, px) = image.layer_data.channel_data.pixels;
+    Ok((w, h, px))
+}
+
+fn to_srgb(v: f32) -> u8 {
+    let v = v.clamp(0.0, 1.0);
+    let s = if v <= 0.0031308 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    (s * 255.0).round() as u8
+}
+
+/// The preview of an EXR: sRGB over a mid-grey background.
+fn preview(path: &Path) -> Result<image::RgbImage> {
+    let (w, h, px) = read_rgba_exr(path)?;
+    let grey = 0.2f32;
+    Ok(image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
+        let [r, g, b, a] = px[y as usize * w + x as usize];
+        let a = a.clamp(0.0, 1.0);
+        image::Rgb([to_srgb(r + grey * (1.0 - a)), to_srgb(g + grey * (1.0 - a)), to_srgb(b + grey * (1.0 - a))])
+    }))
+}
+
+/// Renders `asset` into `out`.
+pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<RenderReport> {
+    o.renderer.check()?;
+    if o.width == 0 || o.height == 0 || o.width > 16384 || o.height > 16384 {
+        return Err(Error::invalid("--resolution", format!("{}x{} is not a size to render", o.width, o.height)));
+    }
+    let start = asset.start_time_code;
+    let spec = o.frames.unwrap_or(FrameSpec { first: start, last: start + asset.frames as i64 - 1, step: 1 });
+    let codes: Vec<i64> = (spec.first..=spec.last).step_by(spec.step as usize).collect();
+    if let Some(c) = codes.iter().find(|&&c| c < start || c >= start + asset.frames as i64) {
+        return Err(Error::invalid(
+            "--frames",
+            format!("frame {c} is outside the asset's {start}-{}", start + asset.frames as i64 - 1),
+        ));
+    }
+    crate::output::create_dir(out)?;
+    crate::output::create_dir(&out.join("logs"))?;
+    let (lo, hi) = clip_bounds(asset);
+    let exr_of = |c: i64| out.join(format!("frame.{c:04}.exr"));
+    let png_of = |c: i64| out.join(format!("frame.{c:04}.png"));
+    let bar = crate::progress::bar(codes.len(), &format!("render ({})", o.renderer.name()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(o.jobs.max(1))
+        .build()
+        .map_err(|e| Error::invalid("--jobs", e.to_string()))?;
+    let results: Vec<(i64, std::result::Result<bool, String>)> = pool.install(|| {
+        codes
+            .par_iter()
+            .enumerate()
+            .map(|(k, &code)| {
+                let result = (|| -> Result<bool> {
+                    if !o.force && exr_of(code).is_file() && png_of(code).is_file() {
+                        return Ok(false);
+                    }
+                    let frame = (code - start) as usize;
+                    let points = asset.deform(frame);
+                    let scene = Scene {
+                        camera: camera_for(o.camera, lo, hi, k, codes.len(), o.width, o.height),
+                        sun_direction: Vector3::new(0.4, 1.0, 0.6).normalize(),
+                        sun_irradiance: 2.5,
+                        sky_radiance: 0.6,
+                        spp: o.spp.max(1),
+                        meshes: asset
+                            .meshes
+                            .iter()
+                            .zip(points)
+                            .map(|(m, p)| SceneMesh {
+                                name: m.name.clone(),
+                                points: p,
+                                triangles: m.triangles.clone(),
+                                colour: m.colour,
+                            })
+                            .collect(),
+                    };
+                    let dir: PathBuf = out.join("scenes").join(format!("{code:04}"));
+                    crate::output::create_dir(&dir)?;
+                    let exr = o.renderer.render(&scene, &dir, &out.join("logs").join(format!("{code:04}.log")))?;
+                    let png = preview(&exr)?;
+                    crate::footage::write_image(&png_of(code), &png.into())?;
+                    // The EXR last, by rename: a frame counts as done only once it is there.
+                    std::fs::rename(&exr, exr_of(code))
+                        .map_err(|e| Error::io(&exr_of(code), "rename into place", e))?;
+                    Ok(true)
+                })();
+                bar.inc(1);
+                (code, result.map_err(|e| e.to_string()))
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let mut report = RenderReport::default();
+    for (code, r) in results {
+        match r {
+            Ok(true) => report.rendered.push(code),
+            Ok(false) => report.skipped.push(code),
+            Err(e) => report.failed.push((code, e)),
+        }
+    }
+    write_contact_sheet(
+        &out.join("contact_sheet.png"),
+        &codes.iter().map(|&c| png_of(c)).filter(|p| p.is_file()).collect::<Vec<_>>(),
+    )?;
+    Ok(report)
+}
+
+/// A grid of up to 16 of `previews`, evenly chosen, each at most 240 pixels wide.
+pub fn write_contact_sheet(path: &Path, previews: &[PathBuf]) -> Result<()> {
+    if previews.is_empty() {
+        return Ok(());
+    }
+    let pick: Vec<&PathBuf> = if previews.len() <= 16 {
+        previews.iter().collect()
+    } else {
+        (0..16).map(|i| &previews[i * (previews.len() - 1) / 15]).collect()
+    };
+    let tiles: Vec<image::RgbImage> = pick
+        .iter()
+        .map(|p| {
+            let img = image::open(p).map_err(|e| Error::invalid(p.display(), e.to_string()))?.to_rgb8();
+            let scale = (240.0 / img.width() as f64).min(1.0);
+            let (w, h) = (
+                ((img.width() as f64 * scale).round() as u32).max(1),
+                ((img.height() as f64 * scale).round() as u32).max(1),
+            );
+            Ok(image::imageops::resize(&img, w, h, image::imageops::FilterType::Triangle))
+        })
+        .collect::<Result<_>>()?;
+    let columns = (tiles.len() as f64).sqrt().ceil() as u32;
+    let rows = (tiles.len() as u32).div_ceil(columns);
+    let (tw, th) = (tiles[0].width(), tiles[0].height());
+    let mut sheet = image::RgbImage::from_pixel(columns * (tw + 4) + 4, rows * (th + 4) + 4, image::Rgb([16, 16, 16]));
+    for (i, t) in tiles.iter().enumerate() {
+        let (cx, cy) = (i as u32 % columns, i as u32 / columns);
+        image::imageops::overlay(&mut sheet, t, (4 + cx * (tw + 4)) as i64, (4 + cy * (th + 4)) as i64);
+    }
+    crate::footage::write_image(path, &sheet.into())
+}

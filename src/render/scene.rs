@@ -1,0 +1,104 @@
+//! The neutral scene of one frame, which every renderer backend turns into its own files: a
+//! perspective camera, a sun and a sky light, and the deformed meshes with their colours, in
+//! windcap's space (metres, Y up, right-handed, +Z towards the front camera). No ground, so
+//! that the background stays transparent in the images' alpha.
+
+use nalgebra::{Rotation3, Vector3};
+
+/// How the camera moves over the frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CameraMove {
+    /// A front view, like the footage, framing the plant over the whole clip.
+    Fixed,
+    /// A full orbit about the plant over the frame range.
+    Turntable,
+}
+
+/// A pinhole camera.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    pub origin: Vector3<f64>,
+    pub target: Vector3<f64>,
+    pub up: Vector3<f64>,
+    /// Horizontal field of view, degrees.
+    pub fov_x_deg: f64,
+    pub width: usize,
+    pub height: usize,
+}
+
+/// One mesh to draw.
+#[derive(Debug, Clone)]
+pub struct SceneMesh {
+    pub name: String,
+    pub points: Vec<[f32; 3]>,
+    pub triangles: Vec<[u32; 3]>,
+    /// Diffuse colour, linear RGB.
+    pub colour: [f32; 3],
+}
+
+/// Everything a renderer needs for one frame.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub camera: Camera,
+    /// The direction the sunlight comes from (towards the sun), unit.
+    pub sun_direction: Vector3<f64>,
+    pub sun_irradiance: f64,
+    pub sky_radiance: f64,
+    pub spp: usize,
+    pub meshes: Vec<SceneMesh>,
+}
+
+/// The horizontal field of view of every windcap camera, degrees.
+pub const FOV_X_DEG: f64 = 30.0;
+
+/// The camera for frame `k` of `count` rendered frames, framing the box `lo`-`hi` (the plant
+/// over the whole clip) with a margin, from the front or around the orbit.
+pub fn camera_for(
+    mv: CameraMove,
+    lo: Vector3<f64>,
+    hi: Vector3<f64>,
+    k: usize,
+    count: usize,
+    width: usize,
+    height: usize,
+) -> Camera {
+    let centre = 0.5 * (lo + hi);
+    let size = hi - lo;
+    let aspect = width as f64 / height.max(1) as f64;
+    let tan_half = (FOV_X_DEG.to_radians() / 2.0).tan();
+    // The box seen from any side around Y is at most this wide.
+    let across = match mv {
+        CameraMove::Fixed => size.x,
+        CameraMove::Turntable => size.x.hypot(size.z),
+    };
+    let half_width = (0.5 * across).max(0.5 * size.y * aspect) * 1.15;
+    let depth = match mv {
+        CameraMove::Fixed => size.z,
+        CameraMove::Turntable => size.x.hypot(size.z),
+    };
+    let distance = half_width / tan_half + 0.5 * depth;
+    let angle = match mv {
+        CameraMove::Fixed => 0.0,
+        CameraMove::Turntable => std::f64::consts::TAU * k as f64 / count.max(1) as f64,
+    };
+    let offset = Rotation3::from_axis_angle(&Vector3::y_axis(), angle) * Vector3::new(0.0, 0.0, distance);
+    Camera { origin: centre + offset, target: centre, up: Vector3::y(), fov_x_deg: FOV_X_DEG, width, height }
+}
+
+impl Camera {
+    /// The pixel (x right, y down; OpenCV's convention) where world point `p` lands, if in front.
+    pub fn project(&self, p: &Vector3<f64>) -> Option<(f64, f64)> {
+        let forward = (self.target - self.origin).normalize();
+        let right = forward.cross(&self.up).normalize();
+        let up = right.cross(&forward);
+        let d = p - self.origin;
+        let z = d.dot(&forward);
+        if z <= 0.0 {
+            return None;
+        }
+        let tan_half = (self.fov_x_deg.to_radians() / 2.0).tan();
+        let (x, y) = (d.dot(&right) / (z * tan_half), d.dot(&up) / (z * tan_half));
+        let w = self.width as f64;
+        Some((0.5 * w * (1.0 + x) - 0.5, 0.5 * self.height as f64 - 0.5 * w * y - 0.5))
+    }
+}

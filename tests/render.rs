@@ -1,0 +1,209 @@
+//! Render: tiny frames of a bound plant through POV-Ray and Mitsuba 3, read back and checked
+//! against the scene's own projection; the two renderers frame the same plant; finished frames
+//! are skipped on a re-run; a frame whose renderer fails does not stop the others.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use windcap::render::asset::read_asset;
+use windcap::render::batch::read_rgba_exr;
+use windcap::render::scene::{CameraMove, camera_for};
+
+use crate::common::windcap;
+
+fn ok(out: &std::process::Output) {
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// The Mitsuba 3 program: `WINDCAP_MITSUBA`, or the test environment's (tools/test.sh puts it
+/// in .venv).
+fn mitsuba() -> PathBuf {
+    let p = std::env::var_os("WINDCAP_MITSUBA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/mitsuba"));
+    assert!(p.is_file(), "Mitsuba 3 is needed: ./tools/test.sh installs it into .venv ({})", p.display());
+    p
+}
+
+/// A small bound plant: a short synthetic clip's skeleton driving a small target shrub.
+fn bound_plant(dir: &Path) -> PathBuf {
+    let d = |p: &str| dir.join(p).to_str().unwrap().to_string();
+    ok(&windcap(&[
+        "synth",
+        "--out",
+        &d("s"),
+        "--width",
+        "160",
+        "--height",
+        "120",
+        "--frames",
+        "8",
+        "--background-frames",
+        "4",
+    ]));
+    ok(&windcap(&["track", &d("s/frames"), "--background", &d("s/background"), "--out", &d("t"), "--features", "30"]));
+    ok(&windcap(&["cluster", &d("t/tracks.json"), "--out", &d("c"), "--groups", "3"]));
+    ok(&windcap(&[
+        "skeleton",
+        &d("t/tracks.json"),
+        "--hierarchy",
+        &d("c/hierarchy.json"),
+        "--out",
+        &d("k"),
+        "--start-frame",
+        "1001",
+    ]));
+    ok(&windcap(&["synth-mesh", "--out", &d("m"), "--triangles", "4000", "--levels", "3"]));
+    ok(&windcap(&[
+        "bind",
+        "--skeleton",
+        &d("k/skeleton.usda"),
+        "--mesh",
+        &d("m/shrub.glb"),
+        "--out",
+        &d("b/plant.usda"),
+        "--rigid-parts",
+    ]));
+    dir.join("b/plant.usda")
+}
+
+fn alpha(path: &Path) -> (usize, usize, Vec<f32>) {
+    let (w, h, px) = read_rgba_exr(path).unwrap();
+    (w, h, px.iter().map(|p| p[3]).collect())
+}
+
+fn render(asset: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "render",
+        asset.to_str().unwrap(),
+        "--frames",
+        "1001-1003",
+        "--resolution",
+        "96x72",
+        "--spp",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    windcap(&args)
+}
+
+#[test]
+fn both_renderers_draw_the_plant_where_the_camera_says_and_agree() {
+    let dir = tempfile::tempdir().unwrap();
+    let asset_path = bound_plant(dir.path());
+    let mitsuba = mitsuba();
+    let pov = dir.path().join("pov");
+    let mts = dir.path().join("mts");
+    ok(&render(&asset_path, &pov, &["--renderer", "povray", "--jobs", "2"]));
+    ok(&render(&asset_path, &mts, &["--renderer", "mitsuba", "--mitsuba", mitsuba.to_str().unwrap()]));
+
+    // Where the plant must be: its projected points, frame by frame.
+    let asset = read_asset(&asset_path).unwrap();
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    let frames: Vec<usize> = (0..asset.frames).step_by(5).chain([asset.frames - 1]).collect();
+    for f in frames {
+        for p in asset.deform(f).iter().flatten() {
+            let v = Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+            lo = lo.inf(&v);
+            hi = hi.sup(&v);
+        }
+    }
+    for (k, code) in [1001, 1002, 1003].into_iter().enumerate() {
+        let camera = camera_for(CameraMove::Fixed, lo, hi, k, 3, 96, 72);
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for p in asset.deform((code - 1001) as usize).iter().flatten() {
+            let (x, y) = camera.project(&Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)).unwrap();
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+        }
+        for dir in [&pov, &mts] {
+            let (w, h, a) = alpha(&dir.join(format!("frame.{code}.exr")));
+            assert_eq!((w, h), (96, 72));
+            let inside = |x: usize, y: usize| {
+                (x as f64) >= x0 - 1.5 && (x as f64) <= x1 + 1.5 && (y as f64) >= y0 - 1.5 && (y as f64) <= y1 + 1.5
+            };
+            let (mut stray, mut covered, mut box_pixels) = (0, 0, 0);
+            for y in 0..h {
+                for x in 0..w {
+                    let v = a[y * w + x];
+                    if inside(x, y) {
+                        box_pixels += 1;
+                        covered += (v > 0.5) as usize;
+                    } else {
+                        stray += (v > 0.05) as usize;
+                    }
+                }
+            }
+            println!(
+                "{} frame {code}: {covered} of {box_pixels} pixels in the projected box covered, {stray} outside",
+                dir.display()
+            );
+            assert_eq!(stray, 0, "plant outside its projected box");
+            assert!(covered * 10 > box_pixels, "the plant should cover much of its box");
+            assert!(dir.join(format!("frame.{code}.png")).is_file() && dir.join(format!("scenes/{code}")).is_dir());
+        }
+    }
+    assert!(pov.join("contact_sheet.png").is_file() && mts.join("contact_sheet.png").is_file());
+
+    // The two renderers frame the same plant.
+    for code in [1001, 1003] {
+        let (_, _, a) = alpha(&pov.join(format!("frame.{code}.exr")));
+        let (_, _, b) = alpha(&mts.join(format!("frame.{code}.exr")));
+        let both = a.iter().zip(&b).filter(|(x, y)| **x > 0.5 && **y > 0.5).count();
+        let either = a.iter().zip(&b).filter(|(x, y)| **x > 0.5 || **y > 0.5).count();
+        let iou = both as f64 / either as f64;
+        println!("frame {code}: silhouette intersection over union, POV-Ray against Mitsuba, {iou:.3}");
+        assert!(iou >= 0.9, "{iou}");
+    }
+
+    // Consecutive frames differ where the plant moved; the turntable's differ far more.
+    let differ = |a: &[f32], b: &[f32]| a.iter().zip(b).filter(|(x, y)| (**x > 0.5) != (**y > 0.5)).count();
+    let (_, _, f1) = alpha(&pov.join("frame.1001.exr"));
+    let (_, _, f3) = alpha(&pov.join("frame.1003.exr"));
+    let fixed_change = differ(&f1, &f3);
+    let turn = dir.path().join("turn");
+    ok(&render(&asset_path, &turn, &["--renderer", "povray", "--camera", "turntable"]));
+    let (_, _, t1) = alpha(&turn.join("frame.1001.exr"));
+    let (_, _, t2) = alpha(&turn.join("frame.1002.exr"));
+    let turn_change = differ(&t1, &t2);
+    println!("pixels changing between frames: fixed camera {fixed_change}, turntable {turn_change}");
+    assert!(fixed_change > 0 && turn_change > fixed_change);
+}
+
+#[test]
+fn a_rerun_skips_finished_frames_and_a_failing_frame_does_not_stop_the_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let asset = bound_plant(dir.path());
+    let out = dir.path().join("r");
+    ok(&render(&asset, &out, &["--renderer", "povray"]));
+    let first = std::fs::metadata(out.join("frame.1002.exr")).unwrap().modified().unwrap();
+    let again = render(&asset, &out, &["--renderer", "povray"]);
+    ok(&again);
+    assert!(
+        String::from_utf8_lossy(&again.stdout).contains("0 rendered, 3 already complete"),
+        "{}",
+        String::from_utf8_lossy(&again.stdout)
+    );
+    assert_eq!(std::fs::metadata(out.join("frame.1002.exr")).unwrap().modified().unwrap(), first, "not rendered twice");
+    // An interrupted frame (its EXR missing) is rendered again, and only it.
+    std::fs::remove_file(out.join("frame.1003.exr")).unwrap();
+    let resumed = render(&asset, &out, &["--renderer", "povray"]);
+    ok(&resumed);
+    assert!(String::from_utf8_lossy(&resumed.stdout).contains("1 rendered, 2 already complete"));
+
+    // A renderer that fails on frame 1002 only.
+    let fake = dir.path().join("povray-fails-on-1002");
+    std::fs::write(&fake, "#!/bin/sh\ncase \"$PWD\" in *1002) echo broken >&2; exit 3;; esac\nexec povray \"$@\"\n")
+        .unwrap();
+    std::fs::set_permissions(&fake, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let failing = dir.path().join("f");
+    let out = render(&asset, &failing, &["--renderer", "povray", "--povray", fake.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(4), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("frame 1002 failed"), "{err}");
+    assert!(failing.join("frame.1001.exr").is_file() && failing.join("frame.1003.exr").is_file());
+    assert!(!failing.join("frame.1002.exr").exists());
+    assert!(std::fs::read_to_string(failing.join("logs/1002.log")).unwrap().contains("broken"));
+}
