@@ -492,6 +492,12 @@ fn render(a: &RenderArgs) -> Result<()> {
         report.failed.len(),
         a.out.join("contact_sheet.png").display()
     );
+    if !report.timings.is_empty() {
+        let n = report.timings.len() as f64;
+        let ours = report.timings.iter().map(|t| t.0).sum::<f64>() / n;
+        let theirs = report.timings.iter().map(|t| t.1).sum::<f64>() / n;
+        println!("render: per frame, windcap {ours:.3} s (deform, scene, files, preview), the renderer {theirs:.3} s");
+    }
     if let Some((code, e)) = report.failed.first() {
         for (c, e) in &report.failed {
             eprintln!("render: frame {c} failed: {e}");

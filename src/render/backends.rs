@@ -66,8 +66,8 @@ impl Renderer {
     }
 
     /// Writes the renderer's files for `scene` into `dir` and renders `dir/render.exr`; the
-    /// renderer's output goes to `log`.
-    pub fn render(&self, scene: &Scene, dir: &Path, log: &Path) -> Result<PathBuf> {
+    /// renderer's output goes to `log`. Returns the EXR and the seconds the renderer ran.
+    pub fn render(&self, scene: &Scene, dir: &Path, log: &Path) -> Result<(PathBuf, f64)> {
         let c = &scene.camera;
         let out = dir.join("render.exr");
         let mut command = match self {
@@ -143,7 +143,9 @@ impl Renderer {
                 cmd
             }
         };
+        let started = std::time::Instant::now();
         let output = command.output().map_err(|e| Error::tool(self.name(), format!("cannot run it: {e}")))?;
+        let seconds = started.elapsed().as_secs_f64();
         let mut text = String::from_utf8_lossy(&output.stdout).into_owned();
         text.push_str(&String::from_utf8_lossy(&output.stderr));
         crate::output::write_atomic(log, |w| w.write_all(text.as_bytes()))?;
@@ -153,7 +155,7 @@ impl Renderer {
                 format!("failed on {} ({}); its output is in {}", dir.display(), output.status, log.display()),
             ));
         }
-        Ok(out)
+        Ok((out, seconds))
     }
 }
 

@@ -54,6 +54,9 @@ pub struct RenderOptions {
 /// What the batch did.
 #[derive(Debug, Clone, Default)]
 pub struct RenderReport {
+    /// Frames rendered now, with windcap's own seconds (deform, scene, files, preview) and the
+    /// renderer's.
+    pub timings: Vec<(f64, f64)>,
     pub rendered: Vec<i64>,
     pub skipped: Vec<i64>,
     pub failed: Vec<(i64, String)>,
@@ -132,15 +135,16 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
         .num_threads(o.jobs.max(1))
         .build()
         .map_err(|e| Error::invalid("--jobs", e.to_string()))?;
-    let results: Vec<(i64, std::result::Result<bool, String>)> = pool.install(|| {
+    let results: Vec<(i64, std::result::Result<Option<(f64, f64)>, String>)> = pool.install(|| {
         codes
             .par_iter()
             .enumerate()
             .map(|(k, &code)| {
-                let result = (|| -> Result<bool> {
+                let result = (|| -> Result<Option<(f64, f64)>> {
                     if !o.force && exr_of(code).is_file() && png_of(code).is_file() {
-                        return Ok(false);
+                        return Ok(None);
                     }
+                    let started = std::time::Instant::now();
                     let frame = (code - start) as usize;
                     let points = asset.deform(frame);
                     let scene = Scene {
@@ -163,13 +167,13 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
                     };
                     let dir: PathBuf = out.join("scenes").join(format!("{code:04}"));
                     crate::output::create_dir(&dir)?;
-                    let exr = o.renderer.render(&scene, &dir, &out.join("logs").join(format!("{code:04}.log")))?;
+                    let (exr, renderer_s) = o.renderer.render(&scene, &dir, &out.join("logs").join(format!("{code:04}.log")))?;
                     let png = preview(&exr)?;
                     crate::footage::write_image(&png_of(code), &png.into())?;
                     // The EXR last, by rename: a frame counts as done only once it is there.
                     std::fs::rename(&exr, exr_of(code))
                         .map_err(|e| Error::io(&exr_of(code), "rename into place", e))?;
-                    Ok(true)
+                    Ok(Some((started.elapsed().as_secs_f64() - renderer_s, renderer_s)))
                 })();
                 bar.inc(1);
                 (code, result.map_err(|e| e.to_string()))
@@ -180,8 +184,11 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
     let mut report = RenderReport::default();
     for (code, r) in results {
         match r {
-            Ok(true) => report.rendered.push(code),
-            Ok(false) => report.skipped.push(code),
+            Ok(Some(t)) => {
+                report.rendered.push(code);
+                report.timings.push(t);
+            }
+            Ok(None) => report.skipped.push(code),
             Err(e) => report.failed.push((code, e)),
         }
     }
