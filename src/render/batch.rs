@@ -135,7 +135,9 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
         .num_threads(o.jobs.max(1))
         .build()
         .map_err(|e| Error::invalid("--jobs", e.to_string()))?;
-    let results: Vec<(i64, std::result::Result<Option<(f64, f64)>, String>)> = pool.install(|| {
+    // Per frame: its seconds (windcap's, the renderer's) when rendered now, None when skipped.
+    type Outcome = std::result::Result<Option<(f64, f64)>, String>;
+    let results: Vec<(i64, Outcome)> = pool.install(|| {
         codes
             .par_iter()
             .enumerate()
@@ -167,7 +169,8 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
                     };
                     let dir: PathBuf = out.join("scenes").join(format!("{code:04}"));
                     crate::output::create_dir(&dir)?;
-                    let (exr, renderer_s) = o.renderer.render(&scene, &dir, &out.join("logs").join(format!("{code:04}.log")))?;
+                    let (exr, renderer_s) =
+                        o.renderer.render(&scene, &dir, &out.join("logs").join(format!("{code:04}.log")))?;
                     let png = preview(&exr)?;
                     crate::footage::write_image(&png_of(code), &png.into())?;
                     // The EXR last, by rename: a frame counts as done only once it is there.
