@@ -207,3 +207,78 @@ fn a_rerun_skips_finished_frames_and_a_failing_frame_does_not_stop_the_others() 
     assert!(!failing.join("frame.1002.exr").exists());
     assert!(std::fs::read_to_string(failing.join("logs/1002.log")).unwrap().contains("broken"));
 }
+
+#[test]
+fn a_slurm_job_array_renders_every_frame_once_in_any_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let asset = bound_plant(dir.path());
+    let farm = dir.path().join("farm");
+    let script = dir.path().join("render.sh");
+    let a = asset.to_str().unwrap();
+    let common = [
+        "--renderer",
+        "povray",
+        "--camera",
+        "turntable",
+        "--frames",
+        "1001-1005",
+        "--resolution",
+        "64x48",
+        "--spp",
+        "1",
+    ];
+    let mut args = vec!["render", a];
+    args.extend_from_slice(&common);
+    args.extend_from_slice(&[
+        "--chunk",
+        "2",
+        "--out",
+        farm.to_str().unwrap(),
+        "--emit-jobs",
+        "slurm",
+        script.to_str().unwrap(),
+    ]);
+    ok(&windcap(&args));
+    let text = std::fs::read_to_string(&script).unwrap();
+    assert!(text.contains("#SBATCH --array=0-2"), "{text}");
+    let mut rendered = 0;
+    for task in ["2", "0", "1", "0"] {
+        let out = std::process::Command::new("bash").arg(&script).env("SLURM_ARRAY_TASK_ID", task).output().unwrap();
+        ok(&out);
+        let line = String::from_utf8_lossy(&out.stdout).into_owned();
+        rendered +=
+            line.split(" rendered").next().and_then(|s| s.rsplit(' ').next()).unwrap().parse::<usize>().unwrap();
+    }
+    assert_eq!(rendered, 5, "every frame rendered exactly once");
+    for code in 1001..=1005 {
+        assert!(farm.join(format!("frame.{code}.exr")).is_file());
+    }
+    // Chunks rendered apart make the same orbit as one batch.
+    let whole = dir.path().join("whole");
+    let mut args = vec!["render", a];
+    args.extend_from_slice(&common);
+    args.extend_from_slice(&["--out", whole.to_str().unwrap()]);
+    ok(&windcap(&args));
+    for code in [1002, 1005] {
+        let (_, _, x) = alpha(&farm.join(format!("frame.{code}.exr")));
+        let (_, _, y) = alpha(&whole.join(format!("frame.{code}.exr")));
+        let differ = x.iter().zip(&y).filter(|(p, q)| (**p - **q).abs() > 1e-3).count();
+        assert_eq!(differ, 0, "frame {code}");
+    }
+    let out = windcap(&[
+        "render",
+        a,
+        "--renderer",
+        "povray",
+        "--frames",
+        "1001-1005",
+        "--chunk",
+        "2",
+        "--chunk-index",
+        "3",
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("chunk 3 of 3"), "{}", String::from_utf8_lossy(&out.stderr));
+}

@@ -381,6 +381,16 @@ pub struct RenderArgs {
     /// Render frames again even where their outputs are complete.
     #[arg(long)]
     pub force: bool,
+    /// Split the frames into chunks of this many (independent farm tasks).
+    #[arg(long)]
+    pub chunk: Option<usize>,
+    /// Render only this chunk of --chunk (0 is the first).
+    #[arg(long, requires = "chunk")]
+    pub chunk_index: Option<usize>,
+    /// Instead of rendering, write a farm script: `--emit-jobs slurm render.sh` writes a Slurm
+    /// job array, one task per chunk.
+    #[arg(long, num_args = 2, value_names = ["KIND", "SCRIPT"])]
+    pub emit_jobs: Option<Vec<String>>,
     /// The Mitsuba 3 program (default: mitsuba on PATH).
     #[arg(long, default_value = "mitsuba")]
     pub mitsuba: PathBuf,

@@ -482,8 +482,12 @@ fn render(a: &RenderArgs) -> Result<()> {
         spp: a.spp,
         jobs: a.jobs,
         force: a.force,
+        chunk: a.chunk.map(|size| (size, a.chunk_index)),
     };
     let asset = crate::render::asset::read_asset(&a.asset)?;
+    if let Some(e) = &a.emit_jobs {
+        return emit_slurm(a, e, &asset);
+    }
     let report = crate::render::batch::render_batch(&asset, &options, &a.out)?;
     println!(
         "render: {} rendered, {} already complete, {} failed -> {}",
@@ -511,6 +515,83 @@ fn render(a: &RenderArgs) -> Result<()> {
             ),
         ));
     }
+    Ok(())
+}
+
+/// Writes a Slurm job-array script rendering `a`'s frames, one array task per chunk.
+fn emit_slurm(a: &RenderArgs, emit: &[String], asset: &crate::render::asset::Asset) -> Result<()> {
+    if emit[0] != "slurm" {
+        return Err(crate::Error::invalid("--emit-jobs", format!("'{}': the farm kinds are: slurm", emit[0])));
+    }
+    let size = a.chunk.unwrap_or(10).max(1);
+    let start = asset.start_time_code;
+    let spec = a.frames.unwrap_or(crate::render::batch::FrameSpec {
+        first: start,
+        last: start + asset.frames as i64 - 1,
+        step: 1,
+    });
+    let codes: Vec<i64> = (spec.first..=spec.last).step_by(spec.step as usize).collect();
+    let tasks = crate::render::batch::chunks(&codes, size).len();
+    let absolute = |p: &Path| std::path::absolute(p).map_err(|e| crate::Error::io(p, "resolve", e));
+    let exe =
+        std::env::current_exe().map_err(|e| crate::Error::io(Path::new("windcap"), "find the running program", e))?;
+    let quote = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', "'\\''"));
+    let out = absolute(&a.out)?;
+    let mut args = vec![
+        quote(&absolute(&a.asset)?),
+        format!(
+            "--renderer {}",
+            match a.renderer {
+                RendererArg::Mitsuba => "mitsuba",
+                RendererArg::Povray => "povray",
+            }
+        ),
+        format!(
+            "--camera {}",
+            match a.camera {
+                crate::render::scene::CameraMove::Fixed => "fixed",
+                crate::render::scene::CameraMove::Turntable => "turntable",
+            }
+        ),
+        format!("--frames {}-{}x{}", spec.first, spec.last, spec.step),
+        format!("--resolution {}", a.resolution),
+        format!("--spp {}", a.spp),
+        format!("--jobs {}", a.jobs),
+        format!("--chunk {size}"),
+        format!("--out {}", quote(&out)),
+    ];
+    match a.renderer {
+        RendererArg::Mitsuba => {
+            let m = if a.mitsuba.components().count() > 1 { absolute(&a.mitsuba)? } else { a.mitsuba.clone() };
+            args.push(format!("--mitsuba {} --mitsuba-variant {}", quote(&m), a.mitsuba_variant));
+        }
+        RendererArg::Povray => {
+            let p = if a.povray.components().count() > 1 { absolute(&a.povray)? } else { a.povray.clone() };
+            args.push(format!("--povray {}", quote(&p)));
+        }
+    }
+    if a.force {
+        args.push("--force".into());
+    }
+    let script = format!(
+        "#!/bin/bash\n# windcap render as a Slurm job array: {tasks} task(s) of up to {size} frame(s) each,\n# \
+         independent, safe to run in any order and to re-run (finished frames are skipped).\n\
+         #SBATCH --job-name=windcap-render\n#SBATCH --array=0-{}\n#SBATCH --output={}/logs/slurm-%A_%a.log\n\
+         set -euo pipefail\nmkdir -p {}/logs\nexec {} render {} --chunk-index \"${{SLURM_ARRAY_TASK_ID:?run as a Slurm array task}}\"\n",
+        tasks - 1,
+        out.display(),
+        quote(&out),
+        quote(&exe),
+        args.join(" "),
+    );
+    // Slurm opens the array's log files before the script runs: their folder must exist.
+    crate::output::create_dir(&out.join("logs"))?;
+    let path = Path::new(&emit[1]);
+    crate::output::write_atomic(path, |w| w.write_all(script.as_bytes()))?;
+    #[cfg(unix)]
+    std::fs::set_permissions(path, std::os::unix::fs::PermissionsExt::from_mode(0o755))
+        .map_err(|e| crate::Error::io(path, "make executable", e))?;
+    println!("render: a Slurm job array of {tasks} task(s) -> {}", path.display());
     Ok(())
 }
 

@@ -49,6 +49,14 @@ pub struct RenderOptions {
     pub spp: usize,
     pub jobs: usize,
     pub force: bool,
+    /// Split the frames into chunks of this many, for a farm; with an index, render only that
+    /// chunk (0 is the first).
+    pub chunk: Option<(usize, Option<usize>)>,
+}
+
+/// The frames of `spec` split into chunks of `size`: each chunk's time codes.
+pub fn chunks(codes: &[i64], size: usize) -> Vec<Vec<i64>> {
+    codes.chunks(size.max(1)).map(<[i64]>::to_vec).collect()
 }
 
 /// What the batch did.
@@ -125,12 +133,24 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
             format!("frame {c} is outside the asset's {start}-{}", start + asset.frames as i64 - 1),
         ));
     }
+    // The turntable's angle of a frame comes from its place among all the frames asked for,
+    // so chunks rendered apart make one orbit.
+    let todo: Vec<(usize, i64)> = match o.chunk {
+        Some((size, Some(index))) => {
+            let all = chunks(&codes, size);
+            let chunk = all.get(index).ok_or_else(|| {
+                Error::invalid("--chunk-index", format!("chunk {index} of {} (numbered from 0)", all.len()))
+            })?;
+            codes.iter().copied().enumerate().filter(|(_, c)| chunk.contains(c)).collect()
+        }
+        _ => codes.iter().copied().enumerate().collect(),
+    };
     crate::output::create_dir(out)?;
     crate::output::create_dir(&out.join("logs"))?;
     let (lo, hi) = clip_bounds(asset);
     let exr_of = |c: i64| out.join(format!("frame.{c:04}.exr"));
     let png_of = |c: i64| out.join(format!("frame.{c:04}.png"));
-    let bar = crate::progress::bar(codes.len(), &format!("render ({})", o.renderer.name()));
+    let bar = crate::progress::bar(todo.len(), &format!("render ({})", o.renderer.name()));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(o.jobs.max(1))
         .build()
@@ -138,10 +158,8 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
     // Per frame: its seconds (windcap's, the renderer's) when rendered now, None when skipped.
     type Outcome = std::result::Result<Option<(f64, f64)>, String>;
     let results: Vec<(i64, Outcome)> = pool.install(|| {
-        codes
-            .par_iter()
-            .enumerate()
-            .map(|(k, &code)| {
+        todo.par_iter()
+            .map(|&(k, code)| {
                 let result = (|| -> Result<Option<(f64, f64)>> {
                     if !o.force && exr_of(code).is_file() && png_of(code).is_file() {
                         return Ok(None);
