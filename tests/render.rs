@@ -193,6 +193,28 @@ fn a_rerun_skips_finished_frames_and_a_failing_frame_does_not_stop_the_others() 
     ok(&resumed);
     assert!(String::from_utf8_lossy(&resumed.stdout).contains("1 rendered, 2 already complete"));
 
+    // The previews as a movie, made without rendering anything again.
+    let movie = render(&asset, &out, &["--renderer", "povray", "--movie"]);
+    ok(&movie);
+    let probe = std::process::Command::new("ffprobe")
+        .args(["-v", "error", "-count_frames", "-show_entries", "stream=nb_read_frames", "-of", "csv=p=0"])
+        .arg(out.join("movie.mp4"))
+        .output()
+        .unwrap();
+    assert_eq!(String::from_utf8_lossy(&probe.stdout).trim(), "3");
+    // A user's own scene template, and one missing what windcap must fill.
+    let template = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/povray.pov")).unwrap();
+    let mine = dir.path().join("mine.pov");
+    std::fs::write(&mine, template.replace("ambient 0.35", "ambient 0.9")).unwrap();
+    let custom = dir.path().join("custom");
+    ok(&render(&asset, &custom, &["--renderer", "povray", "--scene-template", mine.to_str().unwrap()]));
+    assert!(std::fs::read_to_string(custom.join("scenes/1001/scene.pov")).unwrap().contains("ambient 0.9"));
+    std::fs::write(&mine, "// nothing to fill\n").unwrap();
+    let bad =
+        render(&asset, &dir.path().join("bad"), &["--renderer", "povray", "--scene-template", mine.to_str().unwrap()]);
+    assert_eq!(bad.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("placeholder"));
+
     // A renderer that fails on frame 1002 only.
     let fake = dir.path().join("povray-fails-on-1002");
     std::fs::write(&fake, "#!/bin/sh\ncase \"$PWD\" in *1002) echo broken >&2; exit 3;; esac\nexec povray \"$@\"\n")

@@ -400,6 +400,13 @@ pub struct RenderArgs {
     /// The POV-Ray program.
     #[arg(long, default_value = "povray")]
     pub povray: PathBuf,
+    /// The renderer's scene template to use instead of windcap's (a copy of scenes/mitsuba.xml
+    /// or scenes/povray.pov, its {{placeholders}} kept).
+    #[arg(long)]
+    pub scene_template: Option<PathBuf>,
+    /// Also assemble the previews into DIR/movie.mp4 with ffmpeg.
+    #[arg(long)]
+    pub movie: bool,
     /// Output folder: frame.NNNN.exr and .png, contact_sheet.png, scenes/NNNN/, logs/.
     #[arg(long)]
     pub out: PathBuf,

@@ -469,9 +469,25 @@ fn render(a: &RenderArgs) -> Result<()> {
         1 => p.to_path_buf(),
         _ => std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()),
     };
+    let template = match &a.scene_template {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| crate::Error::io(p, "read", e))?;
+            let needed: &[&str] = match a.renderer {
+                RendererArg::Mitsuba => &["{{origin}}", "{{shapes}}"],
+                RendererArg::Povray => &["{{origin}}", "{{meshes}}"],
+            };
+            if let Some(missing) = needed.iter().find(|k| !text.contains(**k)) {
+                return Err(crate::Error::invalid(p.display(), format!("the template has no {missing} placeholder")));
+            }
+            Some(text)
+        }
+        None => None,
+    };
     let renderer = match a.renderer {
-        RendererArg::Mitsuba => Renderer::Mitsuba { program: program(&a.mitsuba), variant: a.mitsuba_variant.clone() },
-        RendererArg::Povray => Renderer::PovRay { program: program(&a.povray) },
+        RendererArg::Mitsuba => {
+            Renderer::Mitsuba { program: program(&a.mitsuba), variant: a.mitsuba_variant.clone(), template }
+        }
+        RendererArg::Povray => Renderer::PovRay { program: program(&a.povray), template },
     };
     let options = crate::render::batch::RenderOptions {
         renderer,
@@ -496,6 +512,10 @@ fn render(a: &RenderArgs) -> Result<()> {
         report.failed.len(),
         a.out.join("contact_sheet.png").display()
     );
+    if a.movie {
+        let movie = crate::render::batch::write_movie(&a.out, &report.previews, asset.fps)?;
+        println!("render: movie -> {}", movie.display());
+    }
     if !report.timings.is_empty() {
         let n = report.timings.len() as f64;
         let ours = report.timings.iter().map(|t| t.0).sum::<f64>() / n;

@@ -19,8 +19,8 @@ use crate::render::scene::Scene;
 /// Which renderer, and how to run it.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Renderer {
-    Mitsuba { program: PathBuf, variant: String },
-    PovRay { program: PathBuf },
+    Mitsuba { program: PathBuf, variant: String, template: Option<String> },
+    PovRay { program: PathBuf, template: Option<String> },
 }
 
 const MITSUBA_TEMPLATE: &str = include_str!("../../scenes/mitsuba.xml");
@@ -54,7 +54,7 @@ impl Renderer {
                 program,
                 "Mitsuba 3 is not installed: `pip install mitsuba` (PyPI) into a virtual environment and give its bin/mitsuba with --mitsuba, or put it on PATH",
             ),
-            Renderer::PovRay { program } => (
+            Renderer::PovRay { program, .. } => (
                 program,
                 "POV-Ray is not installed: `apt-get install povray` (Debian), or give the program with --povray",
             ),
@@ -71,7 +71,7 @@ impl Renderer {
         let c = &scene.camera;
         let out = dir.join("render.exr");
         let mut command = match self {
-            Renderer::Mitsuba { program, variant } => {
+            Renderer::Mitsuba { program, variant, template } => {
                 let mut shapes = String::new();
                 for (i, m) in scene.meshes.iter().enumerate() {
                     let file = format!("mesh{i}.ply");
@@ -83,7 +83,7 @@ impl Renderer {
                     );
                 }
                 let xml = fill(
-                    MITSUBA_TEMPLATE,
+                    template.as_deref().unwrap_or(MITSUBA_TEMPLATE),
                     &[
                         ("origin", v3(c.origin)),
                         ("target", v3(c.target)),
@@ -103,7 +103,7 @@ impl Renderer {
                 cmd.current_dir(dir).args(["-m", variant, "-o", "render.exr", "scene.xml"]);
                 cmd
             }
-            Renderer::PovRay { program } => {
+            Renderer::PovRay { program, template } => {
                 let flip = |v: nalgebra::Vector3<f64>| format!("<{},{},{}>", v.x, v.y, -v.z);
                 let mut includes = String::new();
                 for (i, m) in scene.meshes.iter().enumerate() {
@@ -112,7 +112,7 @@ impl Renderer {
                     let _ = writeln!(includes, "#include \"{file}\"");
                 }
                 let pov = fill(
-                    POVRAY_TEMPLATE,
+                    template.as_deref().unwrap_or(POVRAY_TEMPLATE),
                     &[
                         ("origin", flip(c.origin)),
                         ("target", flip(c.target)),

@@ -68,6 +68,8 @@ pub struct RenderReport {
     pub rendered: Vec<i64>,
     pub skipped: Vec<i64>,
     pub failed: Vec<(i64, String)>,
+    /// Every asked frame's preview that exists, in frame order.
+    pub previews: Vec<PathBuf>,
 }
 
 /// The box the plant fills over the whole clip (every fifth frame, and the last).
@@ -213,11 +215,41 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
             Err(e) => report.failed.push((code, e)),
         }
     }
-    write_contact_sheet(
-        &out.join("contact_sheet.png"),
-        &codes.iter().map(|&c| png_of(c)).filter(|p| p.is_file()).collect::<Vec<_>>(),
-    )?;
+    report.previews = codes.iter().map(|&c| png_of(c)).filter(|p| p.is_file()).collect();
+    write_contact_sheet(&out.join("contact_sheet.png"), &report.previews)?;
     Ok(report)
+}
+
+/// Assembles `previews` (in order) into `out/movie.mp4` with ffmpeg at `fps`, through a
+/// temporary name.
+pub fn write_movie(out: &Path, previews: &[PathBuf], fps: f64) -> Result<PathBuf> {
+    if previews.is_empty() {
+        return Err(Error::invalid("--movie", "no frame has a preview to put in a movie"));
+    }
+    let list = out.join(".movie-frames.txt");
+    let text: String =
+        previews.iter().map(|p| format!("file '{}'\n", p.display().to_string().replace('\'', "'\\''"))).collect();
+    crate::output::write_atomic(&list, |w| w.write_all(text.as_bytes()))?;
+    let movie = out.join("movie.mp4");
+    let partial = out.join(".movie.partial.mp4");
+    let status = std::process::Command::new("ffmpeg")
+        .args(["-y", "-loglevel", "error", "-f", "concat", "-safe", "0", "-r"])
+        .arg(format!("{fps}"))
+        .arg("-i")
+        .arg(&list)
+        // Even dimensions for yuv420p, which every player reads.
+        .args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-r"])
+        .arg(format!("{fps}"))
+        .arg(&partial)
+        .status()
+        .map_err(|e| Error::tool("ffmpeg", format!("cannot run it ({e}): apt-get install ffmpeg (Debian)")))?;
+    let _ = std::fs::remove_file(&list);
+    if !status.success() {
+        let _ = std::fs::remove_file(&partial);
+        return Err(Error::tool("ffmpeg", format!("failed to make {} ({status})", movie.display())));
+    }
+    std::fs::rename(&partial, &movie).map_err(|e| Error::io(&movie, "rename into place", e))?;
+    Ok(movie)
 }
 
 /// A grid of up to 16 of `previews`, evenly chosen, each at most 240 pixels wide.
