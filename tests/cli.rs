@@ -60,6 +60,8 @@ fn demo_runs_every_stage_so_far() {
         "target/shrub.glb",
         "plant_anim.usda",
         "plant_anim.glb",
+        "renders/contact_sheet.png",
+        "renders/frame.1001.exr",
     ] {
         assert!(dir.path().join(p).is_file(), "demo should write {p}");
     }

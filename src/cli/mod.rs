@@ -653,19 +653,19 @@ fn print_summary(tracks: &Tracks, h: &Hierarchy, s: &SkeletonReport, out: &Path)
 fn demo(a: &DemoArgs) -> Result<()> {
     let synth_dir = a.out.join("synth");
     let options = SynthOptions { seed: a.seed, frames: a.frames, ..SynthOptions::default() };
-    println!("demo 1/7: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display());
+    println!("demo 1/8: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display());
     write_synth(&options, &synth_dir)?;
-    println!("demo 2/7: masking the plant against its background");
+    println!("demo 2/8: masking the plant against its background");
     let clip = Clip::open(&synth_dir.join("frames"), &OpenOptions::default())?;
     let background = Background::Clip(Clip::open(&synth_dir.join("background"), &OpenOptions::default())?);
     run_mask_and_report(&clip, &background, &MaskOptions::default(), &a.out)?;
-    println!("demo 3/7: tracking features over the clip");
+    println!("demo 3/8: tracking features over the clip");
     let tracks =
         run_track_and_report(&clip, &background, &TrackOptions::default(), &a.out, Some(&a.out.join("tracks")))?;
-    println!("demo 4/7: clustering the features into branches");
+    println!("demo 4/8: clustering the features into branches");
     let cluster = ClusterOptions { lod: vec![3, 6], ..ClusterOptions::default() };
     let hierarchy = run_cluster_and_report(&tracks, &cluster, &a.out, Some(&clip))?;
-    println!("demo 5/7: building the skeleton and writing it as UsdSkel");
+    println!("demo 5/8: building the skeleton and writing it as UsdSkel");
     let flags = SkeletonFlags {
         depth: crate::skeleton::Depth::Auto,
         base: None,
@@ -675,10 +675,10 @@ fn demo(a: &DemoArgs) -> Result<()> {
         name: "Plant".into(),
     };
     run_skeleton_and_report(&tracks, &hierarchy, &skeleton_options(&flags)?, &flags, &a.out, Some(&clip))?;
-    println!("demo 6/7: making a target shrub mesh, different from the filmed one");
+    println!("demo 6/8: making a target shrub mesh, different from the filmed one");
     let target = a.out.join("target");
     write_target(&crate::synth::target::TargetOptions::default(), &target)?;
-    println!("demo 7/7: binding it to the skeleton: plant_anim.usda and plant_anim.glb");
+    println!("demo 7/8: binding it to the skeleton: plant_anim.usda and plant_anim.glb");
     let bind_args = BindArgs {
         skeleton: a.out.join("skeleton.usda"),
         mesh: target.join("shrub.glb"),
@@ -699,6 +699,39 @@ fn demo(a: &DemoArgs) -> Result<()> {
     let skeleton = crate::skin::bind::read_skeleton(&bind_args.skeleton)?;
     let model = crate::mesh::read_mesh(&bind_args.mesh)?;
     run_bind_and_report(&skeleton, &model, &fit, &weights, &bind_args)?;
+    println!("demo 8/8: rendering every tenth frame through POV-Ray: a contact sheet");
+    let renderer = crate::render::backends::Renderer::PovRay { program: "povray".into(), template: None };
+    match renderer.check() {
+        Err(e) => println!("demo 8/8: skipped, {e} (tools/demo.sh installs it)"),
+        Ok(()) => {
+            let asset = crate::render::asset::read_asset(&bind_args.out)?;
+            let options = crate::render::batch::RenderOptions {
+                renderer,
+                camera: crate::render::scene::CameraMove::Fixed,
+                frames: Some(crate::render::batch::FrameSpec {
+                    first: asset.start_time_code,
+                    last: asset.start_time_code + asset.frames as i64 - 1,
+                    step: 10,
+                }),
+                width: 320,
+                height: 240,
+                spp: 4,
+                jobs: 2,
+                force: false,
+                chunk: None,
+            };
+            let renders = a.out.join("renders");
+            let report = crate::render::batch::render_batch(&asset, &options, &renders)?;
+            println!(
+                "render: {} frames -> {}",
+                report.rendered.len() + report.skipped.len(),
+                renders.join("contact_sheet.png").display()
+            );
+            if let Some((code, e)) = report.failed.first() {
+                return Err(crate::Error::tool("render", format!("frame {code} failed: {e}")));
+            }
+        }
+    }
     println!("demo: done; outputs in {}", a.out.display());
     Ok(())
 }
