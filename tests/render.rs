@@ -304,3 +304,60 @@ fn a_slurm_job_array_renders_every_frame_once_in_any_order() {
     assert_eq!(out.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&out.stderr).contains("chunk 3 of 3"), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+#[test]
+fn a_batch_killed_midway_finishes_on_a_rerun_without_rendering_a_frame_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    let asset = bound_plant(dir.path());
+    let out = dir.path().join("k");
+    let args = [
+        "render",
+        asset.to_str().unwrap(),
+        "--renderer",
+        "povray",
+        "--frames",
+        "1001-1006",
+        "--resolution",
+        "96x72",
+        "--spp",
+        "4",
+        "--jobs",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_windcap"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while !out.join("frame.1002.exr").is_file() {
+        assert!(started.elapsed().as_secs() < 60, "no frame rendered");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done: Vec<i64> = (1001..=1006).filter(|c| out.join(format!("frame.{c}.exr")).is_file()).collect();
+    assert!(done.len() < 6, "the batch was killed before it finished");
+    // Every finished frame is whole: it reads back.
+    for c in &done {
+        read_rgba_exr(&out.join(format!("frame.{c}.exr"))).unwrap();
+    }
+    let stamps: Vec<_> = done
+        .iter()
+        .map(|c| std::fs::metadata(out.join(format!("frame.{c}.exr"))).unwrap().modified().unwrap())
+        .collect();
+    let rerun = windcap(&args[..]);
+    ok(&rerun);
+    let text = String::from_utf8_lossy(&rerun.stdout);
+    assert!(text.contains(&format!("{} rendered, {} already complete", 6 - done.len(), done.len())), "{text}");
+    for (c, t) in done.iter().zip(stamps) {
+        assert_eq!(
+            std::fs::metadata(out.join(format!("frame.{c}.exr"))).unwrap().modified().unwrap(),
+            t,
+            "frame {c} rendered twice"
+        );
+    }
+    assert!((1001..=1006).all(|c| out.join(format!("frame.{c}.exr")).is_file()));
+}
