@@ -121,9 +121,7 @@ impl Row<'_> {
     fn terms(&self, t: usize, composite: Composite, mean: &[f32], pos: &mut [f32], ang: &mut [f32]) {
         self.distances(t, pos);
         if composite == Composite::Rigid {
-            for (p, &m) in pos.iter_mut().zip(mean) {
-                *p = (*p - m).abs();
-            }
+            deviate(pos, mean);
         }
         let (i, dir) = (self.i, &self.dirs[t]);
         let di = dir[i];
@@ -143,6 +141,13 @@ impl Row<'_> {
         }
         let scale = 1.0 / self.paths.x.len() as f32;
         mean.iter_mut().for_each(|m| *m *= scale);
+    }
+}
+
+/// Turns distances into the rigid variant's position term: their deviation from `mean`.
+fn deviate(pos: &mut [f32], mean: &[f32]) {
+    for (p, &m) in pos.iter_mut().zip(mean) {
+        *p = (*p - m).abs();
     }
 }
 
@@ -341,9 +346,7 @@ fn frame_sums<'a>(
                         *a += v as f64;
                     }
                     if composite == Composite::Rigid {
-                        for (p, &m) in pos.iter_mut().zip(mean.iter()) {
-                            *p = (*p - m).abs();
-                        }
+                        deviate(pos, mean);
                         acc[5] += sum(pos) as f64;
                         acc[6] += dot(pos, pos) as f64;
                     }

@@ -22,26 +22,20 @@ fn bad(path: &Path, what: impl std::fmt::Display) -> Error {
 
 /// A prim's local-to-parent matrix (column vectors), and whether it resets the stack.
 fn local(stage: &Stage, prim: &str, file: &Path) -> Result<(Matrix4<f64>, bool)> {
-    let to_matrix = |m: openusd::gf::Matrix4d| Matrix4::from_row_slice(&m.0).transpose();
-    let time = TimeCode::EARLIEST;
     let wrap = |e: anyhow::Error| bad(file, format!("{prim}: {e}"));
+    // The xformable types a plant's meshes sit under; any other prim adds no transform.
+    fn stack(x: &impl Xformable) -> anyhow::Result<(Matrix4<f64>, bool)> {
+        let m = x.local_to_parent_transform(TimeCode::EARLIEST)?;
+        Ok((Matrix4::from_row_slice(&m.0).transpose(), x.resets_xform_stack()?))
+    }
     if let Some(x) = Xform::get(stage, prim).map_err(wrap)? {
-        return Ok((
-            to_matrix(x.local_to_parent_transform(time).map_err(wrap)?),
-            x.resets_xform_stack().map_err(wrap)?,
-        ));
+        return stack(&x).map_err(wrap);
     }
     if let Some(x) = UsdMesh::get(stage, prim).map_err(wrap)? {
-        return Ok((
-            to_matrix(x.local_to_parent_transform(time).map_err(wrap)?),
-            x.resets_xform_stack().map_err(wrap)?,
-        ));
+        return stack(&x).map_err(wrap);
     }
     if let Some(x) = SkelRoot::get(stage, prim).map_err(wrap)? {
-        return Ok((
-            to_matrix(x.local_to_parent_transform(time).map_err(wrap)?),
-            x.resets_xform_stack().map_err(wrap)?,
-        ));
+        return stack(&x).map_err(wrap);
     }
     Ok((Matrix4::identity(), false))
 }

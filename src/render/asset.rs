@@ -177,6 +177,20 @@ pub fn read_asset(path: &Path) -> Result<Asset> {
 }
 
 impl Asset {
+    /// The box the plant fills over the whole clip (every fifth frame, and the last), world space.
+    pub fn clip_bounds(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let mut lo = Vector3::repeat(f64::INFINITY);
+        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+        for f in (0..self.frames).step_by(5).chain([self.frames - 1]) {
+            for p in self.deform(f).iter().flatten() {
+                let v = Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                lo = lo.inf(&v);
+                hi = hi.sup(&v);
+            }
+        }
+        (lo, hi)
+    }
+
     /// Every mesh's points at clip frame `frame`, in world space.
     pub fn deform(&self, frame: usize) -> Vec<Vec<[f32; 3]>> {
         let local = &self.local[frame.min(self.frames - 1)];

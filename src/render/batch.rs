@@ -72,21 +72,6 @@ pub struct RenderReport {
     pub previews: Vec<PathBuf>,
 }
 
-/// The box the plant fills over the whole clip (every fifth frame, and the last).
-fn clip_bounds(asset: &Asset) -> (Vector3<f64>, Vector3<f64>) {
-    let mut lo = Vector3::repeat(f64::INFINITY);
-    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
-    let frames: Vec<usize> = (0..asset.frames).step_by(5).chain([asset.frames - 1]).collect();
-    for f in frames {
-        for p in asset.deform(f).iter().flatten() {
-            let v = Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-            lo = lo.inf(&v);
-            hi = hi.sup(&v);
-        }
-    }
-    (lo, hi)
-}
-
 /// Reads an RGBA EXR as linear floats, row-major, top row first.
 pub fn read_rgba_exr(path: &Path) -> Result<(usize, usize, Vec<[f32; 4]>)> {
     let image = exr::prelude::read_first_rgba_layer_from_file(
@@ -149,7 +134,7 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
     };
     crate::output::create_dir(out)?;
     crate::output::create_dir(&out.join("logs"))?;
-    let (lo, hi) = clip_bounds(asset);
+    let (lo, hi) = asset.clip_bounds();
     let exr_of = |c: i64| out.join(format!("frame.{c:04}.exr"));
     let png_of = |c: i64| out.join(format!("frame.{c:04}.png"));
     let bar = crate::progress::bar(todo.len(), &format!("render ({})", o.renderer.name()));

@@ -13,7 +13,7 @@ use crate::mesh::Model;
 use crate::skin::bind::{BoundMesh, BoundSkeleton};
 use crate::usd::skel::{SkelTables, write_skeleton_prims};
 use crate::usd::tokens::{REPLICA_PRIM, SKEL_BINDING_API, SKEL_ROOT, SKELETON_PRIM, make_identifier};
-use crate::usd::usda::{Lines, array, f32_text, f64_text, float2, float3_of, matrix4d_of, quoted};
+use crate::usd::usda::{Lines, Timing, array, f32_text, float2, float3_of, matrix4d_of, quoted, write_header};
 
 /// What goes into the bound plant's `.usda`.
 pub struct BoundAsset<'a> {
@@ -46,19 +46,12 @@ pub fn bound_usda(a: &BoundAsset) -> String {
     let root = make_identifier(&a.name);
     let f = &a.skeleton.file;
     let mut l = Lines::default();
-    l.line("#usda 1.0").open("(");
-    l.line(format!("defaultPrim = {}", quoted(&root)));
-    l.line(format!(
-        "doc = {}",
-        quoted("windcap: a plant mesh bound to a skeleton read off footage of a plant in wind")
-    ));
-    l.line(format!("endTimeCode = {}", f.start_time_code + f.frames.saturating_sub(1) as i64));
-    l.line(format!("framesPerSecond = {}", f64_text(f.fps)));
-    l.line("metersPerUnit = 1");
-    l.line(format!("startTimeCode = {}", f.start_time_code));
-    l.line(format!("timeCodesPerSecond = {}", f64_text(f.fps)));
-    l.line("upAxis = \"Y\"");
-    l.close(")").line("");
+    write_header(
+        &mut l,
+        &root,
+        "windcap: a plant mesh bound to a skeleton read off footage of a plant in wind",
+        Some(Timing { start_time_code: f.start_time_code, frames: f.frames, fps: f.fps }),
+    );
     l.open(format!("def {SKEL_ROOT} {} (", quoted(&root)));
     l.line("kind = \"component\"");
     if let Some(r) = &a.skeleton_reference {
@@ -234,11 +227,7 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
 pub fn write_mesh_usda(path: &Path, model: &Model, root_name: &str) -> Result<()> {
     let root = make_identifier(root_name);
     let mut l = Lines::default();
-    l.line("#usda 1.0").open("(");
-    l.line(format!("defaultPrim = {}", quoted(&root)));
-    l.line(format!("doc = {}", quoted("windcap: a plant mesh")));
-    l.line("metersPerUnit = 1").line("upAxis = \"Y\"");
-    l.close(")").line("");
+    write_header(&mut l, &root, "windcap: a plant mesh", None);
     l.open(format!("def Xform {} (", quoted(&root))).line("kind = \"component\"").close(")").open("{");
     let out_dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     write_looks(&mut l, &root, model, out_dir);

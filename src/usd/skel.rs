@@ -12,7 +12,7 @@ use crate::usd::tokens::{
     ANIMATION_PRIM, LOD_VARIANT_SET, POINTS, REPLICA_PRIM, SKEL_ANIMATION, SKEL_BINDING_API, SKEL_ROOT, SKELETON,
     SKELETON_PRIM, XFORM, make_identifier,
 };
-use crate::usd::usda::{Lines, array, f32_text, f64_text, float3, matrix4d, quatf, quoted};
+use crate::usd::usda::{Lines, Timing, array, f32_text, float3, matrix4d, quatf, quoted, write_header};
 
 /// What goes into `skeleton.usda`.
 #[derive(Debug, Clone)]
@@ -32,19 +32,12 @@ pub fn skeleton_usda(asset: &Asset) -> String {
     let root = make_identifier(&asset.name);
     let frames = asset.variants.first().map_or(0, |(_, s)| s.animation.local.len());
     let mut l = Lines::default();
-    l.line("#usda 1.0").open("(");
-    l.line(format!("defaultPrim = {}", quoted(&root)));
-    l.line(format!(
-        "doc = {}",
-        quoted("windcap: a plant skeleton and its animation, read off footage of the plant in wind")
-    ));
-    l.line(format!("endTimeCode = {}", asset.start_time_code + frames.saturating_sub(1) as i64));
-    l.line(format!("framesPerSecond = {}", f64_text(asset.fps)));
-    l.line("metersPerUnit = 1");
-    l.line(format!("startTimeCode = {}", asset.start_time_code));
-    l.line(format!("timeCodesPerSecond = {}", f64_text(asset.fps)));
-    l.line("upAxis = \"Y\"");
-    l.close(")").line("");
+    write_header(
+        &mut l,
+        &root,
+        "windcap: a plant skeleton and its animation, read off footage of the plant in wind",
+        Some(Timing { start_time_code: asset.start_time_code, frames, fps: asset.fps }),
+    );
     l.open(format!("def {SKEL_ROOT} {} (", quoted(&root)));
     l.line("kind = \"component\"");
     if let Some((default, _)) = asset.variants.first() {

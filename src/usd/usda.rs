@@ -82,6 +82,33 @@ pub fn quoted(text: &str) -> String {
     format!("\"{}\"", text.replace('\\', "\\\\").replace('"', "\\\""))
 }
 
+/// The clip's timing as a stage holds it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    pub start_time_code: i64,
+    pub frames: usize,
+    pub fps: f64,
+}
+
+/// Writes the `#usda 1.0` header and the layer's metadata (keys in sorted order): the default
+/// prim, `doc`, Y up in metres and, when given, the timing.
+pub fn write_header(l: &mut Lines, default_prim: &str, doc: &str, timing: Option<Timing>) {
+    l.line("#usda 1.0").open("(");
+    l.line(format!("defaultPrim = {}", quoted(default_prim)));
+    l.line(format!("doc = {}", quoted(doc)));
+    if let Some(t) = timing {
+        l.line(format!("endTimeCode = {}", t.start_time_code + t.frames.saturating_sub(1) as i64));
+        l.line(format!("framesPerSecond = {}", f64_text(t.fps)));
+    }
+    l.line("metersPerUnit = 1");
+    if let Some(t) = timing {
+        l.line(format!("startTimeCode = {}", t.start_time_code));
+        l.line(format!("timeCodesPerSecond = {}", f64_text(t.fps)));
+    }
+    l.line("upAxis = \"Y\"");
+    l.close(")").line("");
+}
+
 /// Lines of text at a growing and shrinking indent of four spaces.
 #[derive(Debug, Default)]
 pub struct Lines {
