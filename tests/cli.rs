@@ -1,6 +1,6 @@
 //! The command line: subcommands run end to end, exit codes tell failures apart.
 
-use crate::common::{stderr, windcap};
+use crate::common::{small_skeleton, small_tracked_shot, stderr, windcap};
 
 #[test]
 fn synth_then_mask_through_the_binary() {
@@ -86,35 +86,7 @@ fn bad_input_exits_3_with_the_file_named_and_usage_errors_exit_2() {
 #[test]
 fn cluster_refuses_more_groups_than_features_and_broken_tracks() {
     let dir = tempfile::tempdir().unwrap();
-    let shot = dir.path().join("shot");
-    let s = shot.to_str().unwrap();
-    let out = windcap(&[
-        "synth",
-        "--out",
-        s,
-        "--width",
-        "160",
-        "--height",
-        "120",
-        "--frames",
-        "8",
-        "--background-frames",
-        "4",
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
-    let t = dir.path().join("t");
-    let out = windcap(&[
-        "track",
-        &format!("{s}/frames"),
-        "--background",
-        &format!("{s}/background"),
-        "--out",
-        t.to_str().unwrap(),
-        "--features",
-        "20",
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
-    let tracks = t.join("tracks.json");
+    let tracks = small_tracked_shot(dir.path(), 20);
     let out = windcap(&[
         "cluster",
         tracks.to_str().unwrap(),
@@ -142,22 +114,7 @@ fn skeleton_refuses_mismatched_and_single_group_hierarchies_and_unwritable_folde
     let dir = tempfile::tempdir().unwrap();
     let d = |p: &str| dir.path().join(p).to_str().unwrap().to_string();
     let ok = |out: &std::process::Output| assert!(out.status.success(), "{}", stderr(out));
-    ok(&windcap(&[
-        "synth",
-        "--out",
-        &d("s"),
-        "--width",
-        "160",
-        "--height",
-        "120",
-        "--frames",
-        "8",
-        "--background-frames",
-        "4",
-    ]));
-    ok(&windcap(&["track", &d("s/frames"), "--background", &d("s/background"), "--out", &d("t"), "--features", "20"]));
-    ok(&windcap(&["cluster", &d("t/tracks.json"), "--out", &d("c"), "--groups", "3"]));
-    ok(&windcap(&["skeleton", &d("t/tracks.json"), "--hierarchy", &d("c/hierarchy.json"), "--out", &d("k")]));
+    small_skeleton(dir.path(), 20, &[]);
     let usda = std::fs::read_to_string(dir.path().join("k/skeleton.usda")).unwrap();
     assert!(usda.starts_with("#usda 1.0\n") && usda.contains("def SkelRoot \"Plant\""));
     // The same inputs give the same bytes.

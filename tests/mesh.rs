@@ -47,22 +47,19 @@ fn triangles(m: &Mesh) -> Vec<[[i64; 3]; 3]> {
 
 fn same_surface(a: &Mesh, b: &Mesh, what: &str) {
     assert_eq!(triangles(a), triangles(b), "{what}: faces");
-    let mut pa: Vec<_> = a
-        .points
-        .iter()
-        .zip(a.uvs.as_ref().unwrap())
-        .map(|(p, t)| (p.map(|v| (v * 1e5).round() as i64), t.map(|v| (v * 1e5).round() as i64)))
-        .collect();
-    let mut pb: Vec<_> = b
-        .points
-        .iter()
-        .zip(b.uvs.as_ref().unwrap())
-        .map(|(p, t)| (p.map(|v| (v * 1e5).round() as i64), t.map(|v| (v * 1e5).round() as i64)))
-        .collect();
-    pa.sort();
-    pb.sort();
-    pa.dedup();
-    pb.dedup();
+    // Distinct (point, UV) corners, rounded, whatever their order and repetition.
+    let corners = |m: &Mesh| {
+        let mut c: Vec<_> = m
+            .points
+            .iter()
+            .zip(m.uvs.as_ref().unwrap())
+            .map(|(p, t)| (p.map(|v| (v * 1e5).round() as i64), t.map(|v| (v * 1e5).round() as i64)))
+            .collect();
+        c.sort();
+        c.dedup();
+        c
+    };
+    let (pa, pb) = (corners(a), corners(b));
     assert_eq!(pa, pb, "{what}: points and their UVs");
 }
 

@@ -9,7 +9,7 @@ use windcap::render::asset::read_asset;
 use windcap::render::batch::read_rgba_exr;
 use windcap::render::scene::{CameraMove, camera_for};
 
-use crate::common::windcap;
+use crate::common::{small_skeleton, windcap};
 
 fn ok(out: &std::process::Output) {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -28,31 +28,7 @@ fn mitsuba() -> PathBuf {
 /// A small bound plant: a short synthetic clip's skeleton driving a small target shrub.
 fn bound_plant(dir: &Path) -> PathBuf {
     let d = |p: &str| dir.join(p).to_str().unwrap().to_string();
-    ok(&windcap(&[
-        "synth",
-        "--out",
-        &d("s"),
-        "--width",
-        "160",
-        "--height",
-        "120",
-        "--frames",
-        "8",
-        "--background-frames",
-        "4",
-    ]));
-    ok(&windcap(&["track", &d("s/frames"), "--background", &d("s/background"), "--out", &d("t"), "--features", "30"]));
-    ok(&windcap(&["cluster", &d("t/tracks.json"), "--out", &d("c"), "--groups", "3"]));
-    ok(&windcap(&[
-        "skeleton",
-        &d("t/tracks.json"),
-        "--hierarchy",
-        &d("c/hierarchy.json"),
-        "--out",
-        &d("k"),
-        "--start-frame",
-        "1001",
-    ]));
+    small_skeleton(dir, 30, &["--start-frame", "1001"]);
     ok(&windcap(&["synth-mesh", "--out", &d("m"), "--triangles", "4000", "--levels", "3"]));
     ok(&windcap(&[
         "bind",
@@ -101,16 +77,8 @@ fn both_renderers_draw_the_plant_where_the_camera_says_and_agree() {
 
     // Where the plant must be: its projected points, frame by frame.
     let asset = read_asset(&asset_path).unwrap();
-    let mut lo = Vector3::repeat(f64::INFINITY);
-    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
-    let frames: Vec<usize> = (0..asset.frames).step_by(5).chain([asset.frames - 1]).collect();
-    for f in frames {
-        for p in asset.deform(f).iter().flatten() {
-            let v = Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-            lo = lo.inf(&v);
-            hi = hi.sup(&v);
-        }
-    }
+    // The camera frames the clip-wide box; the plant must stay inside each frame's own projection.
+    let (lo, hi) = asset.clip_bounds();
     for (k, code) in [1001, 1002, 1003].into_iter().enumerate() {
         let camera = camera_for(CameraMove::Fixed, lo, hi, k, 3, 96, 72);
         let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);

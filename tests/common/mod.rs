@@ -42,6 +42,53 @@ pub fn windcap_with_path(args: &[&str], path: Option<&Path>) -> Output {
     cmd.output().expect("the windcap binary runs")
 }
 
+/// Synthesises a small shot (160x120, 8 frames, 4 background frames) into `dir/s` and tracks
+/// `features` features of it into `dir/t/tracks.json`, through the binary.
+pub fn small_tracked_shot(dir: &Path, features: usize) -> PathBuf {
+    let d = |p: &str| dir.join(p).to_str().unwrap().to_string();
+    let ok = |out: Output| assert!(out.status.success(), "{}", stderr(&out));
+    ok(windcap(&[
+        "synth",
+        "--out",
+        &d("s"),
+        "--width",
+        "160",
+        "--height",
+        "120",
+        "--frames",
+        "8",
+        "--background-frames",
+        "4",
+    ]));
+    ok(windcap(&[
+        "track",
+        &d("s/frames"),
+        "--background",
+        &d("s/background"),
+        "--out",
+        &d("t"),
+        "--features",
+        &features.to_string(),
+    ]));
+    dir.join("t/tracks.json")
+}
+
+/// [`small_tracked_shot`], clustered into 3 groups (`dir/c`) and made a skeleton (`dir/k`)
+/// with `skeleton_args` besides.
+pub fn small_skeleton(dir: &Path, features: usize, skeleton_args: &[&str]) -> PathBuf {
+    let d = |p: &str| dir.join(p).to_str().unwrap().to_string();
+    let ok = |out: Output| assert!(out.status.success(), "{}", stderr(&out));
+    small_tracked_shot(dir, features);
+    ok(windcap(&["cluster", &d("t/tracks.json"), "--out", &d("c"), "--groups", "3"]));
+    let mut args = vec!["skeleton", &d("t/tracks.json"), "--hierarchy", &d("c/hierarchy.json"), "--out", &d("k")]
+        .into_iter()
+        .map(str::to_string)
+        .collect::<Vec<_>>();
+    args.extend(skeleton_args.iter().map(|a| a.to_string()));
+    ok(windcap(&args.iter().map(String::as_str).collect::<Vec<_>>()));
+    dir.join("k/skeleton.usda")
+}
+
 /// The binary's standard error as text.
 pub fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
