@@ -21,6 +21,7 @@
 //! [`cli`] turns a command line into calls of these; [`error`] is the one error type;
 //! [`output`] writes every file atomically.
 
+pub mod author;
 pub mod cli;
 pub mod cluster;
 pub mod error;

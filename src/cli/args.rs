@@ -33,6 +33,12 @@ pub enum Command {
     Bind(BindArgs),
     /// Render verification frames of a bound plant through Mitsuba 3 or POV-Ray.
     Render(RenderArgs),
+    /// Make a skeleton's animation a seamless loop: the closest pair of frames, cross-faded.
+    Loop(LoopArgs),
+    /// Scale, mirror or retime a skeleton's animation.
+    Retime(RetimeArgs),
+    /// Plant many instances of a bound plant on the ground, each with its own timing and sway.
+    Scatter(ScatterArgs),
     /// Footage to a USD asset in one go: mask, track, cluster and skeleton.
     Extract(ExtractArgs),
     /// Run every stage on a synthetic clip, end to end.
@@ -437,4 +443,92 @@ pub struct DemoArgs {
     /// Frames of the synthetic clip.
     #[arg(long, default_value_t = 150)]
     pub frames: usize,
+}
+
+#[derive(Debug, Args)]
+pub struct LoopArgs {
+    /// The skeleton asset (.usda from extract, skeleton or retime; its .json beside it is read).
+    pub skeleton: PathBuf,
+    /// The cycle's length, frames.
+    #[arg(long, default_value_t = 120)]
+    pub length: usize,
+    /// How far the cycle's length may stray from --length to find a closer seam, frames
+    /// (default a tenth of the length).
+    #[arg(long)]
+    pub tolerance: Option<usize>,
+    /// Frames cross-faded at the end of the cycle into the frames before its start.
+    #[arg(long, default_value_t = 12)]
+    pub blend: usize,
+    /// How many times the USD file repeats the cycle (enough to cover a shot, and the time
+    /// offsets of `windcap scatter`, which needs 2).
+    #[arg(long, default_value_t = 2)]
+    pub repeats: usize,
+    /// The looped skeleton asset, .usda (a .json of the same name is written beside it).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The asset's root prim name (made a valid USD identifier).
+    #[arg(long, default_value = "Plant")]
+    pub name: String,
+}
+
+#[derive(Debug, Args)]
+pub struct RetimeArgs {
+    /// The skeleton asset (.usda from extract, skeleton or loop; its .json beside it is read).
+    pub skeleton: PathBuf,
+    /// Sway strength: 0 holds the rest (mean) pose, 1 is the footage, 2 twice its sway.
+    #[arg(long, default_value_t = 1.0)]
+    pub strength: f64,
+    /// Mirror the sway left to right, so the wind blows the other way.
+    #[arg(long)]
+    pub mirror: bool,
+    /// Playback speed: 2 plays twice as fast, 0.5 half as fast (resampled by slerp).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// The retimed skeleton asset, .usda (a .json of the same name is written beside it).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The asset's root prim name (made a valid USD identifier).
+    #[arg(long, default_value = "Plant")]
+    pub name: String,
+}
+
+#[derive(Debug, Args)]
+pub struct ScatterArgs {
+    /// The bound plant (.usda from `windcap bind`), best bound to a loop (`windcap loop`).
+    pub plant: PathBuf,
+    /// How many plants.
+    #[arg(long, default_value_t = 50)]
+    pub count: usize,
+    /// The ground area, WIDTHxDEPTH metres, centred on the origin.
+    #[arg(long, default_value = "10x10")]
+    pub area: String,
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// The least distance between two plants, metres (default 0.75 sqrt(area / count)).
+    #[arg(long)]
+    pub spacing: Option<f64>,
+    /// Each plant's scale is 1 plus a uniform draw in +-this.
+    #[arg(long, default_value_t = 0.15)]
+    pub scale_jitter: f64,
+    /// Each plant's sway strength is 1 plus a uniform draw in +-this (0: every plant plays the
+    /// footage's sway, through its reference alone).
+    #[arg(long, default_value_t = 0.25)]
+    pub strength_jitter: f64,
+    /// Where levels of detail are judged from, X,Y,Z metres (default 1.6 m high in front of the
+    /// patch, as far out as the patch is deep).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_name = "X,Y,Z")]
+    pub camera: Option<Vec<f64>>,
+    /// Distances from the camera at which each level of detail gives way to the next coarser
+    /// one, metres (default: the plants' distances split evenly).
+    #[arg(long, value_delimiter = ',', value_name = "D1,D2,...")]
+    pub lod_distances: Option<Vec<f64>>,
+    /// The patch's length, frames (default the loop's cycle, or the whole clip).
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// The patch, .usda (patch.json of the same name, listing the instances, is written beside it).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The root prim's name (made a valid USD identifier).
+    #[arg(long, default_value = "Patch")]
+    pub name: String,
 }

@@ -14,11 +14,11 @@ use crate::skeleton::json::{read_plane_edits, skeleton_file};
 use crate::skeleton::{SkeletonOptions, build_skeleton};
 use crate::synth::{SynthOptions, write_synth};
 use crate::track::{TrackOptions, Tracks, track_clip, write_overlays, write_tracks};
-use crate::usd::skel::{Asset, write_skeleton_usda};
+use crate::usd::skel::write_skeleton_asset;
 use args::{
-    BindArgs, ClipAndBackground, ClipArgs, ClusterArgs, ClusterFlags, Command, DemoArgs, ExtractArgs, FitArg, MaskArgs,
-    MaskFlags, Refine, RenderArgs, RendererArg, SkeletonArgs, SkeletonFlags, SynthArgs, SynthMeshArgs, TrackArgs,
-    TrackFlags,
+    BindArgs, ClipAndBackground, ClipArgs, ClusterArgs, ClusterFlags, Command, DemoArgs, ExtractArgs, FitArg, LoopArgs,
+    MaskArgs, MaskFlags, Refine, RenderArgs, RendererArg, RetimeArgs, ScatterArgs, SkeletonArgs, SkeletonFlags,
+    SynthArgs, SynthMeshArgs, TrackArgs, TrackFlags,
 };
 
 /// Runs one parsed command line.
@@ -32,6 +32,9 @@ pub fn run(command: Command) -> Result<()> {
         Command::SynthMesh(a) => synth_mesh(&a),
         Command::Bind(a) => bind(&a),
         Command::Render(a) => render(&a),
+        Command::Loop(a) => make_loop(&a),
+        Command::Retime(a) => retime(&a),
+        Command::Scatter(a) => scatter(&a),
         Command::Extract(a) => extract(&a),
         Command::Demo(a) => demo(&a),
     }
@@ -285,16 +288,10 @@ fn run_skeleton_and_report(
     bar.finish_and_clear();
     let start = flags.start_frame.unwrap_or(tracks.first_frame);
     let chosen = &skeletons[0];
-    let asset = Asset {
-        name: flags.name.clone(),
-        fps: tracks.fps,
-        start_time_code: start,
-        variants: skeletons.iter().map(|s| (format!("groups{}", s.groups), s)).collect(),
-        point_width: 4.0 * chosen.scale,
-    };
+    let mut file = skeleton_file(chosen, tracks.fps, start, options.depth);
+    file.levels_of_detail = skeletons[1..].iter().map(|s| skeleton_file(s, tracks.fps, start, options.depth)).collect();
     crate::output::create_dir(out)?;
-    write_skeleton_usda(&out.join("skeleton.usda"), &asset)?;
-    crate::output::write_json(&out.join("skeleton.json"), &skeleton_file(chosen, tracks.fps, start, options.depth))?;
+    write_skeleton_asset(&out.join("skeleton.usda"), &flags.name, &file)?;
     crate::skeleton::picture::write_skeleton_png(
         &out.join("skeleton.png"),
         first_frame_or_black(clip, tracks)?,
@@ -391,34 +388,44 @@ fn bind(a: &BindArgs) -> Result<()> {
             format!("{}: the bound plant is written as .usda", a.out.display()),
         ));
     }
-    let skeleton = crate::skin::bind::read_skeleton(&a.skeleton)?;
+    let file = crate::skeleton::json::read_skeleton_file(&a.skeleton)?;
     let model = crate::mesh::read_mesh(&a.mesh)?;
-    run_bind_and_report(&skeleton, &model, &fit, &weights, a)
+    run_bind_and_report(&file, &model, &fit, &weights, a)
 }
 
 fn run_bind_and_report(
-    skeleton: &crate::skin::bind::BoundSkeleton,
+    file: &crate::skeleton::json::SkeletonFile,
     model: &crate::mesh::Model,
     fit: &crate::skin::bind::Fit,
     weights: &crate::skin::weights::WeightOptions,
     a: &BindArgs,
 ) -> Result<()> {
-    use crate::skin::bind::{bind_model, fit_transform, relative_path, skinned_frame};
+    use crate::skin::bind::{BoundSkeleton, bind_model, fit_transform, relative_path, skinned_frame};
+    let skeletons: Vec<BoundSkeleton> = file.variants().map(|v| BoundSkeleton::from_file(v.clone())).collect();
+    let skeleton = &skeletons[0];
+    // One placement for every level of detail: they share the scene frame of the footage.
     let world_from_skel = fit_transform(skeleton, model, fit)?;
-    let bound = bind_model(skeleton, model, &world_from_skel, weights)?;
+    let levels: Vec<Vec<crate::skin::bind::BoundMesh>> =
+        skeletons.iter().map(|s| bind_model(s, model, &world_from_skel, weights)).collect::<Result<_>>()?;
+    let bound = &levels[0];
     let out_dir = match a.out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => std::path::PathBuf::from("."),
     };
     crate::output::create_dir(&out_dir)?;
-    let reference = (!a.flatten).then(|| relative_path(&out_dir, &a.skeleton).display().to_string());
+    let skeleton_asset = relative_path(&out_dir, &a.skeleton).display().to_string();
+    let reference = (!a.flatten).then(|| skeleton_asset.clone());
     let asset = crate::usd::binding::BoundAsset {
         name: a.name.clone(),
-        skeleton,
+        levels: skeletons
+            .iter()
+            .zip(&levels)
+            .map(|(skeleton, bound)| crate::usd::binding::BoundLevel { skeleton, bound })
+            .collect(),
         skeleton_reference: reference,
+        skeleton_asset,
         world_from_skel,
         model,
-        bound: &bound,
         out_dir: &out_dir,
     };
     crate::usd::binding::write_bound_usda(&a.out, &asset)?;
@@ -436,7 +443,7 @@ fn run_bind_and_report(
         crate::output::create_dir(&bake_dir)?;
     }
     for &f in &a.bake_frames {
-        let skinned = skinned_frame(skeleton, model, &bound, &world_from_skel, f);
+        let skinned = skinned_frame(skeleton, model, bound, &world_from_skel, f);
         let mut meshes = model.meshes.clone();
         for (m, p) in meshes.iter_mut().zip(skinned) {
             m.points = p;
@@ -446,11 +453,168 @@ fn run_bind_and_report(
         crate::mesh::ply::write_ply(&bake_dir.join(format!("skinned.{f:04}.ply")), &merged, true)?;
     }
     println!(
-        "bind: {} meshes, {} points, {} influences each, to {} joints -> {}",
+        "bind: {} meshes, {} points, {} influences each, to {} joints ({} level(s) of detail) -> {}",
         model.meshes.len(),
         model.point_count(),
         weights.max_influences,
         skeleton.joints.len(),
+        skeletons.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// Checks that `out` names a `.usda` skeleton asset and makes its folder.
+fn skeleton_out(out: &std::path::Path) -> Result<()> {
+    if out.extension().is_none_or(|e| e != "usda") {
+        return Err(crate::Error::invalid("--out", format!("{}: a skeleton asset is written as .usda", out.display())));
+    }
+    match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => crate::output::create_dir(p),
+        _ => Ok(()),
+    }
+}
+
+fn make_loop(a: &LoopArgs) -> Result<()> {
+    skeleton_out(&a.out)?;
+    let mut file = crate::skeleton::json::read_skeleton_file(&a.skeleton)?;
+    let options = crate::author::cycle::LoopOptions {
+        length: a.length,
+        tolerance: a.tolerance.unwrap_or(a.length / 10),
+        blend: a.blend,
+        repeats: a.repeats,
+    };
+    let r = crate::author::cycle::make_loop(&mut file, &options)?;
+    write_skeleton_asset(&a.out, &a.name, &file)?;
+    let c = &r.cycle;
+    let percent = |x: f64| 100.0 * x / r.height;
+    println!(
+        "loop: source frames {}-{} ({} frames, asked {}), blend {}: a plain cut would jump {:.4} m ({:.2}% of the plant's height); the blended seam departs {:.5} m ({:.3}%) from steady motion (the clip's own largest departure {:.5} m, largest step {:.4} m); {} repeats -> {}",
+        c.source_first_frame,
+        c.source_first_frame + r.length - 1,
+        r.length,
+        a.length,
+        c.blend_frames,
+        c.cut_jump,
+        percent(c.cut_jump),
+        c.residual_jump,
+        percent(c.residual_jump),
+        r.largest_residual,
+        r.largest_step,
+        c.repeats,
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn retime(a: &RetimeArgs) -> Result<()> {
+    skeleton_out(&a.out)?;
+    let mut file = crate::skeleton::json::read_skeleton_file(&a.skeleton)?;
+    let before = file.animation.len();
+    let options = crate::author::retime::RetimeOptions { strength: a.strength, mirror: a.mirror, speed: a.speed };
+    crate::author::retime::retime(&mut file, &options)?;
+    write_skeleton_asset(&a.out, &a.name, &file)?;
+    println!(
+        "retime: strength {}, {}mirrored, speed {}: {before} frames -> {} frames{} -> {}",
+        a.strength,
+        if a.mirror { "" } else { "not " },
+        a.speed,
+        file.animation.len(),
+        if file.cycle.is_some() { " (one cycle of a loop)" } else { "" },
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn scatter(a: &ScatterArgs) -> Result<()> {
+    use crate::author::scatter::{ScatterOptions, plan};
+    use crate::author::{local_poses, mean_pose, retime::scale_strength};
+    if a.out.extension().is_none_or(|e| e != "usda") {
+        return Err(crate::Error::invalid("--out", format!("{}: the patch is written as .usda", a.out.display())));
+    }
+    let area = a
+        .area
+        .split_once('x')
+        .and_then(|(w, d)| Some([w.parse::<f64>().ok()?, d.parse::<f64>().ok()?]))
+        .ok_or_else(|| crate::Error::invalid("--area", format!("'{}' is not WIDTHxDEPTH", a.area)))?;
+    let camera = match a.camera.as_deref() {
+        None => [0.0, 1.6, 1.5 * area[1]],
+        Some(&[x, y, z]) => [x, y, z],
+        Some(_) => return Err(crate::Error::invalid("--camera", "give three numbers, X,Y,Z")),
+    };
+    let info = crate::usd::plant::read_plant_info(&a.plant)?;
+    let file = crate::skeleton::json::read_skeleton_file(&info.skeleton)?;
+    let options = ScatterOptions {
+        count: a.count,
+        area,
+        seed: a.seed,
+        spacing: a.spacing,
+        scale_jitter: a.scale_jitter,
+        strength_jitter: a.strength_jitter,
+        camera,
+        lod_distances: a.lod_distances.clone(),
+        frames: a.frames,
+    };
+    let p = plan(&options, &file, info.frames)?;
+    // An instance that sways otherwise than the footage plays its own animation, its time
+    // offset baked in.
+    let animations: Vec<Option<crate::usd::patch::OwnAnimation>> = p
+        .instances
+        .iter()
+        .map(|i| {
+            if i.strength == 1.0 {
+                return None;
+            }
+            let v = file.variants().find(|v| v.variant == i.lod).expect("the plan picks the file's levels");
+            let poses = local_poses(v);
+            let scaled = scale_strength(&poses, &mean_pose(&poses), i.strength);
+            let n = scaled.len();
+            let local = (0..p.frames).map(|k| scaled[(k + i.time_offset) % n].clone()).collect();
+            Some(crate::usd::patch::OwnAnimation { joints: v.joints.iter().map(|j| j.name.clone()).collect(), local })
+        })
+        .collect();
+    let out_dir = match a.out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    crate::output::create_dir(&out_dir)?;
+    let patch = crate::usd::patch::PatchAsset {
+        name: a.name.clone(),
+        plant_reference: crate::skin::bind::relative_path(&out_dir, &a.plant).display().to_string(),
+        timing: crate::usd::usda::Timing { start_time_code: info.start_time_code, frames: p.frames, fps: info.fps },
+        instances: &p.instances,
+        animations: &animations,
+    };
+    let report = serde_json::json!({
+        "format": "windcap-patch",
+        "version": 1,
+        "plant": patch.plant_reference,
+        "seed": a.seed,
+        "area": area,
+        "spacing": p.spacing,
+        "camera": camera,
+        "start_time_code": info.start_time_code,
+        "frames": p.frames,
+        "fps": info.fps,
+        "lod_bands": p.lod_bands.iter().map(|(v, d)| serde_json::json!({"variant": v, "up_to_distance": d.is_finite().then_some(*d)})).collect::<Vec<_>>(),
+        "instances": p.instances,
+    });
+    crate::output::write_json(&a.out.with_extension("json"), &report)?;
+    crate::usd::patch::write_patch_usda(&a.out, &patch)?;
+    let own = animations.iter().filter(|a| a.is_some()).count();
+    let per_lod: Vec<String> = p
+        .lod_bands
+        .iter()
+        .map(|(v, _)| format!("{} {v}", p.instances.iter().filter(|i| &i.lod == v).count()))
+        .collect();
+    println!(
+        "scatter: {} plants {:.2} m apart or more in {} x {} m, {} frames, {own} with their own sway strength; levels of detail: {} -> {}",
+        p.instances.len(),
+        p.spacing,
+        area[0],
+        area[1],
+        p.frames,
+        per_lod.join(", "),
         a.out.display()
     );
     Ok(())
@@ -571,6 +735,7 @@ fn emit_slurm(a: &RenderArgs, emit: &[String], asset: &crate::render::asset::Ass
             match a.camera {
                 crate::render::scene::CameraMove::Fixed => "fixed",
                 crate::render::scene::CameraMove::Turntable => "turntable",
+                crate::render::scene::CameraMove::Overview => "overview",
             }
         ),
         format!("--frames {}-{}x{}", spec.first, spec.last, spec.step),
@@ -696,9 +861,9 @@ fn demo(a: &DemoArgs) -> Result<()> {
         name: "PlantAnim".into(),
     };
     let (fit, weights) = bind_options(&bind_args)?;
-    let skeleton = crate::skin::bind::read_skeleton(&bind_args.skeleton)?;
+    let file = crate::skeleton::json::read_skeleton_file(&bind_args.skeleton)?;
     let model = crate::mesh::read_mesh(&bind_args.mesh)?;
-    run_bind_and_report(&skeleton, &model, &fit, &weights, &bind_args)?;
+    run_bind_and_report(&file, &model, &fit, &weights, &bind_args)?;
     println!("demo 8/8: rendering every tenth frame through POV-Ray: a contact sheet");
     let renderer = crate::render::backends::Renderer::PovRay { program: "povray".into(), template: None };
     match renderer.check() {

@@ -41,7 +41,7 @@ fn local(stage: &Stage, prim: &str, file: &Path) -> Result<(Matrix4<f64>, bool)>
 }
 
 /// The world matrix of `prim`: its and its ancestors' transforms.
-fn world(stage: &Stage, prim: &str, file: &Path) -> Result<Matrix4<f64>> {
+pub(crate) fn world(stage: &Stage, prim: &str, file: &Path) -> Result<Matrix4<f64>> {
     let mut m = Matrix4::identity();
     let mut at = prim.to_string();
     loop {

@@ -1,6 +1,7 @@
-//! The bound plant as the renderer sees it: read from the `.usda` that `windcap bind` wrote
-//! (through the `openusd` crate, references and variants composed), and deformed at any frame
-//! by windcap's own linear blend skinning, which matches UsdSkel's.
+//! The bound plant, or a patch of them, as the renderer sees it: read from the `.usda` that
+//! `windcap bind` or `windcap scatter` wrote (through the `openusd` crate: references, their
+//! time offsets and variant selections composed), and deformed at any frame by windcap's own
+//! linear blend skinning, which matches UsdSkel's.
 
 use std::path::Path;
 
@@ -23,26 +24,36 @@ pub struct SkinnedMesh {
     pub geom_bind: Matrix4<f64>,
 }
 
-/// The plant: its skeleton's animation and its meshes.
+/// One plant: its skeleton's animation and its meshes.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    /// Its root prim.
+    pub prim: String,
+    pub parents: Vec<Option<usize>>,
+    pub bind: Vec<Matrix4<f64>>,
+    /// `[frame][joint]` local transforms, at the stage's frames.
+    pub local: Vec<Vec<Matrix4<f64>>>,
+    /// The skeleton's placement, the plant's own (a patch's instance) included.
+    pub world_from_skel: Matrix4<f64>,
+    pub meshes: Vec<SkinnedMesh>,
+}
+
+/// What is rendered: the stage's timing and its plants.
 #[derive(Debug, Clone)]
 pub struct Asset {
     pub start_time_code: i64,
     pub frames: usize,
     pub fps: f64,
-    pub parents: Vec<Option<usize>>,
-    pub bind: Vec<Matrix4<f64>>,
-    /// `[frame][joint]` local transforms.
-    pub local: Vec<Vec<Matrix4<f64>>>,
-    pub world_from_skel: Matrix4<f64>,
-    pub meshes: Vec<SkinnedMesh>,
+    pub plants: Vec<Plant>,
 }
 
 fn matrix(m: &openusd::gf::Matrix4d) -> Matrix4<f64> {
     Matrix4::from_row_slice(&m.0).transpose()
 }
 
-/// Reads the bound plant at `path`: its default prim must be a `SkelRoot` holding `Skeleton`
-/// (with its animation) and `Geom` meshes bound to it.
+/// Reads the bound plant or the patch at `path`: its default prim is a `SkelRoot` holding
+/// `Skeleton` (with its animation) and `Geom` meshes bound to it, or a prim whose children are
+/// such plants.
 pub fn read_asset(path: &Path) -> Result<Asset> {
     let bad = |what: String| Error::invalid(path.display(), what);
     let name = path.to_str().ok_or_else(|| bad("the path is not UTF-8".into()))?;
@@ -52,11 +63,52 @@ pub fn read_asset(path: &Path) -> Result<Asset> {
     let stage = Stage::open(name).map_err(|e| bad(format!("not a readable USD stage: {e}")))?;
     let mut prims = Vec::new();
     stage.traverse(PrimPredicate::DEFAULT, |p| prims.push(p.as_str().to_string())).map_err(|e| bad(e.to_string()))?;
-    let root = prims
+    let root = match stage.default_prim() {
+        Some(r) => format!("/{}", r.as_str()),
+        None => prims
+            .iter()
+            .find(|p| p.matches('/').count() == 1)
+            .cloned()
+            .ok_or_else(|| bad("the stage has no root prim".into()))?,
+    };
+    let (start, end, fps) = (stage.start_time_code(), stage.end_time_code(), stage.time_codes_per_second());
+    if !(end >= start && end - start < 1e7) {
+        return Err(bad(format!("the stage's time codes run from {start} to {end}")));
+    }
+    let frames = (end - start).round() as usize + 1;
+    let is_plant = |p: &str| -> Result<bool> {
+        let t = stage.prim(p).type_name().map_err(|e| bad(format!("{p}: {e}")))?;
+        Ok(t.is_some_and(|t| t.as_str() == "SkelRoot"))
+    };
+    let roots: Vec<String> = if is_plant(&root)? {
+        vec![root.clone()]
+    } else {
+        let depth = root.matches('/').count() + 1;
+        let children = prims.iter().filter(|p| p.starts_with(&format!("{root}/")) && p.matches('/').count() == depth);
+        children.filter_map(|p| is_plant(p).map(|yes| yes.then(|| p.clone())).transpose()).collect::<Result<_>>()?
+    };
+    if roots.is_empty() {
+        return Err(bad(format!("{root} is neither a plant from windcap bind nor a patch of them")));
+    }
+    let plants = roots
         .iter()
-        .find(|p| p.matches('/').count() == 1)
-        .cloned()
-        .ok_or_else(|| bad("the stage has no root prim".into()))?;
+        .map(|r| read_plant(&stage, r, &prims, start, frames, path, roots.len() > 1))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Asset { start_time_code: start.round() as i64, frames, fps, plants })
+}
+
+/// Reads the plant at the prim `root` of `stage` over `frames` frames from `start`; in a patch
+/// (`prefix`) its meshes' names start with the plant's.
+fn read_plant(
+    stage: &Stage,
+    root: &str,
+    prims: &[String],
+    start: f64,
+    frames: usize,
+    path: &Path,
+    prefix: bool,
+) -> Result<Plant> {
+    let bad = |what: String| Error::invalid(path.display(), what);
     let get = |attr: &str| -> Result<Option<Value>> {
         stage.attribute(attr).get::<Value>().map_err(|e| bad(format!("{attr}: {e}")))
     };
@@ -71,16 +123,16 @@ pub fn read_asset(path: &Path) -> Result<Asset> {
         Some(Value::Matrix4dVec(m)) if m.len() == joints.len() => m.iter().map(matrix).collect(),
         _ => return Err(bad(format!("{skeleton}: bindTransforms do not match its {} joints", joints.len()))),
     };
-    let world_from_skel = match get(&format!("{skeleton}.xformOp:transform"))? {
+    let skel_transform = match get(&format!("{skeleton}.xformOp:transform"))? {
         Some(Value::Matrix4d(m)) => matrix(&m),
         _ => Matrix4::identity(),
     };
-    let (start, end, fps) = (stage.start_time_code(), stage.end_time_code(), stage.time_codes_per_second());
-    if !(end >= start && end - start < 1e7) {
-        return Err(bad(format!("the stage's time codes run from {start} to {end}")));
-    }
-    let frames = (end - start).round() as usize + 1;
-    let animation = format!("{skeleton}/Animation");
+    let world_from_skel = crate::mesh::usd::world(stage, root, path)? * skel_transform;
+    let source = stage
+        .relationship(format!("{skeleton}.skel:animationSource").as_str())
+        .targets()
+        .map_err(|e| bad(format!("{skeleton}.skel:animationSource: {e}")))?;
+    let animation = source.first().map_or(format!("{skeleton}/Animation"), |p| p.as_str().to_string());
     let mut local = Vec::with_capacity(frames);
     for f in 0..frames {
         let time = TimeCode::new(start + f as f64);
@@ -115,7 +167,7 @@ pub fn read_asset(path: &Path) -> Result<Asset> {
     }
     let mut meshes = Vec::new();
     for prim in prims.iter().filter(|p| p.starts_with(&format!("{root}/Geom/"))) {
-        let Some(mesh) = openusd::schemas::geom::Mesh::get(&stage, prim.as_str()).map_err(|e| bad(e.to_string()))?
+        let Some(mesh) = openusd::schemas::geom::Mesh::get(stage, prim.as_str()).map_err(|e| bad(e.to_string()))?
         else {
             continue;
         };
@@ -155,10 +207,13 @@ pub fn read_asset(path: &Path) -> Result<Asset> {
             }
             at += c;
         }
-        let colour =
-            crate::mesh::usd::material_of(&stage, mesh.prim(), path)?.map_or([0.6, 0.6, 0.6], |m| m.base_color);
+        let colour = crate::mesh::usd::material_of(stage, mesh.prim(), path)?.map_or([0.6, 0.6, 0.6], |m| m.base_color);
+        let mesh_name = prim.rsplit('/').next().unwrap_or("mesh");
         meshes.push(SkinnedMesh {
-            name: prim.rsplit('/').next().unwrap_or("mesh").to_string(),
+            name: match prefix {
+                true => format!("{}_{mesh_name}", root.rsplit('/').next().unwrap_or("plant")),
+                false => mesh_name.to_string(),
+            },
             points: points.iter().map(|p| [p.x, p.y, p.z]).collect(),
             triangles,
             colour,
@@ -173,7 +228,7 @@ pub fn read_asset(path: &Path) -> Result<Asset> {
     if meshes.is_empty() {
         return Err(bad(format!("{root}/Geom holds no bound mesh: render a plant from windcap bind")));
     }
-    Ok(Asset { start_time_code: start.round() as i64, frames, fps, parents, bind, local, world_from_skel, meshes })
+    Ok(Plant { prim: root.to_string(), parents, bind, local, world_from_skel, meshes })
 }
 
 impl Asset {
@@ -191,9 +246,22 @@ impl Asset {
         (lo, hi)
     }
 
-    /// Every mesh's points at clip frame `frame`, in world space.
+    /// Every plant's meshes, in plant order.
+    pub fn meshes(&self) -> impl Iterator<Item = &SkinnedMesh> {
+        self.plants.iter().flat_map(|p| &p.meshes)
+    }
+
+    /// Every mesh's points at frame `frame` (0 is the stage's first), in world space, in the
+    /// order of [`Asset::meshes`].
     pub fn deform(&self, frame: usize) -> Vec<Vec<[f32; 3]>> {
-        let local = &self.local[frame.min(self.frames - 1)];
+        self.plants.iter().flat_map(|p| p.deform(frame.min(self.frames - 1))).collect()
+    }
+}
+
+impl Plant {
+    /// Every mesh's points at frame `frame`, in world space.
+    pub fn deform(&self, frame: usize) -> Vec<Vec<[f32; 3]>> {
+        let local = &self.local[frame];
         let mut world: Vec<Matrix4<f64>> = Vec::with_capacity(local.len());
         for (j, l) in local.iter().enumerate() {
             world.push(self.parents[j].map_or(*l, |p| world[p] * l));

@@ -161,8 +161,7 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
                         sky_radiance: 0.6,
                         spp: o.spp.max(1),
                         meshes: asset
-                            .meshes
-                            .iter()
+                            .meshes()
                             .zip(points)
                             .map(|(m, p)| SceneMesh {
                                 name: m.name.clone(),

@@ -12,7 +12,12 @@ pub enum CameraMove {
     Fixed,
     /// A full orbit about the plant over the frame range.
     Turntable,
+    /// From the front and 35 degrees above, the whole box in view: for a patch of plants.
+    Overview,
 }
+
+/// How far above the horizontal the overview camera looks down, degrees.
+pub const OVERVIEW_ELEVATION_DEG: f64 = 35.0;
 
 /// A pinhole camera.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,19 +71,37 @@ pub fn camera_for(
     let size = hi - lo;
     let aspect = width as f64 / height.max(1) as f64;
     let tan_half = (FOV_X_DEG.to_radians() / 2.0).tan();
+    if mv == CameraMove::Overview {
+        let e = OVERVIEW_ELEVATION_DEG.to_radians();
+        let back = Vector3::new(0.0, e.sin(), e.cos());
+        let (forward, right) = (-back, Vector3::x());
+        let up = right.cross(&forward);
+        // The least distance at which every corner of the box is inside both fields of view:
+        // a corner at c from the centre needs |c.right| <= tan_x (d + c.forward), and so on.
+        let tan_y = tan_half / aspect;
+        let mut distance = 0.0f64;
+        for corner in 0..8 {
+            let pick = |bit: usize, a: f64, b: f64| if corner & bit == 0 { a } else { b };
+            let c = Vector3::new(pick(1, lo.x, hi.x), pick(2, lo.y, hi.y), pick(4, lo.z, hi.z)) - centre;
+            let needed = (c.dot(&right).abs() / tan_half).max(c.dot(&up).abs() / tan_y) - c.dot(&forward);
+            distance = distance.max(needed);
+        }
+        let origin = centre + 1.08 * distance * back;
+        return Camera { origin, target: centre, up: Vector3::y(), fov_x_deg: FOV_X_DEG, width, height };
+    }
     // The box seen from any side around Y is at most this wide.
     let across = match mv {
-        CameraMove::Fixed => size.x,
+        CameraMove::Fixed | CameraMove::Overview => size.x,
         CameraMove::Turntable => size.x.hypot(size.z),
     };
     let half_width = (0.5 * across).max(0.5 * size.y * aspect) * 1.15;
     let depth = match mv {
-        CameraMove::Fixed => size.z,
+        CameraMove::Fixed | CameraMove::Overview => size.z,
         CameraMove::Turntable => size.x.hypot(size.z),
     };
     let distance = half_width / tan_half + 0.5 * depth;
     let angle = match mv {
-        CameraMove::Fixed => 0.0,
+        CameraMove::Fixed | CameraMove::Overview => 0.0,
         CameraMove::Turntable => std::f64::consts::TAU * k as f64 / count.max(1) as f64,
     };
     let offset = Rotation3::from_axis_angle(&Vector3::y_axis(), angle) * Vector3::new(0.0, 0.0, distance);

@@ -33,6 +33,17 @@ impl From<&Transform> for Trs {
     }
 }
 
+impl From<&Trs> for Transform {
+    /// The rotation is taken as written (windcap writes unit quaternions; readers check them).
+    fn from(t: &Trs) -> Self {
+        let [w, x, y, z] = t.rotation;
+        Transform {
+            translation: nalgebra::Vector3::from(t.translation),
+            rotation: nalgebra::UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(w, x, y, z)),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct JointEntry {
     /// The joint's path token, as in the USD `joints` array.
@@ -57,6 +68,10 @@ pub struct JointEntry {
     /// +x in radians]`; the group's ellipsoid adds a depth semi-axis as long as the shorter one.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub ellipses: Option<Vec<[f64; 5]>>,
+    /// For tip joints: the terminal group's features at the bind pose, scene units: the
+    /// replica's points.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub replica_points: Option<Vec<[f64; 3]>>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -83,6 +98,8 @@ pub struct SkeletonFile {
     pub depth: Depth,
     /// The terminal groups of the cut this skeleton is built on.
     pub groups: usize,
+    /// The name of this cut's variant in the USD `lod` variant set (`groups8`).
+    pub variant: String,
     pub joints: Vec<JointEntry>,
     /// Local transforms at frame 0.
     pub rest_transforms: Vec<Trs>,
@@ -90,6 +107,37 @@ pub struct SkeletonFile {
     pub bind_transforms: Vec<Trs>,
     /// Per frame.
     pub animation: Vec<FrameTransforms>,
+    /// When the animation is a seamless loop: how it was made and how often USD repeats it.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub cycle: Option<Cycle>,
+    /// The other levels of detail (the USD file's other `lod` variants), in the order of
+    /// `hierarchy.json`'s cuts, each with the same frames; empty in those entries themselves.
+    #[serde(skip_serializing_if = "Vec::is_empty", default)]
+    pub levels_of_detail: Vec<SkeletonFile>,
+}
+
+/// A seamless loop: `animation` is one cycle, whose frame after the last is its first.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Cycle {
+    /// How many times the USD file repeats the cycle, back to back.
+    pub repeats: usize,
+    /// The source clip's frame (0 is its first) the cycle starts at.
+    pub source_first_frame: usize,
+    /// Frames cross-faded at the end of the cycle into the frames before its start.
+    pub blend_frames: usize,
+    /// What a plain cut from the cycle's last source frame to its first would jump: the
+    /// largest joint displacement, scene units.
+    pub cut_jump: f64,
+    /// The seam's departure from steady motion after the blend: the largest joint
+    /// displacement from where the last two frames point, scene units.
+    pub residual_jump: f64,
+}
+
+impl SkeletonFile {
+    /// Every level of detail: this one first, then the others.
+    pub fn variants(&self) -> impl Iterator<Item = &SkeletonFile> {
+        std::iter::once(self).chain(&self.levels_of_detail)
+    }
 }
 
 /// The `skeleton.json` content of `s`.
@@ -130,6 +178,14 @@ pub fn skeleton_file(s: &Skeleton, fps: f64, start_time_code: i64, depth: Depth)
                     ),
                     JointKind::Branch { .. } => None,
                 },
+                replica_points: match j.kind {
+                    JointKind::Tip { node } => s
+                        .replica
+                        .iter()
+                        .find(|(n, _)| *n == node)
+                        .map(|(_, points)| points.iter().map(|p| [p.x, p.y, p.z]).collect()),
+                    JointKind::Branch { .. } => None,
+                },
             }
         })
         .collect();
@@ -145,6 +201,7 @@ pub fn skeleton_file(s: &Skeleton, fps: f64, start_time_code: i64, depth: Depth)
         base_px: s.base_px,
         depth,
         groups: s.groups,
+        variant: variant_name(s.groups),
         joints,
         rest_transforms: a.local[0].iter().map(Trs::from).collect(),
         bind_transforms: a.world[0].iter().map(Trs::from).collect(),
@@ -157,7 +214,83 @@ pub fn skeleton_file(s: &Skeleton, fps: f64, start_time_code: i64, depth: Depth)
                 world: w.iter().map(Trs::from).collect(),
             })
             .collect(),
+        cycle: None,
+        levels_of_detail: Vec::new(),
     }
+}
+
+/// The `lod` variant name of a cut into `groups` terminal groups.
+pub fn variant_name(groups: usize) -> String {
+    format!("groups{groups}")
+}
+
+/// Reads the skeleton file beside the skeleton asset `usda` (named after it: `skeleton.json`
+/// beside `skeleton.usda`) and checks that every level of detail is whole: a transform per
+/// joint at every frame, parents before children, unit rotations, the same frames throughout.
+pub fn read_skeleton_file(usda: &Path) -> Result<SkeletonFile> {
+    if usda.extension().is_none_or(|e| e != "usda") {
+        return Err(Error::invalid(
+            usda.display(),
+            "not a skeleton asset: give the .usda that windcap extract, skeleton, loop or retime wrote (the .json beside it is read)",
+        ));
+    }
+    let json = usda.with_extension("json");
+    let bytes = std::fs::read(&json).map_err(|e| {
+        Error::io(&json, "read (windcap reads a skeleton asset's joints from the .json written beside it)", e)
+    })?;
+    let file: SkeletonFile = serde_json::from_slice(&bytes)
+        .map_err(|e| Error::invalid(json.display(), format!("not a windcap skeleton file: {e}")))?;
+    let bad = |what: String| Error::invalid(json.display(), what);
+    if file.format != FORMAT {
+        return Err(bad(format!("format is '{}', expected '{FORMAT}'", file.format)));
+    }
+    for v in file.variants() {
+        let n = v.joints.len();
+        let name = &v.variant;
+        if n == 0 || v.bind_transforms.len() != n || v.rest_transforms.len() != n || v.animation.is_empty() {
+            return Err(bad(format!(
+                "level of detail '{name}': {n} joints with {} bind and {} rest transforms over {} frames",
+                v.bind_transforms.len(),
+                v.rest_transforms.len(),
+                v.animation.len()
+            )));
+        }
+        if v.animation.len() != file.animation.len() || v.frames != v.animation.len() || v.fps != file.fps {
+            return Err(bad(format!(
+                "level of detail '{name}' has {} frames (says {}) at {} fps, the file {} at {} fps",
+                v.animation.len(),
+                v.frames,
+                v.fps,
+                file.animation.len(),
+                file.fps
+            )));
+        }
+        if !(v.fps.is_finite() && v.fps > 0.0) {
+            return Err(bad(format!("{} frames per second", v.fps)));
+        }
+        if let Some((f, _)) = v.animation.iter().enumerate().find(|(_, a)| a.local.len() != n || a.world.len() != n) {
+            return Err(bad(format!(
+                "level of detail '{name}': frame {f} lacks a transform for some of its {n} joints"
+            )));
+        }
+        if let Some((i, j)) = v.joints.iter().enumerate().find(|(i, j)| j.parent >= *i as i64 || j.parent < -1) {
+            return Err(bad(format!("joint {i} ({}) has parent {}, not an earlier joint", j.name, j.parent)));
+        }
+        let poses = v.animation.iter().flat_map(|a| a.local.iter().chain(&a.world));
+        let all = poses.chain(&v.bind_transforms).chain(&v.rest_transforms);
+        if let Some(t) = all.into_iter().find(|t| !trs_is_sound(t)) {
+            return Err(bad(format!(
+                "level of detail '{name}': a transform {:?} {:?} is not finite or not a unit rotation",
+                t.translation, t.rotation
+            )));
+        }
+    }
+    Ok(file)
+}
+
+fn trs_is_sound(t: &Trs) -> bool {
+    let norm = t.rotation.iter().map(|x| x * x).sum::<f64>().sqrt();
+    t.translation.iter().chain(&t.rotation).all(|x| x.is_finite()) && (norm - 1.0).abs() < 1e-6
 }
 
 /// A plane-edits file.

@@ -1,6 +1,6 @@
 //! `windcap bind`: an extracted skeleton fitted to a plant mesh and bound to it by distance.
 //!
-//! The skeleton comes from `skeleton.json` beside the given `skeleton.usda` (the same joints and
+//! The skeleton comes from the `.json` beside the given skeleton asset (the same joints and
 //! poses, in a form windcap reads back exactly). The fit is a similarity (uniform scale, then
 //! translation) `world_from_skel` put on the `Skeleton` prim; each mesh's
 //! `geomBindTransform` is its inverse, so the meshes stay where they are at the bind pose and
@@ -41,12 +41,10 @@ pub struct BoundSkeleton {
     pub world: Vec<Vec<Transform>>,
 }
 
-fn transform(t: &Trs) -> Transform {
-    let [w, x, y, z] = t.rotation;
-    Transform {
-        translation: Vector3::from(t.translation),
-        rotation: nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
-    }
+/// Reads the skeleton of the asset `skeleton_usda` (its default level of detail) from the
+/// `.json` written beside it.
+pub fn read_skeleton(skeleton_usda: &Path) -> Result<BoundSkeleton> {
+    Ok(BoundSkeleton::from_file(crate::skeleton::json::read_skeleton_file(skeleton_usda)?))
 }
 
 /// The matrix (column vectors) of `t`.
@@ -54,37 +52,20 @@ pub fn matrix(t: &Transform) -> Matrix4<f64> {
     t.rotation.to_homogeneous().append_translation(&t.translation)
 }
 
-/// Reads the skeleton of `skeleton_usda`: its `skeleton.json` beside it.
-pub fn read_skeleton(skeleton_usda: &Path) -> Result<BoundSkeleton> {
-    let json = skeleton_usda.with_file_name("skeleton.json");
-    let bytes = std::fs::read(&json).map_err(|e| {
-        Error::io(&json, "read (windcap reads a skeleton.usda's joints from the skeleton.json written beside it)", e)
-    })?;
-    let file: SkeletonFile = serde_json::from_slice(&bytes)
-        .map_err(|e| Error::invalid(json.display(), format!("not a windcap skeleton.json: {e}")))?;
-    let n = file.joints.len();
-    let bad = |what: String| Error::invalid(json.display(), what);
-    if n == 0 || file.bind_transforms.len() != n || file.rest_transforms.len() != n || file.animation.is_empty() {
-        return Err(bad(format!(
-            "{n} joints with {} bind and {} rest transforms",
-            file.bind_transforms.len(),
-            file.rest_transforms.len()
-        )));
+impl BoundSkeleton {
+    /// One level of detail of a skeleton file (its own `levels_of_detail` dropped).
+    pub fn from_file(mut file: SkeletonFile) -> Self {
+        file.levels_of_detail.clear();
+        let pose = |p: &[Trs]| p.iter().map(Transform::from).collect::<Vec<_>>();
+        Self {
+            joints: file.joints.iter().map(|j| j.name.clone()).collect(),
+            bind: pose(&file.bind_transforms),
+            rest: pose(&file.rest_transforms),
+            local: file.animation.iter().map(|a| pose(&a.local)).collect(),
+            world: file.animation.iter().map(|a| pose(&a.world)).collect(),
+            file,
+        }
     }
-    if let Some((f, _)) = file.animation.iter().enumerate().find(|(_, a)| a.local.len() != n || a.world.len() != n) {
-        return Err(bad(format!("frame {f} does not have a transform for each of the {n} joints")));
-    }
-    if let Some((i, j)) = file.joints.iter().enumerate().find(|(i, j)| j.parent >= *i as i64 || j.parent < -1) {
-        return Err(bad(format!("joint {i} ({}) has parent {}, not an earlier joint", j.name, j.parent)));
-    }
-    Ok(BoundSkeleton {
-        joints: file.joints.iter().map(|j| j.name.clone()).collect(),
-        bind: file.bind_transforms.iter().map(transform).collect(),
-        rest: file.rest_transforms.iter().map(transform).collect(),
-        local: file.animation.iter().map(|a| a.local.iter().map(transform).collect()).collect(),
-        world: file.animation.iter().map(|a| a.world.iter().map(transform).collect()).collect(),
-        file,
-    })
 }
 
 /// The branch bones at the bind pose, in skeleton space.

@@ -1,7 +1,9 @@
 //! The bound plant as USD: a `SkelRoot` whose `Skeleton` and `SkelAnimation` are referenced from
 //! the skeleton file (or written in, flattened), with each mesh bound through
 //! `SkelBindingAPI` (vertex-interpolated joint indices and weights, its `geomBindTransform`) and
-//! its material as a UsdPreviewSurface.
+//! its material as a UsdPreviewSurface. The joint indices and weights live in the variants of
+//! the `lod` variant set, one per level of detail, so selecting a coarser skeleton also selects
+//! the meshes' binding to it.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -11,20 +13,33 @@ use nalgebra::Matrix4;
 use crate::error::Result;
 use crate::mesh::Model;
 use crate::skin::bind::{BoundMesh, BoundSkeleton};
-use crate::usd::skel::{SkelTables, write_skeleton_prims};
-use crate::usd::tokens::{REPLICA_PRIM, SKEL_BINDING_API, SKEL_ROOT, SKELETON_PRIM, make_identifier};
+use crate::usd::skel::{SkelTables, sampled_local, write_skeleton_prims};
+use crate::usd::tokens::{
+    GEOM_PRIM, LOD_VARIANT_SET, REPLICA_PRIM, SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA, SKELETON_PRIM,
+    make_identifier,
+};
 use crate::usd::usda::{Lines, Timing, array, f32_text, float2, float3_of, matrix4d_of, quoted, write_header};
+
+/// One level of detail of the bound plant: a skeleton and every mesh's binding to it.
+pub struct BoundLevel<'a> {
+    pub skeleton: &'a BoundSkeleton,
+    pub bound: &'a [BoundMesh],
+}
 
 /// What goes into the bound plant's `.usda`.
 pub struct BoundAsset<'a> {
     /// The root prim's name; made a valid identifier.
     pub name: String,
-    pub skeleton: &'a BoundSkeleton,
+    /// The levels of detail, the default first: each a variant of the `lod` variant set, which
+    /// holds the skeleton (when flattened) and the meshes' joint indices and weights.
+    pub levels: Vec<BoundLevel<'a>>,
     /// The skeleton file as the output refers to it; `None` writes the skeleton in (flattened).
     pub skeleton_reference: Option<String>,
+    /// The skeleton asset relative to the output's folder, recorded in the root prim's
+    /// `customData` (as `windcapSkeleton`) for `windcap scatter`, flattened or not.
+    pub skeleton_asset: String,
     pub world_from_skel: Matrix4<f64>,
     pub model: &'a Model,
-    pub bound: &'a [BoundMesh],
     /// The output's folder, which texture paths are written relative to.
     pub out_dir: &'a Path,
 }
@@ -44,75 +59,110 @@ fn ints(v: impl IntoIterator<Item = u32>) -> String {
 /// The `.usda` text of `a`.
 pub fn bound_usda(a: &BoundAsset) -> String {
     let root = make_identifier(&a.name);
-    let f = &a.skeleton.file;
+    let default = &a.levels[0].skeleton.file;
     let mut l = Lines::default();
     write_header(
         &mut l,
         &root,
         "windcap: a plant mesh bound to a skeleton read off footage of a plant in wind",
-        Some(Timing { start_time_code: f.start_time_code, frames: f.frames, fps: f.fps }),
+        Some(Timing {
+            start_time_code: default.start_time_code,
+            frames: sampled_local(default).len(),
+            fps: default.fps,
+        }),
     );
     l.open(format!("def {SKEL_ROOT} {} (", quoted(&root)));
+    l.open("customData = {").line(format!("string {SKELETON_CUSTOM_DATA} = {}", quoted(&a.skeleton_asset))).close("}");
     l.line("kind = \"component\"");
-    if let Some(r) = &a.skeleton_reference {
-        l.line(format!("prepend references = @{r}@"));
+    match &a.skeleton_reference {
+        Some(r) => {
+            l.line(format!("prepend references = @{r}@"));
+        }
+        None => {
+            l.open("variants = {").line(format!("string {LOD_VARIANT_SET} = {}", quoted(&default.variant))).close("}");
+        }
     }
+    l.line(format!("prepend variantSets = {}", quoted(LOD_VARIANT_SET)));
     l.close(")").open("{");
     let transform = [
         format!("matrix4d xformOp:transform = {}", matrix4d_of(&a.world_from_skel)),
         "uniform token[] xformOpOrder = [\"xformOp:transform\"]".to_string(),
     ];
-    match &a.skeleton_reference {
-        Some(_) => {
-            l.line(format!("over {}", quoted(SKELETON_PRIM))).open("{");
-            for t in &transform {
-                l.line(t);
-            }
-            l.close("}").line("");
-            // The skeleton file's point replica stands in for leaves the mesh now has.
-            l.open(format!("over {} (", quoted(REPLICA_PRIM)))
-                .line("active = false")
-                .close(")")
-                .line("{")
-                .line("}")
-                .line("");
+    if a.skeleton_reference.is_some() {
+        l.line(format!("over {}", quoted(SKELETON_PRIM))).open("{");
+        for t in &transform {
+            l.line(t);
         }
-        None => {
-            let s = a.skeleton;
-            let tables = SkelTables { joints: &s.joints, bind: &s.bind, rest: &s.rest, local: &s.local };
-            write_skeleton_prims(&mut l, &root, &tables, f.start_time_code, &transform);
-            l.line("");
-        }
+        l.close("}").line("");
+        // The skeleton file's point replica stands in for leaves the mesh now has.
+        l.open(format!("over {} (", quoted(REPLICA_PRIM)))
+            .line("active = false")
+            .close(")")
+            .line("{")
+            .line("}")
+            .line("");
     }
     write_looks(&mut l, &root, a.model, a.out_dir);
     let geom_bind = a.world_from_skel.try_inverse().unwrap_or_else(Matrix4::identity);
-    l.line("def Xform \"Geom\"").open("{");
+    l.line(format!("def Xform {}", quoted(GEOM_PRIM))).open("{");
     let mut used = std::collections::BTreeSet::new();
-    for (m, b) in a.model.meshes.iter().zip(a.bound) {
-        let skin = Skin { weights: &b.weights, geom_bind: &geom_bind, skeleton: format!("/{root}/{SKELETON_PRIM}") };
-        write_mesh_prim(&mut l, &root, m, &mut used, Some(&skin));
+    let skin = Skin { geom_bind: &geom_bind, skeleton: format!("/{root}/{SKELETON_PRIM}") };
+    let ids: Vec<String> =
+        a.model.meshes.iter().map(|m| write_mesh_prim(&mut l, &root, m, &mut used, Some(&skin))).collect();
+    l.close("}").line("");
+    // Each level of detail binds the same meshes to its own joints.
+    l.open(format!("variantSet {} = {{", quoted(LOD_VARIANT_SET)));
+    for level in &a.levels {
+        let s = level.skeleton;
+        l.open(format!("{} {{", quoted(&s.file.variant)));
+        if a.skeleton_reference.is_none() {
+            let local = sampled_local(&s.file);
+            let tables = SkelTables { joints: &s.joints, bind: &s.bind, rest: &s.rest, local: &local };
+            write_skeleton_prims(&mut l, &root, &tables, s.file.start_time_code, &transform);
+            l.line("");
+        }
+        l.line(format!("over {}", quoted(GEOM_PRIM))).open("{");
+        for (id, b) in ids.iter().zip(level.bound) {
+            l.line(format!("over {}", quoted(id))).open("{");
+            write_weights(&mut l, &b.weights);
+            l.close("}");
+        }
+        l.close("}");
+        l.close("}");
     }
     l.close("}");
     l.close("}");
     l.into_text()
 }
 
+/// The joint indices and weights of one mesh, vertex-interpolated.
+fn write_weights(l: &mut Lines, w: &crate::skin::weights::Weights) {
+    let k = w.element_size;
+    l.open(format!("int[] primvars:skel:jointIndices = {} (", ints(w.joint_indices.iter().copied())));
+    l.line(format!("elementSize = {k}")).line("interpolation = \"vertex\"").close(")");
+    l.open(format!(
+        "float[] primvars:skel:jointWeights = {} (",
+        array(w.joint_weights.iter().map(|&x| f32_text(x as f64)))
+    ));
+    l.line(format!("elementSize = {k}")).line("interpolation = \"vertex\"").close(")");
+}
+
 /// What binds a mesh prim to a skeleton.
+/// (The joint indices and weights are per level of detail, written apart.)
 struct Skin<'a> {
-    weights: &'a crate::skin::weights::Weights,
     geom_bind: &'a Matrix4<f64>,
     skeleton: String,
 }
 
-/// Writes one `Mesh` prim for `m` (its name made a unique identifier among `used`), bound to
-/// its material under `/root/Looks` and, when given, to a skeleton.
+/// Writes one `Mesh` prim for `m` (its name made a unique identifier among `used`, which is
+/// returned), bound to its material under `/root/Looks` and, when given, to a skeleton.
 fn write_mesh_prim(
     l: &mut Lines,
     root: &str,
     m: &crate::mesh::Mesh,
     used: &mut std::collections::BTreeSet<String>,
     skin: Option<&Skin>,
-) {
+) -> String {
     let mut id = make_identifier(&m.name);
     let stem = id.clone();
     let mut k = 1;
@@ -158,18 +208,11 @@ fn write_mesh_prim(
     }
     if let Some(s) = skin {
         l.line(format!("matrix4d primvars:skel:geomBindTransform = {}", matrix4d_of(s.geom_bind)));
-        let k = s.weights.element_size;
-        l.open(format!("int[] primvars:skel:jointIndices = {} (", ints(s.weights.joint_indices.iter().copied())));
-        l.line(format!("elementSize = {k}")).line("interpolation = \"vertex\"").close(")");
-        l.open(format!(
-            "float[] primvars:skel:jointWeights = {} (",
-            array(s.weights.joint_weights.iter().map(|&w| f32_text(w as f64)))
-        ));
-        l.line(format!("elementSize = {k}")).line("interpolation = \"vertex\"").close(")");
         l.line(format!("rel skel:skeleton = <{}>", s.skeleton));
     }
     l.line("uniform token subdivisionScheme = \"none\"");
     l.close("}");
+    id
 }
 
 /// Writes the materials of `model` as a `Looks` scope of UsdPreviewSurface under `/root`,

@@ -7,6 +7,8 @@
 //! validates a file, and the tests compare `UsdSkel`'s evaluation with windcap's.
 
 pub mod binding;
+pub mod patch;
+pub mod plant;
 pub mod skel;
 pub mod tokens;
 pub mod usda;

@@ -11,6 +11,10 @@ pub const LOD_VARIANT_SET: &str = "lod";
 pub const SKELETON_PRIM: &str = "Skeleton";
 pub const ANIMATION_PRIM: &str = "Animation";
 pub const REPLICA_PRIM: &str = "Replica";
+/// The bound plant's meshes, under the root prim.
+pub const GEOM_PRIM: &str = "Geom";
+/// The bound plant's `customData` key naming its skeleton asset.
+pub const SKELETON_CUSTOM_DATA: &str = "windcapSkeleton";
 
 /// `name` as a USD identifier (`[A-Za-z_][A-Za-z0-9_]*`): every other character becomes `_`,
 /// and a leading digit, or an empty name, gets a `_` in front.

@@ -1,0 +1,218 @@
+//! `windcap scatter`: a patch of plants, each an instance of one bound plant with its own
+//! place, yaw, size, timing and sway strength, and a level of detail chosen by its distance
+//! from a camera.
+//!
+//! Places are drawn by dart throwing with a minimum spacing (a Poisson-disk set): uniform
+//! random points in the area, each kept only if it is at least the spacing from every point
+//! kept before. Every random choice comes from one seeded generator, drawn in a fixed order,
+//! so the same seed gives the same patch.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::{Error, Result};
+use crate::skeleton::json::SkeletonFile;
+
+/// The choices of `windcap scatter`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScatterOptions {
+    pub count: usize,
+    /// Width (x) and depth (z) of the ground area, centred on the origin, metres.
+    pub area: [f64; 2],
+    pub seed: u64,
+    /// The least distance between two plants, metres; by default 0.75 sqrt(area / count).
+    pub spacing: Option<f64>,
+    /// Each plant's scale is 1 plus a uniform draw in +-this.
+    pub scale_jitter: f64,
+    /// Each plant's sway strength is 1 plus a uniform draw in +-this.
+    pub strength_jitter: f64,
+    /// Where the levels of detail are judged from, metres.
+    pub camera: [f64; 3],
+    /// The distances at which each level gives way to the next coarser one; by default the
+    /// range of the plants' distances split evenly.
+    pub lod_distances: Option<Vec<f64>>,
+    /// The patch's length, frames; by default the loop's cycle (or the whole clip).
+    pub frames: Option<usize>,
+}
+
+/// One plant of the patch.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Instance {
+    pub name: String,
+    /// On the ground (y = 0), metres.
+    pub position: [f64; 3],
+    pub yaw_deg: f64,
+    pub scale: f64,
+    /// The plant's animation runs this many frames ahead of the patch's time.
+    pub time_offset: usize,
+    pub strength: f64,
+    /// The `lod` variant selected.
+    pub lod: String,
+    /// From the camera, metres.
+    pub camera_distance: f64,
+}
+
+/// The planted patch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    pub instances: Vec<Instance>,
+    pub spacing: f64,
+    /// The patch's frames, from the plant's first time code.
+    pub frames: usize,
+    /// The levels of detail, finest first, with the distance up to which each is used.
+    pub lod_bands: Vec<(String, f64)>,
+}
+
+/// `count` points in the `area` (centred on the origin), no two closer than `spacing`.
+pub fn poisson_disk(count: usize, area: [f64; 2], spacing: f64, rng: &mut ChaCha8Rng) -> Result<Vec<[f64; 2]>> {
+    let cell = spacing / std::f64::consts::SQRT_2;
+    let (nx, nz) = ((area[0] / cell).ceil().max(1.0) as usize, (area[1] / cell).ceil().max(1.0) as usize);
+    // One point at most per cell (its diagonal is the spacing).
+    let mut grid: Vec<Option<usize>> = vec![None; nx * nz];
+    let mut points: Vec<[f64; 2]> = Vec::with_capacity(count);
+    let mut misses = 0usize;
+    let limit = 2000 + 200 * count;
+    while points.len() < count {
+        let p = [rng.random::<f64>() * area[0], rng.random::<f64>() * area[1]];
+        let (cx, cz) = (((p[0] / cell) as usize).min(nx - 1), ((p[1] / cell) as usize).min(nz - 1));
+        let near = (cz.saturating_sub(2)..(cz + 3).min(nz)).any(|z| {
+            (cx.saturating_sub(2)..(cx + 3).min(nx)).any(|x| {
+                grid[z * nx + x].is_some_and(|k| {
+                    let q = points[k];
+                    (p[0] - q[0]).hypot(p[1] - q[1]) < spacing
+                })
+            })
+        });
+        if near {
+            misses += 1;
+            if misses > limit {
+                return Err(Error::invalid(
+                    "--count",
+                    format!(
+                        "only {} of {count} plants fit {spacing:.3} m apart in {} x {} m: lower --spacing or --count, or widen --area",
+                        points.len(),
+                        area[0],
+                        area[1]
+                    ),
+                ));
+            }
+            continue;
+        }
+        grid[cz * nx + cx] = Some(points.len());
+        points.push(p);
+    }
+    Ok(points.into_iter().map(|[x, z]| [x - 0.5 * area[0], z - 0.5 * area[1]]).collect())
+}
+
+/// Plans the patch of `o` for the skeleton asset `skeleton` (the one the bound plant uses),
+/// whose USD animation holds `asset_frames` frames.
+pub fn plan(o: &ScatterOptions, skeleton: &SkeletonFile, asset_frames: usize) -> Result<Plan> {
+    let bad = |flag: &str, what: String| Error::invalid(flag, what);
+    if o.count == 0 {
+        return Err(bad("--count", "plant at least one".into()));
+    }
+    if !(o.area.iter().all(|a| a.is_finite() && *a > 0.0)) {
+        return Err(bad("--area", format!("{} x {} is not an area", o.area[0], o.area[1])));
+    }
+    let spacing = o.spacing.unwrap_or(0.75 * (o.area[0] * o.area[1] / o.count as f64).sqrt());
+    if !(spacing.is_finite() && spacing > 0.0) {
+        return Err(bad("--spacing", format!("{spacing} is not a distance")));
+    }
+    for (flag, j) in [("--scale-jitter", o.scale_jitter), ("--strength-jitter", o.strength_jitter)] {
+        if !(j.is_finite() && (0.0..1.0).contains(&j)) {
+            return Err(bad(flag, format!("{j} is not in [0, 1)")));
+        }
+    }
+    let cycle = skeleton.cycle.as_ref().map(|_| skeleton.animation.len());
+    let frames = o.frames.unwrap_or(cycle.unwrap_or(skeleton.animation.len()));
+    // Offsets within one cycle of a loop; within what is left of a plain clip.
+    let offsets = match cycle {
+        Some(length) => length,
+        None => (asset_frames + 1).saturating_sub(frames),
+    };
+    if frames == 0 || offsets == 0 || frames + offsets - 1 > asset_frames {
+        let advice = match cycle {
+            Some(length) => {
+                format!("run windcap loop with --repeats {} or more", (frames + length - 1).div_ceil(length))
+            }
+            None => "make it a loop first (windcap loop), or ask fewer --frames".to_string(),
+        };
+        return Err(bad(
+            "--frames",
+            format!(
+                "a patch of {frames} frames with its time offsets needs more than the plant's {asset_frames}: {advice}"
+            ),
+        ));
+    }
+    let mut levels: Vec<(&str, usize)> = skeleton.variants().map(|v| (v.variant.as_str(), v.joints.len())).collect();
+    levels.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
+    let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
+    let places = poisson_disk(o.count, o.area, spacing, &mut rng)?;
+    let camera = nalgebra::Vector3::from(o.camera);
+    let distances: Vec<f64> =
+        places.iter().map(|p| (nalgebra::Vector3::new(p[0], 0.0, p[1]) - camera).norm()).collect();
+    let thresholds = match &o.lod_distances {
+        Some(d) => {
+            if d.len() + 1 != levels.len() || d.windows(2).any(|w| w[1] < w[0]) {
+                return Err(bad(
+                    "--lod-distances",
+                    format!(
+                        "give {} rising distances for the plant's {} levels of detail",
+                        levels.len() - 1,
+                        levels.len()
+                    ),
+                ));
+            }
+            d.clone()
+        }
+        None => {
+            let (near, far) = distances.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &d| (a.min(d), b.max(d)));
+            (1..levels.len()).map(|k| near + (far - near) * k as f64 / levels.len() as f64).collect()
+        }
+    };
+    let mut instances = Vec::with_capacity(o.count);
+    for (k, (p, d)) in places.iter().zip(&distances).enumerate() {
+        let yaw_deg = 360.0 * rng.random::<f64>();
+        let scale = 1.0 + o.scale_jitter * (2.0 * rng.random::<f64>() - 1.0);
+        let time_offset = rng.random_range(0..offsets);
+        let strength = 1.0 + o.strength_jitter * (2.0 * rng.random::<f64>() - 1.0);
+        let band = thresholds.iter().filter(|&&t| *d >= t).count();
+        instances.push(Instance {
+            name: format!("plant_{k:03}"),
+            position: [p[0], 0.0, p[1]],
+            yaw_deg,
+            scale,
+            time_offset,
+            strength,
+            lod: levels[band].0.to_string(),
+            camera_distance: *d,
+        });
+    }
+    let lod_bands = levels
+        .iter()
+        .enumerate()
+        .map(|(k, (name, _))| (name.to_string(), thresholds.get(k).copied().unwrap_or(f64::INFINITY)))
+        .collect();
+    Ok(Plan { instances, spacing, frames, lod_bands })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn poisson_disk_keeps_its_spacing_and_refuses_what_cannot_fit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let p = poisson_disk(200, [10.0, 6.0], 0.4, &mut rng).unwrap();
+        assert_eq!(p.len(), 200);
+        for (i, a) in p.iter().enumerate() {
+            assert!(a[0].abs() <= 5.0 && a[1].abs() <= 3.0);
+            for b in &p[..i] {
+                assert!((a[0] - b[0]).hypot(a[1] - b[1]) >= 0.4);
+            }
+        }
+        // 100 discs of radius 0.5 do not fit in 4 square metres.
+        let err = poisson_disk(100, [2.0, 2.0], 1.0, &mut rng).unwrap_err().to_string();
+        assert!(err.contains("of 100 plants fit"), "{err}");
+    }
+}
