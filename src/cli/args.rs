@@ -261,6 +261,10 @@ pub struct SkeletonFlags {
     /// A plane-edits file (JSON): per branch joint, an angle to turn its motion plane by.
     #[arg(long)]
     pub plane_edits: Option<PathBuf>,
+    /// At most this many joints, for game engines: the cut is coarsened until its skeleton
+    /// fits, and levels of detail with more joints are left out.
+    #[arg(long)]
+    pub max_joints: Option<usize>,
     /// The USD time code of the clip's first frame (default: the clip's own first frame number).
     #[arg(long)]
     pub start_frame: Option<i64>,
@@ -393,6 +397,10 @@ pub struct RenderArgs {
     /// Render only this chunk of --chunk (0 is the first).
     #[arg(long, requires = "chunk")]
     pub chunk_index: Option<usize>,
+    /// Remove each frame's scene files (scenes/NNNN/) once it has rendered; a failed frame's
+    /// are kept.
+    #[arg(long)]
+    pub discard_scenes: bool,
     /// Instead of rendering, write a farm script: `--emit-jobs slurm render.sh` writes a Slurm
     /// job array, one task per chunk.
     #[arg(long, num_args = 2, value_names = ["KIND", "SCRIPT"])]

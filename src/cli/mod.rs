@@ -279,9 +279,13 @@ fn run_skeleton_and_report(
     out: &Path,
     clip: Option<&Clip>,
 ) -> Result<SkeletonReport> {
-    let bar = crate::progress::bar(hierarchy.cuts.len(), "skeleton");
+    let cuts = match flags.max_joints {
+        Some(n) => crate::skeleton::cuts_within(hierarchy, n)?,
+        None => hierarchy.cuts.clone(),
+    };
+    let bar = crate::progress::bar(cuts.len(), "skeleton");
     let mut skeletons = Vec::new();
-    for cut in &hierarchy.cuts {
+    for cut in &cuts {
         skeletons.push(build_skeleton(tracks, hierarchy, cut, options)?);
         bar.inc(1);
     }
@@ -663,6 +667,7 @@ fn render(a: &RenderArgs) -> Result<()> {
         jobs: a.jobs,
         force: a.force,
         chunk: a.chunk.map(|size| (size, a.chunk_index)),
+        keep_scenes: !a.discard_scenes,
     };
     let asset = crate::render::asset::read_asset(&a.asset)?;
     if let Some(e) = &a.emit_jobs {
@@ -758,6 +763,9 @@ fn emit_slurm(a: &RenderArgs, emit: &[String], asset: &crate::render::asset::Ass
     if a.force {
         args.push("--force".into());
     }
+    if a.discard_scenes {
+        args.push("--discard-scenes".into());
+    }
     let script = format!(
         "#!/bin/bash\n# windcap render as a Slurm job array: {tasks} task(s) of up to {size} frame(s) each,\n# \
          independent, safe to run in any order and to re-run (finished frames are skipped).\n\
@@ -818,32 +826,33 @@ fn print_summary(tracks: &Tracks, h: &Hierarchy, s: &SkeletonReport, out: &Path)
 fn demo(a: &DemoArgs) -> Result<()> {
     let synth_dir = a.out.join("synth");
     let options = SynthOptions { seed: a.seed, frames: a.frames, ..SynthOptions::default() };
-    println!("demo 1/8: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display());
+    println!("demo 1/10: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display());
     write_synth(&options, &synth_dir)?;
-    println!("demo 2/8: masking the plant against its background");
+    println!("demo 2/10: masking the plant against its background");
     let clip = Clip::open(&synth_dir.join("frames"), &OpenOptions::default())?;
     let background = Background::Clip(Clip::open(&synth_dir.join("background"), &OpenOptions::default())?);
     run_mask_and_report(&clip, &background, &MaskOptions::default(), &a.out)?;
-    println!("demo 3/8: tracking features over the clip");
+    println!("demo 3/10: tracking features over the clip");
     let tracks =
         run_track_and_report(&clip, &background, &TrackOptions::default(), &a.out, Some(&a.out.join("tracks")))?;
-    println!("demo 4/8: clustering the features into branches");
+    println!("demo 4/10: clustering the features into branches");
     let cluster = ClusterOptions { lod: vec![3, 6], ..ClusterOptions::default() };
     let hierarchy = run_cluster_and_report(&tracks, &cluster, &a.out, Some(&clip))?;
-    println!("demo 5/8: building the skeleton and writing it as UsdSkel");
+    println!("demo 5/10: building the skeleton and writing it as UsdSkel");
     let flags = SkeletonFlags {
         depth: crate::skeleton::Depth::Auto,
         base: None,
         plant_height: 0.5,
         plane_edits: None,
+        max_joints: None,
         start_frame: Some(1001),
         name: "Plant".into(),
     };
     run_skeleton_and_report(&tracks, &hierarchy, &skeleton_options(&flags)?, &flags, &a.out, Some(&clip))?;
-    println!("demo 6/8: making a target shrub mesh, different from the filmed one");
+    println!("demo 6/10: making a target shrub mesh, different from the filmed one");
     let target = a.out.join("target");
     write_target(&crate::synth::target::TargetOptions::default(), &target)?;
-    println!("demo 7/8: binding it to the skeleton: plant_anim.usda and plant_anim.glb");
+    println!("demo 7/10: binding it to the skeleton: plant_anim.usda and plant_anim.glb");
     let bind_args = BindArgs {
         skeleton: a.out.join("skeleton.usda"),
         mesh: target.join("shrub.glb"),
@@ -864,39 +873,90 @@ fn demo(a: &DemoArgs) -> Result<()> {
     let file = crate::skeleton::json::read_skeleton_file(&bind_args.skeleton)?;
     let model = crate::mesh::read_mesh(&bind_args.mesh)?;
     run_bind_and_report(&file, &model, &fit, &weights, &bind_args)?;
-    println!("demo 8/8: rendering every tenth frame through POV-Ray: a contact sheet");
-    let renderer = crate::render::backends::Renderer::PovRay { program: "povray".into(), template: None };
-    match renderer.check() {
-        Err(e) => println!("demo 8/8: skipped, {e} (tools/demo.sh installs it)"),
-        Ok(()) => {
-            let asset = crate::render::asset::read_asset(&bind_args.out)?;
-            let options = crate::render::batch::RenderOptions {
-                renderer,
-                camera: crate::render::scene::CameraMove::Fixed,
-                frames: Some(crate::render::batch::FrameSpec {
-                    first: asset.start_time_code,
-                    last: asset.start_time_code + asset.frames as i64 - 1,
-                    step: 10,
-                }),
-                width: 320,
-                height: 240,
-                spp: 4,
-                jobs: 2,
-                force: false,
-                chunk: None,
-            };
-            let renders = a.out.join("renders");
-            let report = crate::render::batch::render_batch(&asset, &options, &renders)?;
-            println!(
-                "render: {} frames -> {}",
-                report.rendered.len() + report.skipped.len(),
-                renders.join("contact_sheet.png").display()
-            );
-            if let Some((code, e)) = report.failed.first() {
-                return Err(crate::Error::tool("render", format!("frame {code} failed: {e}")));
-            }
-        }
+    println!("demo 8/10: rendering every tenth frame through POV-Ray: a contact sheet");
+    let rendered =
+        demo_render(&bind_args.out, crate::render::scene::CameraMove::Fixed, &a.out.join("renders"), "8/10")?;
+    println!("demo 9/10: a seamless 120-frame loop of the motion, the mesh bound to it: plant_loop.usda");
+    let loop_args = LoopArgs {
+        skeleton: a.out.join("skeleton.usda"),
+        length: 120,
+        tolerance: None,
+        blend: 12,
+        repeats: 2,
+        out: a.out.join("loop.usda"),
+        name: "PlantLoop".into(),
+    };
+    make_loop(&loop_args)?;
+    let loop_bind = BindArgs {
+        skeleton: loop_args.out.clone(),
+        out: a.out.join("plant_loop.usda"),
+        gltf: Some(a.out.join("plant_loop.glb")),
+        name: "PlantLoop".into(),
+        ..bind_args
+    };
+    let file = crate::skeleton::json::read_skeleton_file(&loop_bind.skeleton)?;
+    run_bind_and_report(&file, &model, &fit, &weights, &loop_bind)?;
+    println!("demo 10/10: a patch of 16 plants, each with its own place, timing and sway: patch.usda");
+    let scatter_args = ScatterArgs {
+        plant: loop_bind.out.clone(),
+        count: 16,
+        area: "4x4".into(),
+        seed: a.seed,
+        spacing: None,
+        scale_jitter: 0.15,
+        strength_jitter: 0.25,
+        camera: None,
+        lod_distances: None,
+        frames: None,
+        out: a.out.join("patch.usda"),
+        name: "Patch".into(),
+    };
+    scatter(&scatter_args)?;
+    if rendered {
+        demo_render(
+            &scatter_args.out,
+            crate::render::scene::CameraMove::Overview,
+            &a.out.join("renders_patch"),
+            "10/10",
+        )?;
     }
     println!("demo: done; outputs in {}", a.out.display());
     Ok(())
+}
+
+/// Renders every tenth frame of the USD asset at `path` through POV-Ray into `out`, with a
+/// contact sheet; says so and returns false where POV-Ray is missing.
+fn demo_render(path: &Path, camera: crate::render::scene::CameraMove, out: &Path, step: &str) -> Result<bool> {
+    let renderer = crate::render::backends::Renderer::PovRay { program: "povray".into(), template: None };
+    if let Err(e) = renderer.check() {
+        println!("demo {step}: rendering skipped, {e} (tools/demo.sh installs it)");
+        return Ok(false);
+    }
+    let asset = crate::render::asset::read_asset(path)?;
+    let options = crate::render::batch::RenderOptions {
+        renderer,
+        camera,
+        frames: Some(crate::render::batch::FrameSpec {
+            first: asset.start_time_code,
+            last: asset.start_time_code + asset.frames as i64 - 1,
+            step: 10,
+        }),
+        width: 320,
+        height: 240,
+        spp: 4,
+        jobs: 2,
+        force: false,
+        chunk: None,
+        keep_scenes: false,
+    };
+    let report = crate::render::batch::render_batch(&asset, &options, out)?;
+    println!(
+        "render: {} frames -> {}",
+        report.rendered.len() + report.skipped.len(),
+        out.join("contact_sheet.png").display()
+    );
+    if let Some((code, e)) = report.failed.first() {
+        return Err(crate::Error::tool("render", format!("frame {code} failed: {e}")));
+    }
+    Ok(true)
 }

@@ -52,6 +52,8 @@ pub struct RenderOptions {
     /// Split the frames into chunks of this many, for a farm; with an index, render only that
     /// chunk (0 is the first).
     pub chunk: Option<(usize, Option<usize>)>,
+    /// Keep each rendered frame's scene files (a failed frame's are always kept).
+    pub keep_scenes: bool,
 }
 
 /// The frames of `spec` split into chunks of `size`: each chunk's time codes.
@@ -180,6 +182,9 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
                     // The EXR last, by rename: a frame counts as done only once it is there.
                     std::fs::rename(&exr, exr_of(code))
                         .map_err(|e| Error::io(&exr_of(code), "rename into place", e))?;
+                    if !o.keep_scenes {
+                        std::fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, "remove the rendered scene", e))?;
+                    }
                     Ok(Some((started.elapsed().as_secs_f64() - renderer_s, renderer_s)))
                 })();
                 bar.inc(1);

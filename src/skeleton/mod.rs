@@ -216,3 +216,41 @@ pub fn summed_length_deviation(s: &Skeleton) -> f64 {
         .filter_map(|(i, n)| n.parent.map(|p| fit::length_deviation(&s.fitted_px[i], &s.fitted_px[p])))
         .sum()
 }
+
+/// How many joints the skeleton of a cut into `groups` terminal groups has.
+pub fn joint_count(hierarchy: &Hierarchy, cut: &CutLabels) -> Result<usize> {
+    let nodes = build_tree(&hierarchy.linkage, hierarchy.features.len(), cut.groups, &cut.labels)?;
+    Ok(name_joints(&nodes).len())
+}
+
+/// The cuts of `hierarchy` whose skeletons have at most `max_joints` joints: the chosen cut
+/// coarsened (one merge at a time) until it fits, then the levels of detail that fit.
+pub fn cuts_within(hierarchy: &Hierarchy, max_joints: usize) -> Result<Vec<CutLabels>> {
+    let n = hierarchy.features.len();
+    let merges: Vec<crate::cluster::linkage::Merge> = hierarchy
+        .linkage
+        .iter()
+        .map(|&(a, b, height, count)| crate::cluster::linkage::Merge { a, b, height, count })
+        .collect();
+    let mut chosen = None;
+    for groups in (2..=hierarchy.cuts[0].groups).rev() {
+        let cut = CutLabels { groups, labels: crate::cluster::cut::cut_into_groups(&merges, n, groups)? };
+        if joint_count(hierarchy, &cut)? <= max_joints {
+            chosen = Some(cut);
+            break;
+        }
+    }
+    let chosen = chosen.ok_or_else(|| {
+        Error::invalid(
+            "--max-joints",
+            format!("{max_joints} joints is fewer than the coarsest skeleton's (two groups)"),
+        )
+    })?;
+    let mut cuts = vec![chosen];
+    for cut in &hierarchy.cuts[1..] {
+        if cuts.iter().all(|c| c.groups != cut.groups) && joint_count(hierarchy, cut)? <= max_joints {
+            cuts.push(cut.clone());
+        }
+    }
+    Ok(cuts)
+}

@@ -34,7 +34,9 @@ pub fn read_plant_info(path: &Path) -> Result<PlantInfo> {
         Some(Value::Dictionary(d)) => match d.get(SKELETON_CUSTOM_DATA) {
             Some(Value::String(s)) => s.clone(),
             _ => {
-                return Err(bad(format!("/{root} records no {SKELETON_CUSTOM_DATA}: bind the plant with windcap bind")));
+                return Err(bad(format!(
+                    "/{root} records no {SKELETON_CUSTOM_DATA}: bind the plant with windcap bind"
+                )));
             }
         },
         _ => return Err(bad(format!("/{root} has no customData: is this a plant from windcap bind?"))),
