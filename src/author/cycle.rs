@@ -148,3 +148,58 @@ pub fn make_loop(file: &mut SkeletonFile, o: &LoopOptions) -> Result<LoopReport>
     }
     Ok(report)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::author::tests::swinging_file;
+    use crate::skeleton::animation::Transform;
+
+    #[test]
+    fn a_periodic_swing_loops_at_its_period_with_no_jump() {
+        // Period 37 frames, asked 40 give or take 4: the seam is found at the period itself.
+        let mut file = swinging_file(120, |t| 0.3 * (std::f64::consts::TAU * t / 37.0).sin());
+        let o = LoopOptions { length: 40, tolerance: 4, blend: 6, repeats: 3 };
+        let r = make_loop(&mut file, &o).unwrap();
+        assert_eq!(r.length, 37);
+        assert_eq!(file.animation.len(), 37);
+        assert!(r.cycle.cut_jump < 1e-9, "{}", r.cycle.cut_jump);
+        // The seam bends no more than the swing itself does.
+        assert!(r.cycle.residual_jump <= r.largest_residual * (1.0 + 1e-9), "{r:?}");
+        assert_eq!(file.cycle.as_ref().unwrap().repeats, 3);
+        // The cycle's last frame is the source frame before its first.
+        let i = r.cycle.source_first_frame;
+        let source = swinging_file(120, |t| 0.3 * (std::f64::consts::TAU * t / 37.0).sin());
+        let last = Transform::from(&file.animation[36].local[0]);
+        assert!(last.rotation.angle_to(&Transform::from(&source.animation[i - 1].local[0]).rotation) < 1e-12);
+        // A loop is not looped again; a clip too short is refused with what it needs.
+        assert!(make_loop(&mut file, &o).unwrap_err().to_string().contains("already a loop"));
+        let mut short = swinging_file(30, |t| t);
+        let e = make_loop(&mut short, &o).unwrap_err().to_string();
+        assert!(e.contains("the clip has 30"), "{e}");
+    }
+
+    #[test]
+    fn the_cross_fade_runs_from_the_cycle_into_the_frames_before_its_start() {
+        // A drifting motion has no seam of its own: the blend must make one.
+        let source = swinging_file(60, |t| 0.01 * t);
+        let poses = local_poses(&source);
+        let faded = cross_fade(&poses, 10, 30, 8);
+        // Untouched before the blend; the blend's first frame is still the source's own.
+        for k in 0..23 {
+            assert_eq!(faded[k][0].rotation, poses[10 + k][0].rotation);
+        }
+        // Its last frame is source frame 9, which leads into frame 10, the cycle's first.
+        assert!(faded[29][0].rotation.angle_to(&poses[9][0].rotation) < 1e-12);
+        // The seam steps as the footage does; inside the blend a step grows by at most the
+        // smoothstep's steepest slope (1.5 / (blend - 1)) times the gap being closed.
+        let step = poses[1][0].rotation.angle_to(&poses[0][0].rotation);
+        let seam = faded[29][0].rotation.angle_to(&faded[0][0].rotation);
+        assert!((seam - step).abs() < 1e-12);
+        let gap = poses[32][0].rotation.angle_to(&poses[2][0].rotation);
+        for k in 0..29 {
+            let next = &faded[k + 1][0].rotation;
+            assert!(faded[k][0].rotation.angle_to(next) <= step + 1.5 * gap / 7.0 + 1e-12, "frame {k}");
+        }
+    }
+}

@@ -103,6 +103,13 @@ pub fn blend_pose(a: &[Transform], b: &[Transform], w: f64) -> Vec<Transform> {
 
 /// Slerp from `a` to `b` by `w` along the shorter arc (`q` and `-q` are the same rotation).
 pub fn slerp_short(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, w: f64) -> UnitQuaternion<f64> {
+    // The ends exactly: a blend's first and last frames are source frames, bit for bit.
+    if w == 0.0 {
+        return *a;
+    }
+    if w == 1.0 {
+        return *b;
+    }
     // `try_slerp` takes the shorter arc itself, and declines nearly equal rotations, where a
     // normalised straight blend is exact enough.
     a.try_slerp(b, w, 1e-12).unwrap_or_else(|| {
@@ -118,5 +125,74 @@ pub fn map_levels(file: &mut SkeletonFile, f: impl Fn(&SkeletonFile) -> Poses) {
     for v in &mut file.levels_of_detail {
         let poses = f(v);
         set_local_poses(v, &poses);
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::skeleton::json::{FORMAT, JointEntry};
+
+    /// A two-joint skeleton file (a 1-unit branch under a root and its tip) whose branch
+    /// rotation about Z is `angle(t)` radians, with a small out-of-plane tilt, for `frames`.
+    pub fn swinging_file(frames: usize, angle: impl Fn(f64) -> f64) -> SkeletonFile {
+        let joint = |name: &str, parent: i64, kind: &str, length: f64| JointEntry {
+            name: name.into(),
+            parent,
+            kind: kind.into(),
+            length,
+            terminal_label: None,
+            alpha: None,
+            image_positions: Vec::new(),
+            ellipses: None,
+            replica_points: None,
+        };
+        let pose = |t: f64| {
+            let q = UnitQuaternion::from_euler_angles(0.1 * angle(t), 0.0, angle(t));
+            vec![
+                Transform { translation: Vector3::zeros(), rotation: q },
+                Transform { translation: Vector3::new(0.0, 1.0, 0.0), rotation: UnitQuaternion::identity() },
+            ]
+        };
+        let mut file = SkeletonFile {
+            format: FORMAT.into(),
+            version: 1,
+            fps: 25.0,
+            start_time_code: 1001,
+            frames,
+            meters_per_unit: 1.0,
+            up_axis: "Y".into(),
+            scene_units_per_pixel: 0.01,
+            base_px: [0.0, 0.0],
+            depth: crate::skeleton::Depth::Plane,
+            groups: 1,
+            variant: "groups1".into(),
+            joints: vec![joint("trunk", -1, "branch", 1.0), joint("trunk/tip", 0, "tip", 0.0)],
+            rest_transforms: pose(0.0).iter().map(Trs::from).collect(),
+            bind_transforms: Vec::new(),
+            animation: Vec::new(),
+            cycle: None,
+            levels_of_detail: Vec::new(),
+        };
+        let poses: Poses = (0..frames).map(|t| pose(t as f64)).collect();
+        set_local_poses(&mut file, &poses);
+        file.bind_transforms = file.animation[0].world.clone();
+        file
+    }
+
+    #[test]
+    fn slerp_ends_are_exact_and_world_transforms_compose() {
+        let a = UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3);
+        let b = UnitQuaternion::from_euler_angles(-0.2, 0.1, 0.5);
+        assert_eq!(slerp_short(&a, &b, 0.0), a);
+        assert_eq!(slerp_short(&a, &b, 1.0), b);
+        // -b is b: the blend takes the short way either way.
+        let minus_b = UnitQuaternion::new_unchecked(-b.into_inner());
+        assert!(slerp_short(&a, &minus_b, 0.5).angle_to(&slerp_short(&a, &b, 0.5)) < 1e-12);
+        let file = swinging_file(3, |t| 0.2 * t);
+        let w = &file.animation[2].world[1];
+        // The tip sits 1 unit up the branch, turned 0.4 rad about Z (and tilted about X).
+        let q = UnitQuaternion::from_euler_angles(0.04, 0.0, 0.4);
+        assert!((Vector3::from(w.translation) - q * Vector3::y()).norm() < 1e-12);
     }
 }

@@ -157,3 +157,88 @@ pub fn retime(file: &mut SkeletonFile, o: &RetimeOptions) -> Result<()> {
     });
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::author::tests::swinging_file;
+
+    fn angle_from(poses: &Poses, rest: &[Transform], joint: usize) -> Vec<f64> {
+        poses.iter().map(|p| p[joint].rotation.angle_to(&rest[joint].rotation)).collect()
+    }
+
+    #[test]
+    fn strength_scales_the_sway_about_the_mean_pose_and_one_changes_nothing() {
+        let source = swinging_file(50, |t| 0.4 * (t / 5.0).sin() + 0.1);
+        for strength in [0.0, 0.5, 1.0, 2.0] {
+            let mut file = source.clone();
+            retime(&mut file, &RetimeOptions { strength, ..Default::default() }).unwrap();
+            if strength == 1.0 {
+                assert_eq!(file.animation, source.animation, "strength 1 is the footage, bit for bit");
+                continue;
+            }
+            let rest: Vec<Transform> = file.rest_transforms.iter().map(Transform::from).collect();
+            let mean = mean_pose(&local_poses(&source));
+            assert!(rest[0].rotation.angle_to(&mean[0].rotation) < 1e-12, "the rest pose is the mean pose");
+            let before = angle_from(&local_poses(&source), &rest, 0);
+            let after = angle_from(&local_poses(&file), &rest, 0);
+            for (a, b) in after.iter().zip(&before) {
+                assert!((a - strength * b).abs() < 1e-9, "strength {strength}: {a} against {b}");
+            }
+            // Translations, and so the branch lengths, never change.
+            for (a, b) in file.animation.iter().zip(&source.animation) {
+                assert!(a.local.iter().zip(&b.local).all(|(x, y)| x.translation == y.translation));
+            }
+        }
+    }
+
+    #[test]
+    fn mirroring_twice_is_the_footage_and_mirrors_the_in_plane_sway() {
+        let source = swinging_file(40, |t| 0.3 * (t / 4.0).sin() + 0.2);
+        let mut once = source.clone();
+        retime(&mut once, &RetimeOptions { mirror: true, ..Default::default() }).unwrap();
+        let rest: Vec<Transform> = once.rest_transforms.iter().map(Transform::from).collect();
+        // About the mean, a turn by +a about Z becomes a turn by -a: the swing goes the other way.
+        for (m, s) in local_poses(&once).iter().zip(local_poses(&source)) {
+            let away = |p: &Transform| (p.rotation * rest[0].rotation.inverse()).scaled_axis();
+            let (a, b) = (away(&m[0]), away(&s[0]));
+            assert!((a.z + b.z).abs() < 1e-9 && (a.x - b.x).abs() < 1e-9, "{a:?} {b:?}");
+        }
+        let mut twice = once.clone();
+        retime(&mut twice, &RetimeOptions { mirror: true, ..Default::default() }).unwrap();
+        for (a, b) in local_poses(&twice).iter().zip(local_poses(&source)) {
+            assert!(a[0].rotation.angle_to(&b[0].rotation) < 1e-9);
+        }
+    }
+
+    #[test]
+    fn speed_resamples_by_slerp_and_a_loop_keeps_a_whole_cycle() {
+        let source = swinging_file(41, |t| 0.05 * t);
+        let mut fast = source.clone();
+        retime(&mut fast, &RetimeOptions { speed: 2.0, ..Default::default() }).unwrap();
+        assert_eq!(fast.animation.len(), 21);
+        assert_eq!(fast.animation[7].local, source.animation[14].local);
+        let mut slow = source.clone();
+        retime(&mut slow, &RetimeOptions { speed: 0.5, ..Default::default() }).unwrap();
+        assert_eq!(slow.animation.len(), 81);
+        // Frame 7 at half speed is half way along the shortest arc between frames 3 and 4.
+        let half = Transform::from(&slow.animation[7].local[0]).rotation;
+        let (a, b) = (Transform::from(&source.animation[3].local[0]), Transform::from(&source.animation[4].local[0]));
+        let gap = a.rotation.angle_to(&b.rotation);
+        assert!((half.angle_to(&a.rotation) - 0.5 * gap).abs() < 1e-12);
+        assert!((half.angle_to(&b.rotation) - 0.5 * gap).abs() < 1e-12);
+        // A loop of 30 frames at 1.5 is a loop of 20.
+        let mut looped = swinging_file(30, |t| 0.2 * (std::f64::consts::TAU * t / 30.0).sin());
+        looped.cycle = Some(crate::skeleton::json::Cycle {
+            repeats: 2,
+            source_first_frame: 0,
+            blend_frames: 0,
+            cut_jump: 0.0,
+            residual_jump: 0.0,
+        });
+        retime(&mut looped, &RetimeOptions { speed: 1.5, ..Default::default() }).unwrap();
+        assert_eq!(looped.animation.len(), 20);
+        assert!(retime(&mut looped.clone(), &RetimeOptions { speed: 0.0, ..Default::default() }).is_err());
+        assert!(retime(&mut looped, &RetimeOptions { strength: -1.0, ..Default::default() }).is_err());
+    }
+}
