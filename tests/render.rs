@@ -329,3 +329,70 @@ fn a_batch_killed_midway_finishes_on_a_rerun_without_rendering_a_frame_twice() {
     }
     assert!((1001..=1006).all(|c| out.join(format!("frame.{c}.exr")).is_file()));
 }
+
+#[test]
+fn a_patch_renders_with_every_plant_in_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = bound_plant(dir.path());
+    let patch = dir.path().join("p/patch.usda");
+    let d = |p: &Path| p.to_str().unwrap().to_string();
+    ok(&windcap(&["scatter", &d(&plant), "--count", "4", "--area", "1.5x1.5", "--seed", "3", "--out", &d(&patch)]));
+    let out = dir.path().join("r");
+    ok(&windcap(&[
+        "render",
+        &d(&patch),
+        "--renderer",
+        "povray",
+        "--camera",
+        "overview",
+        "--frames",
+        "1001-1002",
+        "--resolution",
+        "96x72",
+        "--spp",
+        "4",
+        "--discard-scenes",
+        "--out",
+        &d(&out),
+    ]));
+    assert!(!out.join("scenes/1001").exists(), "--discard-scenes removes a rendered frame's scene");
+    let asset = read_asset(&patch).unwrap();
+    assert_eq!(asset.plants.len(), 4);
+    // Each instance plays its own animation (its own sway strength), not the plant's.
+    let single = read_asset(&plant).unwrap();
+    let plan: serde_json::Value = serde_json::from_slice(&std::fs::read(patch.with_extension("json")).unwrap()).unwrap();
+    let mut compared = 0;
+    for (p, i) in asset.plants.iter().zip(plan["instances"].as_array().unwrap()) {
+        assert!(i["strength"].as_f64().unwrap() != 1.0);
+        let theirs = &single.plants[0].local[3 + i["time_offset"].as_u64().unwrap() as usize];
+        // Where the instance has the plant's default level of detail, the poses are comparable.
+        if p.local[3].len() == theirs.len() {
+            compared += 1;
+            let largest = p.local[3].iter().zip(theirs).map(|(a, b)| (a - b).abs().max()).fold(0.0, f64::max);
+            assert!(largest > 1e-4, "{} plays the plant's own animation", p.prim);
+        }
+    }
+    assert!(compared > 0);
+    let (lo, hi) = asset.clip_bounds();
+    for (k, code) in [1001, 1002].into_iter().enumerate() {
+        let camera = camera_for(CameraMove::Overview, lo, hi, k, 2, 96, 72);
+        let (w, h, a) = alpha(&out.join(format!("frame.{code}.exr")));
+        for plant in &asset.plants {
+            let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+            for p in plant.deform(k).iter().flatten() {
+                let (x, y) = camera.project(&Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)).unwrap();
+                (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+            }
+            assert!(x0 >= 0.0 && y0 >= 0.0 && x1 <= w as f64 && y1 <= h as f64, "{} leaves the frame", plant.prim);
+            let (mut covered, mut pixels) = (0, 0);
+            for y in (y0.floor() as usize)..(y1.ceil() as usize).min(h) {
+                for x in (x0.floor() as usize)..(x1.ceil() as usize).min(w) {
+                    pixels += 1;
+                    covered += (a[y * w + x] > 0.5) as usize;
+                }
+            }
+            println!("{} frame {code}: {covered} of {pixels} pixels of its box covered", plant.prim);
+            assert!(covered * 5 > pixels, "{} is not seen in frame {code}", plant.prim);
+        }
+    }
+}

@@ -1,5 +1,6 @@
 //! windcap's integration tests, one binary, one module per stage.
 
+mod author;
 mod cli;
 mod common;
 mod footage;
