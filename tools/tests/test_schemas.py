@@ -103,3 +103,35 @@ def test_plane_edits_schema_accepts_what_windcap_reads(schema, windcap, small_sh
             "--out", tmp_path / "edited", "--plane-edits", path, "--depth", "plane")
     with pytest.raises(jsonschema.ValidationError):
         v.validate(dict(edits, edits=[{"joint": "trunk"}]))
+
+
+def test_levels_of_detail_loops_and_patches_validate(schema, windcap, small_shot, tmp_path):
+    s = json.loads((small_shot / "skeleton" / "skeleton.json").read_text())
+    v = validator(schema, "skeleton.schema.json")
+    lods = s["levels_of_detail"]
+    hierarchy = json.loads((small_shot / "cluster" / "hierarchy.json").read_text())
+    assert len(lods) == len(hierarchy["cuts"]) - 1 >= 1
+    assert [s["variant"], *(l["variant"] for l in lods)] == [f"groups{c['groups']}" for c in hierarchy["cuts"]]
+    assert all(l["frames"] == s["frames"] and "levels_of_detail" not in l for l in lods)
+    windcap("loop", small_shot / "skeleton" / "skeleton.usda", "--length", 3, "--tolerance", 0, "--blend", 1,
+            "--out", tmp_path / "loop.usda")
+    looped = json.loads((tmp_path / "loop.json").read_text())
+    v.validate(looped)
+    assert looped["frames"] == 3 and looped["cycle"]["blend_frames"] == 1
+    broken = copy.deepcopy(looped)
+    broken["cycle"]["repeats"] = 0
+    with pytest.raises(jsonschema.ValidationError):
+        v.validate(broken)
+    windcap("synth-mesh", "--out", tmp_path / "m", "--triangles", 1000, "--levels", 3)
+    windcap("bind", "--skeleton", tmp_path / "loop.usda", "--mesh", tmp_path / "m" / "shrub.glb",
+            "--out", tmp_path / "plant.usda")
+    windcap("scatter", tmp_path / "plant.usda", "--count", 4, "--area", "2x2", "--out", tmp_path / "patch.usda")
+    patch = json.loads((tmp_path / "patch.json").read_text())
+    p = validator(schema, "patch.schema.json")
+    p.validate(patch)
+    assert [b["variant"] for b in patch["lod_bands"]][-1] in {l["variant"] for l in [s, *lods]}
+    assert patch["lod_bands"][-1]["up_to_distance"] is None
+    broken = copy.deepcopy(patch)
+    broken["instances"][0]["time_offset"] = -1
+    with pytest.raises(jsonschema.ValidationError):
+        p.validate(broken)
