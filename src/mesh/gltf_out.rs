@@ -188,14 +188,20 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&Skin>) -> Result<()> 
             .collect();
         let ibm = b.floats(&inverse_binds, "MAT4", sk.joints.len(), None, false);
         root["skins"] = json!([{ "inverseBindMatrices": ibm, "skeleton": first, "joints": (0..sk.joints.len()).map(joint_node).collect::<Vec<_>>() }]);
-        let times: Vec<f32> = (0..sk.local.len()).map(|f| (f as f64 / sk.file.fps) as f32).collect();
+        // A loop's cycle closes on its first pose one frame after its last, so that players,
+        // which repeat an animation over its duration, play every frame step, the seam's too.
+        let keys: Vec<&Vec<crate::skeleton::animation::Transform>> = match sk.file.cycle {
+            Some(_) => sk.local.iter().chain(sk.local.first()).collect(),
+            None => sk.local.iter().collect(),
+        };
+        let times: Vec<f32> = (0..keys.len()).map(|f| (f as f64 / sk.file.fps) as f32).collect();
         let input = b.floats(&times, "SCALAR", times.len(), None, true);
         let (mut samplers, mut channels) = (Vec::new(), Vec::new());
         for j in 0..sk.joints.len() {
             let translations: Vec<f32> =
-                sk.local.iter().flat_map(|f| trs_json(&f[j]).0.into_iter().map(|v| v as f32)).collect();
+                keys.iter().flat_map(|f| trs_json(&f[j]).0.into_iter().map(|v| v as f32)).collect();
             let rotations: Vec<f32> =
-                sk.local.iter().flat_map(|f| trs_json(&f[j]).1.into_iter().map(|v| v as f32)).collect();
+                keys.iter().flat_map(|f| trs_json(&f[j]).1.into_iter().map(|v| v as f32)).collect();
             for (path_name, values, kind) in [("translation", translations, "VEC3"), ("rotation", rotations, "VEC4")] {
                 let output = b.floats(&values, kind, times.len(), None, false);
                 samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
