@@ -8,6 +8,10 @@
 //! footage --> mask --> track --> cluster --> skeleton --> usd
 //!  frames     plant    feature    branch      joints      UsdSkel
 //!  of a clip  pixels   tracks     hierarchy   + motion    Skeleton + SkelAnimation
+//!
+//! mesh --> skin --> render          skeleton asset --> author --> skeleton asset, patch
+//! plant    bound    verification                      loop, retime, scatter
+//! meshes   plant    frames
 //! ```
 //!
 //! - [`footage`]: clips from image sequences, EXR, patterns and video (ffmpeg), streamed.
@@ -15,7 +19,9 @@
 //! - [`track`]: Shi-Tomasi features followed by pyramidal Lucas-Kanade with template refinement.
 //! - [`cluster`]: the composite motion distance, Ward's dendrogram, its cuts and levels of detail.
 //! - [`skeleton`]: the animated branch skeleton: group ellipses, alpha, depth, rotation curves.
-//! - [`usd`]: the skeleton written as UsdSkel text.
+//! - [`usd`]: the skeleton, the bound plant and the patch written as USD text.
+//! - [`mesh`], [`skin`], [`render`]: plant meshes read, bound to the skeleton, rendered.
+//! - [`author`]: the captured motion looped, scaled, mirrored, retimed and planted many times.
 //! - [`synth`]: a synthetic wind-blown shrub clip with exact ground truth, for the demo and tests.
 //!
 //! [`cli`] turns a command line into calls of these; [`error`] is the one error type;
