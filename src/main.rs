@@ -4,6 +4,13 @@
 use clap::Parser;
 
 fn main() {
+    // Past a file-size limit (`ulimit -f`) a write should fail with an error windcap reports,
+    // not kill the process half way.
+    #[cfg(unix)]
+    // SAFETY: ignoring a signal is async-signal-safe and done before any other thread starts.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
     let cli = windcap::cli::args::Cli::parse();
     if let Err(err) = windcap::cli::run(cli.command) {
         eprintln!("windcap: error: {err}");

@@ -14,35 +14,128 @@ pub fn create_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create the folder", e))
 }
 
-/// Writes `path` through `fill`, atomically: the bytes go to a temporary file beside `path`,
-/// which is flushed, synced and renamed over `path` only when `fill` succeeded.
+/// Writes `path` through `fill`, atomically: the bytes go to a temporary file in the same
+/// folder, which is flushed, synced and put in place only when `fill` succeeded.
+///
+/// On Linux the temporary file has no name at all (`O_TMPFILE`) until it is complete, so a
+/// process killed at any moment (SIGKILL, a full disk) leaves nothing behind: the file is
+/// linked in under its own name when it is new, or under a hidden temporary name renamed over
+/// the old one. Where the file system cannot do that, a named temporary file
+/// (`.windcap-*.partial`) is written and renamed instead.
 pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
+    #[cfg(target_os = "linux")]
+    if let Some(file) = unnamed::create(dir) {
+        let file = file.map_err(|e| write_error(path, "create a temporary file beside", e))?;
+        fill_and_sync(&file, path, fill)?;
+        return unnamed::link(&file, dir, path);
+    }
     let mut builder = tempfile::Builder::new();
     builder.prefix(".windcap-").suffix(".partial");
     // A temporary file is private by default; the output is an ordinary file others may read.
     #[cfg(unix)]
     builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644));
-    let tmp = builder.tempfile_in(dir).map_err(|e| Error::io(path, "create a temporary file beside", e))?;
-    {
-        let mut w = BufWriter::new(tmp.as_file());
-        fill(&mut w).map_err(|e| Error::io(path, "write", e))?;
-        w.flush().map_err(|e| Error::io(path, "write", e))?;
-    }
-    tmp.as_file().sync_all().map_err(|e| Error::io(path, "write", e))?;
+    let tmp = builder.tempfile_in(dir).map_err(|e| write_error(path, "create a temporary file beside", e))?;
+    fill_and_sync(tmp.as_file(), path, fill)?;
     tmp.persist(path).map_err(|e| Error::io(path, "rename into place", e.error))?;
     Ok(())
 }
 
+fn fill_and_sync(
+    file: &std::fs::File,
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
+    let mut w = BufWriter::new(file);
+    fill(&mut w).map_err(|e| write_error(path, "write", e))?;
+    w.flush().map_err(|e| write_error(path, "write", e))?;
+    drop(w);
+    file.sync_all().map_err(|e| write_error(path, "write", e))
+}
+
+/// An I/O error writing `path`, saying so plainly when the disk (or the file-size limit) is full.
+fn write_error(path: &Path, action: &str, e: std::io::Error) -> Error {
+    match e.raw_os_error() {
+        #[cfg(unix)]
+        Some(libc::ENOSPC) | Some(libc::EDQUOT) | Some(libc::EFBIG) => Error::io(
+            path,
+            &format!(
+                "{action} (the disk is full, or a quota or file-size limit is reached; nothing was left in its place)"
+            ),
+            e,
+        ),
+        _ => Error::io(path, action, e),
+    }
+}
+
+#[cfg(target_os = "linux")]
+mod unnamed {
+    use std::ffi::CString;
+    use std::fs::{File, OpenOptions};
+    use std::os::fd::AsRawFd;
+    use std::os::unix::ffi::OsStrExt;
+    use std::os::unix::fs::OpenOptionsExt;
+    use std::path::Path;
+
+    use crate::error::{Error, Result};
+
+    /// An unnamed file in `dir`; `None` where the file system does not offer them.
+    pub fn create(dir: &Path) -> Option<std::io::Result<File>> {
+        let file = OpenOptions::new().write(true).mode(0o644).custom_flags(libc::O_TMPFILE).open(dir);
+        match file {
+            Err(e) if matches!(e.raw_os_error(), Some(libc::EOPNOTSUPP) | Some(libc::EISDIR) | Some(libc::EINVAL)) => {
+                None
+            }
+            other => Some(other),
+        }
+    }
+
+    fn linkat(file: &File, to: &Path) -> std::io::Result<()> {
+        let from = CString::new(format!("/proc/self/fd/{}", file.as_raw_fd())).expect("no NUL in a number");
+        let to = CString::new(to.as_os_str().as_bytes()).map_err(std::io::Error::other)?;
+        // SAFETY: both are valid NUL-terminated paths; AT_FDCWD resolves them as given.
+        let r = unsafe {
+            libc::linkat(libc::AT_FDCWD, from.as_ptr(), libc::AT_FDCWD, to.as_ptr(), libc::AT_SYMLINK_FOLLOW)
+        };
+        if r == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
+    }
+
+    /// Gives the complete unnamed `file` the name `path` (in `dir`).
+    pub fn link(file: &File, dir: &Path, path: &Path) -> Result<()> {
+        match linkat(file, path) {
+            Ok(()) => return Ok(()),
+            Err(e) if e.raw_os_error() == Some(libc::EEXIST) => {}
+            Err(e) => return Err(Error::io(path, "link into place", e)),
+        }
+        // The file exists: link under a fresh hidden name, then rename over it.
+        for attempt in 0..100u32 {
+            let name = format!(".windcap-{}-{attempt}.partial", std::process::id());
+            let tmp = dir.join(name);
+            match linkat(file, &tmp) {
+                Ok(()) => {
+                    return std::fs::rename(&tmp, path).map_err(|e| {
+                        let _ = std::fs::remove_file(&tmp);
+                        Error::io(path, "rename into place", e)
+                    });
+                }
+                Err(e) if e.raw_os_error() == Some(libc::EEXIST) => continue,
+                Err(e) => return Err(Error::io(path, "link into place", e)),
+            }
+        }
+        Err(Error::io(path, "link into place", std::io::Error::from(std::io::ErrorKind::AlreadyExists)))
+    }
+}
+
 /// Writes `value` as pretty-printed JSON with a trailing newline, atomically.
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
-    write_atomic(path, |w| {
-        serde_json::to_writer_pretty(&mut *w, value).map_err(std::io::Error::other)?;
-        w.write_all(b"\n")
-    })
+    // Serialised first, so that a failing write reports the file system's own error.
+    let mut bytes = serde_json::to_vec_pretty(value)
+        .map_err(|e| Error::invalid(path.display(), format!("cannot be written as JSON: {e}")))?;
+    bytes.push(b'\n');
+    write_atomic(path, |w| w.write_all(&bytes))
 }
 
 #[cfg(test)]

@@ -62,6 +62,13 @@ fn demo_runs_every_stage_so_far() {
         "plant_anim.glb",
         "renders/contact_sheet.png",
         "renders/frame.1001.exr",
+        "loop.usda",
+        "loop.json",
+        "plant_loop.usda",
+        "plant_loop.glb",
+        "patch.usda",
+        "patch.json",
+        "renders_patch/contact_sheet.png",
     ] {
         assert!(dir.path().join(p).is_file(), "demo should write {p}");
     }

@@ -360,7 +360,8 @@ fn a_patch_renders_with_every_plant_in_frame() {
     assert_eq!(asset.plants.len(), 4);
     // Each instance plays its own animation (its own sway strength), not the plant's.
     let single = read_asset(&plant).unwrap();
-    let plan: serde_json::Value = serde_json::from_slice(&std::fs::read(patch.with_extension("json")).unwrap()).unwrap();
+    let plan: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(patch.with_extension("json")).unwrap()).unwrap();
     let mut compared = 0;
     for (p, i) in asset.plants.iter().zip(plan["instances"].as_array().unwrap()) {
         assert!(i["strength"].as_f64().unwrap() != 1.0);

@@ -876,12 +876,15 @@ fn demo(a: &DemoArgs) -> Result<()> {
     println!("demo 8/10: rendering every tenth frame through POV-Ray: a contact sheet");
     let rendered =
         demo_render(&bind_args.out, crate::render::scene::CameraMove::Fixed, &a.out.join("renders"), "8/10")?;
-    println!("demo 9/10: a seamless 120-frame loop of the motion, the mesh bound to it: plant_loop.usda");
+    // 120 frames blended over 12 on the default 150-frame clip; what fits of a shorter one.
+    let blend = (a.frames / 12).clamp(1, 12);
+    let length = 120.min(a.frames.saturating_sub(blend + 2)).max(2);
+    println!("demo 9/10: a seamless {length}-frame loop of the motion, the mesh bound to it: plant_loop.usda");
     let loop_args = LoopArgs {
         skeleton: a.out.join("skeleton.usda"),
-        length: 120,
-        tolerance: None,
-        blend: 12,
+        length,
+        tolerance: (length < 120).then_some(0),
+        blend,
         repeats: 2,
         out: a.out.join("loop.usda"),
         name: "PlantLoop".into(),

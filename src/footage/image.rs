@@ -154,6 +154,22 @@ fn quantize(v: f32, max: f32) -> f32 {
     (v.clamp(0.0, 1.0) * max).round()
 }
 
+/// Writes RGBA samples (row-major, top row first) as a 32-bit float OpenEXR file with
+/// straight attributes (no time stamp: the same pixels give the same bytes), atomically.
+pub fn write_rgba_exr(path: &Path, width: usize, height: usize, rgba: &[[f32; 4]]) -> Result<()> {
+    use exr::prelude::*;
+    let channels = SpecificChannels::rgba(|pos: Vec2<usize>| {
+        let [r, g, b, a] = rgba[pos.y() * width + pos.x()];
+        (r, g, b, a)
+    });
+    let image = Image::from_channels((width, height), channels);
+    write_atomic(path, |w| {
+        let mut buf = std::io::Cursor::new(Vec::new());
+        image.write().to_buffered(&mut buf).map_err(std::io::Error::other)?;
+        w.write_all(buf.get_ref())
+    })
+}
+
 /// Writes RGB samples as a 32-bit float OpenEXR file, atomically.
 pub fn write_exr(path: &Path, width: usize, height: usize, rgb: &[f32]) -> Result<()> {
     use exr::prelude::*;

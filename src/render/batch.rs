@@ -97,14 +97,13 @@ fn to_srgb(v: f32) -> u8 {
 }
 
 /// The preview of an EXR: sRGB over a mid-grey background.
-fn preview(path: &Path) -> Result<image::RgbImage> {
-    let (w, h, px) = read_rgba_exr(path)?;
+fn preview_of(w: usize, h: usize, px: &[[f32; 4]]) -> image::RgbImage {
     let grey = 0.2f32;
-    Ok(image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
+    image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
         let [r, g, b, a] = px[y as usize * w + x as usize];
         let a = a.clamp(0.0, 1.0);
         image::Rgb([to_srgb(r + grey * (1.0 - a)), to_srgb(g + grey * (1.0 - a)), to_srgb(b + grey * (1.0 - a))])
-    }))
+    })
 }
 
 /// Renders `asset` into `out`.
@@ -177,11 +176,13 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
                     crate::output::create_dir(&dir)?;
                     let (exr, renderer_s) =
                         o.renderer.render(&scene, &dir, &out.join("logs").join(format!("{code:04}.log")))?;
-                    let png = preview(&exr)?;
+                    // The renderer's image is written again by windcap: one plain layout for
+                    // both renderers, without their time stamps, so the same scene gives the
+                    // same bytes. The EXR last: a frame counts as done only once it is there.
+                    let (w, h, rgba) = read_rgba_exr(&exr)?;
+                    let png = preview_of(w, h, &rgba);
                     crate::footage::write_image(&png_of(code), &png.into())?;
-                    // The EXR last, by rename: a frame counts as done only once it is there.
-                    std::fs::rename(&exr, exr_of(code))
-                        .map_err(|e| Error::io(&exr_of(code), "rename into place", e))?;
+                    crate::footage::write_rgba_exr(&exr_of(code), w, h, &rgba)?;
                     if !o.keep_scenes {
                         std::fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, "remove the rendered scene", e))?;
                     }

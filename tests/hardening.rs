@@ -1,0 +1,195 @@
+//! Hardening: runs killed at any moment leave whole outputs or none and finish on a re-run; a
+//! full disk gives a clear error and no partial file; outputs are the same bytes with one
+//! thread and with all of them.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use crate::common::stderr;
+
+fn exe() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_windcap"))
+}
+
+fn ok(out: &std::process::Output) {
+    assert!(out.status.success(), "{}", stderr(out));
+}
+
+/// Every file under `dir` (relative path -> bytes), leaving out the renderer's own working
+/// files and logs (`scenes/`, `logs/`), which are not outputs.
+fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    if !dir.exists() {
+        return out;
+    }
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(dir).unwrap().to_path_buf();
+            if rel.components().any(|c| c.as_os_str() == "scenes" || c.as_os_str() == "logs") {
+                continue;
+            }
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+/// A small shot (160x120, 16 frames) and a small target mesh in `dir`.
+fn inputs(dir: &Path) {
+    let d = |p: &str| dir.join(p).to_str().unwrap().to_string();
+    ok(&exe()
+        .args(["synth", "--out", &d("s"), "--width", "160", "--height", "120", "--frames", "16"])
+        .args(["--background-frames", "4"])
+        .output()
+        .unwrap());
+    ok(&exe().args(["synth-mesh", "--out", &d("m"), "--triangles", "3000", "--levels", "3"]).output().unwrap());
+}
+
+/// The three long-running commands, writing into `out`.
+fn commands(dir: &Path, out: &Path) -> Vec<(&'static str, Vec<String>)> {
+    let d = |p: &str| dir.join(p).to_str().unwrap().to_string();
+    let o = |p: &str| out.join(p).to_str().unwrap().to_string();
+    let v = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    vec![
+        (
+            "extract",
+            v(&["extract", &d("s/frames"), "--background", &d("s/background"), "--out", &o("x")])
+                .into_iter()
+                .chain(v(&["--features", "40", "--groups", "3", "--lod", "2", "--start-frame", "1001"]))
+                .collect(),
+        ),
+        (
+            "bind",
+            v(&["bind", "--skeleton", &o("x/skeleton.usda"), "--mesh", &d("m/shrub.glb"), "--out", &o("b/plant.usda")])
+                .into_iter()
+                .chain(v(&["--gltf", &o("b/plant.glb"), "--bake-frames", "0,5,10", "--rigid-parts"]))
+                .collect(),
+        ),
+        (
+            "render",
+            v(&["render", &o("b/plant.usda"), "--renderer", "povray", "--frames", "1001-1006", "--resolution"])
+                .into_iter()
+                .chain(v(&["64x48", "--spp", "2", "--out", &o("r")]))
+                .collect(),
+        ),
+    ]
+}
+
+#[test]
+fn killed_runs_leave_whole_outputs_or_none_and_a_rerun_completes() {
+    let dir = tempfile::tempdir().unwrap();
+    inputs(dir.path());
+    let reference = dir.path().join("ref");
+    let mut durations = Vec::new();
+    for (_, args) in commands(dir.path(), &reference) {
+        let started = Instant::now();
+        ok(&exe().args(&args).output().unwrap());
+        durations.push(started.elapsed());
+    }
+    let want = files(&reference);
+    let killed = dir.path().join("killed");
+    for (k, (name, args)) in commands(dir.path(), &killed).into_iter().enumerate() {
+        // Kills late in the command's run, where it writes, each on what the one before left:
+        // three before it has ever finished, three over its previous complete outputs.
+        for (step, fraction) in [0.5, 0.8, 0.95, 0.6, 0.9, 0.98].into_iter().enumerate() {
+            if step == 3 {
+                ok(&exe().args(&args).output().unwrap());
+            }
+            let mut child = exe()
+                .args(&args)
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .unwrap();
+            std::thread::sleep(durations[k].mul_f64(fraction));
+            let _ = child.kill();
+            let _ = child.wait();
+            let mut whole = 0;
+            for (rel, bytes) in files(&killed) {
+                let file = rel.file_name().unwrap().to_string_lossy().to_string();
+                // A complete file may sit under a hidden name between being linked and renamed.
+                if file.starts_with(".windcap-") {
+                    continue;
+                }
+                let expected = want.get(&rel).unwrap_or_else(|| panic!("{name}: {} is not an output", rel.display()));
+                assert!(bytes == *expected, "{name} killed at step {step}: {} is partial", rel.display());
+                whole += 1;
+            }
+            println!("{name} killed at {fraction} of its run: {whole} whole outputs, none partial");
+        }
+        // A re-run completes.
+        ok(&exe().args(&args).output().unwrap());
+    }
+    let got = files(&killed);
+    let leftovers: Vec<_> = got.keys().filter(|p| p.to_string_lossy().contains(".windcap-")).collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    assert_eq!(got.keys().collect::<Vec<_>>(), want.keys().collect::<Vec<_>>());
+    for (rel, bytes) in &want {
+        assert!(got[rel] == *bytes, "{} differs after the re-run", rel.display());
+    }
+}
+
+#[test]
+fn a_full_disk_is_reported_and_leaves_no_partial_file() {
+    let dir = tempfile::tempdir().unwrap();
+    inputs(dir.path());
+    let out = dir.path().join("full");
+    let (_, args) = commands(dir.path(), &out).remove(0);
+    // 64 KiB is room for the small files, not for tracks.json.
+    let line = "ulimit -f 64; exec \"$0\" \"$@\"";
+    let run = Command::new("sh").arg("-c").arg(line).arg(env!("CARGO_BIN_EXE_windcap")).args(&args).output().unwrap();
+    assert_eq!(run.status.code(), Some(5), "{}", stderr(&run));
+    assert!(stderr(&run).contains("the disk is full, or a quota or file-size limit is reached"), "{}", stderr(&run));
+    let limit = 64 * 1024;
+    for (rel, bytes) in files(&out) {
+        assert!(bytes.len() <= limit, "{} is larger than the limit allows", rel.display());
+        assert!(!rel.to_string_lossy().contains(".windcap-"), "{} left behind", rel.display());
+    }
+    assert!(!out.join("x/tracks.json").exists(), "tracks.json would not fit: none may be left");
+}
+
+#[test]
+fn one_thread_and_all_threads_give_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    inputs(dir.path());
+    let mut runs = Vec::new();
+    for (label, threads) in [("one", Some("1")), ("all", None), ("again", None)] {
+        let out = dir.path().join(label);
+        for (_, args) in commands(dir.path(), &out) {
+            let mut c = exe();
+            c.args(&args);
+            match threads {
+                Some(n) => c.env("RAYON_NUM_THREADS", n),
+                None => c.env_remove("RAYON_NUM_THREADS"),
+            };
+            ok(&c.output().unwrap());
+        }
+        // The render's scene files too: what each renderer was given (its own outputs and
+        // logs, which carry timings, left out).
+        let mut all = files(&out);
+        for frame in std::fs::read_dir(out.join("r/scenes")).unwrap() {
+            for f in std::fs::read_dir(frame.unwrap().path()).unwrap() {
+                let p = f.unwrap().path();
+                if p.extension().is_some_and(|e| e == "pov" || e == "inc") {
+                    all.insert(p.strip_prefix(&out).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
+                }
+            }
+        }
+        runs.push(all);
+    }
+    assert!(runs[0].keys().any(|k| k.extension().is_some_and(|e| e == "pov")));
+    for other in &runs[1..] {
+        assert_eq!(runs[0].keys().collect::<Vec<_>>(), other.keys().collect::<Vec<_>>());
+        for (rel, bytes) in &runs[0] {
+            assert!(other[rel] == *bytes, "{} differs between runs", rel.display());
+        }
+    }
+}
