@@ -193,3 +193,109 @@ fn one_thread_and_all_threads_give_the_same_bytes() {
         }
     }
 }
+
+/// Reads `path` with the reader for its kind; panics only if the reader does.
+fn read_any(kind: &str, path: &Path) -> Result<(), windcap::Error> {
+    match kind {
+        "image" => windcap::footage::read_image(path).map(drop),
+        "tracks" => windcap::track::read_tracks(path).map(drop),
+        "hierarchy" => windcap::cluster::hierarchy::read_hierarchy(path).map(drop),
+        "skeleton" => windcap::skeleton::json::read_skeleton_file(&path.with_extension("usda")).map(drop),
+        "edits" => windcap::skeleton::json::read_plane_edits(path).map(drop),
+        "usd" => {
+            windcap::mesh::read_mesh(path).map(drop).and(windcap::render::asset::read_asset(path).map(drop).or(Ok(())))
+        }
+        _ => unreachable!("a kind of this test"),
+    }
+}
+
+/// Truncations, flipped bytes and changed counts (every number in a text file nudged) of each
+/// file windcap reads besides meshes (tests/mesh.rs has theirs): each read gives a result or
+/// an error naming the file, never a panic.
+#[test]
+fn mutated_images_json_and_usd_only_ever_give_errors() {
+    use rand::{RngExt, SeedableRng};
+    let dir = tempfile::tempdir().unwrap();
+    let d = |p: &str| dir.path().join(p).to_str().unwrap().to_string();
+    crate::common::small_skeleton(dir.path(), 20, &[]);
+    ok(&exe().args(["synth-mesh", "--out", &d("m"), "--triangles", "1000", "--levels", "2"]).output().unwrap());
+    // A bound plant that stands alone, for both USD readers.
+    ok(&exe()
+        .args(["bind", "--skeleton", &d("k/skeleton.usda"), "--mesh", &d("m/shrub.glb"), "--out", &d("b/plant.usda")])
+        .arg("--flatten")
+        .output()
+        .unwrap());
+    let frame = image::open(dir.path().join("s/frames/frame.0000.png")).unwrap();
+    frame.to_rgb8().save(dir.path().join("frame.jpg")).unwrap();
+    let rgba: Vec<[f32; 4]> = frame.to_rgba32f().pixels().map(|p| p.0).collect();
+    windcap::footage::write_rgba_exr(&dir.path().join("frame.exr"), 160, 120, &rgba).unwrap();
+    std::fs::write(
+        dir.path().join("edits.json"),
+        r#"{"format": "windcap-plane-edits", "version": 1, "frame": 2, "edits": [{"joint": "trunk", "angle_deg": 30}]}"#,
+    )
+    .unwrap();
+    let sources = [
+        ("image", "s/frames/frame.0000.png", "png"),
+        ("image", "frame.jpg", "jpg"),
+        ("image", "frame.exr", "exr"),
+        ("tracks", "t/tracks.json", "json"),
+        ("hierarchy", "c/hierarchy.json", "json"),
+        ("skeleton", "k/skeleton.json", "json"),
+        ("edits", "edits.json", "json"),
+        ("usd", "m/shrub.usda", "usda"),
+        ("usd", "b/plant.usda", "usda"),
+    ];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+    let work = dir.path().join("mutated");
+    std::fs::create_dir_all(&work).unwrap();
+    for (kind, source, ext) in sources {
+        let original = std::fs::read(dir.path().join(source)).unwrap();
+        let path = work.join(format!("input.{ext}"));
+        std::fs::write(&path, &original).unwrap();
+        assert!(read_any(kind, &path).is_ok(), "{source} reads as it is");
+        let text = std::str::from_utf8(&original).is_ok();
+        let (mut refused, mut read) = (0, 0);
+        for trial in 0..60 {
+            let mut bytes = original.clone();
+            match trial % 3 {
+                0 => bytes.truncate(rng.random_range(0..bytes.len())),
+                1 => {
+                    for _ in 0..1 + trial % 5 {
+                        let i = rng.random_range(0..bytes.len());
+                        bytes[i] = rng.random();
+                    }
+                }
+                // Counts and indices changed: a digit of a text file made another, or a binary
+                // file's 32-bit word made huge.
+                _ if text => {
+                    let digits: Vec<usize> = (0..bytes.len()).filter(|&i| bytes[i].is_ascii_digit()).collect();
+                    for _ in 0..3 {
+                        let i = digits[rng.random_range(0..digits.len())];
+                        bytes[i] = b'0' + rng.random_range(0..10u8);
+                    }
+                    if trial % 2 == 0 {
+                        let i = digits[rng.random_range(0..digits.len())];
+                        bytes.splice(i..i, b"99999".iter().copied());
+                    }
+                }
+                _ => {
+                    let i = rng.random_range(0..bytes.len().saturating_sub(4)) & !3;
+                    bytes[i..i + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+                }
+            }
+            std::fs::write(&path, &bytes).unwrap();
+            let outcome = std::panic::catch_unwind(|| read_any(kind, &path))
+                .unwrap_or_else(|_| panic!("{source}, trial {trial}: the reader panicked"));
+            match outcome {
+                Ok(()) => read += 1,
+                Err(e) => {
+                    let named = e.to_string().contains("input.") || e.to_string().contains("--");
+                    assert!(named, "{source}, trial {trial}: the error does not name the file: {e}");
+                    refused += 1;
+                }
+            }
+        }
+        println!("{source}: {refused} of 60 mutated files refused, {read} still readable");
+        assert!(refused > 0);
+    }
+}

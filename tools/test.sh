@@ -4,7 +4,8 @@
 # oracles and Mitsuba 3), builds
 # once in release mode, then runs the Rust tests and the Python oracle tests. With
 # WINDCAP_BLENDER_TESTS=1 it also checks that Blender (PyPI bpy, a large download, in its own
-# Python 3.11 environment .venv-blender) imports the demo's skeleton.usda.
+# Python 3.11 environment .venv-blender) imports the demo's skeleton.usda. Last it runs every fuzz
+# target for WINDCAP_FUZZ_SECONDS (default 25) through tools/fuzz.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -41,6 +42,13 @@ fi
 cargo build --release --locked --all-targets
 cargo test --release --locked
 WINDCAP="$PWD/target/release/windcap" .venv/bin/python -m pytest -q tools/tests
+
+# Every fuzz target briefly (tools/fuzz.sh installs cargo-fuzz when it is missing);
+# WINDCAP_FUZZ_SECONDS=0 leaves it out, a larger number fuzzes longer.
+fuzz_seconds="${WINDCAP_FUZZ_SECONDS:-25}"
+if [[ "$fuzz_seconds" != 0 ]]; then
+  tools/fuzz.sh "$fuzz_seconds"
+fi
 
 if [[ "${WINDCAP_BLENDER_TESTS:-}" == 1 ]]; then
   if [[ ! -x .venv-blender/bin/python ]] || ! .venv-blender/bin/python -c "import bpy" 2>/dev/null; then
