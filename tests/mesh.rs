@@ -122,6 +122,11 @@ fn broken_files_are_errors_naming_the_file() {
         "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
     ));
     assert!(e.contains("out of range"), "{e}");
+    let e = err(&write(
+        "points.ply",
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n",
+    ));
+    assert!(e.contains("points.ply") && e.contains("no faces"), "{e}");
     // A glTF whose buffer lives outside its folder is refused before anything is read.
     std::fs::create_dir(dir.path().join("asset")).unwrap();
     std::fs::write(dir.path().join("secret.bin"), [0u8; 64]).unwrap();

@@ -75,10 +75,16 @@ impl Mesh {
 }
 
 impl Model {
-    /// Validates every mesh, and that there is at least one point.
+    /// Validates every mesh, and that there is at least one point and one face.
     pub fn validate(&self, file: &Path) -> Result<()> {
         if self.meshes.iter().all(|m| m.points.is_empty()) {
             return Err(Error::invalid(file.display(), "the file holds no mesh with points"));
+        }
+        if self.meshes.iter().all(|m| m.face_vertex_counts.is_empty()) {
+            return Err(Error::invalid(
+                file.display(),
+                "the file holds no faces, only points: windcap binds and renders surfaces",
+            ));
         }
         self.meshes.iter().try_for_each(|m| m.validate(file))
     }
