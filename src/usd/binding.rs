@@ -18,7 +18,9 @@ use crate::usd::tokens::{
     GEOM_PRIM, LOD_VARIANT_SET, REPLICA_PRIM, SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA, SKELETON_PRIM,
     make_identifier,
 };
-use crate::usd::usda::{Lines, Timing, array, f32_text, float2, float3_of, matrix4d_of, quoted, write_header};
+use crate::usd::usda::{
+    Lines, Timing, f32_array, float2_array, float3_array, float3_of, matrix4d_of, quoted, write_header,
+};
 
 /// One level of detail of the bound plant: a skeleton and every mesh's binding to it.
 pub struct BoundLevel<'a> {
@@ -140,10 +142,7 @@ fn write_weights(l: &mut Lines, w: &crate::skin::weights::Weights) {
     let k = w.element_size;
     l.open(format!("int[] primvars:skel:jointIndices = {} (", ints(w.joint_indices.iter().copied())));
     l.line(format!("elementSize = {k}")).line("interpolation = \"vertex\"").close(")");
-    l.open(format!(
-        "float[] primvars:skel:jointWeights = {} (",
-        array(w.joint_weights.iter().map(|&x| f32_text(x as f64)))
-    ));
+    l.open(format!("float[] primvars:skel:jointWeights = {} (", f32_array(&w.joint_weights)));
     l.line(format!("elementSize = {k}")).line("interpolation = \"vertex\"").close(")");
 }
 
@@ -198,12 +197,12 @@ fn write_mesh_prim(
         l.line(format!("rel material:binding = </{root}/Looks/{}>", make_identifier(&mt.name)));
     }
     if let Some(n) = &m.normals {
-        l.open(format!("normal3f[] normals = {} (", array(n.iter().map(|v| float3_of(*v)))));
+        l.open(format!("normal3f[] normals = {} (", float3_array(n)));
         l.line("interpolation = \"vertex\"").close(")");
     }
-    l.line(format!("point3f[] points = {}", array(m.points.iter().map(|v| float3_of(*v)))));
+    l.line(format!("point3f[] points = {}", float3_array(&m.points)));
     if let Some(uv) = &m.uvs {
-        l.open(format!("texCoord2f[] primvars:st = {} (", array(uv.iter().map(|v| float2(*v)))));
+        l.open(format!("texCoord2f[] primvars:st = {} (", float2_array(uv)));
         l.line("interpolation = \"vertex\"").close(")");
     }
     if let Some(s) = skin {

@@ -71,6 +71,43 @@ pub fn float3_of(v: [f32; 3]) -> String {
     format!("({}, {}, {})", v[0] + 0.0, v[1] + 0.0, v[2] + 0.0)
 }
 
+/// `[(x, y, z), ...]` of `f32` triples, as [`float3_of`] writes each, into one string (a
+/// mesh's millions of numbers are not each made a string of their own).
+pub fn float3_array(values: &[[f32; 3]]) -> String {
+    let mut s = String::with_capacity(2 + values.len() * 36);
+    s.push('[');
+    for (i, v) in values.iter().enumerate() {
+        let sep = if i > 0 { ", " } else { "" };
+        let _ = write!(s, "{sep}({}, {}, {})", v[0] + 0.0, v[1] + 0.0, v[2] + 0.0);
+    }
+    s.push(']');
+    s
+}
+
+/// `[(x, y), ...]` of `f32` pairs, as [`float2`] writes each, into one string.
+pub fn float2_array(values: &[[f32; 2]]) -> String {
+    let mut s = String::with_capacity(2 + values.len() * 24);
+    s.push('[');
+    for (i, v) in values.iter().enumerate() {
+        let sep = if i > 0 { ", " } else { "" };
+        let _ = write!(s, "{sep}({}, {})", v[0] + 0.0, v[1] + 0.0);
+    }
+    s.push(']');
+    s
+}
+
+/// `[a, b, ...]` of `f32` values in their shortest round-trip form, into one string.
+pub fn f32_array(values: &[f32]) -> String {
+    let mut s = String::with_capacity(2 + values.len() * 12);
+    s.push('[');
+    for (i, v) in values.iter().enumerate() {
+        let sep = if i > 0 { ", " } else { "" };
+        let _ = write!(s, "{sep}{}", v + 0.0);
+    }
+    s.push(']');
+    s
+}
+
 /// `[a, b, c]` of already formatted items.
 pub fn array(items: impl IntoIterator<Item = String>) -> String {
     let items: Vec<String> = items.into_iter().collect();
