@@ -226,3 +226,24 @@ def test_the_same_seed_gives_the_same_patch(windcap, planted):
     read = lambda name: (planted / name / "patch.usda").read_bytes()
     assert read("c1") == read("c2")
     assert read("c1") != read("c3")
+
+
+def test_a_looped_gltf_is_valid_and_closes_on_its_first_pose(windcap, looped, planted):
+    import subprocess
+
+    from test_bind import ROOT, read_glb
+
+    glb = planted / "loop.glb"
+    windcap("bind", "--skeleton", looped / "loop.usda", "--mesh", planted / "m" / "shrub.glb",
+            "--out", planted / "loop_bound.usda", "--gltf", glb)
+    result = subprocess.run(["node", str(ROOT / "tools" / "gltf" / "validate.mjs"), str(glb)],
+                            capture_output=True, text=True)
+    assert result.returncode == 0 and json.loads(result.stdout.splitlines()[0])["errors"] == 0, result.stdout
+    doc, accessor = read_glb(glb)
+    length = json.loads((looped / "loop.json").read_text())["frames"]
+    fps = json.loads((looped / "loop.json").read_text())["fps"]
+    for sampler in doc["animations"][0]["samplers"]:
+        times, values = accessor(sampler["input"])[:, 0], accessor(sampler["output"])
+        # One key a frame over the cycle and one more, a frame after the last: the first pose.
+        assert len(times) == length + 1 and times[-1] == pytest.approx(length / fps)
+        assert np.array_equal(values[-1], values[0])
