@@ -299,3 +299,14 @@ fn mutated_images_json_and_usd_only_ever_give_errors() {
         assert!(refused > 0);
     }
 }
+
+/// Found by the `image` fuzz target: an OpenEXR header claiming a data window of 152 GB of
+/// pixels made windcap allocate them before reading any, and abort.
+#[test]
+fn regression_fuzz_exr_header_claiming_152_gb_is_refused_before_allocating() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz/exr-header-claims-152-gb.exr");
+    let e = windcap::footage::read_image(&path).unwrap_err().to_string();
+    assert!(e.contains("exr-header-claims-152-gb.exr") && e.contains("more than windcap reads"), "{e}");
+    let e = windcap::render::batch::read_rgba_exr(&path).unwrap_err().to_string();
+    assert!(e.contains("more than windcap reads"), "{e}");
+}

@@ -93,8 +93,33 @@ pub fn read_image(path: &Path) -> Result<Frame> {
     Ok(Frame { index: 0, name, width, height, depth, rgb })
 }
 
+/// The most pixels windcap reads from one image: 16384 x 16384.
+pub const MAX_PIXELS: usize = 1 << 28;
+
+/// Refuses an OpenEXR file whose header claims more than [`MAX_PIXELS`] in a layer, before any
+/// pixel buffer is made for it (the header's word alone must not decide an allocation).
+pub fn check_exr_size(path: &Path) -> Result<()> {
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| Error::invalid(path.display(), format!("not a readable OpenEXR file: {e}")))?;
+    for header in &meta.headers {
+        let size = header.layer_size;
+        if size.width().checked_mul(size.height()).is_none_or(|n| n > MAX_PIXELS) {
+            return Err(Error::invalid(
+                path.display(),
+                format!(
+                    "its header claims {}x{} pixels, more than windcap reads (16384 x 16384): corrupt?",
+                    size.width(),
+                    size.height()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn read_exr(path: &Path, name: String) -> Result<Frame> {
     use exr::prelude::*;
+    check_exr_size(path)?;
     let image = read_first_rgba_layer_from_file(
         path,
         |resolution, _| (resolution.width(), vec![0f32; resolution.width() * resolution.height() * 3]),

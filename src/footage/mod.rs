@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, Result};
 
 pub use fields::FieldOrder;
-pub use image::{read_image, write_exr, write_gray_png, write_image, write_png, write_rgba_exr};
+pub use image::{check_exr_size, read_image, write_exr, write_gray_png, write_image, write_png, write_rgba_exr};
 pub use sequence::FrameRange;
 
 /// How the samples of a frame were stored, so outputs derived from it can keep the precision.

@@ -76,6 +76,7 @@ pub struct RenderReport {
 
 /// Reads an RGBA EXR as linear floats, row-major, top row first.
 pub fn read_rgba_exr(path: &Path) -> Result<(usize, usize, Vec<[f32; 4]>)> {
+    crate::footage::check_exr_size(path)?;
     let image = exr::prelude::read_first_rgba_layer_from_file(
         path,
         |resolution, _| {
