@@ -52,9 +52,15 @@ targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
     mapfile -t targets < <(cd fuzz && cargo fuzz list)
 fi
+log="$seeds/fuzz.log"
 for target in "${targets[@]}"; do
     echo "tools/fuzz.sh: $target for ${seconds} s"
-    (cd fuzz && cargo fuzz run -s none "$target" "corpus/$target" -- \
-        -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 -print_final_stats=1 2>&1 | tail -n 12)
+    if ! (cd fuzz && cargo fuzz run -s none "$target" "corpus/$target" -- \
+        -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 -print_final_stats=1) >"$log" 2>&1; then
+        grep -v '^#' "$log" | tail -n 60
+        echo "tools/fuzz.sh: $target failed; its input is in fuzz/artifacts/$target/" >&2
+        exit 1
+    fi
+    grep -E '^(Done|stat::number_of_executed_units|stat::peak_rss_mb)' "$log"
 done
 echo "tools/fuzz.sh: ${#targets[@]} targets, ${seconds} s each, no crash"
