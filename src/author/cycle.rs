@@ -10,7 +10,7 @@
 //! blend ..` into `i - blend ..`, the frames that lead into `i` in the footage: the cycle's last
 //! frame is source frame `i - 1`, so it runs into its first, `i`, exactly as the footage does.
 
-use crate::author::{Poses, blend_pose, joint_positions, largest_displacement, local_poses, map_levels, parents};
+use crate::author::{Poses, blend_pose, joint_positions, largest_displacement, local_poses, parents, set_local_poses};
 use crate::error::{Error, Result};
 use crate::skeleton::json::{Cycle, SkeletonFile};
 
@@ -122,8 +122,9 @@ pub fn make_loop(file: &mut SkeletonFile, o: &LoopOptions) -> Result<LoopReport>
     let (_, length, i) = best.expect("the frame checks leave at least one pair");
     let parents = parents(file);
     let positions: Vec<Vec<nalgebra::Vector3<f64>>> = poses.iter().map(|p| joint_positions(&parents, p)).collect();
+    let faded = cross_fade(&poses, i, length, blend);
     let cycle_positions: Vec<Vec<nalgebra::Vector3<f64>>> =
-        cross_fade(&poses, i, length, blend).iter().map(|p| joint_positions(&parents, p)).collect();
+        faded.iter().map(|p| joint_positions(&parents, p)).collect();
     let steps = positions.windows(2).map(|w| largest_displacement(&w[0], &w[1]));
     let residuals = positions.windows(3).map(|w| residual(&w[0], &w[1], &w[2]));
     let n = cycle_positions.len();
@@ -141,9 +142,11 @@ pub fn make_loop(file: &mut SkeletonFile, o: &LoopOptions) -> Result<LoopReport>
         largest_residual: residuals.fold(0.0, f64::max),
         height: positions.iter().flatten().map(|p| p.y).fold(0.0, f64::max),
     };
-    map_levels(file, |v| cross_fade(&local_poses(v), i, length, blend));
+    set_local_poses(file, &faded);
     file.cycle = Some(cycle.clone());
     for v in &mut file.levels_of_detail {
+        let poses = cross_fade(&local_poses(v), i, length, blend);
+        set_local_poses(v, &poses);
         v.cycle = Some(cycle.clone());
     }
     Ok(report)

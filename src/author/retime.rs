@@ -10,7 +10,7 @@
 
 use nalgebra::UnitQuaternion;
 
-use crate::author::{Poses, compute_world_transforms, local_poses, map_levels, mean_pose, parents, slerp_short};
+use crate::author::{Poses, blend_pose, compute_world_transforms, local_poses, map_levels, mean_pose, parents};
 use crate::error::{Error, Result};
 use crate::skeleton::animation::Transform;
 use crate::skeleton::json::{SkeletonFile, Trs};
@@ -89,14 +89,7 @@ fn pose_at(poses: &Poses, time: f64, wrap: bool) -> Vec<Transform> {
     if w == 0.0 || a == b {
         return poses[a].clone();
     }
-    poses[a]
-        .iter()
-        .zip(&poses[b])
-        .map(|(x, y)| Transform {
-            translation: x.translation.lerp(&y.translation, w),
-            rotation: slerp_short(&x.rotation, &y.rotation, w),
-        })
-        .collect()
+    blend_pose(&poses[a], &poses[b], w)
 }
 
 /// How many frames `frames` become at `speed`; a loop of `frames` keeps a whole cycle.

@@ -214,8 +214,7 @@ fn run_cluster_and_report(
     crate::output::create_dir(out)?;
     let h = cluster_tracks(tracks, options)?;
     crate::output::write_json(&out.join("hierarchy.json"), &h)?;
-    let merges: Vec<crate::cluster::linkage::Merge> =
-        h.linkage.iter().map(|&(a, b, height, count)| crate::cluster::linkage::Merge { a, b, height, count }).collect();
+    let merges = h.merges();
     crate::cluster::pictures::write_dendrogram_svg(
         &out.join("dendrogram.svg"),
         &merges,

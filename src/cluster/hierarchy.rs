@@ -87,6 +87,16 @@ pub struct Hierarchy {
     pub cut_reason: String,
 }
 
+impl Hierarchy {
+    /// The dendrogram's merges, from `linkage`'s rows.
+    pub fn merges(&self) -> Vec<crate::cluster::linkage::Merge> {
+        self.linkage
+            .iter()
+            .map(|&(a, b, height, count)| crate::cluster::linkage::Merge { a, b, height, count })
+            .collect()
+    }
+}
+
 /// Reads and checks `hierarchy.json`.
 pub fn read_hierarchy(path: &std::path::Path) -> Result<Hierarchy> {
     let bytes = std::fs::read(path).map_err(|e| crate::Error::io(path, "read", e))?;

@@ -98,12 +98,17 @@ pub fn read_usd(path: &Path) -> Result<Model> {
     guarded(path, || read_usd_unguarded(path))
 }
 
-fn read_usd_unguarded(path: &Path) -> Result<Model> {
+/// Opens the USD file at `path` as a composed stage, with an error naming the file.
+pub(crate) fn open_stage(path: &Path) -> Result<Stage> {
     let name = path.to_str().ok_or_else(|| bad(path, "the path is not UTF-8"))?;
     if !path.is_file() {
         return Err(Error::io(path, "read", std::io::Error::from(std::io::ErrorKind::NotFound)));
     }
-    let stage = Stage::open(name).map_err(|e| bad(path, format!("not a readable USD stage: {e}")))?;
+    Stage::open(name).map_err(|e| bad(path, format!("not a readable USD stage: {e}")))
+}
+
+fn read_usd_unguarded(path: &Path) -> Result<Model> {
+    let stage = open_stage(path)?;
     let mut prims = Vec::new();
     stage.traverse(PrimPredicate::DEFAULT, |p| prims.push(p.as_str().to_string())).map_err(|e| bad(path, e))?;
     let mut model = Model::default();

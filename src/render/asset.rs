@@ -56,11 +56,7 @@ fn matrix(m: &openusd::gf::Matrix4d) -> Matrix4<f64> {
 /// such plants.
 pub fn read_asset(path: &Path) -> Result<Asset> {
     let bad = |what: String| Error::invalid(path.display(), what);
-    let name = path.to_str().ok_or_else(|| bad("the path is not UTF-8".into()))?;
-    if !path.is_file() {
-        return Err(Error::io(path, "read", std::io::Error::from(std::io::ErrorKind::NotFound)));
-    }
-    let stage = Stage::open(name).map_err(|e| bad(format!("not a readable USD stage: {e}")))?;
+    let stage = crate::mesh::usd::open_stage(path)?;
     let mut prims = Vec::new();
     stage.traverse(PrimPredicate::DEFAULT, |p| prims.push(p.as_str().to_string())).map_err(|e| bad(e.to_string()))?;
     let root = match stage.default_prim() {

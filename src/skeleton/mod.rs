@@ -227,11 +227,7 @@ pub fn joint_count(hierarchy: &Hierarchy, cut: &CutLabels) -> Result<usize> {
 /// coarsened (one merge at a time) until it fits, then the levels of detail that fit.
 pub fn cuts_within(hierarchy: &Hierarchy, max_joints: usize) -> Result<Vec<CutLabels>> {
     let n = hierarchy.features.len();
-    let merges: Vec<crate::cluster::linkage::Merge> = hierarchy
-        .linkage
-        .iter()
-        .map(|&(a, b, height, count)| crate::cluster::linkage::Merge { a, b, height, count })
-        .collect();
+    let merges = hierarchy.merges();
     let mut chosen = None;
     for groups in (2..=hierarchy.cuts[0].groups).rev() {
         let cut = CutLabels { groups, labels: crate::cluster::cut::cut_into_groups(&merges, n, groups)? };

@@ -4,7 +4,6 @@
 use std::path::{Path, PathBuf};
 
 use openusd::sdf::Value;
-use openusd::usd::Stage;
 
 use crate::error::{Error, Result};
 use crate::usd::tokens::SKELETON_CUSTOM_DATA;
@@ -23,11 +22,7 @@ pub struct PlantInfo {
 /// Reads the bound plant at `path`.
 pub fn read_plant_info(path: &Path) -> Result<PlantInfo> {
     let bad = |what: String| Error::invalid(path.display(), what);
-    let name = path.to_str().ok_or_else(|| bad("the path is not UTF-8".into()))?;
-    if !path.is_file() {
-        return Err(Error::io(path, "read", std::io::Error::from(std::io::ErrorKind::NotFound)));
-    }
-    let stage = Stage::open(name).map_err(|e| bad(format!("not a readable USD stage: {e}")))?;
+    let stage = crate::mesh::usd::open_stage(path)?;
     let root = stage.default_prim().ok_or_else(|| bad("the stage has no default prim".into()))?.as_str().to_string();
     let prim = stage.prim(format!("/{root}").as_str());
     let skeleton = match prim.custom_data().map_err(|e| bad(e.to_string()))? {
