@@ -3,11 +3,7 @@
 
 use std::path::Path;
 
-use crate::common::{small_skeleton, stderr, windcap};
-
-fn ok(out: &std::process::Output) {
-    assert!(out.status.success(), "{}", stderr(out));
-}
+use crate::common::{ok, small_skeleton, stderr, windcap};
 
 fn refused(out: &std::process::Output, code: i32, says: &str) {
     assert_eq!(out.status.code(), Some(code), "{}", stderr(out));

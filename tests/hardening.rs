@@ -7,14 +7,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use crate::common::stderr;
+use crate::common::{ok, stderr};
 
 fn exe() -> Command {
     Command::new(env!("CARGO_BIN_EXE_windcap"))
-}
-
-fn ok(out: &std::process::Output) {
-    assert!(out.status.success(), "{}", stderr(out));
 }
 
 /// Every file under `dir` (relative path -> bytes), leaving out the renderer's own working

@@ -9,11 +9,7 @@ use windcap::render::asset::read_asset;
 use windcap::render::batch::read_rgba_exr;
 use windcap::render::scene::{CameraMove, camera_for};
 
-use crate::common::{small_skeleton, windcap};
-
-fn ok(out: &std::process::Output) {
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-}
+use crate::common::{ok, small_skeleton, windcap};
 
 /// The Mitsuba 3 program: `WINDCAP_MITSUBA`, or the test environment's (tools/test.sh puts it
 /// in .venv).

@@ -4,6 +4,7 @@ mod author;
 mod cli;
 mod common;
 mod footage;
+mod golden;
 mod hardening;
 mod mask;
 mod mesh;

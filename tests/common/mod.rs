@@ -46,8 +46,7 @@ pub fn windcap_with_path(args: &[&str], path: Option<&Path>) -> Output {
 /// `features` features of it into `dir/t/tracks.json`, through the binary.
 pub fn small_tracked_shot(dir: &Path, features: usize) -> PathBuf {
     let d = |p: &str| dir.join(p).to_str().unwrap().to_string();
-    let ok = |out: Output| assert!(out.status.success(), "{}", stderr(&out));
-    ok(windcap(&[
+    ok(&windcap(&[
         "synth",
         "--out",
         &d("s"),
@@ -60,7 +59,7 @@ pub fn small_tracked_shot(dir: &Path, features: usize) -> PathBuf {
         "--background-frames",
         "4",
     ]));
-    ok(windcap(&[
+    ok(&windcap(&[
         "track",
         &d("s/frames"),
         "--background",
@@ -77,16 +76,20 @@ pub fn small_tracked_shot(dir: &Path, features: usize) -> PathBuf {
 /// with `skeleton_args` besides.
 pub fn small_skeleton(dir: &Path, features: usize, skeleton_args: &[&str]) -> PathBuf {
     let d = |p: &str| dir.join(p).to_str().unwrap().to_string();
-    let ok = |out: Output| assert!(out.status.success(), "{}", stderr(&out));
     small_tracked_shot(dir, features);
-    ok(windcap(&["cluster", &d("t/tracks.json"), "--out", &d("c"), "--groups", "3"]));
+    ok(&windcap(&["cluster", &d("t/tracks.json"), "--out", &d("c"), "--groups", "3"]));
     let mut args = vec!["skeleton", &d("t/tracks.json"), "--hierarchy", &d("c/hierarchy.json"), "--out", &d("k")]
         .into_iter()
         .map(str::to_string)
         .collect::<Vec<_>>();
     args.extend(skeleton_args.iter().map(|a| a.to_string()));
-    ok(windcap(&args.iter().map(String::as_str).collect::<Vec<_>>()));
+    ok(&windcap(&args.iter().map(String::as_str).collect::<Vec<_>>()));
     dir.join("k/skeleton.usda")
+}
+
+/// Asserts that a run of the binary succeeded, showing its standard error where it did not.
+pub fn ok(out: &Output) {
+    assert!(out.status.success(), "{}", stderr(out));
 }
 
 /// The binary's standard error as text.
