@@ -4,6 +4,11 @@
 //! kinds and always carries context: the file, frame or option it is about, and, where there is
 //! one, what the user can do about it. The binary maps the kind to an exit code
 //! ([`Error::exit_code`]), so scripts can tell bad input from a missing tool.
+//!
+//! The library names its options by their fields (`plant_height`), never by a command line's
+//! flags: [`Error::option`] and [`option_ref`] mark the name, [`Error::render`] shows each
+//! mark as the caller names that option (the command line as `--plant-height`), and `Display`
+//! shows the field.
 
 use std::fmt;
 use std::path::Path;
@@ -36,6 +41,11 @@ impl Error {
     /// Bad input: `context` names the file, frame or option; `message` says what is wrong.
     pub fn invalid(context: impl fmt::Display, message: impl fmt::Display) -> Self {
         Self::new(ErrorKind::Invalid, format!("{context}: {message}"))
+    }
+
+    /// A bad value of the library option `field` (a field of an options struct).
+    pub fn option(field: &str, message: impl fmt::Display) -> Self {
+        Self::new(ErrorKind::Invalid, format!("{}: {message}", option_ref(field)))
     }
 
     /// A request windcap cannot serve.
@@ -76,9 +86,49 @@ impl Error {
     }
 }
 
+/// The library option `field` named inside an error message, for [`Error::render`] to show as
+/// its caller names it.
+pub fn option_ref(field: &str) -> String {
+    format!("{OPTION_START}{field}{OPTION_END}")
+}
+
+const OPTION_START: char = '\u{1}';
+const OPTION_END: char = '\u{2}';
+
+impl Error {
+    /// The message with every option it names shown as `name` gives it (a flag, say).
+    pub fn render(&self, name: impl Fn(&str) -> String) -> String {
+        let mut out = String::with_capacity(self.message.len());
+        let mut rest = self.message.as_str();
+        while let Some(start) = rest.find(OPTION_START) {
+            out.push_str(&rest[..start]);
+            let after = &rest[start + OPTION_START.len_utf8()..];
+            let end = after.find(OPTION_END).unwrap_or(after.len());
+            out.push_str(&name(&after[..end]));
+            rest = after.get(end + OPTION_END.len_utf8()..).unwrap_or("");
+        }
+        out.push_str(rest);
+        out
+    }
+}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)
+        f.write_str(&self.render(|field| field.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_show_as_their_fields_or_as_the_caller_names_them() {
+        let e = Error::option("plant_height", format!("0 is not a height; see {}", option_ref("base_px")));
+        assert_eq!(e.to_string(), "plant_height: 0 is not a height; see base_px");
+        let flag = |f: &str| format!("--{}", f.replace('_', "-"));
+        assert_eq!(e.render(flag), "--plant-height: 0 is not a height; see --base-px");
+        assert_eq!(e.exit_code(), 3);
     }
 }
 

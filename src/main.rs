@@ -13,7 +13,7 @@ fn main() {
     }
     let cli = windcap::cli::args::Cli::parse();
     if let Err(err) = windcap::cli::run(cli.command) {
-        eprintln!("windcap: error: {err}");
+        eprintln!("windcap: error: {}", err.render(windcap::cli::flag));
         std::process::exit(err.exit_code());
     }
 }

@@ -5,7 +5,7 @@
 //! Start with [`write_atomic`]; [`write_json`] and [`create_dir`] are one-line helpers over it.
 
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 
@@ -136,6 +136,23 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
         .map_err(|e| Error::invalid(path.display(), format!("cannot be written as JSON: {e}")))?;
     bytes.push(b'\n');
     write_atomic(path, |w| w.write_all(&bytes))
+}
+
+/// `to` relative to the folder `from_dir`, when both resolve; otherwise `to` made absolute.
+pub fn relative_path(from_dir: &Path, to: &Path) -> PathBuf {
+    let (Ok(from), Ok(to_abs)) = (std::fs::canonicalize(from_dir), std::fs::canonicalize(to)) else {
+        return to.to_path_buf();
+    };
+    let (a, b): (Vec<_>, Vec<_>) = (from.components().collect(), to_abs.components().collect());
+    let common = a.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    let mut out = PathBuf::new();
+    for _ in common..a.len() {
+        out.push("..");
+    }
+    for c in &b[common..] {
+        out.push(c);
+    }
+    out
 }
 
 #[cfg(test)]

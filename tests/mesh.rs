@@ -4,7 +4,8 @@
 use std::path::Path;
 
 use rand::{RngExt, SeedableRng};
-use windcap::mesh::{Material, Mesh, Model, gltf_out::write_glb, obj::write_obj, ply::write_ply, read_mesh};
+use windcap::mesh::{Material, Mesh, Model, obj::write_obj, ply::write_ply, read_mesh};
+use windcap::skin::gltf_out::write_glb;
 
 /// Two quads and a triangle, with normals and UVs.
 fn known() -> Model {

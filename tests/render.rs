@@ -361,11 +361,13 @@ fn a_patch_renders_with_every_plant_in_frame() {
     let mut compared = 0;
     for (p, i) in asset.plants.iter().zip(plan["instances"].as_array().unwrap()) {
         assert!(i["strength"].as_f64().unwrap() != 1.0);
-        let theirs = &single.plants[0].local[3 + i["time_offset"].as_u64().unwrap() as usize];
+        let theirs = &single.plants[0].skeleton.local[3 + i["time_offset"].as_u64().unwrap() as usize];
         // Where the instance has the plant's default level of detail, the poses are comparable.
-        if p.local[3].len() == theirs.len() {
+        let ours = &p.skeleton.local[3];
+        if ours.len() == theirs.len() {
             compared += 1;
-            let largest = p.local[3].iter().zip(theirs).map(|(a, b)| (a - b).abs().max()).fold(0.0, f64::max);
+            let largest =
+                ours.iter().zip(theirs).map(|(a, b)| (a.matrix() - b.matrix()).abs().max()).fold(0.0, f64::max);
             assert!(largest > 1e-4, "{} plays the plant's own animation", p.prim);
         }
     }

@@ -1,10 +1,11 @@
 //! Skeleton: on the default synthetic shot, terminal joints follow the true branches and the
 //! alpha fit steadies the branch lengths; bad hierarchies are refused.
 
-use windcap::cluster::hierarchy::{ClusterOptions, cluster_tracks};
+use windcap::cluster::hierarchy::ClusterOptions;
 use windcap::footage::{Clip, OpenOptions};
 use windcap::mask::Background;
-use windcap::skeleton::animation::JointKind;
+use windcap::pipeline::extract::cluster_tracks;
+use windcap::skeleton::JointKind;
 use windcap::skeleton::topology::NodeKind;
 use windcap::skeleton::{Depth, SkeletonOptions, build_skeleton, summed_length_deviation};
 use windcap::synth::raster::apply;
@@ -102,7 +103,7 @@ fn default_shot_terminal_joints_follow_their_branches_and_alpha_steadies_lengths
         for child in (0..a.joints.len()).filter(|&c| a.joints[c].parent == Some(k)) {
             for t in 0..tracks.frames {
                 let d = (a.world[t][child].translation - a.world[t][k].translation).norm();
-                assert!((d - j.length).abs() <= 1e-9 * j.length, "{} frame {t}", j.path);
+                assert!((d - j.length).abs() <= 1e-9 * j.length, "{} frame {t}", j.name);
             }
         }
     }
@@ -110,7 +111,7 @@ fn default_shot_terminal_joints_follow_their_branches_and_alpha_steadies_lengths
         .joints
         .iter()
         .enumerate()
-        .filter(|(_, j)| matches!(j.kind, JointKind::Tip { .. }))
+        .filter(|(_, j)| j.kind == JointKind::Tip)
         .map(|(k, _)| a.world[0][k].translation.z)
         .collect();
     assert!(depths.iter().any(|&z| z > 0.0) && depths.iter().any(|&z| z < 0.0), "{depths:?}");
@@ -118,6 +119,11 @@ fn default_shot_terminal_joints_follow_their_branches_and_alpha_steadies_lengths
         build_skeleton(&tracks, &h, &h.cuts[0], &SkeletonOptions { depth: Depth::Plane, ..SkeletonOptions::default() })
             .unwrap();
     assert!(flat.animation.world.iter().flatten().all(|t| t.translation.z.abs() < 1e-12));
-    // The plant's height in scene units is what was asked for.
-    assert!(s.scale > 0.0);
+    // The plant's height in scene units is what was asked for: the mask's median height above
+    // the base, in pixels, times the scale the fit chose.
+    let asked = SkeletonOptions::default().plant_height;
+    let mut heights: Vec<f64> = tracks.plant_extent.iter().flatten().map(|e| s.base_px[1] - e.top as f64).collect();
+    heights.sort_by(f64::total_cmp);
+    let height = heights[heights.len() / 2] * s.units_per_pixel;
+    assert!((height - asked).abs() < 1e-9 * asked, "{height} m against the asked {asked} m");
 }

@@ -10,9 +10,10 @@
 //! blend ..` into `i - blend ..`, the frames that lead into `i` in the footage: the cycle's last
 //! frame is source frame `i - 1`, so it runs into its first, `i`, exactly as the footage does.
 
-use crate::author::{Poses, blend_pose, joint_positions, largest_displacement, local_poses, parents, set_local_poses};
+use crate::author::{Poses, blend_pose, joint_positions, largest_displacement};
 use crate::error::{Error, Result};
-use crate::skeleton::json::{Cycle, SkeletonFile};
+use crate::skeleton::Skeleton;
+use crate::skeleton::model::Cycle;
 
 /// The choices of `windcap loop`.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,18 +87,18 @@ fn residual(
 }
 
 /// Makes `file` (every level of detail) a seamless loop of about `o.length` frames.
-pub fn make_loop(file: &mut SkeletonFile, o: &LoopOptions) -> Result<LoopReport> {
+pub fn make_loop(file: &mut Skeleton, o: &LoopOptions) -> Result<LoopReport> {
     if file.cycle.is_some() {
         return Err(Error::invalid("loop", "the skeleton is already a loop; give the clip's own skeleton"));
     }
-    let frames = file.animation.len();
+    let frames = file.frames();
     let blend = o.blend;
     let shortest = o.length.saturating_sub(o.tolerance).max(blend.max(2));
     // Frames before the start feed the blend (and one more the velocity).
     let first = blend.max(1);
     if o.length < 2 || o.repeats == 0 || first + shortest >= frames {
-        return Err(Error::invalid(
-            "--length",
+        return Err(Error::option(
+            "length",
             format!(
                 "a loop of {} frames (tolerance {}) with a blend of {blend} needs more than {} frames; the clip has {frames}",
                 o.length,
@@ -106,7 +107,7 @@ pub fn make_loop(file: &mut SkeletonFile, o: &LoopOptions) -> Result<LoopReport>
             ),
         ));
     }
-    let poses = local_poses(file);
+    let poses = file.local.clone();
     let lengths: Vec<f64> = file.joints.iter().map(|j| j.length).collect();
     let mut best: Option<(f64, usize, usize)> = None;
     for length in shortest..=o.length + o.tolerance {
@@ -120,7 +121,7 @@ pub fn make_loop(file: &mut SkeletonFile, o: &LoopOptions) -> Result<LoopReport>
         }
     }
     let (_, length, i) = best.expect("the frame checks leave at least one pair");
-    let parents = parents(file);
+    let parents = file.parents();
     let positions: Vec<Vec<nalgebra::Vector3<f64>>> = poses.iter().map(|p| joint_positions(&parents, p)).collect();
     let faded = cross_fade(&poses, i, length, blend);
     let cycle_positions: Vec<Vec<nalgebra::Vector3<f64>>> =
@@ -142,11 +143,11 @@ pub fn make_loop(file: &mut SkeletonFile, o: &LoopOptions) -> Result<LoopReport>
         largest_residual: residuals.fold(0.0, f64::max),
         height: positions.iter().flatten().map(|p| p.y).fold(0.0, f64::max),
     };
-    set_local_poses(file, &faded);
+    file.set_local_poses(faded);
     file.cycle = Some(cycle.clone());
     for v in &mut file.levels_of_detail {
-        let poses = cross_fade(&local_poses(v), i, length, blend);
-        set_local_poses(v, &poses);
+        let poses = cross_fade(&v.local, i, length, blend);
+        v.set_local_poses(poses);
         v.cycle = Some(cycle.clone());
     }
     Ok(report)
@@ -156,7 +157,6 @@ pub fn make_loop(file: &mut SkeletonFile, o: &LoopOptions) -> Result<LoopReport>
 mod tests {
     use super::*;
     use crate::author::tests::swinging_file;
-    use crate::skeleton::animation::Transform;
 
     #[test]
     fn a_periodic_swing_loops_at_its_period_with_no_jump() {
@@ -165,7 +165,7 @@ mod tests {
         let o = LoopOptions { length: 40, tolerance: 4, blend: 6, repeats: 3 };
         let r = make_loop(&mut file, &o).unwrap();
         assert_eq!(r.length, 37);
-        assert_eq!(file.animation.len(), 37);
+        assert_eq!(file.frames(), 37);
         assert!(r.cycle.cut_jump < 1e-9, "{}", r.cycle.cut_jump);
         // The seam bends no more than the swing itself does.
         assert!(r.cycle.residual_jump <= r.largest_residual * (1.0 + 1e-9), "{r:?}");
@@ -173,8 +173,8 @@ mod tests {
         // The cycle's last frame is the source frame before its first.
         let i = r.cycle.source_first_frame;
         let source = swinging_file(120, |t| 0.3 * (std::f64::consts::TAU * t / 37.0).sin());
-        let last = Transform::from(&file.animation[36].local[0]);
-        assert!(last.rotation.angle_to(&Transform::from(&source.animation[i - 1].local[0]).rotation) < 1e-12);
+        let last = file.local[36][0];
+        assert!(last.rotation.angle_to(&source.local[i - 1][0].rotation) < 1e-12);
         // A loop is not looped again; a clip too short is refused with what it needs.
         assert!(make_loop(&mut file, &o).unwrap_err().to_string().contains("already a loop"));
         let mut short = swinging_file(30, |t| t);
@@ -186,7 +186,7 @@ mod tests {
     fn the_cross_fade_runs_from_the_cycle_into_the_frames_before_its_start() {
         // A drifting motion has no seam of its own: the blend must make one.
         let source = swinging_file(60, |t| 0.01 * t);
-        let poses = local_poses(&source);
+        let poses = source.local.clone();
         let faded = cross_fade(&poses, 10, 30, 8);
         // Untouched before the blend; the blend's first frame is still the source's own.
         for k in 0..23 {

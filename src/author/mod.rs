@@ -2,9 +2,9 @@
 //! ([`cycle`]), scaled, mirrored and retimed ([`retime`]), and planted many times over with
 //! per-instance variation ([`scatter`]).
 //!
-//! In: a skeleton asset's `.json` (as [`crate::skeleton::json`] reads it, every level of
-//! detail). Out: another skeleton asset (written by [`crate::usd::skel`]) or a patch of plants
-//! (written by [`crate::usd::patch`]). Every operation works on local joint transforms, frame
+//! In: the skeleton model ([`crate::skeleton::Skeleton`], every level of detail). Out: another
+//! skeleton (written by [`crate::usd::skel`]) or a patch of plants ([`scatter::Patch`], written
+//! by [`crate::usd::patch`]). Every operation works on local joint transforms, frame
 //! by frame, and never changes a translation: the branches keep their lengths. Every level of
 //! detail gets the same treatment at the same frames, so switching levels keeps the timing.
 //! Start with [`cycle::make_loop`].
@@ -15,52 +15,11 @@ pub mod scatter;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-use crate::skeleton::animation::Transform;
-use crate::skeleton::json::{FrameTransforms, SkeletonFile, Trs};
+use crate::skeleton::Skeleton;
+use crate::skeleton::model::{Transform, compute_world_transforms};
 
 /// `[frame][joint]` local transforms of one level of detail.
 pub type Poses = Vec<Vec<Transform>>;
-
-/// The local transforms of `v` at every frame of its animation.
-pub fn local_poses(v: &SkeletonFile) -> Poses {
-    v.animation.iter().map(|a| a.local.iter().map(Transform::from).collect()).collect()
-}
-
-/// The joints' parents of `v` (`None` for the root).
-pub fn parents(v: &SkeletonFile) -> Vec<Option<usize>> {
-    v.joints.iter().map(|j| usize::try_from(j.parent).ok()).collect()
-}
-
-/// World transforms from local ones (parents come before their children).
-pub fn compute_world_transforms(parents: &[Option<usize>], local: &[Transform]) -> Vec<Transform> {
-    let mut world: Vec<Transform> = Vec::with_capacity(local.len());
-    for (l, p) in local.iter().zip(parents) {
-        let w = match p {
-            Some(p) => world[*p].then_local(l),
-            None => *l,
-        };
-        world.push(w);
-    }
-    world
-}
-
-/// Replaces the animation of `v` by `local`, recomputing the world transforms. The footage's
-/// per-frame image positions and ellipses no longer match the frames, so they are dropped.
-pub fn set_local_poses(v: &mut SkeletonFile, local: &[Vec<Transform>]) {
-    let parents = parents(v);
-    v.animation = local
-        .iter()
-        .map(|l| FrameTransforms {
-            local: l.iter().map(Trs::from).collect(),
-            world: compute_world_transforms(&parents, l).iter().map(Trs::from).collect(),
-        })
-        .collect();
-    v.frames = local.len();
-    for j in &mut v.joints {
-        j.image_positions.clear();
-        j.ellipses = None;
-    }
-}
 
 /// Each joint's mean local rotation over `poses` (quaternions sign-aligned to the first frame,
 /// averaged and normalised: exact enough for the spread of a plant's sway), with the first
@@ -119,27 +78,27 @@ pub fn slerp_short(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, w: f64) -> 
 }
 
 /// Replaces every level of detail's animation by `f` of it.
-pub fn map_levels(file: &mut SkeletonFile, f: impl Fn(&SkeletonFile) -> Poses) {
-    let poses = f(file);
-    set_local_poses(file, &poses);
-    for v in &mut file.levels_of_detail {
+pub fn map_levels(skeleton: &mut Skeleton, f: impl Fn(&Skeleton) -> Poses) {
+    let poses = f(skeleton);
+    skeleton.set_local_poses(poses);
+    for v in &mut skeleton.levels_of_detail {
         let poses = f(v);
-        set_local_poses(v, &poses);
+        v.set_local_poses(poses);
     }
 }
 
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::skeleton::json::{FORMAT, JointEntry};
+    use crate::skeleton::{Joint, JointKind};
 
-    /// A two-joint skeleton file (a 1-unit branch under a root and its tip) whose branch
-    /// rotation about Z is `angle(t)` radians, with a small out-of-plane tilt, for `frames`.
-    pub fn swinging_file(frames: usize, angle: impl Fn(f64) -> f64) -> SkeletonFile {
-        let joint = |name: &str, parent: i64, kind: &str, length: f64| JointEntry {
+    /// A two-joint skeleton (a 1-unit branch under a root and its tip) whose branch rotation
+    /// about Z is `angle(t)` radians, with a small out-of-plane tilt, for `frames`.
+    pub fn swinging_file(frames: usize, angle: impl Fn(f64) -> f64) -> Skeleton {
+        let joint = |name: &str, parent: Option<usize>, kind: JointKind, length: f64| Joint {
             name: name.into(),
             parent,
-            kind: kind.into(),
+            kind,
             length,
             terminal_label: None,
             alpha: None,
@@ -154,29 +113,26 @@ pub(crate) mod tests {
                 Transform { translation: Vector3::new(0.0, 1.0, 0.0), rotation: UnitQuaternion::identity() },
             ]
         };
-        let mut file = SkeletonFile {
-            format: FORMAT.into(),
-            version: 1,
+        let mut file = Skeleton {
             fps: 25.0,
             start_time_code: 1001,
-            frames,
-            meters_per_unit: 1.0,
-            up_axis: "Y".into(),
             scene_units_per_pixel: 0.01,
             base_px: [0.0, 0.0],
             depth: crate::skeleton::Depth::Plane,
             groups: 1,
             variant: "groups1".into(),
-            joints: vec![joint("trunk", -1, "branch", 1.0), joint("trunk/tip", 0, "tip", 0.0)],
-            rest_transforms: pose(0.0).iter().map(Trs::from).collect(),
+            joints: vec![
+                joint("trunk", None, JointKind::Branch, 1.0),
+                joint("trunk/tip", Some(0), JointKind::Tip, 0.0),
+            ],
+            rest_transforms: pose(0.0),
             bind_transforms: Vec::new(),
-            animation: Vec::new(),
+            local: Vec::new(),
             cycle: None,
             levels_of_detail: Vec::new(),
         };
-        let poses: Poses = (0..frames).map(|t| pose(t as f64)).collect();
-        set_local_poses(&mut file, &poses);
-        file.bind_transforms = file.animation[0].world.clone();
+        file.set_local_poses((0..frames).map(|t| pose(t as f64)).collect());
+        file.bind_transforms = file.world_transforms(0);
         file
     }
 
@@ -190,7 +146,7 @@ pub(crate) mod tests {
         let minus_b = UnitQuaternion::new_unchecked(-b.into_inner());
         assert!(slerp_short(&a, &minus_b, 0.5).angle_to(&slerp_short(&a, &b, 0.5)) < 1e-12);
         let file = swinging_file(3, |t| 0.2 * t);
-        let w = &file.animation[2].world[1];
+        let w = &file.world_transforms(2)[1];
         // The tip sits 1 unit up the branch, turned 0.4 rad about Z (and tilted about X).
         let q = UnitQuaternion::from_euler_angles(0.04, 0.0, 0.4);
         assert!((Vector3::from(w.translation) - q * Vector3::y()).norm() < 1e-12);

@@ -10,10 +10,10 @@
 
 use nalgebra::UnitQuaternion;
 
-use crate::author::{Poses, blend_pose, compute_world_transforms, local_poses, map_levels, mean_pose, parents};
+use crate::author::{Poses, blend_pose, map_levels, mean_pose};
 use crate::error::{Error, Result};
-use crate::skeleton::animation::Transform;
-use crate::skeleton::json::{SkeletonFile, Trs};
+use crate::skeleton::Skeleton;
+use crate::skeleton::model::{Transform, compute_world_transforms};
 
 /// The choices of `windcap retime`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -110,38 +110,38 @@ pub fn change_speed(poses: &Poses, speed: f64, is_loop: bool) -> Poses {
 }
 
 /// Applies `o` to every level of detail of `file`.
-pub fn retime(file: &mut SkeletonFile, o: &RetimeOptions) -> Result<()> {
+pub fn retime(file: &mut Skeleton, o: &RetimeOptions) -> Result<()> {
     if !(o.strength.is_finite() && o.strength >= 0.0) {
-        return Err(Error::invalid("--strength", format!("{} is not a strength of 0 or more", o.strength)));
+        return Err(Error::option("strength", format!("{} is not a strength of 0 or more", o.strength)));
     }
     if !(o.speed.is_finite() && o.speed > 0.0) {
-        return Err(Error::invalid("--speed", format!("{} is not a speed above 0", o.speed)));
+        return Err(Error::option("speed", format!("{} is not a speed above 0", o.speed)));
     }
     let is_loop = file.cycle.is_some();
-    if !is_loop && retimed_frames(file.animation.len(), o.speed, false) < 2 {
-        return Err(Error::invalid(
-            "--speed",
-            format!("at {} the clip's {} frames leave fewer than two", o.speed, file.animation.len()),
+    if !is_loop && retimed_frames(file.frames(), o.speed, false) < 2 {
+        return Err(Error::option(
+            "speed",
+            format!("at {} the clip's {} frames leave fewer than two", o.speed, file.frames()),
         ));
     }
     let moves_pose = o.strength != 1.0 || o.mirror;
     // The rest pose is the mean over the whole clip: the same for every speed.
-    let set_rest = |v: &mut SkeletonFile| {
+    let set_rest = |v: &mut Skeleton| {
         if moves_pose {
-            v.rest_transforms = mean_pose(&local_poses(v)).iter().map(Trs::from).collect();
+            v.rest_transforms = mean_pose(&v.local);
         }
     };
     set_rest(file);
     file.levels_of_detail.iter_mut().for_each(set_rest);
     map_levels(file, |v| {
-        let mut poses = local_poses(v);
-        let rest: Vec<Transform> = v.rest_transforms.iter().map(Transform::from).collect();
+        let mut poses = v.local.clone();
+        let rest = &v.rest_transforms;
         // Exactly 1 leaves the footage's rotations untouched, bit for bit.
         if o.strength != 1.0 {
-            poses = scale_strength(&poses, &rest, o.strength);
+            poses = scale_strength(&poses, rest, o.strength);
         }
         if o.mirror {
-            poses = mirror(&poses, &rest, &parents(v));
+            poses = mirror(&poses, rest, &v.parents());
         }
         if o.speed != 1.0 {
             poses = change_speed(&poses, o.speed, is_loop);
@@ -167,20 +167,20 @@ mod tests {
             let mut file = source.clone();
             retime(&mut file, &RetimeOptions { strength, ..Default::default() }).unwrap();
             if strength == 1.0 {
-                assert_eq!(file.animation, source.animation, "strength 1 is the footage, bit for bit");
+                assert_eq!(file.local, source.local, "strength 1 is the footage, bit for bit");
                 continue;
             }
-            let rest: Vec<Transform> = file.rest_transforms.iter().map(Transform::from).collect();
-            let mean = mean_pose(&local_poses(&source));
+            let rest = file.rest_transforms.clone();
+            let mean = mean_pose(&source.local);
             assert!(rest[0].rotation.angle_to(&mean[0].rotation) < 1e-12, "the rest pose is the mean pose");
-            let before = angle_from(&local_poses(&source), &rest, 0);
-            let after = angle_from(&local_poses(&file), &rest, 0);
+            let before = angle_from(&source.local, &rest, 0);
+            let after = angle_from(&file.local, &rest, 0);
             for (a, b) in after.iter().zip(&before) {
                 assert!((a - strength * b).abs() < 1e-9, "strength {strength}: {a} against {b}");
             }
             // Translations, and so the branch lengths, never change.
-            for (a, b) in file.animation.iter().zip(&source.animation) {
-                assert!(a.local.iter().zip(&b.local).all(|(x, y)| x.translation == y.translation));
+            for (a, b) in file.local.iter().zip(&source.local) {
+                assert!(a.iter().zip(b).all(|(x, y)| x.translation == y.translation));
             }
         }
     }
@@ -190,16 +190,16 @@ mod tests {
         let source = swinging_file(40, |t| 0.3 * (t / 4.0).sin() + 0.2);
         let mut once = source.clone();
         retime(&mut once, &RetimeOptions { mirror: true, ..Default::default() }).unwrap();
-        let rest: Vec<Transform> = once.rest_transforms.iter().map(Transform::from).collect();
+        let rest = once.rest_transforms.clone();
         // About the mean, a turn by +a about Z becomes a turn by -a: the swing goes the other way.
-        for (m, s) in local_poses(&once).iter().zip(local_poses(&source)) {
+        for (m, s) in once.local.iter().zip(&source.local) {
             let away = |p: &Transform| (p.rotation * rest[0].rotation.inverse()).scaled_axis();
             let (a, b) = (away(&m[0]), away(&s[0]));
             assert!((a.z + b.z).abs() < 1e-9 && (a.x - b.x).abs() < 1e-9, "{a:?} {b:?}");
         }
         let mut twice = once.clone();
         retime(&mut twice, &RetimeOptions { mirror: true, ..Default::default() }).unwrap();
-        for (a, b) in local_poses(&twice).iter().zip(local_poses(&source)) {
+        for (a, b) in twice.local.iter().zip(&source.local) {
             assert!(a[0].rotation.angle_to(&b[0].rotation) < 1e-9);
         }
     }
@@ -209,20 +209,20 @@ mod tests {
         let source = swinging_file(41, |t| 0.05 * t);
         let mut fast = source.clone();
         retime(&mut fast, &RetimeOptions { speed: 2.0, ..Default::default() }).unwrap();
-        assert_eq!(fast.animation.len(), 21);
-        assert_eq!(fast.animation[7].local, source.animation[14].local);
+        assert_eq!(fast.frames(), 21);
+        assert_eq!(fast.local[7], source.local[14]);
         let mut slow = source.clone();
         retime(&mut slow, &RetimeOptions { speed: 0.5, ..Default::default() }).unwrap();
-        assert_eq!(slow.animation.len(), 81);
+        assert_eq!(slow.frames(), 81);
         // Frame 7 at half speed is half way along the shortest arc between frames 3 and 4.
-        let half = Transform::from(&slow.animation[7].local[0]).rotation;
-        let (a, b) = (Transform::from(&source.animation[3].local[0]), Transform::from(&source.animation[4].local[0]));
+        let half = slow.local[7][0].rotation;
+        let (a, b) = (source.local[3][0], source.local[4][0]);
         let gap = a.rotation.angle_to(&b.rotation);
         assert!((half.angle_to(&a.rotation) - 0.5 * gap).abs() < 1e-12);
         assert!((half.angle_to(&b.rotation) - 0.5 * gap).abs() < 1e-12);
         // A loop of 30 frames at 1.5 is a loop of 20.
         let mut looped = swinging_file(30, |t| 0.2 * (std::f64::consts::TAU * t / 30.0).sin());
-        looped.cycle = Some(crate::skeleton::json::Cycle {
+        looped.cycle = Some(crate::skeleton::model::Cycle {
             repeats: 2,
             source_first_frame: 0,
             blend_frames: 0,
@@ -230,7 +230,7 @@ mod tests {
             residual_jump: 0.0,
         });
         retime(&mut looped, &RetimeOptions { speed: 1.5, ..Default::default() }).unwrap();
-        assert_eq!(looped.animation.len(), 20);
+        assert_eq!(looped.frames(), 20);
         assert!(retime(&mut looped.clone(), &RetimeOptions { speed: 0.0, ..Default::default() }).is_err());
         assert!(retime(&mut looped, &RetimeOptions { strength: -1.0, ..Default::default() }).is_err());
     }

@@ -10,8 +10,10 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::error::{Error, Result};
-use crate::skeleton::json::SkeletonFile;
+use crate::author::retime::scale_strength;
+use crate::author::{Poses, mean_pose};
+use crate::error::{Error, Result, option_ref};
+use crate::skeleton::Skeleton;
 
 /// The choices of `windcap scatter`.
 #[derive(Debug, Clone, PartialEq)]
@@ -35,21 +37,112 @@ pub struct ScatterOptions {
     pub frames: Option<usize>,
 }
 
-/// One plant of the patch.
+/// One plant of the patch. (Fields in the order `patch.json` writes them: alphabetical.)
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Instance {
+    /// From the camera, metres.
+    pub camera_distance: f64,
+    /// The `lod` variant selected.
+    pub lod: String,
     pub name: String,
     /// On the ground (y = 0), metres.
     pub position: [f64; 3],
-    pub yaw_deg: f64,
     pub scale: f64,
+    pub strength: f64,
     /// The plant's animation runs this many frames ahead of the patch's time.
     pub time_offset: usize,
-    pub strength: f64,
-    /// The `lod` variant selected.
-    pub lod: String,
-    /// From the camera, metres.
-    pub camera_distance: f64,
+    pub yaw_deg: f64,
+}
+
+/// One level of detail's distance band.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LodBand {
+    /// The distance from the camera up to which the level is used, metres; `None` for the
+    /// coarsest, used beyond.
+    pub up_to_distance: Option<f64>,
+    pub variant: String,
+}
+
+/// An instance's own animation: the joints of its level of detail and a pose per patch frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OwnAnimation {
+    pub joints: Vec<String>,
+    pub local: Poses,
+}
+
+/// The patch: `patch.json` (schema `schemas/patch.schema.json`; fields in its order), and the
+/// animations of the instances that sway otherwise than the footage, for its `.usda`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Patch {
+    pub area: [f64; 2],
+    pub camera: [f64; 3],
+    pub format: &'static str,
+    pub fps: f64,
+    pub frames: usize,
+    pub instances: Vec<Instance>,
+    pub lod_bands: Vec<LodBand>,
+    /// The bound plant, as the patch refers to it (relative to the patch's folder).
+    pub plant: String,
+    pub seed: u64,
+    pub spacing: f64,
+    pub start_time_code: i64,
+    pub version: u32,
+    /// Per instance, its own animation where it has one.
+    #[serde(skip)]
+    pub animations: Vec<Option<OwnAnimation>>,
+}
+
+/// The identifier in `patch.json`'s `format` field.
+pub const FORMAT: &str = "windcap-patch";
+
+/// The bound plant a patch instances: how the patch refers to it, its timing, and its skeleton.
+#[derive(Debug, Clone)]
+pub struct PlantSource<'a> {
+    pub reference: String,
+    pub start_time_code: i64,
+    /// The frames its USD animation holds.
+    pub frames: usize,
+    pub fps: f64,
+    pub skeleton: &'a Skeleton,
+}
+
+/// Plans the patch of `o` over `plant` and makes each instance's own animation where its sway
+/// strength is not the footage's (its time offset baked in).
+pub fn scatter(o: &ScatterOptions, plant: &PlantSource) -> Result<Patch> {
+    let p = plan(o, plant.skeleton, plant.frames)?;
+    let animations = p
+        .instances
+        .iter()
+        .map(|i| {
+            if i.strength == 1.0 {
+                return None;
+            }
+            let v = plant.skeleton.variants().find(|v| v.variant == i.lod).expect("the plan picks the file's levels");
+            let scaled = scale_strength(&v.local, &mean_pose(&v.local), i.strength);
+            let n = scaled.len();
+            let local = (0..p.frames).map(|k| scaled[(k + i.time_offset) % n].clone()).collect();
+            Some(OwnAnimation { joints: v.joint_names(), local })
+        })
+        .collect();
+    Ok(Patch {
+        area: o.area,
+        camera: o.camera,
+        format: FORMAT,
+        fps: plant.fps,
+        frames: p.frames,
+        lod_bands: p
+            .lod_bands
+            .iter()
+            .map(|(v, d)| LodBand { up_to_distance: d.is_finite().then_some(*d), variant: v.clone() })
+            .collect(),
+        instances: p.instances,
+        plant: plant.reference.clone(),
+        seed: o.seed,
+        spacing: p.spacing,
+        start_time_code: plant.start_time_code,
+        version: 1,
+        animations,
+    })
 }
 
 /// The planted patch.
@@ -86,13 +179,16 @@ pub fn poisson_disk(count: usize, area: [f64; 2], spacing: f64, rng: &mut ChaCha
         if near {
             misses += 1;
             if misses > limit {
-                return Err(Error::invalid(
-                    "--count",
+                return Err(Error::option(
+                    "count",
                     format!(
-                        "only {} of {count} plants fit {spacing:.3} m apart in {} x {} m: lower --spacing or --count, or widen --area",
+                        "only {} of {count} plants fit {spacing:.3} m apart in {} x {} m: lower {} or {}, or widen {}",
                         points.len(),
                         area[0],
-                        area[1]
+                        area[1],
+                        option_ref("spacing"),
+                        option_ref("count"),
+                        option_ref("area"),
                     ),
                 ));
             }
@@ -106,25 +202,25 @@ pub fn poisson_disk(count: usize, area: [f64; 2], spacing: f64, rng: &mut ChaCha
 
 /// Plans the patch of `o` for the skeleton asset `skeleton` (the one the bound plant uses),
 /// whose USD animation holds `asset_frames` frames.
-pub fn plan(o: &ScatterOptions, skeleton: &SkeletonFile, asset_frames: usize) -> Result<Plan> {
-    let bad = |flag: &str, what: String| Error::invalid(flag, what);
+pub fn plan(o: &ScatterOptions, skeleton: &Skeleton, asset_frames: usize) -> Result<Plan> {
+    let bad = |field: &str, what: String| Error::option(field, what);
     if o.count == 0 {
-        return Err(bad("--count", "plant at least one".into()));
+        return Err(bad("count", "plant at least one".into()));
     }
     if !(o.area.iter().all(|a| a.is_finite() && *a > 0.0)) {
-        return Err(bad("--area", format!("{} x {} is not an area", o.area[0], o.area[1])));
+        return Err(bad("area", format!("{} x {} is not an area", o.area[0], o.area[1])));
     }
     let spacing = o.spacing.unwrap_or(0.75 * (o.area[0] * o.area[1] / o.count as f64).sqrt());
     if !(spacing.is_finite() && spacing > 0.0) {
-        return Err(bad("--spacing", format!("{spacing} is not a distance")));
+        return Err(bad("spacing", format!("{spacing} is not a distance")));
     }
-    for (flag, j) in [("--scale-jitter", o.scale_jitter), ("--strength-jitter", o.strength_jitter)] {
+    for (flag, j) in [("scale_jitter", o.scale_jitter), ("strength_jitter", o.strength_jitter)] {
         if !(j.is_finite() && (0.0..1.0).contains(&j)) {
             return Err(bad(flag, format!("{j} is not in [0, 1)")));
         }
     }
-    let cycle = skeleton.cycle.as_ref().map(|_| skeleton.animation.len());
-    let frames = o.frames.unwrap_or(cycle.unwrap_or(skeleton.animation.len()));
+    let cycle = skeleton.cycle.as_ref().map(|_| skeleton.frames());
+    let frames = o.frames.unwrap_or(cycle.unwrap_or(skeleton.frames()));
     // Offsets within one cycle of a loop; within what is left of a plain clip.
     let offsets = match cycle {
         Some(length) => length,
@@ -133,12 +229,13 @@ pub fn plan(o: &ScatterOptions, skeleton: &SkeletonFile, asset_frames: usize) ->
     if frames == 0 || offsets == 0 || frames + offsets - 1 > asset_frames {
         let advice = match cycle {
             Some(length) => {
-                format!("run windcap loop with --repeats {} or more", (frames + length - 1).div_ceil(length))
+                let repeats = (frames + length - 1).div_ceil(length);
+                format!("run windcap loop with {} {repeats} or more", option_ref("repeats"))
             }
-            None => "make it a loop first (windcap loop), or ask fewer --frames".to_string(),
+            None => format!("make it a loop first (windcap loop), or ask fewer {}", option_ref("frames")),
         };
         return Err(bad(
-            "--frames",
+            "frames",
             format!(
                 "a patch of {frames} frames with its time offsets needs more than the plant's {asset_frames}: {advice}"
             ),
@@ -155,7 +252,7 @@ pub fn plan(o: &ScatterOptions, skeleton: &SkeletonFile, asset_frames: usize) ->
         Some(d) => {
             if d.len() + 1 != levels.len() || d.windows(2).any(|w| w[1] < w[0]) {
                 return Err(bad(
-                    "--lod-distances",
+                    "lod_distances",
                     format!(
                         "give {} rising distances for the plant's {} levels of detail",
                         levels.len() - 1,
@@ -178,14 +275,14 @@ pub fn plan(o: &ScatterOptions, skeleton: &SkeletonFile, asset_frames: usize) ->
         let strength = 1.0 + o.strength_jitter * (2.0 * rng.random::<f64>() - 1.0);
         let band = thresholds.iter().filter(|&&t| *d >= t).count();
         instances.push(Instance {
+            camera_distance: *d,
+            lod: levels[band].0.to_string(),
             name: format!("plant_{k:03}"),
             position: [p[0], 0.0, p[1]],
-            yaw_deg,
             scale,
-            time_offset,
             strength,
-            lod: levels[band].0.to_string(),
-            camera_distance: *d,
+            time_offset,
+            yaw_deg,
         });
     }
     let lod_bands = levels

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::footage::{FieldOrder, FrameRange};
+use crate::footage::FrameRange;
+
+pub use super::choices::{CameraArg, CompositeArg, DepthArg, FieldOrderArg, LinkageArg};
 
 /// windcap: plant motion captured from a single video, retargeted to 3D plant models.
 #[derive(Debug, Parser)]
@@ -58,7 +60,7 @@ pub struct ClipArgs {
     pub fps: Option<f64>,
     /// Split interlaced frames into two fields each, doubling the frame rate.
     #[arg(long, value_name = "FIELD_ORDER", num_args = 0..=1, default_missing_value = "top")]
-    pub deinterlace: Option<FieldOrder>,
+    pub deinterlace: Option<FieldOrderArg>,
 }
 
 /// A plant clip and its background, as every stage that masks reads them.
@@ -221,11 +223,11 @@ pub struct ClusterArgs {
 #[derive(Debug, Args, Clone)]
 pub struct ClusterFlags {
     /// How position and velocity-angle distances combine.
-    #[arg(long, value_enum, default_value_t = crate::cluster::distance::Composite::Rigid)]
-    pub distance: crate::cluster::distance::Composite,
+    #[arg(long, value_enum, default_value_t = CompositeArg::Rigid)]
+    pub distance: CompositeArg,
     /// The merge criterion.
-    #[arg(long, value_enum, default_value_t = crate::cluster::linkage::Linkage::Ward)]
-    pub linkage: crate::cluster::linkage::Linkage,
+    #[arg(long, value_enum, default_value_t = LinkageArg::Ward)]
+    pub linkage: LinkageArg,
     /// Reject frames whose mean distance is further than this many standard deviations from the mean.
     #[arg(long, default_value_t = 2.0)]
     pub reject_sigmas: f64,
@@ -250,8 +252,8 @@ pub struct ClusterFlags {
 #[derive(Debug, Args, Clone)]
 pub struct SkeletonFlags {
     /// How the skeleton gets its depth: from the plant's global ellipsoid, or none.
-    #[arg(long, value_enum, default_value_t = crate::skeleton::Depth::Auto)]
-    pub depth: crate::skeleton::Depth,
+    #[arg(long, value_enum, default_value_t = DepthArg::Auto)]
+    pub depth: DepthArg,
     /// The trunk base in the image, pixels (default: the bottom centre of the plant's mask).
     #[arg(long, value_name = "X,Y", value_delimiter = ',', num_args = 2)]
     pub base: Option<Vec<f64>>,
@@ -374,8 +376,8 @@ pub struct RenderArgs {
     pub asset: PathBuf,
     #[arg(long, value_enum, default_value_t = RendererArg::Povray)]
     pub renderer: RendererArg,
-    #[arg(long, value_enum, default_value_t = crate::render::scene::CameraMove::Fixed)]
-    pub camera: crate::render::scene::CameraMove,
+    #[arg(long, value_enum, default_value_t = CameraArg::Fixed)]
+    pub camera: CameraArg,
     /// Frames by time code: 1001-1150, or 1001-1150x5 for every fifth (default: all).
     #[arg(long, value_name = "FIRST-LAST[xSTEP]")]
     pub frames: Option<crate::render::batch::FrameSpec>,

@@ -33,13 +33,13 @@
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::track::pyramid::dot;
+use crate::numeric::dot;
 
 /// Below this motion in a frame, pixels, a feature has no direction.
 pub const STILL_PX: f32 = 0.05;
 
 /// How the terms combine.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Composite {
     /// The change of the pair's distance from its clip mean times the velocity angle.

@@ -1,5 +1,5 @@
 //! `hierarchy.json`: the clustered features, the dendrogram, its cuts and the chosen terminal
-//! groups, and [`cluster_tracks`], which makes it from `tracks.json`.
+//! groups, and [`cluster_features`], which makes it from the tracked features.
 
 use serde::{Deserialize, Serialize};
 
@@ -7,7 +7,6 @@ use crate::cluster::cut::{Choice, choose_group_count, cut_at_height, cut_into_gr
 use crate::cluster::distance::{Composite, Paths, compute_distances};
 use crate::cluster::linkage::{Linkage, compute_linkage};
 use crate::error::Result;
-use crate::track::Tracks;
 
 /// The identifier in `hierarchy.json`'s `format` field.
 pub const FORMAT: &str = "windcap-hierarchy";
@@ -125,15 +124,20 @@ pub fn write_condensed(path: &std::path::Path, condensed: &[f64]) -> Result<()> 
     crate::output::write_atomic(path, |w| condensed.iter().try_for_each(|v| w.write_all(&v.to_le_bytes())))
 }
 
-/// Clusters the complete tracks of `tracks`.
-pub fn cluster_tracks(tracks: &Tracks, o: &ClusterOptions) -> Result<Hierarchy> {
-    let complete: Vec<_> = tracks.complete_tracks().collect();
-    let n = complete.len();
-    let at =
-        |t: usize, k: usize| -> Vec<f32> { complete.iter().map(|tr| tr.positions[t].expect("complete")[k]).collect() };
-    let paths =
-        Paths { x: (0..tracks.frames).map(|t| at(t, 0)).collect(), y: (0..tracks.frames).map(|t| at(t, 1)).collect() };
-    let mut d = compute_distances(&paths, o.distance, o.reject_sigmas)?;
+/// The features the cluster stage groups: their ids and their image positions at every frame
+/// (the complete tracks of `tracks.json`), and the image's size.
+#[derive(Debug, Clone)]
+pub struct Features {
+    pub ids: Vec<usize>,
+    pub width: usize,
+    pub height: usize,
+    pub paths: Paths,
+}
+
+/// Clusters `features`.
+pub fn cluster_features(features: &Features, o: &ClusterOptions) -> Result<Hierarchy> {
+    let n = features.ids.len();
+    let mut d = compute_distances(&features.paths, o.distance, o.reject_sigmas)?;
     if let Some(path) = &o.save_distances {
         write_condensed(path, &d.condensed)?;
     }
@@ -179,12 +183,12 @@ pub fn cluster_tracks(tracks: &Tracks, o: &ClusterOptions) -> Result<Hierarchy> 
     Ok(Hierarchy {
         format: FORMAT.into(),
         version: 1,
-        width: tracks.width,
-        height: tracks.height,
-        frames: tracks.frames,
+        width: features.width,
+        height: features.height,
+        frames: features.paths.x.len(),
         distance: o.distance,
         linkage_method: o.linkage,
-        features: complete.iter().map(|t| t.id).collect(),
+        features: features.ids.clone(),
         inlier_frames: d.inlier_frames,
         rejected_frames: d.rejected_frames,
         frame_means: d.frame_means,

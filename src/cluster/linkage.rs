@@ -11,7 +11,7 @@
 use crate::error::{Error, Result};
 
 /// The merge criterion.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Linkage {
     /// Ward's minimum-variance criterion (the paper's choice, its equation 4).

@@ -6,7 +6,7 @@ use crate::error::Result;
 use crate::footage::Frame;
 
 /// Which field of an interlaced frame was exposed first.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FieldOrder {
     /// The even lines (0, 2, ...) first.
     Top,

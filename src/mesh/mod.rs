@@ -6,7 +6,6 @@
 //! problem as an error naming the file.
 
 pub mod gltf;
-pub mod gltf_out;
 pub mod model;
 pub mod obj;
 pub mod ply;

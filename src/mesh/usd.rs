@@ -1,5 +1,5 @@
-//! USD in: every active `Mesh` prim of a `.usda`, `.usdc` or `.usdz` stage, through the `openusd`
-//! crate (composition included), its points taken to world space by its own and its ancestors'
+//! USD in: every active `Mesh` prim of a `.usda`, `.usdc` or `.usdz` stage, read through
+//! [`crate::usd::read`] (composition included), its points taken to world space by its own and its ancestors'
 //! `xformOp`s (at the default time, else the earliest sample). Normals and `primvars:st` are kept
 //! when per point (`vertex` or `varying`); face-varying ones are kept by giving each distinct
 //! (point, value) corner its own point, as the OBJ importer does.
@@ -7,104 +7,35 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
-use openusd::schemas::geom::{Mesh as UsdMesh, PointBased, Xform, Xformable};
-use openusd::schemas::skel::SkelRoot;
+use nalgebra::{Matrix3, Vector3, Vector4};
+use openusd::schemas::geom::{Mesh as UsdMesh, PointBased};
 use openusd::sdf::Value;
-use openusd::usd::{PrimPredicate, SchemaBase, Stage, TimeCode};
+use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::mesh::model::{Mesh, Model, guarded};
+use crate::usd::read::{bad, bound_material, open_stage, world_transform};
+use crate::usd::tokens::{ST, ST_INDICES};
 
-fn bad(path: &Path, what: impl std::fmt::Display) -> Error {
-    Error::invalid(path.display(), what)
-}
-
-/// A prim's local-to-parent matrix (column vectors), and whether it resets the stack.
-fn local(stage: &Stage, prim: &str, file: &Path) -> Result<(Matrix4<f64>, bool)> {
-    let wrap = |e: anyhow::Error| bad(file, format!("{prim}: {e}"));
-    // The xformable types a plant's meshes sit under; any other prim adds no transform.
-    fn stack(x: &impl Xformable) -> anyhow::Result<(Matrix4<f64>, bool)> {
-        let m = x.local_to_parent_transform(TimeCode::EARLIEST)?;
-        Ok((Matrix4::from_row_slice(&m.0).transpose(), x.resets_xform_stack()?))
-    }
-    if let Some(x) = Xform::get(stage, prim).map_err(wrap)? {
-        return stack(&x).map_err(wrap);
-    }
-    if let Some(x) = UsdMesh::get(stage, prim).map_err(wrap)? {
-        return stack(&x).map_err(wrap);
-    }
-    if let Some(x) = SkelRoot::get(stage, prim).map_err(wrap)? {
-        return stack(&x).map_err(wrap);
-    }
-    Ok((Matrix4::identity(), false))
-}
-
-/// The world matrix of `prim`: its and its ancestors' transforms.
-pub(crate) fn world(stage: &Stage, prim: &str, file: &Path) -> Result<Matrix4<f64>> {
-    let mut m = Matrix4::identity();
-    let mut at = prim.to_string();
-    loop {
-        let (l, resets) = local(stage, &at, file)?;
-        m = l * m;
-        if resets {
-            break;
-        }
-        match at.rfind('/') {
-            Some(0) | None => break,
-            Some(i) => at.truncate(i),
-        }
-    }
-    Ok(m)
-}
-
-/// The UsdPreviewSurface material bound to `prim`: its name, diffuse colour and the file of a
-/// texture connected to the colour (resolved against the USD file's folder, and refused if it
-/// leaves it).
-pub(crate) fn material_of(
-    stage: &Stage,
-    prim: &openusd::usd::Prim,
-    file: &Path,
-) -> Result<Option<crate::mesh::Material>> {
-    let Ok(targets) = prim.relationship("material:binding").targets() else { return Ok(None) };
-    let Some(material) = targets.first() else { return Ok(None) };
-    let name = material.as_str().rsplit('/').next().unwrap_or("material").to_string();
-    let token = |p: &openusd::usd::Prim, attr: &str| match p.attribute(attr).get::<Value>() {
-        Ok(Some(Value::Token(t))) => Some(t.as_str().to_string()),
-        _ => None,
+/// The material bound to `prim`, its texture resolved against the USD file's folder (and
+/// refused if it leaves it).
+fn material_of(stage: &Stage, prim: &openusd::usd::Prim, file: &Path) -> Result<Option<crate::mesh::Material>> {
+    let Some(m) = bound_material(stage, prim) else { return Ok(None) };
+    let folder = file.parent().unwrap_or(Path::new("."));
+    let base_color_texture = match &m.diffuse_texture {
+        Some(t) => Some(crate::mesh::gltf::resolve_inside(folder, t, file)?),
+        None => None,
     };
-    let mut out = crate::mesh::Material { name, base_color: [0.8; 3], base_color_texture: None };
-    for shader in stage.prim(material.clone()).children().unwrap_or_default() {
-        if token(&shader, "info:id").as_deref() != Some("UsdPreviewSurface") {
-            continue;
-        }
-        let colour = shader.attribute("inputs:diffuseColor");
-        if let Ok(Some(c)) = colour.get::<[f32; 3]>() {
-            out.base_color = c;
-        }
-        for source in colour.connections().unwrap_or_default() {
-            let texture = stage.prim(source.prim_path());
-            if let Ok(Some(Value::AssetPath(a))) = texture.attribute("inputs:file").get::<Value>() {
-                let folder = file.parent().unwrap_or(Path::new("."));
-                out.base_color_texture = Some(crate::mesh::gltf::resolve_inside(folder, &a.authored_path, file)?);
-            }
-        }
-    }
-    Ok(Some(out))
+    Ok(Some(crate::mesh::Material {
+        name: m.name,
+        base_color: m.diffuse_color.unwrap_or([0.8; 3]),
+        base_color_texture,
+    }))
 }
 
 /// Reads the meshes of a USD file.
 pub fn read_usd(path: &Path) -> Result<Model> {
     guarded(path, || read_usd_unguarded(path))
-}
-
-/// Opens the USD file at `path` as a composed stage, with an error naming the file.
-pub(crate) fn open_stage(path: &Path) -> Result<Stage> {
-    let name = path.to_str().ok_or_else(|| bad(path, "the path is not UTF-8"))?;
-    if !path.is_file() {
-        return Err(Error::io(path, "read", std::io::Error::from(std::io::ErrorKind::NotFound)));
-    }
-    Stage::open(name).map_err(|e| bad(path, format!("not a readable USD stage: {e}")))
 }
 
 fn read_usd_unguarded(path: &Path) -> Result<Model> {
@@ -134,7 +65,7 @@ fn read_usd_unguarded(path: &Path) -> Result<Model> {
         if corners != indices.len() {
             return Err(bad(path, format!("{prim}: {corners} corners but {} indices", indices.len())));
         }
-        let m = world(&stage, &prim, path)?;
+        let m = world_transform(&stage, &prim, path)?;
         let normal_m: Matrix3<f64> =
             m.fixed_view::<3, 3>(0, 0).try_inverse().map_or(Matrix3::identity(), |n| n.transpose());
         let interpolation = |attr: &openusd::usd::Attribute| -> Option<String> {
@@ -143,10 +74,10 @@ fn read_usd_unguarded(path: &Path) -> Result<Model> {
         let normals_attr = mesh.normals_attr();
         let normals: Option<Vec<[f32; 3]>> = normals_attr.get().ok().flatten();
         let normals_mode = interpolation(&normals_attr).unwrap_or_else(|| "vertex".into());
-        let st_attr = mesh.prim().attribute("primvars:st");
+        let st_attr = mesh.prim().attribute(ST);
         let st: Option<Vec<[f32; 2]>> = st_attr.get().ok().flatten();
         let st_mode = interpolation(&st_attr).unwrap_or_else(|| "vertex".into());
-        let st_indices: Option<Vec<i32>> = match mesh.prim().attribute("primvars:st:indices").get::<Value>() {
+        let st_indices: Option<Vec<i32>> = match mesh.prim().attribute(ST_INDICES).get::<Value>() {
             Ok(Some(Value::IntVec(v))) => Some(v),
             _ => None,
         };

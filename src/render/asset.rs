@@ -1,17 +1,24 @@
 //! The bound plant, or a patch of them, as the renderer sees it: read from the `.usda` that
-//! `windcap bind` or `windcap scatter` wrote (through the `openusd` crate: references, their
-//! time offsets and variant selections composed), and deformed at any frame by windcap's own
-//! linear blend skinning, which matches UsdSkel's.
+//! `windcap bind` or `windcap scatter` wrote (through [`crate::usd::read`]: references, their
+//! time offsets and variant selections composed), each plant's skeleton as the skeleton model,
+//! and deformed at any frame by windcap's own linear blend skinning, which matches UsdSkel's.
 
 use std::path::Path;
 
-use nalgebra::{Matrix4, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Matrix4, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use openusd::sdf::Value;
 use openusd::usd::{PrimPredicate, SchemaBase, Stage, TimeCode};
 
 use crate::error::{Error, Result};
-use crate::skin::lbs::{skin_points_lbs, skinning_transforms};
+use crate::skeleton::model::{Joint, JointKind, Skeleton, Transform};
+use crate::skin::lbs::skin_meshes_at;
 use crate::skin::weights::Weights;
+use crate::usd::read::{bound_material, matrix, open_stage, value, world_transform};
+use crate::usd::tokens::{
+    ANIMATION_PRIM, ANIMATION_SOURCE, BIND_TRANSFORMS, FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM,
+    GEOM_PRIM, JOINT_INDICES, JOINT_WEIGHTS, JOINTS, POINTS_ATTR, ROTATIONS, SKEL_ROOT, SKELETON_PRIM, TRANSLATIONS,
+    XFORM_OP_TRANSFORM,
+};
 
 /// One skinned mesh.
 #[derive(Debug, Clone)]
@@ -24,15 +31,13 @@ pub struct SkinnedMesh {
     pub geom_bind: Matrix4<f64>,
 }
 
-/// One plant: its skeleton's animation and its meshes.
+/// One plant: its skeleton (as USD holds it: joints, bind transforms, and the local transforms
+/// at the stage's frames) and its meshes.
 #[derive(Debug, Clone)]
-pub struct Plant {
+pub struct RenderedPlant {
     /// Its root prim.
     pub prim: String,
-    pub parents: Vec<Option<usize>>,
-    pub bind: Vec<Matrix4<f64>>,
-    /// `[frame][joint]` local transforms, at the stage's frames.
-    pub local: Vec<Vec<Matrix4<f64>>>,
+    pub skeleton: Skeleton,
     /// The skeleton's placement, the plant's own (a patch's instance) included.
     pub world_from_skel: Matrix4<f64>,
     pub meshes: Vec<SkinnedMesh>,
@@ -40,23 +45,29 @@ pub struct Plant {
 
 /// What is rendered: the stage's timing and its plants.
 #[derive(Debug, Clone)]
-pub struct Asset {
+pub struct RenderAsset {
     pub start_time_code: i64,
     pub frames: usize,
     pub fps: f64,
-    pub plants: Vec<Plant>,
+    pub plants: Vec<RenderedPlant>,
 }
 
-fn matrix(m: &openusd::gf::Matrix4d) -> Matrix4<f64> {
-    Matrix4::from_row_slice(&m.0).transpose()
+/// The rigid transform of a USD matrix (its rotation and translation; windcap's skeletons
+/// scale nothing).
+fn rigid(m: &Matrix4<f64>) -> Transform {
+    let r = Rotation3::from_matrix(&m.fixed_view::<3, 3>(0, 0).into_owned());
+    Transform {
+        translation: Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
+        rotation: UnitQuaternion::from_rotation_matrix(&r),
+    }
 }
 
 /// Reads the bound plant or the patch at `path`: its default prim is a `SkelRoot` holding
 /// `Skeleton` (with its animation) and `Geom` meshes bound to it, or a prim whose children are
 /// such plants.
-pub fn read_asset(path: &Path) -> Result<Asset> {
+pub fn read_asset(path: &Path) -> Result<RenderAsset> {
     let bad = |what: String| Error::invalid(path.display(), what);
-    let stage = crate::mesh::usd::open_stage(path)?;
+    let stage = open_stage(path)?;
     let mut prims = Vec::new();
     stage.traverse(PrimPredicate::DEFAULT, |p| prims.push(p.as_str().to_string())).map_err(|e| bad(e.to_string()))?;
     let root = match stage.default_prim() {
@@ -74,7 +85,7 @@ pub fn read_asset(path: &Path) -> Result<Asset> {
     let frames = (end - start).round() as usize + 1;
     let is_plant = |p: &str| -> Result<bool> {
         let t = stage.prim(p).type_name().map_err(|e| bad(format!("{p}: {e}")))?;
-        Ok(t.is_some_and(|t| t.as_str() == "SkelRoot"))
+        Ok(t.is_some_and(|t| t.as_str() == SKEL_ROOT))
     };
     let roots: Vec<String> = if is_plant(&root)? {
         vec![root.clone()]
@@ -88,9 +99,9 @@ pub fn read_asset(path: &Path) -> Result<Asset> {
     }
     let plants = roots
         .iter()
-        .map(|r| read_plant(&stage, r, &prims, start, frames, path, roots.len() > 1))
+        .map(|r| read_plant(&stage, r, &prims, (start, frames, fps), path, roots.len() > 1))
         .collect::<Result<Vec<_>>>()?;
-    Ok(Asset { start_time_code: start.round() as i64, frames, fps, plants })
+    Ok(RenderAsset { start_time_code: start.round() as i64, frames, fps, plants })
 }
 
 /// Reads the plant at the prim `root` of `stage` over `frames` frames from `start`; in a patch
@@ -99,37 +110,33 @@ fn read_plant(
     stage: &Stage,
     root: &str,
     prims: &[String],
-    start: f64,
-    frames: usize,
+    (start, frames, fps): (f64, usize, f64),
     path: &Path,
     prefix: bool,
-) -> Result<Plant> {
+) -> Result<RenderedPlant> {
     let bad = |what: String| Error::invalid(path.display(), what);
-    let get = |attr: &str| -> Result<Option<Value>> {
-        stage.attribute(attr).get::<Value>().map_err(|e| bad(format!("{attr}: {e}")))
-    };
-    let skeleton = format!("{root}/Skeleton");
-    let joints = match get(&format!("{skeleton}.joints"))? {
+    let get = |attr: &str| value(stage, attr, path);
+    let skeleton = format!("{root}/{SKELETON_PRIM}");
+    let joints = match get(&format!("{skeleton}.{JOINTS}"))? {
         Some(Value::TokenVec(t)) => t.iter().map(|t| t.as_str().to_string()).collect::<Vec<_>>(),
         _ => return Err(bad(format!("{skeleton} has no joints: is this a plant from windcap bind?"))),
     };
-    let parents: Vec<Option<usize>> =
-        joints.iter().map(|j| j.rfind('/').and_then(|i| joints.iter().position(|p| p == &j[..i]))).collect();
-    let bind: Vec<Matrix4<f64>> = match get(&format!("{skeleton}.bindTransforms"))? {
-        Some(Value::Matrix4dVec(m)) if m.len() == joints.len() => m.iter().map(matrix).collect(),
-        _ => return Err(bad(format!("{skeleton}: bindTransforms do not match its {} joints", joints.len()))),
+    let parents = crate::skeleton::model::parents_from_paths(&joints);
+    let bind: Vec<Transform> = match get(&format!("{skeleton}.{BIND_TRANSFORMS}"))? {
+        Some(Value::Matrix4dVec(m)) if m.len() == joints.len() => m.iter().map(|m| rigid(&matrix(m))).collect(),
+        _ => return Err(bad(format!("{skeleton}: {BIND_TRANSFORMS} do not match its {} joints", joints.len()))),
     };
-    let skel_transform = match get(&format!("{skeleton}.xformOp:transform"))? {
+    let skel_transform = match get(&format!("{skeleton}.{XFORM_OP_TRANSFORM}"))? {
         Some(Value::Matrix4d(m)) => matrix(&m),
         _ => Matrix4::identity(),
     };
-    let world_from_skel = crate::mesh::usd::world(stage, root, path)? * skel_transform;
+    let world_from_skel = world_transform(stage, root, path)? * skel_transform;
     let source = stage
-        .relationship(format!("{skeleton}.skel:animationSource").as_str())
+        .relationship(format!("{skeleton}.{ANIMATION_SOURCE}").as_str())
         .targets()
-        .map_err(|e| bad(format!("{skeleton}.skel:animationSource: {e}")))?;
-    let animation = source.first().map_or(format!("{skeleton}/Animation"), |p| p.as_str().to_string());
-    let mut local = Vec::with_capacity(frames);
+        .map_err(|e| bad(format!("{skeleton}.{ANIMATION_SOURCE}: {e}")))?;
+    let animation = source.first().map_or(format!("{skeleton}/{ANIMATION_PRIM}"), |p| p.as_str().to_string());
+    let mut local: Vec<Vec<Transform>> = Vec::with_capacity(frames);
     for f in 0..frames {
         let time = TimeCode::new(start + f as f64);
         let at = |attr: &str| {
@@ -138,7 +145,7 @@ fn read_plant(
                 .get_at::<Value>(time)
                 .map_err(|e| bad(format!("{attr}: {e}")))
         };
-        let (Some(Value::QuatfVec(r)), Some(Value::Vec3fVec(t))) = (at("rotations")?, at("translations")?) else {
+        let (Some(Value::QuatfVec(r)), Some(Value::Vec3fVec(t))) = (at(ROTATIONS)?, at(TRANSLATIONS)?) else {
             return Err(bad(format!("{animation} has no rotations and translations at time {}", start + f as f64)));
         };
         if r.len() != joints.len() || t.len() != joints.len() {
@@ -152,30 +159,28 @@ fn read_plant(
         local.push(
             r.iter()
                 .zip(&t)
-                .map(|(q, t)| {
-                    let q = UnitQuaternion::from_quaternion(Quaternion::new(
+                .map(|(q, t)| Transform {
+                    translation: Vector3::new(t.x as f64, t.y as f64, t.z as f64),
+                    rotation: UnitQuaternion::from_quaternion(Quaternion::new(
                         q.w as f64, q.x as f64, q.y as f64, q.z as f64,
-                    ));
-                    q.to_homogeneous().append_translation(&Vector3::new(t.x as f64, t.y as f64, t.z as f64))
+                    )),
                 })
                 .collect(),
         );
     }
     let mut meshes = Vec::new();
-    for prim in prims.iter().filter(|p| p.starts_with(&format!("{root}/Geom/"))) {
+    for prim in prims.iter().filter(|p| p.starts_with(&format!("{root}/{GEOM_PRIM}/"))) {
         let Some(mesh) = openusd::schemas::geom::Mesh::get(stage, prim.as_str()).map_err(|e| bad(e.to_string()))?
         else {
             continue;
         };
         let a = |n: &str| get(&format!("{prim}.{n}"));
         let (Some(Value::Vec3fVec(points)), Some(Value::IntVec(counts)), Some(Value::IntVec(indices))) =
-            (a("points")?, a("faceVertexCounts")?, a("faceVertexIndices")?)
+            (a(POINTS_ATTR)?, a(FACE_VERTEX_COUNTS)?, a(FACE_VERTEX_INDICES)?)
         else {
             return Err(bad(format!("{prim}: a mesh without points and faces")));
         };
-        let (Some(Value::IntVec(ji)), Some(Value::FloatVec(jw))) =
-            (a("primvars:skel:jointIndices")?, a("primvars:skel:jointWeights")?)
-        else {
+        let (Some(Value::IntVec(ji)), Some(Value::FloatVec(jw))) = (a(JOINT_INDICES)?, a(JOINT_WEIGHTS)?) else {
             return Err(bad(format!("{prim}: not bound to the skeleton (no joint indices and weights)")));
         };
         // Vertex interpolation: the element size is the influences per point.
@@ -186,7 +191,7 @@ fn read_plant(
         {
             return Err(bad(format!("{prim}: joint indices and weights do not match its {} points", points.len())));
         }
-        let geom_bind = match a("primvars:skel:geomBindTransform")? {
+        let geom_bind = match a(GEOM_BIND_TRANSFORM)? {
             Some(Value::Matrix4d(m)) => matrix(&m),
             _ => Matrix4::identity(),
         };
@@ -203,7 +208,7 @@ fn read_plant(
             }
             at += c;
         }
-        let colour = crate::mesh::usd::material_of(stage, mesh.prim(), path)?.map_or([0.6, 0.6, 0.6], |m| m.base_color);
+        let colour = bound_material(stage, mesh.prim()).map_or([0.6; 3], |m| m.diffuse_color.unwrap_or([0.8; 3]));
         let mesh_name = prim.rsplit('/').next().unwrap_or("mesh");
         meshes.push(SkinnedMesh {
             name: match prefix {
@@ -224,10 +229,41 @@ fn read_plant(
     if meshes.is_empty() {
         return Err(bad(format!("{root}/Geom holds no bound mesh: render a plant from windcap bind")));
     }
-    Ok(Plant { prim: root.to_string(), parents, bind, local, world_from_skel, meshes })
+    // USD holds the joints, their bind transforms and the animation: what skinning needs.
+    let joints = joints
+        .iter()
+        .zip(parents)
+        .map(|(name, parent)| Joint {
+            name: name.clone(),
+            parent,
+            kind: if name.ends_with("_tip") { JointKind::Tip } else { JointKind::Branch },
+            length: 0.0,
+            terminal_label: None,
+            alpha: None,
+            image_positions: Vec::new(),
+            ellipses: None,
+            replica_points: None,
+        })
+        .collect();
+    let skeleton = Skeleton {
+        fps,
+        start_time_code: start.round() as i64,
+        scene_units_per_pixel: 0.0,
+        base_px: [0.0, 0.0],
+        depth: crate::skeleton::Depth::Plane,
+        groups: 0,
+        variant: String::new(),
+        joints,
+        rest_transforms: local[0].clone(),
+        bind_transforms: bind,
+        local,
+        cycle: None,
+        levels_of_detail: Vec::new(),
+    };
+    Ok(RenderedPlant { prim: root.to_string(), skeleton, world_from_skel, meshes })
 }
 
-impl Asset {
+impl RenderAsset {
     /// The box the plant fills over the whole clip (every fifth frame, and the last), world space.
     pub fn clip_bounds(&self) -> (Vector3<f64>, Vector3<f64>) {
         let mut lo = Vector3::repeat(f64::INFINITY);
@@ -254,16 +290,10 @@ impl Asset {
     }
 }
 
-impl Plant {
+impl RenderedPlant {
     /// Every mesh's points at frame `frame`, in world space.
     pub fn deform(&self, frame: usize) -> Vec<Vec<[f32; 3]>> {
-        let local = &self.local[frame];
-        let mut world: Vec<Matrix4<f64>> = Vec::with_capacity(local.len());
-        for (j, l) in local.iter().enumerate() {
-            world.push(self.parents[j].map_or(*l, |p| world[p] * l));
-        }
-        let transforms: Vec<Matrix4<f64>> =
-            skinning_transforms(&world, &self.bind).iter().map(|m| self.world_from_skel * m).collect();
-        self.meshes.iter().map(|m| skin_points_lbs(&m.points, &m.weights, &transforms, &m.geom_bind)).collect()
+        let meshes = self.meshes.iter().map(|m| (m.points.as_slice(), &m.weights, &m.geom_bind));
+        skin_meshes_at(&self.skeleton, frame, &self.world_from_skel, meshes)
     }
 }

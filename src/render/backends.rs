@@ -19,8 +19,38 @@ use crate::render::scene::Scene;
 /// Which renderer, and how to run it.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Renderer {
-    Mitsuba { program: PathBuf, variant: String, template: Option<String> },
-    PovRay { program: PathBuf, template: Option<String> },
+    Mitsuba { program: PathBuf, variant: String, template: Option<SceneTemplate> },
+    PovRay { program: PathBuf, template: Option<SceneTemplate> },
+}
+
+/// The user's scene template for a renderer, in place of windcap's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneTemplate {
+    pub path: PathBuf,
+    pub text: String,
+}
+
+/// Which renderer a template is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RendererKind {
+    Mitsuba,
+    PovRay,
+}
+
+impl SceneTemplate {
+    /// Reads the template at `path` for `kind`, refusing one without the placeholders windcap
+    /// fills (the camera's origin and the meshes).
+    pub fn read(path: &Path, kind: RendererKind) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "read", e))?;
+        let needed: &[&str] = match kind {
+            RendererKind::Mitsuba => &["{{origin}}", "{{shapes}}"],
+            RendererKind::PovRay => &["{{origin}}", "{{meshes}}"],
+        };
+        if let Some(missing) = needed.iter().find(|k| !text.contains(**k)) {
+            return Err(Error::invalid(path.display(), format!("the template has no {missing} placeholder")));
+        }
+        Ok(Self { path: path.to_path_buf(), text })
+    }
 }
 
 const MITSUBA_TEMPLATE: &str = include_str!("../../scenes/mitsuba.xml");
@@ -52,12 +82,11 @@ impl Renderer {
         let (program, how) = match self {
             Renderer::Mitsuba { program, .. } => (
                 program,
-                "Mitsuba 3 is not installed: `pip install mitsuba` (PyPI) into a virtual environment and give its bin/mitsuba with --mitsuba, or put it on PATH",
+                "Mitsuba 3 is not installed: `pip install mitsuba` (PyPI) into a virtual environment and give its bin/mitsuba as the Mitsuba program, or put it on PATH",
             ),
-            Renderer::PovRay { program, .. } => (
-                program,
-                "POV-Ray is not installed: `apt-get install povray` (Debian), or give the program with --povray",
-            ),
+            Renderer::PovRay { program, .. } => {
+                (program, "POV-Ray is not installed: `apt-get install povray` (Debian), or give the POV-Ray program")
+            }
         };
         match Command::new(program).arg("--help").output() {
             Ok(_) => Ok(()),
@@ -83,7 +112,7 @@ impl Renderer {
                     );
                 }
                 let xml = fill(
-                    template.as_deref().unwrap_or(MITSUBA_TEMPLATE),
+                    template.as_ref().map_or(MITSUBA_TEMPLATE, |t| t.text.as_str()),
                     &[
                         ("origin", v3(c.origin)),
                         ("target", v3(c.target)),
@@ -112,7 +141,7 @@ impl Renderer {
                     let _ = writeln!(includes, "#include \"{file}\"");
                 }
                 let pov = fill(
-                    template.as_deref().unwrap_or(POVRAY_TEMPLATE),
+                    template.as_ref().map_or(POVRAY_TEMPLATE, |t| t.text.as_str()),
                     &[
                         ("origin", flip(c.origin)),
                         ("target", flip(c.target)),

@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::render::asset::Asset;
+use crate::render::asset::RenderAsset;
 use crate::render::backends::Renderer;
 use crate::render::scene::{CameraMove, Scene, SceneMesh, camera_for};
 
@@ -61,6 +61,13 @@ pub fn chunks(codes: &[i64], size: usize) -> Vec<Vec<i64>> {
     codes.chunks(size.max(1)).map(<[i64]>::to_vec).collect()
 }
 
+/// The time codes `o` asks of `asset`: its frames, or all of them.
+pub fn frame_codes(asset: &RenderAsset, o: &RenderOptions) -> Vec<i64> {
+    let start = asset.start_time_code;
+    let spec = o.frames.unwrap_or(FrameSpec { first: start, last: start + asset.frames as i64 - 1, step: 1 });
+    (spec.first..=spec.last).step_by(spec.step as usize).collect()
+}
+
 /// What the batch did.
 #[derive(Debug, Clone, Default)]
 pub struct RenderReport {
@@ -108,17 +115,16 @@ fn preview_of(w: usize, h: usize, px: &[[f32; 4]]) -> image::RgbImage {
 }
 
 /// Renders `asset` into `out`.
-pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<RenderReport> {
+pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Result<RenderReport> {
     o.renderer.check()?;
     if o.width == 0 || o.height == 0 || o.width > 16384 || o.height > 16384 {
-        return Err(Error::invalid("--resolution", format!("{}x{} is not a size to render", o.width, o.height)));
+        return Err(Error::option("resolution", format!("{}x{} is not a size to render", o.width, o.height)));
     }
     let start = asset.start_time_code;
-    let spec = o.frames.unwrap_or(FrameSpec { first: start, last: start + asset.frames as i64 - 1, step: 1 });
-    let codes: Vec<i64> = (spec.first..=spec.last).step_by(spec.step as usize).collect();
+    let codes = frame_codes(asset, o);
     if let Some(c) = codes.iter().find(|&&c| c < start || c >= start + asset.frames as i64) {
-        return Err(Error::invalid(
-            "--frames",
+        return Err(Error::option(
+            "frames",
             format!("frame {c} is outside the asset's {start}-{}", start + asset.frames as i64 - 1),
         ));
     }
@@ -128,7 +134,7 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
         Some((size, Some(index))) => {
             let all = chunks(&codes, size);
             let chunk = all.get(index).ok_or_else(|| {
-                Error::invalid("--chunk-index", format!("chunk {index} of {} (numbered from 0)", all.len()))
+                Error::option("chunk_index", format!("chunk {index} of {} (numbered from 0)", all.len()))
             })?;
             codes.iter().copied().enumerate().filter(|(_, c)| chunk.contains(c)).collect()
         }
@@ -143,7 +149,7 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(o.jobs.max(1))
         .build()
-        .map_err(|e| Error::invalid("--jobs", e.to_string()))?;
+        .map_err(|e| Error::option("jobs", e.to_string()))?;
     // Per frame: its seconds (windcap's, the renderer's) when rendered now, None when skipped.
     type Outcome = std::result::Result<Option<(f64, f64)>, String>;
     let results: Vec<(i64, Outcome)> = pool.install(|| {
@@ -215,7 +221,7 @@ pub fn render_batch(asset: &Asset, o: &RenderOptions, out: &Path) -> Result<Rend
 /// temporary name.
 pub fn write_movie(out: &Path, previews: &[PathBuf], fps: f64) -> Result<PathBuf> {
     if previews.is_empty() {
-        return Err(Error::invalid("--movie", "no frame has a preview to put in a movie"));
+        return Err(Error::option("movie", "no frame has a preview to put in a movie"));
     }
     let list = out.join(".movie-frames.txt");
     let text: String =

@@ -1,12 +1,17 @@
-//! Stage 7, render: batch verification frames of a bound plant through Mitsuba 3 or POV-Ray.
+//! Stage 7, render: batch verification frames of a bound plant, or a patch of them, through
+//! Mitsuba 3 or POV-Ray.
 //!
-//! [`asset`] reads the plant from `windcap bind`'s USD and deforms it by windcap's own LBS,
-//! [`scene`] is the neutral scene of one frame (camera, lights, meshes) with the fixed and
-//! turntable cameras, [`backends`] turns it into each renderer's files (templates in `scenes/`)
-//! and runs the renderer, and [`batch`] drives the frames: jobs at a time, skipping finished
-//! frames, EXR and PNG previews, a contact sheet.
+//! [`asset`] reads the plants from `windcap bind`'s or `windcap scatter`'s USD (each plant's
+//! skeleton as the skeleton model) and deforms them by windcap's own LBS, [`scene`] is the
+//! neutral scene of one frame (camera, lights, meshes) with the fixed, turntable and overview
+//! cameras, [`backends`] turns it into each renderer's files (templates in `scenes/`, or the
+//! user's, checked for their placeholders) and runs the renderer, [`batch`] drives the frames
+//! (jobs at a time, chunks for a farm, skipping finished frames, EXR and PNG previews, a
+//! contact sheet, a movie), and [`farm`] writes the same render as a Slurm job array. Start with
+//! [`batch::render_batch`].
 
 pub mod asset;
 pub mod backends;
 pub mod batch;
+pub mod farm;
 pub mod scene;

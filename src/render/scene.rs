@@ -6,7 +6,7 @@
 use nalgebra::{Rotation3, Vector3};
 
 /// How the camera moves over the frames.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CameraMove {
     /// A front view, like the footage, framing the plant over the whole clip.
     Fixed,

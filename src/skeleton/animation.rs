@@ -14,48 +14,8 @@
 use nalgebra::{Unit, UnitQuaternion, Vector3};
 
 use crate::error::{Error, Result};
+use crate::skeleton::model::{Joint, JointKind, Transform, compute_world_transforms};
 use crate::skeleton::topology::{Node, NodeKind};
-
-/// A rigid transform: rotate, then translate.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Transform {
-    pub translation: Vector3<f64>,
-    pub rotation: UnitQuaternion<f64>,
-}
-
-impl Transform {
-    pub fn identity() -> Self {
-        Self { translation: Vector3::zeros(), rotation: UnitQuaternion::identity() }
-    }
-
-    /// `self * other`: `other` applied first.
-    pub fn then_local(&self, local: &Transform) -> Transform {
-        Transform {
-            translation: self.translation + self.rotation * local.translation,
-            rotation: self.rotation * local.rotation,
-        }
-    }
-}
-
-/// What a joint stands for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum JointKind {
-    /// The branch from node `node`'s parent to `node`.
-    Branch { node: usize },
-    /// The end of the terminal branch to `node`.
-    Tip { node: usize },
-}
-
-/// One joint of the skeleton; joints are stored parents first.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Joint {
-    /// The path token, from the root joint: `trunk`, `trunk/b2`, `trunk/b2/g0/g0_tip` (each name unique, as Blender wants its bones).
-    pub path: String,
-    pub parent: Option<usize>,
-    pub kind: JointKind,
-    /// The branch's fixed length (branch joints), scene units; 0 for tips.
-    pub length: f64,
-}
 
 /// A plane edit: turn the motion plane of the branch `joint` by `angle_rad` about its own axis,
 /// as it stands at `frame` (the paper's manual 3D edit).
@@ -66,21 +26,45 @@ pub struct PlaneEdit {
     pub frame: usize,
 }
 
-/// The animated skeleton.
+/// The animated joints of one cut, as the fit makes them.
 #[derive(Debug, Clone)]
 pub struct Animation {
     pub joints: Vec<Joint>,
+    /// The node of the group tree each joint stands for: a branch joint the branch into that
+    /// node, a tip joint that node's end.
+    pub nodes: Vec<usize>,
     /// `[frame][joint]` transforms in the parent joint's frame (the root's in world space).
     pub local: Vec<Vec<Transform>>,
-    /// `[frame][joint]` world transforms.
+    /// `[frame][joint]` world transforms, composed from `local`.
     pub world: Vec<Vec<Transform>>,
+}
+
+/// The joints of `nodes` named and ordered as [`name_joints`] does, with the node of each.
+pub struct NamedJoints {
+    pub joints: Vec<Joint>,
+    pub nodes: Vec<usize>,
+}
+
+fn joint(name: String, parent: Option<usize>, kind: JointKind) -> Joint {
+    Joint {
+        name,
+        parent,
+        kind,
+        length: 0.0,
+        terminal_label: None,
+        alpha: None,
+        image_positions: Vec::new(),
+        ellipses: None,
+        replica_points: None,
+    }
 }
 
 /// Names and orders the joints of `nodes`: a branch joint per node but the base, named after
 /// the root (`trunk`), the intermediate groups (`b` and the node index) and the terminal groups
 /// (`g` and their label), and a tip joint under each terminal branch, named after it (`g0_tip`).
-pub fn name_joints(nodes: &[Node]) -> Vec<Joint> {
+pub fn name_joints(nodes: &[Node]) -> NamedJoints {
     let mut joints: Vec<Joint> = Vec::new();
+    let mut node_of = Vec::new();
     let mut joint_of_node = vec![None; nodes.len()];
     for (i, node) in nodes.iter().enumerate().skip(1) {
         let parent = node.parent.and_then(|p| joint_of_node[p]);
@@ -89,19 +73,16 @@ pub fn name_joints(nodes: &[Node]) -> Vec<Joint> {
             NodeKind::Terminal { label, .. } => format!("g{label}"),
             _ => format!("b{i}"),
         };
-        let path = parent.map_or(name.clone(), |p: usize| format!("{}/{name}", joints[p].path));
+        let path = parent.map_or(name.clone(), |p: usize| format!("{}/{name}", joints[p].name));
         joint_of_node[i] = Some(joints.len());
-        joints.push(Joint { path: path.clone(), parent, kind: JointKind::Branch { node: i }, length: 0.0 });
+        joints.push(joint(path.clone(), parent, JointKind::Branch));
+        node_of.push(i);
         if matches!(node.kind, NodeKind::Terminal { .. }) {
-            joints.push(Joint {
-                path: format!("{path}/{name}_tip"),
-                parent: Some(joints.len() - 1),
-                kind: JointKind::Tip { node: i },
-                length: 0.0,
-            });
+            joints.push(joint(format!("{path}/{name}_tip"), Some(joints.len() - 1), JointKind::Tip));
+            node_of.push(i);
         }
     }
-    joints
+    NamedJoints { joints, nodes: node_of }
 }
 
 /// The shortest-arc rotation taking unit `a` to unit `b` (a half turn about a perpendicular
@@ -117,25 +98,24 @@ fn arc(a: &Vector3<f64>, b: &Vector3<f64>) -> UnitQuaternion<f64> {
 /// units), fixing each branch's length at its mean, then applies `edits`.
 pub fn animate(
     nodes: &[Node],
-    mut joints: Vec<Joint>,
+    named: NamedJoints,
     positions: &[Vec<Vector3<f64>>],
     edits: &[PlaneEdit],
 ) -> Result<Animation> {
+    let NamedJoints { mut joints, nodes: node_of } = named;
     let frames = positions[0].len();
-    let node_of = |j: &Joint| match j.kind {
-        JointKind::Branch { node } | JointKind::Tip { node } => node,
-    };
     // Directions and mean lengths of the branches.
     let mut directions = vec![Vec::new(); joints.len()];
     for (k, j) in joints.iter_mut().enumerate() {
-        if let JointKind::Branch { node } = j.kind {
+        if j.kind == JointKind::Branch {
+            let node = node_of[k];
             let parent = nodes[node].parent.expect("a branch has a parent node");
             let v: Vec<Vector3<f64>> = (0..frames).map(|t| positions[node][t] - positions[parent][t]).collect();
             j.length = v.iter().map(|d| d.norm()).sum::<f64>() / frames as f64;
             if j.length.is_nan() || j.length <= 0.0 {
                 return Err(Error::invalid(
                     "skeleton",
-                    format!("branch {} has no length: its two ends coincide", j.path),
+                    format!("branch {} has no length: its two ends coincide", j.name),
                 ));
             }
             // A branch whose ends meet in some frame keeps its previous direction.
@@ -153,20 +133,14 @@ pub fn animate(
     }
     let mut edit_of = vec![None; joints.len()];
     for e in edits {
-        let k = joints
-            .iter()
-            .position(|j| j.path == e.joint && matches!(j.kind, JointKind::Branch { .. }))
-            .ok_or_else(|| {
-                let names: Vec<&str> = joints
-                    .iter()
-                    .filter(|j| matches!(j.kind, JointKind::Branch { .. }))
-                    .map(|j| j.path.as_str())
-                    .collect();
-                Error::invalid(
-                    "--plane-edits",
-                    format!("no branch joint is named '{}'; the joints are {}", e.joint, names.join(", ")),
-                )
-            })?;
+        let k = joints.iter().position(|j| j.name == e.joint && j.kind == JointKind::Branch).ok_or_else(|| {
+            let names: Vec<&str> =
+                joints.iter().filter(|j| j.kind == JointKind::Branch).map(|j| j.name.as_str()).collect();
+            Error::invalid(
+                "--plane-edits",
+                format!("no branch joint is named '{}'; the joints are {}", e.joint, names.join(", ")),
+            )
+        })?;
         if e.frame >= frames {
             return Err(Error::invalid(
                 "--plane-edits",
@@ -176,11 +150,10 @@ pub fn animate(
         edit_of[k] = Some(e);
     }
     let mut local = vec![vec![Transform::identity(); joints.len()]; frames];
-    let mut world = vec![vec![Transform::identity(); joints.len()]; frames];
     // World rotations from the measured directions; locals from them.
     let mut measured = vec![vec![UnitQuaternion::identity(); joints.len()]; frames];
     for (k, j) in joints.iter().enumerate() {
-        if let JointKind::Branch { .. } = j.kind {
+        if j.kind == JointKind::Branch {
             let rest = arc(&Vector3::y(), &directions[k][0]);
             for t in 0..frames {
                 measured[t][k] = arc(&directions[k][0], &directions[k][t]) * rest;
@@ -191,17 +164,17 @@ pub fn animate(
         for (k, j) in joints.iter().enumerate() {
             let parent_world = j.parent.map_or(UnitQuaternion::identity(), |p| measured[t][p]);
             let mut l = match j.kind {
-                JointKind::Branch { .. } => Transform {
+                JointKind::Branch => Transform {
                     translation: j.parent.map_or(Vector3::zeros(), |p| Vector3::new(0.0, joints[p].length, 0.0)),
                     rotation: parent_world.inverse() * measured[t][k],
                 },
-                JointKind::Tip { .. } => Transform {
+                JointKind::Tip => Transform {
                     translation: Vector3::new(0.0, joints[j.parent.expect("a tip has a branch")].length, 0.0),
                     rotation: UnitQuaternion::identity(),
                 },
             };
             if j.parent.is_none() {
-                l.translation = positions[nodes[node_of(j)].parent.expect("the trunk starts at the base")][t];
+                l.translation = positions[nodes[node_of[k]].parent.expect("the trunk starts at the base")][t];
             }
             local[t][k] = l;
         }
@@ -216,15 +189,9 @@ pub fn animate(
             }
         }
     }
-    for t in 0..frames {
-        for (k, j) in joints.iter().enumerate() {
-            world[t][k] = match j.parent {
-                Some(p) => world[t][p].then_local(&local[t][k]),
-                None => local[t][k],
-            };
-        }
-    }
-    Ok(Animation { joints, local, world })
+    let parents: Vec<Option<usize>> = joints.iter().map(|j| j.parent).collect();
+    let world = local.iter().map(|l| compute_world_transforms(&parents, l)).collect();
+    Ok(Animation { joints, nodes: node_of, local, world })
 }
 
 #[cfg(test)]
@@ -237,7 +204,7 @@ mod tests {
     fn branches_keep_their_length_and_follow_their_direction() {
         let nodes = build_tree(&[(0, 1, 1.0, 2)], 2, 2, &[0, 1]).unwrap();
         let joints = name_joints(&nodes);
-        let paths: Vec<&str> = joints.iter().map(|j| j.path.as_str()).collect();
+        let paths: Vec<&str> = joints.joints.iter().map(|j| j.name.as_str()).collect();
         assert_eq!(paths, ["trunk", "trunk/g0", "trunk/g0/g0_tip", "trunk/g1", "trunk/g1/g1_tip"]);
         let frames = 12;
         let mut p = vec![vec![Vector3::zeros(); frames]; nodes.len()];
@@ -250,14 +217,15 @@ mod tests {
         let anim = animate(&nodes, joints, &p, &[]).unwrap();
         for t in 0..frames {
             for (k, j) in anim.joints.iter().enumerate() {
-                if let JointKind::Branch { node } = j.kind {
+                if j.kind == JointKind::Branch {
+                    let node = anim.nodes[k];
                     let w = anim.world[t][k];
                     let tip = w.translation + w.rotation * Vector3::new(0.0, j.length, 0.0);
                     let start = w.translation;
                     assert!(((tip - start).norm() - j.length).abs() < 1e-12);
                     let parent = nodes[node].parent.unwrap();
                     let want = (p[node][t] - p[parent][t]).normalize();
-                    assert!(((tip - start).normalize() - want).norm() < 1e-9, "joint {} frame {t}", j.path);
+                    assert!(((tip - start).normalize() - want).norm() < 1e-9, "joint {} frame {t}", j.name);
                 }
             }
         }

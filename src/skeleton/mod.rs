@@ -2,11 +2,14 @@
 //! paper's section 4), in scene units, Y up.
 //!
 //! In: `tracks.json` (the features and the plant's extent per frame) and `hierarchy.json` (the
-//! dendrogram and its cuts). Out: a [`Skeleton`] per cut, which [`crate::usd`] writes as
-//! UsdSkel and [`json`] as `skeleton.json`. In pipeline order: [`topology`] builds the tree of
-//! groups above a cut, [`fit`] places the groups at every frame (terminal ellipses, depth,
-//! intermediate groups and their shifting coefficient alpha), [`animation`] turns the branches
-//! into fixed-length joints with rotation curves; [`picture`] draws it over the first frame.
+//! dendrogram and its cuts). Out: a [`SkeletonFit`] per cut, made into the one skeleton model,
+//! [`model::Skeleton`] (its levels of detail beside it), which [`crate::usd`] writes as UsdSkel
+//! and [`json`] as `skeleton.json`. Start with [`model`]: every later stage reads only that. In
+//! pipeline order: [`topology`] builds the tree of groups above a cut, [`fit`] places the groups
+//! at every frame (terminal ellipses, depth, intermediate groups and their shifting coefficient
+//! alpha), [`animation`] turns the branches into fixed-length joints with rotation curves,
+//! [`skeleton_from_fits`] gathers the cuts into one model; [`picture`] draws a fit over the first
+//! frame.
 //!
 //! Image to scene: pixels scale by `plant height / the foreground's height in pixels` (medians
 //! over frames); X is image x less the base's, Y is the base's image y less image y (image y
@@ -15,6 +18,7 @@
 pub mod animation;
 pub mod fit;
 pub mod json;
+pub mod model;
 pub mod picture;
 pub mod topology;
 
@@ -24,11 +28,12 @@ use crate::cluster::hierarchy::{CutLabels, Hierarchy};
 use crate::error::{Error, Result};
 use crate::skeleton::animation::{Animation, PlaneEdit, animate, name_joints};
 use crate::skeleton::fit::{Ellipse, ellipse, ellipsoid_depth, fit_alphas, initial_positions, sides};
+pub use crate::skeleton::model::{Joint, JointKind, Skeleton, Transform};
 use crate::skeleton::topology::{Node, NodeKind, build_tree, terminals};
 use crate::track::Tracks;
 
 /// How the skeleton gets its third dimension.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Depth {
     /// Depth from one global ellipsoid over all features, mirrored to both sides.
@@ -56,9 +61,10 @@ impl Default for SkeletonOptions {
     }
 }
 
-/// The skeleton of one cut.
+/// The skeleton fitted to one cut: the group tree, where its groups sit at every frame, and
+/// the joints animated from them.
 #[derive(Debug, Clone)]
-pub struct Skeleton {
+pub struct SkeletonFit {
     pub groups: usize,
     pub nodes: Vec<Node>,
     /// Each node's alpha (intermediate nodes only).
@@ -68,8 +74,7 @@ pub struct Skeleton {
     pub fitted_px: Vec<Vec<Vector3<f64>>>,
     /// `[node][frame]` ellipses of the terminal groups.
     pub ellipses: Vec<Vec<Option<Ellipse>>>,
-    /// Scene units per pixel.
-    pub scale: f64,
+    pub units_per_pixel: f64,
     pub base_px: [f64; 2],
     pub animation: Animation,
     /// The clustered features' positions at frame 0 in scene units, with their terminal node:
@@ -147,12 +152,12 @@ pub fn build_skeleton(
     hierarchy: &Hierarchy,
     cut: &CutLabels,
     o: &SkeletonOptions,
-) -> Result<Skeleton> {
+) -> Result<SkeletonFit> {
     let paths = clustered_paths(tracks, hierarchy)?;
     let n = paths.len();
     let frames = tracks.frames;
     let nodes = build_tree(&hierarchy.linkage, n, cut.groups, &cut.labels)?;
-    let (base_px, scale) = base_and_scale(tracks, o)?;
+    let (base_px, units_per_pixel) = base_and_scale(tracks, o)?;
     let mut ellipses = vec![vec![None; frames]; nodes.len()];
     for (i, node) in nodes.iter().enumerate() {
         if let NodeKind::Terminal { features, .. } = &node.kind {
@@ -178,6 +183,7 @@ pub fn build_skeleton(
     let base = Vector3::new(base_px[0], base_px[1], 0.0);
     let mut image = initial_positions(&nodes, &ellipses, depth.as_deref(), base, frames);
     let alphas = if o.fit_alpha { fit_alphas(&nodes, &mut image) } else { vec![None; nodes.len()] };
+    let scale = units_per_pixel;
     let to_scene = |p: &Vector3<f64>| Vector3::new((p.x - base_px[0]) * scale, (base_px[1] - p.y) * scale, p.z * scale);
     let world: Vec<Vec<Vector3<f64>>> = image.iter().map(|path| path.iter().map(to_scene).collect()).collect();
     let animation = animate(&nodes, name_joints(&nodes), &world, &o.plane_edits)?;
@@ -186,10 +192,8 @@ pub fn build_skeleton(
         .enumerate()
         .filter_map(|(i, node)| match &node.kind {
             NodeKind::Terminal { features, .. } => {
-                let tip = animation
-                    .joints
-                    .iter()
-                    .position(|j| j.kind == animation::JointKind::Tip { node: i })
+                let tip = (0..animation.joints.len())
+                    .position(|k| animation.joints[k].kind == JointKind::Tip && animation.nodes[k] == i)
                     .expect("every terminal has a tip");
                 let shift = animation.world[0][tip].translation - world[i][0];
                 let z = image[i][0].z;
@@ -204,12 +208,22 @@ pub fn build_skeleton(
             _ => None,
         })
         .collect();
-    Ok(Skeleton { groups: cut.groups, fitted_px: image, nodes, alphas, ellipses, scale, base_px, animation, replica })
+    Ok(SkeletonFit {
+        groups: cut.groups,
+        fitted_px: image,
+        nodes,
+        alphas,
+        ellipses,
+        units_per_pixel,
+        base_px,
+        animation,
+        replica,
+    })
 }
 
 /// The summed standard deviation over the clip of the branch lengths of the fit (before the
 /// lengths are fixed), pixels: what the alpha fit lowers.
-pub fn summed_length_deviation(s: &Skeleton) -> f64 {
+pub fn summed_length_deviation(s: &SkeletonFit) -> f64 {
     s.nodes
         .iter()
         .enumerate()
@@ -220,7 +234,7 @@ pub fn summed_length_deviation(s: &Skeleton) -> f64 {
 /// How many joints the skeleton of a cut into `groups` terminal groups has.
 pub fn joint_count(hierarchy: &Hierarchy, cut: &CutLabels) -> Result<usize> {
     let nodes = build_tree(&hierarchy.linkage, hierarchy.features.len(), cut.groups, &cut.labels)?;
-    Ok(name_joints(&nodes).len())
+    Ok(name_joints(&nodes).joints.len())
 }
 
 /// The cuts of `hierarchy` whose skeletons have at most `max_joints` joints: the chosen cut
@@ -249,4 +263,74 @@ pub fn cuts_within(hierarchy: &Hierarchy, max_joints: usize) -> Result<Vec<CutLa
         }
     }
     Ok(cuts)
+}
+
+/// The `lod` variant name of a cut into `groups` terminal groups.
+pub fn variant_name(groups: usize) -> String {
+    format!("groups{groups}")
+}
+
+/// The skeleton model of the fit `s`, its joints carrying what the fit knows of them (terminal
+/// labels, alphas, image positions, ellipses, replica points).
+pub fn skeleton_from_fit(s: &SkeletonFit, fps: f64, start_time_code: i64, depth: Depth) -> Skeleton {
+    let a = &s.animation;
+    let joints = a
+        .joints
+        .iter()
+        .zip(&a.nodes)
+        .map(|(j, &node)| {
+            let at = match j.kind {
+                JointKind::Branch => s.nodes[node].parent.expect("a branch has a parent"),
+                JointKind::Tip => node,
+            };
+            let tip = j.kind == JointKind::Tip;
+            Joint {
+                terminal_label: match &s.nodes[node].kind {
+                    NodeKind::Terminal { label, .. } => Some(*label),
+                    _ => None,
+                },
+                alpha: if tip { None } else { s.alphas[node] },
+                image_positions: s.fitted_px[at].iter().map(|p| [p.x, p.y]).collect(),
+                ellipses: tip.then(|| {
+                    s.ellipses[node]
+                        .iter()
+                        .flatten()
+                        .map(|e| [e.centre.x, e.centre.y, e.semi_axes[0], e.semi_axes[1], e.angle])
+                        .collect()
+                }),
+                replica_points: if tip {
+                    s.replica
+                        .iter()
+                        .find(|(n, _)| *n == node)
+                        .map(|(_, points)| points.iter().map(|p| [p.x, p.y, p.z]).collect())
+                } else {
+                    None
+                },
+                ..j.clone()
+            }
+        })
+        .collect();
+    Skeleton {
+        fps,
+        start_time_code,
+        scene_units_per_pixel: s.units_per_pixel,
+        base_px: s.base_px,
+        depth,
+        groups: s.groups,
+        variant: variant_name(s.groups),
+        joints,
+        rest_transforms: a.local[0].clone(),
+        bind_transforms: a.world[0].clone(),
+        local: a.local.clone(),
+        cycle: None,
+        levels_of_detail: Vec::new(),
+    }
+}
+
+/// The skeleton model of several fits of one clip: the first the default level of detail, the
+/// others its `levels_of_detail`.
+pub fn skeleton_from_fits(fits: &[SkeletonFit], fps: f64, start_time_code: i64, depth: Depth) -> Skeleton {
+    let mut skeleton = skeleton_from_fit(&fits[0], fps, start_time_code, depth);
+    skeleton.levels_of_detail = fits[1..].iter().map(|s| skeleton_from_fit(s, fps, start_time_code, depth)).collect();
+    skeleton
 }

@@ -8,15 +8,14 @@ use image::{Rgb, RgbImage};
 use imageproc::drawing::{draw_filled_circle_mut, draw_line_segment_mut};
 use nalgebra::Vector3;
 
-use crate::cluster::pictures::group_colour;
 use crate::error::Result;
-use crate::skeleton::Skeleton;
-use crate::skeleton::animation::JointKind;
+use crate::palette::group_colour;
 use crate::skeleton::topology::NodeKind;
+use crate::skeleton::{JointKind, SkeletonFit};
 
 /// The image position (pixels) of scene point `p`, ignoring its depth.
-fn to_image(s: &Skeleton, p: &Vector3<f64>) -> (f32, f32) {
-    ((p.x / s.scale + s.base_px[0]) as f32, (s.base_px[1] - p.y / s.scale) as f32)
+fn to_image(s: &SkeletonFit, p: &Vector3<f64>) -> (f32, f32) {
+    ((p.x / s.units_per_pixel + s.base_px[0]) as f32, (s.base_px[1] - p.y / s.units_per_pixel) as f32)
 }
 
 fn thick_line(img: &mut RgbImage, a: (f32, f32), b: (f32, f32), colour: Rgb<u8>) {
@@ -26,7 +25,7 @@ fn thick_line(img: &mut RgbImage, a: (f32, f32), b: (f32, f32), colour: Rgb<u8>)
 }
 
 /// Draws `s` at frame 0 over `background` and writes it to `path`.
-pub fn write_skeleton_png(path: &Path, background: RgbImage, s: &Skeleton) -> Result<()> {
+pub fn write_skeleton_png(path: &Path, background: RgbImage, s: &SkeletonFit) -> Result<()> {
     let mut img = background;
     let a = &s.animation;
     for (node, n) in s.nodes.iter().enumerate() {
@@ -43,7 +42,7 @@ pub fn write_skeleton_png(path: &Path, background: RgbImage, s: &Skeleton) -> Re
                 draw_line_segment_mut(&mut img, point(k), point(k + 1), colour);
             }
         }
-        if let Some(tip) = a.joints.iter().position(|j| j.kind == JointKind::Tip { node }) {
+        if let Some(tip) = (0..a.joints.len()).position(|k| a.joints[k].kind == JointKind::Tip && a.nodes[k] == node) {
             for w in a.world.windows(2) {
                 draw_line_segment_mut(
                     &mut img,
@@ -56,7 +55,7 @@ pub fn write_skeleton_png(path: &Path, background: RgbImage, s: &Skeleton) -> Re
     }
     let bone = Rgb([255, 255, 255]);
     for (k, j) in a.joints.iter().enumerate() {
-        if matches!(j.kind, JointKind::Branch { .. }) {
+        if j.kind == JointKind::Branch {
             let w = a.world[0][k];
             let end = w.translation + w.rotation * Vector3::new(0.0, j.length, 0.0);
             thick_line(&mut img, to_image(s, &w.translation), to_image(s, &end), bone);
@@ -66,11 +65,8 @@ pub fn write_skeleton_png(path: &Path, background: RgbImage, s: &Skeleton) -> Re
         let (x, y) = to_image(s, &a.world[0][k].translation);
         let centre = (x.round() as i32, y.round() as i32);
         draw_filled_circle_mut(&mut img, centre, 4, Rgb([0, 0, 0]));
-        let colour = match (&j.kind, j.kind) {
-            (_, JointKind::Tip { node }) => match &s.nodes[node].kind {
-                NodeKind::Terminal { label, .. } => Rgb(group_colour(*label)),
-                _ => bone,
-            },
+        let colour = match (j.kind, &s.nodes[a.nodes[k]].kind) {
+            (JointKind::Tip, NodeKind::Terminal { label, .. }) => Rgb(group_colour(*label)),
             _ => bone,
         };
         draw_filled_circle_mut(&mut img, centre, 3, colour);

@@ -6,11 +6,22 @@
 use nalgebra::Matrix4;
 use rayon::prelude::*;
 
+use crate::skeleton::Skeleton;
 use crate::skin::weights::Weights;
 
-/// The skinning transforms `W_j * B_j^-1` of every joint.
-pub fn skinning_transforms(world: &[Matrix4<f64>], bind: &[Matrix4<f64>]) -> Vec<Matrix4<f64>> {
-    world.iter().zip(bind).map(|(w, b)| w * b.try_inverse().unwrap_or_else(Matrix4::identity)).collect()
+/// The points of each of `meshes` (its rest points, weights and `geomBindTransform`) skinned
+/// by `skeleton` at `frame`, taken from skeleton space to world space by `world_from_skel`:
+/// what bind's baked frames and the renderer's frames both are.
+pub fn skin_meshes_at<'a>(
+    skeleton: &Skeleton,
+    frame: usize,
+    world_from_skel: &Matrix4<f64>,
+    meshes: impl IntoIterator<Item = (&'a [[f32; 3]], &'a Weights, &'a Matrix4<f64>)>,
+) -> Vec<Vec<[f32; 3]>> {
+    // Skeleton space to world folded into every joint's map: one affine map per influence.
+    let transforms: Vec<Matrix4<f64>> =
+        skeleton.skinning_transforms(frame).iter().map(|m| world_from_skel * m).collect();
+    meshes.into_iter().map(|(points, w, geom_bind)| skin_points_lbs(points, w, &transforms, geom_bind)).collect()
 }
 
 /// The top three rows of an affine matrix, row-major.
@@ -20,7 +31,7 @@ fn affine(m: &Matrix4<f64>) -> Affine {
     std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
 }
 
-/// Skins `points` by `weights` under `transforms` (from [`skinning_transforms`]) after the
+/// Skins `points` by `weights` under `transforms` (from [`Skeleton::skinning_transforms`]) after the
 /// geometry's bind transform `geom_bind`; the result is in skeleton space (or in whatever space
 /// `transforms` map to, when they are premultiplied by a placement).
 pub fn skin_points_lbs(
@@ -63,13 +74,16 @@ mod tests {
         let weights =
             Weights { element_size: 2, joint_indices: vec![0, 1, 1, 0], joint_weights: vec![0.5, 0.5, 1.0, 0.0] };
         let pts = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
-        let at_bind = skin_points_lbs(&pts, &weights, &skinning_transforms(&bind, &bind), &Matrix4::identity());
+        let skinning = |world: &[Matrix4<f64>]| -> Vec<Matrix4<f64>> {
+            world.iter().zip(&bind).map(|(w, b)| w * b.try_inverse().unwrap()).collect()
+        };
+        let at_bind = skin_points_lbs(&pts, &weights, &skinning(&bind), &Matrix4::identity());
         assert_eq!(at_bind, pts.to_vec());
         // Joint 1 turns a quarter about Z at its own position: point 1 (weight 1) swings to
         // (0, 2, 0); point 0, sitting on the joint, stays whatever the blend.
         let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
         let world = [Matrix4::identity(), Translation3::new(0.0, 1.0, 0.0).to_homogeneous() * turn.to_homogeneous()];
-        let moved = skin_points_lbs(&pts, &weights, &skinning_transforms(&world, &bind), &Matrix4::identity());
+        let moved = skin_points_lbs(&pts, &weights, &skinning(&world), &Matrix4::identity());
         assert!((moved[1][0] - 0.0).abs() < 1e-6 && (moved[1][1] - 2.0).abs() < 1e-6);
         assert!((moved[0][1] - 1.0).abs() < 1e-6 && moved[0][0].abs() < 1e-6);
     }

@@ -5,7 +5,8 @@
 //! The window, its derivatives and the image samples live in fixed-size stack buffers: no heap
 //! allocation per feature.
 
-use crate::track::pyramid::{Level, Plane, Pyramid, dot, dot2};
+use crate::numeric::{dot, dot2};
+use crate::track::pyramid::{Level, Plane, Pyramid};
 
 /// The largest half-window supported (a 41x41 window).
 pub const MAX_HALF_WINDOW: usize = 20;

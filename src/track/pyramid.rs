@@ -61,41 +61,6 @@ impl Plane {
     }
 }
 
-/// The dot product of two equal-length slices, summed in eight independent lanes so the
-/// compiler can keep them in vector registers (a single running sum is a dependency chain it
-/// may not reorder).
-#[inline]
-pub fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut lanes = [0f32; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
-    for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            lanes[k] += x[k] * y[k];
-        }
-    }
-    lanes.iter().sum::<f32>() + tail
-}
-
-/// `(dot(d, a), dot(d, b))` in one pass, in eight independent lanes each.
-#[inline]
-pub fn dot2(d: &[f32], a: &[f32], b: &[f32]) -> (f32, f32) {
-    let (mut la, mut lb) = ([0f32; 8], [0f32; 8]);
-    let (cd, ca, cb) = (d.chunks_exact(8), a.chunks_exact(8), b.chunks_exact(8));
-    let (mut ta, mut tb) = (0f32, 0f32);
-    for ((x, y), z) in cd.remainder().iter().zip(ca.remainder()).zip(cb.remainder()) {
-        ta += x * y;
-        tb += x * z;
-    }
-    for ((x, y), z) in cd.zip(ca).zip(cb) {
-        for k in 0..8 {
-            la[k] += x[k] * y[k];
-            lb[k] += x[k] * z[k];
-        }
-    }
-    (la.iter().sum::<f32>() + ta, lb.iter().sum::<f32>() + tb)
-}
-
 /// Reflect-101 index: -1 -> 1, n -> n - 2.
 #[inline]
 fn reflect(i: isize, n: usize) -> usize {

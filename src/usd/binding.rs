@@ -3,33 +3,37 @@
 //! `SkelBindingAPI` (vertex-interpolated joint indices and weights, its `geomBindTransform`) and
 //! its material as a UsdPreviewSurface. The joint indices and weights live in the variants of
 //! the `lod` variant set, one per level of detail, so selecting a coarser skeleton also selects
-//! the meshes' binding to it.
+//! the meshes' binding to it. [`write_mesh_usda`] writes a mesh alone, unbound.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use nalgebra::Matrix4;
 
 use crate::error::Result;
 use crate::mesh::Model;
-use crate::skin::bind::{BoundMesh, BoundSkeleton};
-use crate::usd::skel::{SkelTables, sampled_local, write_skeleton_prims};
+use crate::skeleton::Skeleton;
+use crate::skin::weights::Weights;
+use crate::usd::skel::{api_schemas, primvar_metadata, variant_selection, write_skeleton_prims, write_transform};
 use crate::usd::tokens::{
-    GEOM_PRIM, LOD_VARIANT_SET, REPLICA_PRIM, SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA, SKELETON_PRIM,
+    DIFFUSE_COLOR, EXTENT, FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM, GEOM_PRIM, INFO_ID,
+    INPUTS_FILE, INTERPOLATION, JOINT_INDICES, JOINT_WEIGHTS, KIND, LOD_VARIANT_SET, LOOKS_PRIM, MATERIAL,
+    MATERIAL_BINDING, MATERIAL_BINDING_API, MESH, NORMALS, POINTS_ATTR, PREVIEW_SURFACE, REPLICA_PRIM, SCOPE, SHADER,
+    SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA, SKELETON_PRIM, SKELETON_REL, ST, SUBDIVISION_SCHEME, XFORM,
     make_identifier,
 };
 use crate::usd::usda::{
-    Lines, Timing, f32_array, float2_array, float3_array, float3_of, matrix4d_of, quoted, write_header,
+    Lines, Metadata, Specifier, Timing, f32_array, float2_array, float3, float3_array, int_array, matrix4d, quoted,
+    write_header,
 };
 
-/// One level of detail of the bound plant: a skeleton and every mesh's binding to it.
+/// One level of detail of the bound plant: a skeleton and every mesh's weights on it.
 pub struct BoundLevel<'a> {
-    pub skeleton: &'a BoundSkeleton,
-    pub bound: &'a [BoundMesh],
+    pub skeleton: &'a Skeleton,
+    pub weights: &'a [Weights],
 }
 
 /// What goes into the bound plant's `.usda`.
-pub struct BoundAsset<'a> {
+pub struct BoundPlantUsd<'a> {
     /// The root prim's name; made a valid identifier.
     pub name: String,
     /// The levels of detail, the default first: each a variant of the `lod` variant set, which
@@ -46,109 +50,73 @@ pub struct BoundAsset<'a> {
     pub out_dir: &'a Path,
 }
 
-fn ints(v: impl IntoIterator<Item = u32>) -> String {
-    let mut s = String::from("[");
-    for (i, x) in v.into_iter().enumerate() {
-        if i > 0 {
-            s.push_str(", ");
-        }
-        let _ = write!(s, "{x}");
-    }
-    s.push(']');
-    s
-}
-
 /// The `.usda` text of `a`.
-pub fn bound_usda(a: &BoundAsset) -> String {
+pub fn bound_usda(a: &BoundPlantUsd) -> String {
     let root = make_identifier(&a.name);
-    let default = &a.levels[0].skeleton.file;
+    let default = a.levels[0].skeleton;
     let mut l = Lines::default();
     write_header(
         &mut l,
         &root,
         "windcap: a plant mesh bound to a skeleton read off footage of a plant in wind",
-        Some(Timing {
-            start_time_code: default.start_time_code,
-            frames: sampled_local(default).len(),
-            fps: default.fps,
-        }),
+        Some(Timing { start_time_code: default.start_time_code, frames: default.sampled_frames(), fps: default.fps }),
     );
-    l.open(format!("def {SKEL_ROOT} {} (", quoted(&root)));
-    l.open("customData = {").line(format!("string {SKELETON_CUSTOM_DATA} = {}", quoted(&a.skeleton_asset))).close("}");
-    l.line("kind = \"component\"");
-    match &a.skeleton_reference {
-        Some(r) => {
-            l.line(format!("prepend references = @{r}@"));
-        }
-        None => {
-            l.open("variants = {").line(format!("string {LOD_VARIANT_SET} = {}", quoted(&default.variant))).close("}");
-        }
-    }
-    l.line(format!("prepend variantSets = {}", quoted(LOD_VARIANT_SET)));
-    l.close(")").open("{");
-    let transform = [
-        format!("matrix4d xformOp:transform = {}", matrix4d_of(&a.world_from_skel)),
-        "uniform token[] xformOpOrder = [\"xformOp:transform\"]".to_string(),
+    let mut metadata = vec![
+        Metadata::Dictionary(
+            "customData",
+            vec![format!("string {SKELETON_CUSTOM_DATA} = {}", quoted(&a.skeleton_asset))],
+        ),
+        Metadata::entry(KIND, quoted("component")),
     ];
-    if a.skeleton_reference.is_some() {
-        l.line(format!("over {}", quoted(SKELETON_PRIM))).open("{");
-        for t in &transform {
-            l.line(t);
-        }
-        l.close("}").line("");
-        // The skeleton file's point replica stands in for leaves the mesh now has.
-        l.open(format!("over {} (", quoted(REPLICA_PRIM)))
-            .line("active = false")
-            .close(")")
-            .line("{")
-            .line("}")
-            .line("");
-    }
-    write_looks(&mut l, &root, a.model, a.out_dir);
-    let geom_bind = a.world_from_skel.try_inverse().unwrap_or_else(Matrix4::identity);
-    l.line(format!("def Xform {}", quoted(GEOM_PRIM))).open("{");
-    let mut used = std::collections::BTreeSet::new();
-    let skin = Skin { geom_bind: &geom_bind, skeleton: format!("/{root}/{SKELETON_PRIM}") };
-    let ids: Vec<String> =
-        a.model.meshes.iter().map(|m| write_mesh_prim(&mut l, &root, m, &mut used, Some(&skin))).collect();
-    l.close("}").line("");
-    // Each level of detail binds the same meshes to its own joints.
-    l.open(format!("variantSet {} = {{", quoted(LOD_VARIANT_SET)));
-    for level in &a.levels {
-        let s = level.skeleton;
-        l.open(format!("{} {{", quoted(&s.file.variant)));
-        if a.skeleton_reference.is_none() {
-            let local = sampled_local(&s.file);
-            let tables = SkelTables { joints: &s.joints, bind: &s.bind, rest: &s.rest, local: &local };
-            write_skeleton_prims(&mut l, &root, &tables, s.file.start_time_code, &transform);
+    metadata.push(match &a.skeleton_reference {
+        Some(r) => Metadata::entry("prepend references", format!("@{r}@")),
+        None => variant_selection(&default.variant),
+    });
+    metadata.push(Metadata::entry("prepend variantSets", quoted(LOD_VARIANT_SET)));
+    l.prim(Specifier::Def, Some(SKEL_ROOT), &root, &metadata, |l| {
+        if a.skeleton_reference.is_some() {
+            l.prim(Specifier::Over, None, SKELETON_PRIM, &[], |l| write_transform(l, &a.world_from_skel));
+            l.line("");
+            // The skeleton file's point replica stands in for leaves the mesh now has.
+            l.prim(Specifier::Over, None, REPLICA_PRIM, &[Metadata::entry("active", "false")], |_| {});
             l.line("");
         }
-        l.line(format!("over {}", quoted(GEOM_PRIM))).open("{");
-        for (id, b) in ids.iter().zip(level.bound) {
-            l.line(format!("over {}", quoted(id))).open("{");
-            write_weights(&mut l, &b.weights);
-            l.close("}");
-        }
-        l.close("}");
-        l.close("}");
-    }
-    l.close("}");
-    l.close("}");
+        write_looks(l, &root, a.model, a.out_dir);
+        let geom_bind = a.world_from_skel.try_inverse().unwrap_or_else(Matrix4::identity);
+        let skin = MeshBinding { geom_bind: &geom_bind, skeleton: format!("/{root}/{SKELETON_PRIM}") };
+        let mut ids = Vec::new();
+        l.prim(Specifier::Def, Some(XFORM), GEOM_PRIM, &[], |l| {
+            let mut used = std::collections::BTreeSet::new();
+            ids = a.model.meshes.iter().map(|m| write_mesh_prim(l, &root, m, &mut used, Some(&skin))).collect();
+        });
+        l.line("");
+        // Each level of detail binds the same meshes to its own joints.
+        l.variant_set(LOD_VARIANT_SET, a.levels.iter().map(|level| level.skeleton.variant.as_str()), |l, name| {
+            let level = a.levels.iter().find(|level| level.skeleton.variant == name).expect("a level per variant");
+            if a.skeleton_reference.is_none() {
+                write_skeleton_prims(l, &root, level.skeleton, Some(&a.world_from_skel));
+                l.line("");
+            }
+            l.prim(Specifier::Over, None, GEOM_PRIM, &[], |l| {
+                for (id, w) in ids.iter().zip(level.weights) {
+                    l.prim(Specifier::Over, None, id, &[], |l| write_weights(l, w));
+                }
+            });
+        });
+    });
     l.into_text()
 }
 
 /// The joint indices and weights of one mesh, vertex-interpolated.
-fn write_weights(l: &mut Lines, w: &crate::skin::weights::Weights) {
-    let k = w.element_size;
-    l.open(format!("int[] primvars:skel:jointIndices = {} (", ints(w.joint_indices.iter().copied())));
-    l.line(format!("elementSize = {k}")).line("interpolation = \"vertex\"").close(")");
-    l.open(format!("float[] primvars:skel:jointWeights = {} (", f32_array(&w.joint_weights)));
-    l.line(format!("elementSize = {k}")).line("interpolation = \"vertex\"").close(")");
+fn write_weights(l: &mut Lines, w: &Weights) {
+    let meta = primvar_metadata(w.element_size, "vertex");
+    l.attr("int[]", JOINT_INDICES, int_array(&w.joint_indices), &meta);
+    l.attr("float[]", JOINT_WEIGHTS, f32_array(&w.joint_weights), &meta);
 }
 
-/// What binds a mesh prim to a skeleton.
-/// (The joint indices and weights are per level of detail, written apart.)
-struct Skin<'a> {
+/// What binds a mesh prim to a skeleton (the joint indices and weights are per level of
+/// detail, written apart).
+struct MeshBinding<'a> {
     geom_bind: &'a Matrix4<f64>,
     skeleton: String,
 }
@@ -160,7 +128,7 @@ fn write_mesh_prim(
     root: &str,
     m: &crate::mesh::Mesh,
     used: &mut std::collections::BTreeSet<String>,
-    skin: Option<&Skin>,
+    skin: Option<&MeshBinding>,
 ) -> String {
     let mut id = make_identifier(&m.name);
     let stem = id.clone();
@@ -178,39 +146,33 @@ fn write_mesh_prim(
     }
     let mut schemas = Vec::new();
     if skin.is_some() {
-        schemas.push(quoted(SKEL_BINDING_API));
+        schemas.push(SKEL_BINDING_API);
     }
     if m.material.is_some() {
-        schemas.push(quoted("MaterialBindingAPI"));
+        schemas.push(MATERIAL_BINDING_API);
     }
-    if schemas.is_empty() {
-        l.line(format!("def Mesh {}", quoted(&id))).open("{");
-    } else {
-        l.open(format!("def Mesh {} (", quoted(&id)));
-        l.line(format!("prepend apiSchemas = [{}]", schemas.join(", ")));
-        l.close(")").open("{");
-    }
-    l.line(format!("float3[] extent = [{}, {}]", float3_of(lo), float3_of(hi)));
-    l.line(format!("int[] faceVertexCounts = {}", ints(m.face_vertex_counts.iter().copied())));
-    l.line(format!("int[] faceVertexIndices = {}", ints(m.face_vertex_indices.iter().copied())));
-    if let Some(mt) = &m.material {
-        l.line(format!("rel material:binding = </{root}/Looks/{}>", make_identifier(&mt.name)));
-    }
-    if let Some(n) = &m.normals {
-        l.open(format!("normal3f[] normals = {} (", float3_array(n)));
-        l.line("interpolation = \"vertex\"").close(")");
-    }
-    l.line(format!("point3f[] points = {}", float3_array(&m.points)));
-    if let Some(uv) = &m.uvs {
-        l.open(format!("texCoord2f[] primvars:st = {} (", float2_array(uv)));
-        l.line("interpolation = \"vertex\"").close(")");
-    }
-    if let Some(s) = skin {
-        l.line(format!("matrix4d primvars:skel:geomBindTransform = {}", matrix4d_of(s.geom_bind)));
-        l.line(format!("rel skel:skeleton = <{}>", s.skeleton));
-    }
-    l.line("uniform token subdivisionScheme = \"none\"");
-    l.close("}");
+    let metadata = if schemas.is_empty() { Vec::new() } else { vec![api_schemas(&schemas)] };
+    let vertex = [Metadata::entry(INTERPOLATION, quoted("vertex"))];
+    l.prim(Specifier::Def, Some(MESH), &id, &metadata, |l| {
+        l.attr("float3[]", EXTENT, format!("[{}, {}]", float3(lo), float3(hi)), &[]);
+        l.attr("int[]", FACE_VERTEX_COUNTS, int_array(&m.face_vertex_counts), &[]);
+        l.attr("int[]", FACE_VERTEX_INDICES, int_array(&m.face_vertex_indices), &[]);
+        if let Some(mt) = &m.material {
+            l.rel(MATERIAL_BINDING, &format!("/{root}/{LOOKS_PRIM}/{}", make_identifier(&mt.name)));
+        }
+        if let Some(n) = &m.normals {
+            l.attr("normal3f[]", NORMALS, float3_array(n), &vertex);
+        }
+        l.attr("point3f[]", POINTS_ATTR, float3_array(&m.points), &[]);
+        if let Some(uv) = &m.uvs {
+            l.attr("texCoord2f[]", ST, float2_array(uv), &vertex);
+        }
+        if let Some(s) = skin {
+            l.attr("matrix4d", GEOM_BIND_TRANSFORM, matrix4d(s.geom_bind), &[]);
+            l.rel(SKELETON_REL, &s.skeleton);
+        }
+        l.attr("uniform token", SUBDIVISION_SCHEME, quoted("none"), &[]);
+    });
     id
 }
 
@@ -229,39 +191,46 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
     if looks.is_empty() {
         return;
     }
-    l.line("def Scope \"Looks\"").open("{");
-    for (id, mt) in &looks {
-        let base = format!("/{root}/Looks/{id}");
-        l.line(format!("def Material {}", quoted(id))).open("{");
-        l.line(format!("token outputs:surface.connect = <{base}/Surface.outputs:surface>"));
-        l.line("");
-        l.line("def Shader \"Surface\"").open("{");
-        l.line("uniform token info:id = \"UsdPreviewSurface\"");
-        match &mt.base_color_texture {
-            Some(_) => l.line(format!("color3f inputs:diffuseColor.connect = <{base}/Texture.outputs:rgb>")),
-            None => l.line(format!("color3f inputs:diffuseColor = {}", float3_of(mt.base_color))),
-        };
-        l.line("float inputs:roughness = 0.8");
-        l.line("token outputs:surface");
-        l.close("}");
-        if let Some(tex) = &mt.base_color_texture {
-            let file = crate::skin::bind::relative_path(out_dir, tex);
-            l.line("");
-            l.line("def Shader \"Texture\"").open("{");
-            l.line("uniform token info:id = \"UsdUVTexture\"");
-            l.line(format!("asset inputs:file = @{}@", file.display()));
-            l.line(format!("float2 inputs:st.connect = <{base}/ST.outputs:result>"));
-            l.line("float3 outputs:rgb");
-            l.close("}").line("");
-            l.line("def Shader \"ST\"").open("{");
-            l.line("uniform token info:id = \"UsdPrimvarReader_float2\"");
-            l.line("string inputs:varname = \"st\"");
-            l.line("float2 outputs:result");
-            l.close("}");
+    l.prim(Specifier::Def, Some(SCOPE), LOOKS_PRIM, &[], |l| {
+        for (id, mt) in &looks {
+            let base = format!("/{root}/{LOOKS_PRIM}/{id}");
+            l.prim(Specifier::Def, Some(MATERIAL), id, &[], |l| {
+                l.attr("token", "outputs:surface.connect", format!("<{base}/Surface.outputs:surface>"), &[]);
+                l.line("");
+                l.prim(Specifier::Def, Some(SHADER), "Surface", &[], |l| {
+                    l.attr("uniform token", INFO_ID, quoted(PREVIEW_SURFACE), &[]);
+                    match &mt.base_color_texture {
+                        Some(_) => l.attr(
+                            "color3f",
+                            &format!("{DIFFUSE_COLOR}.connect"),
+                            format!("<{base}/Texture.outputs:rgb>"),
+                            &[],
+                        ),
+                        None => l.attr("color3f", DIFFUSE_COLOR, float3(mt.base_color), &[]),
+                    };
+                    l.attr("float", "inputs:roughness", "0.8", &[]);
+                    l.declare("token", "outputs:surface");
+                });
+                if let Some(tex) = &mt.base_color_texture {
+                    let file = crate::output::relative_path(out_dir, tex);
+                    l.line("");
+                    l.prim(Specifier::Def, Some(SHADER), "Texture", &[], |l| {
+                        l.attr("uniform token", INFO_ID, quoted("UsdUVTexture"), &[]);
+                        l.attr("asset", INPUTS_FILE, format!("@{}@", file.display()), &[]);
+                        l.attr("float2", "inputs:st.connect", format!("<{base}/ST.outputs:result>"), &[]);
+                        l.declare("float3", "outputs:rgb");
+                    });
+                    l.line("");
+                    l.prim(Specifier::Def, Some(SHADER), "ST", &[], |l| {
+                        l.attr("uniform token", INFO_ID, quoted("UsdPrimvarReader_float2"), &[]);
+                        l.attr("string", "inputs:varname", quoted("st"), &[]);
+                        l.declare("float2", "outputs:result");
+                    });
+                }
+            });
         }
-        l.close("}");
-    }
-    l.close("}").line("");
+    });
+    l.line("");
 }
 
 /// Writes `model` as a plain (unbound) USD stage: an `Xform` root (kind `component`) with its
@@ -270,20 +239,20 @@ pub fn write_mesh_usda(path: &Path, model: &Model, root_name: &str) -> Result<()
     let root = make_identifier(root_name);
     let mut l = Lines::default();
     write_header(&mut l, &root, "windcap: a plant mesh", None);
-    l.open(format!("def Xform {} (", quoted(&root))).line("kind = \"component\"").close(")").open("{");
     let out_dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    write_looks(&mut l, &root, model, out_dir);
-    let mut used = std::collections::BTreeSet::new();
-    for m in &model.meshes {
-        write_mesh_prim(&mut l, &root, m, &mut used, None);
-    }
-    l.close("}");
+    l.prim(Specifier::Def, Some(XFORM), &root, &[Metadata::entry(KIND, quoted("component"))], |l| {
+        write_looks(l, &root, model, out_dir);
+        let mut used = std::collections::BTreeSet::new();
+        for m in &model.meshes {
+            write_mesh_prim(l, &root, m, &mut used, None);
+        }
+    });
     let text = l.into_text();
     crate::output::write_atomic(path, |w| w.write_all(text.as_bytes()))
 }
 
 /// Writes `a` to `path`, atomically.
-pub fn write_bound_usda(path: &Path, a: &BoundAsset) -> Result<()> {
+pub fn write_bound_usda(path: &Path, a: &BoundPlantUsd) -> Result<()> {
     let text = bound_usda(a);
     crate::output::write_atomic(path, |w| w.write_all(text.as_bytes()))
 }

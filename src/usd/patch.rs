@@ -6,75 +6,62 @@
 
 use std::path::Path;
 
-use crate::author::Poses;
-use crate::author::scatter::Instance;
+use crate::author::scatter::Patch;
 use crate::error::Result;
-use crate::usd::skel::write_animation_prim;
-use crate::usd::tokens::{LOD_VARIANT_SET, SKELETON_PRIM, make_identifier};
-use crate::usd::usda::{Lines, Timing, f64_text, quoted, write_header};
+use crate::usd::skel::{variant_selection, write_animation_prim};
+use crate::usd::tokens::{ANIMATION_SOURCE, KIND, SKELETON_PRIM, XFORM, XFORM_OP_ORDER, make_identifier};
+use crate::usd::usda::{Lines, Metadata, Specifier, Timing, f64_text, quoted, write_header};
 
 /// The name of an instance's own animation prim.
 pub const WIND_PRIM: &str = "Wind";
 
-/// An instance's own animation: the joints of its level of detail and a pose per patch frame.
-#[derive(Debug, Clone)]
-pub struct OwnAnimation {
-    pub joints: Vec<String>,
-    pub local: Poses,
-}
-
-/// What goes into the patch's `.usda`.
-pub struct PatchAsset<'a> {
-    /// The root prim's name; made a valid identifier.
-    pub name: String,
-    /// The bound plant, as the patch refers to it.
-    pub plant_reference: String,
-    pub timing: Timing,
-    pub instances: &'a [Instance],
-    /// Per instance, its own animation where it has one.
-    pub animations: &'a [Option<OwnAnimation>],
-}
-
-/// The `.usda` text of `p`.
-pub fn patch_usda(p: &PatchAsset) -> String {
-    let root = make_identifier(&p.name);
+/// The `.usda` text of the patch `p` under a root prim named `name` (made a valid identifier).
+pub fn patch_usda(name: &str, p: &Patch) -> String {
+    let root = make_identifier(name);
+    let timing = Timing { start_time_code: p.start_time_code, frames: p.frames, fps: p.fps };
     let mut l = Lines::default();
-    write_header(&mut l, &root, "windcap: a patch of plants moving in captured wind", Some(p.timing));
-    l.open(format!("def Xform {} (", quoted(&root))).line("kind = \"assembly\"").close(")").open("{");
-    for (k, (i, own)) in p.instances.iter().zip(p.animations).enumerate() {
-        if k > 0 {
-            l.line("");
+    write_header(&mut l, &root, "windcap: a patch of plants moving in captured wind", Some(timing));
+    l.prim(Specifier::Def, Some(XFORM), &root, &[Metadata::entry(KIND, quoted("assembly"))], |l| {
+        for (k, (i, own)) in p.instances.iter().zip(&p.animations).enumerate() {
+            if k > 0 {
+                l.line("");
+            }
+            let name = make_identifier(&i.name);
+            let offset = match i.time_offset {
+                0 => String::new(),
+                o => format!(" (offset = -{o})"),
+            };
+            let metadata =
+                [Metadata::entry("prepend references", format!("@{}@{offset}", p.plant)), variant_selection(&i.lod)];
+            l.prim(Specifier::Def, None, &name, &metadata, |l| {
+                let [x, y, z] = i.position;
+                l.attr(
+                    "double3",
+                    "xformOp:translate",
+                    format!("({}, {}, {})", f64_text(x), f64_text(y), f64_text(z)),
+                    &[],
+                );
+                l.attr("double", "xformOp:rotateY", f64_text(i.yaw_deg), &[]);
+                let s = f64_text(i.scale);
+                l.attr("double3", "xformOp:scale", format!("({s}, {s}, {s})"), &[]);
+                let order = "[\"xformOp:translate\", \"xformOp:rotateY\", \"xformOp:scale\"]";
+                l.attr("uniform token[]", XFORM_OP_ORDER, order, &[]);
+                if let Some(a) = own {
+                    l.line("");
+                    l.prim(Specifier::Over, None, SKELETON_PRIM, &[], |l| {
+                        l.rel(ANIMATION_SOURCE, &format!("/{root}/{name}/{WIND_PRIM}"));
+                    });
+                    l.line("");
+                    write_animation_prim(l, WIND_PRIM, &a.joints, a.local.iter(), p.start_time_code);
+                }
+            });
         }
-        let name = make_identifier(&i.name);
-        l.open(format!("def {} (", quoted(&name)));
-        let offset = match i.time_offset {
-            0 => String::new(),
-            o => format!(" (offset = -{o})"),
-        };
-        l.line(format!("prepend references = @{}@{offset}", p.plant_reference));
-        l.open("variants = {").line(format!("string {LOD_VARIANT_SET} = {}", quoted(&i.lod))).close("}");
-        l.close(")").open("{");
-        let [x, y, z] = i.position;
-        l.line(format!("double3 xformOp:translate = ({}, {}, {})", f64_text(x), f64_text(y), f64_text(z)));
-        l.line(format!("double xformOp:rotateY = {}", f64_text(i.yaw_deg)));
-        let s = f64_text(i.scale);
-        l.line(format!("double3 xformOp:scale = ({s}, {s}, {s})"));
-        l.line("uniform token[] xformOpOrder = [\"xformOp:translate\", \"xformOp:rotateY\", \"xformOp:scale\"]");
-        if let Some(a) = own {
-            l.line("");
-            l.line(format!("over {}", quoted(SKELETON_PRIM))).open("{");
-            l.line(format!("rel skel:animationSource = </{root}/{name}/{WIND_PRIM}>"));
-            l.close("}").line("");
-            write_animation_prim(&mut l, WIND_PRIM, &a.joints, &a.local, p.timing.start_time_code);
-        }
-        l.close("}");
-    }
-    l.close("}");
+    });
     l.into_text()
 }
 
-/// Writes `p` to `path`, atomically.
-pub fn write_patch_usda(path: &Path, p: &PatchAsset) -> Result<()> {
-    let text = patch_usda(p);
+/// Writes the patch `p` to `path`, atomically.
+pub fn write_patch_usda(path: &Path, name: &str, p: &Patch) -> Result<()> {
+    let text = patch_usda(name, p);
     crate::output::write_atomic(path, |w| w.write_all(text.as_bytes()))
 }

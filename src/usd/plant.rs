@@ -22,7 +22,7 @@ pub struct PlantInfo {
 /// Reads the bound plant at `path`.
 pub fn read_plant_info(path: &Path) -> Result<PlantInfo> {
     let bad = |what: String| Error::invalid(path.display(), what);
-    let stage = crate::mesh::usd::open_stage(path)?;
+    let stage = crate::usd::read::open_stage(path)?;
     let root = stage.default_prim().ok_or_else(|| bad("the stage has no default prim".into()))?.as_str().to_string();
     let prim = stage.prim(format!("/{root}").as_str());
     let skeleton = match prim.custom_data().map_err(|e| bad(e.to_string()))? {

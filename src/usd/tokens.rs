@@ -1,18 +1,75 @@
-//! USD's words as windcap writes them, and identifiers made valid.
+//! USD's words as windcap writes and reads them (schema types, attribute and relationship
+//! names, metadata keys), and identifiers made valid.
 
+// Prim types and applied schemas.
 pub const SKEL_ROOT: &str = "SkelRoot";
 pub const SKELETON: &str = "Skeleton";
 pub const SKEL_ANIMATION: &str = "SkelAnimation";
 pub const POINTS: &str = "Points";
+pub const MESH: &str = "Mesh";
 pub const XFORM: &str = "Xform";
+pub const SCOPE: &str = "Scope";
+pub const MATERIAL: &str = "Material";
+pub const SHADER: &str = "Shader";
 pub const SKEL_BINDING_API: &str = "SkelBindingAPI";
+pub const MATERIAL_BINDING_API: &str = "MaterialBindingAPI";
 pub const LOD_VARIANT_SET: &str = "lod";
+
+// Layer metadata.
+pub const END_TIME_CODE: &str = "endTimeCode";
+pub const FRAMES_PER_SECOND: &str = "framesPerSecond";
+pub const METERS_PER_UNIT: &str = "metersPerUnit";
+pub const START_TIME_CODE: &str = "startTimeCode";
+pub const TIME_CODES_PER_SECOND: &str = "timeCodesPerSecond";
+pub const UP_AXIS: &str = "upAxis";
+
+// Prim and attribute metadata.
+pub const KIND: &str = "kind";
+pub const ELEMENT_SIZE: &str = "elementSize";
+pub const INTERPOLATION: &str = "interpolation";
+pub const API_SCHEMAS: &str = "apiSchemas";
+
+// UsdSkel's attributes and relationships.
+pub const JOINTS: &str = "joints";
+pub const BIND_TRANSFORMS: &str = "bindTransforms";
+pub const REST_TRANSFORMS: &str = "restTransforms";
+pub const ANIMATION_SOURCE: &str = "skel:animationSource";
+pub const SKELETON_REL: &str = "skel:skeleton";
+pub const ROTATIONS: &str = "rotations";
+pub const SCALES: &str = "scales";
+pub const TRANSLATIONS: &str = "translations";
+pub const JOINT_INDICES: &str = "primvars:skel:jointIndices";
+pub const JOINT_WEIGHTS: &str = "primvars:skel:jointWeights";
+pub const GEOM_BIND_TRANSFORM: &str = "primvars:skel:geomBindTransform";
+
+// UsdGeom's attributes.
+pub const POINTS_ATTR: &str = "points";
+pub const EXTENT: &str = "extent";
+pub const WIDTHS: &str = "widths";
+pub const DISPLAY_COLOR: &str = "primvars:displayColor";
+pub const FACE_VERTEX_COUNTS: &str = "faceVertexCounts";
+pub const FACE_VERTEX_INDICES: &str = "faceVertexIndices";
+pub const NORMALS: &str = "normals";
+pub const ST: &str = "primvars:st";
+pub const ST_INDICES: &str = "primvars:st:indices";
+pub const SUBDIVISION_SCHEME: &str = "subdivisionScheme";
+pub const XFORM_OP_TRANSFORM: &str = "xformOp:transform";
+pub const XFORM_OP_ORDER: &str = "xformOpOrder";
+
+// UsdShade's.
+pub const MATERIAL_BINDING: &str = "material:binding";
+pub const INFO_ID: &str = "info:id";
+pub const DIFFUSE_COLOR: &str = "inputs:diffuseColor";
+pub const INPUTS_FILE: &str = "inputs:file";
+pub const PREVIEW_SURFACE: &str = "UsdPreviewSurface";
 /// The prim names under the root.
 pub const SKELETON_PRIM: &str = "Skeleton";
 pub const ANIMATION_PRIM: &str = "Animation";
 pub const REPLICA_PRIM: &str = "Replica";
 /// The bound plant's meshes, under the root prim.
 pub const GEOM_PRIM: &str = "Geom";
+/// The bound plant's materials, under the root prim.
+pub const LOOKS_PRIM: &str = "Looks";
 /// The bound plant's `customData` key naming its skeleton asset.
 pub const SKELETON_CUSTOM_DATA: &str = "windcapSkeleton";
 

@@ -1,4 +1,6 @@
-//! Writing `.usda` text: numbers, tuples, arrays and an indenting line writer.
+//! Writing `.usda` text: numbers, tuples, arrays, and [`Lines`], which writes prims,
+//! attributes, relationships, time samples and variant sets at a growing and shrinking indent,
+//! every bracket balanced in one place.
 //!
 //! Numbers are written in their shortest form that reads back to the same value (Rust's
 //! `Display` for `f32` and `f64`), negative zero as `0`: the same values always give the same
@@ -7,7 +9,12 @@
 
 use std::fmt::Write;
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Matrix4, UnitQuaternion, Vector3};
+
+use crate::skeleton::Transform;
+use crate::usd::tokens::{
+    END_TIME_CODE, FRAMES_PER_SECOND, METERS_PER_UNIT, START_TIME_CODE, TIME_CODES_PER_SECOND, UP_AXIS,
+};
 
 /// `x` in its shortest round-trip form.
 pub fn f64_text(x: f64) -> String {
@@ -19,9 +26,20 @@ pub fn f32_text(x: f64) -> String {
     format!("{}", x as f32 + 0.0)
 }
 
-/// `(x, y, z)` in single precision.
-pub fn float3(v: &Vector3<f64>) -> String {
-    format!("({}, {}, {})", f32_text(v.x), f32_text(v.y), f32_text(v.z))
+/// `(x, y, z)` of an `f32` triple.
+pub fn float3(v: [f32; 3]) -> String {
+    let mut s = String::new();
+    write_float3(&mut s, &v);
+    s
+}
+
+/// A vector's components in single precision, as USD's `float3` holds them.
+pub fn f32x3(v: &Vector3<f64>) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+fn write_float3(s: &mut String, v: &[f32; 3]) {
+    let _ = write!(s, "({}, {}, {})", v[0] + 0.0, v[1] + 0.0, v[2] + 0.0);
 }
 
 /// `(w, x, y, z)` in single precision.
@@ -30,23 +48,16 @@ pub fn quatf(q: &UnitQuaternion<f64>) -> String {
     format!("({}, {}, {}, {})", f32_text(q.w), f32_text(q.i), f32_text(q.j), f32_text(q.k))
 }
 
-/// The `matrix4d` of rotating by `rotation`, then translating, in USD's row-vector convention
-/// (a point is a row vector on the left; the translation is the last row).
-pub fn matrix4d(rotation: &UnitQuaternion<f64>, translation: &Vector3<f64>) -> String {
-    // Entries within 1e-12 of 0 are rounding of an exact 0 (cos of a right angle): written as 0.
-    let m = rotation.to_rotation_matrix().matrix().map(|x| if x.abs() < 1e-12 { 0.0 } else { x });
-    let mut s = String::from("( ");
-    for i in 0..3 {
-        // Row i of the row-vector matrix is column i of the column-vector rotation.
-        let _ = write!(s, "({}, {}, {}, 0), ", f64_text(m[(0, i)]), f64_text(m[(1, i)]), f64_text(m[(2, i)]));
-    }
-    let _ = write!(s, "({}, {}, {}, 1) )", f64_text(translation.x), f64_text(translation.y), f64_text(translation.z));
-    s
+/// The `matrix4d` of a transform (rotate, then translate). Entries of the rotation within
+/// 1e-12 of 0 are rounding of an exact 0 (cos of a right angle) and are written as 0.
+pub fn transform_matrix4d(t: &Transform) -> String {
+    let m = t.rotation.to_rotation_matrix().matrix().map(|x| if x.abs() < 1e-12 { 0.0 } else { x });
+    matrix4d(&m.to_homogeneous().append_translation(&t.translation))
 }
 
 /// The `matrix4d` of the column-vector matrix `m`, in USD's row-vector convention (its
-/// transpose).
-pub fn matrix4d_of(m: &nalgebra::Matrix4<f64>) -> String {
+/// transpose: a point is a row vector on the left; the translation is the last row).
+pub fn matrix4d(m: &Matrix4<f64>) -> String {
     let rows: Vec<String> = (0..4)
         .map(|i| {
             format!(
@@ -61,57 +72,51 @@ pub fn matrix4d_of(m: &nalgebra::Matrix4<f64>) -> String {
     format!("( {} )", rows.join(", "))
 }
 
-/// `(x, y)` in single precision.
-pub fn float2(v: [f32; 2]) -> String {
-    format!("({}, {})", v[0] + 0.0, v[1] + 0.0)
+/// `[a, b, ...]` with each item written by `write`, into one string (a mesh's millions of
+/// numbers are not each made a string of their own).
+pub fn array_of<T>(items: &[T], mut write: impl FnMut(&mut String, &T)) -> String {
+    let mut s = String::with_capacity(2 + items.len() * 12);
+    s.push('[');
+    for (i, v) in items.iter().enumerate() {
+        if i > 0 {
+            s.push_str(", ");
+        }
+        write(&mut s, v);
+    }
+    s.push(']');
+    s
 }
 
-/// `(x, y, z)` of an `f32` triple.
-pub fn float3_of(v: [f32; 3]) -> String {
-    format!("({}, {}, {})", v[0] + 0.0, v[1] + 0.0, v[2] + 0.0)
-}
-
-/// `[(x, y, z), ...]` of `f32` triples, as [`float3_of`] writes each, into one string (a
-/// mesh's millions of numbers are not each made a string of their own).
+/// `[(x, y, z), ...]` of `f32` triples.
 pub fn float3_array(values: &[[f32; 3]]) -> String {
-    let mut s = String::with_capacity(2 + values.len() * 36);
-    s.push('[');
-    for (i, v) in values.iter().enumerate() {
-        let sep = if i > 0 { ", " } else { "" };
-        let _ = write!(s, "{sep}({}, {}, {})", v[0] + 0.0, v[1] + 0.0, v[2] + 0.0);
-    }
-    s.push(']');
-    s
+    array_of(values, write_float3)
 }
 
-/// `[(x, y), ...]` of `f32` pairs, as [`float2`] writes each, into one string.
+/// `[(x, y), ...]` of `f32` pairs.
 pub fn float2_array(values: &[[f32; 2]]) -> String {
-    let mut s = String::with_capacity(2 + values.len() * 24);
-    s.push('[');
-    for (i, v) in values.iter().enumerate() {
-        let sep = if i > 0 { ", " } else { "" };
-        let _ = write!(s, "{sep}({}, {})", v[0] + 0.0, v[1] + 0.0);
-    }
-    s.push(']');
-    s
+    array_of(values, |s, v| {
+        let _ = write!(s, "({}, {})", v[0] + 0.0, v[1] + 0.0);
+    })
 }
 
-/// `[a, b, ...]` of `f32` values in their shortest round-trip form, into one string.
+/// `[a, b, ...]` of `f32` values in their shortest round-trip form.
 pub fn f32_array(values: &[f32]) -> String {
-    let mut s = String::with_capacity(2 + values.len() * 12);
-    s.push('[');
-    for (i, v) in values.iter().enumerate() {
-        let sep = if i > 0 { ", " } else { "" };
-        let _ = write!(s, "{sep}{}", v + 0.0);
-    }
-    s.push(']');
-    s
+    array_of(values, |s, v| {
+        let _ = write!(s, "{}", v + 0.0);
+    })
+}
+
+/// `[a, b, ...]` of integers.
+pub fn int_array(values: &[u32]) -> String {
+    array_of(values, |s, v| {
+        let _ = write!(s, "{v}");
+    })
 }
 
 /// `[a, b, c]` of already formatted items.
 pub fn array(items: impl IntoIterator<Item = String>) -> String {
     let items: Vec<String> = items.into_iter().collect();
-    format!("[{}]", items.join(", "))
+    array_of(&items, |s, v| s.push_str(v))
 }
 
 /// `"text"` with quotes and backslashes escaped.
@@ -134,15 +139,15 @@ pub fn write_header(l: &mut Lines, default_prim: &str, doc: &str, timing: Option
     l.line(format!("defaultPrim = {}", quoted(default_prim)));
     l.line(format!("doc = {}", quoted(doc)));
     if let Some(t) = timing {
-        l.line(format!("endTimeCode = {}", t.start_time_code + t.frames.saturating_sub(1) as i64));
-        l.line(format!("framesPerSecond = {}", f64_text(t.fps)));
+        l.line(format!("{END_TIME_CODE} = {}", t.start_time_code + t.frames.saturating_sub(1) as i64));
+        l.line(format!("{FRAMES_PER_SECOND} = {}", f64_text(t.fps)));
     }
-    l.line("metersPerUnit = 1");
+    l.line(format!("{METERS_PER_UNIT} = 1"));
     if let Some(t) = timing {
-        l.line(format!("startTimeCode = {}", t.start_time_code));
-        l.line(format!("timeCodesPerSecond = {}", f64_text(t.fps)));
+        l.line(format!("{START_TIME_CODE} = {}", t.start_time_code));
+        l.line(format!("{TIME_CODES_PER_SECOND} = {}", f64_text(t.fps)));
     }
-    l.line("upAxis = \"Y\"");
+    l.line(format!("{UP_AXIS} = \"Y\""));
     l.close(")").line("");
 }
 
@@ -183,6 +188,134 @@ impl Lines {
     pub fn into_text(self) -> String {
         self.text
     }
+
+    /// Writes a prim: `specifier type "name"`, its metadata (one entry a line, in parentheses,
+    /// when there is any), and `body` in braces.
+    pub fn prim(
+        &mut self,
+        specifier: Specifier,
+        type_name: Option<&str>,
+        name: &str,
+        metadata: &[Metadata],
+        body: impl FnOnce(&mut Lines),
+    ) -> &mut Self {
+        let head = match type_name {
+            Some(t) => format!("{} {t} {}", specifier.keyword(), quoted(name)),
+            None => format!("{} {}", specifier.keyword(), quoted(name)),
+        };
+        if metadata.is_empty() {
+            self.line(head).open("{");
+        } else {
+            self.open(format!("{head} ("));
+            self.metadata(metadata);
+            self.close(")").open("{");
+        }
+        body(self);
+        self.close("}")
+    }
+
+    /// Writes an attribute, `type name = value`, with its metadata in parentheses when there
+    /// is any.
+    pub fn attr(&mut self, type_name: &str, name: &str, value: impl AsRef<str>, metadata: &[Metadata]) -> &mut Self {
+        let head = format!("{type_name} {name} = {}", value.as_ref());
+        if metadata.is_empty() {
+            return self.line(head);
+        }
+        self.open(format!("{head} ("));
+        self.metadata(metadata);
+        self.close(")")
+    }
+
+    /// Declares an attribute without a value (a shader output).
+    pub fn declare(&mut self, type_name: &str, name: &str) -> &mut Self {
+        self.line(format!("{type_name} {name}"))
+    }
+
+    /// Writes a relationship to one target path.
+    pub fn rel(&mut self, name: &str, target: &str) -> &mut Self {
+        self.line(format!("rel {name} = <{target}>"))
+    }
+
+    /// Writes an attribute's time samples: `type name.timeSamples = { time: value, ... }`.
+    pub fn time_samples(
+        &mut self,
+        type_name: &str,
+        name: &str,
+        samples: impl IntoIterator<Item = (i64, String)>,
+    ) -> &mut Self {
+        self.open(format!("{type_name} {name}.timeSamples = {{"));
+        for (time, value) in samples {
+            self.line(format!("{time}: {value},"));
+        }
+        self.close("}")
+    }
+
+    /// Writes a variant set `name`, each of `variants` with the body `body` writes for it.
+    pub fn variant_set<'v>(
+        &mut self,
+        name: &str,
+        variants: impl IntoIterator<Item = &'v str>,
+        mut body: impl FnMut(&mut Lines, &str),
+    ) -> &mut Self {
+        self.open(format!("variantSet {} = {{", quoted(name)));
+        for v in variants {
+            self.open(format!("{} {{", quoted(v)));
+            body(self, v);
+            self.close("}");
+        }
+        self.close("}")
+    }
+
+    fn metadata(&mut self, metadata: &[Metadata]) {
+        for m in metadata {
+            match m {
+                Metadata::Entry(text) => {
+                    self.line(text);
+                }
+                Metadata::Dictionary(key, entries) => {
+                    self.open(format!("{key} = {{"));
+                    for e in entries {
+                        self.line(e);
+                    }
+                    self.close("}");
+                }
+            }
+        }
+    }
+}
+
+/// How a prim is specified.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Specifier {
+    /// `def`: the prim is defined here.
+    Def,
+    /// `over`: opinions over a prim defined elsewhere (a reference, a variant).
+    Over,
+}
+
+impl Specifier {
+    fn keyword(self) -> &'static str {
+        match self {
+            Specifier::Def => "def",
+            Specifier::Over => "over",
+        }
+    }
+}
+
+/// One metadata entry of a prim or an attribute.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Metadata {
+    /// `key = value`, written as given.
+    Entry(String),
+    /// `key = { entry ... }`, one entry a line.
+    Dictionary(&'static str, Vec<String>),
+}
+
+impl Metadata {
+    /// `key = value`.
+    pub fn entry(key: &str, value: impl std::fmt::Display) -> Self {
+        Metadata::Entry(format!("{key} = {value}"))
+    }
 }
 
 #[cfg(test)]
@@ -197,11 +330,19 @@ mod tests {
         let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
         assert_eq!(quatf(&q), "(0.70710677, 0, 0, 0.70710677)");
         // A quarter turn about Z takes +X to +Y: row 0 of the row-vector matrix is (0, 1, 0).
-        let m = matrix4d(&q, &Vector3::new(1.0, 2.0, 3.0));
+        let m = transform_matrix4d(&Transform { translation: Vector3::new(1.0, 2.0, 3.0), rotation: q });
         assert_eq!(m, "( (0, 1, 0, 0), (-1, 0, 0, 0), (0, 0, 1, 0), (1, 2, 3, 1) )");
         assert_eq!(quoted("a \"b\" \\"), "\"a \\\"b\\\" \\\\\"");
+        assert_eq!(int_array(&[1, 22]), "[1, 22]");
+        assert_eq!(float3_array(&[[0.5, -0.0, 2.0]]), "[(0.5, 0, 2)]");
         let mut l = Lines::default();
-        l.open("def X \"a\"").line("{").close("}");
-        assert_eq!(l.into_text(), "def X \"a\"\n    {\n}\n");
+        l.prim(Specifier::Def, Some("Xform"), "a", &[Metadata::entry("kind", quoted("component"))], |l| {
+            l.attr("int[]", "x", "[1]", &[Metadata::entry("elementSize", 1)]);
+            l.rel("skel:skeleton", "/a/S");
+        });
+        assert_eq!(
+            l.into_text(),
+            "def Xform \"a\" (\n    kind = \"component\"\n)\n{\n    int[] x = [1] (\n        elementSize = 1\n    )\n    rel skel:skeleton = </a/S>\n}\n"
+        );
     }
 }

@@ -11,13 +11,14 @@ use serde_json::{Value, json};
 
 use crate::error::{Error, Result};
 use crate::mesh::Model;
-use crate::skin::bind::{BoundSkeleton, matrix};
+use crate::skeleton::{Skeleton, Transform};
 use crate::skin::weights::Weights;
 
-/// A skinned export: the skeleton, each mesh's weights, the skeleton's placement.
-pub struct Skin<'a> {
-    pub skeleton: &'a BoundSkeleton,
-    pub weights: &'a [&'a Weights],
+/// What makes a glTF export skinned: the skeleton, each mesh's weights, the skeleton's
+/// placement.
+pub struct GltfSkin<'a> {
+    pub skeleton: &'a Skeleton,
+    pub weights: &'a [Weights],
     pub world_from_skel: Matrix4<f64>,
 }
 
@@ -66,13 +67,13 @@ impl Builder {
     }
 }
 
-fn trs_json(t: &crate::skeleton::animation::Transform) -> (Vec<f64>, Vec<f64>) {
+fn trs_json(t: &Transform) -> (Vec<f64>, Vec<f64>) {
     let q = t.rotation.quaternion();
     (vec![t.translation.x, t.translation.y, t.translation.z], vec![q.i, q.j, q.k, q.w])
 }
 
 /// Writes `model` as `path`, skinned and animated when `skin` is given.
-pub fn write_glb(path: &Path, model: &Model, skin: Option<&Skin>) -> Result<()> {
+pub fn write_glb(path: &Path, model: &Model, skin: Option<&GltfSkin>) -> Result<()> {
     let mut b = Builder::default();
     let mut meshes = Vec::new();
     let mut materials = Vec::new();
@@ -100,7 +101,7 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&Skin>) -> Result<()> 
             attributes["TEXCOORD_0"] = json!(b.floats(&flat, "VEC2", n, Some(34962), false));
         }
         if let Some(s) = skin {
-            let w = s.weights[i];
+            let w = &s.weights[i];
             let k = w.element_size;
             let (mut joints, mut weights) = (Vec::with_capacity(8 * n), Vec::with_capacity(16 * n));
             for v in 0..n {
@@ -159,30 +160,31 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&Skin>) -> Result<()> 
         let f = s.world_from_skel;
         let scale = f.fixed_view::<3, 1>(0, 0).norm();
         let joint_node = |j: usize| first + 1 + j;
-        let children = |parent: i64| -> Vec<usize> {
-            sk.file.joints.iter().enumerate().filter(|(_, e)| e.parent == parent).map(|(j, _)| joint_node(j)).collect()
+        let children = |parent: Option<usize>| -> Vec<usize> {
+            sk.joints.iter().enumerate().filter(|(_, e)| e.parent == parent).map(|(j, _)| joint_node(j)).collect()
         };
         nodes.push(json!({
             "name": "skeleton",
             "translation": [f[(0, 3)], f[(1, 3)], f[(2, 3)]],
             "scale": [scale, scale, scale],
-            "children": children(-1),
+            "children": children(None),
         }));
         scene_nodes.push(first);
-        for (j, name) in sk.joints.iter().enumerate() {
-            let (t, r) = trs_json(&sk.rest[j]);
+        for (j, joint) in sk.joints.iter().enumerate() {
+            let name = &joint.name;
+            let (t, r) = trs_json(&sk.rest_transforms[j]);
             let mut node = json!({ "name": name.rsplit('/').next().unwrap_or(name), "translation": t, "rotation": r });
-            let c = children(j as i64);
+            let c = children(Some(j));
             if !c.is_empty() {
                 node["children"] = json!(c);
             }
             nodes.push(node);
         }
         let inverse_binds: Vec<f32> = sk
-            .bind
+            .bind_transforms
             .iter()
             .flat_map(|t| {
-                let m = (s.world_from_skel * matrix(t)).try_inverse().unwrap_or_else(Matrix4::identity);
+                let m = (s.world_from_skel * t.matrix()).try_inverse().unwrap_or_else(Matrix4::identity);
                 m.as_slice().iter().map(|&v| v as f32).collect::<Vec<_>>()
             })
             .collect();
@@ -190,11 +192,11 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&Skin>) -> Result<()> 
         root["skins"] = json!([{ "inverseBindMatrices": ibm, "skeleton": first, "joints": (0..sk.joints.len()).map(joint_node).collect::<Vec<_>>() }]);
         // A loop's cycle closes on its first pose one frame after its last, so that players,
         // which repeat an animation over its duration, play every frame step, the seam's too.
-        let keys: Vec<&Vec<crate::skeleton::animation::Transform>> = match sk.file.cycle {
+        let keys: Vec<&Vec<Transform>> = match sk.cycle {
             Some(_) => sk.local.iter().chain(sk.local.first()).collect(),
             None => sk.local.iter().collect(),
         };
-        let times: Vec<f32> = (0..keys.len()).map(|f| (f as f64 / sk.file.fps) as f32).collect();
+        let times: Vec<f32> = (0..keys.len()).map(|f| (f as f64 / sk.fps) as f32).collect();
         let input = b.floats(&times, "SCALAR", times.len(), None, true);
         let (mut samplers, mut channels) = (Vec::new(), Vec::new());
         for j in 0..sk.joints.len() {

@@ -1,0 +1,79 @@
+//! The command line's enumerated choices, each mirroring a library enum (the same variants,
+//! clap's derive here and a conversion into the library's type), so the library knows nothing
+//! of clap.
+
+/// A command-line choice that mirrors a library enum: the same variants, with clap's derive
+/// here and a conversion into the library's type, so the library knows nothing of clap.
+macro_rules! choice {
+    ($(#[$meta:meta])* $name:ident => $lib:path { $($(#[$vmeta:meta])* $variant:ident),+ $(,)? }) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+        pub enum $name {
+            $($(#[$vmeta])* $variant),+
+        }
+
+        impl From<$name> for $lib {
+            fn from(c: $name) -> Self {
+                match c {
+                    $($name::$variant => <$lib>::$variant),+
+                }
+            }
+        }
+    };
+}
+
+choice! {
+    /// Which field of an interlaced frame was exposed first.
+    FieldOrderArg => crate::footage::FieldOrder {
+        /// The even lines (0, 2, ...) first.
+        Top,
+        /// The odd lines (1, 3, ...) first.
+        Bottom,
+    }
+}
+
+choice! {
+    /// How position and velocity-angle distances combine.
+    CompositeArg => crate::cluster::distance::Composite {
+        /// The change of the pair's distance from its clip mean times the velocity angle.
+        Rigid,
+        /// Position times velocity angle (the paper's).
+        Product,
+        /// Position plus velocity angle.
+        Sum,
+        /// Position alone.
+        Position,
+    }
+}
+
+choice! {
+    /// The merge criterion.
+    LinkageArg => crate::cluster::linkage::Linkage {
+        /// Ward's minimum-variance criterion (the paper's choice, its equation 4).
+        Ward,
+        /// The mean dissimilarity between the two groups' members (the paper's equations 1-3).
+        Average,
+    }
+}
+
+choice! {
+    /// How the skeleton gets its third dimension.
+    DepthArg => crate::skeleton::Depth {
+        /// Depth from one global ellipsoid over all features, mirrored to both sides.
+        Auto,
+        /// Every branch in the image plane (plane edits may turn them out of it).
+        Plane,
+    }
+}
+
+choice! {
+    /// How the camera moves over the frames.
+    CameraArg => crate::render::scene::CameraMove {
+        /// A front view, like the footage, framing the plant over the whole clip.
+        Fixed,
+        /// A full orbit about the plant over the frame range.
+        Turntable,
+        /// From the front and 35 degrees above, the whole box in view: for a patch of plants.
+        Overview,
+    }
+}

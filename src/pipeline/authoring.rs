@@ -1,0 +1,158 @@
+//! Motion authoring on skeleton assets: `windcap loop`, `windcap retime` (a skeleton asset in,
+//! another out) and `windcap scatter` (a bound plant in, a patch of it out).
+
+use std::fmt;
+use std::path::PathBuf;
+
+use crate::author::cycle::{LoopOptions, LoopReport, make_loop};
+use crate::author::retime::{RetimeOptions, retime};
+use crate::author::scatter::{Patch, PlantSource, ScatterOptions, scatter};
+use crate::error::Result;
+use crate::output::relative_path;
+use crate::pipeline::{folder_of, usda_output};
+use crate::skeleton::json::read_skeleton_file;
+use crate::usd::skel::write_skeleton_asset;
+
+/// A skeleton asset in and another out, with the output's root prim name.
+#[derive(Debug, Clone)]
+pub struct SkeletonInOut {
+    pub skeleton: PathBuf,
+    pub out: PathBuf,
+    pub name: String,
+}
+
+/// What `windcap loop` did.
+pub struct LoopSummary {
+    pub report: LoopReport,
+    pub asked: usize,
+    pub out: PathBuf,
+}
+
+impl fmt::Display for LoopSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let r = &self.report;
+        let c = &r.cycle;
+        let percent = |x: f64| 100.0 * x / r.height;
+        write!(
+            f,
+            "loop: source frames {}-{} ({} frames, asked {}), blend {}: a plain cut would jump {:.4} m ({:.2}% of the plant's height); the blended seam departs {:.5} m ({:.3}%) from steady motion (the clip's own largest departure {:.5} m, largest step {:.4} m); {} repeats -> {}",
+            c.source_first_frame,
+            c.source_first_frame + r.length - 1,
+            r.length,
+            self.asked,
+            c.blend_frames,
+            c.cut_jump,
+            percent(c.cut_jump),
+            c.residual_jump,
+            percent(c.residual_jump),
+            r.largest_residual,
+            r.largest_step,
+            c.repeats,
+            self.out.display()
+        )
+    }
+}
+
+/// Makes the skeleton asset `io.skeleton` a seamless loop, written as `io.out`.
+pub fn make_loop_asset(io: &SkeletonInOut, o: &LoopOptions) -> Result<LoopSummary> {
+    usda_output(&io.out, "out", "a skeleton asset")?;
+    let mut skeleton = read_skeleton_file(&io.skeleton)?;
+    let report = make_loop(&mut skeleton, o)?;
+    write_skeleton_asset(&io.out, &io.name, &skeleton)?;
+    Ok(LoopSummary { report, asked: o.length, out: io.out.clone() })
+}
+
+/// What `windcap retime` did.
+pub struct RetimeSummary {
+    pub options: RetimeOptions,
+    pub frames_before: usize,
+    pub frames_after: usize,
+    pub is_loop: bool,
+    pub out: PathBuf,
+}
+
+impl fmt::Display for RetimeSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let o = &self.options;
+        write!(
+            f,
+            "retime: strength {}, {}mirrored, speed {}: {} frames -> {} frames{} -> {}",
+            o.strength,
+            if o.mirror { "" } else { "not " },
+            o.speed,
+            self.frames_before,
+            self.frames_after,
+            if self.is_loop { " (one cycle of a loop)" } else { "" },
+            self.out.display()
+        )
+    }
+}
+
+/// Retimes the skeleton asset `io.skeleton` by `o`, written as `io.out`.
+pub fn retime_asset(io: &SkeletonInOut, o: &RetimeOptions) -> Result<RetimeSummary> {
+    usda_output(&io.out, "out", "a skeleton asset")?;
+    let mut skeleton = read_skeleton_file(&io.skeleton)?;
+    let frames_before = skeleton.frames();
+    retime(&mut skeleton, o)?;
+    write_skeleton_asset(&io.out, &io.name, &skeleton)?;
+    Ok(RetimeSummary {
+        options: *o,
+        frames_before,
+        frames_after: skeleton.frames(),
+        is_loop: skeleton.cycle.is_some(),
+        out: io.out.clone(),
+    })
+}
+
+/// What `windcap scatter` did.
+pub struct ScatterSummary {
+    pub patch: Patch,
+    pub out: PathBuf,
+}
+
+impl fmt::Display for ScatterSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let p = &self.patch;
+        let own = p.animations.iter().filter(|a| a.is_some()).count();
+        let per_lod: Vec<String> = p
+            .lod_bands
+            .iter()
+            .map(|b| format!("{} {}", p.instances.iter().filter(|i| i.lod == b.variant).count(), b.variant))
+            .collect();
+        write!(
+            f,
+            "scatter: {} plants {:.2} m apart or more in {} x {} m, {} frames, {own} with their own sway strength; levels of detail: {} -> {}",
+            p.instances.len(),
+            p.spacing,
+            p.area[0],
+            p.area[1],
+            p.frames,
+            per_lod.join(", "),
+            self.out.display()
+        )
+    }
+}
+
+/// Plants the bound plant `plant` by `o` into the patch `out` (`.usda`, with its `.json`),
+/// under a root prim named `name`.
+pub fn scatter_plant(
+    plant: &std::path::Path,
+    o: &ScatterOptions,
+    out: &std::path::Path,
+    name: &str,
+) -> Result<ScatterSummary> {
+    usda_output(out, "out", "the patch")?;
+    let info = crate::usd::plant::read_plant_info(plant)?;
+    let skeleton = read_skeleton_file(&info.skeleton)?;
+    let source = PlantSource {
+        reference: relative_path(&folder_of(out), plant).display().to_string(),
+        start_time_code: info.start_time_code,
+        frames: info.frames,
+        fps: info.fps,
+        skeleton: &skeleton,
+    };
+    let patch = scatter(o, &source)?;
+    crate::output::write_json(&out.with_extension("json"), &patch)?;
+    crate::usd::patch::write_patch_usda(out, name, &patch)?;
+    Ok(ScatterSummary { patch, out: out.to_path_buf() })
+}

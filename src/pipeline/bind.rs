@@ -1,0 +1,156 @@
+//! `windcap bind` (a plant mesh bound to a skeleton asset: USD, glTF, baked frames) and
+//! `windcap synth-mesh` (a procedural target shrub in every format windcap reads).
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use crate::error::Result;
+use crate::mesh::Model;
+use crate::output::relative_path;
+use crate::pipeline::{folder_of, usda_output};
+use crate::skeleton::Skeleton;
+use crate::skin::bind::{Fit, bind_model, fit_transform};
+use crate::skin::gltf_out::{GltfSkin, write_glb};
+use crate::skin::weights::{WeightOptions, Weights};
+use crate::usd::binding::{BoundLevel, BoundPlantUsd, write_bound_usda};
+
+/// `windcap bind`'s choices.
+#[derive(Debug, Clone)]
+pub struct BindOptions {
+    /// The skeleton asset (`.usda`; the `.json` beside it is read).
+    pub skeleton: PathBuf,
+    pub mesh: PathBuf,
+    /// The bound plant, `.usda`.
+    pub out: PathBuf,
+    pub fit: Fit,
+    pub weights: WeightOptions,
+    /// Write the skeleton in instead of referencing the skeleton asset.
+    pub flatten: bool,
+    /// Also a skinned, animated `.glb` here.
+    pub gltf: Option<PathBuf>,
+    /// Also the skinned points at these clip frames (0 is the first), as PLY.
+    pub bake_frames: Vec<usize>,
+    /// The folder of the baked frames (default: beside `out`).
+    pub bake_dir: Option<PathBuf>,
+    /// The root prim's name.
+    pub name: String,
+}
+
+/// What `windcap bind` did.
+pub struct BindSummary {
+    pub meshes: usize,
+    pub points: usize,
+    pub influences: usize,
+    pub joints: usize,
+    pub levels: usize,
+    pub out: PathBuf,
+    pub baked: Vec<PathBuf>,
+}
+
+impl fmt::Display for BindSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "bind: {} meshes, {} points, {} influences each, to {} joints ({} level(s) of detail) -> {}",
+            self.meshes,
+            self.points,
+            self.influences,
+            self.joints,
+            self.levels,
+            self.out.display()
+        )
+    }
+}
+
+/// Reads the skeleton and the mesh `o` names and binds them.
+pub fn bind(o: &BindOptions) -> Result<BindSummary> {
+    usda_output(&o.out, "out", "the bound plant")?;
+    let skeleton = crate::skeleton::json::read_skeleton_file(&o.skeleton)?;
+    let model = crate::mesh::read_mesh(&o.mesh)?;
+    bind_loaded(&skeleton, &model, o)
+}
+
+/// Binds `model` to every level of detail of `skeleton` (read from `o.skeleton`) and writes
+/// what `o` asks for.
+pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Result<BindSummary> {
+    let levels: Vec<Skeleton> =
+        skeleton.variants().map(|v| Skeleton { levels_of_detail: Vec::new(), ..v.clone() }).collect();
+    crate::skin::bake::check_frames(&levels[0], &o.bake_frames)?;
+    // One placement for every level of detail: they share the scene frame of the footage.
+    let world_from_skel = fit_transform(&levels[0], model, &o.fit)?;
+    let weights: Vec<Vec<Weights>> =
+        levels.iter().map(|s| bind_model(s, model, &world_from_skel, &o.weights)).collect::<Result<_>>()?;
+    let out_dir = folder_of(&o.out);
+    crate::output::create_dir(&out_dir)?;
+    let skeleton_asset = relative_path(&out_dir, &o.skeleton).display().to_string();
+    let usd = BoundPlantUsd {
+        name: o.name.clone(),
+        levels: levels.iter().zip(&weights).map(|(skeleton, weights)| BoundLevel { skeleton, weights }).collect(),
+        skeleton_reference: (!o.flatten).then(|| skeleton_asset.clone()),
+        skeleton_asset,
+        world_from_skel,
+        model,
+        out_dir: &out_dir,
+    };
+    write_bound_usda(&o.out, &usd)?;
+    if let Some(glb) = &o.gltf {
+        let skin = GltfSkin { skeleton: &levels[0], weights: &weights[0], world_from_skel };
+        write_glb(glb, model, Some(&skin))?;
+    }
+    let bake_dir = o.bake_dir.clone().unwrap_or_else(|| out_dir.clone());
+    let baked = crate::skin::bake::write_baked_frames(
+        &levels[0],
+        model,
+        &weights[0],
+        &world_from_skel,
+        &o.bake_frames,
+        &bake_dir,
+    )?;
+    Ok(BindSummary {
+        meshes: model.meshes.len(),
+        points: model.point_count(),
+        influences: o.weights.max_influences,
+        joints: levels[0].joints.len(),
+        levels: levels.len(),
+        out: o.out.clone(),
+        baked,
+    })
+}
+
+/// What `windcap synth-mesh` wrote.
+pub struct TargetSummary {
+    pub points: usize,
+    pub triangles: usize,
+    pub meshes: usize,
+    pub out: PathBuf,
+}
+
+impl fmt::Display for TargetSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "synth-mesh: {} points, {} triangles in {} meshes -> {}",
+            self.points,
+            self.triangles,
+            self.meshes,
+            self.out.join("shrub.{obj,glb,ply,usda}").display()
+        )
+    }
+}
+
+/// Makes the target shrub and writes it as OBJ, GLB, PLY and USD into `out`.
+pub fn synth_mesh(o: &crate::synth::target::TargetOptions, out: &Path) -> Result<TargetSummary> {
+    let model = crate::synth::target::make_target(o)?;
+    crate::output::create_dir(out)?;
+    crate::mesh::obj::write_obj(&out.join("shrub.obj"), &model)?;
+    write_glb(&out.join("shrub.glb"), &model, None)?;
+    let merged = Model { meshes: vec![crate::mesh::model::merge(&model.meshes)] };
+    crate::mesh::ply::write_ply(&out.join("shrub.ply"), &merged, true)?;
+    crate::usd::binding::write_mesh_usda(&out.join("shrub.usda"), &model, "Shrub")?;
+    Ok(TargetSummary {
+        points: model.point_count(),
+        triangles: model.meshes.iter().map(crate::mesh::Mesh::triangle_count).sum(),
+        meshes: model.meshes.len(),
+        out: out.to_path_buf(),
+    })
+}

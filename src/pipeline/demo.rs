@@ -1,0 +1,155 @@
+//! `windcap demo`: every stage on a synthetic clip, end to end, into one folder: the shrub
+//! synthesised, masked, tracked, clustered, made a skeleton, a different shrub bound to it and
+//! rendered, the motion looped and bound again, and a patch of 16 plants rendered from above.
+
+use std::path::{Path, PathBuf};
+
+use crate::author::cycle::LoopOptions;
+use crate::author::scatter::ScatterOptions;
+use crate::cluster::hierarchy::ClusterOptions;
+use crate::error::{Error, Result};
+use crate::footage::{Clip, OpenOptions};
+use crate::mask::{Background, MaskOptions};
+use crate::pipeline::authoring::{SkeletonInOut, make_loop_asset, scatter_plant};
+use crate::pipeline::bind::{BindOptions, bind_loaded, synth_mesh};
+use crate::pipeline::extract::{SkeletonStageOptions, cluster, mask, skeleton, track};
+use crate::render::backends::Renderer;
+use crate::render::batch::{FrameSpec, RenderOptions, render_batch};
+use crate::render::scene::CameraMove;
+use crate::skeleton::SkeletonOptions;
+use crate::skin::bind::Fit;
+use crate::skin::weights::WeightOptions;
+use crate::synth::{SynthOptions, write_synth};
+use crate::track::TrackOptions;
+
+/// The demo's choices.
+#[derive(Debug, Clone)]
+pub struct DemoOptions {
+    pub out: PathBuf,
+    pub seed: u64,
+    /// Frames of the synthetic clip.
+    pub frames: usize,
+}
+
+/// Runs the demo, telling `say` what each step does and did.
+pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<()> {
+    let out = &o.out;
+    let synth_dir = out.join("synth");
+    let options = SynthOptions { seed: o.seed, frames: o.frames, ..SynthOptions::default() };
+    say(format!("demo 1/10: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display()));
+    write_synth(&options, &synth_dir)?;
+    say("demo 2/10: masking the plant against its background".into());
+    let clip = Clip::open(&synth_dir.join("frames"), &OpenOptions::default())?;
+    let background = Background::Clip(Clip::open(&synth_dir.join("background"), &OpenOptions::default())?);
+    say(mask(&clip, &background, &MaskOptions::default(), out)?.to_string());
+    say("demo 3/10: tracking features over the clip".into());
+    let tracked = track(&clip, &background, &TrackOptions::default(), out, Some(&out.join("tracks")))?;
+    say(tracked.to_string());
+    say("demo 4/10: clustering the features into branches".into());
+    let lods = ClusterOptions { lod: vec![3, 6], ..ClusterOptions::default() };
+    let clustered = cluster(&tracked.tracks, &lods, out, Some(&clip))?;
+    say(clustered.to_string());
+    say("demo 5/10: building the skeleton and writing it as UsdSkel".into());
+    let stage = SkeletonStageOptions {
+        fit: SkeletonOptions::default(),
+        max_joints: None,
+        start_time_code: Some(1001),
+        name: "Plant".into(),
+    };
+    say(skeleton(&tracked.tracks, &clustered.hierarchy, &stage, out, Some(&clip))?.to_string());
+    say("demo 6/10: making a target shrub mesh, different from the filmed one".into());
+    let target = out.join("target");
+    say(synth_mesh(&crate::synth::target::TargetOptions::default(), &target)?.to_string());
+    say("demo 7/10: binding it to the skeleton: plant_anim.usda and plant_anim.glb".into());
+    let bind = BindOptions {
+        skeleton: out.join("skeleton.usda"),
+        mesh: target.join("shrub.glb"),
+        out: out.join("plant_anim.usda"),
+        fit: Fit::Height,
+        weights: WeightOptions { rigid_parts: true, ..WeightOptions::default() },
+        flatten: false,
+        gltf: Some(out.join("plant_anim.glb")),
+        bake_frames: Vec::new(),
+        bake_dir: None,
+        name: "PlantAnim".into(),
+    };
+    let model = crate::mesh::read_mesh(&bind.mesh)?;
+    let extracted = crate::skeleton::json::read_skeleton_file(&bind.skeleton)?;
+    say(bind_loaded(&extracted, &model, &bind)?.to_string());
+    say("demo 8/10: rendering every tenth frame through POV-Ray: a contact sheet".into());
+    let rendered = demo_render(&bind.out, CameraMove::Fixed, &out.join("renders"), "8/10", say)?;
+    // 120 frames blended over 12 on the default 150-frame clip; what fits of a shorter one.
+    let blend = (o.frames / 12).clamp(1, 12);
+    let length = 120.min(o.frames.saturating_sub(blend + 2)).max(2);
+    say(format!("demo 9/10: a seamless {length}-frame loop of the motion, the mesh bound to it: plant_loop.usda"));
+    let io =
+        SkeletonInOut { skeleton: out.join("skeleton.usda"), out: out.join("loop.usda"), name: "PlantLoop".into() };
+    let tolerance = if length < 120 { 0 } else { length / 10 };
+    say(make_loop_asset(&io, &LoopOptions { length, tolerance, blend, repeats: 2 })?.to_string());
+    let loop_bind = BindOptions {
+        skeleton: io.out.clone(),
+        out: out.join("plant_loop.usda"),
+        gltf: Some(out.join("plant_loop.glb")),
+        name: "PlantLoop".into(),
+        ..bind
+    };
+    let looped = crate::skeleton::json::read_skeleton_file(&loop_bind.skeleton)?;
+    say(bind_loaded(&looped, &model, &loop_bind)?.to_string());
+    say("demo 10/10: a patch of 16 plants, each with its own place, timing and sway: patch.usda".into());
+    let area = [4.0, 4.0];
+    let scatter = ScatterOptions {
+        count: 16,
+        area,
+        seed: o.seed,
+        spacing: None,
+        scale_jitter: 0.15,
+        strength_jitter: 0.25,
+        camera: [0.0, 1.6, 1.5 * area[1]],
+        lod_distances: None,
+        frames: None,
+    };
+    let patch = out.join("patch.usda");
+    say(scatter_plant(&loop_bind.out, &scatter, &patch, "Patch")?.to_string());
+    if rendered {
+        demo_render(&patch, CameraMove::Overview, &out.join("renders_patch"), "10/10", say)?;
+    }
+    say(format!("demo: done; outputs in {}", out.display()));
+    Ok(())
+}
+
+/// Renders every tenth frame of the USD asset at `path` through POV-Ray into `out`, with a
+/// contact sheet; says so and returns false where POV-Ray is missing.
+fn demo_render(path: &Path, camera: CameraMove, out: &Path, step: &str, say: &mut dyn FnMut(String)) -> Result<bool> {
+    let renderer = Renderer::PovRay { program: "povray".into(), template: None };
+    if let Err(e) = renderer.check() {
+        say(format!("demo {step}: rendering skipped, {e} (tools/demo.sh installs it)"));
+        return Ok(false);
+    }
+    let asset = crate::render::asset::read_asset(path)?;
+    let options = RenderOptions {
+        renderer,
+        camera,
+        frames: Some(FrameSpec {
+            first: asset.start_time_code,
+            last: asset.start_time_code + asset.frames as i64 - 1,
+            step: 10,
+        }),
+        width: 320,
+        height: 240,
+        spp: 4,
+        jobs: 2,
+        force: false,
+        chunk: None,
+        keep_scenes: false,
+    };
+    let report = render_batch(&asset, &options, out)?;
+    say(format!(
+        "render: {} frames -> {}",
+        report.rendered.len() + report.skipped.len(),
+        out.join("contact_sheet.png").display()
+    ));
+    if let Some((code, e)) = report.failed.first() {
+        return Err(Error::tool("render", format!("frame {code} failed: {e}")));
+    }
+    Ok(true)
+}

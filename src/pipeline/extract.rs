@@ -1,0 +1,292 @@
+//! Footage to a skeleton asset: `windcap mask`, `track`, `cluster`, `skeleton` and `extract`
+//! (all four in one go), each writing its files into an output folder.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use crate::cluster::distance::Paths;
+use crate::cluster::hierarchy::{ClusterOptions, Features, Hierarchy, cluster_features};
+use crate::error::{Error, Result};
+use crate::footage::Clip;
+use crate::mask::{Background, MaskOptions, MaskReport, run_mask};
+use crate::skeleton::{SkeletonOptions, build_skeleton, skeleton_from_fits};
+use crate::track::{TrackOptions, Tracks, track_clip, write_overlays, write_tracks};
+use crate::usd::skel::write_skeleton_asset;
+
+/// What `windcap mask` did.
+pub struct MaskSummary {
+    pub report: MaskReport,
+    pub out: PathBuf,
+}
+
+impl fmt::Display for MaskSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let r = &self.report;
+        let mean = r.foreground_fraction.iter().sum::<f64>() / r.frames.max(1) as f64;
+        write!(f, "mask: {} frames, {:.1}% plant on average -> {}", r.frames, 100.0 * mean, self.out.display())
+    }
+}
+
+/// Masks `clip` against `background` into `out`.
+pub fn mask(clip: &Clip, background: &Background, options: &MaskOptions, out: &Path) -> Result<MaskSummary> {
+    Ok(MaskSummary { report: run_mask(clip, background, options, out)?, out: out.to_path_buf() })
+}
+
+/// What `windcap track` did.
+pub struct TrackSummary {
+    pub tracks: Tracks,
+    pub requested: usize,
+    pub file: PathBuf,
+    pub overlays: Option<PathBuf>,
+}
+
+impl TrackSummary {
+    /// A warning when fewer features than asked were tracked over the whole clip.
+    pub fn warning(&self) -> Option<String> {
+        let kept = self.tracks.complete_tracks().count();
+        (kept < self.requested).then(|| {
+            format!(
+                "only {kept} of the {} requested features were tracked over the whole clip ({} candidates); all of them are kept",
+                self.requested, self.tracks.candidates
+            )
+        })
+    }
+}
+
+impl fmt::Display for TrackSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let t = &self.tracks;
+        write!(
+            f,
+            "track: {} complete tracks over {} frames ({} candidates, {} complete; lost: {} matching, {} forward-backward, {} residual, {} background) -> {}",
+            t.complete_tracks().count(),
+            t.frames,
+            t.candidates,
+            t.complete,
+            t.losses.matching,
+            t.losses.forward_backward,
+            t.losses.residual,
+            t.losses.background,
+            self.file.display()
+        )?;
+        if let Some(dir) = &self.overlays {
+            write!(f, "\ntrack: overlays -> {}", dir.display())?;
+        }
+        Ok(())
+    }
+}
+
+/// Tracks `clip` into `out/tracks.json`, with overlay pictures in `overlay` when given.
+pub fn track(
+    clip: &Clip,
+    background: &Background,
+    options: &TrackOptions,
+    out: &Path,
+    overlay: Option<&Path>,
+) -> Result<TrackSummary> {
+    let tracks = track_clip(clip, background, options)?;
+    crate::output::create_dir(out)?;
+    let file = out.join("tracks.json");
+    write_tracks(&file, &tracks)?;
+    if let Some(dir) = overlay {
+        write_overlays(clip, &tracks, dir)?;
+    }
+    Ok(TrackSummary { tracks, requested: options.features, file, overlays: overlay.map(Path::to_path_buf) })
+}
+
+/// The complete tracks of `tracks`, as the cluster stage takes them.
+pub fn features_of(tracks: &Tracks) -> Features {
+    let complete: Vec<_> = tracks.complete_tracks().collect();
+    let at =
+        |t: usize, k: usize| -> Vec<f32> { complete.iter().map(|tr| tr.positions[t].expect("complete")[k]).collect() };
+    Features {
+        ids: complete.iter().map(|t| t.id).collect(),
+        width: tracks.width,
+        height: tracks.height,
+        paths: Paths {
+            x: (0..tracks.frames).map(|t| at(t, 0)).collect(),
+            y: (0..tracks.frames).map(|t| at(t, 1)).collect(),
+        },
+    }
+}
+
+/// Clusters the complete tracks of `tracks`.
+pub fn cluster_tracks(tracks: &Tracks, options: &ClusterOptions) -> Result<Hierarchy> {
+    cluster_features(&features_of(tracks), options)
+}
+
+/// What `windcap cluster` did.
+pub struct ClusterSummary {
+    pub hierarchy: Hierarchy,
+    pub file: PathBuf,
+}
+
+impl fmt::Display for ClusterSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let h = &self.hierarchy;
+        write!(
+            f,
+            "cluster: {} features, {} of {} velocity frames rejected, {}; -> {}",
+            h.features.len(),
+            h.rejected_frames.len(),
+            h.frame_means.len(),
+            h.cut_reason,
+            self.file.display()
+        )
+    }
+}
+
+/// Clusters `tracks` into `out`: `hierarchy.json`, `dendrogram.svg` and `groups.png` (over the
+/// first frame of `clip`, or black).
+pub fn cluster(tracks: &Tracks, options: &ClusterOptions, out: &Path, clip: Option<&Clip>) -> Result<ClusterSummary> {
+    crate::output::create_dir(out)?;
+    let h = cluster_tracks(tracks, options)?;
+    let file = out.join("hierarchy.json");
+    crate::output::write_json(&file, &h)?;
+    let merges = h.merges();
+    crate::cluster::pictures::write_dendrogram_svg(
+        &out.join("dendrogram.svg"),
+        &merges,
+        &h.terminal_labels,
+        h.cut_height,
+    )?;
+    let background = first_frame_or_black(clip, tracks)?;
+    let positions: Vec<[f32; 2]> = tracks.complete_tracks().map(|t| t.positions[0].expect("complete")).collect();
+    crate::cluster::pictures::write_groups_png(&out.join("groups.png"), background, &positions, &h.terminal_labels)?;
+    Ok(ClusterSummary { hierarchy: h, file })
+}
+
+/// The first frame of `clip` as 8-bit RGB, to draw over; black when there is no clip.
+fn first_frame_or_black(clip: Option<&Clip>, tracks: &Tracks) -> Result<image::RgbImage> {
+    Ok(match clip {
+        Some(c) => {
+            let frame = c.frames()?.next().ok_or_else(|| Error::option("clip", "the clip has no frames"))??;
+            frame.to_rgb8()
+        }
+        None => image::RgbImage::new(tracks.width as u32, tracks.height as u32),
+    })
+}
+
+/// The skeleton stage's choices beyond the fit's.
+#[derive(Debug, Clone)]
+pub struct SkeletonStageOptions {
+    pub fit: SkeletonOptions,
+    /// At most this many joints: the cut coarsened until it fits, finer levels left out.
+    pub max_joints: Option<usize>,
+    /// The USD time code of the clip's first frame (default its own first frame number).
+    pub start_time_code: Option<i64>,
+    /// The asset's root prim name.
+    pub name: String,
+}
+
+/// What `windcap skeleton` did.
+pub struct SkeletonSummary {
+    pub groups: usize,
+    pub joints: usize,
+    pub variants: usize,
+    pub depth: crate::skeleton::Depth,
+    pub units_per_pixel: f64,
+    pub file: PathBuf,
+}
+
+impl fmt::Display for SkeletonSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "skeleton: {} groups, {} joints, {} level(s) of detail, depth {:?}, {:.4} m per pixel -> {}",
+            self.groups,
+            self.joints,
+            self.variants,
+            self.depth,
+            self.units_per_pixel,
+            self.file.display()
+        )
+    }
+}
+
+/// Builds the skeleton of every cut and writes `skeleton.usda` (a variant per cut, the chosen
+/// one the default), `skeleton.json` and `skeleton.png` into `out`.
+pub fn skeleton(
+    tracks: &Tracks,
+    hierarchy: &Hierarchy,
+    o: &SkeletonStageOptions,
+    out: &Path,
+    clip: Option<&Clip>,
+) -> Result<SkeletonSummary> {
+    let cuts = match o.max_joints {
+        Some(n) => crate::skeleton::cuts_within(hierarchy, n)?,
+        None => hierarchy.cuts.clone(),
+    };
+    let bar = crate::progress::bar(cuts.len(), "skeleton");
+    let mut fits = Vec::new();
+    for cut in &cuts {
+        fits.push(build_skeleton(tracks, hierarchy, cut, &o.fit)?);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let start = o.start_time_code.unwrap_or(tracks.first_frame);
+    let skeleton = skeleton_from_fits(&fits, tracks.fps, start, o.fit.depth);
+    crate::output::create_dir(out)?;
+    let file = out.join("skeleton.usda");
+    write_skeleton_asset(&file, &o.name, &skeleton)?;
+    let chosen = &fits[0];
+    crate::skeleton::picture::write_skeleton_png(
+        &out.join("skeleton.png"),
+        first_frame_or_black(clip, tracks)?,
+        chosen,
+    )?;
+    Ok(SkeletonSummary {
+        groups: chosen.groups,
+        joints: skeleton.joints.len(),
+        variants: fits.len(),
+        depth: o.fit.depth,
+        units_per_pixel: chosen.units_per_pixel,
+        file,
+    })
+}
+
+/// `windcap extract`'s choices: every stage's.
+#[derive(Debug, Clone)]
+pub struct ExtractOptions {
+    pub track: TrackOptions,
+    pub cluster: ClusterOptions,
+    pub skeleton: SkeletonStageOptions,
+}
+
+/// What `windcap extract` did, stage by stage.
+pub struct ExtractSummary {
+    pub track: TrackSummary,
+    pub cluster: ClusterSummary,
+    pub skeleton: SkeletonSummary,
+    pub out: PathBuf,
+}
+
+impl fmt::Display for ExtractSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (t, h, s) = (&self.track.tracks, &self.cluster.hierarchy, &self.skeleton);
+        writeln!(f, "{}\n{}\n{}\n", self.track, self.cluster, self.skeleton)?;
+        writeln!(f, "extract: summary")?;
+        writeln!(f, "  frames           {} at {} fps", t.frames, t.fps)?;
+        writeln!(f, "  features kept    {} complete tracks of {} candidates", h.features.len(), t.candidates)?;
+        writeln!(f, "  frames rejected  {} of {} velocity frames", h.rejected_frames.len(), h.frame_means.len())?;
+        writeln!(f, "  groups           {} ({})", s.groups, h.cut_reason)?;
+        writeln!(f, "  joints           {} ({} level(s) of detail)", s.joints, s.variants)?;
+        write!(f, "  files            {}", self.out.display())?;
+        for name in EXTRACT_FILES {
+            write!(f, "\n                   {name}")?;
+        }
+        Ok(())
+    }
+}
+
+/// The files `windcap extract` writes into its folder.
+pub const EXTRACT_FILES: [&str; 7] =
+    ["tracks.json", "hierarchy.json", "dendrogram.svg", "groups.png", "skeleton.usda", "skeleton.json", "skeleton.png"];
+
+/// Tracks, clusters and builds the skeleton of `clip` into `out`.
+pub fn extract(clip: &Clip, background: &Background, o: &ExtractOptions, out: &Path) -> Result<ExtractSummary> {
+    let track = track(clip, background, &o.track, out, None)?;
+    let cluster = cluster(&track.tracks, &o.cluster, out, Some(clip))?;
+    let skeleton = skeleton(&track.tracks, &cluster.hierarchy, &o.skeleton, out, Some(clip))?;
+    Ok(ExtractSummary { track, cluster, skeleton, out: out.to_path_buf() })
+}

@@ -1,0 +1,290 @@
+//! The animated skeleton: the one model every stage after `skeleton` works on (`usd` writes it,
+//! `skin` binds meshes to it, `render` deforms them by it, `author` loops and retimes it).
+//!
+//! Plain data in UsdSkel's words: joints in parents-first order, each with its parent index
+//! (`None` for the root, USD's -1), its kind and its fixed length; the rest and bind transforms;
+//! a local transform per joint at every frame. Everything else is computed from it by the
+//! query functions below ([`compute_world_transforms`], [`Skeleton::skinning_transforms`]), so
+//! no stage keeps a second copy of the poses. [`crate::skeleton::json`] reads and writes it as
+//! `skeleton.json`.
+
+use nalgebra::{Matrix4, Quaternion, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::skeleton::Depth;
+
+/// A rigid transform: rotate, then translate. In `skeleton.json` it is a translation and a
+/// rotation quaternion `[w, x, y, z]` (real part first, as `.usda` writes them).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(into = "Trs", from = "Trs")]
+pub struct Transform {
+    pub translation: Vector3<f64>,
+    pub rotation: UnitQuaternion<f64>,
+}
+
+/// A transform as `skeleton.json` writes it.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Trs {
+    translation: [f64; 3],
+    /// `[w, x, y, z]`.
+    rotation: [f64; 4],
+}
+
+impl From<Transform> for Trs {
+    fn from(t: Transform) -> Self {
+        let q = t.rotation.quaternion();
+        Self { translation: [t.translation.x, t.translation.y, t.translation.z], rotation: [q.w, q.i, q.j, q.k] }
+    }
+}
+
+impl From<Trs> for Transform {
+    /// The rotation is taken as written (windcap writes unit quaternions; readers check them).
+    fn from(t: Trs) -> Self {
+        let [w, x, y, z] = t.rotation;
+        Transform {
+            translation: Vector3::from(t.translation),
+            rotation: UnitQuaternion::new_unchecked(Quaternion::new(w, x, y, z)),
+        }
+    }
+}
+
+impl Transform {
+    pub fn identity() -> Self {
+        Self { translation: Vector3::zeros(), rotation: UnitQuaternion::identity() }
+    }
+
+    /// `self * local`: `local` applied first.
+    pub fn then_local(&self, local: &Transform) -> Transform {
+        Transform {
+            translation: self.translation + self.rotation * local.translation,
+            rotation: self.rotation * local.rotation,
+        }
+    }
+
+    /// The matrix (column vectors) of this transform.
+    pub fn matrix(&self) -> Matrix4<f64> {
+        self.rotation.to_homogeneous().append_translation(&self.translation)
+    }
+
+    /// Whether every number is finite and the rotation a unit quaternion.
+    pub fn is_sound(&self) -> bool {
+        let q = self.rotation.quaternion();
+        let finite = self.translation.iter().chain(q.coords.iter()).all(|x| x.is_finite());
+        finite && (q.norm() - 1.0).abs() < 1e-6
+    }
+}
+
+/// What a joint stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointKind {
+    /// A branch: at the branch's start, its local +Y along the branch.
+    Branch,
+    /// A terminal branch's end, which carries its leaves.
+    Tip,
+}
+
+/// One joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Joint {
+    /// The path token, from the root joint: `trunk`, `trunk/b2`, `trunk/b2/g0/g0_tip` (each
+    /// name unique, as Blender wants its bones).
+    pub name: String,
+    /// The parent joint, an earlier one; `None` for the root (-1 in files).
+    #[serde(with = "parent_index")]
+    pub parent: Option<usize>,
+    pub kind: JointKind,
+    /// A branch's fixed length in scene units; 0 for tips.
+    pub length: f64,
+    /// For joints of a terminal group (its branch and tip): the group's label in the cut.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub terminal_label: Option<usize>,
+    /// For branches into an intermediate group: that group's shifting coefficient.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub alpha: Option<f64>,
+    /// The joint's image position at every frame, pixels: the 2D hierarchy before the 3D
+    /// extension and before the lengths are fixed (empty once the animation is re-authored).
+    pub image_positions: Vec<[f64; 2]>,
+    /// For tip joints: the terminal group's 95% ellipse at every frame, pixels, as
+    /// `[centre x, centre y, longer semi-axis, shorter semi-axis, angle of the longer axis from
+    /// +x in radians]`; the group's ellipsoid adds a depth semi-axis as long as the shorter one.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub ellipses: Option<Vec<[f64; 5]>>,
+    /// For tip joints: the terminal group's features at the bind pose, scene units: the
+    /// replica's points.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub replica_points: Option<Vec<[f64; 3]>>,
+}
+
+/// A joint's parent as files write it: its index, -1 for the root.
+mod parent_index {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(parent: &Option<usize>, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_i64(parent.map_or(-1, |p| p as i64))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<usize>, D::Error> {
+        let p = i64::deserialize(d)?;
+        match p {
+            -1 => Ok(None),
+            p if p >= 0 => Ok(Some(p as usize)),
+            p => Err(serde::de::Error::custom(format!("parent {p} is neither -1 nor a joint index"))),
+        }
+    }
+}
+
+/// A seamless loop: the animation is one cycle, whose frame after the last is its first.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Cycle {
+    /// How many times the USD file repeats the cycle, back to back.
+    pub repeats: usize,
+    /// The source clip's frame (0 is its first) the cycle starts at.
+    pub source_first_frame: usize,
+    /// Frames cross-faded at the end of the cycle into the frames before its start.
+    pub blend_frames: usize,
+    /// What a plain cut from the cycle's last source frame to its first would jump: the
+    /// largest joint displacement, scene units.
+    pub cut_jump: f64,
+    /// The seam's departure from steady motion after the blend: the largest joint
+    /// displacement from where the last two frames point, scene units.
+    pub residual_jump: f64,
+}
+
+/// The animated skeleton of one level of detail, with the others beside it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Skeleton {
+    pub fps: f64,
+    /// The USD time code of the first frame.
+    pub start_time_code: i64,
+    pub scene_units_per_pixel: f64,
+    /// The trunk base in the image, pixels (the scene's origin).
+    pub base_px: [f64; 2],
+    pub depth: Depth,
+    /// The terminal groups of the cut this skeleton is built on.
+    pub groups: usize,
+    /// The name of this level's variant in the USD `lod` variant set (`groups8`).
+    pub variant: String,
+    pub joints: Vec<Joint>,
+    /// Local transforms of the rest pose.
+    pub rest_transforms: Vec<Transform>,
+    /// World transforms of the bind pose (the footage's first frame), which the replica and
+    /// the meshes are bound in.
+    pub bind_transforms: Vec<Transform>,
+    /// `[frame][joint]` local transforms, in the parent joint's frame (the root's in the
+    /// scene's).
+    pub local: Vec<Vec<Transform>>,
+    /// When the animation is a seamless loop: how it was made and how often USD repeats it.
+    pub cycle: Option<Cycle>,
+    /// The other levels of detail (the USD file's other `lod` variants), coarser, each with
+    /// the same frames; empty in those entries themselves.
+    pub levels_of_detail: Vec<Skeleton>,
+}
+
+/// World transforms from local ones, `parents` before their children: the one place a pose is
+/// composed down the joint tree.
+pub fn compute_world_transforms(parents: &[Option<usize>], local: &[Transform]) -> Vec<Transform> {
+    let mut world: Vec<Transform> = Vec::with_capacity(local.len());
+    for (l, p) in local.iter().zip(parents) {
+        let w = match p {
+            Some(p) => world[*p].then_local(l),
+            None => *l,
+        };
+        world.push(w);
+    }
+    world
+}
+
+/// The parents of `joints` named by UsdSkel's path tokens (`a/b` is the child of `a`), the
+/// way UsdSkel's topology reads a `joints` array.
+pub fn parents_from_paths(joints: &[String]) -> Vec<Option<usize>> {
+    joints.iter().map(|j| j.rfind('/').and_then(|i| joints.iter().position(|p| p == &j[..i]))).collect()
+}
+
+impl Skeleton {
+    /// Every level of detail: this one first, then the others.
+    pub fn variants(&self) -> impl Iterator<Item = &Skeleton> {
+        std::iter::once(self).chain(&self.levels_of_detail)
+    }
+
+    /// The frames of the animation (one cycle, for a loop).
+    pub fn frames(&self) -> usize {
+        self.local.len()
+    }
+
+    /// The joints' parent indices.
+    pub fn parents(&self) -> Vec<Option<usize>> {
+        self.joints.iter().map(|j| j.parent).collect()
+    }
+
+    /// The joints' path tokens, as USD's `joints` array holds them.
+    pub fn joint_names(&self) -> Vec<String> {
+        self.joints.iter().map(|j| j.name.clone()).collect()
+    }
+
+    /// The world transforms at `frame`.
+    pub fn world_transforms(&self, frame: usize) -> Vec<Transform> {
+        compute_world_transforms(&self.parents(), &self.local[frame])
+    }
+
+    /// The world transforms at every frame.
+    pub fn world_poses(&self) -> Vec<Vec<Transform>> {
+        let parents = self.parents();
+        self.local.iter().map(|l| compute_world_transforms(&parents, l)).collect()
+    }
+
+    /// The skinning transforms `W_j * B_j^-1` of every joint at `frame` (UsdSkel's), in
+    /// skeleton space.
+    pub fn skinning_transforms(&self, frame: usize) -> Vec<Matrix4<f64>> {
+        self.world_transforms(frame)
+            .iter()
+            .zip(&self.bind_transforms)
+            .map(|(w, b)| w.matrix() * b.matrix().try_inverse().unwrap_or_else(Matrix4::identity))
+            .collect()
+    }
+
+    /// The number of time samples a `.usda` of this skeleton holds: the animation, as many
+    /// times over as its cycle repeats.
+    pub fn sampled_frames(&self) -> usize {
+        self.local.len() * self.cycle.as_ref().map_or(1, |c| c.repeats.max(1))
+    }
+
+    /// The local transforms at every time sample a `.usda` of this skeleton holds.
+    pub fn sampled_local(&self) -> impl Iterator<Item = &Vec<Transform>> + Clone {
+        let repeats = self.cycle.as_ref().map_or(1, |c| c.repeats.max(1));
+        (0..repeats).flat_map(|_| self.local.iter())
+    }
+
+    /// Replaces the animation by `local`. The footage's per-frame image positions and ellipses
+    /// no longer match the frames, so they are dropped.
+    pub fn set_local_poses(&mut self, local: Vec<Vec<Transform>>) {
+        self.local = local;
+        for j in &mut self.joints {
+            j.image_positions.clear();
+            j.ellipses = None;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn world_transforms_compose_down_the_tree_and_parents_come_from_paths() {
+        let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
+        let local = [
+            Transform { translation: Vector3::new(1.0, 0.0, 0.0), rotation: turn },
+            Transform { translation: Vector3::new(0.0, 2.0, 0.0), rotation: UnitQuaternion::identity() },
+        ];
+        let world = compute_world_transforms(&[None, Some(0)], &local);
+        // Two units up the turned root lands two units to the left of it.
+        assert!((world[1].translation - Vector3::new(-1.0, 0.0, 0.0)).norm() < 1e-12);
+        let names = ["trunk", "trunk/g0", "trunk/g0/g0_tip", "trunk/g1"].map(String::from);
+        assert_eq!(parents_from_paths(&names), [None, Some(0), Some(1), Some(0)]);
+        let t = Transform { translation: Vector3::new(1.0, 2.0, 3.0), rotation: turn };
+        let json = serde_json::to_string(&t).unwrap();
+        assert_eq!(json, r#"{"translation":[1.0,2.0,3.0],"rotation":[0.7071067811865476,0.0,0.0,0.7071067811865475]}"#);
+        assert_eq!(serde_json::from_str::<Transform>(&json).unwrap(), t);
+    }
+}

@@ -1,0 +1,117 @@
+//! Reading USD, in one place: a stage opened (through the `openusd` crate, composition
+//! included) with errors naming the file, a prim's world transform, the UsdPreviewSurface bound
+//! to a prim, and attribute values. The mesh importer, the render reader and scatter's plant
+//! reader all read through it. It depends on nothing of windcap's but the error type.
+
+use std::path::Path;
+
+use nalgebra::Matrix4;
+use openusd::schemas::geom::{Mesh as UsdMesh, Xform, Xformable};
+use openusd::schemas::skel::SkelRoot;
+use openusd::sdf::Value;
+use openusd::usd::{Prim, Stage, TimeCode};
+
+use crate::error::{Error, Result};
+use crate::usd::tokens::{DIFFUSE_COLOR, INFO_ID, INPUTS_FILE, MATERIAL_BINDING, PREVIEW_SURFACE};
+
+/// An error about the USD file at `path`.
+pub fn bad(path: &Path, what: impl std::fmt::Display) -> Error {
+    Error::invalid(path.display(), what)
+}
+
+/// Opens the USD file at `path` as a composed stage, with an error naming the file.
+pub fn open_stage(path: &Path) -> Result<Stage> {
+    let name = path.to_str().ok_or_else(|| bad(path, "the path is not UTF-8"))?;
+    if !path.is_file() {
+        return Err(Error::io(path, "read", std::io::Error::from(std::io::ErrorKind::NotFound)));
+    }
+    Stage::open(name).map_err(|e| bad(path, format!("not a readable USD stage: {e}")))
+}
+
+/// The matrix (column vectors) of a USD `matrix4d` (row vectors).
+pub fn matrix(m: &openusd::gf::Matrix4d) -> Matrix4<f64> {
+    Matrix4::from_row_slice(&m.0).transpose()
+}
+
+/// The value of the attribute at `path` (`/prim.name`) of `stage` at the default time.
+pub fn value(stage: &Stage, path: &str, file: &Path) -> Result<Option<Value>> {
+    stage.attribute(path).get::<Value>().map_err(|e| bad(file, format!("{path}: {e}")))
+}
+
+/// A prim's local-to-parent matrix (column vectors), and whether it resets the stack.
+fn local(stage: &Stage, prim: &str, file: &Path) -> Result<(Matrix4<f64>, bool)> {
+    let wrap = |e: anyhow::Error| bad(file, format!("{prim}: {e}"));
+    // The xformable types a plant's meshes sit under; any other prim adds no transform.
+    fn stack(x: &impl Xformable) -> anyhow::Result<(Matrix4<f64>, bool)> {
+        let m = x.local_to_parent_transform(TimeCode::EARLIEST)?;
+        Ok((matrix(&m), x.resets_xform_stack()?))
+    }
+    if let Some(x) = Xform::get(stage, prim).map_err(wrap)? {
+        return stack(&x).map_err(wrap);
+    }
+    if let Some(x) = UsdMesh::get(stage, prim).map_err(wrap)? {
+        return stack(&x).map_err(wrap);
+    }
+    if let Some(x) = SkelRoot::get(stage, prim).map_err(wrap)? {
+        return stack(&x).map_err(wrap);
+    }
+    Ok((Matrix4::identity(), false))
+}
+
+/// The world matrix of `prim`: its and its ancestors' transforms (at the default time, else the
+/// earliest sample).
+pub fn world_transform(stage: &Stage, prim: &str, file: &Path) -> Result<Matrix4<f64>> {
+    let mut m = Matrix4::identity();
+    let mut at = prim.to_string();
+    loop {
+        let (l, resets) = local(stage, &at, file)?;
+        m = l * m;
+        if resets {
+            break;
+        }
+        match at.rfind('/') {
+            Some(0) | None => break,
+            Some(i) => at.truncate(i),
+        }
+    }
+    Ok(m)
+}
+
+/// A UsdPreviewSurface material as USD holds it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PreviewMaterial {
+    /// The material prim's name.
+    pub name: String,
+    /// `inputs:diffuseColor`, when authored.
+    pub diffuse_color: Option<[f32; 3]>,
+    /// The `inputs:file` of a texture connected to the diffuse colour, as authored.
+    pub diffuse_texture: Option<String>,
+}
+
+/// The UsdPreviewSurface material bound to `prim`, if any.
+pub fn bound_material(stage: &Stage, prim: &Prim) -> Option<PreviewMaterial> {
+    let targets = prim.relationship(MATERIAL_BINDING).targets().ok()?;
+    let material = targets.first()?;
+    let name = material.as_str().rsplit('/').next().unwrap_or("material").to_string();
+    let token = |p: &Prim, attr: &str| match p.attribute(attr).get::<Value>() {
+        Ok(Some(Value::Token(t))) => Some(t.as_str().to_string()),
+        _ => None,
+    };
+    let mut out = PreviewMaterial { name, diffuse_color: None, diffuse_texture: None };
+    for shader in stage.prim(material.clone()).children().unwrap_or_default() {
+        if token(&shader, INFO_ID).as_deref() != Some(PREVIEW_SURFACE) {
+            continue;
+        }
+        let colour = shader.attribute(DIFFUSE_COLOR);
+        if let Ok(Some(c)) = colour.get::<[f32; 3]>() {
+            out.diffuse_color = Some(c);
+        }
+        for source in colour.connections().unwrap_or_default() {
+            let texture = stage.prim(source.prim_path());
+            if let Ok(Some(Value::AssetPath(a))) = texture.attribute(INPUTS_FILE).get::<Value>() {
+                out.diffuse_texture = Some(a.authored_path.clone());
+            }
+        }
+    }
+    Some(out)
+}
