@@ -5,13 +5,14 @@
 
 use std::time::Instant;
 
-use windcap::skin::bind::{Fit, bind_model, bones, fit_transform, read_skeleton, skinned_frame};
+use windcap::skeleton::json::read_skeleton_file;
+use windcap::skin::bind::{Fit, bind_model, bones, fit_transform, skinned_frame};
 use windcap::skin::weights::WeightOptions;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     anyhow::ensure!(args.len() == 4, "usage: bind_bench SKELETON_USDA MESH FRAMES");
-    let skeleton = read_skeleton(std::path::Path::new(&args[1]))?;
+    let skeleton = read_skeleton_file(std::path::Path::new(&args[1]))?;
     let model = windcap::mesh::read_mesh(std::path::Path::new(&args[2]))?;
     let frames: usize = args[3].parse()?;
     let world_from_skel = fit_transform(&skeleton, &model, &Fit::Height)?;
@@ -21,8 +22,9 @@ fn main() -> anyhow::Result<()> {
     let start = Instant::now();
     let mut checksum = 0.0f64;
     for k in 0..frames {
-        let f = k * (skeleton.file.frames - 1) / frames.max(2).saturating_sub(1).max(1);
-        let skinned = skinned_frame(&skeleton, &model, &bound, &world_from_skel, f.min(skeleton.file.frames - 1));
+        let clip = skeleton.frames();
+        let f = k * (clip - 1) / frames.max(2).saturating_sub(1).max(1);
+        let skinned = skinned_frame(&skeleton, &model, &bound, &world_from_skel, f.min(clip - 1));
         checksum += skinned.iter().flatten().map(|p| p[1] as f64).sum::<f64>();
     }
     let lbs_s = start.elapsed().as_secs_f64() / frames as f64;

@@ -151,7 +151,8 @@ fn deinterlacing_doubles_frames_and_rate() {
 
 fn assert_invalid(result: windcap::Result<Clip>, mentions: &[&str]) {
     let err = result.expect_err("bad input must be an error");
-    let text = err.to_string();
+    // As the command line shows it: options by their flags.
+    let text = err.render(windcap::cli::flag);
     for m in mentions {
         assert!(text.contains(m), "error '{text}' should mention '{m}'");
     }

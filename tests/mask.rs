@@ -136,5 +136,7 @@ fn background_of_another_size_or_one_frame_is_refused() {
 
     let bad = MaskOptions { confidence: 1.5, ..MaskOptions::default() };
     let bg = Background::Clip(Clip::open(&dir.path().join("small/background"), &OpenOptions::default()).unwrap());
-    assert!(run_mask(&clip, &bg, &bad, &dir.path().join("o")).unwrap_err().to_string().contains("--confidence"));
+    let err = run_mask(&clip, &bg, &bad, &dir.path().join("o")).unwrap_err();
+    assert!(err.to_string().starts_with("confidence: 1.5"), "{err}");
+    assert!(err.render(windcap::cli::flag).starts_with("--confidence: 1.5"), "{err}");
 }

@@ -44,19 +44,7 @@ pub fn run(command: Command) -> Result<()> {
                 leaves_per_terminal: a.leaves,
                 noise_sigma: a.noise,
             };
-            let scene = crate::synth::write_synth(&o, &a.out)?;
-            println!(
-                "synth: {} frames + {} background frames at {}x{}, {} joints, {} leaves, {} gust and {} calm frames -> {}",
-                o.frames,
-                o.background_frames,
-                o.width,
-                o.height,
-                scene.plant.joints.len(),
-                scene.plant.leaves.len(),
-                scene.wind.gust_frames.len(),
-                scene.wind.calm_frames.len(),
-                a.out.display()
-            );
+            println!("{}", crate::pipeline::synth(&o, &a.out)?);
         }
         Command::Mask(a) => {
             let (clip, background) = open_clip_and_background(&a.input)?;

@@ -12,7 +12,7 @@ pub fn cut_into_groups(merges: &[Merge], n: usize, k: usize) -> Result<Vec<usize
         return Err(Error::invalid("dendrogram", format!("{} merges for {n} observations", merges.len())));
     }
     if k == 0 || k > n {
-        return Err(Error::invalid("--groups", format!("{k} groups asked of {n} features; give 1 to {n}")));
+        return Err(Error::option("groups", format!("{k} groups asked of {n} features; give 1 to {n}")));
     }
     Ok(labels_after(merges, n, n - k))
 }
@@ -23,7 +23,7 @@ pub fn cut_at_height(merges: &[Merge], n: usize, height: f64) -> Result<Vec<usiz
         return Err(Error::invalid("dendrogram", format!("{} merges for {n} observations", merges.len())));
     }
     if !height.is_finite() {
-        return Err(Error::invalid("--cut-height", format!("{height} is not a height")));
+        return Err(Error::option("cut_height", format!("{height} is not a height")));
     }
     Ok(labels_after(merges, n, merges.iter().take_while(|m| m.height <= height).count()))
 }
@@ -72,10 +72,7 @@ pub enum Choice {
 pub fn choose_group_count(merges: &[Merge], n: usize, min: usize, max: usize) -> Result<(usize, Choice)> {
     let max = max.min(n);
     if min < 2 || min > max {
-        return Err(Error::invalid(
-            "--min-groups/--max-groups",
-            format!("no group count between {min} and {max} for {n} features"),
-        ));
+        return Err(Error::option("group_range", format!("no group count between {min} and {max} for {n} features")));
     }
     if merges.len() + 1 != n {
         return Err(Error::invalid("dendrogram", format!("{} merges for {n} observations", merges.len())));
@@ -137,6 +134,6 @@ mod tests {
         assert_eq!(cut_at_height(&m, n, 2.0).unwrap(), [0, 0, 0, 1, 1, 1, 2, 2]);
         assert_eq!(choose_group_count(&m, n, 2, 6).unwrap().0, 3);
         assert_eq!(choose_group_count(&m, n, 2, 7).unwrap().0, 3);
-        assert!(cut_into_groups(&m, n, 9).unwrap_err().to_string().contains("--groups"));
+        assert!(cut_into_groups(&m, n, 9).unwrap_err().to_string().contains("groups:"));
     }
 }

@@ -32,7 +32,7 @@
 
 use rayon::prelude::*;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, option_ref};
 use crate::numeric::dot;
 
 /// Below this motion in a frame, pixels, a feature has no direction.
@@ -209,7 +209,10 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
     if composite != Composite::Position && !moving {
         return Err(Error::invalid(
             "tracks",
-            "the features do not move: the motion distance needs motion; try --distance position",
+            format!(
+                "the features do not move: the motion distance needs motion; try {} position",
+                option_ref("distance")
+            ),
         ));
     }
     let mut condensed = vec![0f64; n * (n - 1) / 2];
@@ -237,17 +240,21 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
         return Err(Error::invalid(
             "tracks",
             match composite {
-                _ if sigma_d <= 0.0 => "all features are at one place: there is nothing to cluster",
-                _ => {
-                    "every pair of features keeps its distance (the plant moves as one rigid body): try --distance product"
-                }
+                _ if sigma_d <= 0.0 => "all features are at one place: there is nothing to cluster".to_string(),
+                _ => format!(
+                    "every pair of features keeps its distance (the plant moves as one rigid body): try {} product",
+                    option_ref("distance")
+                ),
             },
         ));
     }
     if composite != Composite::Position && sigma_a <= 1e-9 {
         return Err(Error::invalid(
             "tracks",
-            "the features all move alike: the motion distance needs differing motion; try --distance position",
+            format!(
+                "the features all move alike: the motion distance needs differing motion; try {} position",
+                option_ref("distance")
+            ),
         ));
     }
     // The rigid variant's position term follows the plant's pose (how far it is bent from its
@@ -266,7 +273,7 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
     let (inlier_frames, rejected_frames): (Vec<usize>, Vec<usize>) =
         (0..frame_means.len()).partition(|&t| (frame_means[t] - mean).abs() <= rejection_sigmas * spread);
     if inlier_frames.is_empty() {
-        return Err(Error::invalid("--reject-sigmas", format!("{rejection_sigmas} rejects every frame")));
+        return Err(Error::option("reject_sigmas", format!("{rejection_sigmas} rejects every frame")));
     }
     let (wp, wa) = ((1.0 / sigma_p) as f32, (1.0 / sigma_a) as f32);
     let scale = 1.0 / inlier_frames.len() as f64;

@@ -120,7 +120,7 @@ impl Clip {
         if let Some(fps) = options.fps
             && !(fps.is_finite() && fps > 0.0)
         {
-            return Err(Error::invalid("--fps", format!("{fps} is not a positive frame rate")));
+            return Err(Error::option("fps", format!("{fps} is not a positive frame rate")));
         }
         let (mut info, source_names, source) = if let Some(pattern) = sequence::Pattern::parse(spec) {
             let seq = pattern.resolve(options.frames)?;

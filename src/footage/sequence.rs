@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, option_ref};
 use crate::footage::image::{IMAGE_EXTENSIONS, is_image};
 
 /// An inclusive range of frame numbers, `1001-1100` on the command line.
@@ -179,7 +179,10 @@ pub fn list_directory(dir: &Path, range: Option<FrameRange>) -> Result<Sequence>
         (None, Some(_)) => {
             return Err(Error::invalid(
                 dir.display(),
-                "--frames needs numbered frame files (name.1001.png); these names have no frame numbers",
+                format!(
+                    "{} needs numbered frame files (name.1001.png); these names have no frame numbers",
+                    option_ref("frames")
+                ),
             ));
         }
         (Some(numbers), None) => (names, numbers[0]),

@@ -8,7 +8,7 @@ use std::process::Command;
 use ffmpeg_sidecar::command::FfmpegCommand;
 use ffmpeg_sidecar::event::{FfmpegEvent, LogLevel};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, option_ref};
 use crate::footage::{Frame, FrameRange, SampleDepth};
 
 /// The extensions read as video, lower case.
@@ -84,11 +84,9 @@ impl Video {
             (Some(w), Some(h)) if w > 0 && h > 0 => (w, h),
             _ => return Err(Error::invalid(path.display(), "the video stream has no frame size")),
         };
-        let fps = stream
-            .r_frame_rate
-            .as_deref()
-            .and_then(parse_rate)
-            .ok_or_else(|| Error::invalid(path.display(), "the video has no frame rate; give one with --fps"))?;
+        let fps = stream.r_frame_rate.as_deref().and_then(parse_rate).ok_or_else(|| {
+            Error::invalid(path.display(), format!("the video has no frame rate; give one with {}", option_ref("fps")))
+        })?;
         let total: usize = stream.nb_read_packets.as_deref().and_then(|n| n.parse().ok()).unwrap_or(0);
         if total == 0 {
             return Err(Error::invalid(path.display(), "the video has no frames"));

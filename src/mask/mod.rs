@@ -132,8 +132,8 @@ pub fn fit_model(clip: &Clip, background: &Background, min_sigma: f32) -> Result
     };
     let info = clip.info();
     if (model.width, model.height) != (info.width, info.height) {
-        return Err(Error::invalid(
-            "--background",
+        return Err(Error::option(
+            "background",
             format!(
                 "the background is {}x{} but the clip is {}x{}: both must come from the same camera",
                 model.width, model.height, info.width, info.height
@@ -157,7 +157,7 @@ pub fn apply_mask(frame: &Frame, mask: &[u8]) -> Vec<f32> {
 /// and `out/mask.json` for every frame of `clip`.
 pub fn run_mask(clip: &Clip, background: &Background, options: &MaskOptions, out: &Path) -> Result<MaskReport> {
     if !(options.confidence > 0.0 && options.confidence < 1.0) {
-        return Err(Error::invalid("--confidence", format!("{} is not a probability in (0, 1)", options.confidence)));
+        return Err(Error::option("confidence", format!("{} is not a probability in (0, 1)", options.confidence)));
     }
     let model = fit_model(clip, background, options.min_sigma)?;
     let info = clip.info();

@@ -34,8 +34,8 @@ pub fn fit_background(background: &Clip, min_sigma: f32) -> Result<BackgroundMod
         }
     }
     if count < 2 {
-        return Err(Error::invalid(
-            "--background",
+        return Err(Error::option(
+            "background",
             format!("the background clip has {count} frame(s); at least 2 are needed to measure its noise"),
         ));
     }
@@ -60,8 +60,8 @@ pub fn fit_median_background(clip: &Clip, min_sigma: f32) -> Result<BackgroundMo
     let step = info.frame_count.div_ceil(MEDIAN_SAMPLES).max(1);
     let samples: Vec<Vec<f32>> = clip.frames()?.step_by(step).map(|f| f.map(|f| f.rgb)).collect::<Result<_>>()?;
     if samples.len() < 3 {
-        return Err(Error::invalid(
-            "--background median",
+        return Err(Error::option(
+            "background",
             format!("the clip has {} frame(s); the median background needs at least 3", info.frame_count),
         ));
     }

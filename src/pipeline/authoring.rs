@@ -11,7 +11,9 @@ use crate::error::Result;
 use crate::output::relative_path;
 use crate::pipeline::{folder_of, usda_output};
 use crate::skeleton::json::read_skeleton_file;
+use crate::usd::patch::{PatchInstanceUsd, PatchUsd, write_patch_usda};
 use crate::usd::skel::write_skeleton_asset;
+use crate::usd::usda::Timing;
 
 /// A skeleton asset in and another out, with the output's root prim name.
 #[derive(Debug, Clone)]
@@ -153,6 +155,25 @@ pub fn scatter_plant(
     };
     let patch = scatter(o, &source)?;
     crate::output::write_json(&out.with_extension("json"), &patch)?;
-    crate::usd::patch::write_patch_usda(out, name, &patch)?;
+    let usd = PatchUsd {
+        name,
+        plant_reference: &patch.plant,
+        timing: Timing { start_time_code: patch.start_time_code, frames: patch.frames, fps: patch.fps },
+        instances: patch
+            .instances
+            .iter()
+            .zip(&patch.animations)
+            .map(|(i, own)| PatchInstanceUsd {
+                name: &i.name,
+                position: i.position,
+                yaw_deg: i.yaw_deg,
+                scale: i.scale,
+                time_offset: i.time_offset,
+                lod: &i.lod,
+                animation: own.as_ref().map(|a| (a.joints.as_slice(), a.local.as_slice())),
+            })
+            .collect(),
+    };
+    write_patch_usda(out, &usd)?;
     Ok(ScatterSummary { patch, out: out.to_path_buf() })
 }

@@ -136,16 +136,13 @@ pub fn animate(
         let k = joints.iter().position(|j| j.name == e.joint && j.kind == JointKind::Branch).ok_or_else(|| {
             let names: Vec<&str> =
                 joints.iter().filter(|j| j.kind == JointKind::Branch).map(|j| j.name.as_str()).collect();
-            Error::invalid(
-                "--plane-edits",
+            Error::option(
+                "plane_edits",
                 format!("no branch joint is named '{}'; the joints are {}", e.joint, names.join(", ")),
             )
         })?;
         if e.frame >= frames {
-            return Err(Error::invalid(
-                "--plane-edits",
-                format!("frame {} is past the clip's {frames} frames", e.frame),
-            ));
+            return Err(Error::option("plane_edits", format!("frame {} is past the clip's {frames} frames", e.frame)));
         }
         edit_of[k] = Some(e);
     }

@@ -25,7 +25,7 @@ pub mod topology;
 use nalgebra::{Vector2, Vector3};
 
 use crate::cluster::hierarchy::{CutLabels, Hierarchy};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, option_ref};
 use crate::skeleton::animation::{Animation, PlaneEdit, animate, name_joints};
 use crate::skeleton::fit::{Ellipse, ellipse, ellipsoid_depth, fit_alphas, initial_positions, sides};
 pub use crate::skeleton::model::{Joint, JointKind, Skeleton, Transform};
@@ -102,7 +102,7 @@ fn base_and_scale(tracks: &Tracks, o: &SkeletonOptions) -> Result<([f64; 2], f64
             _ => {
                 return Err(Error::invalid(
                     "tracks",
-                    "no frame has a plant mask to find the trunk base in; give --base X,Y",
+                    format!("no frame has a plant mask to find the trunk base in; give {} X,Y", option_ref("base_px")),
                 ));
             }
         },
@@ -112,11 +112,11 @@ fn base_and_scale(tracks: &Tracks, o: &SkeletonOptions) -> Result<([f64; 2], f64
     if height_px.is_nan() || height_px < 1.0 {
         return Err(Error::invalid(
             "skeleton",
-            format!("the plant is {height_px:.1} px tall above the base: check --base"),
+            format!("the plant is {height_px:.1} px tall above the base: check {}", option_ref("base_px")),
         ));
     }
     if !(o.plant_height > 0.0 && o.plant_height.is_finite()) {
-        return Err(Error::invalid("--plant-height", format!("{} is not a height", o.plant_height)));
+        return Err(Error::option("plant_height", format!("{} is not a height", o.plant_height)));
     }
     Ok((base, o.plant_height / height_px))
 }
@@ -251,10 +251,7 @@ pub fn cuts_within(hierarchy: &Hierarchy, max_joints: usize) -> Result<Vec<CutLa
         }
     }
     let chosen = chosen.ok_or_else(|| {
-        Error::invalid(
-            "--max-joints",
-            format!("{max_joints} joints is fewer than the coarsest skeleton's (two groups)"),
-        )
+        Error::option("max_joints", format!("{max_joints} joints is fewer than the coarsest skeleton's (two groups)"))
     })?;
     let mut cuts = vec![chosen];
     for cut in &hierarchy.cuts[1..] {

@@ -60,7 +60,7 @@ pub fn fit_transform(s: &Skeleton, model: &Model, fit: &Fit) -> Result<Matrix4<f
     let (slo, shi) = skeleton_bounds(s);
     let similarity = |scale: f64, from: Vector3<f64>, to: Vector3<f64>| -> Result<Matrix4<f64>> {
         if !(scale.is_finite() && scale > 0.0) {
-            return Err(Error::invalid("--fit", "the mesh or the skeleton has no extent to scale by"));
+            return Err(Error::option("fit", "the mesh or the skeleton has no extent to scale by"));
         }
         Ok(Matrix4::new_translation(&(to - from * scale)) * Matrix4::new_scaling(scale))
     };
@@ -68,7 +68,7 @@ pub fn fit_transform(s: &Skeleton, model: &Model, fit: &Fit) -> Result<Matrix4<f
         Fit::None => Ok(Matrix4::identity()),
         Fit::Matrix(m) => {
             if m.try_inverse().is_none() {
-                return Err(Error::invalid("--skeleton-transform", "the matrix is not invertible"));
+                return Err(Error::option("world_from_skel", "the matrix is not invertible"));
             }
             Ok(*m)
         }
@@ -89,7 +89,7 @@ pub fn bind_model(
     o: &WeightOptions,
 ) -> Result<Vec<Weights>> {
     let skel_from_world =
-        world_from_skel.try_inverse().ok_or_else(|| Error::invalid("--fit", "the fit is not invertible"))?;
+        world_from_skel.try_inverse().ok_or_else(|| Error::option("fit", "the fit is not invertible"))?;
     let bones = bones(s);
     let bar = crate::progress::bar(model.meshes.len(), "bind");
     let out = model

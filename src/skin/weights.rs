@@ -115,10 +115,10 @@ pub fn compute_weights(
         return Err(Error::invalid("skeleton", "it has no bones to bind to"));
     }
     if !(o.dropoff.is_finite() && o.dropoff > 0.0) {
-        return Err(Error::invalid("--dropoff", format!("{} is not a positive number", o.dropoff)));
+        return Err(Error::option("dropoff", format!("{} is not a positive number", o.dropoff)));
     }
     if o.max_influences == 0 || o.max_influences > 16 {
-        return Err(Error::invalid("--max-influences", format!("{}; give 1 to 16", o.max_influences)));
+        return Err(Error::option("max_influences", format!("{}; give 1 to 16", o.max_influences)));
     }
     let size = bones.iter().flat_map(|b| [b.start.norm(), b.end.norm()]).fold(0.0, f64::max).max(1e-9);
     let floor = 1e-6 * size;

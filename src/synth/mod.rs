@@ -192,27 +192,27 @@ impl Scene {
 }
 
 fn check(o: &SynthOptions) -> Result<()> {
-    let bad = |flag: &str, why: String| Err(Error::invalid(flag, why));
+    let bad = |field: &str, why: String| Err(Error::option(field, why));
     if o.width < 64 || o.height < 48 || o.width > 16384 || o.height > 16384 {
-        return bad("--width/--height", format!("{}x{} is outside 64x48 to 16384x16384", o.width, o.height));
+        return bad("size", format!("{}x{} is outside 64x48 to 16384x16384", o.width, o.height));
     }
     if o.frames < 2 {
-        return bad("--frames", format!("{} frames: a clip needs at least 2", o.frames));
+        return bad("frames", format!("{} frames: a clip needs at least 2", o.frames));
     }
     if o.background_frames < 2 {
-        return bad("--background-frames", format!("{}: the background model needs at least 2", o.background_frames));
+        return bad("background_frames", format!("{}: the background model needs at least 2", o.background_frames));
     }
     if !(1..=64).contains(&o.terminals) {
-        return bad("--terminals", format!("{} is outside 1 to 64", o.terminals));
+        return bad("terminals", format!("{} is outside 1 to 64", o.terminals));
     }
     if !(1..=400).contains(&o.leaves_per_terminal) {
-        return bad("--leaves", format!("{} is outside 1 to 400", o.leaves_per_terminal));
+        return bad("leaves_per_terminal", format!("{} is outside 1 to 400", o.leaves_per_terminal));
     }
     if !(o.noise_sigma.is_finite() && (0.0..0.5).contains(&o.noise_sigma)) {
-        return bad("--noise", format!("{} is outside 0 to 0.5", o.noise_sigma));
+        return bad("noise_sigma", format!("{} is outside 0 to 0.5", o.noise_sigma));
     }
     if !(o.fps.is_finite() && o.fps > 0.0) {
-        return bad("--fps", format!("{} is not a positive frame rate", o.fps));
+        return bad("fps", format!("{} is not a positive frame rate", o.fps));
     }
     Ok(())
 }

@@ -80,10 +80,10 @@ fn grow(o: &TargetOptions) -> Vec<Branch> {
 /// Makes the target shrub: a `bark` mesh of tubes and a `leaves` mesh of cards.
 pub fn make_target(o: &TargetOptions) -> Result<Model> {
     if o.levels == 0 || o.levels > 7 {
-        return Err(Error::invalid("--levels", format!("{} branch generations; give 1 to 7", o.levels)));
+        return Err(Error::option("levels", format!("{} branch generations; give 1 to 7", o.levels)));
     }
     if !(1_000..=20_000_000).contains(&o.triangles) {
-        return Err(Error::invalid("--triangles", format!("{}; give 1,000 to 20,000,000", o.triangles)));
+        return Err(Error::option("triangles", format!("{}; give 1,000 to 20,000,000", o.triangles)));
     }
     let branches = grow(o);
     let mut bark = Mesh {

@@ -23,7 +23,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, option_ref};
 use crate::footage::Clip;
 use crate::mask::{self, Background, BackgroundModel, MaskOptions};
 use crate::output::write_json;
@@ -166,27 +166,27 @@ pub fn write_tracks(path: &Path, tracks: &Tracks) -> Result<()> {
 }
 
 fn check(o: &TrackOptions) -> Result<()> {
-    let bad = |flag: &str, why: String| Err(Error::invalid(flag, why));
+    let bad = |field: &str, why: String| Err(Error::option(field, why));
     if o.features == 0 {
-        return bad("--features", "at least 1 feature is needed".into());
+        return bad("features", "at least 1 feature is needed".into());
     }
     if o.step.lk.half_window < 2 || o.step.lk.half_window > lk::MAX_HALF_WINDOW {
         return bad(
-            "--window",
+            "half_window",
             format!("{} is outside 5 to {}", 2 * o.step.lk.half_window + 1, 2 * lk::MAX_HALF_WINDOW + 1),
         );
     }
     if o.detect.block_size.is_multiple_of(2) || o.detect.block_size > 15 {
-        return bad("--block-size", format!("{} is not an odd size up to 15", o.detect.block_size));
+        return bad("block_size", format!("{} is not an odd size up to 15", o.detect.block_size));
     }
     if !(o.detect.quality > 0.0 && o.detect.quality < 1.0) {
-        return bad("--quality", format!("{} is outside (0, 1)", o.detect.quality));
+        return bad("quality", format!("{} is outside (0, 1)", o.detect.quality));
     }
     if !(o.detect.min_distance >= 0.0 && o.detect.min_distance.is_finite()) {
-        return bad("--min-distance", format!("{} is not a distance", o.detect.min_distance));
+        return bad("min_distance", format!("{} is not a distance", o.detect.min_distance));
     }
     if o.levels > 8 {
-        return bad("--levels", format!("{} levels is more than 8", o.levels));
+        return bad("levels", format!("{} levels is more than 8", o.levels));
     }
     Ok(())
 }
@@ -313,9 +313,17 @@ fn too_few(kept: usize, foreground: usize, candidates: usize, pixels: usize) -> 
     let cause = if foreground * 1000 < pixels {
         "there is (almost) no plant in the first frame: check that the background clip matches the camera and that the plant is in view"
     } else if candidates < 10 {
-        "the plant shows too little texture for corner features: lower --quality or --min-distance"
+        &format!(
+            "the plant shows too little texture for corner features: lower {} or {}",
+            option_ref("quality"),
+            option_ref("min_distance")
+        )
     } else {
-        "the features were lost: the plant may leave the frame, or move too fast for the pyramid (try --levels 4 or --window 31), or be occluded"
+        &format!(
+            "the features were lost: the plant may leave the frame, or move too fast for the pyramid (try {} 4 or {} 31), or be occluded",
+            option_ref("levels"),
+            option_ref("half_window")
+        )
     };
     Error::invalid("track", format!("only {kept} complete tracks (at least 10 are needed): {cause}"))
 }

@@ -6,8 +6,8 @@
 
 use std::path::Path;
 
-use crate::author::scatter::Patch;
 use crate::error::Result;
+use crate::skeleton::Transform;
 use crate::usd::skel::{variant_selection, write_animation_prim};
 use crate::usd::tokens::{ANIMATION_SOURCE, KIND, SKELETON_PRIM, XFORM, XFORM_OP_ORDER, make_identifier};
 use crate::usd::usda::{Lines, Metadata, Specifier, Timing, f64_text, quoted, write_header};
@@ -15,24 +15,51 @@ use crate::usd::usda::{Lines, Metadata, Specifier, Timing, f64_text, quoted, wri
 /// The name of an instance's own animation prim.
 pub const WIND_PRIM: &str = "Wind";
 
-/// The `.usda` text of the patch `p` under a root prim named `name` (made a valid identifier).
-pub fn patch_usda(name: &str, p: &Patch) -> String {
-    let root = make_identifier(name);
-    let timing = Timing { start_time_code: p.start_time_code, frames: p.frames, fps: p.fps };
+/// One instance of the patch as USD holds it.
+#[derive(Debug, Clone)]
+pub struct PatchInstanceUsd<'a> {
+    pub name: &'a str,
+    pub position: [f64; 3],
+    pub yaw_deg: f64,
+    pub scale: f64,
+    /// The plant's animation runs this many frames ahead of the patch's time.
+    pub time_offset: usize,
+    /// The `lod` variant selected.
+    pub lod: &'a str,
+    /// Its own animation, where it has one: the joints and a local pose per patch frame.
+    pub animation: Option<(&'a [String], &'a [Vec<Transform>])>,
+}
+
+/// What goes into the patch's `.usda`.
+#[derive(Debug, Clone)]
+pub struct PatchUsd<'a> {
+    /// The root prim's name; made a valid identifier.
+    pub name: &'a str,
+    /// The bound plant, as the patch refers to it.
+    pub plant_reference: &'a str,
+    pub timing: Timing,
+    pub instances: Vec<PatchInstanceUsd<'a>>,
+}
+
+/// The `.usda` text of the patch `p`.
+pub fn patch_usda(p: &PatchUsd) -> String {
+    let root = make_identifier(p.name);
     let mut l = Lines::default();
-    write_header(&mut l, &root, "windcap: a patch of plants moving in captured wind", Some(timing));
+    write_header(&mut l, &root, "windcap: a patch of plants moving in captured wind", Some(p.timing));
     l.prim(Specifier::Def, Some(XFORM), &root, &[Metadata::entry(KIND, quoted("assembly"))], |l| {
-        for (k, (i, own)) in p.instances.iter().zip(&p.animations).enumerate() {
+        for (k, i) in p.instances.iter().enumerate() {
             if k > 0 {
                 l.line("");
             }
-            let name = make_identifier(&i.name);
+            let name = make_identifier(i.name);
             let offset = match i.time_offset {
                 0 => String::new(),
                 o => format!(" (offset = -{o})"),
             };
-            let metadata =
-                [Metadata::entry("prepend references", format!("@{}@{offset}", p.plant)), variant_selection(&i.lod)];
+            let metadata = [
+                Metadata::entry("prepend references", format!("@{}@{offset}", p.plant_reference)),
+                variant_selection(i.lod),
+            ];
             l.prim(Specifier::Def, None, &name, &metadata, |l| {
                 let [x, y, z] = i.position;
                 l.attr(
@@ -46,13 +73,13 @@ pub fn patch_usda(name: &str, p: &Patch) -> String {
                 l.attr("double3", "xformOp:scale", format!("({s}, {s}, {s})"), &[]);
                 let order = "[\"xformOp:translate\", \"xformOp:rotateY\", \"xformOp:scale\"]";
                 l.attr("uniform token[]", XFORM_OP_ORDER, order, &[]);
-                if let Some(a) = own {
+                if let Some((joints, local)) = i.animation {
                     l.line("");
                     l.prim(Specifier::Over, None, SKELETON_PRIM, &[], |l| {
                         l.rel(ANIMATION_SOURCE, &format!("/{root}/{name}/{WIND_PRIM}"));
                     });
                     l.line("");
-                    write_animation_prim(l, WIND_PRIM, &a.joints, a.local.iter(), p.start_time_code);
+                    write_animation_prim(l, WIND_PRIM, joints, local.iter(), p.timing.start_time_code);
                 }
             });
         }
@@ -61,7 +88,7 @@ pub fn patch_usda(name: &str, p: &Patch) -> String {
 }
 
 /// Writes the patch `p` to `path`, atomically.
-pub fn write_patch_usda(path: &Path, name: &str, p: &Patch) -> Result<()> {
-    let text = patch_usda(name, p);
+pub fn write_patch_usda(path: &Path, p: &PatchUsd) -> Result<()> {
+    let text = patch_usda(p);
     crate::output::write_atomic(path, |w| w.write_all(text.as_bytes()))
 }
