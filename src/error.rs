@@ -118,6 +118,12 @@ impl fmt::Display for Error {
     }
 }
 
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.source.as_deref().map(|e| e as &(dyn std::error::Error + 'static))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -129,11 +135,5 @@ mod tests {
         let flag = |f: &str| format!("--{}", f.replace('_', "-"));
         assert_eq!(e.render(flag), "--plant-height: 0 is not a height; see --base-px");
         assert_eq!(e.exit_code(), 3);
-    }
-}
-
-impl std::error::Error for Error {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        self.source.as_deref().map(|e| e as &(dyn std::error::Error + 'static))
     }
 }

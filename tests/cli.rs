@@ -72,6 +72,38 @@ fn demo_runs_every_stage_so_far() {
     ] {
         assert!(dir.path().join(p).is_file(), "demo should write {p}");
     }
+    // What the files hold: each stage's output made from the one before, as the demo promises.
+    let json = |p: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.path().join(p)).unwrap()).unwrap_or_else(|e| panic!("{p}: {e}"))
+    };
+    let text = |p: &str| std::fs::read_to_string(dir.path().join(p)).unwrap();
+    assert_eq!(json("mask.json")["frames"], 6);
+    let tracks = json("tracks.json");
+    assert_eq!(tracks["frames"], 6);
+    let hierarchy = json("hierarchy.json");
+    let groups: Vec<u64> =
+        hierarchy["cuts"].as_array().unwrap().iter().map(|c| c["groups"].as_u64().unwrap()).collect();
+    assert!(groups.contains(&3) && groups.contains(&6), "levels of detail of 3 and 6 groups: {groups:?}");
+    let skeleton = json("skeleton.json");
+    assert_eq!((skeleton["start_time_code"].as_i64(), skeleton["frames"].as_u64()), (Some(1001), Some(6)));
+    assert_eq!(skeleton["levels_of_detail"].as_array().map(Vec::len), Some(groups.len() - 1));
+    let usda = text("skeleton.usda");
+    assert!(usda.contains("startTimeCode = 1001") && usda.contains("endTimeCode = 1006"), "the studio frame range");
+    let plant = text("plant_anim.usda");
+    assert!(plant.contains("prepend references = @skeleton.usda@"), "the bound plant references the skeleton");
+    assert!(plant.contains("string windcapSkeleton = \"skeleton.usda\""));
+    let glb = std::fs::read(dir.path().join("plant_anim.glb")).unwrap();
+    assert_eq!(&glb[..4], b"glTF");
+    let cycle = &json("loop.json")["cycle"];
+    assert_eq!(cycle["repeats"], 2, "{cycle}");
+    assert!(text("plant_loop.usda").contains("@loop.usda@"), "the loop's plant references the loop");
+    let patch = json("patch.json");
+    assert_eq!(patch["instances"].as_array().map(Vec::len), Some(16));
+    assert_eq!(patch["plant"], "plant_loop.usda");
+    // The rendered frame shows the plant: some pixels covered, not all.
+    let (w, h, rgba) = windcap::render::batch::read_rgba_exr(&dir.path().join("renders/frame.1001.exr")).unwrap();
+    let covered = rgba.iter().filter(|p| p[3] > 0.5).count();
+    assert!((w, h) == (320, 240) && covered > 100 && covered < w * h / 2, "{covered} of {} pixels covered", w * h);
 }
 
 #[test]

@@ -283,16 +283,24 @@ fn mutated_images_json_and_usd_only_ever_give_errors() {
             let outcome = std::panic::catch_unwind(|| read_any(kind, &path))
                 .unwrap_or_else(|_| panic!("{source}, trial {trial}: the reader panicked"));
             match outcome {
-                Ok(()) => read += 1,
+                Ok(()) => {
+                    // A file cut short loses what its format promises at its end (a JSON
+                    // file's closing brackets, a USD file's closing braces, an image's data):
+                    // it must never read as if whole.
+                    let truncated = trial % 3 == 0 && bytes.len() < original.len();
+                    assert!(!truncated, "{source}, trial {trial}: cut to {} bytes, still read", bytes.len());
+                    read += 1;
+                }
                 Err(e) => {
-                    let named = e.to_string().contains("input.") || e.to_string().contains("--");
+                    let named = e.to_string().contains(&format!("input.{ext}"))
+                        || (kind == "skeleton" && e.to_string().contains("input.json"));
                     assert!(named, "{source}, trial {trial}: the error does not name the file: {e}");
                     refused += 1;
                 }
             }
         }
         println!("{source}: {refused} of 60 mutated files refused, {read} still readable");
-        assert!(refused > 0);
+        assert_eq!(refused + read, 60);
     }
 }
 

@@ -96,15 +96,8 @@ pub(crate) mod tests {
     /// about Z is `angle(t)` radians, with a small out-of-plane tilt, for `frames`.
     pub fn swinging_file(frames: usize, angle: impl Fn(f64) -> f64) -> Skeleton {
         let joint = |name: &str, parent: Option<usize>, kind: JointKind, length: f64| Joint {
-            name: name.into(),
-            parent,
-            kind,
             length,
-            terminal_label: None,
-            alpha: None,
-            image_positions: Vec::new(),
-            ellipses: None,
-            replica_points: None,
+            ..Joint::new(name.into(), parent, kind)
         };
         let pose = |t: f64| {
             let q = UnitQuaternion::from_euler_angles(0.1 * angle(t), 0.0, angle(t));

@@ -71,6 +71,7 @@ pub fn read_image(path: &Path) -> Result<Frame> {
     if is_exr(path) {
         return read_exr(path, name);
     }
+    check_jpeg_end(path)?;
     let img = open_reader(path)?
         .decode()
         .map_err(|e| Error::invalid(path.display(), format!("cannot decode image (corrupt or truncated?): {e}")))?;
@@ -91,6 +92,29 @@ pub fn read_image(path: &Path) -> Result<Frame> {
         _ => (SampleDepth::F32, img.to_rgb32f().into_raw()),
     };
     Ok(Frame { index: 0, name, width, height, depth, rgb })
+}
+
+/// Refuses a JPEG file that does not end in its end-of-image marker (`FF D9`, padding after it
+/// allowed): JPEG decoders fill the missing rows of a file cut short, and a frame read that way
+/// would silently lose the plant.
+fn check_jpeg_end(path: &Path) -> Result<()> {
+    let is_jpeg = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg"));
+    if !is_jpeg {
+        return Ok(());
+    }
+    use std::io::{Read, Seek, SeekFrom};
+    let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, "read", e))?;
+    let len = file.seek(SeekFrom::End(0)).map_err(|e| Error::io(path, "read", e))?;
+    let tail_len = len.min(4096);
+    let mut tail = vec![0u8; tail_len as usize];
+    file.seek(SeekFrom::Start(len - tail_len))
+        .and_then(|_| file.read_exact(&mut tail))
+        .map_err(|e| Error::io(path, "read", e))?;
+    let end = tail.iter().rposition(|&b| b != 0).map_or(0, |i| i + 1);
+    if end < 2 || tail[end - 2..end] != [0xFF, 0xD9] {
+        return Err(Error::invalid(path.display(), "truncated JPEG: the file does not end in its end-of-image marker"));
+    }
+    Ok(())
 }
 
 /// The most pixels windcap reads from one image: 16384 x 16384.

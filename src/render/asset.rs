@@ -233,16 +233,9 @@ fn read_plant(
     let joints = joints
         .iter()
         .zip(parents)
-        .map(|(name, parent)| Joint {
-            name: name.clone(),
-            parent,
-            kind: if name.ends_with("_tip") { JointKind::Tip } else { JointKind::Branch },
-            length: 0.0,
-            terminal_label: None,
-            alpha: None,
-            image_positions: Vec::new(),
-            ellipses: None,
-            replica_points: None,
+        .map(|(name, parent)| {
+            let kind = if name.ends_with("_tip") { JointKind::Tip } else { JointKind::Branch };
+            Joint::new(name.clone(), parent, kind)
         })
         .collect();
     let skeleton = Skeleton {

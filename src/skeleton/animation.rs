@@ -45,20 +45,6 @@ pub struct NamedJoints {
     pub nodes: Vec<usize>,
 }
 
-fn joint(name: String, parent: Option<usize>, kind: JointKind) -> Joint {
-    Joint {
-        name,
-        parent,
-        kind,
-        length: 0.0,
-        terminal_label: None,
-        alpha: None,
-        image_positions: Vec::new(),
-        ellipses: None,
-        replica_points: None,
-    }
-}
-
 /// Names and orders the joints of `nodes`: a branch joint per node but the base, named after
 /// the root (`trunk`), the intermediate groups (`b` and the node index) and the terminal groups
 /// (`g` and their label), and a tip joint under each terminal branch, named after it (`g0_tip`).
@@ -75,10 +61,10 @@ pub fn name_joints(nodes: &[Node]) -> NamedJoints {
         };
         let path = parent.map_or(name.clone(), |p: usize| format!("{}/{name}", joints[p].name));
         joint_of_node[i] = Some(joints.len());
-        joints.push(joint(path.clone(), parent, JointKind::Branch));
+        joints.push(Joint::new(path.clone(), parent, JointKind::Branch));
         node_of.push(i);
         if matches!(node.kind, NodeKind::Terminal { .. }) {
-            joints.push(joint(format!("{path}/{name}_tip"), Some(joints.len() - 1), JointKind::Tip));
+            joints.push(Joint::new(format!("{path}/{name}_tip"), Some(joints.len() - 1), JointKind::Tip));
             node_of.push(i);
         }
     }

@@ -116,6 +116,24 @@ pub struct Joint {
     pub replica_points: Option<Vec<[f64; 3]>>,
 }
 
+impl Joint {
+    /// A joint of `kind` named `name` under `parent`, with no length yet and none of the
+    /// footage's per-joint data.
+    pub fn new(name: String, parent: Option<usize>, kind: JointKind) -> Self {
+        Joint {
+            name,
+            parent,
+            kind,
+            length: 0.0,
+            terminal_label: None,
+            alpha: None,
+            image_positions: Vec::new(),
+            ellipses: None,
+            replica_points: None,
+        }
+    }
+}
+
 /// A joint's parent as files write it: its index, -1 for the root.
 mod parent_index {
     use serde::{Deserialize, Deserializer, Serializer};
