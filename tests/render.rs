@@ -395,3 +395,38 @@ fn a_patch_renders_with_every_plant_in_frame() {
         }
     }
 }
+
+/// The Slurm script once rebuilt its tasks' command line by hand and dropped
+/// `--scene-template`: every farm task rendered with windcap's own template.
+#[test]
+fn regression_a_farm_render_uses_the_users_scene_template() {
+    let dir = tempfile::tempdir().unwrap();
+    let asset = bound_plant(dir.path());
+    let template = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/povray.pov")).unwrap();
+    let mine = dir.path().join("mine.pov");
+    std::fs::write(&mine, template.replace("ambient 0.35", "ambient 0.9")).unwrap();
+    let (farm, script) = (dir.path().join("farm"), dir.path().join("render.sh"));
+    ok(&windcap(&[
+        "render",
+        asset.to_str().unwrap(),
+        "--renderer",
+        "povray",
+        "--frames",
+        "1001-1002",
+        "--resolution",
+        "32x24",
+        "--spp",
+        "1",
+        "--scene-template",
+        mine.to_str().unwrap(),
+        "--out",
+        farm.to_str().unwrap(),
+        "--emit-jobs",
+        "slurm",
+        script.to_str().unwrap(),
+    ]));
+    let task = std::process::Command::new("bash").arg(&script).env("SLURM_ARRAY_TASK_ID", "0").output().unwrap();
+    ok(&task);
+    let scene = std::fs::read_to_string(farm.join("scenes/1001/scene.pov")).unwrap();
+    assert!(scene.contains("ambient 0.9"), "the farm task rendered with windcap's template");
+}

@@ -9,13 +9,13 @@ use windcap::skeleton::JointKind;
 use windcap::skeleton::topology::NodeKind;
 use windcap::skeleton::{Depth, SkeletonOptions, build_skeleton, summed_length_deviation};
 use windcap::synth::raster::apply;
-use windcap::synth::{Scene, SynthOptions, Take, write_synth};
+use windcap::synth::{Shot, SynthOptions, Take, write_synth};
 use windcap::track::{TrackOptions, track_clip};
 
 #[test]
 fn default_shot_terminal_joints_follow_their_branches_and_alpha_steadies_lengths() {
     let dir = tempfile::tempdir().unwrap();
-    let scene: Scene = write_synth(&SynthOptions::default(), dir.path()).unwrap();
+    let scene: Shot = write_synth(&SynthOptions::default(), dir.path()).unwrap();
     let clip = Clip::open(&dir.path().join("frames"), &OpenOptions::default()).unwrap();
     let bg = Background::Clip(Clip::open(&dir.path().join("background"), &OpenOptions::default()).unwrap());
     let tracks = track_clip(&clip, &bg, &TrackOptions::default()).unwrap();

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use windcap::synth::raster::apply;
 use windcap::synth::truth::Truth;
-use windcap::synth::{Scene, SynthOptions, Take, write_synth};
+use windcap::synth::{Shot, SynthOptions, Take, write_synth};
 
 fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut out = Vec::new();
@@ -40,7 +40,7 @@ fn same_seed_same_bytes_other_seed_other_bytes() {
 fn truth_round_trips_and_describes_the_default_shot() {
     let dir = tempfile::tempdir().unwrap();
     let o = SynthOptions { frames: 150, background_frames: 2, ..SynthOptions::default() };
-    let scene = Scene::build(&o).unwrap();
+    let scene = Shot::build(&o).unwrap();
     let truth = Truth::of(&scene);
     let path = dir.path().join("truth.json");
     windcap::output::write_json(&path, &truth).unwrap();
@@ -94,7 +94,7 @@ fn sample(rgb: &[f32], w: usize, x: f64, y: f64) -> [f32; 3] {
 #[test]
 fn points_followed_through_leaf_affines_keep_their_leaf_and_colour() {
     let o = SynthOptions::default();
-    let scene = Scene::build(&o).unwrap();
+    let scene = Shot::build(&o).unwrap();
     let (w, h) = (o.width, o.height);
     let first = scene.render(0, Take::Plant, false);
     // Sample points well inside visible leaves at frame 0: the 5x5 block around them is all
@@ -163,7 +163,7 @@ fn bad_options_are_refused() {
         SynthOptions { width: 10, ..SynthOptions::default() },
         SynthOptions { noise_sigma: f64::NAN, ..SynthOptions::default() },
     ] {
-        let err = Scene::build(&o).unwrap_err();
+        let err = Shot::build(&o).unwrap_err();
         assert_eq!(err.kind(), windcap::ErrorKind::Invalid, "{err}");
     }
 }

@@ -6,11 +6,11 @@ use std::path::Path;
 use windcap::footage::{Clip, OpenOptions, SampleDepth, write_png};
 use windcap::mask::Background;
 use windcap::synth::raster::apply;
-use windcap::synth::{Scene, SynthOptions, Take, write_synth};
+use windcap::synth::{Shot, SynthOptions, Take, write_synth};
 use windcap::track::{TrackOptions, Tracks, read_tracks, track_clip, write_tracks};
 
 /// Every error (pixels) of the complete tracks on a leaf, over all frames, against the truth.
-fn truth_errors(scene: &Scene, tracks: &Tracks) -> (usize, Vec<f64>) {
+fn truth_errors(scene: &Shot, tracks: &Tracks) -> (usize, Vec<f64>) {
     let w = scene.options.width;
     let ids = scene.render(0, Take::Plant, false).leaf_ids;
     let mut errors = Vec::new();
@@ -177,7 +177,7 @@ fn a_plant_that_leaves_the_frame_loses_its_features_and_says_so() {
     // The clip is the plant sliding out to the right, 12 px a frame, then gone.
     let dir = tempfile::tempdir().unwrap();
     let o = SynthOptions { width: 320, height: 240, frames: 2, background_frames: 4, ..SynthOptions::default() };
-    let scene = Scene::build(&o).unwrap();
+    let scene = Shot::build(&o).unwrap();
     let first = scene.render(0, Take::Plant, false).rgb;
     let bgc = scene.render(0, Take::Background, false).rgb;
     let frames_dir = dir.path().join("frames");

@@ -15,7 +15,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::synth::{Scene, SynthOptions, write_synth};
+use crate::synth::{Shot, SynthOptions, write_synth};
 
 /// The folder an output file `path` is written into (`.` for a bare name).
 pub fn folder_of(path: &Path) -> PathBuf {
@@ -37,7 +37,7 @@ pub fn usda_output(out: &Path, field: &str, what: &str) -> Result<()> {
 /// What `windcap synth` wrote.
 pub struct SynthSummary {
     pub options: SynthOptions,
-    pub scene: Scene,
+    pub scene: Shot,
     pub out: PathBuf,
 }
 

@@ -1,8 +1,8 @@
 //! The synthetic shrub clip, with exact ground truth, for the demo and for tests.
 //!
 //! There is no public footage of plants in wind on the machines windcap is built on, so the
-//! project films its own: [`Scene::build`] grows a procedural 3D shrub (`plant.rs`), blows a gusty
-//! wind through it (`wind.rs`) and [`Scene::render`] draws any frame with the crate's own
+//! project films its own: [`Shot::build`] grows a procedural 3D shrub (`plant.rs`), blows a gusty
+//! wind through it (`wind.rs`) and [`Shot::render`] draws any frame with the crate's own
 //! rasteriser (`raster.rs`). [`write_synth`] writes the plant clip, a background-only clip,
 //! per-frame coverage masks and `truth.json` (`truth.rs`): the hierarchy, every joint's 2D and
 //! 3D path, and every leaf's per-frame image affine.
@@ -66,13 +66,13 @@ impl Default for SynthOptions {
 
 /// The orthographic camera: world X to the right, world Y up, looking down -Z.
 #[derive(Debug, Clone, Copy)]
-pub struct Camera {
+pub struct OrthoCamera {
     pub pixels_per_meter: f64,
     /// The image position of the world origin (the trunk base), pixels.
     pub origin_px: (f64, f64),
 }
 
-impl Camera {
+impl OrthoCamera {
     /// The image position of a world point, pixels (OpenCV's convention: the centre of the
     /// top-left pixel is (0, 0), y down).
     pub fn image_from_world(&self, p: &Vector3<f64>) -> (f64, f64) {
@@ -82,12 +82,12 @@ impl Camera {
 
 /// A whole synthetic shot: the plant, its wind, its pose at every frame and the camera.
 #[derive(Debug, Clone)]
-pub struct Scene {
+pub struct Shot {
     pub options: SynthOptions,
     pub plant: Plant,
     pub wind: Wind,
     pub poses: Vec<Pose>,
-    pub camera: Camera,
+    pub camera: OrthoCamera,
 }
 
 /// What one rendered frame holds besides its colours.
@@ -106,7 +106,7 @@ pub enum Take {
     Background,
 }
 
-impl Scene {
+impl Shot {
     /// Grows the plant, draws the wind and simulates the clip.
     pub fn build(options: &SynthOptions) -> Result<Self> {
         check(options)?;
@@ -219,7 +219,7 @@ fn check(o: &SynthOptions) -> Result<()> {
 
 /// Frames the whole clip: the scale that fits the plant's extent over every frame into the
 /// picture with a margin, the trunk base centred horizontally.
-fn frame_camera(plant: &Plant, poses: &[Pose], width: usize, height: usize) -> Camera {
+fn frame_camera(plant: &Plant, poses: &[Pose], width: usize, height: usize) -> OrthoCamera {
     let (mut lo, mut hi) = (Vector3::repeat(f64::MAX), Vector3::repeat(f64::MIN));
     for pose in poses {
         let reach = plant.leaves.iter().map(|l| l.length_m).fold(0.0, f64::max);
@@ -235,7 +235,7 @@ fn frame_camera(plant: &Plant, poses: &[Pose], width: usize, height: usize) -> C
     let half_width = lo.x.abs().max(hi.x.abs());
     let scale = (0.92 * height as f64 / (hi.y - lo.y)).min(0.94 * width as f64 / (2.0 * half_width));
     let mid_y = 0.5 * (lo.y + hi.y);
-    Camera {
+    OrthoCamera {
         pixels_per_meter: scale,
         origin_px: ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0 + scale * mid_y),
     }
@@ -243,8 +243,8 @@ fn frame_camera(plant: &Plant, poses: &[Pose], width: usize, height: usize) -> C
 
 /// Writes the synthetic shot into `out`: `frames/`, `background/`, `coverage/`,
 /// `leaf_ids.png` and `truth.json`. Returns the scene.
-pub fn write_synth(options: &SynthOptions, out: &Path) -> Result<Scene> {
-    let scene = Scene::build(options)?;
+pub fn write_synth(options: &SynthOptions, out: &Path) -> Result<Shot> {
+    let scene = Shot::build(options)?;
     let (frames_dir, background_dir, coverage_dir) = (out.join("frames"), out.join("background"), out.join("coverage"));
     for dir in [&frames_dir, &background_dir, &coverage_dir] {
         create_dir(dir)?;

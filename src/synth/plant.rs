@@ -5,10 +5,10 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, RngExt};
 
-/// One joint of the shrub. Joint 0 is the trunk base (the root, fixed); every other joint is
+/// One joint of the shrub. PlantJoint 0 is the trunk base (the root, fixed); every other joint is
 /// the end of the branch that runs to it from its parent joint.
 #[derive(Debug, Clone)]
-pub struct Joint {
+pub struct PlantJoint {
     /// The parent joint, `None` for the base.
     pub parent: Option<usize>,
     /// Number of branches from the base to this joint (the trunk's end has depth 1).
@@ -54,7 +54,7 @@ pub struct Leaf {
 /// The shrub in its rest pose.
 #[derive(Debug, Clone)]
 pub struct Plant {
-    pub joints: Vec<Joint>,
+    pub joints: Vec<PlantJoint>,
     pub leaves: Vec<Leaf>,
 }
 
@@ -77,7 +77,7 @@ fn uniform(rng: &mut impl Rng, lo: f64, hi: f64) -> f64 {
 pub fn grow_plant(params: &PlantParams, rng: &mut impl Rng) -> Plant {
     let trunk_tilt = UnitQuaternion::from_euler_angles(uniform(rng, -0.06, 0.06), 0.0, uniform(rng, -0.06, 0.06));
     let mut joints = vec![
-        Joint {
+        PlantJoint {
             parent: None,
             depth: 0,
             parent_from_rest: UnitQuaternion::identity(),
@@ -88,7 +88,7 @@ pub fn grow_plant(params: &PlantParams, rng: &mut impl Rng) -> Plant {
             gain: 0.0,
             terminal: false,
         },
-        Joint {
+        PlantJoint {
             parent: Some(0),
             depth: 1,
             parent_from_rest: trunk_tilt,
@@ -118,7 +118,7 @@ pub fn grow_plant(params: &PlantParams, rng: &mut impl Rng) -> Plant {
             let tilt = uniform(rng, 0.45, 0.8);
             let depth = parent.depth + 1;
             let r0 = parent.radius_m.1;
-            joints.push(Joint {
+            joints.push(PlantJoint {
                 parent: Some(p),
                 depth,
                 parent_from_rest: UnitQuaternion::from_axis_angle(&Vector3::y_axis(), azimuth)
@@ -178,7 +178,7 @@ pub fn grow_plant(params: &PlantParams, rng: &mut impl Rng) -> Plant {
 }
 
 /// Each joint's branch frame in world space at rest (no wind). Joints are stored parents first.
-pub fn rest_world_from_joint(joints: &[Joint]) -> Vec<UnitQuaternion<f64>> {
+pub fn rest_world_from_joint(joints: &[PlantJoint]) -> Vec<UnitQuaternion<f64>> {
     let mut out: Vec<UnitQuaternion<f64>> = Vec::with_capacity(joints.len());
     for j in joints {
         let parent = j.parent.map_or(UnitQuaternion::identity(), |p| out[p]);

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::synth::Scene;
+use crate::synth::Shot;
 
 /// Leaves are grown facing the camera within 35 degrees and the wind turns them far less than a
 /// right angle, so the map of a leaf's plane to the image at frame 0 is always invertible.
@@ -77,7 +77,7 @@ pub struct TruthLeaf {
 
 impl Truth {
     /// The truth of `scene`.
-    pub fn of(scene: &Scene) -> Self {
+    pub fn of(scene: &Shot) -> Self {
         let o = &scene.options;
         let frames = o.frames;
         let cam = scene.camera;

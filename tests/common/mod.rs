@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use windcap::footage::{Frame, SampleDepth};
-use windcap::synth::{Scene, SynthOptions, Take};
+use windcap::synth::{Shot, SynthOptions, Take};
 
 /// A small synthetic shot: 96x72 pixels, `frames` frames, fixed seed.
 pub fn small_options(frames: usize) -> SynthOptions {
@@ -14,7 +14,7 @@ pub fn small_options(frames: usize) -> SynthOptions {
 /// The noisy plant frames of a small synthetic shot, as decoded frames would be (8-bit values).
 pub fn small_frames(frames: usize) -> Vec<Frame> {
     let o = small_options(frames);
-    let scene = Scene::build(&o).unwrap();
+    let scene = Shot::build(&o).unwrap();
     (0..frames)
         .map(|f| Frame {
             index: f,
