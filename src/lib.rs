@@ -5,27 +5,32 @@
 //! The pipeline, one module per stage, data flowing one way:
 //!
 //! ```text
-//! footage --> mask --> track --> cluster --> skeleton --> usd
-//!  frames     plant    feature    branch      joints      UsdSkel
-//!  of a clip  pixels   tracks     hierarchy   + motion    Skeleton + SkelAnimation
-//!
-//! mesh --> skin --> render          skeleton asset --> author --> skeleton asset, patch
-//! plant    bound    verification                      loop, retime, scatter
-//! meshes   plant    frames
+//! footage --> mask --> track --> cluster --> skeleton --+--> usd     UsdSkel: Skeleton + SkelAnimation
+//!  frames     plant    feature    branch      joints    |
+//!  of a clip  pixels   tracks     hierarchy   + motion  +--> skin --> render    verification frames
+//!                                                       |     ^
+//!                                                       |    mesh               plant meshes in
+//!                                                       +--> author             loop, retime, scatter
 //! ```
+//!
+//! One model of the animated skeleton, [`skeleton::Skeleton`], is what every stage after
+//! `skeleton` reads and writes; [`pipeline`] is one library function per command over resolved
+//! options, and the only layer that sees every stage.
 //!
 //! - [`footage`]: clips from image sequences, EXR, patterns and video (ffmpeg), streamed.
 //! - [`mask`]: the per-pixel Gaussian background model; background pixels set to black.
 //! - [`track`]: Shi-Tomasi features followed by pyramidal Lucas-Kanade with template refinement.
 //! - [`cluster`]: the composite motion distance, Ward's dendrogram, its cuts and levels of detail.
-//! - [`skeleton`]: the animated branch skeleton: group ellipses, alpha, depth, rotation curves.
-//! - [`usd`]: the skeleton, the bound plant and the patch written as USD text.
+//! - [`skeleton`]: the animated branch skeleton: group ellipses, alpha, depth, rotation curves;
+//!   [`skeleton::model`] the one skeleton model.
+//! - [`usd`]: the skeleton, the bound plant and the patch written as USD text; the one USD reader.
 //! - [`mesh`], [`skin`], [`render`]: plant meshes read, bound to the skeleton, rendered.
 //! - [`author`]: the captured motion looped, scaled, mirrored, retimed and planted many times.
 //! - [`synth`]: a synthetic wind-blown shrub clip with exact ground truth, for the demo and tests.
 //!
-//! [`cli`] turns a command line into calls of these; [`error`] is the one error type;
-//! [`output`] writes every file atomically.
+//! [`pipeline`] runs the stages for each command, [`cli`] turns a command line into a call of it;
+//! [`error`] is the one error type; [`output`] writes every file atomically; [`numeric`] and
+//! [`palette`] are small kernels shared by stages that do not depend on each other.
 
 pub mod author;
 pub mod cli;

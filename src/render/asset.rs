@@ -277,7 +277,7 @@ impl RenderAsset {
     }
 
     /// Every mesh's points at frame `frame` (0 is the stage's first), in world space, in the
-    /// order of [`Asset::meshes`].
+    /// order of [`RenderAsset::meshes`].
     pub fn deform(&self, frame: usize) -> Vec<Vec<[f32; 3]>> {
         self.plants.iter().flat_map(|p| p.deform(frame.min(self.frames - 1))).collect()
     }

@@ -16,10 +16,11 @@ use crate::skin::weights::Weights;
 use crate::usd::skel::{api_schemas, primvar_metadata, variant_selection, write_skeleton_prims, write_transform};
 use crate::usd::tokens::{
     DIFFUSE_COLOR, EXTENT, FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM, GEOM_PRIM, INFO_ID,
-    INPUTS_FILE, INTERPOLATION, JOINT_INDICES, JOINT_WEIGHTS, KIND, LOD_VARIANT_SET, LOOKS_PRIM, MATERIAL,
-    MATERIAL_BINDING, MATERIAL_BINDING_API, MESH, NORMALS, POINTS_ATTR, PREVIEW_SURFACE, REPLICA_PRIM, SCOPE, SHADER,
-    SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA, SKELETON_PRIM, SKELETON_REL, ST, SUBDIVISION_SCHEME, XFORM,
-    make_identifier,
+    INPUTS_FILE, INPUTS_ST, INPUTS_VARNAME, INTERPOLATION, JOINT_INDICES, JOINT_WEIGHTS, KIND, LOD_VARIANT_SET,
+    LOOKS_PRIM, MATERIAL, MATERIAL_BINDING, MATERIAL_BINDING_API, MESH, NORMALS, OUTPUTS_RESULT, OUTPUTS_RGB,
+    OUTPUTS_SURFACE, POINTS_ATTR, PREVIEW_SURFACE, PRIMVAR_READER_FLOAT2, REPLICA_PRIM, ROUGHNESS, SCOPE, SHADER,
+    SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA, SKELETON_PRIM, SKELETON_REL, ST, SUBDIVISION_SCHEME, UV_TEXTURE,
+    XFORM, make_identifier,
 };
 use crate::usd::usda::{
     Lines, Metadata, Specifier, Timing, f32_array, float2_array, float3, float3_array, int_array, matrix4d, quoted,
@@ -195,7 +196,8 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
         for (id, mt) in &looks {
             let base = format!("/{root}/{LOOKS_PRIM}/{id}");
             l.prim(Specifier::Def, Some(MATERIAL), id, &[], |l| {
-                l.attr("token", "outputs:surface.connect", format!("<{base}/Surface.outputs:surface>"), &[]);
+                let surface = format!("<{base}/Surface.{OUTPUTS_SURFACE}>");
+                l.attr("token", &format!("{OUTPUTS_SURFACE}.connect"), surface, &[]);
                 l.line("");
                 l.prim(Specifier::Def, Some(SHADER), "Surface", &[], |l| {
                     l.attr("uniform token", INFO_ID, quoted(PREVIEW_SURFACE), &[]);
@@ -203,28 +205,29 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
                         Some(_) => l.attr(
                             "color3f",
                             &format!("{DIFFUSE_COLOR}.connect"),
-                            format!("<{base}/Texture.outputs:rgb>"),
+                            format!("<{base}/Texture.{OUTPUTS_RGB}>"),
                             &[],
                         ),
                         None => l.attr("color3f", DIFFUSE_COLOR, float3(mt.base_color), &[]),
                     };
-                    l.attr("float", "inputs:roughness", "0.8", &[]);
-                    l.declare("token", "outputs:surface");
+                    l.attr("float", ROUGHNESS, "0.8", &[]);
+                    l.declare("token", OUTPUTS_SURFACE);
                 });
                 if let Some(tex) = &mt.base_color_texture {
                     let file = crate::output::relative_path(out_dir, tex);
                     l.line("");
                     l.prim(Specifier::Def, Some(SHADER), "Texture", &[], |l| {
-                        l.attr("uniform token", INFO_ID, quoted("UsdUVTexture"), &[]);
+                        l.attr("uniform token", INFO_ID, quoted(UV_TEXTURE), &[]);
                         l.attr("asset", INPUTS_FILE, format!("@{}@", file.display()), &[]);
-                        l.attr("float2", "inputs:st.connect", format!("<{base}/ST.outputs:result>"), &[]);
-                        l.declare("float3", "outputs:rgb");
+                        let st = format!("<{base}/ST.{OUTPUTS_RESULT}>");
+                        l.attr("float2", &format!("{INPUTS_ST}.connect"), st, &[]);
+                        l.declare("float3", OUTPUTS_RGB);
                     });
                     l.line("");
                     l.prim(Specifier::Def, Some(SHADER), "ST", &[], |l| {
-                        l.attr("uniform token", INFO_ID, quoted("UsdPrimvarReader_float2"), &[]);
-                        l.attr("string", "inputs:varname", quoted("st"), &[]);
-                        l.declare("float2", "outputs:result");
+                        l.attr("uniform token", INFO_ID, quoted(PRIMVAR_READER_FLOAT2), &[]);
+                        l.attr("string", INPUTS_VARNAME, quoted("st"), &[]);
+                        l.declare("float2", OUTPUTS_RESULT);
                     });
                 }
             });

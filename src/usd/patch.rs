@@ -9,8 +9,11 @@ use std::path::Path;
 use crate::error::Result;
 use crate::skeleton::Transform;
 use crate::usd::skel::{variant_selection, write_animation_prim};
-use crate::usd::tokens::{ANIMATION_SOURCE, KIND, SKELETON_PRIM, XFORM, XFORM_OP_ORDER, make_identifier};
-use crate::usd::usda::{Lines, Metadata, Specifier, Timing, f64_text, quoted, write_header};
+use crate::usd::tokens::{
+    ANIMATION_SOURCE, KIND, SKELETON_PRIM, XFORM, XFORM_OP_ORDER, XFORM_OP_ROTATE_Y, XFORM_OP_SCALE,
+    XFORM_OP_TRANSLATE, make_identifier,
+};
+use crate::usd::usda::{Lines, Metadata, Specifier, Timing, array, f64_text, quoted, write_header};
 
 /// The name of an instance's own animation prim.
 pub const WIND_PRIM: &str = "Wind";
@@ -64,14 +67,14 @@ pub fn patch_usda(p: &PatchUsd) -> String {
                 let [x, y, z] = i.position;
                 l.attr(
                     "double3",
-                    "xformOp:translate",
+                    XFORM_OP_TRANSLATE,
                     format!("({}, {}, {})", f64_text(x), f64_text(y), f64_text(z)),
                     &[],
                 );
-                l.attr("double", "xformOp:rotateY", f64_text(i.yaw_deg), &[]);
+                l.attr("double", XFORM_OP_ROTATE_Y, f64_text(i.yaw_deg), &[]);
                 let s = f64_text(i.scale);
-                l.attr("double3", "xformOp:scale", format!("({s}, {s}, {s})"), &[]);
-                let order = "[\"xformOp:translate\", \"xformOp:rotateY\", \"xformOp:scale\"]";
+                l.attr("double3", XFORM_OP_SCALE, format!("({s}, {s}, {s})"), &[]);
+                let order = array([XFORM_OP_TRANSLATE, XFORM_OP_ROTATE_Y, XFORM_OP_SCALE].iter().map(|t| quoted(t)));
                 l.attr("uniform token[]", XFORM_OP_ORDER, order, &[]);
                 if let Some((joints, local)) = i.animation {
                     l.line("");

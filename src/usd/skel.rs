@@ -14,7 +14,8 @@ use crate::usd::tokens::{
     ANIMATION_PRIM, ANIMATION_SOURCE, API_SCHEMAS, BIND_TRANSFORMS, DISPLAY_COLOR, ELEMENT_SIZE, EXTENT,
     GEOM_BIND_TRANSFORM, INTERPOLATION, JOINT_INDICES, JOINT_WEIGHTS, JOINTS, KIND, LOD_VARIANT_SET, POINTS,
     POINTS_ATTR, REPLICA_PRIM, REST_TRANSFORMS, ROTATIONS, SCALES, SKEL_ANIMATION, SKEL_BINDING_API, SKEL_ROOT,
-    SKELETON, SKELETON_PRIM, SKELETON_REL, TRANSLATIONS, WIDTHS, XFORM, make_identifier,
+    SKELETON, SKELETON_PRIM, SKELETON_REL, TRANSLATIONS, WIDTHS, XFORM, XFORM_OP_ORDER, XFORM_OP_TRANSFORM,
+    make_identifier,
 };
 use crate::usd::usda::{
     Lines, Metadata, Specifier, Timing, array, f32_text, f32x3, float3, matrix4d, quatf, quoted, transform_matrix4d,
@@ -89,8 +90,8 @@ pub fn write_skeleton_prims(l: &mut Lines, root: &str, s: &Skeleton, transform: 
 
 /// Writes a prim's transform as one `xformOp:transform`.
 pub fn write_transform(l: &mut Lines, m: &Matrix4<f64>) {
-    l.attr("matrix4d", crate::usd::tokens::XFORM_OP_TRANSFORM, matrix4d(m), &[]);
-    l.attr("uniform token[]", crate::usd::tokens::XFORM_OP_ORDER, "[\"xformOp:transform\"]", &[]);
+    l.attr("matrix4d", XFORM_OP_TRANSFORM, matrix4d(m), &[]);
+    l.attr("uniform token[]", XFORM_OP_ORDER, array([quoted(XFORM_OP_TRANSFORM)]), &[]);
 }
 
 /// Writes a `SkelAnimation` prim `name` over `joints`, sampled at `start_time_code` onwards,

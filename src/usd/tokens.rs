@@ -54,6 +54,9 @@ pub const ST: &str = "primvars:st";
 pub const ST_INDICES: &str = "primvars:st:indices";
 pub const SUBDIVISION_SCHEME: &str = "subdivisionScheme";
 pub const XFORM_OP_TRANSFORM: &str = "xformOp:transform";
+pub const XFORM_OP_TRANSLATE: &str = "xformOp:translate";
+pub const XFORM_OP_ROTATE_Y: &str = "xformOp:rotateY";
+pub const XFORM_OP_SCALE: &str = "xformOp:scale";
 pub const XFORM_OP_ORDER: &str = "xformOpOrder";
 
 // UsdShade's.
@@ -62,6 +65,14 @@ pub const INFO_ID: &str = "info:id";
 pub const DIFFUSE_COLOR: &str = "inputs:diffuseColor";
 pub const INPUTS_FILE: &str = "inputs:file";
 pub const PREVIEW_SURFACE: &str = "UsdPreviewSurface";
+pub const UV_TEXTURE: &str = "UsdUVTexture";
+pub const PRIMVAR_READER_FLOAT2: &str = "UsdPrimvarReader_float2";
+pub const OUTPUTS_SURFACE: &str = "outputs:surface";
+pub const OUTPUTS_RGB: &str = "outputs:rgb";
+pub const OUTPUTS_RESULT: &str = "outputs:result";
+pub const ROUGHNESS: &str = "inputs:roughness";
+pub const INPUTS_ST: &str = "inputs:st";
+pub const INPUTS_VARNAME: &str = "inputs:varname";
 /// The prim names under the root.
 pub const SKELETON_PRIM: &str = "Skeleton";
 pub const ANIMATION_PRIM: &str = "Animation";
