@@ -83,7 +83,7 @@ pub struct SkeletonFit {
 }
 
 /// The clip-wide frame: where the base is and how large a pixel is.
-fn base_and_scale(tracks: &Tracks, o: &SkeletonOptions) -> Result<([f64; 2], f64)> {
+fn base_and_units_per_pixel(tracks: &Tracks, o: &SkeletonOptions) -> Result<([f64; 2], f64)> {
     let median = |mut v: Vec<f64>| -> Option<f64> {
         if v.is_empty() {
             return None;
@@ -157,7 +157,7 @@ pub fn build_skeleton(
     let n = paths.len();
     let frames = tracks.frames;
     let nodes = build_tree(&hierarchy.linkage, n, cut.groups, &cut.labels)?;
-    let (base_px, units_per_pixel) = base_and_scale(tracks, o)?;
+    let (base_px, units_per_pixel) = base_and_units_per_pixel(tracks, o)?;
     let mut ellipses = vec![vec![None; frames]; nodes.len()];
     for (i, node) in nodes.iter().enumerate() {
         if let NodeKind::Terminal { features, .. } = &node.kind {
@@ -183,8 +183,9 @@ pub fn build_skeleton(
     let base = Vector3::new(base_px[0], base_px[1], 0.0);
     let mut image = initial_positions(&nodes, &ellipses, depth.as_deref(), base, frames);
     let alphas = if o.fit_alpha { fit_alphas(&nodes, &mut image) } else { vec![None; nodes.len()] };
-    let scale = units_per_pixel;
-    let to_scene = |p: &Vector3<f64>| Vector3::new((p.x - base_px[0]) * scale, (base_px[1] - p.y) * scale, p.z * scale);
+    let to_scene = |p: &Vector3<f64>| {
+        Vector3::new((p.x - base_px[0]) * units_per_pixel, (base_px[1] - p.y) * units_per_pixel, p.z * units_per_pixel)
+    };
     let world: Vec<Vec<Vector3<f64>>> = image.iter().map(|path| path.iter().map(to_scene).collect()).collect();
     let animation = animate(&nodes, name_joints(&nodes), &world, &o.plane_edits)?;
     let replica = nodes

@@ -225,6 +225,20 @@ impl Skeleton {
         std::iter::once(self).chain(&self.levels_of_detail)
     }
 
+    /// This level of detail alone, without the others.
+    pub fn level_alone(&self) -> Skeleton {
+        Skeleton {
+            variant: self.variant.clone(),
+            joints: self.joints.clone(),
+            rest_transforms: self.rest_transforms.clone(),
+            bind_transforms: self.bind_transforms.clone(),
+            local: self.local.clone(),
+            cycle: self.cycle.clone(),
+            levels_of_detail: Vec::new(),
+            ..*self
+        }
+    }
+
     /// The frames of the animation (one cycle, for a loop).
     pub fn frames(&self) -> usize {
         self.local.len()
