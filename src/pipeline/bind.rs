@@ -73,8 +73,7 @@ pub fn bind(o: &BindOptions) -> Result<BindSummary> {
 /// Binds `model` to every level of detail of `skeleton` (read from `o.skeleton`) and writes
 /// what `o` asks for.
 pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Result<BindSummary> {
-    let levels: Vec<Skeleton> =
-        skeleton.variants().map(|v| Skeleton { levels_of_detail: Vec::new(), ..v.clone() }).collect();
+    let levels: Vec<Skeleton> = skeleton.variants().map(Skeleton::level_alone).collect();
     crate::skin::bake::check_frames(&levels[0], &o.bake_frames)?;
     // One placement for every level of detail: they share the scene frame of the footage.
     let world_from_skel = fit_transform(&levels[0], model, &o.fit)?;

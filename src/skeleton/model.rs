@@ -259,12 +259,6 @@ impl Skeleton {
         compute_world_transforms(&self.parents(), &self.local[frame])
     }
 
-    /// The world transforms at every frame.
-    pub fn world_poses(&self) -> Vec<Vec<Transform>> {
-        let parents = self.parents();
-        self.local.iter().map(|l| compute_world_transforms(&parents, l)).collect()
-    }
-
     /// The skinning transforms `W_j * B_j^-1` of every joint at `frame` (UsdSkel's), in
     /// skeleton space.
     pub fn skinning_transforms(&self, frame: usize) -> Vec<Matrix4<f64>> {
