@@ -250,3 +250,22 @@ fn skeleton_refuses_mismatched_and_single_group_hierarchies_and_unwritable_folde
         .collect();
     assert!(leftovers.is_empty());
 }
+
+#[test]
+fn mask_needs_no_background_and_refuses_a_matte_beside_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("s");
+    let s = shot.to_str().unwrap();
+    let out = windcap(&["synth", "--out", s, "--width", "96", "--height", "72", "--frames", "4"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let frames = format!("{s}/frames");
+    let seg = dir.path().join("seg");
+    let out = windcap(&["mask", &frames, "--out", seg.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(seg.join("mask.json")).unwrap()).unwrap();
+    assert_eq!(report["background"], "segment");
+    let both = ["mask", &frames, "--background", "median", "--matte", &format!("{s}/coverage"), "--out", s];
+    let out = windcap(&both);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("--matte") && stderr(&out).contains("--background"), "{}", stderr(&out));
+}

@@ -140,3 +140,83 @@ fn background_of_another_size_or_one_frame_is_refused() {
     assert!(err.to_string().starts_with("confidence: 1.5"), "{err}");
     assert!(err.render(windcap::cli::flag).starts_with("--confidence: 1.5"), "{err}");
 }
+
+/// Intersection over union of the plant pixels of two sets of masks, over all frames.
+fn plant_iou(masks: &Path, truth: &Path, names: &[String], w: usize, h: usize) -> f64 {
+    let (mut both, mut either) = (0usize, 0usize);
+    for name in names {
+        let m = read_mask(&masks.join(format!("{name}.png")), w, h).unwrap();
+        let t = read_mask(&truth.join(format!("{name}.png")), w, h).unwrap();
+        both += m.iter().zip(&t).filter(|(a, b)| **a == 255 && **b == 255).count();
+        either += m.iter().zip(&t).filter(|(a, b)| **a == 255 || **b == 255).count();
+    }
+    both as f64 / either.max(1) as f64
+}
+
+#[test]
+fn without_a_clean_plate_the_segmentation_finds_the_plant() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = SynthOptions { frames: 40, background_frames: 2, ..SynthOptions::default() };
+    write_synth(&o, dir.path()).unwrap();
+    let clip = Clip::open(&dir.path().join("frames"), &OpenOptions::default()).unwrap();
+    let out = dir.path().join("seg");
+    let report = run_mask(&clip, &Background::Segment, &MaskOptions::default(), &out).unwrap();
+    let truth = dir.path().join("coverage");
+    let iou = plant_iou(&out.join("masks"), &truth, clip.frame_names(), o.width, o.height);
+    let median = dir.path().join("median");
+    run_mask(&clip, &Background::Median, &MaskOptions::default(), &median).unwrap();
+    let iou_median = plant_iou(&median.join("masks"), &truth, clip.frame_names(), o.width, o.height);
+    println!(
+        "segmentation without a background: IoU {iou:.3} with the true silhouette (median background {iou_median:.3}); \
+         green threshold {:?}, noise sigma {:?}, coverage {:.3}",
+        report.green_threshold, report.noise_sigma, report.coverage
+    );
+    assert!(iou >= 0.85, "IoU {iou}");
+    assert!(iou > iou_median, "{iou} against the median background's {iou_median}");
+    assert_eq!(report.background, "segment");
+    assert!(report.threshold.is_none() && report.green_threshold.is_some());
+    // The synthetic sensor noise is 0.01 per channel; the luminance's is about that.
+    let sigma = report.noise_sigma.unwrap();
+    assert!((0.004..0.02).contains(&sigma), "noise sigma {sigma}");
+}
+
+#[test]
+fn a_matte_is_the_mask_and_a_matte_of_another_size_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = SynthOptions { width: 96, height: 72, frames: 4, background_frames: 2, ..SynthOptions::default() };
+    write_synth(&o, dir.path()).unwrap();
+    let clip = Clip::open(&dir.path().join("frames"), &OpenOptions::default()).unwrap();
+    let options = MaskOptions { clean_radius: 0, ..MaskOptions::default() };
+    // A sequence: the true silhouettes themselves, a frame per frame.
+    let matte = Background::Matte(Clip::open(&dir.path().join("coverage"), &OpenOptions::default()).unwrap());
+    let out = dir.path().join("seq");
+    let report = run_mask(&clip, &matte, &options, &out).unwrap();
+    assert_eq!(report.background, "matte");
+    for name in clip.frame_names() {
+        let m = read_mask(&out.join(format!("masks/{name}.png")), 96, 72).unwrap();
+        let t = read_mask(&dir.path().join(format!("coverage/{name}.png")), 96, 72).unwrap();
+        assert_eq!(m, t, "{name}: the mask is the matte");
+    }
+    // A still: one matte for every frame.
+    let still = dir.path().join("coverage/frame.0002.png");
+    let out = dir.path().join("still");
+    run_mask(&clip, &Background::Matte(Clip::open(&still, &OpenOptions::default()).unwrap()), &options, &out).unwrap();
+    let want = read_mask(&still, 96, 72).unwrap();
+    for name in clip.frame_names() {
+        assert_eq!(read_mask(&out.join(format!("masks/{name}.png")), 96, 72).unwrap(), want);
+    }
+    // Another camera's matte, and a sequence of the wrong length.
+    let small = dir.path().join("small.png");
+    write_png(&small, 48, 36, &vec![1.0; 48 * 36 * 3], SampleDepth::U8).unwrap();
+    let wrong = Background::Matte(Clip::open(&small, &OpenOptions::default()).unwrap());
+    let err = run_mask(&clip, &wrong, &options, &dir.path().join("x")).unwrap_err();
+    assert!(err.render(windcap::cli::flag).starts_with("--matte: the matte is 48x36"), "{err}");
+    let two = dir.path().join("two");
+    std::fs::create_dir(&two).unwrap();
+    for k in 0..2 {
+        std::fs::copy(&still, two.join(format!("m.{k:04}.png"))).unwrap();
+    }
+    let short = Background::Matte(Clip::open(&two, &OpenOptions::default()).unwrap());
+    let err = run_mask(&clip, &short, &options, &dir.path().join("y")).unwrap_err();
+    assert!(err.render(windcap::cli::flag).contains("--matte: the matte has 2 frames and the clip 4"), "{err}");
+}

@@ -68,9 +68,13 @@ pub struct ClipArgs {
 pub struct ClipAndBackground {
     #[command(flatten)]
     pub clip: ClipArgs,
-    /// A clip of the background alone (same camera), or `median` to estimate it from the clip.
+    /// A clip of the background alone (same camera), or `median` to estimate it from the clip
+    /// (default: windcap segments the plant by its colour and motion).
     #[arg(long)]
-    pub background: PathBuf,
+    pub background: Option<PathBuf>,
+    /// The plant's matte: a still or a sequence of a frame per frame, white = plant.
+    #[arg(long, conflicts_with = "background")]
+    pub matte: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

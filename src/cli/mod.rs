@@ -174,10 +174,11 @@ fn open_options(a: &ClipArgs) -> OpenOptions {
 fn open_clip_and_background(input: &ClipAndBackground) -> Result<(Clip, Background)> {
     let open = open_options(&input.clip);
     let plant = Clip::open(&input.clip.clip, &open)?;
-    let background = if input.background.as_os_str() == "median" {
-        Background::Median
-    } else {
-        Background::Clip(Clip::open(&input.background, &OpenOptions { frames: None, ..open })?)
+    let background = match (&input.background, &input.matte) {
+        (Some(b), _) if b.as_os_str() == "median" => Background::Median,
+        (Some(b), _) => Background::Clip(Clip::open(b, &OpenOptions { frames: None, ..open })?),
+        (None, Some(m)) => Background::Matte(Clip::open(m, &OpenOptions { fps: None, deinterlace: None, ..open })?),
+        (None, None) => Background::Segment,
     };
     Ok((plant, background))
 }

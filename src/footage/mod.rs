@@ -191,6 +191,22 @@ impl Clip {
         Ok(Frames { inner })
     }
 
+    /// Decodes frame `index` alone (0 is the clip's first), for clips of image files read out
+    /// of order (a matte beside its plate).
+    pub fn read_frame(&self, index: usize) -> Result<Frame> {
+        let Source::Images(paths) = &self.source else {
+            return Err(Error::not_supported("footage", "reading one frame of a video alone: give image files"));
+        };
+        if self.deinterlace.is_some() {
+            return Err(Error::not_supported("footage", "reading one field of an interlaced clip alone"));
+        }
+        let path = paths.get(index).ok_or_else(|| {
+            Error::invalid("footage", format!("frame {index} is past the clip's {} frames", paths.len()))
+        })?;
+        let frame = image::read_image(path)?;
+        Ok(Frame { index, name: self.source_names[index].clone(), ..frame })
+    }
+
     /// Decodes every frame; for tests and small clips only.
     pub fn read_all(&self) -> Result<Vec<Frame>> {
         self.frames()?.collect()

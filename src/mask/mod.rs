@@ -1,18 +1,22 @@
 //! Stage 2, mask: separating the plant from the background.
 //!
-//! In: the plant clip and either a short clip of the background alone or nothing (then the
-//! background is estimated from the plant clip itself). Out: per frame an 8-bit mask (255 plant,
-//! 0 background) and the frame with its background set to black.
+//! In: the plant clip and what separates it ([`Background`]): a short clip of the background
+//! alone, the clip's own temporal median, the user's matte, or nothing (windcap segments the
+//! plant itself). Out: per frame an 8-bit mask (255 plant, 0 background) and the frame with its
+//! background set to black. Start with [`Masker::fit`], which every stage that masks uses, and
+//! [`run_mask`].
 //!
-//! Each pixel's background colour is modelled as an independent Gaussian per channel
-//! ([`BackgroundModel`]): mean and standard deviation over the background frames, the deviation
-//! floored so that a noise-free background still works. A pixel is background when its colour
-//! lies inside the `confidence` region of that Gaussian: its squared Mahalanobis distance is
-//! below the chi-square quantile with 3 degrees of freedom (7.81 for 95%). Start with
-//! [`run_mask`]; `model.rs` fits the Gaussians, `morphology.rs` cleans the mask.
+//! With a background, each pixel's background colour is modelled as an independent Gaussian
+//! per channel ([`BackgroundModel`], `model.rs`): mean and standard deviation over the
+//! background frames, the deviation floored so that a noise-free background still works. A
+//! pixel is background when its colour lies inside the `confidence` region of that Gaussian: its
+//! squared Mahalanobis distance is below the chi-square quantile with 3 degrees of freedom (7.81
+//! for 95%). Without one, `segment.rs` combines vegetation colour and motion; a matte is taken
+//! as it is (white plant). `morphology.rs` cleans every mask.
 
 mod model;
 mod morphology;
+pub mod segment;
 
 use std::path::{Path, PathBuf};
 
@@ -29,7 +33,7 @@ pub use morphology::clean_mask;
 /// The mask value of plant pixels.
 pub const PLANT: u8 = 255;
 
-/// Where the background model comes from.
+/// What separates the plant from the rest of the picture.
 #[derive(Debug, Clone)]
 pub enum Background {
     /// A clip of the background alone, filmed with the same camera.
@@ -37,6 +41,106 @@ pub enum Background {
     /// The per-pixel temporal median of the plant clip itself: a weaker fallback, wrong
     /// wherever the plant covers a pixel for more than half of the clip.
     Median,
+    /// The user's matte: one still for every frame, or a sequence of as many frames as the
+    /// clip; white (luminance at least one half) is plant, the compositing convention.
+    Matte(Clip),
+    /// No clean plate: windcap segments the plant by vegetation colour and motion.
+    Segment,
+}
+
+impl Background {
+    /// The name `mask.json` records.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Background::Clip(_) => "clip",
+            Background::Median => "median",
+            Background::Matte(_) => "matte",
+            Background::Segment => "segment",
+        }
+    }
+}
+
+/// How each frame's mask is made, fitted once per clip.
+#[derive(Debug, Clone)]
+pub enum Masker {
+    /// A Gaussian background model and its squared Mahalanobis threshold.
+    Gaussian {
+        model: BackgroundModel,
+        threshold: f64,
+    },
+    Segment(segment::Segmentation),
+    Matte(Clip),
+}
+
+impl Masker {
+    /// Fits the masker `background` describes to `clip`, checking it covers the clip's frames.
+    pub fn fit(clip: &Clip, background: &Background, options: &MaskOptions) -> Result<Masker> {
+        if !(options.confidence > 0.0 && options.confidence < 1.0) {
+            return Err(Error::option("confidence", format!("{} is not a probability in (0, 1)", options.confidence)));
+        }
+        let info = clip.info();
+        let same_size = |w: usize, h: usize, what: &str| {
+            if (w, h) == (info.width, info.height) {
+                return Ok(());
+            }
+            Err(Error::option(
+                if what == "matte" { "matte" } else { "background" },
+                format!(
+                    "the {what} is {w}x{h} but the clip is {}x{}: both must come from the same camera",
+                    info.width, info.height
+                ),
+            ))
+        };
+        match background {
+            Background::Clip(_) | Background::Median => {
+                let model = match background {
+                    Background::Clip(bg) => fit_background(bg, options.min_sigma)?,
+                    _ => fit_median_background(clip, options.min_sigma)?,
+                };
+                same_size(model.width, model.height, "background")?;
+                let threshold = chi_square_quantile(3, options.confidence);
+                Ok(Masker::Gaussian { model, threshold })
+            }
+            Background::Segment => Ok(Masker::Segment(segment::fit_segmentation(clip)?)),
+            Background::Matte(matte) => {
+                let m = matte.info();
+                same_size(m.width, m.height, "matte")?;
+                if m.frame_count != 1 && m.frame_count != info.frame_count {
+                    return Err(Error::option(
+                        "matte",
+                        format!(
+                            "the matte has {} frames and the clip {}: give one still or a frame per frame",
+                            m.frame_count, info.frame_count
+                        ),
+                    ));
+                }
+                matte.read_frame(0)?;
+                Ok(Masker::Matte(matte.clone()))
+            }
+        }
+    }
+
+    /// The plant mask of `frame` (the clip's frame `frame.index`), cleaned by `clean_radius`.
+    pub fn mask(&self, frame: &Frame, clean_radius: usize) -> Result<Vec<u8>> {
+        let mask = match self {
+            Masker::Gaussian { model, threshold } => classify(model, frame, *threshold as f32),
+            Masker::Segment(s) => s.classify(frame),
+            Masker::Matte(matte) => {
+                let index = if matte.info().frame_count == 1 { 0 } else { frame.index };
+                let m = matte.read_frame(index)?;
+                m.rgb.chunks_exact(3).map(|p| if p[0] + p[1] + p[2] >= 1.5 { PLANT } else { 0 }).collect()
+            }
+        };
+        Ok(if clean_radius > 0 { clean_mask(&mask, frame.width, frame.height, clean_radius) } else { mask })
+    }
+
+    /// The squared Mahalanobis distance above which a pixel is plant, for the Gaussian model.
+    pub fn threshold(&self) -> Option<f64> {
+        match self {
+            Masker::Gaussian { threshold, .. } => Some(*threshold),
+            _ => None,
+        }
+    }
 }
 
 /// The choices of the mask stage.
@@ -62,11 +166,22 @@ pub struct MaskReport {
     pub width: usize,
     pub height: usize,
     pub frames: usize,
-    /// `"clip"` or `"median"`.
+    /// How the plant was told from the rest: `"clip"` or `"median"` (a Gaussian background
+    /// model), `"matte"` (the user's), `"segment"` (windcap's own segmentation).
     pub background: String,
+    /// The mean share of plant pixels over the frames.
+    pub coverage: f64,
     pub confidence: f64,
-    /// The squared Mahalanobis distance above which a pixel is plant.
-    pub threshold: f64,
+    /// The squared Mahalanobis distance above which a pixel is plant (a background model only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threshold: Option<f64>,
+    /// The excess-green level above which a pixel's colour is vegetation (segmentation only,
+    /// where the clip shows vegetation colour).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub green_threshold: Option<f32>,
+    /// The clip's noise level the segmentation measured, one frame's luminance sigma.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_sigma: Option<f32>,
     pub clean_radius: usize,
     /// The frame names, in order.
     pub names: Vec<String>,
@@ -123,26 +238,6 @@ pub fn plant_extent(mask: &[u8], width: usize) -> Option<PlantExtent> {
     Some(PlantExtent { base: [(sum / count as f64) as f32, bottom as f32], top: top as f32 })
 }
 
-/// Fits the background model `background` describes for `clip`, checking it covers the clip's
-/// frame size.
-pub fn fit_model(clip: &Clip, background: &Background, min_sigma: f32) -> Result<BackgroundModel> {
-    let model = match background {
-        Background::Clip(bg) => fit_background(bg, min_sigma)?,
-        Background::Median => fit_median_background(clip, min_sigma)?,
-    };
-    let info = clip.info();
-    if (model.width, model.height) != (info.width, info.height) {
-        return Err(Error::option(
-            "background",
-            format!(
-                "the background is {}x{} but the clip is {}x{}: both must come from the same camera",
-                model.width, model.height, info.width, info.height
-            ),
-        ));
-    }
-    Ok(model)
-}
-
 /// `frame`'s samples with every background pixel of `mask` set to black.
 pub fn apply_mask(frame: &Frame, mask: &[u8]) -> Vec<f32> {
     frame
@@ -156,20 +251,13 @@ pub fn apply_mask(frame: &Frame, mask: &[u8]) -> Vec<f32> {
 /// Fits the background model, then writes `out/masks/NAME.png`, `out/masked/NAME.{png,exr}`
 /// and `out/mask.json` for every frame of `clip`.
 pub fn run_mask(clip: &Clip, background: &Background, options: &MaskOptions, out: &Path) -> Result<MaskReport> {
-    if !(options.confidence > 0.0 && options.confidence < 1.0) {
-        return Err(Error::option("confidence", format!("{} is not a probability in (0, 1)", options.confidence)));
-    }
-    let model = fit_model(clip, background, options.min_sigma)?;
+    let masker = Masker::fit(clip, background, options)?;
     let info = clip.info();
-    let threshold = chi_square_quantile(3, options.confidence);
     let (masks_dir, masked_dir) = (out.join("masks"), out.join("masked"));
     create_dir(&masks_dir)?;
     create_dir(&masked_dir)?;
     let foreground_fraction = footage::map_frames(clip, "mask", |frame| {
-        let mut mask = classify(&model, frame, threshold as f32);
-        if options.clean_radius > 0 {
-            mask = clean_mask(&mask, frame.width, frame.height, options.clean_radius);
-        }
+        let mask = masker.mask(frame, options.clean_radius)?;
         write_masked(&masked_dir, frame, &mask)?;
         let count = mask.iter().filter(|&&m| m == PLANT).count();
         footage::write_gray_png(&masks_dir.join(format!("{}.png", frame.name)), frame.width, frame.height, mask)?;
@@ -179,12 +267,18 @@ pub fn run_mask(clip: &Clip, background: &Background, options: &MaskOptions, out
         width: info.width,
         height: info.height,
         frames: foreground_fraction.len(),
-        background: match background {
-            Background::Clip(_) => "clip".into(),
-            Background::Median => "median".into(),
-        },
+        background: background.name().into(),
+        coverage: foreground_fraction.iter().sum::<f64>() / foreground_fraction.len().max(1) as f64,
         confidence: options.confidence,
-        threshold,
+        threshold: masker.threshold(),
+        green_threshold: match &masker {
+            Masker::Segment(s) => s.green_threshold,
+            _ => None,
+        },
+        noise_sigma: match &masker {
+            Masker::Segment(s) => Some(s.noise_sigma),
+            _ => None,
+        },
         clean_radius: options.clean_radius,
         names: clip.frame_names().to_vec(),
         foreground_fraction,

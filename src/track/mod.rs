@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result, option_ref};
 use crate::footage::Clip;
-use crate::mask::{self, Background, BackgroundModel, MaskOptions};
+use crate::mask::{self, Background, MaskOptions, Masker};
 use crate::output::write_json;
 use detect::{DetectOptions, good_features};
 use pyramid::Pyramid;
@@ -198,15 +198,11 @@ struct Prepared {
     extent: Option<mask::PlantExtent>,
 }
 
-fn prepare(frame: &crate::footage::Frame, model: &BackgroundModel, o: &TrackOptions) -> Prepared {
-    let threshold = mask::chi_square_quantile(3, o.mask.confidence) as f32;
-    let mut plant = mask::classify(model, frame, threshold);
-    if o.mask.clean_radius > 0 {
-        plant = mask::clean_mask(&plant, frame.width, frame.height, o.mask.clean_radius);
-    }
+fn prepare(frame: &crate::footage::Frame, masker: &Masker, o: &TrackOptions) -> Result<Prepared> {
+    let plant = masker.mask(frame, o.mask.clean_radius)?;
     let min_size = 2 * o.step.lk.half_window + 3;
     let extent = mask::plant_extent(&plant, frame.width);
-    Prepared { pyramid: Pyramid::build(luma_plane(frame), o.levels, min_size), mask: plant, extent }
+    Ok(Prepared { pyramid: Pyramid::build(luma_plane(frame), o.levels, min_size), mask: plant, extent })
 }
 
 /// Tracks features over `clip`, keeping them on the plant as `background` separates it.
@@ -219,7 +215,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
             format!("the clip has {} frame; tracking needs at least 2", info.frame_count),
         ));
     }
-    let model = mask::fit_model(clip, background, o.mask.min_sigma)?;
+    let masker = Masker::fit(clip, background, &o.mask)?;
     let (w, h) = (info.width, info.height);
     let bar = crate::progress::bar(info.frame_count, "track");
     let (sender, receiver) = std::sync::mpsc::sync_channel::<Result<Prepared>>(2);
@@ -236,7 +232,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
                     break;
                 }
                 let prepared: Vec<Result<Prepared>> =
-                    chunk.into_par_iter().map(|f| f.map(|f| prepare(&f, &model, o))).collect();
+                    chunk.into_par_iter().map(|f| f.and_then(|f| prepare(&f, &masker, o))).collect();
                 for p in prepared {
                     if sender.send(p).is_err() {
                         return;

@@ -39,6 +39,21 @@ def test_mask_json_validates(schema, small_shot):
         v.validate(broken)
 
 
+def test_mask_json_of_the_segmentation_and_of_a_matte_validate(windcap, schema, small_shot, tmp_path):
+    v = validator(schema, "mask.schema.json")
+    windcap("mask", small_shot / "synth" / "frames", "--out", tmp_path / "seg")
+    seg = json.loads((tmp_path / "seg" / "mask.json").read_text())
+    v.validate(seg)
+    assert seg["background"] == "segment" and "threshold" not in seg and seg["noise_sigma"] > 0
+    windcap("mask", small_shot / "synth" / "frames", "--matte", small_shot / "synth" / "coverage",
+            "--out", tmp_path / "matte")
+    matte = json.loads((tmp_path / "matte" / "mask.json").read_text())
+    v.validate(matte)
+    assert matte["background"] == "matte"
+    with pytest.raises(jsonschema.ValidationError):
+        v.validate(dict(seg, coverage=1.5))
+
+
 def test_tracks_json_validates(schema, small_shot):
     tracks = json.loads((small_shot / "track" / "tracks.json").read_text())
     v = validator(schema, "tracks.schema.json")

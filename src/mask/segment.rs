@@ -1,0 +1,160 @@
+//! windcap's own segmentation, for footage without a clean plate: a pixel is plant where its
+//! colour is vegetation or where it moves more than the clip's own noise.
+//!
+//! - Colour: the excess-green index `2G - R - B` of each pixel, thresholded at Otsu's level of
+//!   its histogram over up to [`SAMPLES`] evenly spaced frames. The threshold is used only when
+//!   it really splits two populations (the darker class's and the brighter class's means at
+//!   least [`MIN_SEPARATION`] apart): a clip with no vegetation colour gets no colour term.
+//! - Motion: each pixel's temporal standard deviation of luminance over the same frames,
+//!   against the clip's noise level, estimated from the footage itself as the 20th percentile
+//!   over pixels of their median absolute frame-to-frame difference (scaled to a Gaussian's
+//!   sigma of one frame; robust while the plant moves in fewer than four pixels in five). A
+//!   pixel whose deviation exceeds [`MOTION_SIGMAS`] times the noise is one the plant moves
+//!   over; in a given frame it is plant where its colour stands more than [`MOTION_SIGMAS`]
+//!   noise sigmas from its temporal median (what the pixel shows most of the time: the
+//!   background, at the plant's swaying edge), so the mask follows the plant frame by frame
+//!   rather than covering everywhere it has been.
+//!
+//! In: the clip. Out: a [`Segmentation`], whose [`Segmentation::classify`] makes each frame's
+//! mask.
+
+use crate::error::{Error, Result};
+use crate::footage::{Clip, Frame};
+use crate::mask::PLANT;
+
+/// The most frames the fit reads.
+pub const SAMPLES: usize = 31;
+/// The least distance between Otsu's two class means, in excess-green units (samples in
+/// [0, 1], so the index spans [-2, 2]), for the colour term to count.
+pub const MIN_SEPARATION: f32 = 0.1;
+/// How many noise sigmas of temporal variation make a pixel moving.
+pub const MOTION_SIGMAS: f32 = 4.0;
+
+/// The segmentation fitted to one clip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segmentation {
+    pub width: usize,
+    pub height: usize,
+    /// The excess-green threshold above which a pixel's colour is vegetation; `None` where the
+    /// clip shows no vegetation colour apart from the rest.
+    pub green_threshold: Option<f32>,
+    /// The clip's noise level, one frame's luminance sigma in sample units.
+    pub noise_sigma: f32,
+    /// Per pixel, whether it moves more than the noise over the clip.
+    pub moving: Vec<bool>,
+    /// Per pixel, its luminance's temporal median over the frames read.
+    pub median_luminance: Vec<f32>,
+}
+
+fn excess_green(p: &[f32]) -> f32 {
+    2.0 * p[1] - p[0] - p[2]
+}
+
+fn luminance(p: &[f32]) -> f32 {
+    0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
+}
+
+/// Otsu's threshold of `values` (in [-2, 2]) and the distance between its two class means.
+fn otsu(values: &[f32]) -> (f32, f32) {
+    let to_level = |v: f32| (((v + 2.0) / 4.0).clamp(0.0, 1.0) * 255.0).round() as u8;
+    let width = values.len().max(1) as u32;
+    let levels: Vec<u8> = values.iter().map(|&v| to_level(v)).collect();
+    let image = image::GrayImage::from_raw(width, 1, levels).expect("one row of the values' length");
+    // Otsu's level is the last of the lower class; the threshold is its bin's upper edge, so
+    // every value quantised to it stays below.
+    let level = imageproc::contrast::otsu_level(&image);
+    let threshold = (level as f32 + 0.5) / 255.0 * 4.0 - 2.0;
+    let mean = |keep: &dyn Fn(f32) -> bool| {
+        let (sum, n) = values.iter().filter(|v| keep(**v)).fold((0f64, 0usize), |(s, n), &v| (s + v as f64, n + 1));
+        if n == 0 { None } else { Some((sum / n as f64) as f32) }
+    };
+    let separation = match (mean(&|v| v <= threshold), mean(&|v| v > threshold)) {
+        (Some(low), Some(high)) => high - low,
+        _ => 0.0,
+    };
+    (threshold, separation)
+}
+
+fn median(values: &mut [f32]) -> f32 {
+    values.sort_by(f32::total_cmp);
+    values[values.len() / 2]
+}
+
+/// Fits the segmentation to `clip`.
+pub fn fit_segmentation(clip: &Clip) -> Result<Segmentation> {
+    let info = clip.info();
+    let step = info.frame_count.div_ceil(SAMPLES).max(1);
+    let samples: Vec<Frame> = clip.frames()?.step_by(step).collect::<Result<_>>()?;
+    if samples.len() < 3 {
+        return Err(Error::option(
+            "background",
+            format!("the clip has {} frame(s); segmenting the plant by its motion needs at least 3", info.frame_count),
+        ));
+    }
+    let pixels = info.width * info.height;
+    // Colour: the index of a pixel sample of every frame read (every pixel of up to 4 frames,
+    // so the histogram sees the whole picture without holding every frame's index).
+    let mut green = Vec::with_capacity(pixels * samples.len().min(4));
+    for f in samples.iter().step_by(samples.len().div_ceil(4)) {
+        green.extend(f.rgb.chunks_exact(3).map(excess_green));
+    }
+    let (threshold, separation) = otsu(&green);
+    let green_threshold = (separation >= MIN_SEPARATION).then_some(threshold);
+    // Motion: per pixel, the luminance's temporal deviation and median absolute step.
+    let lum: Vec<Vec<f32>> = samples.iter().map(|f| f.rgb.chunks_exact(3).map(luminance).collect()).collect();
+    let mut deviation = vec![0f32; pixels];
+    let mut step_mad = vec![0f32; pixels];
+    let mut median_luminance = vec![0f32; pixels];
+    let mut column = Vec::with_capacity(lum.len());
+    for i in 0..pixels {
+        column.clear();
+        column.extend(lum.iter().map(|l| l[i]));
+        let mean = column.iter().sum::<f32>() / column.len() as f32;
+        deviation[i] = (column.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / (column.len() - 1) as f32).sqrt();
+        let mut steps: Vec<f32> = column.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        step_mad[i] = median(&mut steps);
+        median_luminance[i] = median(&mut column);
+    }
+    // A difference of two frames' noise has sigma sqrt(2) sigma; its median absolute value is
+    // 0.6745 of that.
+    let mut sorted = step_mad.clone();
+    sorted.sort_by(f32::total_cmp);
+    let noise_sigma = (sorted[pixels / 5] / (0.6745 * std::f32::consts::SQRT_2)).max(1.0 / 1024.0);
+    let moving = deviation.iter().map(|&d| d > MOTION_SIGMAS * noise_sigma).collect();
+    Ok(Segmentation { width: info.width, height: info.height, green_threshold, noise_sigma, moving, median_luminance })
+}
+
+impl Segmentation {
+    /// The plant mask of `frame`: vegetation colour, or, where the plant moves, a colour apart
+    /// from what the pixel shows most of the time.
+    pub fn classify(&self, frame: &Frame) -> Vec<u8> {
+        let apart = MOTION_SIGMAS * self.noise_sigma;
+        frame
+            .rgb
+            .chunks_exact(3)
+            .zip(self.moving.iter().zip(&self.median_luminance))
+            .map(|(p, (&moving, &median))| {
+                let green = self.green_threshold.is_some_and(|t| excess_green(p) > t);
+                let moved_in = moving && (luminance(p) - median).abs() > apart;
+                if green || moved_in { PLANT } else { 0 }
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn otsu_splits_two_populations_and_reports_their_distance() {
+        let mut values = vec![-0.05f32; 300];
+        values.extend(vec![0.5f32; 100]);
+        let (t, separation) = otsu(&values);
+        assert!(-0.05 < t && t < 0.5, "{t}: the lower population at or below, the upper above");
+        assert!((separation - 0.55).abs() < 0.02, "{separation}");
+        // One population: no split worth the name.
+        let (_, flat) = otsu(&[0.2f32; 50]);
+        assert!(flat < MIN_SEPARATION);
+    }
+}
