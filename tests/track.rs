@@ -244,3 +244,55 @@ fn a_video_tracks_like_its_frames() {
     println!("video against frames: {} common features, median end-point difference {median:.3} px", errors.len());
     assert!(median < 0.1, "median {median}");
 }
+
+/// A clip whose every pixel counts as plant (an all-white matte) with a static, strongly
+/// textured post at its left edge, as real footage has window frames: the post's features are
+/// found still and kept out of the tracks the clustering and the rig use.
+#[test]
+fn static_structure_is_kept_out_of_the_tracks() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = SynthOptions { width: 200, height: 150, frames: 20, background_frames: 2, ..SynthOptions::default() };
+    let shot = Shot::build(&o).unwrap();
+    let frames = dir.path().join("frames");
+    std::fs::create_dir(&frames).unwrap();
+    let post = 0..36usize;
+    for f in 0..o.frames {
+        let mut rgb = shot.render(f, Take::Plant, true).rgb;
+        for y in 0..o.height {
+            for x in post.clone() {
+                // 6-pixel blocks of dark and light, corners everywhere, the same in every frame
+                // but for a sensor's noise of about 0.01.
+                let noise = ((f * 7919 + y * 104729 + x * 1299709) % 1000) as f32 / 1000.0 - 0.5;
+                let v = if ((x / 6) * 7 + (y / 6) * 3) % 5 < 2 { 0.1 } else { 0.9 } + 0.035 * noise;
+                rgb[3 * (y * o.width + x)..3 * (y * o.width + x) + 3].copy_from_slice(&[v, v * 0.9, v * 0.8]);
+            }
+        }
+        write_png(&frames.join(format!("frame.{f:04}.png")), o.width, o.height, &rgb, SampleDepth::U8).unwrap();
+    }
+    let white = dir.path().join("white.png");
+    write_png(&white, o.width, o.height, &vec![1.0; 3 * o.width * o.height], SampleDepth::U8).unwrap();
+    let clip = Clip::open(&frames, &OpenOptions::default()).unwrap();
+    let matte = Background::Matte(Clip::open(&white, &OpenOptions::default()).unwrap());
+    let tracks = track_clip(&clip, &matte, &TrackOptions { features: 60, ..TrackOptions::default() }).unwrap();
+    // On the post: its whole 21-pixel tracking window inside it.
+    let on_post = |t: &windcap::track::Track| (t.positions[0].unwrap()[0] as usize) + 10 < post.end;
+    let kept_on_post = tracks.moving_tracks().filter(|t| on_post(t)).count();
+    println!(
+        "static structure: {} still tracks (noise {:.3} px), {} moving kept, {kept_on_post} of them on the post",
+        tracks.still,
+        tracks.noise_px,
+        tracks.moving_tracks().count()
+    );
+    assert!(tracks.still >= 10, "the post's corners are found still: {}", tracks.still);
+    assert_eq!(kept_on_post, 0, "no kept track lies on the static post");
+    assert!(tracks.moving_tracks().count() >= 20);
+    // With every track kept, the still ones are marked, and the clustering leaves them out.
+    let all = TrackOptions { features: 60, keep_partial: true, ..TrackOptions::default() };
+    let tracks = track_clip(&clip, &matte, &all).unwrap();
+    let marked: Vec<_> = tracks.complete_tracks().filter(|t| t.still).collect();
+    assert_eq!(marked.len(), tracks.still);
+    let near_post = |t: &&windcap::track::Track| (t.positions[0].unwrap()[0] as usize) < post.end + 10;
+    assert!(marked.iter().all(near_post), "only the post is still");
+    let features = windcap::pipeline::extract::features_of(&tracks);
+    assert!(marked.iter().all(|t| !features.ids.contains(&t.id)));
+}

@@ -43,7 +43,7 @@ pub struct TrackSummary {
 impl TrackSummary {
     /// A warning when fewer features than asked were tracked over the whole clip.
     pub fn warning(&self) -> Option<String> {
-        let kept = self.tracks.complete_tracks().count();
+        let kept = self.tracks.moving_tracks().count();
         (kept < self.requested).then(|| {
             format!(
                 "only {kept} of the {} requested features were tracked over the whole clip ({} candidates); all of them are kept",
@@ -58,11 +58,13 @@ impl fmt::Display for TrackSummary {
         let t = &self.tracks;
         write!(
             f,
-            "track: {} complete tracks over {} frames ({} candidates, {} complete; lost: {} matching, {} forward-backward, {} residual, {} background) -> {}",
-            t.complete_tracks().count(),
+            "track: {} complete tracks over {} frames ({} candidates, {} complete, {} of them still (static structure; noise {:.2} px); lost: {} matching, {} forward-backward, {} residual, {} background) -> {}",
+            t.moving_tracks().count(),
             t.frames,
             t.candidates,
             t.complete,
+            t.still,
+            t.noise_px,
             t.losses.matching,
             t.losses.forward_backward,
             t.losses.residual,
@@ -94,9 +96,10 @@ pub fn track(
     Ok(TrackSummary { tracks, requested: options.features, file, overlays: overlay.map(Path::to_path_buf) })
 }
 
-/// The complete tracks of `tracks`, as the cluster stage takes them.
+/// The complete tracks of `tracks` that move (static structure left out), as the cluster stage
+/// takes them.
 pub fn features_of(tracks: &Tracks) -> Features {
-    let complete: Vec<_> = tracks.complete_tracks().collect();
+    let complete: Vec<_> = tracks.moving_tracks().collect();
     let at =
         |t: usize, k: usize| -> Vec<f32> { complete.iter().map(|tr| tr.positions[t].expect("complete")[k]).collect() };
     Features {
@@ -151,7 +154,7 @@ pub fn cluster(tracks: &Tracks, options: &ClusterOptions, out: &Path, clip: Opti
         h.cut_height,
     )?;
     let background = first_frame_or_black(clip, tracks)?;
-    let positions: Vec<[f32; 2]> = tracks.complete_tracks().map(|t| t.positions[0].expect("complete")).collect();
+    let positions: Vec<[f32; 2]> = tracks.moving_tracks().map(|t| t.positions[0].expect("complete")).collect();
     crate::cluster::pictures::write_groups_png(&out.join("groups.png"), background, &positions, &h.terminal_labels)?;
     Ok(ClusterSummary { hierarchy: h, file })
 }
@@ -268,6 +271,7 @@ impl fmt::Display for ExtractSummary {
         writeln!(f, "extract: summary")?;
         writeln!(f, "  frames           {} at {} fps", t.frames, t.fps)?;
         writeln!(f, "  features kept    {} complete tracks of {} candidates", h.features.len(), t.candidates)?;
+        writeln!(f, "  static rejected  {} complete tracks within the noise ({:.2} px)", t.still, t.noise_px)?;
         writeln!(f, "  frames rejected  {} of {} velocity frames", h.rejected_frames.len(), h.frame_means.len())?;
         writeln!(f, "  groups           {} ({})", s.groups, h.cut_reason)?;
         writeln!(f, "  joints           {} ({} level(s) of detail)", s.joints, s.variants)?;

@@ -8,7 +8,8 @@
 //! selects several times N Shi-Tomasi candidates at frame 0 (`detect.rs`), follows them all
 //! frame to frame with pyramidal Lucas-Kanade and a forward-backward check (`lk.rs`), re-aligns
 //! each to its own original window by an affine warp so it does not drift (`refine.rs`), and
-//! keeps N complete, well-spread tracks (`tracks.rs`). Pyramids are built once per frame and
+//! keeps N complete, well-spread tracks of features that move (`tracks.rs`; `still.rs` finds the
+//! static structure, which carries no wind). Pyramids are built once per frame and
 //! shared by all features (`pyramid.rs`); frames are decoded, masked and pyramided on a second
 //! thread while the features of the previous frame are tracked.
 
@@ -17,6 +18,7 @@ pub mod lk;
 mod overlay;
 pub mod pyramid;
 pub mod refine;
+pub mod still;
 pub mod tracks;
 
 use std::path::Path;
@@ -96,6 +98,13 @@ pub struct Tracks {
     pub losses: LossCounts,
     /// Where the plant's foreground stands in each frame (`None` where the mask is empty).
     pub plant_extent: Vec<Option<mask::PlantExtent>>,
+    /// The tracking noise measured from the complete tracks, pixels per axis.
+    #[serde(default)]
+    pub noise_px: f64,
+    /// Complete tracks whose motion stays within the noise (static structure), left out of the
+    /// kept features (or, with every track kept, marked `still`).
+    #[serde(default)]
+    pub still: usize,
     pub features: Vec<Track>,
 }
 
@@ -116,6 +125,9 @@ pub struct Track {
     /// For a lost feature (kept with `--all-tracks`): the frame it was lost on, and why.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lost: Option<Lost>,
+    /// A complete track whose motion stays within the noise: static structure, not the plant.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub still: bool,
 }
 
 /// When and why a feature was lost.
@@ -129,6 +141,11 @@ impl Tracks {
     /// Tracks present at every frame.
     pub fn complete_tracks(&self) -> impl Iterator<Item = &Track> {
         self.features.iter().filter(|t| t.positions.iter().all(Option::is_some))
+    }
+
+    /// Complete tracks that move: what the clustering and the rig use.
+    pub fn moving_tracks(&self) -> impl Iterator<Item = &Track> {
+        self.complete_tracks().filter(|t| !t.still)
     }
 }
 
@@ -267,7 +284,14 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
         Ok((features, foreground))
     })?;
     let candidates = features.len();
-    let chosen = choose_complete(&features, o.features, o.detect.min_distance, w, h);
+    let complete: Vec<&tracks::Feature> = features.iter().filter(|f| f.lost.is_none()).collect();
+    let paths: Vec<Vec<[f32; 2]>> =
+        complete.iter().map(|f| f.positions.iter().map(|p| p.expect("complete")).collect()).collect();
+    let stillness = still::find_still(&paths);
+    let mut still_ids: Vec<usize> =
+        complete.iter().zip(&stillness.still).filter(|(_, s)| **s).map(|(f, _)| f.id).collect();
+    still_ids.sort_unstable();
+    let chosen = choose_complete(&features, &still_ids, o.features, o.detect.min_distance, w, h);
     if chosen.len() < 10 {
         return Err(too_few(chosen.len(), foreground, candidates, w * h));
     }
@@ -285,7 +309,12 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     let kept: Vec<Track> = features
         .into_iter()
         .filter(|f| o.keep_partial || chosen.binary_search(&f.id).is_ok())
-        .map(|f| Track { id: f.id, positions: f.positions, lost: f.lost.map(|(frame, cause)| Lost { frame, cause }) })
+        .map(|f| Track {
+            id: f.id,
+            positions: f.positions,
+            lost: f.lost.map(|(frame, cause)| Lost { frame, cause }),
+            still: still_ids.binary_search(&f.id).is_ok(),
+        })
         .collect();
     Ok(Tracks {
         format: FORMAT.into(),
@@ -300,6 +329,8 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
         complete,
         losses,
         plant_extent,
+        noise_px: stillness.noise_px,
+        still: still_ids.len(),
         features: kept,
     })
 }

@@ -132,12 +132,21 @@ fn step_one(
     Ok(at)
 }
 
-/// Chooses up to `n` complete tracks (ids, ascending): the strongest first among those at
+/// Chooses up to `n` complete tracks not in `still` (sorted ids of static structure) (ids,
+/// ascending): the strongest first among those at
 /// least `min_distance` apart at frame 0, then, if that leaves fewer than `n`, the remaining
 /// complete tracks farthest from those already chosen, so the choice stays spread over the plant.
 /// `features` are in strongest-first order.
-pub fn choose_complete(features: &[Feature], n: usize, min_distance: f32, width: usize, height: usize) -> Vec<usize> {
-    let complete: Vec<&Feature> = features.iter().filter(|f| f.lost.is_none()).collect();
+pub fn choose_complete(
+    features: &[Feature],
+    still: &[usize],
+    n: usize,
+    min_distance: f32,
+    width: usize,
+    height: usize,
+) -> Vec<usize> {
+    let complete: Vec<&Feature> =
+        features.iter().filter(|f| f.lost.is_none() && still.binary_search(&f.id).is_err()).collect();
     let mut chosen: Vec<&Feature> =
         keep_apart(complete.iter().copied(), |f| (f.corner.x, f.corner.y), min_distance, n, width, height);
     let mut rest: Vec<&Feature> = complete.into_iter().filter(|f| !chosen.iter().any(|c| c.id == f.id)).collect();
