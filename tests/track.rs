@@ -296,3 +296,66 @@ fn static_structure_is_kept_out_of_the_tracks() {
     let features = windcap::pipeline::extract::features_of(&tracks);
     assert!(marked.iter().all(|t| !features.ids.contains(&t.id)));
 }
+
+/// A video whose camera dropped frames (their time stamps jump) is animated as fast as it was
+/// filmed: its tracks are resampled to the video's rate over its filmed duration, the dropped
+/// frames filled in at their times, close to the tracks of every frame.
+#[test]
+fn dropped_frames_keep_the_filmed_duration() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = SynthOptions { width: 320, height: 240, frames: 30, background_frames: 4, ..SynthOptions::default() };
+    write_synth(&o, dir.path()).unwrap();
+    let pattern = dir.path().join("frames/frame.%04d.png");
+    let video = dir.path().join("dropped.mkv");
+    // Frames 10 to 14 dropped, the others keeping their time stamps (lossless, so only the
+    // timing differs from the frames).
+    crate::common::ffmpeg(&[
+        "-framerate",
+        "25",
+        "-i",
+        pattern.to_str().unwrap(),
+        "-vf",
+        "select='not(between(n\\,10\\,14))'",
+        "-fps_mode",
+        "passthrough",
+        "-c:v",
+        "ffv1",
+        video.to_str().unwrap(),
+    ]);
+    let clip = Clip::open(&video, &OpenOptions::default()).unwrap();
+    assert_eq!(clip.info().frame_count, 25);
+    let times = clip.info().frame_times.clone().expect("the stamps are uneven");
+    assert!((times[10] - 0.6).abs() < 1e-6 && (times[24] - 1.16).abs() < 1e-6, "{times:?}");
+    assert_eq!(clip.info().fps, 25.0, "the rate of the common spacing");
+    let bg = Background::Clip(Clip::open(&dir.path().join("background"), &OpenOptions::default()).unwrap());
+    let options = TrackOptions { features: 40, ..TrackOptions::default() };
+    let out = dir.path().join("t");
+    let summary = windcap::pipeline::extract::track(&clip, &bg, &options, &out, None).unwrap();
+    let resampled = read_tracks(&out.join("tracks.json")).unwrap();
+    assert_eq!(resampled, summary.tracks);
+    assert_eq!((resampled.frames, resampled.fps), (30, 25.0), "1.16 s at 25 frames a second");
+    assert_eq!(resampled.source_times.as_ref().map(Vec::len), Some(25));
+    // Against the tracks of every frame: the same features (by their start) at the kept
+    // frames and, filled in by interpolation, at the dropped ones.
+    let (all, all_bg) = open(dir.path());
+    let every = track_clip(&all, &all_bg, &options).unwrap();
+    let (mut kept, mut filled) = (Vec::new(), Vec::new());
+    for a in resampled.complete_tracks() {
+        let Some(b) = every.complete_tracks().find(|b| b.positions[0] == a.positions[0]) else { continue };
+        for f in 0..30 {
+            let ([x0, y0], [x1, y1]) = (a.positions[f].unwrap(), b.positions[f].unwrap());
+            let e = ((x0 - x1) as f64).hypot((y0 - y1) as f64);
+            if (10..15).contains(&f) { filled.push(e) } else { kept.push(e) }
+        }
+    }
+    for v in [&mut kept, &mut filled] {
+        v.sort_by(f64::total_cmp);
+    }
+    assert!(kept.len() >= 200, "{} common features' frames", kept.len() / 25);
+    let (k50, f50, f90) = (percentile(&kept, 0.5), percentile(&filled, 0.5), percentile(&filled, 0.9));
+    println!(
+        "dropped frames: kept frames median {k50:.3} px from every frame's tracks; filled-in frames median {f50:.3} px, 90th percentile {f90:.3} px"
+    );
+    assert!(k50 < 0.1, "{k50}");
+    assert!(f50 < 1.5 && f90 < 4.0, "{f50} {f90}");
+}

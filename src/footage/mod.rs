@@ -80,6 +80,11 @@ pub struct ClipInfo {
     pub first_frame: i64,
     /// How the source stores its samples.
     pub depth: SampleDepth,
+    /// Each frame's time stamp in seconds from the first, where the video's frames are unevenly
+    /// spaced (dropped frames, a variable frame rate); `None` where they are even, and `fps`
+    /// then is the rate they were taken at. With uneven stamps, `fps` is the rate of their most
+    /// common spacing.
+    pub frame_times: Option<Vec<f64>>,
 }
 
 /// How to open a clip: the choices a user makes on the command line.
@@ -131,6 +136,8 @@ impl Clip {
         } else if video::is_video(spec) {
             let v = video::Video::probe(spec, options.frames)?;
             let names = (0..v.frame_count).map(|i| format!("frame.{:04}", v.first_frame as usize + i)).collect();
+            // A rate the user gives replaces the video's own time stamps.
+            let times = v.uneven_times.clone().filter(|_| options.fps.is_none());
             let info = ClipInfo {
                 width: v.width,
                 height: v.height,
@@ -138,6 +145,7 @@ impl Clip {
                 frame_count: v.frame_count,
                 first_frame: v.first_frame,
                 depth: SampleDepth::U8,
+                frame_times: times.filter(|_| options.deinterlace.is_none()),
             };
             (info, names, Source::Video(v))
         } else if !spec.exists() {
@@ -237,6 +245,7 @@ fn open_images(seq: sequence::Sequence, options: &OpenOptions) -> Result<(ClipIn
         frame_count: seq.paths.len(),
         first_frame: seq.first_frame,
         depth,
+        frame_times: None,
     };
     Ok((info, names, Source::Images(seq.paths)))
 }

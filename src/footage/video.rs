@@ -34,12 +34,51 @@ pub struct Video {
     pub frame_count: usize,
     /// The number of the first selected frame; the video's own frames count from 0.
     pub first_frame: i64,
+    /// The selected frames' time stamps, seconds from the first, where they are unevenly
+    /// spaced; `fps` is then the rate of their median spacing.
+    pub uneven_times: Option<Vec<f64>>,
 }
 
 #[derive(serde::Deserialize)]
 struct Probe {
     #[serde(default)]
     streams: Vec<ProbeStream>,
+    #[serde(default)]
+    packets: Vec<ProbePacket>,
+}
+
+#[derive(serde::Deserialize)]
+struct ProbePacket {
+    pts_time: Option<String>,
+}
+
+/// How far a spacing may stray from the median spacing, as a share of it, for the stamps to
+/// count as even.
+const EVEN_TOLERANCE: f64 = 0.25;
+
+/// The stamps `times` (seconds, presentation order) from the first, and whether they are
+/// uneven: a spacing more than [`EVEN_TOLERANCE`] from their median, or a median more than 1%
+/// from the nominal `fps`'s. Returns the median spacing's rate beside them.
+pub fn time_spacing(times: &[f64], fps: f64) -> (f64, Option<Vec<f64>>) {
+    if times.len() < 2 {
+        return (fps, None);
+    }
+    let steps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    let uneven_step = |median: f64| steps.iter().any(|d| (d - median).abs() > EVEN_TOLERANCE * median);
+    let mut sorted = steps.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    if median.is_nan() || median <= 0.0 {
+        return (fps, None);
+    }
+    let off_nominal = (median * fps - 1.0).abs() > 0.01;
+    if !uneven_step(median) && !off_nominal {
+        return (fps, None);
+    }
+    // The nominal rate where the common spacing is its own; else the spacing's, to a
+    // thousandth of a frame per second (a clean rate for USD's time codes).
+    let rate = if off_nominal { (1000.0 / median).round() / 1000.0 } else { fps };
+    (rate, Some(times.iter().map(|t| t - times[0]).collect()))
 }
 
 #[derive(serde::Deserialize)]
@@ -64,7 +103,7 @@ impl Video {
         }
         let output = Command::new(ffmpeg_sidecar::ffprobe::ffprobe_path())
             .args(["-v", "error", "-select_streams", "v:0", "-count_packets", "-show_entries"])
-            .arg("stream=width,height,r_frame_rate,nb_read_packets")
+            .arg("stream=width,height,r_frame_rate,nb_read_packets:packet=pts_time")
             .args(["-of", "json"])
             .arg(path)
             .output()
@@ -101,7 +140,18 @@ impl Video {
             Some(r) => (r.first, (r.last - r.first + 1) as usize),
             None => (0, total),
         };
-        Ok(Self { path: path.to_path_buf(), width, height, fps, frame_count, first_frame })
+        // Presentation times: the packets' stamps in order (decoding order differs where frames
+        // are predicted from later ones).
+        let mut times: Vec<f64> =
+            probe.packets.iter().filter_map(|p| p.pts_time.as_deref().and_then(|t| t.parse().ok())).collect();
+        times.sort_by(f64::total_cmp);
+        let selected = if times.len() == total {
+            &times[first_frame as usize..first_frame as usize + frame_count]
+        } else {
+            &[][..]
+        };
+        let (fps, uneven_times) = time_spacing(selected, fps);
+        Ok(Self { path: path.to_path_buf(), width, height, fps, frame_count, first_frame, uneven_times })
     }
 
     /// Starts `ffmpeg` and streams the selected frames.

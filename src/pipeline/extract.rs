@@ -71,6 +71,16 @@ impl fmt::Display for TrackSummary {
             t.losses.background,
             self.file.display()
         )?;
+        if let Some(times) = &t.source_times {
+            let filmed = times.last().copied().unwrap_or(0.0);
+            write!(
+                f,
+                "\ntrack: the footage's {} frames are unevenly spaced over {filmed:.2} s: resampled to {} frames at {} fps",
+                times.len(),
+                t.frames,
+                t.fps
+            )?;
+        }
         if let Some(dir) = &self.overlays {
             write!(f, "\ntrack: overlays -> {}", dir.display())?;
         }
@@ -86,13 +96,17 @@ pub fn track(
     out: &Path,
     overlay: Option<&Path>,
 ) -> Result<TrackSummary> {
-    let tracks = track_clip(clip, background, options)?;
+    let mut tracks = track_clip(clip, background, options)?;
     crate::output::create_dir(out)?;
-    let file = out.join("tracks.json");
-    write_tracks(&file, &tracks)?;
     if let Some(dir) = overlay {
         write_overlays(clip, &tracks, dir)?;
     }
+    // Unevenly spaced frames: the motion resampled to a constant rate, as fast as it was filmed.
+    if let Some(times) = &clip.info().frame_times {
+        tracks = crate::track::resample::to_constant_rate(tracks, times);
+    }
+    let file = out.join("tracks.json");
+    write_tracks(&file, &tracks)?;
     Ok(TrackSummary { tracks, requested: options.features, file, overlays: overlay.map(Path::to_path_buf) })
 }
 

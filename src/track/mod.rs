@@ -18,6 +18,7 @@ pub mod lk;
 mod overlay;
 pub mod pyramid;
 pub mod refine;
+pub mod resample;
 pub mod still;
 pub mod tracks;
 
@@ -105,6 +106,10 @@ pub struct Tracks {
     /// kept features (or, with every track kept, marked `still`).
     #[serde(default)]
     pub still: usize,
+    /// Where the footage's frames were unevenly spaced: their time stamps, seconds from the
+    /// first, and the tracks here resampled from them to `fps` over the filmed duration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source_times: Option<Vec<f64>>,
     pub features: Vec<Track>,
 }
 
@@ -331,6 +336,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
         plant_extent,
         noise_px: stillness.noise_px,
         still: still_ids.len(),
+        source_times: None,
         features: kept,
     })
 }
