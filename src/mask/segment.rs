@@ -84,34 +84,41 @@ fn median(values: &mut [f32]) -> f32 {
 pub fn fit_segmentation(clip: &Clip) -> Result<Segmentation> {
     let info = clip.info();
     let step = info.frame_count.div_ceil(SAMPLES).max(1);
-    let samples: Vec<Frame> = clip.frames()?.step_by(step).collect::<Result<_>>()?;
-    if samples.len() < 3 {
+    let count = info.frame_count.div_ceil(step);
+    if count < 3 {
         return Err(Error::option(
             "background",
             format!("the clip has {} frame(s); segmenting the plant by its motion needs at least 3", info.frame_count),
         ));
     }
     let pixels = info.width * info.height;
-    // Colour: the index of a pixel sample of every frame read (every pixel of up to 4 frames,
-    // so the histogram sees the whole picture without holding every frame's index).
-    let mut green = Vec::with_capacity(pixels * samples.len().min(4));
-    for f in samples.iter().step_by(samples.len().div_ceil(4)) {
-        green.extend(f.rgb.chunks_exact(3).map(excess_green));
+    // Streamed: each frame read keeps only its luminance; the colour histogram takes every
+    // pixel of up to 4 of them, spread over the clip.
+    let colour_every = count.div_ceil(4);
+    let mut green = Vec::with_capacity(pixels * count.min(4));
+    let mut lum: Vec<Vec<f32>> = Vec::with_capacity(count);
+    for (k, frame) in clip.frames()?.step_by(step).enumerate() {
+        let frame = frame?;
+        if k % colour_every == 0 {
+            green.extend(frame.rgb.chunks_exact(3).map(excess_green));
+        }
+        lum.push(frame.rgb.chunks_exact(3).map(luminance).collect());
     }
     let (threshold, separation) = otsu(&green);
+    drop(green);
     let green_threshold = (separation >= MIN_SEPARATION).then_some(threshold);
-    // Motion: per pixel, the luminance's temporal deviation and median absolute step.
-    let lum: Vec<Vec<f32>> = samples.iter().map(|f| f.rgb.chunks_exact(3).map(luminance).collect()).collect();
     let mut deviation = vec![0f32; pixels];
     let mut step_mad = vec![0f32; pixels];
     let mut median_luminance = vec![0f32; pixels];
     let mut column = Vec::with_capacity(lum.len());
+    let mut steps = Vec::with_capacity(lum.len());
     for i in 0..pixels {
         column.clear();
         column.extend(lum.iter().map(|l| l[i]));
         let mean = column.iter().sum::<f32>() / column.len() as f32;
         deviation[i] = (column.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / (column.len() - 1) as f32).sqrt();
-        let mut steps: Vec<f32> = column.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        steps.clear();
+        steps.extend(column.windows(2).map(|w| (w[1] - w[0]).abs()));
         step_mad[i] = median(&mut steps);
         median_luminance[i] = median(&mut column);
     }
