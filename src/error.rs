@@ -71,6 +71,11 @@ impl Error {
         Self { kind, message, source: None }
     }
 
+    /// The message with every option it names shown as `name` gives it (a flag, say).
+    pub fn render(&self, name: impl Fn(&str) -> String) -> String {
+        render_options(&self.message, name)
+    }
+
     /// The broad kind of this error.
     pub fn kind(&self) -> ErrorKind {
         self.kind
@@ -95,21 +100,20 @@ pub fn option_ref(field: &str) -> String {
 const OPTION_START: char = '\u{1}';
 const OPTION_END: char = '\u{2}';
 
-impl Error {
-    /// The message with every option it names shown as `name` gives it (a flag, say).
-    pub fn render(&self, name: impl Fn(&str) -> String) -> String {
-        let mut out = String::with_capacity(self.message.len());
-        let mut rest = self.message.as_str();
-        while let Some(start) = rest.find(OPTION_START) {
-            out.push_str(&rest[..start]);
-            let after = &rest[start + OPTION_START.len_utf8()..];
-            let end = after.find(OPTION_END).unwrap_or(after.len());
-            out.push_str(&name(&after[..end]));
-            rest = after.get(end + OPTION_END.len_utf8()..).unwrap_or("");
-        }
-        out.push_str(rest);
-        out
+/// `text` (an error's message, a warning) with every option [`option_ref`] marked in it shown
+/// as `name` gives it.
+pub fn render_options(text: &str, name: impl Fn(&str) -> String) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(start) = rest.find(OPTION_START) {
+        out.push_str(&rest[..start]);
+        let after = &rest[start + OPTION_START.len_utf8()..];
+        let end = after.find(OPTION_END).unwrap_or(after.len());
+        out.push_str(&name(&after[..end]));
+        rest = after.get(end + OPTION_END.len_utf8()..).unwrap_or("");
     }
+    out.push_str(rest);
+    out
 }
 
 impl fmt::Display for Error {

@@ -127,3 +127,44 @@ fn default_shot_terminal_joints_follow_their_branches_and_alpha_steadies_lengths
     let height = heights[heights.len() / 2] * s.units_per_pixel;
     assert!((height - asked).abs() < 1e-9 * asked, "{height} m against the asked {asked} m");
 }
+
+/// A plant cut off by the bottom of the frame: the skeleton takes its base at the bottom edge
+/// and says so, naming the option that gives the true base.
+#[test]
+fn a_plant_running_off_the_bottom_is_said_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |p: &str| dir.path().join(p).to_str().unwrap().to_string();
+    let synth =
+        crate::common::windcap(&["synth", "--out", &d("s"), "--width", "160", "--height", "120", "--frames", "10"]);
+    crate::common::ok(&synth);
+    for (sub, name) in [("frames", "frame"), ("background", "background")] {
+        std::fs::create_dir(dir.path().join(format!("c{sub}"))).unwrap();
+        crate::common::ffmpeg(&[
+            "-i",
+            &d(&format!("s/{sub}/{name}.%04d.png")),
+            "-vf",
+            "crop=160:96:0:0",
+            "-start_number",
+            "0",
+            &d(&format!("c{sub}/{name}.%04d.png")),
+        ]);
+    }
+    let (frames, background, out_dir) = (d("cframes"), d("cbackground"), d("x"));
+    let run = |extra: &[&str]| {
+        let mut args = vec!["extract", &frames, "--background", &background, "--out", &out_dir];
+        args.extend_from_slice(&["--features", "30", "--groups", "3"]);
+        args.extend_from_slice(extra);
+        crate::common::windcap(&args)
+    };
+    let out = run(&[]);
+    crate::common::ok(&out);
+    let err = crate::common::stderr(&out);
+    assert!(err.contains("runs off the bottom of the frame") && err.contains("give --base X,Y"), "{err}");
+    let skeleton: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("x/skeleton.json")).unwrap()).unwrap();
+    assert_eq!(skeleton["base_px"][1], 95.0, "the base at the bottom edge");
+    // With the base given, nothing to say.
+    let out = run(&["--base", "80,130"]);
+    crate::common::ok(&out);
+    assert!(!crate::common::stderr(&out).contains("runs off the bottom"));
+}

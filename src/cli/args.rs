@@ -259,7 +259,7 @@ pub struct SkeletonFlags {
     #[arg(long, value_enum, default_value_t = DepthArg::Auto)]
     pub depth: DepthArg,
     /// The trunk base in the image, pixels (default: the bottom centre of the plant's mask).
-    #[arg(long, value_name = "X,Y", value_delimiter = ',', num_args = 2)]
+    #[arg(long, value_name = "X,Y", value_delimiter = ',', allow_negative_numbers = true)]
     pub base: Option<Vec<f64>>,
     /// The plant's height in metres, which scales pixels to scene units.
     #[arg(long, default_value_t = 0.5)]

@@ -53,7 +53,9 @@ pub fn run(command: Command) -> Result<()> {
         Command::Track(a) => {
             let options = track_options(&a.track)?;
             let (clip, background) = open_clip_and_background(&a.input)?;
-            report_track(&x::track(&clip, &background, &options, &a.out, a.overlay.as_deref())?);
+            let summary = x::track(&clip, &background, &options, &a.out, a.overlay.as_deref())?;
+            warn(&summary.warning());
+            println!("{summary}");
         }
         Command::Cluster(a) => {
             let options = ClusterOptions { save_distances: a.save_distances.clone(), ..cluster_options(&a.cluster) };
@@ -66,7 +68,9 @@ pub fn run(command: Command) -> Result<()> {
             let tracks = crate::track::read_tracks(&a.tracks)?;
             let hierarchy = crate::cluster::hierarchy::read_hierarchy(&a.hierarchy)?;
             let clip = a.clip.as_deref().map(|c| Clip::open(c, &OpenOptions::default())).transpose()?;
-            println!("{}", x::skeleton(&tracks, &hierarchy, &options, &a.out, clip.as_ref())?);
+            let summary = x::skeleton(&tracks, &hierarchy, &options, &a.out, clip.as_ref())?;
+            warn(&summary.warnings);
+            println!("{summary}");
         }
         Command::Extract(a) => {
             // Every option is resolved, and every input opened, before any work starts.
@@ -77,9 +81,7 @@ pub fn run(command: Command) -> Result<()> {
             };
             let (clip, background) = open_clip_and_background(&a.input)?;
             let summary = x::extract(&clip, &background, &o, &a.out)?;
-            if let Some(w) = summary.track.warning() {
-                eprintln!("windcap: warning: {w}");
-            }
+            warn(summary.track.warning().iter().chain(&summary.skeleton.warnings));
             println!("{summary}");
         }
         Command::SynthMesh(a) => {
@@ -152,11 +154,11 @@ pub fn flag(field: &str) -> String {
     format!("--{name}")
 }
 
-fn report_track(summary: &crate::pipeline::extract::TrackSummary) {
-    if let Some(w) = summary.warning() {
-        eprintln!("windcap: warning: {w}");
+/// Shows each warning on standard error, its option names as flags.
+fn warn<'a>(warnings: impl IntoIterator<Item = &'a String>) {
+    for w in warnings {
+        eprintln!("windcap: warning: {}", crate::error::render_options(w, flag));
     }
-    println!("{summary}");
 }
 
 /// `AxB` as two numbers, for the option `field`.
@@ -239,7 +241,11 @@ fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonStageOptions> {
     Ok(SkeletonStageOptions {
         fit: SkeletonOptions {
             depth: a.depth.into(),
-            base_px: a.base.as_ref().map(|b| [b[0], b[1]]),
+            base_px: match a.base.as_deref() {
+                None => None,
+                Some(&[x, y]) => Some([x, y]),
+                Some(_) => return Err(Error::option("base_px", "give two numbers, X,Y")),
+            },
             plant_height: a.plant_height,
             fit_alpha: true,
             plane_edits,

@@ -198,6 +198,8 @@ pub struct SkeletonStageOptions {
 
 /// What `windcap skeleton` did.
 pub struct SkeletonSummary {
+    /// What the user should know about the result (shown apart from the summary).
+    pub warnings: Vec<String>,
     pub groups: usize,
     pub joints: usize,
     pub variants: usize,
@@ -252,7 +254,16 @@ pub fn skeleton(
         first_frame_or_black(clip, tracks)?,
         chosen,
     )?;
+    let mut warnings = Vec::new();
+    if o.fit.base_px.is_none() && runs_off_the_bottom(tracks) {
+        warnings.push(format!(
+            "the plant runs off the bottom of the frame in most frames: its base is taken at the bottom edge (y = {}), so its height and scale count only what is in view; give {} X,Y where the trunk's base is known",
+            tracks.height - 1,
+            crate::error::option_ref("base_px")
+        ));
+    }
     Ok(SkeletonSummary {
+        warnings,
         groups: chosen.groups,
         joints: skeleton.joints.len(),
         variants: fits.len(),
@@ -260,6 +271,13 @@ pub fn skeleton(
         units_per_pixel: chosen.units_per_pixel,
         file,
     })
+}
+
+/// Whether the plant's mask reaches the frame's bottom row in most frames.
+fn runs_off_the_bottom(tracks: &Tracks) -> bool {
+    let bottom = (tracks.height - 1) as f32;
+    let at_bottom = tracks.plant_extent.iter().flatten().filter(|e| e.base[1] >= bottom).count();
+    2 * at_bottom > tracks.plant_extent.iter().flatten().count()
 }
 
 /// `windcap extract`'s choices: every stage's.
