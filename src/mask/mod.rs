@@ -69,7 +69,15 @@ pub enum Masker {
         threshold: f64,
     },
     Segment(segment::Segmentation),
-    Matte(Clip),
+    /// A matte sequence, read frame by frame.
+    MatteSequence(Clip),
+    /// A still matte, read once.
+    MatteStill(Vec<u8>),
+}
+
+/// The plant mask of a matte frame: white (luminance at least one half) is plant.
+fn matte_mask(matte: &Frame) -> Vec<u8> {
+    matte.rgb.chunks_exact(3).map(|p| if p[0] + p[1] + p[2] >= 1.5 { PLANT } else { 0 }).collect()
 }
 
 impl Masker {
@@ -114,8 +122,11 @@ impl Masker {
                         ),
                     ));
                 }
-                matte.read_frame(0)?;
-                Ok(Masker::Matte(matte.clone()))
+                let first = matte.read_frame(0)?;
+                Ok(match m.frame_count {
+                    1 => Masker::MatteStill(matte_mask(&first)),
+                    _ => Masker::MatteSequence(matte.clone()),
+                })
             }
         }
     }
@@ -125,11 +136,8 @@ impl Masker {
         let mask = match self {
             Masker::Gaussian { model, threshold } => classify(model, frame, *threshold as f32),
             Masker::Segment(s) => s.classify(frame),
-            Masker::Matte(matte) => {
-                let index = if matte.info().frame_count == 1 { 0 } else { frame.index };
-                let m = matte.read_frame(index)?;
-                m.rgb.chunks_exact(3).map(|p| if p[0] + p[1] + p[2] >= 1.5 { PLANT } else { 0 }).collect()
-            }
+            Masker::MatteSequence(matte) => matte_mask(&matte.read_frame(frame.index)?),
+            Masker::MatteStill(mask) => mask.clone(),
         };
         Ok(if clean_radius > 0 { clean_mask(&mask, frame.width, frame.height, clean_radius) } else { mask })
     }

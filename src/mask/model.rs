@@ -89,7 +89,7 @@ pub fn fit_median_background(clip: &Clip, min_sigma: f32) -> Result<BackgroundMo
     Ok(BackgroundModel { width: info.width, height: info.height, mean, inv_sigma })
 }
 
-fn median(values: &mut [f32]) -> f32 {
+pub(super) fn median(values: &mut [f32]) -> f32 {
     let mid = values.len() / 2;
     let (_, m, _) = values.select_nth_unstable_by(mid, f32::total_cmp);
     *m

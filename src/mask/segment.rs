@@ -21,6 +21,7 @@
 use crate::error::{Error, Result};
 use crate::footage::{Clip, Frame};
 use crate::mask::PLANT;
+use crate::mask::model::median;
 
 /// The most frames the fit reads.
 pub const SAMPLES: usize = 31;
@@ -73,11 +74,6 @@ fn otsu(values: &[f32]) -> (f32, f32) {
         _ => 0.0,
     };
     (threshold, separation)
-}
-
-fn median(values: &mut [f32]) -> f32 {
-    values.sort_by(f32::total_cmp);
-    values[values.len() / 2]
 }
 
 /// Fits the segmentation to `clip`.

@@ -22,8 +22,7 @@ pub struct MaskSummary {
 impl fmt::Display for MaskSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let r = &self.report;
-        let mean = r.foreground_fraction.iter().sum::<f64>() / r.frames.max(1) as f64;
-        write!(f, "mask: {} frames, {:.1}% plant on average -> {}", r.frames, 100.0 * mean, self.out.display())
+        write!(f, "mask: {} frames, {:.1}% plant on average -> {}", r.frames, 100.0 * r.coverage, self.out.display())
     }
 }
 
@@ -35,7 +34,6 @@ pub fn mask(clip: &Clip, background: &Background, options: &MaskOptions, out: &P
 /// What `windcap track` did.
 pub struct TrackSummary {
     pub tracks: Tracks,
-    pub requested: usize,
     pub file: PathBuf,
     pub overlays: Option<PathBuf>,
 }
@@ -43,11 +41,11 @@ pub struct TrackSummary {
 impl TrackSummary {
     /// A warning when fewer features than asked were tracked over the whole clip.
     pub fn warning(&self) -> Option<String> {
-        let kept = self.tracks.moving_tracks().count();
-        (kept < self.requested).then(|| {
+        let (kept, t) = (self.tracks.moving_tracks().count(), &self.tracks);
+        (kept < t.requested).then(|| {
             format!(
                 "only {kept} of the {} requested features were tracked over the whole clip ({} candidates); all of them are kept",
-                self.requested, self.tracks.candidates
+                t.requested, t.candidates
             )
         })
     }
@@ -107,7 +105,7 @@ pub fn track(
     }
     let file = out.join("tracks.json");
     write_tracks(&file, &tracks)?;
-    Ok(TrackSummary { tracks, requested: options.features, file, overlays: overlay.map(Path::to_path_buf) })
+    Ok(TrackSummary { tracks, file, overlays: overlay.map(Path::to_path_buf) })
 }
 
 /// The complete tracks of `tracks` that move (static structure left out), as the cluster stage
