@@ -14,6 +14,7 @@ const OUTPUTS: &[&str] = &[
     "extract/hierarchy.json",
     "extract/skeleton.usda",
     "extract/skeleton.json",
+    "extract/report.json",
     "plant.usda",
     "plant.glb",
     "plant_flat.usda",

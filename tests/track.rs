@@ -359,3 +359,85 @@ fn dropped_frames_keep_the_filmed_duration() {
     assert!(k50 < 0.1, "{k50}");
     assert!(f50 < 1.5 && f90 < 4.0, "{f50} {f90}");
 }
+
+/// Where each frame's camera motion puts the image's corners and centre: the estimate against
+/// the truth's, pixels.
+fn camera_errors(scene: &Shot, camera: &[windcap::track::camera::Similarity]) -> Vec<f64> {
+    let (w, h) = (scene.options.width as f64 - 1.0, scene.options.height as f64 - 1.0);
+    let mut errors = Vec::new();
+    for (s, truth) in camera.iter().zip(&scene.shake) {
+        for p in [[0.0, 0.0], [w, 0.0], [0.0, h], [w, h], [w / 2.0, h / 2.0]] {
+            let q = s.apply(p);
+            let (tx, ty) = apply(truth, p[0], p[1]);
+            errors.push((q[0] - tx).hypot(q[1] - ty));
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    errors
+}
+
+/// A tripod shaking by 3 pixels in front of scenery (out-of-focus vegetation, a post, the
+/// ground), no clean plate: the camera's motion is estimated from the background within a few
+/// tenths of a pixel, the tracks stay accurate as seen, their stabilised positions follow the
+/// plant's own motion, and the textured scenery the shake makes look alive is found still.
+#[test]
+fn a_shaking_camera_is_estimated_and_removed() {
+    let dir = tempfile::tempdir().unwrap();
+    let filming = windcap::synth::Filming { shake_px: 3.0, flicker: 0.06, scenery: true };
+    let o =
+        SynthOptions { width: 320, height: 240, frames: 60, background_frames: 2, filming, ..SynthOptions::default() };
+    let scene = write_synth(&o, dir.path()).unwrap();
+    let clip = Clip::open(&dir.path().join("frames"), &OpenOptions::default()).unwrap();
+    let options = TrackOptions { features: 100, ..TrackOptions::default() };
+    let tracks = track_clip(&clip, &Background::Segment, &options).unwrap();
+    let camera = tracks.camera.as_ref().expect("a 3-pixel shake is measurable");
+    let e = camera_errors(&scene, camera);
+    let (c50, cmax) = (percentile(&e, 0.5), e[e.len() - 1]);
+    let (on_leaf, t) = truth_errors(&scene, &tracks);
+    let (t50, t90) = (percentile(&t, 0.5), percentile(&t, 0.9));
+    // Stabilised, against the plant's own motion: the truth mapped back through the true shake.
+    let ids = scene.render(0, Take::Plant, false).leaf_ids;
+    let mut s = Vec::new();
+    for track in tracks.moving_tracks() {
+        let [x0, y0] = track.positions[0].unwrap();
+        let leaf = ids[y0.round() as usize * o.width + x0.round() as usize];
+        if leaf < 0 {
+            continue;
+        }
+        let unshake: Vec<_> = scene.shake.iter().map(|m| windcap::synth::raster::invert(m).unwrap()).collect();
+        for (f, p) in tracks.stabilized(track).iter().enumerate() {
+            let [x, y] = p.unwrap();
+            let (sx, sy) = apply(&scene.leaf_motion(leaf as usize, f).unwrap(), x0 as f64, y0 as f64);
+            let (tx, ty) = apply(&unshake[f], sx, sy);
+            s.push((x as f64 - tx).hypot(y as f64 - ty));
+        }
+    }
+    s.sort_by(f64::total_cmp);
+    let (s50, s90) = (percentile(&s, 0.5), percentile(&s, 0.9));
+    println!(
+        "shaking camera ({:.2} px RMS estimated, {} references): camera error median {c50:.3} px, max {cmax:.3} px; \
+         {on_leaf} tracks on leaves, as seen median {t50:.3} px, 90th percentile {t90:.3} px; stabilised against the \
+         plant's own motion median {s50:.3} px, 90th percentile {s90:.3} px; {} still",
+        tracks.camera_rms_px, tracks.camera_references, tracks.still
+    );
+    assert!(c50 <= 0.3 && cmax <= 1.0, "camera error median {c50}, max {cmax}");
+    assert!(t50 <= 0.3 && t90 <= 1.0, "tracking error median {t50}, 90th percentile {t90}");
+    assert!(s50 <= 0.35 && s90 <= 1.2, "stabilised error median {s50}, 90th percentile {s90}");
+    // The post and the bare ground carry no moving track.
+    let post = (0.04 * o.width as f32, 0.04 * o.width as f32 + (0.05 * o.width as f32).max(8.0));
+    let trunk_x = scene.camera.origin_px.0 as f32;
+    let on_scenery = |t: &&windcap::track::Track| {
+        let [x, y] = t.positions[0].unwrap();
+        (x > post.0 - 2.0 && x < post.1 + 2.0) || (y > o.height as f32 * 11.0 / 12.0 && (x - trunk_x).abs() > 25.0)
+    };
+    let moving_on_scenery = tracks.moving_tracks().filter(on_scenery).count();
+    assert_eq!(moving_on_scenery, 0, "no moving track on the post or the ground");
+    // Without stabilisation the camera is taken as fixed.
+    let fixed = track_clip(
+        &clip,
+        &Background::Segment,
+        &TrackOptions { stabilize: windcap::track::Stabilize::None, ..options },
+    )
+    .unwrap();
+    assert!(fixed.camera.is_none() && fixed.camera_references == 0);
+}

@@ -7,7 +7,7 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::footage::FrameRange;
 
-pub use super::choices::{CameraArg, CompositeArg, DepthArg, FieldOrderArg, LinkageArg};
+pub use super::choices::{CameraArg, CompositeArg, DepthArg, FieldOrderArg, LinkageArg, StabilizeArg};
 
 /// windcap: plant motion captured from a single video, retargeted to 3D plant models.
 #[derive(Debug, Parser)]
@@ -105,6 +105,21 @@ pub struct SynthArgs {
     /// Standard deviation of the sensor noise, in [0, 1] sample units.
     #[arg(long, default_value_t = 0.01)]
     pub noise: f64,
+    /// Footage as a camera gives it: shake 3 px, flicker 0.08, --scenery and --video.
+    #[arg(long)]
+    pub as_filmed: bool,
+    /// Camera shake, pixels.
+    #[arg(long)]
+    pub shake: Option<f64>,
+    /// Exposure flicker, a share of the brightness.
+    #[arg(long)]
+    pub flicker: Option<f64>,
+    /// Out-of-focus vegetation, a post and the ground behind the plant.
+    #[arg(long)]
+    pub scenery: bool,
+    /// Also encode the clip as H.264, clip.mp4 (through ffmpeg).
+    #[arg(long)]
+    pub video: bool,
 }
 
 #[derive(Debug, Args)]
@@ -201,6 +216,9 @@ pub struct TrackFlags {
     /// Keep every candidate's track, with null after it is lost, not only complete ones.
     #[arg(long)]
     pub all_tracks: bool,
+    /// Remove the camera's motion, estimated from background corners.
+    #[arg(long, value_enum, default_value_t = StabilizeArg::Auto)]
+    pub stabilize: StabilizeArg,
     #[command(flatten)]
     pub mask: MaskFlags,
 }

@@ -77,3 +77,13 @@ choice! {
         Overview,
     }
 }
+
+choice! {
+    /// Whether the tracks are stabilised against the camera's motion.
+    StabilizeArg => crate::track::Stabilize {
+        /// Estimate it from the background and remove it where it is measurable.
+        Auto,
+        /// Take the camera as fixed.
+        None,
+    }
+}

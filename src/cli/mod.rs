@@ -18,6 +18,7 @@ use crate::mask::{Background, MaskOptions};
 use crate::pipeline::authoring::{SkeletonInOut, make_loop_asset, retime_asset, scatter_plant};
 use crate::pipeline::bind::{BindOptions, bind, synth_mesh};
 use crate::pipeline::extract::{ExtractOptions, SkeletonStageOptions};
+use crate::pipeline::render::RenderJob;
 use crate::render::backends::{Renderer, RendererKind, SceneTemplate};
 use crate::render::batch::RenderOptions;
 use crate::skeleton::SkeletonOptions;
@@ -43,6 +44,8 @@ pub fn run(command: Command) -> Result<()> {
                 terminals: a.terminals,
                 leaves_per_terminal: a.leaves,
                 noise_sigma: a.noise,
+                filming: crate::synth::Filming::chosen(a.as_filmed, a.shake, a.flicker, a.scenery),
+                video: a.video || a.as_filmed,
             };
             println!("{}", crate::pipeline::synth(&o, &a.out)?);
         }
@@ -147,6 +150,7 @@ pub fn flag(field: &str) -> String {
         "clean_radius" => "clean",
         "leaves_per_terminal" => "leaves",
         "noise_sigma" => "noise",
+        "shake_px" => "shake",
         "size" => "width/--height",
         "group_range" => "min-groups/--max-groups",
         other => return format!("--{}", other.replace('_', "-")),
@@ -199,6 +203,7 @@ fn track_options(a: &TrackFlags) -> Result<TrackOptions> {
         levels: a.levels,
         mask: mask_options(&a.mask),
         keep_partial: a.all_tracks,
+        stabilize: a.stabilize.into(),
         ..TrackOptions::default()
     };
     o.detect.block_size = a.block_size;
@@ -326,48 +331,13 @@ fn render_options(a: &RenderArgs) -> Result<RenderOptions> {
 
 fn render(a: &RenderArgs) -> Result<()> {
     let options = render_options(a)?;
-    let asset = crate::render::asset::read_asset(&a.asset)?;
-    if let Some(e) = &a.emit_jobs {
-        if e[0] != "slurm" {
+    let slurm_script = match &a.emit_jobs {
+        Some(e) if e[0] != "slurm" => {
             return Err(Error::option("emit_jobs", format!("'{}': the farm kinds are: slurm", e[0])));
         }
-        let exe =
-            std::env::current_exe().map_err(|e| Error::io(Path::new("windcap"), "find the running program", e))?;
-        let script =
-            crate::render::farm::write_slurm_script(&a.asset, &asset, &options, &a.out, Path::new(&e[1]), &exe)?;
-        println!("render: a Slurm job array of {} task(s) -> {}", script.tasks, script.path.display());
-        return Ok(());
-    }
-    let report = crate::render::batch::render_batch(&asset, &options, &a.out)?;
-    println!(
-        "render: {} rendered, {} already complete, {} failed -> {}",
-        report.rendered.len(),
-        report.skipped.len(),
-        report.failed.len(),
-        a.out.join("contact_sheet.png").display()
-    );
-    if a.movie {
-        let movie = crate::render::batch::write_movie(&a.out, &report.previews, asset.fps)?;
-        println!("render: movie -> {}", movie.display());
-    }
-    if !report.timings.is_empty() {
-        let n = report.timings.len() as f64;
-        let ours = report.timings.iter().map(|t| t.0).sum::<f64>() / n;
-        let theirs = report.timings.iter().map(|t| t.1).sum::<f64>() / n;
-        println!("render: per frame, windcap {ours:.3} s (deform, scene, files, preview), the renderer {theirs:.3} s");
-    }
-    if let Some((code, e)) = report.failed.first() {
-        for (c, e) in &report.failed {
-            eprintln!("render: frame {c} failed: {e}");
-        }
-        return Err(Error::tool(
-            "render",
-            format!(
-                "{} of {} frames failed, the first {code}: {e}",
-                report.failed.len(),
-                report.failed.len() + report.rendered.len() + report.skipped.len()
-            ),
-        ));
-    }
-    Ok(())
+        Some(e) => Some(Path::new(&e[1])),
+        None => None,
+    };
+    let job = RenderJob { asset: &a.asset, options: &options, out: &a.out, slurm_script, movie: a.movie };
+    crate::pipeline::render::render(&job, &|summary| println!("{summary}"))
 }

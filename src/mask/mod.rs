@@ -142,6 +142,20 @@ impl Masker {
         Ok(if clean_radius > 0 { clean_mask(&mask, frame.width, frame.height, clean_radius) } else { mask })
     }
 
+    /// Where `frame` may show the plant, for keeping camera references off it: the plant mask,
+    /// or for the segmentation, where the clip has vegetation colour, that colour alone (its
+    /// motion term takes a shaking camera's textured background for the plant). Uncleaned, so
+    /// that specks count too.
+    pub fn may_be_plant(&self, frame: &Frame) -> Result<Vec<u8>> {
+        match self {
+            Masker::Segment(s) => match s.vegetation(frame) {
+                Some(mask) => Ok(mask),
+                None => self.mask(frame, 0),
+            },
+            _ => self.mask(frame, 0),
+        }
+    }
+
     /// The squared Mahalanobis distance above which a pixel is plant, for the Gaussian model.
     pub fn threshold(&self) -> Option<f64> {
         match self {

@@ -145,6 +145,15 @@ impl Segmentation {
     }
 }
 
+impl Segmentation {
+    /// Where `frame`'s colour alone says vegetation; `None` where the clip shows no vegetation
+    /// colour apart from the rest.
+    pub fn vegetation(&self, frame: &Frame) -> Option<Vec<u8>> {
+        let t = self.green_threshold?;
+        Some(frame.rgb.chunks_exact(3).map(|p| if excess_green(p) > t { PLANT } else { 0 }).collect())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -108,14 +108,14 @@ pub fn track(
     Ok(TrackSummary { tracks, file, overlays: overlay.map(Path::to_path_buf) })
 }
 
-/// The complete tracks of `tracks` that move (static structure left out), as the cluster stage
-/// takes them.
+/// The complete tracks of `tracks` that move (static structure left out), stabilised, as the
+/// cluster stage takes them.
 pub fn features_of(tracks: &Tracks) -> Features {
-    let complete: Vec<_> = tracks.moving_tracks().collect();
-    let at =
-        |t: usize, k: usize| -> Vec<f32> { complete.iter().map(|tr| tr.positions[t].expect("complete")[k]).collect() };
+    let moving: Vec<_> = tracks.moving_tracks().collect();
+    let paths: Vec<Vec<Option<[f32; 2]>>> = moving.iter().map(|t| tracks.stabilized(t)).collect();
+    let at = |t: usize, k: usize| -> Vec<f32> { paths.iter().map(|p| p[t].expect("complete")[k]).collect() };
     Features {
-        ids: complete.iter().map(|t| t.id).collect(),
+        ids: moving.iter().map(|t| t.id).collect(),
         width: tracks.width,
         height: tracks.height,
         paths: Paths {
@@ -204,6 +204,8 @@ pub struct SkeletonSummary {
     pub depth: crate::skeleton::Depth,
     pub units_per_pixel: f64,
     pub file: PathBuf,
+    /// The capture report of the chosen cut (written as `report.json` and `report.png`).
+    pub report: crate::skeleton::report::Report,
 }
 
 impl fmt::Display for SkeletonSummary {
@@ -217,7 +219,8 @@ impl fmt::Display for SkeletonSummary {
             self.depth,
             self.units_per_pixel,
             self.file.display()
-        )
+        )?;
+        write!(f, "\n{}", self.report)
     }
 }
 
@@ -247,11 +250,13 @@ pub fn skeleton(
     let file = out.join("skeleton.usda");
     write_skeleton_asset(&file, &o.name, &skeleton)?;
     let chosen = &fits[0];
-    crate::skeleton::picture::write_skeleton_png(
-        &out.join("skeleton.png"),
-        first_frame_or_black(clip, tracks)?,
-        chosen,
-    )?;
+    let first = first_frame_or_black(clip, tracks)?;
+    crate::skeleton::picture::write_skeleton_png(&out.join("skeleton.png"), first.clone(), chosen)?;
+    let report = crate::skeleton::report::capture_report(tracks, hierarchy, chosen, &skeleton);
+    crate::output::write_json(&out.join("report.json"), &report)?;
+    let by_id: std::collections::HashMap<usize, [f32; 2]> =
+        tracks.features.iter().filter_map(|t| Some((t.id, t.positions[0]?))).collect();
+    crate::skeleton::picture::write_report_png(&out.join("report.png"), first, &report, &|id| by_id.get(&id).copied())?;
     let mut warnings = Vec::new();
     if o.fit.base_px.is_none() && runs_off_the_bottom(tracks) {
         warnings.push(format!(
@@ -268,6 +273,7 @@ pub fn skeleton(
         depth: o.fit.depth,
         units_per_pixel: chosen.units_per_pixel,
         file,
+        report,
     })
 }
 
@@ -314,8 +320,17 @@ impl fmt::Display for ExtractSummary {
 }
 
 /// The files `windcap extract` writes into its folder.
-pub const EXTRACT_FILES: [&str; 7] =
-    ["tracks.json", "hierarchy.json", "dendrogram.svg", "groups.png", "skeleton.usda", "skeleton.json", "skeleton.png"];
+pub const EXTRACT_FILES: [&str; 9] = [
+    "tracks.json",
+    "hierarchy.json",
+    "dendrogram.svg",
+    "groups.png",
+    "skeleton.usda",
+    "skeleton.json",
+    "skeleton.png",
+    "report.json",
+    "report.png",
+];
 
 /// Tracks, clusters and builds the skeleton of `clip` into `out`.
 pub fn extract(clip: &Clip, background: &Background, o: &ExtractOptions, out: &Path) -> Result<ExtractSummary> {

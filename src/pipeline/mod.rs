@@ -3,13 +3,14 @@
 //! writing its outputs, and returning a report the caller shows (`Display`: one line).
 //!
 //! This is the one layer that sees every stage: [`synth`] (test footage), [`extract`] (mask, track, cluster, skeleton),
-//! [`bind`] (bind, synth-mesh), [`authoring`] (loop, retime, scatter), [`demo`] (everything, on
+//! [`bind`] (bind, synth-mesh), [`authoring`] (loop, retime, scatter), [`render`], [`demo`] (everything, on
 //! a synthetic clip). The stages below it know nothing of each other's files.
 
 pub mod authoring;
 pub mod bind;
 pub mod demo;
 pub mod extract;
+pub mod render;
 
 use std::fmt;
 use std::path::{Path, PathBuf};

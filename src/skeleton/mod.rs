@@ -20,6 +20,7 @@ pub mod fit;
 pub mod json;
 pub mod model;
 pub mod picture;
+pub mod report;
 pub mod topology;
 
 use nalgebra::{Vector2, Vector3};
@@ -122,7 +123,7 @@ fn base_and_units_per_pixel(tracks: &Tracks, o: &SkeletonOptions) -> Result<([f6
 }
 
 /// Checks that `hierarchy` was made from `tracks`, and returns the clustered features'
-/// positions `[feature][frame]`.
+/// stabilised positions `[feature][frame]`.
 fn clustered_paths(tracks: &Tracks, hierarchy: &Hierarchy) -> Result<Vec<Vec<Vector2<f64>>>> {
     let mismatch = |what: String| Error::invalid("hierarchy.json", format!("does not match tracks.json: {what}"));
     if (hierarchy.width, hierarchy.height, hierarchy.frames) != (tracks.width, tracks.height, tracks.frames) {
@@ -138,7 +139,8 @@ fn clustered_paths(tracks: &Tracks, hierarchy: &Hierarchy) -> Result<Vec<Vec<Vec
         .iter()
         .map(|id| {
             let t = by_id.get(id).ok_or_else(|| mismatch(format!("feature {id} is not a complete track there")))?;
-            Ok(t.positions
+            Ok(tracks
+                .stabilized(t)
                 .iter()
                 .map(|p| p.map_or(Vector2::zeros(), |[x, y]| Vector2::new(x as f64, y as f64)))
                 .collect())

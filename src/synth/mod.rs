@@ -11,6 +11,7 @@
 //! point on a leaf at frame 0 can be followed exactly to any later frame. Everything is drawn
 //! from one seed: the same seed gives the same bytes.
 
+pub mod filming;
 pub mod plant;
 pub mod raster;
 pub mod target;
@@ -28,6 +29,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::footage::{SampleDepth, write_gray_png, write_image, write_png};
 use crate::output::{create_dir, write_json};
+pub use filming::Filming;
 use plant::{Plant, PlantParams, grow_plant};
 use raster::{Affine, Canvas};
 use wind::{Pose, Wind, simulate};
@@ -46,6 +48,10 @@ pub struct SynthOptions {
     pub leaves_per_terminal: usize,
     /// Standard deviation of the sensor noise, in sample units (`[0, 1]`).
     pub noise_sigma: f64,
+    /// Camera shake, exposure flicker and scenery behind the plant.
+    pub filming: Filming,
+    /// Also encode the clip as H.264 (`clip.mp4`, through ffmpeg) at a camera's quality.
+    pub video: bool,
 }
 
 impl Default for SynthOptions {
@@ -60,6 +66,8 @@ impl Default for SynthOptions {
             terminals: 8,
             leaves_per_terminal: 36,
             noise_sigma: 0.01,
+            filming: Filming::default(),
+            video: false,
         }
     }
 }
@@ -88,6 +96,8 @@ pub struct Shot {
     pub wind: Wind,
     pub poses: Vec<Pose>,
     pub camera: OrthoCamera,
+    /// Per frame, the camera's shake: the similarity from frame 0's view to that frame's.
+    pub shake: Vec<Affine>,
 }
 
 /// What one rendered frame holds besides its colours.
@@ -118,7 +128,15 @@ impl Shot {
         let wind = Wind::generate(options.frames, options.fps, &mut rng);
         let poses = simulate(&plant, &wind, options.frames, options.fps, &mut rng);
         let camera = frame_camera(&plant, &poses, options.width, options.height);
-        Ok(Self { options: options.clone(), plant, wind, poses, camera })
+        let centre = ((options.width as f64 - 1.0) / 2.0, (options.height as f64 - 1.0) / 2.0);
+        let shake = (0..options.frames).map(|f| options.filming.shake(options.seed, f, options.fps, centre)).collect();
+        Ok(Self { options: options.clone(), plant, wind, poses, camera, shake })
+    }
+
+    /// Where world point `p` shows at `frame`, shake and all, pixels.
+    pub fn image_from_world(&self, frame: usize, p: &Vector3<f64>) -> (f64, f64) {
+        let (x, y) = self.camera.image_from_world(p);
+        raster::apply(&self.shake[frame], x, y)
     }
 
     /// The affine map from leaf `leaf`'s plane (metres) to the image (pixels) at `frame`.
@@ -127,7 +145,7 @@ impl Shot {
         let r = pose.world_from_leaf[leaf].to_rotation_matrix();
         let s = self.camera.pixels_per_meter;
         let (tx, ty) = self.camera.image_from_world(&pose.leaf_positions[leaf]);
-        [s * r[(0, 0)], s * r[(0, 1)], tx, -s * r[(1, 0)], -s * r[(1, 1)], ty]
+        raster::compose(&self.shake[frame], &[s * r[(0, 0)], s * r[(0, 1)], tx, -s * r[(1, 0)], -s * r[(1, 1)], ty])
     }
 
     /// The affine map taking a point of leaf `leaf` from its image position at frame 0 to its
@@ -140,9 +158,21 @@ impl Shot {
     /// Draws `frame` of the plant clip, or of the background clip, with sensor noise if `noisy`.
     pub fn render(&self, frame: usize, take: Take, noisy: bool) -> Rendered {
         let o = &self.options;
-        let mut canvas = Canvas::new(o.width, o.height);
+        // The scenery stays put in the world: each pixel shows it through the frame's shake.
+        let unshake = match take {
+            Take::Plant => raster::invert(&self.shake[frame]).expect("a shake is a rotation and a shift"),
+            Take::Background => [1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+        };
+        let mut canvas = Canvas::with_backdrop(o.width, o.height, |x, y| {
+            let (u, v) = raster::apply(&unshake, x as f64, y as f64);
+            o.filming.backdrop(o.seed, u, v, o.width, o.height)
+        });
         if let Take::Plant = take {
             self.draw_plant(&mut canvas, frame);
+            let gain = o.filming.gain(o.seed, frame, o.fps);
+            if gain != 1.0 {
+                canvas.rgb.iter_mut().for_each(|v| *v = (*v * gain).clamp(0.0, 1.0));
+            }
         }
         if noisy && o.noise_sigma > 0.0 {
             let stream = match take {
@@ -181,8 +211,8 @@ impl Shot {
                 Item::Branch(i) => {
                     let j = &self.plant.joints[i];
                     let start = pose.joint_positions[j.parent.expect("only the base has no parent")];
-                    let a = self.camera.image_from_world(&start);
-                    let b = self.camera.image_from_world(&pose.joint_positions[i]);
+                    let a = self.image_from_world(frame, &start);
+                    let b = self.image_from_world(frame, &pose.joint_positions[i]);
                     canvas.draw_branch(a, b, (s * j.radius_m.0).max(1.5), (s * j.radius_m.1).max(1.5));
                 }
                 Item::Leaf(i) => canvas.draw_leaf(&self.image_from_leaf(i, frame), &self.plant.leaves[i], i as i32),
@@ -210,6 +240,12 @@ fn check(o: &SynthOptions) -> Result<()> {
     }
     if !(o.noise_sigma.is_finite() && (0.0..0.5).contains(&o.noise_sigma)) {
         return bad("noise_sigma", format!("{} is outside 0 to 0.5", o.noise_sigma));
+    }
+    if !(o.filming.shake_px.is_finite() && (0.0..=20.0).contains(&o.filming.shake_px)) {
+        return bad("shake_px", format!("{} is outside 0 to 20 pixels", o.filming.shake_px));
+    }
+    if !(o.filming.flicker.is_finite() && (0.0..0.5).contains(&o.filming.flicker)) {
+        return bad("flicker", format!("{} is outside 0 to 0.5", o.filming.flicker));
     }
     if !(o.fps.is_finite() && o.fps > 0.0) {
         return bad("fps", format!("{} is not a positive frame rate", o.fps));
@@ -268,8 +304,32 @@ pub fn write_synth(options: &SynthOptions, out: &Path) -> Result<Shot> {
         write_png(&background_dir.join(format!("background.{f:04}.png")), w, h, &r.rgb, SampleDepth::U8)
     })?;
     bar.finish_and_clear();
+    if options.video {
+        encode_h264(&frames_dir, options.fps, &out.join("clip.mp4"))?;
+    }
     write_json(&out.join("truth.json"), &truth::Truth::of(&scene))?;
     Ok(scene)
+}
+
+/// Encodes `frames/frame.%04d.png` as H.264 in `path` as a camera or phone would (yuv420p,
+/// constant rate factor 23, ffmpeg's default quality), written to a temporary name first.
+fn encode_h264(frames: &Path, fps: f64, path: &Path) -> Result<()> {
+    let partial = path.with_extension("partial.mp4");
+    let output = std::process::Command::new(ffmpeg_sidecar::paths::ffmpeg_path())
+        .args(["-v", "error", "-y", "-framerate", &fps.to_string(), "-i"])
+        .arg(frames.join("frame.%04d.png"))
+        .args(["-c:v", "libx264", "-preset", "medium", "-crf", "23", "-pix_fmt", "yuv420p", "-threads", "1"])
+        .arg(&partial)
+        .output()
+        .map_err(|e| Error::io(path, "encode with ffmpeg (is it installed?)", e))?;
+    if !output.status.success() {
+        let _ = std::fs::remove_file(&partial);
+        return Err(Error::invalid(
+            path.display(),
+            format!("ffmpeg could not encode H.264: {}", String::from_utf8_lossy(&output.stderr).trim()),
+        ));
+    }
+    std::fs::rename(&partial, path).map_err(|e| Error::io(path, "rename into place", e))
 }
 
 /// Frame 0's topmost leaf per pixel as a 16-bit PNG: the leaf index plus one, 0 where no leaf.

@@ -53,10 +53,15 @@ const BARK: [f32; 3] = [0.36, 0.26, 0.17];
 
 impl Canvas {
     pub fn new(width: usize, height: usize) -> Self {
+        Self::with_backdrop(width, height, |_, _| BACKGROUND)
+    }
+
+    /// A canvas whose every pixel `(x, y)` starts as `backdrop(x, y)`.
+    pub fn with_backdrop(width: usize, height: usize, backdrop: impl Fn(usize, usize) -> [f32; 3]) -> Self {
         Self {
             width,
             height,
-            rgb: BACKGROUND.iter().copied().cycle().take(3 * width * height).collect(),
+            rgb: (0..width * height).flat_map(|i| backdrop(i % width, i / width)).collect(),
             coverage: vec![0.0; width * height],
             leaf_ids: vec![-1; width * height],
         }
@@ -161,7 +166,7 @@ fn hash(seed: u64, x: i64, y: i64) -> f64 {
 }
 
 /// Smoothly interpolated lattice noise in `[-1, 1]`, cells of size 1.
-fn value_noise(seed: u64, x: f64, y: f64) -> f64 {
+pub fn value_noise(seed: u64, x: f64, y: f64) -> f64 {
     let (ix, iy) = (x.floor(), y.floor());
     let (fx, fy) = (x - ix, y - iy);
     let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));

@@ -34,6 +34,15 @@ pub struct Truth {
     pub wind: Vec<f64>,
     pub gust_frames: Vec<usize>,
     pub calm_frames: Vec<usize>,
+    /// Per frame, the camera's shake `[a, b, tx, ty]` (`x' = a x - b y + tx`,
+    /// `y' = b x + a y + ty`) from frame 0's view to that frame's, which the joints' and leaves'
+    /// image positions include: the plant's own motion is theirs mapped back through its inverse.
+    /// Absent for a locked-off camera.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera_motion: Option<Vec<[f64; 4]>>,
+    /// Per frame, the exposure's gain (absent where it is steady).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exposure: Option<Vec<f32>>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -95,7 +104,7 @@ impl Truth {
                 length_m: j.length_m,
                 positions_2d: (0..frames)
                     .map(|f| {
-                        let (x, y) = cam.image_from_world(&scene.poses[f].joint_positions[id]);
+                        let (x, y) = scene.image_from_world(f, &scene.poses[f].joint_positions[id]);
                         [x, y]
                     })
                     .collect(),
@@ -141,6 +150,10 @@ impl Truth {
             wind: scene.wind.strength.clone(),
             gust_frames: scene.wind.gust_frames.clone(),
             calm_frames: scene.wind.calm_frames.clone(),
+            camera_motion: (o.filming.shake_px > 0.0)
+                .then(|| scene.shake.iter().map(|m| [m[0], m[3], m[2], m[5]].map(round_affine)).collect()),
+            exposure: (o.filming.flicker > 0.0)
+                .then(|| (0..frames).map(|f| o.filming.gain(o.seed, f, o.fps)).collect()),
         }
     }
 }

@@ -13,6 +13,7 @@
 //! shared by all features (`pyramid.rs`); frames are decoded, masked and pyramided on a second
 //! thread while the features of the previous frame are tracked.
 
+pub mod camera;
 pub mod detect;
 pub mod lk;
 mod overlay;
@@ -53,7 +54,24 @@ pub struct TrackOptions {
     /// Keep every candidate's track, lost ones with `null` after their loss, not only the
     /// chosen complete ones.
     pub keep_partial: bool,
+    pub stabilize: Stabilize,
 }
+
+/// Whether the tracks are stabilised against the camera's motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stabilize {
+    /// Estimate the camera's motion from the background and remove it where it is measurable.
+    Auto,
+    /// Take the camera as fixed.
+    None,
+}
+
+/// Background corners followed to estimate the camera's motion, at most.
+pub const REFERENCES: usize = 200;
+/// Camera motion below this root-mean-square displacement, pixels, is left in (it is within
+/// what the estimate itself can tell).
+pub const CAMERA_FLOOR_PX: f64 = 0.2;
 
 impl Default for TrackOptions {
     fn default() -> Self {
@@ -69,6 +87,7 @@ impl Default for TrackOptions {
             },
             mask: MaskOptions::default(),
             keep_partial: false,
+            stabilize: Stabilize::Auto,
         }
     }
 }
@@ -110,6 +129,21 @@ pub struct Tracks {
     /// first, and the tracks here resampled from them to `fps` over the filmed duration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source_times: Option<Vec<f64>>,
+    /// The mean share of the frame the plant's mask covers.
+    #[serde(default)]
+    pub coverage: f64,
+    /// The camera's motion as estimated from the background: its root-mean-square
+    /// displacement of the plant's features, pixels, and how many background corners (median
+    /// per frame) agreed on it; 0 when none was followed.
+    #[serde(default)]
+    pub camera_rms_px: f64,
+    #[serde(default)]
+    pub camera_references: usize,
+    /// Where the camera measurably moved: per frame the similarity `[a, b, tx, ty]` from frame
+    /// 0's view to that frame's (`x' = a x - b y + tx`, `y' = b x + a y + ty`). Positions are
+    /// as seen; [`Tracks::stabilized`] maps them back into frame 0's view.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<Vec<camera::Similarity>>,
     pub features: Vec<Track>,
 }
 
@@ -152,6 +186,27 @@ impl Tracks {
     pub fn moving_tracks(&self) -> impl Iterator<Item = &Track> {
         self.complete_tracks().filter(|t| !t.still)
     }
+
+    /// `track`'s positions with the camera's motion removed (as seen where it was not
+    /// measured): what the clustering, the rig and the capture report use.
+    pub fn stabilized(&self, track: &Track) -> Vec<Option<[f32; 2]>> {
+        stabilize_path(self.camera.as_deref(), &track.positions)
+    }
+}
+
+/// `positions` mapped back through the inverse of each frame's `camera` motion.
+fn stabilize_path(camera: Option<&[camera::Similarity]>, positions: &[Option<[f32; 2]>]) -> Vec<Option<[f32; 2]>> {
+    let Some(camera) = camera else { return positions.to_vec() };
+    positions
+        .iter()
+        .zip(camera)
+        .map(|(p, s)| {
+            p.map(|[x, y]| {
+                let q = s.inverse().apply([x as f64, y as f64]);
+                [q[0] as f32, q[1] as f32]
+            })
+        })
+        .collect()
 }
 
 /// Reads and checks `tracks.json`.
@@ -213,18 +268,22 @@ fn check(o: &TrackOptions) -> Result<()> {
     Ok(())
 }
 
-/// A frame made ready for tracking: its pyramid and its plant mask.
+/// A frame made ready for tracking: its pyramid and its plant mask; for the first frame, also
+/// where the plant may be, to keep the camera's references off it.
 struct Prepared {
     pyramid: Pyramid,
     mask: Vec<u8>,
     extent: Option<mask::PlantExtent>,
+    may_be_plant: Option<Vec<u8>>,
 }
 
 fn prepare(frame: &crate::footage::Frame, masker: &Masker, o: &TrackOptions) -> Result<Prepared> {
     let plant = masker.mask(frame, o.mask.clean_radius)?;
     let min_size = 2 * o.step.lk.half_window + 3;
     let extent = mask::plant_extent(&plant, frame.width);
-    Ok(Prepared { pyramid: Pyramid::build(luma_plane(frame), o.levels, min_size), mask: plant, extent })
+    let may_be_plant =
+        (frame.index == 0 && o.stabilize == Stabilize::Auto).then(|| masker.may_be_plant(frame)).transpose()?;
+    Ok(Prepared { pyramid: Pyramid::build(luma_plane(frame), o.levels, min_size), mask: plant, extent, may_be_plant })
 }
 
 /// Tracks features over `clip`, keeping them on the plant as `background` separates it.
@@ -243,7 +302,8 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     let (sender, receiver) = std::sync::mpsc::sync_channel::<Result<Prepared>>(2);
     let frames = clip.frames()?;
     let mut plant_extent = Vec::with_capacity(info.frame_count);
-    let (features, foreground) = std::thread::scope(|scope| -> Result<(Vec<Feature>, usize)> {
+    let mut plant_pixels = 0usize;
+    let followed = std::thread::scope(|scope| -> Result<Followed> {
         scope.spawn(|| {
             use rayon::prelude::*;
             let mut frames = frames;
@@ -264,6 +324,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
         });
         let mut prev = receiver.recv().map_err(|_| Error::invalid("footage", "the clip has no frames"))??;
         let foreground = prev.mask.iter().filter(|&&m| m != 0).count();
+        plant_pixels += foreground;
         plant_extent.push(prev.extent);
         let level = &prev.pyramid.levels[0];
         let spacing = DetectOptions {
@@ -274,6 +335,19 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
         let prev_mask = &prev.mask;
         let corners = good_features(&level.dx, &level.dy, &|x, y| prev_mask[y * w + x] != 0, &spacing);
         let mut features = start_features(&corners, &prev.pyramid, info.frame_count, &o.step);
+        // Background corners, well clear of the plant, for the camera's motion.
+        let mut references = if let Some(may_be_plant) = &prev.may_be_plant {
+            let clear = clear_of_plant(may_be_plant, w, h, o.step.lk.half_window + 2);
+            let spread = DetectOptions {
+                max_features: REFERENCES,
+                min_distance: 0.5 * o.detect.min_distance,
+                ..o.detect.clone()
+            };
+            let corners = good_features(&level.dx, &level.dy, &|x, y| clear[y * w + x], &spread);
+            start_features(&corners, &prev.pyramid, info.frame_count, &o.step)
+        } else {
+            Vec::new()
+        };
         bar.inc(1);
         for frame in 1..info.frame_count {
             let next = receiver.recv().map_err(|_| {
@@ -281,17 +355,31 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
             })??;
             let on_plant = |x: f32, y: f32| near_plant(&next.mask, w, h, x, y);
             step_features(&mut features, &prev.pyramid, &next.pyramid, &on_plant, frame, &o.step);
+            step_features(&mut references, &prev.pyramid, &next.pyramid, &|_, _| true, frame, &o.step);
+            plant_pixels += next.mask.iter().filter(|&&m| m != 0).count();
             plant_extent.push(next.extent);
             prev = next;
             bar.inc(1);
         }
         bar.finish_and_clear();
-        Ok((features, foreground))
+        Ok(Followed { features, references, foreground })
     })?;
+    let Followed { features, references, foreground } = followed;
     let candidates = features.len();
+    // The camera's motion, from the background corners, where it is measurable.
+    let reference_paths: Vec<Vec<Option<[f32; 2]>>> = references.into_iter().map(|f| f.positions).collect();
+    let estimate = (reference_paths.len() >= camera::MIN_REFERENCES)
+        .then(|| camera::estimate(&reference_paths, info.frame_count, &camera::RansacOptions::default()));
+    let plant_at_0: Vec<[f64; 2]> =
+        features.iter().filter(|f| f.lost.is_none()).map(|f| f.corner).map(|c| [c.x as f64, c.y as f64]).collect();
+    let camera_rms_px = estimate.as_ref().map_or(0.0, |e| camera::rms_motion(&e.motion, &plant_at_0));
+    let camera_references = estimate.as_ref().map_or(0, |e| e.median_inliers);
+    let camera = estimate.filter(|_| camera_rms_px > CAMERA_FLOOR_PX).map(|e| e.motion);
     let complete: Vec<&tracks::Feature> = features.iter().filter(|f| f.lost.is_none()).collect();
-    let paths: Vec<Vec<[f32; 2]>> =
-        complete.iter().map(|f| f.positions.iter().map(|p| p.expect("complete")).collect()).collect();
+    let paths: Vec<Vec<[f32; 2]>> = complete
+        .iter()
+        .map(|f| stabilize_path(camera.as_deref(), &f.positions).into_iter().map(|p| p.expect("complete")).collect())
+        .collect();
     let stillness = still::find_still(&paths);
     let mut still_ids: Vec<usize> =
         complete.iter().zip(&stillness.still).filter(|(_, s)| **s).map(|(f, _)| f.id).collect();
@@ -337,8 +425,47 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
         noise_px: stillness.noise_px,
         still: still_ids.len(),
         source_times: None,
+        coverage: plant_pixels as f64 / (w * h * info.frame_count) as f64,
+        camera_rms_px,
+        camera_references,
+        camera,
         features: kept,
     })
+}
+
+/// What the frame-by-frame loop followed: the plant's candidates and the background's.
+struct Followed {
+    features: Vec<Feature>,
+    references: Vec<Feature>,
+    foreground: usize,
+}
+
+/// Per pixel, whether no plant pixel lies within `radius` (a square neighbourhood): where a
+/// background corner's window sees the background alone.
+fn clear_of_plant(mask: &[u8], w: usize, h: usize, radius: usize) -> Vec<bool> {
+    // A running count of plant pixels along rows, then along columns of those counts.
+    let mut rows = vec![0u32; w * h];
+    for y in 0..h {
+        let row = &mask[y * w..(y + 1) * w];
+        let mut prefix = vec![0u32; w + 1];
+        for x in 0..w {
+            prefix[x + 1] = prefix[x] + u32::from(row[x] != 0);
+        }
+        for x in 0..w {
+            rows[y * w + x] = prefix[(x + radius + 1).min(w)] - prefix[x.saturating_sub(radius)];
+        }
+    }
+    let mut clear = vec![false; w * h];
+    for x in 0..w {
+        let mut prefix = vec![0u32; h + 1];
+        for y in 0..h {
+            prefix[y + 1] = prefix[y] + rows[y * w + x];
+        }
+        for y in 0..h {
+            clear[y * w + x] = prefix[(y + radius + 1).min(h)] - prefix[y.saturating_sub(radius)] == 0;
+        }
+    }
+    clear
 }
 
 /// The error for a clip that left fewer than 10 complete tracks, naming the likely cause.

@@ -7,6 +7,7 @@
 //! and the plant's extent is the nearer source frame's. In: the tracks of the source frames and
 //! their time stamps. Out: the tracks at the constant rate, `source_times` recording the stamps.
 
+use crate::track::camera::Similarity;
 use crate::track::{Lost, Track, Tracks};
 
 /// The source frames around time `t` of `times` (ascending, from 0) and the blend weight of the
@@ -49,7 +50,16 @@ pub fn to_constant_rate(tracks: Tracks, times: &[f64]) -> Tracks {
         .collect();
     let plant_extent =
         at.iter().map(|&(a, b, w)| if w < 0.5 { tracks.plant_extent[a] } else { tracks.plant_extent[b] }).collect();
-    Tracks { frames, plant_extent, features, source_times: Some(times.to_vec()), ..tracks }
+    // The camera's motion blends as its parameters do (small motions between frames).
+    let camera = tracks.camera.as_ref().map(|c| {
+        at.iter()
+            .map(|&(a, b, w)| {
+                let (p, q): ([f64; 4], [f64; 4]) = (c[a].into(), c[b].into());
+                Similarity::from(std::array::from_fn::<f64, 4, _>(|k| p[k] + w * (q[k] - p[k])))
+            })
+            .collect()
+    });
+    Tracks { frames, plant_extent, features, camera, source_times: Some(times.to_vec()), ..tracks }
 }
 
 #[cfg(test)]
@@ -83,6 +93,10 @@ mod tests {
             noise_px: 0.0,
             still: 0,
             source_times: None,
+            coverage: 0.5,
+            camera_rms_px: 0.0,
+            camera_references: 0,
+            camera: None,
             features: vec![track],
         };
         let r = to_constant_rate(tracks, &times);

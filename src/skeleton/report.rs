@@ -1,0 +1,371 @@
+//! The capture report: how much of the footage's motion the rig reproduces, measured without
+//! any truth, so a user can tell a good capture from a bad one at a glance.
+//!
+//! Each clustered feature is carried by its replica point on its group's tip joint, as
+//! `skeleton.usda` binds it, skinned at every frame (UsdSkel's `W_t B^-1`) and projected back
+//! into the image with the skeleton's own pixel scale (depth dropped: the footage is seen from
+//! the front). Against the feature's stabilised track `p_t`, over all features and frames:
+//!
+//! - `explained`: the share of the features' motion energy the rig reproduces,
+//!   `1 - sum |p_rig - p|^2 / sum |p - p_0|^2`;
+//! - `beyond_one_similarity`: the share of what one rigid plant leaves, `1 - SSE_rig /
+//!   SSE_one`, where `SSE_one` is one 2D similarity per frame fitted to all features by least
+//!   squares (below 0 the rig does worse than that single similarity).
+//!
+//! Beside the rig's, the same two figures for one free similarity per group and frame (the best
+//! any rig with these groups can do) and for the one similarity itself.
+//!
+//! In: the tracks, the hierarchy, the fit of the chosen cut and its skeleton model. Out: a
+//! [`Report`], written as `report.json` (schema `schemas/report.schema.json`).
+
+use nalgebra::{Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::cluster::hierarchy::Hierarchy;
+use crate::skeleton::topology::NodeKind;
+use crate::skeleton::{JointKind, Skeleton, SkeletonFit};
+use crate::track::Tracks;
+use crate::track::camera::Similarity;
+
+/// The identifier in `report.json`'s `format` field.
+pub const FORMAT: &str = "windcap-report";
+
+/// The capture report.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Report {
+    pub format: String,
+    pub version: u32,
+    /// `"good"`, `"fair"` or `"poor"`: see [`grade`].
+    pub grade: String,
+    /// Why the grade is not `"good"`, in words.
+    pub concerns: Vec<String>,
+    pub frames: usize,
+    pub fps: f64,
+    /// How the footage's time was kept: `"constant"` (as filmed) or `"resampled"` (unevenly
+    /// spaced frames resampled to `fps` over the filmed duration).
+    pub timing: String,
+    /// The animation's span, `(frames - 1) / fps`, seconds; for resampled footage, the filmed
+    /// duration.
+    pub duration_s: f64,
+    /// The mean share of the frame the plant's mask covers.
+    pub coverage: f64,
+    pub features: FeatureCounts,
+    pub camera: CameraReport,
+    pub groups: usize,
+    pub joints: usize,
+    pub fidelity: Fidelity,
+    /// Per terminal group: its features and the rig's and the group similarity's RMS error.
+    pub per_group: Vec<GroupFidelity>,
+    /// Per clustered feature: its group and the rig's RMS error over the frames, pixels.
+    pub per_feature: Vec<FeatureFidelity>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct FeatureCounts {
+    pub candidates: usize,
+    /// Features the rig is fitted to (complete, moving tracks).
+    pub used: usize,
+    pub complete: usize,
+    /// Features followed over only part of the clip that the rig uses.
+    pub partial: usize,
+    /// Complete tracks whose motion stays within the noise: static structure, left out.
+    pub static_rejected: usize,
+    /// The tracking noise, pixels per axis.
+    pub noise_px: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct CameraReport {
+    /// Whether the tracks were stabilised against the camera's motion.
+    pub stabilized: bool,
+    /// The camera's motion, root-mean-square displacement of the plant's features, pixels.
+    pub rms_px: f64,
+    /// Background corners that agreed on it (median per frame).
+    pub references: usize,
+}
+
+/// The two shares of one model, with its errors.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct Shares {
+    /// `1 - SSE / motion energy`; `None` where the features do not move.
+    pub explained: Option<f64>,
+    /// `1 - SSE / SSE_one_similarity`; `None` where one similarity explains everything.
+    pub beyond_one_similarity: Option<f64>,
+    /// Root-mean-square error over features and frames, pixels.
+    pub rms_px: f64,
+    /// The median and 90th percentile of the per-sample error, pixels.
+    pub median_px: f64,
+    pub p90_px: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Fidelity {
+    /// The features' motion energy, `sum |p - p_0|^2` over features and frames, per sample,
+    /// square pixels.
+    pub motion_px2: f64,
+    /// The rig's replica points, skinned and projected.
+    pub rig: Shares,
+    /// One free 2D similarity per group and frame: the best any rig with these groups can do.
+    pub group_similarity: Shares,
+    /// One 2D similarity per frame for all features: one rigid plant.
+    pub one_similarity: Shares,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct GroupFidelity {
+    pub label: usize,
+    pub joint: String,
+    pub features: usize,
+    pub rig_rms_px: f64,
+    pub similarity_rms_px: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct FeatureFidelity {
+    pub id: usize,
+    pub group: usize,
+    /// The rig's RMS error over the frames, pixels.
+    pub rms_px: f64,
+    /// The feature's own RMS motion from its frame-0 position, pixels.
+    pub motion_rms_px: f64,
+}
+
+/// The features a report measures: per feature, its stabilised track, its group and where the
+/// rig puts it at every frame.
+struct Measured {
+    ids: Vec<usize>,
+    groups: Vec<usize>,
+    tracks: Vec<Vec<[f64; 2]>>,
+    rig: Vec<Vec<[f64; 2]>>,
+}
+
+fn measure(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit, skeleton: &Skeleton) -> Measured {
+    let by_id: std::collections::HashMap<usize, &crate::track::Track> =
+        tracks.features.iter().map(|t| (t.id, t)).collect();
+    let frames = skeleton.frames();
+    let skinning: Vec<_> = (0..frames).map(|t| skeleton.skinning_transforms(t)).collect();
+    let upp = skeleton.scene_units_per_pixel;
+    let to_image = |p: &Point3<f64>| [p.x / upp + skeleton.base_px[0], skeleton.base_px[1] - p.y / upp];
+    let mut m = Measured { ids: Vec::new(), groups: Vec::new(), tracks: Vec::new(), rig: Vec::new() };
+    for (node, points) in &fit.replica {
+        let NodeKind::Terminal { label, features } = &fit.nodes[*node].kind else { continue };
+        let a = &fit.animation;
+        let Some(tip) = (0..a.joints.len()).position(|k| a.joints[k].kind == JointKind::Tip && a.nodes[k] == *node)
+        else {
+            continue;
+        };
+        for (&f, r) in features.iter().zip(points) {
+            let id = hierarchy.features[f];
+            let Some(track) = by_id.get(&id) else { continue };
+            let seen = tracks.stabilized(track);
+            let path: Option<Vec<[f64; 2]>> = seen.iter().map(|p| p.map(|[x, y]| [x as f64, y as f64])).collect();
+            let Some(path) = path else { continue };
+            let at = Point3::from(Vector3::new(r.x, r.y, r.z));
+            m.rig.push(skinning.iter().map(|s| to_image(&s[tip].transform_point(&at))).collect());
+            m.tracks.push(path);
+            m.ids.push(id);
+            m.groups.push(*label);
+        }
+    }
+    m
+}
+
+/// Per feature, the squared errors at every frame of one similarity per frame fitted to the
+/// features `members` (indices into `m`) from frame 0.
+fn similarity_errors(m: &Measured, members: &[usize], frames: usize) -> Vec<Vec<f64>> {
+    let mut out = vec![Vec::with_capacity(frames); members.len()];
+    let from: Vec<[f64; 2]> = members.iter().map(|&i| m.tracks[i][0]).collect();
+    for t in 0..frames {
+        let to: Vec<[f64; 2]> = members.iter().map(|&i| m.tracks[i][t]).collect();
+        let s = Similarity::fit(&from, &to).unwrap_or(Similarity::IDENTITY);
+        for (k, (f, g)) in from.iter().zip(&to).enumerate() {
+            let q = s.apply(*f);
+            out[k].push((q[0] - g[0]).powi(2) + (q[1] - g[1]).powi(2));
+        }
+    }
+    out
+}
+
+fn percentile(values: &mut [f64], q: f64) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    values.sort_by(f64::total_cmp);
+    values[((values.len() - 1) as f64 * q).round() as usize]
+}
+
+fn shares(squared: &[Vec<f64>], motion: f64, sse_one: f64) -> Shares {
+    let sse: f64 = squared.iter().flatten().sum();
+    let n = squared.iter().map(Vec::len).sum::<usize>().max(1);
+    let mut errors: Vec<f64> = squared.iter().flatten().map(|e| e.sqrt()).collect();
+    Shares {
+        explained: (motion > 0.0).then(|| 1.0 - sse / motion),
+        beyond_one_similarity: (sse_one > 1e-12).then(|| 1.0 - sse / sse_one),
+        rms_px: (sse / n as f64).sqrt(),
+        median_px: percentile(&mut errors, 0.5),
+        p90_px: percentile(&mut errors, 0.9),
+    }
+}
+
+/// The least features, and the least share of what one similarity leaves, for a good capture.
+pub const GOOD_FEATURES: usize = 50;
+pub const GOOD_BEYOND_ONE: f64 = 0.5;
+/// Below this many features a capture is poor whatever its fit.
+pub const POOR_FEATURES: usize = 20;
+
+/// The grade of a capture: `"poor"` when the rig does worse than one rigid similarity or rests
+/// on fewer than [`POOR_FEATURES`] features; `"good"` when it explains at least
+/// [`GOOD_BEYOND_ONE`] of what one similarity leaves, on at least [`GOOD_FEATURES`] features;
+/// `"fair"` between. Returns it with the concerns behind it.
+pub fn grade(used: usize, rig: &Shares) -> (String, Vec<String>) {
+    let mut concerns = Vec::new();
+    let beyond = rig.beyond_one_similarity.unwrap_or(1.0);
+    if used < POOR_FEATURES {
+        concerns.push(format!("only {used} features carry the rig (fewer than {POOR_FEATURES})"));
+    } else if used < GOOD_FEATURES {
+        concerns.push(format!("{used} features carry the rig (a good capture has {GOOD_FEATURES} or more)"));
+    }
+    if beyond < 0.0 {
+        concerns.push(format!(
+            "the rig reproduces the motion worse than one rigid similarity per frame ({:.0}% of what it leaves)",
+            100.0 * beyond
+        ));
+    } else if beyond < GOOD_BEYOND_ONE {
+        concerns.push(format!(
+            "the rig reproduces {:.0}% of the motion one rigid similarity per frame leaves (a good capture, {:.0}% or more)",
+            100.0 * beyond,
+            100.0 * GOOD_BEYOND_ONE
+        ));
+    }
+    let g = if used < POOR_FEATURES || beyond < 0.0 {
+        "poor"
+    } else if concerns.is_empty() {
+        "good"
+    } else {
+        "fair"
+    };
+    (g.into(), concerns)
+}
+
+/// The capture report of `skeleton` (the model of `fit`, the chosen cut) over `tracks`.
+pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit, skeleton: &Skeleton) -> Report {
+    let m = measure(tracks, hierarchy, fit, skeleton);
+    let frames = skeleton.frames();
+    let rig: Vec<Vec<f64>> = m
+        .tracks
+        .iter()
+        .zip(&m.rig)
+        .map(|(p, r)| p.iter().zip(r).map(|(a, b)| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).collect())
+        .collect();
+    let all: Vec<usize> = (0..m.ids.len()).collect();
+    let one = similarity_errors(&m, &all, frames);
+    let mut group = vec![Vec::new(); m.ids.len()];
+    let mut labels: Vec<usize> = m.groups.clone();
+    labels.sort_unstable();
+    labels.dedup();
+    let mut per_group = Vec::new();
+    for &label in &labels {
+        let members: Vec<usize> = all.iter().copied().filter(|&i| m.groups[i] == label).collect();
+        let errors = similarity_errors(&m, &members, frames);
+        let rms = |rows: &mut dyn Iterator<Item = &Vec<f64>>| {
+            let (s, n) = rows.fold((0.0, 0usize), |(s, n), r| (s + r.iter().sum::<f64>(), n + r.len()));
+            (s / n.max(1) as f64).sqrt()
+        };
+        let joint = skeleton
+            .joints
+            .iter()
+            .find(|j| j.kind == JointKind::Tip && j.terminal_label == Some(label))
+            .map_or_else(String::new, |j| j.name.clone());
+        per_group.push(GroupFidelity {
+            label,
+            joint,
+            features: members.len(),
+            rig_rms_px: rms(&mut members.iter().map(|&i| &rig[i])),
+            similarity_rms_px: rms(&mut errors.iter()),
+        });
+        for (&i, e) in members.iter().zip(errors) {
+            group[i] = e;
+        }
+    }
+    let motion: f64 =
+        m.tracks.iter().flat_map(|p| p.iter().map(move |q| (q[0] - p[0][0]).powi(2) + (q[1] - p[0][1]).powi(2))).sum();
+    let sse_one: f64 = one.iter().flatten().sum();
+    let samples = (m.ids.len() * frames).max(1) as f64;
+    let fidelity = Fidelity {
+        motion_px2: motion / samples,
+        rig: shares(&rig, motion, sse_one),
+        group_similarity: shares(&group, motion, sse_one),
+        one_similarity: shares(&one, motion, sse_one),
+    };
+    let rms = |e: &mut dyn Iterator<Item = f64>| {
+        let (s, n) = e.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+        (s / n.max(1) as f64).sqrt()
+    };
+    let per_feature = (0..m.ids.len())
+        .map(|i| {
+            let p = &m.tracks[i];
+            FeatureFidelity {
+                id: m.ids[i],
+                group: m.groups[i],
+                rms_px: rms(&mut rig[i].iter().copied()),
+                motion_rms_px: rms(&mut p.iter().map(|q| (q[0] - p[0][0]).powi(2) + (q[1] - p[0][1]).powi(2))),
+            }
+        })
+        .collect();
+    let used = m.ids.len();
+    let (grade, concerns) = grade(used, &fidelity.rig);
+    Report {
+        format: FORMAT.into(),
+        version: 1,
+        grade,
+        concerns,
+        frames,
+        fps: tracks.fps,
+        timing: if tracks.source_times.is_some() { "resampled" } else { "constant" }.into(),
+        duration_s: (frames.max(1) - 1) as f64 / tracks.fps,
+        coverage: tracks.coverage,
+        features: FeatureCounts {
+            candidates: tracks.candidates,
+            used,
+            complete: used,
+            partial: 0,
+            static_rejected: tracks.still,
+            noise_px: tracks.noise_px,
+        },
+        camera: CameraReport {
+            stabilized: tracks.camera.is_some(),
+            rms_px: tracks.camera_rms_px,
+            references: tracks.camera_references,
+        },
+        groups: fit.groups,
+        joints: skeleton.joints.len(),
+        fidelity,
+        per_group,
+        per_feature,
+    }
+}
+
+impl std::fmt::Display for Report {
+    /// The headline: what was used, and how well the rig reproduces the footage.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let pct = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{:.0}%", 100.0 * v));
+        let (r, g) = (&self.fidelity.rig, &self.fidelity.group_similarity);
+        write!(
+            f,
+            "report: {} capture: {} features used ({} complete, {} partial), {} static rejected, camera motion {:.2} px RMS ({}), plant {:.0}% of the frame; the rig explains {} of the motion and {} of what one rigid plant leaves (one similarity per group: {}, {}), {:.2} px RMS",
+            self.grade,
+            self.features.used,
+            self.features.complete,
+            self.features.partial,
+            self.features.static_rejected,
+            self.camera.rms_px,
+            if self.camera.stabilized { "removed" } else { "left in" },
+            100.0 * self.coverage,
+            pct(r.explained),
+            pct(r.beyond_one_similarity),
+            pct(g.explained),
+            pct(g.beyond_one_similarity),
+            r.rms_px
+        )
+    }
+}

@@ -1,0 +1,250 @@
+//! Camera motion: a tripod shaking in the same wind moves every feature together, and that
+//! motion is not the plant's. Each frame's camera motion is a 2D similarity (zoom, roll and
+//! shift) from the first frame's view to that frame's, estimated robustly (RANSAC over pairs of
+//! points, then least squares over the inliers) from features that stand still in the world:
+//! corners off the plant, the background's. Tracks are kept as seen; the clustering, the rig
+//! and the capture report use them stabilised, mapped back through the inverse of their
+//! frame's camera motion.
+//!
+//! In: the reference features' positions per frame. Out: one [`Similarity`] per frame, and how
+//! many references carried it.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// A 2D similarity `x' = a x - b y + tx`, `y' = b x + a y + ty` (the complex map
+/// `z' = (a + ib) z + (tx + i ty)`), written in JSON as `[a, b, tx, ty]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(from = "[f64; 4]", into = "[f64; 4]")]
+pub struct Similarity {
+    pub a: f64,
+    pub b: f64,
+    pub tx: f64,
+    pub ty: f64,
+}
+
+impl From<[f64; 4]> for Similarity {
+    fn from([a, b, tx, ty]: [f64; 4]) -> Self {
+        Self { a, b, tx, ty }
+    }
+}
+
+impl From<Similarity> for [f64; 4] {
+    fn from(s: Similarity) -> Self {
+        [s.a, s.b, s.tx, s.ty]
+    }
+}
+
+impl Similarity {
+    pub const IDENTITY: Similarity = Similarity { a: 1.0, b: 0.0, tx: 0.0, ty: 0.0 };
+
+    pub fn apply(&self, p: [f64; 2]) -> [f64; 2] {
+        [self.a * p[0] - self.b * p[1] + self.tx, self.b * p[0] + self.a * p[1] + self.ty]
+    }
+
+    /// The inverse map; the identity for a degenerate (zero-scale) similarity.
+    pub fn inverse(&self) -> Similarity {
+        let n = self.a * self.a + self.b * self.b;
+        if n < 1e-12 {
+            return Self::IDENTITY;
+        }
+        let (a, b) = (self.a / n, -self.b / n);
+        Similarity { a, b, tx: -(a * self.tx - b * self.ty), ty: -(b * self.tx + a * self.ty) }
+    }
+
+    /// The least-squares similarity taking each `from` point to its `to` point (a translation
+    /// alone for one point, or for points that do not spread). `None` for no points.
+    pub fn fit(from: &[[f64; 2]], to: &[[f64; 2]]) -> Option<Similarity> {
+        let n = from.len().min(to.len());
+        if n == 0 {
+            return None;
+        }
+        let mean = |p: &[[f64; 2]]| {
+            let s = p[..n].iter().fold([0.0, 0.0], |s, q| [s[0] + q[0], s[1] + q[1]]);
+            [s[0] / n as f64, s[1] / n as f64]
+        };
+        let (mf, mt) = (mean(from), mean(to));
+        let (mut re, mut im, mut norm) = (0.0, 0.0, 0.0);
+        for (f, t) in from[..n].iter().zip(&to[..n]) {
+            let (fx, fy, gx, gy) = (f[0] - mf[0], f[1] - mf[1], t[0] - mt[0], t[1] - mt[1]);
+            // conj(f) * g
+            re += fx * gx + fy * gy;
+            im += fx * gy - fy * gx;
+            norm += fx * fx + fy * fy;
+        }
+        let (a, b) = if norm > 1e-9 { (re / norm, im / norm) } else { (1.0, 0.0) };
+        Some(Similarity { a, b, tx: mt[0] - (a * mf[0] - b * mf[1]), ty: mt[1] - (b * mf[0] + a * mf[1]) })
+    }
+
+    /// How far the similarity moves point `p`, pixels.
+    pub fn displacement(&self, p: [f64; 2]) -> f64 {
+        let q = self.apply(p);
+        (q[0] - p[0]).hypot(q[1] - p[1])
+    }
+}
+
+/// The choices of the robust fit.
+#[derive(Debug, Clone, Copy)]
+pub struct RansacOptions {
+    /// A reference within this many pixels of the model is an inlier.
+    pub threshold_px: f64,
+    pub iterations: usize,
+    pub seed: u64,
+}
+
+impl Default for RansacOptions {
+    fn default() -> Self {
+        Self { threshold_px: 1.0, iterations: 200, seed: 1 }
+    }
+}
+
+/// The robust similarity from `from` to `to` (paired points): the pair-sampled model with the
+/// most inliers, refitted by least squares over them. Returns it with its inliers' mask;
+/// `None` with fewer than 2 points.
+pub fn ransac_similarity(from: &[[f64; 2]], to: &[[f64; 2]], o: &RansacOptions) -> Option<(Similarity, Vec<bool>)> {
+    let n = from.len().min(to.len());
+    if n < 2 {
+        return None;
+    }
+    let inliers_of = |s: &Similarity| -> Vec<bool> {
+        from[..n]
+            .iter()
+            .zip(&to[..n])
+            .map(|(f, t)| {
+                let q = s.apply(*f);
+                (q[0] - t[0]).hypot(q[1] - t[1]) <= o.threshold_px
+            })
+            .collect()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
+    let mut best: Option<(usize, Vec<bool>)> = None;
+    for _ in 0..o.iterations {
+        let i = rng.random_range(0..n);
+        let j = rng.random_range(0..n);
+        if i == j || (from[i][0] - from[j][0]).hypot(from[i][1] - from[j][1]) < 2.0 {
+            continue;
+        }
+        let Some(model) = Similarity::fit(&[from[i], from[j]], &[to[i], to[j]]) else { continue };
+        let inliers = inliers_of(&model);
+        let count = inliers.iter().filter(|&&b| b).count();
+        if best.as_ref().is_none_or(|(c, _)| count > *c) {
+            best = Some((count, inliers));
+        }
+    }
+    let (_, mut inliers) = best?;
+    // Refit on the inliers, then take the refit's own inliers once more.
+    for _ in 0..2 {
+        let (f, t): (Vec<[f64; 2]>, Vec<[f64; 2]>) = (0..n).filter(|&k| inliers[k]).map(|k| (from[k], to[k])).unzip();
+        let model = Similarity::fit(&f, &t)?;
+        let refit = inliers_of(&model);
+        if refit.iter().filter(|&&b| b).count() < 2 {
+            return Some((model, inliers));
+        }
+        inliers = refit;
+    }
+    let (f, t): (Vec<[f64; 2]>, Vec<[f64; 2]>) = (0..n).filter(|&k| inliers[k]).map(|k| (from[k], to[k])).unzip();
+    Some((Similarity::fit(&f, &t)?, inliers))
+}
+
+/// The least references, and the least share of those present, that must agree on a frame's
+/// camera motion for it to be trusted.
+pub const MIN_REFERENCES: usize = 6;
+pub const MIN_INLIER_SHARE: f64 = 0.5;
+
+/// The camera motion estimated over a clip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraMotion {
+    /// Per frame, the similarity from frame 0's view to that frame's.
+    pub motion: Vec<Similarity>,
+    /// Frames whose references did not agree (or were too few): they hold the previous
+    /// frame's motion.
+    pub unreliable: usize,
+    /// The median number of reference inliers per frame.
+    pub median_inliers: usize,
+}
+
+/// Estimates each frame's camera motion from `references`, each a reference feature's positions
+/// per frame (`None` once lost): frame 0's positions against each frame's.
+pub fn estimate(references: &[Vec<Option<[f32; 2]>>], frames: usize, o: &RansacOptions) -> CameraMotion {
+    let mut motion = Vec::with_capacity(frames);
+    let (mut unreliable, mut counts) = (0, Vec::with_capacity(frames));
+    let mut previous = Similarity::IDENTITY;
+    motion.push(Similarity::IDENTITY);
+    for t in 1..frames {
+        let (from, to): (Vec<[f64; 2]>, Vec<[f64; 2]>) = references
+            .iter()
+            .filter_map(|r| match (r[0], r.get(t).copied().flatten()) {
+                (Some(a), Some(b)) => Some(([a[0] as f64, a[1] as f64], [b[0] as f64, b[1] as f64])),
+                _ => None,
+            })
+            .unzip();
+        let fit = ransac_similarity(&from, &to, &RansacOptions { seed: o.seed.wrapping_add(t as u64), ..*o });
+        match fit {
+            Some((s, inliers)) => {
+                let count = inliers.iter().filter(|&&b| b).count();
+                counts.push(count);
+                if count >= MIN_REFERENCES && count as f64 >= MIN_INLIER_SHARE * from.len() as f64 {
+                    previous = s;
+                } else {
+                    unreliable += 1;
+                }
+            }
+            None => {
+                counts.push(0);
+                unreliable += 1;
+            }
+        }
+        motion.push(previous);
+    }
+    counts.sort_unstable();
+    CameraMotion { motion, unreliable, median_inliers: counts.get(counts.len() / 2).copied().unwrap_or(0) }
+}
+
+/// The root-mean-square displacement the camera motion gives the points `at` (frame 0
+/// positions) over the frames, pixels.
+pub fn rms_motion(motion: &[Similarity], at: &[[f64; 2]]) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for s in motion {
+        for p in at {
+            sum += s.displacement(*p).powi(2);
+            n += 1;
+        }
+    }
+    if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ransac_recovers_a_similarity_despite_outliers_and_fit_inverts() {
+        let truth = Similarity { a: 1.01 * 0.02f64.cos(), b: 1.01 * 0.02f64.sin(), tx: 3.2, ty: -1.7 };
+        let from: Vec<[f64; 2]> = (0..40).map(|k| [(k * 37 % 300) as f64, (k * 53 % 200) as f64]).collect();
+        let mut to: Vec<[f64; 2]> = from.iter().map(|p| truth.apply(*p)).collect();
+        // A third of the points move on their own, as a plant's would.
+        for (k, p) in to.iter_mut().enumerate().filter(|(k, _)| k % 3 == 0) {
+            p[0] += 5.0 + k as f64;
+            p[1] -= 4.0;
+        }
+        let (s, inliers) = ransac_similarity(&from, &to, &RansacOptions::default()).unwrap();
+        assert_eq!(inliers.iter().filter(|&&b| b).count(), 26);
+        for p in [[0.0, 0.0], [300.0, 200.0]] {
+            let (q, r) = (s.apply(p), truth.apply(p));
+            assert!((q[0] - r[0]).abs() < 1e-6 && (q[1] - r[1]).abs() < 1e-6, "{s:?}");
+        }
+        let back = s.inverse().apply(s.apply([12.0, 34.0]));
+        assert!((back[0] - 12.0).abs() < 1e-9 && (back[1] - 34.0).abs() < 1e-9);
+        // Least squares on exact points is exact; one point gives a translation.
+        assert!(
+            (Similarity::fit(&from, &from.iter().map(|p| truth.apply(*p)).collect::<Vec<_>>()).unwrap().a - truth.a)
+                .abs()
+                < 1e-12
+        );
+        assert_eq!(
+            Similarity::fit(&[[1.0, 1.0]], &[[3.0, 0.0]]).unwrap(),
+            Similarity { a: 1.0, b: 0.0, tx: 2.0, ty: -1.0 }
+        );
+    }
+}

@@ -1,0 +1,105 @@
+"""Oracle tests of the capture report (report.json): its fidelity figures recomputed
+independently, the rig's points skinned by Pixar's UsdSkel (PyPI usd-core) from skeleton.usda
+and the baselines fitted by numpy's least squares, against the tracks in tracks.json."""
+
+import json
+
+import jsonschema
+import numpy as np
+import pytest
+from pxr import Usd, UsdGeom, UsdSkel
+
+
+def similarity_sse(start, path):
+    """Sum over frames of the squared residuals of the least-squares 2D similarity (x' = a x - b y
+    + tx, y' = b x + a y + ty) from the points at frame 0 (`start`, n x 2) to each frame's
+    (`path`, frames x n x 2)."""
+    n = len(start)
+    design = np.zeros((2 * n, 4))
+    design[0::2] = np.column_stack([start[:, 0], -start[:, 1], np.ones(n), np.zeros(n)])
+    design[1::2] = np.column_stack([start[:, 1], start[:, 0], np.zeros(n), np.ones(n)])
+    total = 0.0
+    for frame in path:
+        target = frame.reshape(-1)
+        params, *_ = np.linalg.lstsq(design, target, rcond=None)
+        total += float(((design @ params - target) ** 2).sum())
+    return total
+
+
+def stabilised(tracks, positions):
+    """`positions` (frames x 2) mapped back through the inverse of each frame's camera motion."""
+    camera = tracks.get("camera")
+    if camera is None:
+        return positions
+    out = np.empty_like(positions)
+    for t, (a, b, tx, ty) in enumerate(camera):
+        m = np.array([[a, -b], [b, a]])
+        out[t] = np.linalg.solve(m, positions[t] - [tx, ty])
+    return out
+
+
+@pytest.fixture(scope="module")
+def capture(default_extract):
+    load = lambda name: json.loads((default_extract / name).read_text())
+    return default_extract, load("report.json"), load("tracks.json"), load("skeleton.json")
+
+
+def test_report_validates_and_its_headline_counts_match_the_other_files(capture, schema):
+    out, report, tracks, skeleton = capture
+    validator = jsonschema.Draft202012Validator(schema("report.schema.json"))
+    validator.validate(report)
+    hierarchy = json.loads((out / "hierarchy.json").read_text())
+    assert report["features"]["used"] == len(hierarchy["features"]) == len(report["per_feature"])
+    assert report["features"]["static_rejected"] == tracks["still"]
+    assert report["groups"] == hierarchy["cuts"][0]["groups"] == len(report["per_group"])
+    assert report["joints"] == len(skeleton["joints"])
+    assert report["frames"] == skeleton["frames"] == tracks["frames"]
+    assert report["duration_s"] == pytest.approx((tracks["frames"] - 1) / tracks["fps"])
+    assert report["coverage"] == pytest.approx(tracks["coverage"])
+    with pytest.raises(jsonschema.ValidationError):
+        validator.validate(dict(report, grade="excellent"))
+
+
+def test_fidelity_equals_usdskels_skinned_replica_against_the_tracks(capture):
+    out, report, tracks, skeleton = capture
+    stage = Usd.Stage.Open(str(out / "skeleton.usda"))
+    cache = UsdSkel.Cache()
+    root = UsdSkel.Root(stage.GetDefaultPrim())
+    cache.Populate(root, Usd.TraverseInstanceProxies())
+    query = cache.GetSkelQuery(UsdSkel.Skeleton(stage.GetPrimAtPath("/Plant/Skeleton")))
+    frames, start = skeleton["frames"], skeleton["start_time_code"]
+    upp, (bx, by) = skeleton["scene_units_per_pixel"], skeleton["base_px"]
+    by_id = {f["id"]: f for f in tracks["features"]}
+    rig, seen, groups = [], [], []
+    for label in sorted({g["label"] for g in report["per_group"]}):
+        prim = stage.GetPrimAtPath(f"/Plant/Replica/g{label}")
+        skinning = cache.GetSkinningQuery(prim)
+        members = [f["id"] for f in report["per_feature"] if f["group"] == label]
+        per_frame = []
+        for t in range(frames):
+            time = Usd.TimeCode(start + t)
+            points = UsdGeom.Points(prim).GetPointsAttr().Get()
+            assert skinning.ComputeSkinnedPoints(query.ComputeSkinningTransforms(time), points, time)
+            p = np.array(points, dtype=np.float64)
+            per_frame.append(np.column_stack([p[:, 0] / upp + bx, by - p[:, 1] / upp]))
+        assert len(per_frame[0]) == len(members)
+        rig.append(np.stack(per_frame, axis=1))  # members x frames x 2
+        seen.append(np.stack([stabilised(tracks, np.array(by_id[i]["positions"], dtype=np.float64)) for i in members]))
+        groups.append(label)
+    rig_all, seen_all = np.concatenate(rig), np.concatenate(seen)
+    sse_rig = float(((rig_all - seen_all) ** 2).sum())
+    motion = float(((seen_all - seen_all[:, :1]) ** 2).sum())
+    sse_one = similarity_sse(seen_all[:, 0], seen_all.transpose(1, 0, 2))
+    sse_groups = sum(similarity_sse(s[:, 0], s.transpose(1, 0, 2)) for s in seen)
+    f = report["fidelity"]
+    samples = len(seen_all) * frames
+    print(f"rig explains {1 - sse_rig / motion:.4f} of the motion, {1 - sse_rig / sse_one:.4f} beyond one similarity; "
+          f"report says {f['rig']['explained']:.4f}, {f['rig']['beyond_one_similarity']:.4f}")
+    assert f["motion_px2"] == pytest.approx(motion / samples, rel=1e-6)
+    assert f["rig"]["explained"] == pytest.approx(1 - sse_rig / motion, abs=1e-4)
+    assert f["rig"]["beyond_one_similarity"] == pytest.approx(1 - sse_rig / sse_one, abs=1e-4)
+    assert f["rig"]["rms_px"] == pytest.approx(np.sqrt(sse_rig / samples), rel=1e-4)
+    assert f["one_similarity"]["explained"] == pytest.approx(1 - sse_one / motion, abs=1e-6)
+    assert f["group_similarity"]["beyond_one_similarity"] == pytest.approx(1 - sse_groups / sse_one, abs=1e-6)
+    # The best rig with these groups does at least as well as one similarity for all.
+    assert f["group_similarity"]["beyond_one_similarity"] >= 0
