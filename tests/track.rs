@@ -289,7 +289,7 @@ fn static_structure_is_kept_out_of_the_tracks() {
     // With every track kept, the still ones are marked, and the clustering leaves them out.
     let all = TrackOptions { features: 60, keep_partial: true, ..TrackOptions::default() };
     let tracks = track_clip(&clip, &matte, &all).unwrap();
-    let marked: Vec<_> = tracks.complete_tracks().filter(|t| t.still).collect();
+    let marked: Vec<_> = tracks.usable_tracks().filter(|t| t.still).collect();
     assert_eq!(marked.len(), tracks.still);
     let near_post = |t: &&windcap::track::Track| (t.positions[0].unwrap()[0] as usize) < post.end + 10;
     assert!(marked.iter().all(near_post), "only the post is still");

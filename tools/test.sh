@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # windcap's whole test suite on a fresh machine: installs what the tests need when it is
 # missing (Debian packages: ffmpeg, POV-Ray, node; a Python virtual environment in .venv with the
-# oracles and Mitsuba 3), builds
+# oracles and Mitsuba 3; real footage from Debian's opencv-doc), builds
 # once in release mode, then runs the Rust tests and the Python oracle tests. With
 # WINDCAP_BLENDER_TESTS=1 it also checks that Blender (PyPI bpy, a large download, in its own
 # Python 3.11 environment .venv-blender) imports the demo's skeleton.usda. Last it runs every fuzz
@@ -23,6 +23,22 @@ if ((${#packages[@]})); then
   $sudo apt-get update -qq
   $sudo apt-get install -y -qq --no-install-recommends "${packages[@]}" >/dev/null
 fi
+
+# Real footage no one here made: OpenCV's sample clip of a tree in wind, from the Debian package
+# opencv-doc (only that file is kept, under target/real-footage/).
+footage=target/real-footage
+if [[ ! -f $footage/tree.avi ]]; then
+  echo "tools/test.sh: fetching the real footage (Debian opencv-doc's tree.avi) into $footage"
+  mkdir -p "$footage/unpack"
+  if ! (cd "$footage/unpack" && apt-get download -qq opencv-doc 2>/dev/null); then
+    $sudo apt-get update -qq
+    (cd "$footage/unpack" && apt-get download -qq opencv-doc)
+  fi
+  dpkg-deb -x "$footage"/unpack/opencv-doc_*.deb "$footage/unpack/root"
+  cp "$footage/unpack/root/usr/share/doc/opencv-doc/examples/data/tree.avi" "$footage/tree.avi"
+  rm -rf "$footage/unpack"
+fi
+export WINDCAP_REAL_FOOTAGE="$PWD/$footage"
 
 stamp=.venv/.requirements-test.txt
 if [[ ! -x .venv/bin/python ]] || ! cmp -s tools/requirements-test.txt "$stamp"; then

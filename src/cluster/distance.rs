@@ -25,6 +25,11 @@
 //! mean), not the air. The distance between two features is the mean of their composite over
 //! the inlier frames.
 //!
+//! Tracks may be partial: a position that is NaN was not tracked at that frame. A pair's terms
+//! count at the velocity frames where both features are tracked at both ends; each mean above
+//! (the rigid variant's clip mean, the frame means, the pair's distance) is over the pairs and
+//! frames that count.
+//!
 //! Every pass goes row by row over the condensed matrix (feature i against features i + 1..),
 //! one row to a task: the rigid variant's mean distances are first written into the matrix
 //! itself, a first pass gathers each frame's sums, a second accumulates the inlier frames and
@@ -52,7 +57,8 @@ pub enum Composite {
     Position,
 }
 
-/// The features' complete tracks, frame-major: `x[t][i]`, `y[t][i]`.
+/// The features' tracks, frame-major: `x[t][i]`, `y[t][i]`; NaN where a partial track was not
+/// tracked.
 #[derive(Debug, Clone)]
 pub struct Paths {
     pub x: Vec<Vec<f32>>,
@@ -73,7 +79,14 @@ pub struct Distances {
     pub sigma_angle_rad: f64,
 }
 
-/// Per velocity frame and feature: the direction of motion, or NaN where the feature is still.
+/// Per velocity frame and feature: whether the feature is tracked at both ends.
+fn tracked(paths: &Paths) -> Vec<Vec<bool>> {
+    let here = |t: usize, i: usize| !paths.x[t][i].is_nan() && !paths.y[t][i].is_nan();
+    (0..paths.x.len() - 1).map(|t| (0..paths.x[t].len()).map(|i| here(t, i) && here(t + 1, i)).collect()).collect()
+}
+
+/// Per velocity frame and feature: the direction of motion, or NaN where the feature is still
+/// (or not tracked).
 fn directions(paths: &Paths) -> Vec<Vec<f32>> {
     (0..paths.x.len() - 1)
         .map(|t| {
@@ -99,6 +112,7 @@ fn angle_between(a: f32, b: f32) -> f32 {
 struct Row<'a> {
     paths: &'a Paths,
     dirs: &'a [Vec<f32>],
+    tracked: &'a [Vec<bool>],
     i: usize,
 }
 
@@ -116,9 +130,20 @@ impl Row<'_> {
         }
     }
 
-    /// Fills `pos` and `ang` with the two terms at velocity frame `t`, before scaling; `mean`
-    /// holds the rigid variant's mean distances.
-    fn terms(&self, t: usize, composite: Composite, mean: &[f32], pos: &mut [f32], ang: &mut [f32]) {
+    /// Fills `ok` with 1 for the pairs tracked at both ends of velocity frame `t`, 0 for the
+    /// others.
+    fn counted(&self, t: usize, ok: &mut [f32]) {
+        let (i, tracked) = (self.i, &self.tracked[t]);
+        let ti = tracked[i];
+        for (o, &tj) in ok.iter_mut().zip(&tracked[i + 1..]) {
+            *o = if ti && tj { 1.0 } else { 0.0 };
+        }
+    }
+
+    /// Fills `pos` and `ang` with the two terms at velocity frame `t`, before scaling, and `ok`
+    /// with which pairs count there (the terms of the others are 0); `mean` holds the rigid
+    /// variant's mean distances.
+    fn terms(&self, t: usize, composite: Composite, mean: &[f32], pos: &mut [f32], ang: &mut [f32], ok: &mut [f32]) {
         self.distances(t, pos);
         if composite == Composite::Rigid {
             deviate(pos, mean);
@@ -128,19 +153,30 @@ impl Row<'_> {
         for (a, &dj) in ang.iter_mut().zip(&dir[i + 1..]) {
             *a = angle_between(di, dj);
         }
-    }
-
-    /// The row's mean distance over all frames, into `mean`.
-    fn mean_distances(&self, pos: &mut [f32], mean: &mut [f32]) {
-        mean.fill(0.0);
-        for t in 0..self.paths.x.len() {
-            self.distances(t, pos);
-            for (m, &p) in mean.iter_mut().zip(pos.iter()) {
-                *m += p;
+        self.counted(t, ok);
+        for ((p, a), &o) in pos.iter_mut().zip(ang.iter_mut()).zip(ok.iter()) {
+            if o == 0.0 {
+                (*p, *a) = (0.0, 0.0);
             }
         }
-        let scale = 1.0 / self.paths.x.len() as f32;
-        mean.iter_mut().for_each(|m| *m *= scale);
+    }
+
+    /// The row's mean distances over the frames both features are tracked in, into `mean`.
+    fn mean_distances(&self, pos: &mut [f32], mean: &mut [f32], count: &mut [f32]) {
+        mean.fill(0.0);
+        count.fill(0.0);
+        for t in 0..self.paths.x.len() {
+            self.distances(t, pos);
+            for ((m, c), &p) in mean.iter_mut().zip(count.iter_mut()).zip(pos.iter()) {
+                if !p.is_nan() {
+                    *m += p;
+                    *c += 1.0;
+                }
+            }
+        }
+        for (m, &c) in mean.iter_mut().zip(count.iter()) {
+            *m = if c > 0.0 { *m * (1.0 / c) } else { 0.0 };
+        }
     }
 }
 
@@ -157,11 +193,14 @@ struct Scratch {
     ang: Vec<f32>,
     mean: Vec<f32>,
     acc: Vec<f32>,
+    ok: Vec<f32>,
+    count: Vec<f32>,
 }
 
 impl Scratch {
     fn new(n: usize) -> Self {
-        Self { pos: vec![0.0; n], ang: vec![0.0; n], mean: vec![0.0; n], acc: vec![0.0; n] }
+        let zeros = || vec![0.0; n];
+        Self { pos: zeros(), ang: zeros(), mean: zeros(), acc: zeros(), ok: zeros(), count: zeros() }
     }
 }
 
@@ -201,10 +240,11 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
     if frames < 2 {
         return Err(Error::invalid("tracks", format!("{frames} frame(s); motion needs at least 2")));
     }
-    if paths.x.iter().chain(&paths.y).flatten().any(|v| !v.is_finite()) {
+    if paths.x.iter().chain(&paths.y).flatten().any(|v| v.is_infinite()) {
         return Err(Error::invalid("tracks", "a track position is not a finite number"));
     }
     let dirs = directions(paths);
+    let tracked = tracked(paths);
     let moving = dirs.iter().flatten().any(|d| !d.is_nan());
     if composite != Composite::Position && !moving {
         return Err(Error::invalid(
@@ -216,13 +256,13 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
         ));
     }
     let mut condensed = vec![0f64; n * (n - 1) / 2];
-    let row = |i: usize| Row { paths, dirs: &dirs, i };
+    let row = |i: usize| Row { paths, dirs: &dirs, tracked: &tracked, i };
     if composite == Composite::Rigid {
         rows_of(&mut condensed, n).into_par_iter().for_each_init(
             || Scratch::new(n),
             |s, (i, out)| {
                 let m = out.len();
-                row(i).mean_distances(&mut s.pos[..m], &mut s.mean[..m]);
+                row(i).mean_distances(&mut s.pos[..m], &mut s.mean[..m], &mut s.count[..m]);
                 for (o, &v) in out.iter_mut().zip(&s.mean[..m]) {
                     *o = v as f64;
                 }
@@ -230,8 +270,7 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
         );
     }
     let sums = frame_sums(&condensed, n, &row, composite);
-    let pairs = (n * (n - 1) / 2) as f64;
-    let total = pairs * sums.len() as f64;
+    let total = sums.iter().map(|s| s[7]).sum::<f64>().max(1.0);
     let moment = |k: usize| sums.iter().map(|s| s[k]).sum::<f64>() / total;
     let sigma_d = (moment(1) - moment(0).powi(2)).max(0.0).sqrt();
     let sigma_a = (moment(3) - moment(2).powi(2)).max(0.0).sqrt();
@@ -260,52 +299,66 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
     // The rigid variant's position term follows the plant's pose (how far it is bent from its
     // mean), not the air; the frames are judged by the paper's composite, which follows how
     // alike the features move.
+    // A frame no pair is tracked over has no mean; it is left out of the statistics and
+    // rejected.
     let frame_means: Vec<f64> = sums
         .iter()
-        .map(|s| match composite {
-            Composite::Rigid | Composite::Product => s[4] / (sigma_d * sigma_a),
-            Composite::Sum => s[0] / sigma_d + s[2] / sigma_a,
-            Composite::Position => s[0] / sigma_d,
-        } / pairs)
+        .map(|s| {
+            let composite = match composite {
+                Composite::Rigid | Composite::Product => s[4] / (sigma_d * sigma_a),
+                Composite::Sum => s[0] / sigma_d + s[2] / sigma_a,
+                Composite::Position => s[0] / sigma_d,
+            };
+            if s[7] > 0.0 { composite / s[7] } else { f64::NAN }
+        })
         .collect();
-    let mean = frame_means.iter().sum::<f64>() / frame_means.len() as f64;
-    let spread = (frame_means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / frame_means.len() as f64).sqrt();
+    let counted: Vec<f64> = frame_means.iter().copied().filter(|m| !m.is_nan()).collect();
+    let mean = counted.iter().sum::<f64>() / counted.len().max(1) as f64;
+    let spread = (counted.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / counted.len().max(1) as f64).sqrt();
     let (inlier_frames, rejected_frames): (Vec<usize>, Vec<usize>) =
         (0..frame_means.len()).partition(|&t| (frame_means[t] - mean).abs() <= rejection_sigmas * spread);
+    let frame_means: Vec<f64> = frame_means.iter().map(|m| if m.is_nan() { 0.0 } else { *m }).collect();
     if inlier_frames.is_empty() {
         return Err(Error::option("reject_sigmas", format!("{rejection_sigmas} rejects every frame")));
     }
     let (wp, wa) = ((1.0 / sigma_p) as f32, (1.0 / sigma_a) as f32);
-    let scale = 1.0 / inlier_frames.len() as f64;
     rows_of(&mut condensed, n).into_par_iter().for_each_init(
         || Scratch::new(n),
         |s, (i, out)| {
             let m = out.len();
             let r = row(i);
             let (pos, ang, mean, acc) = (&mut s.pos[..m], &mut s.ang[..m], &mut s.mean[..m], &mut s.acc[..m]);
+            let (ok, count) = (&mut s.ok[..m], &mut s.count[..m]);
             for (v, &o) in mean.iter_mut().zip(out.iter()) {
                 *v = o as f32;
             }
             acc.fill(0.0);
+            count.fill(0.0);
             for &t in &inlier_frames {
-                r.terms(t, composite, mean, pos, ang);
-                let terms = acc.iter_mut().zip(pos.iter()).zip(ang.iter());
+                r.terms(t, composite, mean, pos, ang, ok);
+                let terms = acc.iter_mut().zip(pos.iter()).zip(ang.iter().zip(ok.iter()));
                 match composite {
-                    Composite::Rigid | Composite::Product => terms.for_each(|((c, &p), &a)| *c += p * a),
-                    Composite::Sum => terms.for_each(|((c, &p), &a)| *c += p * wp + a * wa),
+                    Composite::Rigid | Composite::Product => terms.for_each(|((c, &p), (&a, _))| *c += p * a),
+                    Composite::Sum => terms.for_each(|((c, &p), (&a, &o))| *c += (p * wp + a * wa) * o),
                     Composite::Position => terms.for_each(|((c, &p), _)| *c += p),
+                }
+                for (c, &o) in count.iter_mut().zip(ok.iter()) {
+                    *c += o;
                 }
             }
             let k = match composite {
                 Composite::Rigid | Composite::Product => (wp * wa) as f64,
                 Composite::Sum => 1.0,
                 Composite::Position => wp as f64,
-            } * scale;
-            for (o, &c) in out.iter_mut().zip(acc.iter()) {
-                *o = c as f64 * k;
+            };
+            for ((o, &c), &n) in out.iter_mut().zip(acc.iter()).zip(count.iter()) {
+                *o = if n > 0.0 { c as f64 * (k * (1.0 / n as f64)) } else { f64::NAN };
             }
         },
     );
+    // Two partial tracks never tracked together are as far apart as any pair.
+    let farthest = condensed.iter().copied().filter(|d| !d.is_nan()).fold(0.0, f64::max);
+    condensed.iter_mut().filter(|d| d.is_nan()).for_each(|d| *d = farthest);
     Ok(Distances {
         condensed,
         frame_means,
@@ -324,7 +377,7 @@ fn frame_sums<'a>(
     n: usize,
     row: &(impl Fn(usize) -> Row<'a> + Sync),
     composite: Composite,
-) -> Vec<[f64; 7]> {
+) -> Vec<[f64; 8]> {
     let velocity_frames = row(0).dirs.len();
     let starts: Vec<usize> = (0..n - 1)
         .scan(0, |at, i| {
@@ -336,37 +389,41 @@ fn frame_sums<'a>(
     (0..n - 1)
         .into_par_iter()
         .fold(
-            || (vec![[0f64; 7]; velocity_frames], Scratch::new(n)),
+            || (vec![[0f64; 8]; velocity_frames], Scratch::new(n)),
             |(mut sums, mut s), i| {
                 let r = row(i);
                 let m = r.len();
-                let (pos, ang, mean) = (&mut s.pos[..m], &mut s.ang[..m], &mut s.mean[..m]);
+                let (pos, ang, mean, ok) = (&mut s.pos[..m], &mut s.ang[..m], &mut s.mean[..m], &mut s.ok[..m]);
                 if composite == Composite::Rigid {
                     for (v, &o) in mean.iter_mut().zip(&condensed[starts[i]..starts[i] + m]) {
                         *v = o as f32;
                     }
                 }
                 for (t, acc) in sums.iter_mut().enumerate() {
-                    r.terms(t, Composite::Product, mean, pos, ang);
+                    r.terms(t, Composite::Product, mean, pos, ang, ok);
                     let v = [sum(pos), dot(pos, pos), sum(ang), dot(ang, ang), dot(pos, ang)];
                     for (a, v) in acc.iter_mut().zip(v) {
                         *a += v as f64;
                     }
                     if composite == Composite::Rigid {
                         deviate(pos, mean);
+                        for (p, &o) in pos.iter_mut().zip(ok.iter()) {
+                            *p *= o;
+                        }
                         acc[5] += sum(pos) as f64;
                         acc[6] += dot(pos, pos) as f64;
                     }
+                    acc[7] += sum(ok) as f64;
                 }
                 (sums, s)
             },
         )
         .map(|(sums, _)| sums)
         .reduce(
-            || vec![[0f64; 7]; velocity_frames],
+            || vec![[0f64; 8]; velocity_frames],
             |mut a, b| {
                 for (x, y) in a.iter_mut().zip(b) {
-                    for k in 0..7 {
+                    for k in 0..8 {
                         x[k] += y[k];
                     }
                 }
@@ -425,6 +482,26 @@ mod tests {
     }
 
     #[test]
+    fn a_partial_track_counts_over_the_frames_it_was_tracked_in() {
+        let mut p = paths();
+        // Feature 2 lost after frame 3: its pairs count at velocity frames 0, 1 and 2 only.
+        for t in 4..6 {
+            (p.x[t][2], p.y[t][2]) = (f32::NAN, f32::NAN);
+        }
+        let d = compute_distances(&p, Composite::Sum, 10.0).unwrap();
+        let dirs = directions(&p);
+        let term = |t: usize, i: usize, j: usize| {
+            let pos = ((p.x[t][i] - p.x[t][j]).powi(2) + (p.y[t][i] - p.y[t][j]).powi(2)).sqrt() as f64;
+            pos / d.sigma_position_px + angle_between(dirs[t][i], dirs[t][j]) as f64 / d.sigma_angle_rad
+        };
+        let (with_lost, whole) =
+            ((0..3).map(|t| term(t, 1, 2)).sum::<f64>() / 3.0, (0..5).map(|t| term(t, 0, 1)).sum::<f64>() / 5.0);
+        assert!((d.condensed[2] - with_lost).abs() < 1e-5 * with_lost, "{} vs {with_lost}", d.condensed[2]);
+        assert!((d.condensed[0] - whole).abs() < 1e-5 * whole.max(1e-6), "{} vs {whole}", d.condensed[0]);
+        assert!(d.condensed.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
     fn rigid_matches_a_direct_computation_and_ignores_overlap() {
         // 0 and 1 ride one rigid body turning about the origin; 2 sits on 0's spot but moves
         // on its own.
@@ -459,9 +536,9 @@ mod tests {
         assert!(compute_distances(&still, Composite::Position, 2.0).is_ok());
         let two = Paths { x: vec![vec![0.0, 1.0]; 4], y: vec![vec![0.0; 2]; 4] };
         assert!(compute_distances(&two, Composite::Product, 2.0).unwrap_err().to_string().contains("at least 3"));
-        let mut nan = paths();
-        nan.y[3][1] = f32::NAN;
-        assert!(compute_distances(&nan, Composite::Rigid, 2.0).unwrap_err().to_string().contains("finite"));
+        let mut infinite = paths();
+        infinite.y[3][1] = f32::INFINITY;
+        assert!(compute_distances(&infinite, Composite::Rigid, 2.0).unwrap_err().to_string().contains("finite"));
         // Everything sliding together keeps every distance: nothing for the rigid variant.
         let slide = Paths {
             x: (0..4).map(|t| vec![t as f32, 1.0 + t as f32, 5.0 + t as f32]).collect(),

@@ -44,8 +44,10 @@ impl TrackSummary {
         let (kept, t) = (self.tracks.moving_tracks().count(), &self.tracks);
         (kept < t.requested).then(|| {
             format!(
-                "only {kept} of the {} requested features were tracked over the whole clip ({} candidates); all of them are kept",
-                t.requested, t.candidates
+                "only {kept} of the {} requested features were tracked over the whole clip or {:.0}% of it ({} candidates); all of them are kept",
+                t.requested,
+                100.0 * crate::track::PARTIAL_SHARE,
+                t.candidates
             )
         })
     }
@@ -56,8 +58,9 @@ impl fmt::Display for TrackSummary {
         let t = &self.tracks;
         write!(
             f,
-            "track: {} complete tracks over {} frames ({} candidates, {} complete, {} of them still (static structure; noise {:.2} px); lost: {} matching, {} forward-backward, {} residual, {} background) -> {}",
+            "track: {} tracks kept ({} partial) over {} frames ({} candidates, {} complete, {} still (static structure; noise {:.2} px); lost: {} matching, {} forward-backward, {} residual, {} background) -> {}",
             t.moving_tracks().count(),
+            t.moving_tracks().filter(|k| k.lost.is_some()).count(),
             t.frames,
             t.candidates,
             t.complete,
@@ -77,6 +80,13 @@ impl fmt::Display for TrackSummary {
                 times.len(),
                 t.frames,
                 t.fps
+            )?;
+        }
+        if t.camera.is_some() {
+            write!(
+                f,
+                "\ntrack: the camera moved {:.2} px RMS ({} background corners agreeing): the tracks are stabilised",
+                t.camera_rms_px, t.camera_references
             )?;
         }
         if let Some(dir) = &self.overlays {
@@ -108,12 +118,12 @@ pub fn track(
     Ok(TrackSummary { tracks, file, overlays: overlay.map(Path::to_path_buf) })
 }
 
-/// The complete tracks of `tracks` that move (static structure left out), stabilised, as the
-/// cluster stage takes them.
+/// The usable tracks of `tracks` that move (static structure left out), stabilised, as the
+/// cluster stage takes them (NaN where a partial track was not tracked).
 pub fn features_of(tracks: &Tracks) -> Features {
     let moving: Vec<_> = tracks.moving_tracks().collect();
     let paths: Vec<Vec<Option<[f32; 2]>>> = moving.iter().map(|t| tracks.stabilized(t)).collect();
-    let at = |t: usize, k: usize| -> Vec<f32> { paths.iter().map(|p| p[t].expect("complete")[k]).collect() };
+    let at = |t: usize, k: usize| -> Vec<f32> { paths.iter().map(|p| p[t].map_or(f32::NAN, |q| q[k])).collect() };
     Features {
         ids: moving.iter().map(|t| t.id).collect(),
         width: tracks.width,
@@ -166,7 +176,8 @@ pub fn cluster(tracks: &Tracks, options: &ClusterOptions, out: &Path, clip: Opti
         h.cut_height,
     )?;
     let background = first_frame_or_black(clip, tracks)?;
-    let positions: Vec<[f32; 2]> = tracks.moving_tracks().map(|t| t.positions[0].expect("complete")).collect();
+    let positions: Vec<[f32; 2]> =
+        tracks.moving_tracks().map(|t| t.positions.iter().flatten().next().copied().unwrap_or([0.0, 0.0])).collect();
     crate::cluster::pictures::write_groups_png(&out.join("groups.png"), background, &positions, &h.terminal_labels)?;
     Ok(ClusterSummary { hierarchy: h, file })
 }
@@ -306,16 +317,46 @@ impl fmt::Display for ExtractSummary {
         writeln!(f, "{}\n{}\n{}\n", self.track, self.cluster, self.skeleton)?;
         writeln!(f, "extract: summary")?;
         writeln!(f, "  frames           {} at {} fps", t.frames, t.fps)?;
-        writeln!(f, "  features kept    {} complete tracks of {} candidates", h.features.len(), t.candidates)?;
-        writeln!(f, "  static rejected  {} complete tracks within the noise ({:.2} px)", t.still, t.noise_px)?;
+        let r = &s.report;
+        writeln!(
+            f,
+            "  features used    {} ({} complete, {} partial) of {} candidates",
+            h.features.len(),
+            r.features.complete,
+            r.features.partial,
+            t.candidates
+        )?;
+        writeln!(f, "  static rejected  {} tracks within the noise ({:.2} px)", t.still, t.noise_px)?;
+        writeln!(f, "  camera           {}", camera_words(&r.camera))?;
+        writeln!(f, "  plant coverage   {:.0}% of the frame", 100.0 * r.coverage)?;
         writeln!(f, "  frames rejected  {} of {} velocity frames", h.rejected_frames.len(), h.frame_means.len())?;
         writeln!(f, "  groups           {} ({})", s.groups, h.cut_reason)?;
         writeln!(f, "  joints           {} ({} level(s) of detail)", s.joints, s.variants)?;
+        let pct = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{:.0}%", 100.0 * v));
+        let (rig, best) = (&r.fidelity.rig, &r.fidelity.group_similarity);
+        writeln!(
+            f,
+            "  rig fidelity     {} ({} of the motion, {} beyond one rigid similarity; a similarity per group: {}, {})",
+            r.grade,
+            pct(rig.explained),
+            pct(rig.beyond_one_similarity),
+            pct(best.explained),
+            pct(best.beyond_one_similarity)
+        )?;
         write!(f, "  files            {}", self.out.display())?;
         for name in EXTRACT_FILES {
             write!(f, "\n                   {name}")?;
         }
         Ok(())
+    }
+}
+
+/// The camera line of the summary.
+fn camera_words(c: &crate::skeleton::report::CameraReport) -> String {
+    if c.stabilized {
+        format!("moved {:.2} px RMS, removed ({} background corners agreeing)", c.rms_px, c.references)
+    } else {
+        "still, or no coherent motion over 0.2 px measured".to_string()
     }
 }
 

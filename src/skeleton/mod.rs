@@ -123,8 +123,8 @@ fn base_and_units_per_pixel(tracks: &Tracks, o: &SkeletonOptions) -> Result<([f6
 }
 
 /// Checks that `hierarchy` was made from `tracks`, and returns the clustered features'
-/// stabilised positions `[feature][frame]`.
-fn clustered_paths(tracks: &Tracks, hierarchy: &Hierarchy) -> Result<Vec<Vec<Vector2<f64>>>> {
+/// stabilised positions `[feature][frame]`, `None` where a partial track was not tracked.
+fn clustered_paths(tracks: &Tracks, hierarchy: &Hierarchy) -> Result<Vec<Vec<Option<Vector2<f64>>>>> {
     let mismatch = |what: String| Error::invalid("hierarchy.json", format!("does not match tracks.json: {what}"));
     if (hierarchy.width, hierarchy.height, hierarchy.frames) != (tracks.width, tracks.height, tracks.frames) {
         return Err(mismatch(format!(
@@ -133,19 +133,44 @@ fn clustered_paths(tracks: &Tracks, hierarchy: &Hierarchy) -> Result<Vec<Vec<Vec
         )));
     }
     let by_id: std::collections::HashMap<usize, &crate::track::Track> =
-        tracks.complete_tracks().map(|t| (t.id, t)).collect();
+        tracks.usable_tracks().map(|t| (t.id, t)).collect();
     hierarchy
         .features
         .iter()
         .map(|id| {
-            let t = by_id.get(id).ok_or_else(|| mismatch(format!("feature {id} is not a complete track there")))?;
-            Ok(tracks
-                .stabilized(t)
-                .iter()
-                .map(|p| p.map_or(Vector2::zeros(), |[x, y]| Vector2::new(x as f64, y as f64)))
-                .collect())
+            let t = by_id.get(id).ok_or_else(|| mismatch(format!("feature {id} is not a usable track there")))?;
+            if t.positions[0].is_none() {
+                return Err(mismatch(format!("feature {id} is not tracked at the first frame")));
+            }
+            Ok(tracks.stabilized(t).iter().map(|p| p.map(|[x, y]| Vector2::new(x as f64, y as f64))).collect())
         })
         .collect()
+}
+
+/// Fills the frames a partial track of a group was not tracked in: from the last frame it was
+/// tracked in before, it is carried by the least-squares similarity that takes the group's
+/// features tracked at both frames from one to the other (held where none is).
+fn fill_gaps(paths: &mut [Vec<Option<Vector2<f64>>>], members: &[usize]) {
+    use crate::track::camera::Similarity;
+    let frames = paths.first().map_or(0, Vec::len);
+    for &f in members {
+        for t in 0..frames {
+            if paths[f][t].is_some() {
+                continue;
+            }
+            let Some(s) = (0..t).rev().find(|&s| paths[f][s].is_some()) else { continue };
+            let (from, to): (Vec<[f64; 2]>, Vec<[f64; 2]>) = members
+                .iter()
+                .filter_map(|&g| match (paths[g][s], paths[g][t]) {
+                    (Some(a), Some(b)) => Some(([a.x, a.y], [b.x, b.y])),
+                    _ => None,
+                })
+                .unzip();
+            let last = paths[f][s].expect("found tracked");
+            let q = Similarity::fit(&from, &to).unwrap_or(Similarity::IDENTITY).apply([last.x, last.y]);
+            paths[f][t] = Some(Vector2::new(q[0], q[1]));
+        }
+    }
 }
 
 /// Builds the skeleton of `cut` (one of `hierarchy.cuts`).
@@ -155,10 +180,17 @@ pub fn build_skeleton(
     cut: &CutLabels,
     o: &SkeletonOptions,
 ) -> Result<SkeletonFit> {
-    let paths = clustered_paths(tracks, hierarchy)?;
-    let n = paths.len();
+    let mut tracked = clustered_paths(tracks, hierarchy)?;
+    let n = tracked.len();
     let frames = tracks.frames;
     let nodes = build_tree(&hierarchy.linkage, n, cut.groups, &cut.labels)?;
+    for node in &nodes {
+        if let NodeKind::Terminal { features, .. } = &node.kind {
+            fill_gaps(&mut tracked, features);
+        }
+    }
+    let paths: Vec<Vec<Vector2<f64>>> =
+        tracked.into_iter().map(|p| p.into_iter().map(|q| q.unwrap_or_else(Vector2::zeros)).collect()).collect();
     let (base_px, units_per_pixel) = base_and_units_per_pixel(tracks, o)?;
     let mut ellipses = vec![vec![None; frames]; nodes.len()];
     for (i, node) in nodes.iter().enumerate() {
@@ -333,4 +365,29 @@ pub fn skeleton_from_fits(fits: &[SkeletonFit], fps: f64, start_time_code: i64, 
     let mut skeleton = skeleton_from_fit(&fits[0], fps, start_time_code, depth);
     skeleton.levels_of_detail = fits[1..].iter().map(|s| skeleton_from_fit(s, fps, start_time_code, depth)).collect();
     skeleton
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_lost_feature_is_carried_by_its_groups_motion() {
+        // Four points of one group turning by 0.05 rad a frame about (10, 10) and drifting
+        // right; the last is lost after frame 1.
+        let start = [[0.0, 0.0], [20.0, 0.0], [0.0, 20.0], [20.0, 20.0]];
+        let at = |p: [f64; 2], t: usize| {
+            let (c, s) = ((0.05 * t as f64).cos(), (0.05 * t as f64).sin());
+            let (x, y) = (p[0] - 10.0, p[1] - 10.0);
+            Vector2::new(10.0 + c * x - s * y + t as f64, 10.0 + s * x + c * y)
+        };
+        let mut paths: Vec<Vec<Option<Vector2<f64>>>> =
+            start.iter().map(|&p| (0..5).map(|t| Some(at(p, t))).collect()).collect();
+        paths[3][2..].iter_mut().for_each(|p| *p = None);
+        fill_gaps(&mut paths, &[0, 1, 2, 3]);
+        for (t, p) in paths[3].iter().enumerate().skip(2) {
+            let filled = p.unwrap();
+            assert!((filled - at(start[3], t)).norm() < 1e-9, "frame {t}: {filled:?}");
+        }
+    }
 }

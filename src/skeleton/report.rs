@@ -78,7 +78,8 @@ pub struct FeatureCounts {
 pub struct CameraReport {
     /// Whether the tracks were stabilised against the camera's motion.
     pub stabilized: bool,
-    /// The camera's motion, root-mean-square displacement of the plant's features, pixels.
+    /// The camera's motion removed, root-mean-square displacement of the plant's features,
+    /// pixels (0 where none was).
     pub rms_px: f64,
     /// Background corners that agreed on it (median per frame).
     pub references: usize,
@@ -130,13 +131,15 @@ pub struct FeatureFidelity {
     pub motion_rms_px: f64,
 }
 
-/// The features a report measures: per feature, its stabilised track, its group and where the
-/// rig puts it at every frame.
+/// The features a report measures: per feature, its stabilised track (`None` where a partial
+/// track was not tracked: those frames are not measured), its group and where the rig puts it
+/// at every frame.
 struct Measured {
     ids: Vec<usize>,
     groups: Vec<usize>,
-    tracks: Vec<Vec<[f64; 2]>>,
+    tracks: Vec<Vec<Option<[f64; 2]>>>,
     rig: Vec<Vec<[f64; 2]>>,
+    complete: usize,
 }
 
 fn measure(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit, skeleton: &Skeleton) -> Measured {
@@ -146,7 +149,7 @@ fn measure(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit, skeleton: 
     let skinning: Vec<_> = (0..frames).map(|t| skeleton.skinning_transforms(t)).collect();
     let upp = skeleton.scene_units_per_pixel;
     let to_image = |p: &Point3<f64>| [p.x / upp + skeleton.base_px[0], skeleton.base_px[1] - p.y / upp];
-    let mut m = Measured { ids: Vec::new(), groups: Vec::new(), tracks: Vec::new(), rig: Vec::new() };
+    let mut m = Measured { ids: Vec::new(), groups: Vec::new(), tracks: Vec::new(), rig: Vec::new(), complete: 0 };
     for (node, points) in &fit.replica {
         let NodeKind::Terminal { label, features } = &fit.nodes[*node].kind else { continue };
         let a = &fit.animation;
@@ -157,9 +160,12 @@ fn measure(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit, skeleton: 
         for (&f, r) in features.iter().zip(points) {
             let id = hierarchy.features[f];
             let Some(track) = by_id.get(&id) else { continue };
-            let seen = tracks.stabilized(track);
-            let path: Option<Vec<[f64; 2]>> = seen.iter().map(|p| p.map(|[x, y]| [x as f64, y as f64])).collect();
-            let Some(path) = path else { continue };
+            let path: Vec<Option<[f64; 2]>> =
+                tracks.stabilized(track).iter().map(|p| p.map(|[x, y]| [x as f64, y as f64])).collect();
+            if path[0].is_none() {
+                continue;
+            }
+            m.complete += usize::from(path.iter().all(Option::is_some));
             let at = Point3::from(Vector3::new(r.x, r.y, r.z));
             m.rig.push(skinning.iter().map(|s| to_image(&s[tip].transform_point(&at))).collect());
             m.tracks.push(path);
@@ -170,15 +176,18 @@ fn measure(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit, skeleton: 
     m
 }
 
-/// Per feature, the squared errors at every frame of one similarity per frame fitted to the
-/// features `members` (indices into `m`) from frame 0.
+/// Per feature, the squared errors at every frame it was tracked in of one similarity per frame
+/// fitted to the features `members` (indices into `m`) tracked there, from frame 0.
 fn similarity_errors(m: &Measured, members: &[usize], frames: usize) -> Vec<Vec<f64>> {
     let mut out = vec![Vec::with_capacity(frames); members.len()];
-    let from: Vec<[f64; 2]> = members.iter().map(|&i| m.tracks[i][0]).collect();
     for t in 0..frames {
-        let to: Vec<[f64; 2]> = members.iter().map(|&i| m.tracks[i][t]).collect();
+        let here: Vec<usize> = (0..members.len()).filter(|&k| m.tracks[members[k]][t].is_some()).collect();
+        let start = |k: usize| m.tracks[members[k]][0].expect("measured features are tracked at frame 0");
+        let now = |k: usize| m.tracks[members[k]][t].expect("tracked here");
+        let from: Vec<[f64; 2]> = here.iter().map(|&k| start(k)).collect();
+        let to: Vec<[f64; 2]> = here.iter().map(|&k| now(k)).collect();
         let s = Similarity::fit(&from, &to).unwrap_or(Similarity::IDENTITY);
-        for (k, (f, g)) in from.iter().zip(&to).enumerate() {
+        for (&k, (f, g)) in here.iter().zip(from.iter().zip(&to)) {
             let q = s.apply(*f);
             out[k].push((q[0] - g[0]).powi(2) + (q[1] - g[1]).powi(2));
         }
@@ -255,7 +264,9 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
         .tracks
         .iter()
         .zip(&m.rig)
-        .map(|(p, r)| p.iter().zip(r).map(|(a, b)| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).collect())
+        .map(|(p, r)| {
+            p.iter().zip(r).filter_map(|(a, b)| a.map(|a| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2))).collect()
+        })
         .collect();
     let all: Vec<usize> = (0..m.ids.len()).collect();
     let one = similarity_errors(&m, &all, frames);
@@ -287,10 +298,13 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
             group[i] = e;
         }
     }
-    let motion: f64 =
-        m.tracks.iter().flat_map(|p| p.iter().map(move |q| (q[0] - p[0][0]).powi(2) + (q[1] - p[0][1]).powi(2))).sum();
+    let moved = |p: &Vec<Option<[f64; 2]>>| -> Vec<f64> {
+        let o = p[0].expect("measured features are tracked at frame 0");
+        p.iter().flatten().map(|q| (q[0] - o[0]).powi(2) + (q[1] - o[1]).powi(2)).collect()
+    };
+    let motion: f64 = m.tracks.iter().flat_map(moved).sum();
     let sse_one: f64 = one.iter().flatten().sum();
-    let samples = (m.ids.len() * frames).max(1) as f64;
+    let samples = m.tracks.iter().map(|p| p.iter().flatten().count()).sum::<usize>().max(1) as f64;
     let fidelity = Fidelity {
         motion_px2: motion / samples,
         rig: shares(&rig, motion, sse_one),
@@ -302,18 +316,16 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
         (s / n.max(1) as f64).sqrt()
     };
     let per_feature = (0..m.ids.len())
-        .map(|i| {
-            let p = &m.tracks[i];
-            FeatureFidelity {
-                id: m.ids[i],
-                group: m.groups[i],
-                rms_px: rms(&mut rig[i].iter().copied()),
-                motion_rms_px: rms(&mut p.iter().map(|q| (q[0] - p[0][0]).powi(2) + (q[1] - p[0][1]).powi(2))),
-            }
+        .map(|i| FeatureFidelity {
+            id: m.ids[i],
+            group: m.groups[i],
+            rms_px: rms(&mut rig[i].iter().copied()),
+            motion_rms_px: rms(&mut moved(&m.tracks[i]).into_iter()),
         })
         .collect();
     let used = m.ids.len();
     let (grade, concerns) = grade(used, &fidelity.rig);
+    let complete = m.complete;
     Report {
         format: FORMAT.into(),
         version: 1,
@@ -327,14 +339,14 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
         features: FeatureCounts {
             candidates: tracks.candidates,
             used,
-            complete: used,
-            partial: 0,
+            complete,
+            partial: used - complete,
             static_rejected: tracks.still,
             noise_px: tracks.noise_px,
         },
         camera: CameraReport {
             stabilized: tracks.camera.is_some(),
-            rms_px: tracks.camera_rms_px,
+            rms_px: if tracks.camera.is_some() { tracks.camera_rms_px } else { 0.0 },
             references: tracks.camera_references,
         },
         groups: fit.groups,
@@ -352,20 +364,27 @@ impl std::fmt::Display for Report {
         let (r, g) = (&self.fidelity.rig, &self.fidelity.group_similarity);
         write!(
             f,
-            "report: {} capture: {} features used ({} complete, {} partial), {} static rejected, camera motion {:.2} px RMS ({}), plant {:.0}% of the frame; the rig explains {} of the motion and {} of what one rigid plant leaves (one similarity per group: {}, {}), {:.2} px RMS",
+            "report: a {} capture: {} features used ({} complete, {} partial), {} static rejected, {}; \
+             the rig explains {} of the motion, {} of what one rigid plant leaves (a free similarity per group: {}, {}); {:.2} px RMS",
             self.grade,
             self.features.used,
             self.features.complete,
             self.features.partial,
             self.features.static_rejected,
-            self.camera.rms_px,
-            if self.camera.stabilized { "removed" } else { "left in" },
-            100.0 * self.coverage,
+            if self.camera.stabilized {
+                format!("camera motion {:.2} px RMS removed", self.camera.rms_px)
+            } else {
+                "camera still".to_string()
+            },
             pct(r.explained),
             pct(r.beyond_one_similarity),
             pct(g.explained),
             pct(g.beyond_one_similarity),
             r.rms_px
-        )
+        )?;
+        for c in &self.concerns {
+            write!(f, "\nreport: {c}")?;
+        }
+        Ok(())
     }
 }

@@ -162,30 +162,51 @@ pub struct CameraMotion {
     pub unreliable: usize,
     /// The median number of reference inliers per frame.
     pub median_inliers: usize,
+    /// How far the agreeing references stray from the motion (the median over frames of their
+    /// RMS distance from it), pixels: a camera's motion moves the static world as one, far
+    /// more than this.
+    pub residual_px: f64,
 }
 
-/// Estimates each frame's camera motion from `references`, each a reference feature's positions
-/// per frame (`None` once lost): frame 0's positions against each frame's.
-pub fn estimate(references: &[Vec<Option<[f32; 2]>>], frames: usize, o: &RansacOptions) -> CameraMotion {
-    let mut motion = Vec::with_capacity(frames);
-    let (mut unreliable, mut counts) = (0, Vec::with_capacity(frames));
+/// A reference counts as part of the static world when it agrees with its frame's camera
+/// motion in at least this share of the frames it is followed in, over at least
+/// [`MIN_FOLLOWED`] of the clip: swaying leaves can outvote the background in a gust, but not
+/// frame after frame.
+pub const MIN_AGREEMENT: f64 = 0.8;
+pub const MIN_FOLLOWED: f64 = 0.5;
+
+/// One pass of per-frame robust fits over the references `use_ref` allows: the motion per
+/// frame, which references agreed at each frame, and the inlier counts.
+fn fit_frames(references: &[Vec<Option<[f32; 2]>>], frames: usize, use_ref: &[bool], o: &RansacOptions) -> FramesFit {
+    let mut motion = vec![Similarity::IDENTITY];
+    let (mut agreed, mut counts, mut unreliable, mut residuals) = (vec![Vec::new()], Vec::new(), 0, Vec::new());
     let mut previous = Similarity::IDENTITY;
-    motion.push(Similarity::IDENTITY);
     for t in 1..frames {
-        let (from, to): (Vec<[f64; 2]>, Vec<[f64; 2]>) = references
-            .iter()
-            .filter_map(|r| match (r[0], r.get(t).copied().flatten()) {
-                (Some(a), Some(b)) => Some(([a[0] as f64, a[1] as f64], [b[0] as f64, b[1] as f64])),
-                _ => None,
-            })
-            .unzip();
+        let (mut ids, mut from, mut to) = (Vec::new(), Vec::new(), Vec::new());
+        for (k, r) in references.iter().enumerate().filter(|(k, _)| use_ref[*k]) {
+            if let (Some(a), Some(b)) = (r[0], r.get(t).copied().flatten()) {
+                ids.push(k);
+                from.push([a[0] as f64, a[1] as f64]);
+                to.push([b[0] as f64, b[1] as f64]);
+            }
+        }
         let fit = ransac_similarity(&from, &to, &RansacOptions { seed: o.seed.wrapping_add(t as u64), ..*o });
+        let mut here = Vec::new();
         match fit {
             Some((s, inliers)) => {
                 let count = inliers.iter().filter(|&&b| b).count();
                 counts.push(count);
                 if count >= MIN_REFERENCES && count as f64 >= MIN_INLIER_SHARE * from.len() as f64 {
                     previous = s;
+                    here = ids.iter().zip(&inliers).filter(|(_, b)| **b).map(|(k, _)| *k).collect();
+                    let sse: f64 = (0..from.len())
+                        .filter(|&i| inliers[i])
+                        .map(|i| {
+                            let q = s.apply(from[i]);
+                            (q[0] - to[i][0]).powi(2) + (q[1] - to[i][1]).powi(2)
+                        })
+                        .sum();
+                    residuals.push((sse / count as f64).sqrt());
                 } else {
                     unreliable += 1;
                 }
@@ -196,9 +217,54 @@ pub fn estimate(references: &[Vec<Option<[f32; 2]>>], frames: usize, o: &RansacO
             }
         }
         motion.push(previous);
+        agreed.push(here);
     }
+    residuals.sort_by(f64::total_cmp);
+    let residual_px = residuals.get(residuals.len() / 2).copied().unwrap_or(0.0);
+    FramesFit { motion, agreed, unreliable, counts, residual_px }
+}
+
+/// What [`fit_frames`] found.
+struct FramesFit {
+    motion: Vec<Similarity>,
+    agreed: Vec<Vec<usize>>,
+    unreliable: usize,
+    counts: Vec<usize>,
+    /// The median over frames of the agreeing references' RMS distance from the motion.
+    residual_px: f64,
+}
+
+/// Estimates each frame's camera motion from `references`, each a reference feature's positions
+/// per frame (`None` once lost): frame 0's positions against each frame's. A first pass finds
+/// which references agree with their frame's motion frame after frame (the static world, see
+/// [`MIN_AGREEMENT`]); the second fits every frame to those alone. With fewer than
+/// [`MIN_REFERENCES`] of them, there is no estimate.
+pub fn estimate(references: &[Vec<Option<[f32; 2]>>], frames: usize, o: &RansacOptions) -> Option<CameraMotion> {
+    let all = vec![true; references.len()];
+    let first = fit_frames(references, frames, &all, o);
+    let mut agreements = vec![0usize; references.len()];
+    for k in first.agreed.iter().flatten() {
+        agreements[*k] += 1;
+    }
+    let steady: Vec<bool> = references
+        .iter()
+        .zip(&agreements)
+        .map(|(r, &a)| {
+            let followed = r.iter().skip(1).filter(|p| p.is_some()).count();
+            followed as f64 >= MIN_FOLLOWED * (frames - 1) as f64 && a as f64 >= MIN_AGREEMENT * followed as f64
+        })
+        .collect();
+    if steady.iter().filter(|&&s| s).count() < MIN_REFERENCES {
+        return None;
+    }
+    let FramesFit { motion, unreliable, mut counts, residual_px, .. } = fit_frames(references, frames, &steady, o);
     counts.sort_unstable();
-    CameraMotion { motion, unreliable, median_inliers: counts.get(counts.len() / 2).copied().unwrap_or(0) }
+    Some(CameraMotion {
+        motion,
+        unreliable,
+        median_inliers: counts.get(counts.len() / 2).copied().unwrap_or(0),
+        residual_px,
+    })
 }
 
 /// The root-mean-square displacement the camera motion gives the points `at` (frame 0

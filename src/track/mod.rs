@@ -33,7 +33,7 @@ use crate::mask::{self, Background, MaskOptions, Masker};
 use crate::output::write_json;
 use detect::{DetectOptions, good_features};
 use pyramid::Pyramid;
-use tracks::{Feature, Loss, StepOptions, choose_complete, luma_plane, near_plant, start_features, step_features};
+use tracks::{Feature, Loss, StepOptions, choose_tracks, luma_plane, near_plant, start_features, step_features};
 
 pub use overlay::write_overlays;
 
@@ -67,11 +67,22 @@ pub enum Stabilize {
     None,
 }
 
+/// A partial track carries motion when it was tracked over at least this share of the clip.
+pub const PARTIAL_SHARE: f64 = 0.6;
+
+/// The frames a partial track of a clip of `frames` must be tracked in to be used.
+pub fn min_tracked_frames(frames: usize) -> usize {
+    ((PARTIAL_SHARE * frames as f64).ceil() as usize).max(2)
+}
+
 /// Background corners followed to estimate the camera's motion, at most.
 pub const REFERENCES: usize = 200;
 /// Camera motion below this root-mean-square displacement, pixels, is left in (it is within
 /// what the estimate itself can tell).
 pub const CAMERA_FLOOR_PX: f64 = 0.2;
+/// Camera motion is removed only where it moves the references this many times more than they
+/// stray from it: swaying foliage that outvoted the background moves nothing as one.
+pub const CAMERA_COHERENCE: f64 = 3.0;
 
 impl Default for TrackOptions {
     fn default() -> Self {
@@ -84,6 +95,7 @@ impl Default for TrackOptions {
                 lk: lk::LkOptions::default(),
                 fb_threshold: 1.0,
                 refine: Some(refine::RefineOptions::default()),
+                reanchor: true,
             },
             mask: MaskOptions::default(),
             keep_partial: false,
@@ -167,6 +179,14 @@ pub struct Track {
     /// A complete track whose motion stays within the noise: static structure, not the plant.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub still: bool,
+    /// How often the feature's template was taken anew because its appearance changed (a leaf
+    /// turning, blurring, going into shadow) while its frame-to-frame match held.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub reanchored: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// When and why a feature was lost.
@@ -182,9 +202,15 @@ impl Tracks {
         self.features.iter().filter(|t| t.positions.iter().all(Option::is_some))
     }
 
-    /// Complete tracks that move: what the clustering and the rig use.
+    /// Tracks present over at least [`PARTIAL_SHARE`] of the clip (complete ones among them).
+    pub fn usable_tracks(&self) -> impl Iterator<Item = &Track> {
+        let least = min_tracked_frames(self.frames);
+        self.features.iter().filter(move |t| t.positions.iter().flatten().count() >= least)
+    }
+
+    /// Usable tracks that move: what the clustering and the rig use.
     pub fn moving_tracks(&self) -> impl Iterator<Item = &Track> {
-        self.complete_tracks().filter(|t| !t.still)
+        self.usable_tracks().filter(|t| !t.still)
     }
 
     /// `track`'s positions with the camera's motion removed (as seen where it was not
@@ -368,23 +394,23 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     let candidates = features.len();
     // The camera's motion, from the background corners, where it is measurable.
     let reference_paths: Vec<Vec<Option<[f32; 2]>>> = references.into_iter().map(|f| f.positions).collect();
-    let estimate = (reference_paths.len() >= camera::MIN_REFERENCES)
-        .then(|| camera::estimate(&reference_paths, info.frame_count, &camera::RansacOptions::default()));
+    let estimate = camera::estimate(&reference_paths, info.frame_count, &camera::RansacOptions::default());
     let plant_at_0: Vec<[f64; 2]> =
         features.iter().filter(|f| f.lost.is_none()).map(|f| f.corner).map(|c| [c.x as f64, c.y as f64]).collect();
     let camera_rms_px = estimate.as_ref().map_or(0.0, |e| camera::rms_motion(&e.motion, &plant_at_0));
     let camera_references = estimate.as_ref().map_or(0, |e| e.median_inliers);
-    let camera = estimate.filter(|_| camera_rms_px > CAMERA_FLOOR_PX).map(|e| e.motion);
-    let complete: Vec<&tracks::Feature> = features.iter().filter(|f| f.lost.is_none()).collect();
-    let paths: Vec<Vec<[f32; 2]>> = complete
-        .iter()
-        .map(|f| stabilize_path(camera.as_deref(), &f.positions).into_iter().map(|p| p.expect("complete")).collect())
-        .collect();
+    let camera =
+        estimate.filter(|e| camera_rms_px > CAMERA_FLOOR_PX.max(CAMERA_COHERENCE * e.residual_px)).map(|e| e.motion);
+    // Complete tracks and partial ones over a good part of the clip carry motion.
+    let least = min_tracked_frames(info.frame_count);
+    let usable: Vec<&tracks::Feature> = features.iter().filter(|f| f.tracked_frames() >= least).collect();
+    let paths: Vec<Vec<Option<[f32; 2]>>> =
+        usable.iter().map(|f| stabilize_path(camera.as_deref(), &f.positions)).collect();
     let stillness = still::find_still(&paths);
     let mut still_ids: Vec<usize> =
-        complete.iter().zip(&stillness.still).filter(|(_, s)| **s).map(|(f, _)| f.id).collect();
+        usable.iter().zip(&stillness.still).filter(|(_, s)| **s).map(|(f, _)| f.id).collect();
     still_ids.sort_unstable();
-    let chosen = choose_complete(&features, &still_ids, o.features, o.detect.min_distance, w, h);
+    let chosen = choose_tracks(&features, &still_ids, o.features, o.detect.min_distance, (w, h), least);
     if chosen.len() < 10 {
         return Err(too_few(chosen.len(), foreground, candidates, w * h));
     }
@@ -407,6 +433,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
             positions: f.positions,
             lost: f.lost.map(|(frame, cause)| Lost { frame, cause }),
             still: still_ids.binary_search(&f.id).is_ok(),
+            reanchored: f.reanchored,
         })
         .collect();
     Ok(Tracks {

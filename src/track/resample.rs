@@ -76,6 +76,7 @@ mod tests {
             positions: times.iter().map(|t| Some([10.0 * *t as f32, 5.0])).collect(),
             lost: None,
             still: false,
+            reanchored: 0,
         };
         let tracks = Tracks {
             format: crate::track::FORMAT.into(),

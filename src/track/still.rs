@@ -34,39 +34,46 @@ fn percentile(values: &mut [f64], q: f64) -> f64 {
     values[((values.len() - 1) as f64 * q).round() as usize]
 }
 
-/// Measures the noise of `paths` (each a complete track's positions, pixels) and which of them
-/// are still. Paths of fewer than 3 frames have no second differences: none is still.
-pub fn find_still(paths: &[Vec<[f32; 2]>]) -> Stillness {
-    let frames = paths.first().map_or(0, Vec::len);
-    if paths.is_empty() || frames < 3 {
-        return Stillness { noise_px: 0.0, threshold_px: STILL_FLOOR_PX, still: vec![false; paths.len()] };
-    }
+/// Measures the noise of `paths` (each a track's positions, pixels, `None` where it was not
+/// tracked) and which of them are still. A path with fewer than 3 consecutive tracked frames
+/// has no second differences: it gives no noise estimate and is not still.
+pub fn find_still(paths: &[Vec<Option<[f32; 2]>>]) -> Stillness {
     let scale = 6f64.sqrt() * (2.0 * 2f64.ln()).sqrt();
+    let second_differences = |p: &Vec<Option<[f32; 2]>>| -> Vec<f64> {
+        p.windows(3)
+            .filter_map(|w| {
+                let (a, b, c) = (w[0]?, w[1]?, w[2]?);
+                let x = c[0] as f64 - 2.0 * b[0] as f64 + a[0] as f64;
+                let y = c[1] as f64 - 2.0 * b[1] as f64 + a[1] as f64;
+                Some(x.hypot(y))
+            })
+            .collect()
+    };
     let mut per_track: Vec<f64> = paths
         .iter()
-        .map(|p| {
-            let mut d: Vec<f64> = p
-                .windows(3)
-                .map(|w| {
-                    let x = w[2][0] as f64 - 2.0 * w[1][0] as f64 + w[0][0] as f64;
-                    let y = w[2][1] as f64 - 2.0 * w[1][1] as f64 + w[0][1] as f64;
-                    x.hypot(y)
-                })
-                .collect();
-            percentile(&mut d, 0.5) / scale
+        .filter_map(|p| {
+            let mut d = second_differences(p);
+            (!d.is_empty()).then(|| percentile(&mut d, 0.5) / scale)
         })
         .collect();
+    if per_track.is_empty() {
+        return Stillness { noise_px: 0.0, threshold_px: STILL_FLOOR_PX, still: vec![false; paths.len()] };
+    }
     let noise_px = percentile(&mut per_track, 0.25);
     let threshold_px = (STILL_SIGMAS * noise_px).max(STILL_FLOOR_PX);
     let still = paths
         .iter()
         .map(|p| {
+            let seen: Vec<[f32; 2]> = p.iter().flatten().copied().collect();
+            if seen.len() < 3 {
+                return false;
+            }
             let median = |k: usize| {
-                let mut v: Vec<f64> = p.iter().map(|q| q[k] as f64).collect();
+                let mut v: Vec<f64> = seen.iter().map(|q| q[k] as f64).collect();
                 percentile(&mut v, 0.5)
             };
             let (mx, my) = (median(0), median(1));
-            let mut d: Vec<f64> = p.iter().map(|q| (q[0] as f64 - mx).hypot(q[1] as f64 - my)).collect();
+            let mut d: Vec<f64> = seen.iter().map(|q| (q[0] as f64 - mx).hypot(q[1] as f64 - my)).collect();
             percentile(&mut d, 0.95) < threshold_px
         })
         .collect();
@@ -84,9 +91,13 @@ mod tests {
         let still: Vec<[f32; 2]> = (0..60).map(|t| [50.0 + jitter(t), 40.0 + jitter(t + 13)]).collect();
         let sway: Vec<[f32; 2]> =
             (0..60).map(|t| [80.0 + 3.0 * (t as f32 / 6.0).sin() + jitter(t + 5), 30.0 + jitter(t + 29)]).collect();
-        let s = find_still(&[still.clone(), still.clone(), sway]);
-        assert_eq!(s.still, [true, true, false]);
+        let some = |p: &[[f32; 2]]| p.iter().copied().map(Some).collect::<Vec<_>>();
+        // A partial track: still over the frames it was tracked in.
+        let mut partial = some(&still);
+        partial[40..].iter_mut().for_each(|p| *p = None);
+        let s = find_still(&[some(&still), some(&still), some(&sway), partial]);
+        assert_eq!(s.still, [true, true, false, true]);
         assert!(s.noise_px > 0.02 && s.noise_px < 0.2, "{}", s.noise_px);
-        assert_eq!(find_still(&[still[..2].to_vec()]).still, [false]);
+        assert_eq!(find_still(&[some(&still[..2])]).still, [false]);
     }
 }

@@ -34,9 +34,16 @@ pub struct Feature {
     template: Option<Template>,
     warp: Warp,
     bias: f32,
+    /// How often the template was taken anew where the feature's appearance changed.
+    pub reanchored: usize,
 }
 
 impl Feature {
+    /// The frames it was tracked in.
+    pub fn tracked_frames(&self) -> usize {
+        self.positions.iter().flatten().count()
+    }
+
     fn position(&self) -> (f32, f32) {
         let [x, y] = self.positions.last().copied().flatten().expect("only live features are stepped");
         (x, y)
@@ -51,6 +58,9 @@ pub struct StepOptions {
     pub fb_threshold: f32,
     /// `None` turns the template refinement off.
     pub refine: Option<RefineOptions>,
+    /// Where the template no longer fits but the frame-to-frame match held both ways, take the
+    /// template anew instead of dropping the feature.
+    pub reanchor: bool,
 }
 
 /// Starts a feature at each corner of frame 0; a corner whose window cannot serve as a
@@ -67,7 +77,16 @@ pub fn start_features(corners: &[Corner], base: &Pyramid, frames: usize, o: &Ste
             };
             let mut positions = Vec::with_capacity(frames);
             positions.push(Some([c.x, c.y]));
-            Some(Feature { id, corner: c, positions, lost: None, template, warp: Warp::at(c.x, c.y), bias: 0.0 })
+            Some(Feature {
+                id,
+                corner: c,
+                positions,
+                lost: None,
+                template,
+                warp: Warp::at(c.x, c.y),
+                bias: 0.0,
+                reanchored: 0,
+            })
         })
         .collect()
 }
@@ -114,15 +133,32 @@ fn step_one(
     let at = match (&f.template, &o.refine) {
         (Some(template), Some(ro)) => {
             let start = Warp { tx: to.0, ty: to.1, ..f.warp };
-            let (warp, bias, residual) =
-                template.align(&next.levels[0].image, start, f.bias, ro).ok_or(Loss::Residual)?;
-            let jump = (warp.tx - to.0).powi(2) + (warp.ty - to.1).powi(2);
-            if residual > ro.max_residual || jump > (o.lk.half_window as f32 / 2.0).powi(2) {
-                return Err(Loss::Residual);
+            let aligned = template.align(&next.levels[0].image, start, f.bias, ro);
+            let fits = aligned.filter(|(warp, _, residual)| {
+                let jump = (warp.tx - to.0).powi(2) + (warp.ty - to.1).powi(2);
+                *residual <= ro.max_residual && jump <= (o.lk.half_window as f32 / 2.0).powi(2)
+            });
+            match fits {
+                Some((warp, bias, _)) => {
+                    f.warp = warp;
+                    f.bias = bias;
+                    (warp.tx, warp.ty)
+                }
+                // The leaf turned, blurred or went into shadow, but the frame-to-frame match held
+                // both ways: the feature is not lost, its appearance changed. Its template is
+                // taken anew where it is now.
+                None if o.reanchor => {
+                    let level = &next.levels[0];
+                    let t = Template::take(&level.image, &level.dx, &level.dy, to.0, to.1, o.lk.half_window)
+                        .ok_or(Loss::Residual)?;
+                    f.template = Some(t);
+                    f.warp = Warp::at(to.0, to.1);
+                    f.bias = 0.0;
+                    f.reanchored += 1;
+                    to
+                }
+                None => return Err(Loss::Residual),
             }
-            f.warp = warp;
-            f.bias = bias;
-            (warp.tx, warp.ty)
         }
         _ => to,
     };
@@ -132,24 +168,57 @@ fn step_one(
     Ok(at)
 }
 
-/// Chooses up to `n` complete tracks not in `still` (sorted ids of static structure) (ids,
-/// ascending): the strongest first among those at
-/// least `min_distance` apart at frame 0, then, if that leaves fewer than `n`, the remaining
-/// complete tracks farthest from those already chosen, so the choice stays spread over the plant.
-/// `features` are in strongest-first order.
-pub fn choose_complete(
+/// Chooses up to `n` tracks not in `still` (sorted ids of static structure), ids ascending:
+/// first among the complete tracks whose template held over the whole clip, then, for the
+/// places left, among the complete ones whose template was taken anew (a changed appearance
+/// lets a track drift by a little each time), then among the partial ones tracked in at least
+/// `least` frames, the longest first. Within each, the strongest first among those at least
+/// `min_distance` apart at frame 0, then, if that leaves places, the remaining tracks farthest
+/// from those already chosen, so the choice stays spread over the plant. `features` are in
+/// strongest-first order; `size` is the image's.
+pub fn choose_tracks(
     features: &[Feature],
     still: &[usize],
     n: usize,
     min_distance: f32,
+    size: (usize, usize),
+    least: usize,
+) -> Vec<usize> {
+    let eligible = |f: &&Feature| still.binary_search(&f.id).is_err();
+    let complete = |anew: bool| -> Vec<&Feature> {
+        features.iter().filter(eligible).filter(|f| f.lost.is_none() && (f.reanchored > 0) == anew).collect()
+    };
+    let mut partial: Vec<&Feature> =
+        features.iter().filter(eligible).filter(|f| f.lost.is_some() && f.tracked_frames() >= least).collect();
+    partial.sort_by_key(|f| std::cmp::Reverse(f.tracked_frames()));
+    let mut chosen: Vec<&Feature> = Vec::new();
+    for pool in [complete(false), complete(true), partial] {
+        spread_choice(&mut chosen, pool, n, min_distance, size.0, size.1);
+    }
+    let mut ids: Vec<usize> = chosen.iter().map(|f| f.id).collect();
+    ids.sort_unstable();
+    ids
+}
+
+/// Adds to `chosen`, up to `n` in all, features of `pool`: spaced at least `min_distance` from
+/// each other and from those chosen, strongest first, then the farthest from every chosen one.
+fn spread_choice<'a>(
+    chosen: &mut Vec<&'a Feature>,
+    pool: Vec<&'a Feature>,
+    n: usize,
+    min_distance: f32,
     width: usize,
     height: usize,
-) -> Vec<usize> {
-    let complete: Vec<&Feature> =
-        features.iter().filter(|f| f.lost.is_none() && still.binary_search(&f.id).is_err()).collect();
-    let mut chosen: Vec<&Feature> =
-        keep_apart(complete.iter().copied(), |f| (f.corner.x, f.corner.y), min_distance, n, width, height);
-    let mut rest: Vec<&Feature> = complete.into_iter().filter(|f| !chosen.iter().any(|c| c.id == f.id)).collect();
+) {
+    if chosen.len() >= n {
+        return;
+    }
+    let d2 = min_distance * min_distance;
+    let apart: Vec<&Feature> =
+        pool.iter().copied().filter(|f| chosen.iter().all(|c| distance2(&f.corner, &c.corner) >= d2)).collect();
+    let spaced = keep_apart(apart, |f| (f.corner.x, f.corner.y), min_distance, n - chosen.len(), width, height);
+    chosen.extend(spaced);
+    let mut rest: Vec<&Feature> = pool.into_iter().filter(|f| !chosen.iter().any(|c| c.id == f.id)).collect();
     let mut nearest: Vec<f32> = rest
         .iter()
         .map(|f| chosen.iter().map(|c| distance2(&f.corner, &c.corner)).fold(f32::INFINITY, f32::min))
@@ -163,9 +232,6 @@ pub fn choose_complete(
         }
         chosen.push(picked);
     }
-    let mut ids: Vec<usize> = chosen.iter().map(|f| f.id).collect();
-    ids.sort_unstable();
-    ids
 }
 
 fn distance2(a: &Corner, b: &Corner) -> f32 {

@@ -13,14 +13,17 @@ from pxr import Usd, UsdGeom, UsdSkel
 def similarity_sse(start, path):
     """Sum over frames of the squared residuals of the least-squares 2D similarity (x' = a x - b y
     + tx, y' = b x + a y + ty) from the points at frame 0 (`start`, n x 2) to each frame's
-    (`path`, frames x n x 2)."""
-    n = len(start)
-    design = np.zeros((2 * n, 4))
-    design[0::2] = np.column_stack([start[:, 0], -start[:, 1], np.ones(n), np.zeros(n)])
-    design[1::2] = np.column_stack([start[:, 1], start[:, 0], np.zeros(n), np.ones(n)])
+    (`path`, frames x n x 2, NaN where a partial track was not tracked), fitted at each frame
+    to the points tracked there."""
     total = 0.0
     for frame in path:
-        target = frame.reshape(-1)
+        here = ~np.isnan(frame[:, 0])
+        a, b = start[here], frame[here]
+        n = len(a)
+        design = np.zeros((2 * n, 4))
+        design[0::2] = np.column_stack([a[:, 0], -a[:, 1], np.ones(n), np.zeros(n)])
+        design[1::2] = np.column_stack([a[:, 1], a[:, 0], np.zeros(n), np.ones(n)])
+        target = b.reshape(-1)
         params, *_ = np.linalg.lstsq(design, target, rcond=None)
         total += float(((design @ params - target) ** 2).sum())
     return total
@@ -61,7 +64,13 @@ def test_report_validates_and_its_headline_counts_match_the_other_files(capture,
 
 
 def test_fidelity_equals_usdskels_skinned_replica_against_the_tracks(capture):
-    out, report, tracks, skeleton = capture
+    check_fidelity(capture[0])
+
+
+def check_fidelity(out):
+    """Recomputes report.json's fidelity in `out` from skeleton.usda (UsdSkel) and tracks.json."""
+    load = lambda name: json.loads((out / name).read_text())
+    report, tracks, skeleton = load("report.json"), load("tracks.json"), load("skeleton.json")
     stage = Usd.Stage.Open(str(out / "skeleton.usda"))
     cache = UsdSkel.Cache()
     root = UsdSkel.Root(stage.GetDefaultPrim())
@@ -84,15 +93,16 @@ def test_fidelity_equals_usdskels_skinned_replica_against_the_tracks(capture):
             per_frame.append(np.column_stack([p[:, 0] / upp + bx, by - p[:, 1] / upp]))
         assert len(per_frame[0]) == len(members)
         rig.append(np.stack(per_frame, axis=1))  # members x frames x 2
-        seen.append(np.stack([stabilised(tracks, np.array(by_id[i]["positions"], dtype=np.float64)) for i in members]))
+        positions = [[p if p is not None else [np.nan, np.nan] for p in by_id[i]["positions"]] for i in members]
+        seen.append(np.stack([stabilised(tracks, np.array(p, dtype=np.float64)) for p in positions]))
         groups.append(label)
     rig_all, seen_all = np.concatenate(rig), np.concatenate(seen)
-    sse_rig = float(((rig_all - seen_all) ** 2).sum())
-    motion = float(((seen_all - seen_all[:, :1]) ** 2).sum())
+    sse_rig = float(np.nansum((rig_all - seen_all) ** 2))
+    motion = float(np.nansum((seen_all - seen_all[:, :1]) ** 2))
     sse_one = similarity_sse(seen_all[:, 0], seen_all.transpose(1, 0, 2))
     sse_groups = sum(similarity_sse(s[:, 0], s.transpose(1, 0, 2)) for s in seen)
     f = report["fidelity"]
-    samples = len(seen_all) * frames
+    samples = int((~np.isnan(seen_all[:, :, 0])).sum())
     print(f"rig explains {1 - sse_rig / motion:.4f} of the motion, {1 - sse_rig / sse_one:.4f} beyond one similarity; "
           f"report says {f['rig']['explained']:.4f}, {f['rig']['beyond_one_similarity']:.4f}")
     assert f["motion_px2"] == pytest.approx(motion / samples, rel=1e-6)
