@@ -55,6 +55,9 @@ pub struct TrackOptions {
     /// chosen complete ones.
     pub keep_partial: bool,
     pub stabilize: Stabilize,
+    /// Re-anchor features whose appearance changed (see [`StepOptions::reanchor_below`]) once
+    /// fewer than twice the features asked for keep their first template.
+    pub reanchor: bool,
 }
 
 /// Whether the tracks are stabilised against the camera's motion.
@@ -95,11 +98,12 @@ impl Default for TrackOptions {
                 lk: lk::LkOptions::default(),
                 fb_threshold: 1.0,
                 refine: Some(refine::RefineOptions::default()),
-                reanchor: true,
+                reanchor_below: 0,
             },
             mask: MaskOptions::default(),
             keep_partial: false,
             stabilize: Stabilize::Auto,
+            reanchor: true,
         }
     }
 }
@@ -375,12 +379,15 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
             Vec::new()
         };
         bar.inc(1);
+        // Re-anchoring starts once the features whose template held run short of twice those
+        // asked for.
+        let step = StepOptions { reanchor_below: if o.reanchor { 2 * o.features } else { 0 }, ..o.step };
         for frame in 1..info.frame_count {
             let next = receiver.recv().map_err(|_| {
                 Error::invalid("footage", format!("the clip ended at frame {frame} of {}", info.frame_count))
             })??;
             let on_plant = |x: f32, y: f32| near_plant(&next.mask, w, h, x, y);
-            step_features(&mut features, &prev.pyramid, &next.pyramid, &on_plant, frame, &o.step);
+            step_features(&mut features, &prev.pyramid, &next.pyramid, &on_plant, frame, &step);
             step_features(&mut references, &prev.pyramid, &next.pyramid, &|_, _| true, frame, &o.step);
             plant_pixels += next.mask.iter().filter(|&&m| m != 0).count();
             plant_extent.push(next.extent);

@@ -59,8 +59,11 @@ pub struct StepOptions {
     /// `None` turns the template refinement off.
     pub refine: Option<RefineOptions>,
     /// Where the template no longer fits but the frame-to-frame match held both ways, take the
-    /// template anew instead of dropping the feature.
-    pub reanchor: bool,
+    /// template anew instead of dropping the feature: once fewer than this many features whose
+    /// template has held are still followed (0: never). A clip whose leaves keep their
+    /// appearance loses few features and is followed as before, at the same cost; one whose
+    /// leaves turn and flutter keeps its features.
+    pub reanchor_below: usize,
 }
 
 /// Starts a feature at each corner of frame 0; a corner whose window cannot serve as a
@@ -100,12 +103,14 @@ pub fn step_features(
     frame: usize,
     o: &StepOptions,
 ) {
+    let held = features.iter().filter(|f| f.lost.is_none() && f.reanchored == 0).count();
+    let reanchor = held < o.reanchor_below;
     features.par_iter_mut().for_each_init(Scratch::default, |scratch, f| {
         if f.lost.is_some() {
             f.positions.push(None);
             return;
         }
-        let outcome = step_one(f, prev, next, on_plant, o, scratch);
+        let outcome = step_one(f, prev, next, on_plant, o, reanchor, scratch);
         match outcome {
             Ok(p) => f.positions.push(Some([p.0, p.1])),
             Err(loss) => {
@@ -122,6 +127,7 @@ fn step_one(
     next: &Pyramid,
     on_plant: &(dyn Fn(f32, f32) -> bool + Sync),
     o: &StepOptions,
+    reanchor: bool,
     scratch: &mut Scratch,
 ) -> Result<(f32, f32), Loss> {
     let from = f.position();
@@ -147,7 +153,7 @@ fn step_one(
                 // The leaf turned, blurred or went into shadow, but the frame-to-frame match held
                 // both ways: the feature is not lost, its appearance changed. Its template is
                 // taken anew where it is now.
-                None if o.reanchor => {
+                None if reanchor => {
                     let level = &next.levels[0];
                     let t = Template::take(&level.image, &level.dx, &level.dy, to.0, to.1, o.lk.half_window)
                         .ok_or(Loss::Residual)?;
