@@ -167,3 +167,88 @@ fn bad_options_are_refused() {
         assert_eq!(err.kind(), windcap::ErrorKind::Invalid, "{err}");
     }
 }
+
+/// Footage as a camera gives it: the shake moves the picture by the truth's camera motion, the
+/// flicker scales its brightness, and motion blur softens moving leaves without moving the
+/// truth (the leaf on top and every leaf's motion are those of the frame's own time).
+#[test]
+fn as_filmed_footage_keeps_its_truth() {
+    let base = SynthOptions {
+        width: 200,
+        height: 150,
+        frames: 12,
+        background_frames: 2,
+        noise_sigma: 0.0,
+        ..SynthOptions::default()
+    };
+    let sharp = Shot::build(&base).unwrap();
+    let blurred = Shot::build(&SynthOptions {
+        filming: windcap::synth::Filming { shutter: 1.0, ..Default::default() },
+        ..base.clone()
+    })
+    .unwrap();
+    // The fastest-moving frame: the largest leaf displacement from the frame before.
+    let speed = |f: usize| {
+        (0..sharp.plant.leaves.len())
+            .map(|l| (sharp.poses[f].leaf_positions[l] - sharp.poses[f - 1].leaf_positions[l]).norm())
+            .fold(0.0, f64::max)
+    };
+    let f = (1..base.frames - 1).max_by(|a, b| speed(*a).total_cmp(&speed(*b))).unwrap();
+    let (s, b) = (sharp.render(f, Take::Plant, false), blurred.render(f, Take::Plant, false));
+    assert_eq!(s.leaf_ids, b.leaf_ids, "the leaf on top is the frame's own");
+    // Blur lowers the picture's detail: the summed gradient over the plant.
+    let detail = |rgb: &[f32]| -> f64 {
+        let w = base.width;
+        (1..base.height)
+            .flat_map(|y| (1..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| s.coverage[y * w + x] > 0.5)
+            .map(|(x, y)| {
+                ((rgb[3 * (y * w + x) + 1] - rgb[3 * (y * w + x - 1) + 1]).abs()
+                    + (rgb[3 * (y * w + x) + 1] - rgb[3 * ((y - 1) * w + x) + 1]).abs()) as f64
+            })
+            .sum()
+    };
+    let (ds, db) = (detail(&s.rgb), detail(&b.rgb));
+    println!("motion blur at frame {f}: detail {db:.1} against {ds:.1} sharp");
+    assert!(db < 0.97 * ds, "{db} vs {ds}");
+    assert_eq!(Truth::of(&sharp).leaves[0].motion, Truth::of(&blurred).leaves[0].motion);
+    // A shake moves the picture as the truth says, and flicker scales it.
+    let shaken = Shot::build(&SynthOptions {
+        filming: windcap::synth::Filming { shake_px: 4.0, flicker: 0.2, ..Default::default() },
+        ..base.clone()
+    })
+    .unwrap();
+    let truth = Truth::of(&shaken);
+    let motion = truth.camera_motion.as_ref().expect("a shaking camera's motion is recorded");
+    let gain = truth.exposure.as_ref().expect("a flickering exposure is recorded");
+    assert_eq!((motion[0], gain[0]), ([1.0, 0.0, 0.0, 0.0], 1.0));
+    let moved = motion.iter().map(|m| m[2].hypot(m[3])).fold(0.0, f64::max);
+    assert!(moved > 1.0 && moved < 12.0, "{moved}");
+    let f = (0..base.frames)
+        .max_by(|a, b| motion[*a][2].hypot(motion[*a][3]).total_cmp(&motion[*b][2].hypot(motion[*b][3])))
+        .unwrap();
+    let (plain, shook) = (sharp.render(f, Take::Plant, false), shaken.render(f, Take::Plant, false));
+    let w = base.width;
+    // The median difference between the plain frame at (x, y), brighter or darker by the gain,
+    // and the shaken one where `map` puts (x, y), over the plant.
+    let median_difference = |m: [f64; 4]| {
+        let mut errors = Vec::new();
+        for y in (20..130).step_by(3) {
+            for x in (20..180).step_by(3) {
+                let (u, v) = (m[0] * x as f64 - m[1] * y as f64 + m[2], m[1] * x as f64 + m[0] * y as f64 + m[3]);
+                if plain.coverage[y * w + x] < 1.0 {
+                    continue;
+                }
+                let (a, b) = (plain.rgb[3 * (y * w + x) + 1] * gain[f], sample(&shook.rgb, w, u, v)[1]);
+                errors.push((a.min(1.0) - b).abs());
+            }
+        }
+        errors.sort_by(f32::total_cmp);
+        (errors.len(), errors[errors.len() / 2])
+    };
+    let ((n, moved_by_truth), (_, unmoved)) = (median_difference(motion[f]), median_difference([1.0, 0.0, 0.0, 0.0]));
+    println!(
+        "shake at frame {f}: {n} plant samples, median difference {moved_by_truth:.4} through the truth's camera motion, {unmoved:.4} without"
+    );
+    assert!(n > 200 && moved_by_truth < 0.03 && unmoved > 2.0 * moved_by_truth, "{moved_by_truth} {unmoved}");
+}

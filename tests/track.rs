@@ -383,7 +383,7 @@ fn camera_errors(scene: &Shot, camera: &[windcap::track::camera::Similarity]) ->
 #[test]
 fn a_shaking_camera_is_estimated_and_removed() {
     let dir = tempfile::tempdir().unwrap();
-    let filming = windcap::synth::Filming { shake_px: 3.0, flicker: 0.06, scenery: true };
+    let filming = windcap::synth::Filming { shake_px: 3.0, flicker: 0.06, scenery: true, shutter: 0.0 };
     let o =
         SynthOptions { width: 320, height: 240, frames: 60, background_frames: 2, filming, ..SynthOptions::default() };
     let scene = write_synth(&o, dir.path()).unwrap();

@@ -105,7 +105,7 @@ pub struct SynthArgs {
     /// Standard deviation of the sensor noise, in [0, 1] sample units.
     #[arg(long, default_value_t = 0.01)]
     pub noise: f64,
-    /// Footage as a camera gives it: shake 3 px, flicker 0.08, --scenery and --video.
+    /// Footage as a camera gives it: shake 3 px, flicker 0.08, --scenery, --video, motion blur.
     #[arg(long)]
     pub as_filmed: bool,
     /// Camera shake, pixels.

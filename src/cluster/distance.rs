@@ -386,11 +386,15 @@ fn frame_sums<'a>(
             Some(s)
         })
         .collect();
-    (0..n - 1)
+    // Rows are summed in fixed blocks, each block in row order and the blocks in order, so the
+    // sums (and every figure from them) do not depend on how the threads shared the work.
+    let blocks: Vec<std::ops::Range<usize>> =
+        (0..n - 1).step_by(SUM_BLOCK).map(|start| start..(start + SUM_BLOCK).min(n - 1)).collect();
+    let partial: Vec<Vec<[f64; 8]>> = blocks
         .into_par_iter()
-        .fold(
-            || (vec![[0f64; 8]; velocity_frames], Scratch::new(n)),
-            |(mut sums, mut s), i| {
+        .map(|rows| {
+            let (mut sums, mut s) = (vec![[0f64; 8]; velocity_frames], Scratch::new(n));
+            for i in rows {
                 let r = row(i);
                 let m = r.len();
                 let (pos, ang, mean, ok) = (&mut s.pos[..m], &mut s.ang[..m], &mut s.mean[..m], &mut s.ok[..m]);
@@ -415,22 +419,23 @@ fn frame_sums<'a>(
                     }
                     acc[7] += sum(ok) as f64;
                 }
-                (sums, s)
-            },
-        )
-        .map(|(sums, _)| sums)
-        .reduce(
-            || vec![[0f64; 8]; velocity_frames],
-            |mut a, b| {
-                for (x, y) in a.iter_mut().zip(b) {
-                    for k in 0..8 {
-                        x[k] += y[k];
-                    }
-                }
-                a
-            },
-        )
+            }
+            sums
+        })
+        .collect();
+    let mut total = vec![[0f64; 8]; velocity_frames];
+    for block in partial {
+        for (x, y) in total.iter_mut().zip(block) {
+            for k in 0..8 {
+                x[k] += y[k];
+            }
+        }
+    }
+    total
 }
+
+/// Rows of the condensed matrix summed together before their sums are added up.
+const SUM_BLOCK: usize = 32;
 
 #[cfg(test)]
 mod tests {

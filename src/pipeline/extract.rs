@@ -58,11 +58,12 @@ impl fmt::Display for TrackSummary {
         let t = &self.tracks;
         write!(
             f,
-            "track: {} tracks kept ({} partial) over {} frames ({} candidates, {} complete, {} still (static structure; noise {:.2} px); lost: {} matching, {} forward-backward, {} residual, {} background) -> {}",
+            "track: {} tracks kept ({} partial) over {} frames ({} candidates and {} found later, {} complete, {} still (static structure; noise {:.2} px); lost: {} matching, {} forward-backward, {} residual, {} background) -> {}",
             t.moving_tracks().count(),
-            t.moving_tracks().filter(|k| k.lost.is_some()).count(),
+            t.moving_tracks().filter(|k| k.positions.iter().any(Option::is_none)).count(),
             t.frames,
             t.candidates,
+            t.redetected,
             t.complete,
             t.still,
             t.noise_px,

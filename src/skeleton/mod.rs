@@ -139,34 +139,32 @@ fn clustered_paths(tracks: &Tracks, hierarchy: &Hierarchy) -> Result<Vec<Vec<Opt
         .iter()
         .map(|id| {
             let t = by_id.get(id).ok_or_else(|| mismatch(format!("feature {id} is not a usable track there")))?;
-            if t.positions[0].is_none() {
-                return Err(mismatch(format!("feature {id} is not tracked at the first frame")));
-            }
             Ok(tracks.stabilized(t).iter().map(|p| p.map(|[x, y]| Vector2::new(x as f64, y as f64))).collect())
         })
         .collect()
 }
 
-/// Fills the frames a partial track of a group was not tracked in: from the last frame it was
-/// tracked in before, it is carried by the least-squares similarity that takes the group's
-/// features tracked at both frames from one to the other (held where none is).
+/// Fills the frames a partial track of a group was not tracked in: from the nearest frame it
+/// was tracked in before (or, for a track found after the first frame, after), it is carried by
+/// the least-squares similarity that takes the group's features tracked at both frames from one
+/// to the other (held where none is).
 fn fill_gaps(paths: &mut [Vec<Option<Vector2<f64>>>], members: &[usize]) {
     use crate::track::camera::Similarity;
     let frames = paths.first().map_or(0, Vec::len);
-    for &f in members {
-        for t in 0..frames {
-            if paths[f][t].is_some() {
-                continue;
-            }
-            let Some(s) = (0..t).rev().find(|&s| paths[f][s].is_some()) else { continue };
-            let (from, to): (Vec<[f64; 2]>, Vec<[f64; 2]>) = members
+    let observed: Vec<Vec<Option<Vector2<f64>>>> = members.iter().map(|&g| paths[g].clone()).collect();
+    for (k, &f) in members.iter().enumerate() {
+        let tracked = |s: usize| observed[k][s].is_some();
+        for t in (0..frames).filter(|&t| !tracked(t)) {
+            let before = (0..t).rev().find(|&s| tracked(s));
+            let Some(s) = before.or_else(|| (t + 1..frames).find(|&s| tracked(s))) else { continue };
+            let (from, to): (Vec<[f64; 2]>, Vec<[f64; 2]>) = observed
                 .iter()
-                .filter_map(|&g| match (paths[g][s], paths[g][t]) {
+                .filter_map(|p| match (p[s], p[t]) {
                     (Some(a), Some(b)) => Some(([a.x, a.y], [b.x, b.y])),
                     _ => None,
                 })
                 .unzip();
-            let last = paths[f][s].expect("found tracked");
+            let last = observed[k][s].expect("found tracked");
             let q = Similarity::fit(&from, &to).unwrap_or(Similarity::IDENTITY).apply([last.x, last.y]);
             paths[f][t] = Some(Vector2::new(q[0], q[1]));
         }

@@ -63,11 +63,14 @@ pub struct Report {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct FeatureCounts {
     pub candidates: usize,
-    /// Features the rig is fitted to (complete, moving tracks).
+    /// Features the rig is fitted to (moving tracks, complete or partial).
     pub used: usize,
     pub complete: usize,
     /// Features followed over only part of the clip that the rig uses.
     pub partial: usize,
+    /// Of those used, the ones the fidelity is measured on: tracked from the first frame (a
+    /// feature found later has no frame-0 position to measure its motion from).
+    pub measured: usize,
     /// Complete tracks whose motion stays within the noise: static structure, left out.
     pub static_rejected: usize,
     /// The tracking noise, pixels per axis.
@@ -125,6 +128,8 @@ pub struct GroupFidelity {
 pub struct FeatureFidelity {
     pub id: usize,
     pub group: usize,
+    /// The feature's point in its group's replica (`/<root>/Replica/g<group>` in `skeleton.usda`).
+    pub point: usize,
     /// The rig's RMS error over the frames, pixels.
     pub rms_px: f64,
     /// The feature's own RMS motion from its frame-0 position, pixels.
@@ -137,6 +142,7 @@ pub struct FeatureFidelity {
 struct Measured {
     ids: Vec<usize>,
     groups: Vec<usize>,
+    points: Vec<usize>,
     tracks: Vec<Vec<Option<[f64; 2]>>>,
     rig: Vec<Vec<[f64; 2]>>,
     complete: usize,
@@ -149,7 +155,14 @@ fn measure(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit, skeleton: 
     let skinning: Vec<_> = (0..frames).map(|t| skeleton.skinning_transforms(t)).collect();
     let upp = skeleton.scene_units_per_pixel;
     let to_image = |p: &Point3<f64>| [p.x / upp + skeleton.base_px[0], skeleton.base_px[1] - p.y / upp];
-    let mut m = Measured { ids: Vec::new(), groups: Vec::new(), tracks: Vec::new(), rig: Vec::new(), complete: 0 };
+    let mut m = Measured {
+        ids: Vec::new(),
+        groups: Vec::new(),
+        points: Vec::new(),
+        tracks: Vec::new(),
+        rig: Vec::new(),
+        complete: 0,
+    };
     for (node, points) in &fit.replica {
         let NodeKind::Terminal { label, features } = &fit.nodes[*node].kind else { continue };
         let a = &fit.animation;
@@ -157,7 +170,7 @@ fn measure(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit, skeleton: 
         else {
             continue;
         };
-        for (&f, r) in features.iter().zip(points) {
+        for (point, (&f, r)) in features.iter().zip(points).enumerate() {
             let id = hierarchy.features[f];
             let Some(track) = by_id.get(&id) else { continue };
             let path: Vec<Option<[f64; 2]>> =
@@ -171,6 +184,7 @@ fn measure(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit, skeleton: 
             m.tracks.push(path);
             m.ids.push(id);
             m.groups.push(*label);
+            m.points.push(point);
         }
     }
     m
@@ -319,13 +333,15 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
         .map(|i| FeatureFidelity {
             id: m.ids[i],
             group: m.groups[i],
+            point: m.points[i],
             rms_px: rms(&mut rig[i].iter().copied()),
             motion_rms_px: rms(&mut moved(&m.tracks[i]).into_iter()),
         })
         .collect();
-    let used = m.ids.len();
+    let used = hierarchy.features.len();
     let (grade, concerns) = grade(used, &fidelity.rig);
     let complete = m.complete;
+    let measured = m.ids.len();
     Report {
         format: FORMAT.into(),
         version: 1,
@@ -341,6 +357,7 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
             used,
             complete,
             partial: used - complete,
+            measured,
             static_rejected: tracks.still,
             noise_px: tracks.noise_px,
         },

@@ -1,7 +1,7 @@
 //! Footage as a camera gives it, for held-out tests far from the clean default: a tripod that
 //! shakes by a few pixels in the same wind, exposure that flickers as clouds pass, and scenery
 //! behind the plant (out-of-focus vegetation, a fence post, the ground) in place of the plain
-//! backdrop. The encoding as H.264 is [`super::write_synth`]'s.
+//! backdrop, and leaves blurred by their motion while the shutter is open. The encoding as H.264 is [`super::write_synth`]'s.
 //!
 //! The shake is a 2D similarity per frame (a shift and a small roll about the image centre),
 //! the identity at frame 0, so the truth's frame-0 positions stay those of the unshaken camera;
@@ -20,6 +20,9 @@ pub struct Filming {
     pub flicker: f64,
     /// Scenery behind the plant in place of the plain backdrop.
     pub scenery: bool,
+    /// How long the shutter stays open, a share of the frame interval: the plant's motion over
+    /// it blurs each frame (0: sharp).
+    pub shutter: f64,
 }
 
 /// A smooth, zero-mean wobble of unit amplitude over time `t` (seconds), from three sinusoids
@@ -32,8 +35,8 @@ fn wobble(seed: u64, t: f64) -> f64 {
 }
 
 impl Filming {
-    /// Footage as a camera gives it: a 3-pixel shake, 8% flicker, scenery.
-    pub const AS_FILMED: Filming = Filming { shake_px: 3.0, flicker: 0.08, scenery: true };
+    /// Footage as a camera gives it: a 3-pixel shake, 8% flicker, scenery, a half-open shutter.
+    pub const AS_FILMED: Filming = Filming { shake_px: 3.0, flicker: 0.08, scenery: true, shutter: 0.5 };
 
     /// [`Filming::AS_FILMED`] or a locked-off camera over a plain backdrop, with the shake,
     /// flicker and scenery given overriding it.
@@ -43,6 +46,7 @@ impl Filming {
             shake_px: shake_px.unwrap_or(base.shake_px),
             flicker: flicker.unwrap_or(base.flicker),
             scenery: scenery || base.scenery,
+            shutter: base.shutter,
         }
     }
 

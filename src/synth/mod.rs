@@ -72,6 +72,9 @@ impl Default for SynthOptions {
     }
 }
 
+/// Poses averaged over the open shutter for motion blur.
+const BLUR_SAMPLES: usize = 4;
+
 /// The orthographic camera: world X to the right, world Y up, looking down -Z.
 #[derive(Debug, Clone, Copy)]
 pub struct OrthoCamera {
@@ -141,7 +144,11 @@ impl Shot {
 
     /// The affine map from leaf `leaf`'s plane (metres) to the image (pixels) at `frame`.
     pub fn image_from_leaf(&self, leaf: usize, frame: usize) -> Affine {
-        let pose = &self.poses[frame];
+        self.leaf_in(&self.poses[frame], leaf, frame)
+    }
+
+    /// Leaf `leaf`'s plane to the image in `pose`, through `frame`'s shake.
+    fn leaf_in(&self, pose: &Pose, leaf: usize, frame: usize) -> Affine {
         let r = pose.world_from_leaf[leaf].to_rotation_matrix();
         let s = self.camera.pixels_per_meter;
         let (tx, ty) = self.camera.image_from_world(&pose.leaf_positions[leaf]);
@@ -168,7 +175,25 @@ impl Shot {
             o.filming.backdrop(o.seed, u, v, o.width, o.height)
         });
         if let Take::Plant = take {
-            self.draw_plant(&mut canvas, frame);
+            let shutter = o.filming.shutter;
+            if shutter > 0.0 && o.frames > 1 {
+                // Motion blur: the plant drawn at poses spread over the open shutter, averaged
+                // (the leaf on top is the one at the frame's own time).
+                let clean = canvas.rgb.clone();
+                let (mut rgb, mut coverage) = (vec![0f32; clean.len()], vec![0f32; canvas.coverage.len()]);
+                for k in 0..BLUR_SAMPLES {
+                    let offset = shutter * ((k as f64 + 0.5) / BLUR_SAMPLES as f64 - 0.5);
+                    let mut sample = Canvas { rgb: clean.clone(), ..Canvas::new(o.width, o.height) };
+                    self.draw_plant(&mut sample, frame, &self.pose_at(frame as f64 + offset));
+                    rgb.iter_mut().zip(&sample.rgb).for_each(|(a, b)| *a += b / BLUR_SAMPLES as f32);
+                    coverage.iter_mut().zip(&sample.coverage).for_each(|(a, b)| *a += b / BLUR_SAMPLES as f32);
+                }
+                let mut centre = Canvas::new(o.width, o.height);
+                self.draw_plant(&mut centre, frame, &self.poses[frame]);
+                canvas = Canvas { rgb, coverage, leaf_ids: centre.leaf_ids, ..canvas };
+            } else {
+                self.draw_plant(&mut canvas, frame, &self.poses[frame]);
+            }
             let gain = o.filming.gain(o.seed, frame, o.fps);
             if gain != 1.0 {
                 canvas.rgb.iter_mut().for_each(|v| *v = (*v * gain).clamp(0.0, 1.0));
@@ -189,12 +214,30 @@ impl Shot {
         Rendered { rgb: canvas.rgb, coverage: canvas.coverage, leaf_ids: canvas.leaf_ids }
     }
 
-    fn draw_plant(&self, canvas: &mut Canvas, frame: usize) {
+    /// The pose at fractional frame `t`: positions blended, rotations interpolated along the
+    /// shorter arc, between the frames around it (held at the clip's ends).
+    fn pose_at(&self, t: f64) -> Pose {
+        let t = t.clamp(0.0, (self.poses.len() - 1) as f64);
+        let (a, b) = (t.floor() as usize, (t.ceil() as usize).min(self.poses.len() - 1));
+        let w = t - a as f64;
+        let (p, q) = (&self.poses[a], &self.poses[b]);
+        let lerp = |x: &[Vector3<f64>], y: &[Vector3<f64>]| x.iter().zip(y).map(|(u, v)| u.lerp(v, w)).collect();
+        let slerp = |x: &[nalgebra::UnitQuaternion<f64>], y: &[nalgebra::UnitQuaternion<f64>]| {
+            x.iter().zip(y).map(|(u, v)| u.try_slerp(v, w, 1e-9).unwrap_or(*u)).collect()
+        };
+        Pose {
+            world_from_joint: slerp(&p.world_from_joint, &q.world_from_joint),
+            joint_positions: lerp(&p.joint_positions, &q.joint_positions),
+            world_from_leaf: slerp(&p.world_from_leaf, &q.world_from_leaf),
+            leaf_positions: lerp(&p.leaf_positions, &q.leaf_positions),
+        }
+    }
+
+    fn draw_plant(&self, canvas: &mut Canvas, frame: usize, pose: &Pose) {
         enum Item {
             Branch(usize),
             Leaf(usize),
         }
-        let pose = &self.poses[frame];
         let mut items: Vec<(f64, Item)> = Vec::new();
         for (i, j) in self.plant.joints.iter().enumerate().skip(1) {
             let start = pose.joint_positions[j.parent.expect("only the base has no parent")];
@@ -215,7 +258,7 @@ impl Shot {
                     let b = self.image_from_world(frame, &pose.joint_positions[i]);
                     canvas.draw_branch(a, b, (s * j.radius_m.0).max(1.5), (s * j.radius_m.1).max(1.5));
                 }
-                Item::Leaf(i) => canvas.draw_leaf(&self.image_from_leaf(i, frame), &self.plant.leaves[i], i as i32),
+                Item::Leaf(i) => canvas.draw_leaf(&self.leaf_in(pose, i, frame), &self.plant.leaves[i], i as i32),
             }
         }
     }
@@ -243,6 +286,9 @@ fn check(o: &SynthOptions) -> Result<()> {
     }
     if !(o.filming.shake_px.is_finite() && (0.0..=20.0).contains(&o.filming.shake_px)) {
         return bad("shake_px", format!("{} is outside 0 to 20 pixels", o.filming.shake_px));
+    }
+    if !(o.filming.shutter.is_finite() && (0.0..=1.0).contains(&o.filming.shutter)) {
+        return bad("shutter", format!("{} is outside 0 to 1 frame interval", o.filming.shutter));
     }
     if !(o.filming.flicker.is_finite() && (0.0..0.5).contains(&o.filming.flicker)) {
         return bad("flicker", format!("{} is outside 0 to 0.5", o.filming.flicker));

@@ -55,6 +55,8 @@ pub struct TrackOptions {
     /// chosen complete ones.
     pub keep_partial: bool,
     pub stabilize: Stabilize,
+    /// Find new features where others were lost, early enough in the clip to be used.
+    pub redetect: bool,
     /// Re-anchor features whose appearance changed (see [`StepOptions::reanchor_below`]) once
     /// fewer than twice the features asked for keep their first template.
     pub reanchor: bool,
@@ -77,6 +79,10 @@ pub const PARTIAL_SHARE: f64 = 0.6;
 pub fn min_tracked_frames(frames: usize) -> usize {
     ((PARTIAL_SHARE * frames as f64).ceil() as usize).max(2)
 }
+
+/// How many times over the clip new features are looked for where others were lost (only while
+/// what is left of the clip is long enough for a partial track to be used).
+pub const REDETECTIONS: usize = 20;
 
 /// Background corners followed to estimate the camera's motion, at most.
 pub const REFERENCES: usize = 200;
@@ -103,6 +109,7 @@ impl Default for TrackOptions {
             mask: MaskOptions::default(),
             keep_partial: false,
             stabilize: Stabilize::Auto,
+            redetect: true,
             reanchor: true,
         }
     }
@@ -148,6 +155,9 @@ pub struct Tracks {
     /// The mean share of the frame the plant's mask covers.
     #[serde(default)]
     pub coverage: f64,
+    /// Candidates found after the first frame, where others were lost (not among `candidates`).
+    #[serde(default)]
+    pub redetected: usize,
     /// The camera's motion as estimated from the background: its root-mean-square
     /// displacement of the plant's features, pixels, and how many background corners (median
     /// per frame) agreed on it; 0 when none was followed.
@@ -379,6 +389,9 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
             Vec::new()
         };
         bar.inc(1);
+        let least = min_tracked_frames(info.frame_count);
+        let redetect_every = (info.frame_count / REDETECTIONS).max(1);
+        let mut redetected = 0;
         // Re-anchoring starts once the features whose template held run short of twice those
         // asked for.
         let step = StepOptions { reanchor_below: if o.reanchor { 2 * o.features } else { 0 }, ..o.step };
@@ -389,21 +402,45 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
             let on_plant = |x: f32, y: f32| near_plant(&next.mask, w, h, x, y);
             step_features(&mut features, &prev.pyramid, &next.pyramid, &on_plant, frame, &step);
             step_features(&mut references, &prev.pyramid, &next.pyramid, &|_, _| true, frame, &o.step);
+            // Where features were lost, new ones, early enough to be followed over enough of
+            // the clip to be used.
+            if o.redetect && frame % redetect_every == 0 && frame + least <= info.frame_count {
+                let live: Vec<[f32; 2]> =
+                    features.iter().filter(|f| f.lost.is_none()).filter_map(|f| *f.positions.last()?).collect();
+                // Only while the features run short, as for re-anchoring: up to twice those asked.
+                let room = (2 * o.features).min(spacing.max_features).saturating_sub(live.len());
+                if room > 0 {
+                    let taken = occupied(&live, w, h, spacing.min_distance);
+                    let allowed = |x: usize, y: usize| next.mask[y * w + x] != 0 && !taken[y * w + x];
+                    let level = &next.pyramid.levels[0];
+                    let found = good_features(
+                        &level.dx,
+                        &level.dy,
+                        &allowed,
+                        &DetectOptions { max_features: room, ..spacing.clone() },
+                    );
+                    let first_id = features.iter().map(|f| f.id + 1).max().unwrap_or(0);
+                    let new =
+                        tracks::start_features_at(&found, &next.pyramid, info.frame_count, frame, first_id, &o.step);
+                    redetected += new.len();
+                    features.extend(new);
+                }
+            }
             plant_pixels += next.mask.iter().filter(|&&m| m != 0).count();
             plant_extent.push(next.extent);
             prev = next;
             bar.inc(1);
         }
         bar.finish_and_clear();
-        Ok(Followed { features, references, foreground })
+        Ok(Followed { features, references, foreground, redetected })
     })?;
-    let Followed { features, references, foreground } = followed;
-    let candidates = features.len();
+    let Followed { features, references, foreground, redetected } = followed;
+    let candidates = features.len() - redetected;
     // The camera's motion, from the background corners, where it is measurable.
     let reference_paths: Vec<Vec<Option<[f32; 2]>>> = references.into_iter().map(|f| f.positions).collect();
     let estimate = camera::estimate(&reference_paths, info.frame_count, &camera::RansacOptions::default());
     let plant_at_0: Vec<[f64; 2]> =
-        features.iter().filter(|f| f.lost.is_none()).map(|f| f.corner).map(|c| [c.x as f64, c.y as f64]).collect();
+        features.iter().filter(|f| f.is_complete()).map(|f| f.corner).map(|c| [c.x as f64, c.y as f64]).collect();
     let camera_rms_px = estimate.as_ref().map_or(0.0, |e| camera::rms_motion(&e.motion, &plant_at_0));
     let camera_references = estimate.as_ref().map_or(0, |e| e.median_inliers);
     let camera =
@@ -431,7 +468,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
             None => {}
         }
     }
-    let complete = features.iter().filter(|f| f.lost.is_none()).count();
+    let complete = features.iter().filter(|f| f.is_complete()).count();
     let kept: Vec<Track> = features
         .into_iter()
         .filter(|f| o.keep_partial || chosen.binary_search(&f.id).is_ok())
@@ -460,6 +497,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
         still: still_ids.len(),
         source_times: None,
         coverage: plant_pixels as f64 / (w * h * info.frame_count) as f64,
+        redetected,
         camera_rms_px,
         camera_references,
         camera,
@@ -472,6 +510,24 @@ struct Followed {
     features: Vec<Feature>,
     references: Vec<Feature>,
     foreground: usize,
+    redetected: usize,
+}
+
+/// Per pixel of a `w` x `h` image, whether it lies within `radius` of one of `points`.
+fn occupied(points: &[[f32; 2]], w: usize, h: usize, radius: f32) -> Vec<bool> {
+    let mut taken = vec![false; w * h];
+    let r = radius.ceil() as isize;
+    for p in points {
+        let (cx, cy) = (p[0].round() as isize, p[1].round() as isize);
+        for y in (cy - r).max(0)..(cy + r + 1).min(h as isize) {
+            for x in (cx - r).max(0)..(cx + r + 1).min(w as isize) {
+                if ((x - cx).pow(2) + (y - cy).pow(2)) as f32 <= radius * radius {
+                    taken[y as usize * w + x as usize] = true;
+                }
+            }
+        }
+    }
+    taken
 }
 
 /// Per pixel, whether no plant pixel lies within `radius` (a square neighbourhood): where a

@@ -95,6 +95,7 @@ mod tests {
             still: 0,
             source_times: None,
             coverage: 0.5,
+            redetected: 0,
             camera_rms_px: 0.0,
             camera_references: 0,
             camera: None,

@@ -44,6 +44,11 @@ impl Feature {
         self.positions.iter().flatten().count()
     }
 
+    /// Whether it was tracked from the first frame and never lost.
+    pub fn is_complete(&self) -> bool {
+        self.lost.is_none() && self.positions.first().is_some_and(Option::is_some)
+    }
+
     fn position(&self) -> (f32, f32) {
         let [x, y] = self.positions.last().copied().flatten().expect("only live features are stepped");
         (x, y)
@@ -69,19 +74,33 @@ pub struct StepOptions {
 /// Starts a feature at each corner of frame 0; a corner whose window cannot serve as a
 /// template is skipped when refinement is on.
 pub fn start_features(corners: &[Corner], base: &Pyramid, frames: usize, o: &StepOptions) -> Vec<Feature> {
+    start_features_at(corners, base, frames, 0, 0, o)
+}
+
+/// Starts a feature at each corner of frame `at` (`base` its pyramid), numbered from
+/// `first_id`: `None` before that frame.
+pub fn start_features_at(
+    corners: &[Corner],
+    base: &Pyramid,
+    frames: usize,
+    at: usize,
+    first_id: usize,
+    o: &StepOptions,
+) -> Vec<Feature> {
     let level = &base.levels[0];
     corners
         .par_iter()
         .enumerate()
-        .filter_map(|(id, &c)| {
+        .filter_map(|(k, &c)| {
             let template = match o.refine {
                 Some(_) => Some(Template::take(&level.image, &level.dx, &level.dy, c.x, c.y, o.lk.half_window)?),
                 None => None,
             };
             let mut positions = Vec::with_capacity(frames);
+            positions.resize(at, None);
             positions.push(Some([c.x, c.y]));
             Some(Feature {
-                id,
+                id: first_id + k,
                 corner: c,
                 positions,
                 lost: None,
@@ -103,7 +122,11 @@ pub fn step_features(
     frame: usize,
     o: &StepOptions,
 ) {
-    let held = features.iter().filter(|f| f.lost.is_none() && f.reanchored == 0).count();
+    // Features found after the first frame do not count: they are what re-detection adds.
+    let held = features
+        .iter()
+        .filter(|f| f.lost.is_none() && f.reanchored == 0 && f.positions.first().is_some_and(Option::is_some))
+        .count();
     let reanchor = held < o.reanchor_below;
     features.par_iter_mut().for_each_init(Scratch::default, |scratch, f| {
         if f.lost.is_some() {
@@ -192,10 +215,10 @@ pub fn choose_tracks(
 ) -> Vec<usize> {
     let eligible = |f: &&Feature| still.binary_search(&f.id).is_err();
     let complete = |anew: bool| -> Vec<&Feature> {
-        features.iter().filter(eligible).filter(|f| f.lost.is_none() && (f.reanchored > 0) == anew).collect()
+        features.iter().filter(eligible).filter(|f| f.is_complete() && (f.reanchored > 0) == anew).collect()
     };
     let mut partial: Vec<&Feature> =
-        features.iter().filter(eligible).filter(|f| f.lost.is_some() && f.tracked_frames() >= least).collect();
+        features.iter().filter(eligible).filter(|f| !f.is_complete() && f.tracked_frames() >= least).collect();
     partial.sort_by_key(|f| std::cmp::Reverse(f.tracked_frames()));
     let mut chosen: Vec<&Feature> = Vec::new();
     for pool in [complete(false), complete(true), partial] {

@@ -24,6 +24,11 @@ def tree_avi():
     return clip
 
 
+def first_seen(track):
+    """Where a track was first tracked (a feature found after the first frame starts later)."""
+    return next(p for p in track["positions"] if p is not None)
+
+
 def off_the_plant(x, y):
     """The clip's surroundings, drawn by hand from its first frame: the window post at the left
     edge (its right side slants from x = 52 at the top to 35 at the bottom) and the bright sky
@@ -52,7 +57,7 @@ def test_the_wind_plays_as_fast_as_it_was_filmed(extracted):
 def test_the_rig_is_on_the_tree_not_its_surroundings(extracted):
     out, _, tracks, hierarchy, skeleton, report = extracted
     by_id = {f["id"]: f for f in tracks["features"]}
-    starts = [by_id[i]["positions"][0] for i in hierarchy["features"]]
+    starts = [first_seen(by_id[i]) for i in hierarchy["features"]]
     on_plant = sum(not off_the_plant(*p) for p in starts)
     tips = [j for j in skeleton["joints"] if j["kind"] == "tip"]
     tips_off = [j["name"] for j in tips if off_the_plant(*j["image_positions"][0])]
@@ -96,7 +101,7 @@ def test_twice_as_many_usable_features_on_the_tree_as_opencvs_plain_pipeline(win
     tracks = json.loads((tmp_path / "tracks.json").read_text())
     least = int(np.ceil(0.6 * tracks["frames"]))
     usable = [f for f in tracks["features"] if not f.get("still") and sum(p is not None for p in f["positions"]) >= least]
-    ours = sum(not off_the_plant(*f["positions"][0]) for f in usable)
+    ours = sum(not off_the_plant(*first_seen(f)) for f in usable)
     complete = sum(all(p is not None for p in f["positions"]) for f in usable)
     theirs_all = opencv_complete_tracks(tree_avi, 1600, 5.1)
     theirs = sum(not off_the_plant(x, y) for x, y in theirs_all)

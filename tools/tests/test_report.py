@@ -52,7 +52,8 @@ def test_report_validates_and_its_headline_counts_match_the_other_files(capture,
     validator = jsonschema.Draft202012Validator(schema("report.schema.json"))
     validator.validate(report)
     hierarchy = json.loads((out / "hierarchy.json").read_text())
-    assert report["features"]["used"] == len(hierarchy["features"]) == len(report["per_feature"])
+    assert report["features"]["used"] == len(hierarchy["features"])
+    assert report["features"]["measured"] == len(report["per_feature"]) <= report["features"]["used"]
     assert report["features"]["static_rejected"] == tracks["still"]
     assert report["groups"] == hierarchy["cuts"][0]["groups"] == len(report["per_group"])
     assert report["joints"] == len(skeleton["joints"])
@@ -83,15 +84,16 @@ def check_fidelity(out):
     for label in sorted({g["label"] for g in report["per_group"]}):
         prim = stage.GetPrimAtPath(f"/Plant/Replica/g{label}")
         skinning = cache.GetSkinningQuery(prim)
-        members = [f["id"] for f in report["per_feature"] if f["group"] == label]
+        measured = sorted((f["point"], f["id"]) for f in report["per_feature"] if f["group"] == label)
+        points_of, members = [p for p, _ in measured], [i for _, i in measured]
         per_frame = []
         for t in range(frames):
             time = Usd.TimeCode(start + t)
             points = UsdGeom.Points(prim).GetPointsAttr().Get()
             assert skinning.ComputeSkinnedPoints(query.ComputeSkinningTransforms(time), points, time)
             p = np.array(points, dtype=np.float64)
+            p = p[points_of]
             per_frame.append(np.column_stack([p[:, 0] / upp + bx, by - p[:, 1] / upp]))
-        assert len(per_frame[0]) == len(members)
         rig.append(np.stack(per_frame, axis=1))  # members x frames x 2
         positions = [[p if p is not None else [np.nan, np.nan] for p in by_id[i]["positions"]] for i in members]
         seen.append(np.stack([stabilised(tracks, np.array(p, dtype=np.float64)) for p in positions]))
