@@ -146,6 +146,19 @@ fn cluster_refuses_more_groups_than_features_and_broken_tracks() {
     let out = windcap(&["cluster", broken.to_str().unwrap(), "--out", dir.path().join("c2").to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
     assert!(stderr(&out).contains("broken.json"), "{}", stderr(&out));
+    // A camera motion of the wrong length, or one that cannot be inverted, is refused too.
+    let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let frames = value["frames"].as_u64().unwrap() as usize;
+    for (camera, why) in [
+        (vec![[1.0, 0.0, 0.0, 0.0]; frames - 1], "camera has"),
+        (vec![[0.0, 0.0, 1.0, 2.0]; frames], "not an invertible similarity"),
+    ] {
+        value["camera"] = serde_json::json!(camera);
+        std::fs::write(&broken, serde_json::to_string(&value).unwrap()).unwrap();
+        let out = windcap(&["cluster", broken.to_str().unwrap(), "--out", dir.path().join("c3").to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+        assert!(stderr(&out).contains("broken.json") && stderr(&out).contains(why), "{}", stderr(&out));
+    }
 }
 
 #[test]

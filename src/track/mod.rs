@@ -263,6 +263,23 @@ pub fn read_tracks(path: &Path) -> Result<Tracks> {
             format!("plant_extent has {} entries for {} frames", tracks.plant_extent.len(), tracks.frames),
         ));
     }
+    if let Some(camera) = &tracks.camera {
+        if camera.len() != tracks.frames {
+            return Err(Error::invalid(
+                path.display(),
+                format!("camera has {} entries for {} frames", camera.len(), tracks.frames),
+            ));
+        }
+        if let Some((t, s)) = camera.iter().enumerate().find(|(_, s)| {
+            let v: [f64; 4] = (**s).into();
+            !v.iter().all(|x| x.is_finite()) || s.a * s.a + s.b * s.b < 1e-12
+        }) {
+            return Err(Error::invalid(
+                path.display(),
+                format!("the camera's motion at frame {t} is not an invertible similarity: {:?}", <[f64; 4]>::from(*s)),
+            ));
+        }
+    }
     for t in &tracks.features {
         if t.positions.len() != tracks.frames {
             return Err(Error::invalid(
