@@ -1,5 +1,6 @@
 //! Numeric kernels shared by stages that do not otherwise depend on each other (the tracker's
-//! Lucas-Kanade sums, the cluster stage's distances).
+//! Lucas-Kanade sums, the cluster stage's distances; the quantiles of the still test and the
+//! capture report).
 
 /// The dot product of two equal-length slices, summed in eight independent lanes so the
 /// compiler can keep them in vector registers (a single running sum is a dependency chain it
@@ -15,6 +16,15 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
         }
     }
     lanes.iter().sum::<f32>() + tail
+}
+
+/// The `q` quantile of `values` (sorted in place), the nearest rank; 0 for none.
+pub fn percentile(values: &mut [f64], q: f64) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    values.sort_by(f64::total_cmp);
+    values[((values.len() - 1) as f64 * q).round() as usize]
 }
 
 /// `(dot(d, a), dot(d, b))` in one pass, in eight independent lanes each.

@@ -28,7 +28,7 @@ use crate::footage::{self, Clip, Frame, SampleDepth};
 use crate::output::{create_dir, write_json};
 
 pub use model::{BackgroundModel, chi_square_quantile, fit_background, fit_median_background};
-pub use morphology::clean_mask;
+pub use morphology::{clean_mask, dilate};
 
 /// The mask value of plant pixels.
 pub const PLANT: u8 = 255;

@@ -14,7 +14,8 @@ fn erode(mask: &[u8], width: usize, height: usize, radius: usize) -> Vec<u8> {
     filter(mask, width, height, radius, |a: u8, b: u8| a.min(b))
 }
 
-fn dilate(mask: &[u8], width: usize, height: usize, radius: usize) -> Vec<u8> {
+/// `mask` dilated by a square of radius `radius`: each pixel the largest within that square.
+pub fn dilate(mask: &[u8], width: usize, height: usize, radius: usize) -> Vec<u8> {
     filter(mask, width, height, radius, |a: u8, b: u8| a.max(b))
 }
 

@@ -333,16 +333,15 @@ impl fmt::Display for ExtractSummary {
         writeln!(f, "  frames rejected  {} of {} velocity frames", h.rejected_frames.len(), h.frame_means.len())?;
         writeln!(f, "  groups           {} ({})", s.groups, h.cut_reason)?;
         writeln!(f, "  joints           {} ({} level(s) of detail)", s.joints, s.variants)?;
-        let pct = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{:.0}%", 100.0 * v));
         let (rig, best) = (&r.fidelity.rig, &r.fidelity.group_similarity);
         writeln!(
             f,
             "  rig fidelity     {} ({} of the motion, {} beyond one rigid similarity; a similarity per group: {}, {})",
             r.grade,
-            pct(rig.explained),
-            pct(rig.beyond_one_similarity),
-            pct(best.explained),
-            pct(best.beyond_one_similarity)
+            crate::skeleton::report::percent(rig.explained),
+            crate::skeleton::report::percent(rig.beyond_one_similarity),
+            crate::skeleton::report::percent(best.explained),
+            crate::skeleton::report::percent(best.beyond_one_similarity)
         )?;
         write!(f, "  files            {}", self.out.display())?;
         for name in EXTRACT_FILES {
@@ -357,7 +356,7 @@ fn camera_words(c: &crate::skeleton::report::CameraReport) -> String {
     if c.stabilized {
         format!("moved {:.2} px RMS, removed ({} background corners agreeing)", c.rms_px, c.references)
     } else {
-        "still, or no coherent motion over 0.2 px measured".to_string()
+        format!("still, or no coherent motion over {} px measured", crate::track::CAMERA_FLOOR_PX)
     }
 }
 

@@ -22,6 +22,7 @@ use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::cluster::hierarchy::Hierarchy;
+use crate::numeric::percentile;
 use crate::skeleton::topology::NodeKind;
 use crate::skeleton::{JointKind, Skeleton, SkeletonFit};
 use crate::track::Tracks;
@@ -209,12 +210,16 @@ fn similarity_errors(m: &Measured, members: &[usize], frames: usize) -> Vec<Vec<
     out
 }
 
-fn percentile(values: &mut [f64], q: f64) -> f64 {
-    if values.is_empty() {
-        return 0.0;
-    }
-    values.sort_by(f64::total_cmp);
-    values[((values.len() - 1) as f64 * q).round() as usize]
+/// The root of the mean of the squared errors in `rows` (each summed, then the sums added); 0
+/// for none.
+fn root_mean<'a>(rows: impl IntoIterator<Item = &'a [f64]>) -> f64 {
+    let (sum, n) = rows.into_iter().fold((0.0, 0usize), |(s, n), r| (s + r.iter().sum::<f64>(), n + r.len()));
+    (sum / n.max(1) as f64).sqrt()
+}
+
+/// A share as a whole percentage, `-` where there is none.
+pub fn percent(share: Option<f64>) -> String {
+    share.map_or_else(|| "-".to_string(), |v| format!("{:.0}%", 100.0 * v))
 }
 
 fn shares(squared: &[Vec<f64>], motion: f64, sse_one: f64) -> Shares {
@@ -292,10 +297,6 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
     for &label in &labels {
         let members: Vec<usize> = all.iter().copied().filter(|&i| m.groups[i] == label).collect();
         let errors = similarity_errors(&m, &members, frames);
-        let rms = |rows: &mut dyn Iterator<Item = &Vec<f64>>| {
-            let (s, n) = rows.fold((0.0, 0usize), |(s, n), r| (s + r.iter().sum::<f64>(), n + r.len()));
-            (s / n.max(1) as f64).sqrt()
-        };
         let joint = skeleton
             .joints
             .iter()
@@ -305,8 +306,8 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
             label,
             joint,
             features: members.len(),
-            rig_rms_px: rms(&mut members.iter().map(|&i| &rig[i])),
-            similarity_rms_px: rms(&mut errors.iter()),
+            rig_rms_px: root_mean(members.iter().map(|&i| rig[i].as_slice())),
+            similarity_rms_px: root_mean(errors.iter().map(Vec::as_slice)),
         });
         for (&i, e) in members.iter().zip(errors) {
             group[i] = e;
@@ -325,17 +326,13 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
         group_similarity: shares(&group, motion, sse_one),
         one_similarity: shares(&one, motion, sse_one),
     };
-    let rms = |e: &mut dyn Iterator<Item = f64>| {
-        let (s, n) = e.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
-        (s / n.max(1) as f64).sqrt()
-    };
     let per_feature = (0..m.ids.len())
         .map(|i| FeatureFidelity {
             id: m.ids[i],
             group: m.groups[i],
             point: m.points[i],
-            rms_px: rms(&mut rig[i].iter().copied()),
-            motion_rms_px: rms(&mut moved(&m.tracks[i]).into_iter()),
+            rms_px: root_mean([rig[i].as_slice()]),
+            motion_rms_px: root_mean([moved(&m.tracks[i]).as_slice()]),
         })
         .collect();
     let used = hierarchy.features.len();
@@ -377,7 +374,6 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
 impl std::fmt::Display for Report {
     /// The headline: what was used, and how well the rig reproduces the footage.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let pct = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{:.0}%", 100.0 * v));
         let (r, g) = (&self.fidelity.rig, &self.fidelity.group_similarity);
         write!(
             f,
@@ -393,10 +389,10 @@ impl std::fmt::Display for Report {
             } else {
                 "camera still".to_string()
             },
-            pct(r.explained),
-            pct(r.beyond_one_similarity),
-            pct(g.explained),
-            pct(g.beyond_one_similarity),
+            percent(r.explained),
+            percent(r.beyond_one_similarity),
+            percent(g.explained),
+            percent(g.beyond_one_similarity),
             r.rms_px
         )?;
         for c in &self.concerns {

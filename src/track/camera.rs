@@ -133,18 +133,20 @@ pub fn ransac_similarity(from: &[[f64; 2]], to: &[[f64; 2]], o: &RansacOptions) 
         }
     }
     let (_, mut inliers) = best?;
+    let fit_to = |inliers: &[bool]| {
+        let (f, t): (Vec<[f64; 2]>, Vec<[f64; 2]>) = (0..n).filter(|&k| inliers[k]).map(|k| (from[k], to[k])).unzip();
+        Similarity::fit(&f, &t)
+    };
     // Refit on the inliers, then take the refit's own inliers once more.
     for _ in 0..2 {
-        let (f, t): (Vec<[f64; 2]>, Vec<[f64; 2]>) = (0..n).filter(|&k| inliers[k]).map(|k| (from[k], to[k])).unzip();
-        let model = Similarity::fit(&f, &t)?;
+        let model = fit_to(&inliers)?;
         let refit = inliers_of(&model);
         if refit.iter().filter(|&&b| b).count() < 2 {
             return Some((model, inliers));
         }
         inliers = refit;
     }
-    let (f, t): (Vec<[f64; 2]>, Vec<[f64; 2]>) = (0..n).filter(|&k| inliers[k]).map(|k| (from[k], to[k])).unzip();
-    Some((Similarity::fit(&f, &t)?, inliers))
+    Some((fit_to(&inliers)?, inliers))
 }
 
 /// The least references, and the least share of those present, that must agree on a frame's

@@ -360,6 +360,8 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     let frames = clip.frames()?;
     let mut plant_extent = Vec::with_capacity(info.frame_count);
     let mut plant_pixels = 0usize;
+    // Complete tracks, and partial ones tracked in at least this many frames, carry motion.
+    let least = min_tracked_frames(info.frame_count);
     let followed = std::thread::scope(|scope| -> Result<Followed> {
         scope.spawn(|| {
             use rayon::prelude::*;
@@ -394,7 +396,9 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
         let mut features = start_features(&corners, &prev.pyramid, info.frame_count, &o.step);
         // Background corners, well clear of the plant, for the camera's motion.
         let mut references = if let Some(may_be_plant) = &prev.may_be_plant {
-            let clear = clear_of_plant(may_be_plant, w, h, o.step.lk.half_window + 2);
+            // Where no plant pixel lies within the window and a margin: the background alone.
+            let near_plant = mask::dilate(may_be_plant, w, h, o.step.lk.half_window + 2);
+            let clear: Vec<bool> = near_plant.iter().map(|&m| m == 0).collect();
             let spread = DetectOptions {
                 max_features: REFERENCES,
                 min_distance: 0.5 * o.detect.min_distance,
@@ -406,7 +410,6 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
             Vec::new()
         };
         bar.inc(1);
-        let least = min_tracked_frames(info.frame_count);
         let redetect_every = (info.frame_count / REDETECTIONS).max(1);
         let mut redetected = 0;
         // Re-anchoring starts once the features whose template held run short of twice those
@@ -462,8 +465,6 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     let camera_references = estimate.as_ref().map_or(0, |e| e.median_inliers);
     let camera =
         estimate.filter(|e| camera_rms_px > CAMERA_FLOOR_PX.max(CAMERA_COHERENCE * e.residual_px)).map(|e| e.motion);
-    // Complete tracks and partial ones over a good part of the clip carry motion.
-    let least = min_tracked_frames(info.frame_count);
     let usable: Vec<&tracks::Feature> = features.iter().filter(|f| f.tracked_frames() >= least).collect();
     let paths: Vec<Vec<Option<[f32; 2]>>> =
         usable.iter().map(|f| stabilize_path(camera.as_deref(), &f.positions)).collect();
@@ -545,34 +546,6 @@ fn occupied(points: &[[f32; 2]], w: usize, h: usize, radius: f32) -> Vec<bool> {
         }
     }
     taken
-}
-
-/// Per pixel, whether no plant pixel lies within `radius` (a square neighbourhood): where a
-/// background corner's window sees the background alone.
-fn clear_of_plant(mask: &[u8], w: usize, h: usize, radius: usize) -> Vec<bool> {
-    // A running count of plant pixels along rows, then along columns of those counts.
-    let mut rows = vec![0u32; w * h];
-    for y in 0..h {
-        let row = &mask[y * w..(y + 1) * w];
-        let mut prefix = vec![0u32; w + 1];
-        for x in 0..w {
-            prefix[x + 1] = prefix[x] + u32::from(row[x] != 0);
-        }
-        for x in 0..w {
-            rows[y * w + x] = prefix[(x + radius + 1).min(w)] - prefix[x.saturating_sub(radius)];
-        }
-    }
-    let mut clear = vec![false; w * h];
-    for x in 0..w {
-        let mut prefix = vec![0u32; h + 1];
-        for y in 0..h {
-            prefix[y + 1] = prefix[y] + rows[y * w + x];
-        }
-        for y in 0..h {
-            clear[y * w + x] = prefix[(y + radius + 1).min(h)] - prefix[y.saturating_sub(radius)] == 0;
-        }
-    }
-    clear
 }
 
 /// The error for a clip that left fewer than 10 complete tracks, naming the likely cause.

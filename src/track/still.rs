@@ -29,10 +29,7 @@ pub struct Stillness {
     pub still: Vec<bool>,
 }
 
-fn percentile(values: &mut [f64], q: f64) -> f64 {
-    values.sort_by(f64::total_cmp);
-    values[((values.len() - 1) as f64 * q).round() as usize]
-}
+use crate::numeric::percentile;
 
 /// Measures the noise of `paths` (each a track's positions, pixels, `None` where it was not
 /// tracked) and which of them are still. A path with fewer than 3 consecutive tracked frames
