@@ -32,12 +32,16 @@ def adjusted_rand_index(a, b):
 
 
 def true_branches(shot, tracks, hierarchy):
-    """The true terminal joint of each clustered feature (-1 where it is on no leaf)."""
+    """The true terminal joint of each clustered feature (-1 where it is on no leaf, or was
+    found after the first frame)."""
     truth, ids, _ = load_truth(shot)
     by_id = {f["id"]: f for f in tracks["features"]}
     h, w = ids.shape
     out = []
     for fid in hierarchy["features"]:
+        if by_id[fid]["positions"][0] is None:
+            out.append(-1)
+            continue
         x, y = by_id[fid]["positions"][0]
         leaf = ids[min(max(round(y), 0), h - 1), min(max(round(x), 0), w - 1)]
         out.append(truth["leaves"][leaf]["terminal"] if leaf >= 0 else -1)

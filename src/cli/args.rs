@@ -7,7 +7,7 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::footage::FrameRange;
 
-pub use super::choices::{CameraArg, CompositeArg, DepthArg, FieldOrderArg, LinkageArg, StabilizeArg};
+pub use super::choices::{CameraArg, CompositeArg, DepthArg, FieldOrderArg, LinkageArg, RigArg, StabilizeArg};
 
 /// windcap: plant motion captured from a single video, retargeted to 3D plant models.
 #[derive(Debug, Parser)]
@@ -102,6 +102,12 @@ pub struct SynthArgs {
     /// Leaves on each terminal branch.
     #[arg(long, default_value_t = 36)]
     pub leaves: usize,
+    /// The wind's strength, a multiple of the default breeze and gusts (0 to 4).
+    #[arg(long, default_value_t = 1.0)]
+    pub wind: f64,
+    /// The chance that a split leans one child towards the camera and one away (0 to 1).
+    #[arg(long, default_value_t = 0.5)]
+    pub toward_camera: f64,
     /// Standard deviation of the sensor noise, in [0, 1] sample units.
     #[arg(long, default_value_t = 0.01)]
     pub noise: f64,
@@ -273,6 +279,9 @@ pub struct ClusterFlags {
 /// The skeleton stage's options.
 #[derive(Debug, Args, Clone)]
 pub struct SkeletonFlags {
+    /// How the joints are placed and moved: fitted to the tracks, or the paper's construction.
+    #[arg(long, value_enum, default_value_t = RigArg::Fitted)]
+    pub rig: RigArg,
     /// How the skeleton gets its depth: from the plant's global ellipsoid, or none.
     #[arg(long, value_enum, default_value_t = DepthArg::Auto)]
     pub depth: DepthArg,

@@ -2,8 +2,6 @@
 //! clap's derive here and a conversion into the library's type), so the library knows nothing
 //! of clap.
 
-/// A command-line choice that mirrors a library enum: the same variants, with clap's derive
-/// here and a conversion into the library's type, so the library knows nothing of clap.
 macro_rules! choice {
     ($(#[$meta:meta])* $name:ident => $lib:path { $($(#[$vmeta:meta])* $variant:ident),+ $(,)? }) => {
         $(#[$meta])*
@@ -63,6 +61,16 @@ choice! {
         Auto,
         /// Every branch in the image plane (plane edits may turn them out of it).
         Plane,
+    }
+}
+
+choice! {
+    /// How the joints are placed and moved.
+    RigArg => crate::skeleton::Rig {
+        /// Points and angles fitted so the rig reproduces the features' tracks.
+        Fitted,
+        /// The paper's: groups at their centroids, rotations from each branch's direction.
+        Paper,
     }
 }
 

@@ -43,6 +43,8 @@ pub fn run(command: Command) -> Result<()> {
                 seed: a.seed,
                 terminals: a.terminals,
                 leaves_per_terminal: a.leaves,
+                wind: a.wind,
+                toward_camera: a.toward_camera,
                 noise_sigma: a.noise,
                 filming: crate::synth::Filming::chosen(a.as_filmed, a.shake, a.flicker, a.scenery),
                 video: a.video || a.as_filmed,
@@ -245,6 +247,7 @@ fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonStageOptions> {
     };
     Ok(SkeletonStageOptions {
         fit: SkeletonOptions {
+            rig: a.rig.into(),
             depth: a.depth.into(),
             base_px: match a.base.as_deref() {
                 None => None,

@@ -1,9 +1,12 @@
 //! Cutting a dendrogram into terminal groups. Undoing its last `k - 1` merges leaves `k`
-//! groups; because every cut comes from one dendrogram, a coarser cut's groups are unions of a
+//! groups ([`choose_group_count`] chooses how many by the motion each split explains); because
+//! every cut comes from one dendrogram, a coarser cut's groups are unions of a
 //! finer cut's, and the merges above a cut form the binary tree of intermediate groups.
 
+use crate::cluster::distance::Paths;
 use crate::cluster::linkage::Merge;
 use crate::error::{Error, Result};
+use crate::track::camera::Similarity;
 
 /// Group labels for `n` observations after the first `n - k` merges: `k` groups, labelled
 /// 0 to k - 1 in order of their first observation.
@@ -56,49 +59,90 @@ fn labels_after(merges: &[Merge], n: usize, applied: usize) -> Vec<usize> {
 /// How [`choose_group_count`] chose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Choice {
-    /// The elbow of the log dispersion curve, this far (natural log units) below its chord.
-    Elbow(f64),
+    /// The next splits would each explain less than [`SPLIT_SHARE`] of the motion one rigid
+    /// plant leaves; the chosen cut's groups, each moved by its own similarity, explain this
+    /// share of it.
+    Motion(f64),
     /// The cut with this many groups already holds identical features only.
     Exact,
+    /// No feature moves relative to the others: one similarity explains all the motion.
+    Rigid,
 }
 
-/// The number of groups, within `min..=max`, at the elbow of the dendrogram's within-group
-/// dispersion. With k groups, the dispersion `W(k)` is the sum of the squared heights of the
-/// merges made (for Ward's criterion, twice the within-group sum of squares). `ln W(k)` falls
-/// steeply while merges join different branches and flattens once they only join features of
-/// one; the elbow is the k whose point lies furthest below the chord from k = 1 to k = `max`.
-/// A log scale, because the heights of a hierarchy fall by factors from level to level: the
-/// largest absolute drops are always among the first few merges, which split the trunk.
-pub fn choose_group_count(merges: &[Merge], n: usize, min: usize, max: usize) -> Result<(usize, Choice)> {
+/// A split is worth making when it explains this share of what one similarity per frame for
+/// all features leaves unexplained.
+pub const SPLIT_SHARE: f64 = 0.03;
+
+/// The squared error left when one least-squares 2D similarity per frame carries the features
+/// `members` from the first frame (only the features tracked at both frames count).
+pub fn similarity_sse(paths: &Paths, members: &[usize]) -> f64 {
+    let frames = paths.x.len();
+    let mut sum = 0.0;
+    let at = |t: usize, i: usize| [paths.x[t][i] as f64, paths.y[t][i] as f64];
+    let here: Vec<usize> = members.iter().copied().filter(|&i| !at(0, i)[0].is_nan()).collect();
+    let (mut from, mut to) = (Vec::with_capacity(here.len()), Vec::with_capacity(here.len()));
+    for t in 1..frames {
+        from.clear();
+        to.clear();
+        for &i in &here {
+            let q = at(t, i);
+            if !q[0].is_nan() {
+                from.push(at(0, i));
+                to.push(q);
+            }
+        }
+        if from.len() < 2 {
+            continue;
+        }
+        let s = Similarity::fit(&from, &to).unwrap_or(Similarity::IDENTITY);
+        sum += from
+            .iter()
+            .zip(&to)
+            .map(|(p, q)| {
+                let r = s.apply(*p);
+                (r[0] - q[0]).powi(2) + (r[1] - q[1]).powi(2)
+            })
+            .sum::<f64>();
+    }
+    sum
+}
+
+/// The number of groups, within `min..=max`, by how much of the features' motion each split
+/// of the dendrogram explains. With one similarity per frame for each group, the error left by
+/// k groups, `S(k)`, falls as groups are split; a split that separates two branches moving
+/// their own ways removes a large share of it, one that halves a branch little. Groups are
+/// split, coarsest first, while the next split or the one after it explains at least
+/// [`SPLIT_SHARE`] of `S(1)` (looking one split ahead, since a branch's split can come before
+/// its siblings'): when in doubt, finer, since a joint too many moves like its sibling while a
+/// branch merged away loses its motion.
+pub fn choose_group_count(merges: &[Merge], paths: &Paths, min: usize, max: usize) -> Result<(usize, Choice)> {
+    let n = merges.len() + 1;
     let max = max.min(n);
     if min < 2 || min > max {
         return Err(Error::option("group_range", format!("no group count between {min} and {max} for {n} features")));
     }
-    if merges.len() + 1 != n {
-        return Err(Error::invalid("dendrogram", format!("{} merges for {n} observations", merges.len())));
-    }
-    // dispersion[k - 1] = W(k): merges[..n - k] are made with k groups left.
-    let mut dispersion = vec![0f64; max];
-    let below: f64 = merges[..n - max].iter().map(|m| m.height * m.height).sum();
-    dispersion[max - 1] = below;
-    for k in (1..max).rev() {
-        let h = merges[n - k - 1].height;
-        dispersion[k - 1] = dispersion[k] + h * h;
-    }
-    if let Some(k) = (min..=max).find(|&k| dispersion[k - 1] <= 0.0) {
+    if let Some(k) = (min..=max).find(|&k| k < n && merges[n - k - 1].height <= 0.0) {
         return Ok((k, Choice::Exact));
     }
-    if dispersion[max - 1] <= 0.0 {
-        // Fewer than `min` groups are exact already: the finest allowed cut is as good as any.
-        return Ok((min, Choice::Exact));
-    }
-    let (first, last) = (dispersion[0].ln(), dispersion[max - 1].ln());
-    let below_chord = |k: usize| {
-        let chord = first + (last - first) * (k - 1) as f64 / (max - 1).max(1) as f64;
-        chord - dispersion[k - 1].ln()
+    let left = |k: usize| -> Result<f64> {
+        let labels = cut_into_groups(merges, n, k)?;
+        let mut members = vec![Vec::new(); k];
+        for (i, &g) in labels.iter().enumerate() {
+            members[g].push(i);
+        }
+        Ok(members.iter().map(|m| similarity_sse(paths, m)).sum())
     };
-    let k = (min..=max).max_by(|&a, &b| below_chord(a).total_cmp(&below_chord(b)).then(b.cmp(&a))).unwrap_or(min);
-    Ok((k, Choice::Elbow(below_chord(k))))
+    let one = left(1)?;
+    if one <= 0.0 {
+        return Ok((min, Choice::Rigid));
+    }
+    let mut sse = vec![one];
+    for k in 2..=max {
+        sse.push(left(k)?);
+    }
+    let gain = |k: usize| if k < max { (sse[k - 1] - sse[k]) / one } else { 0.0 };
+    let k = (min..=max).find(|&k| gain(k) < SPLIT_SHARE && gain(k + 1) < SPLIT_SHARE).unwrap_or(max);
+    Ok((k, Choice::Motion(1.0 - sse[k - 1] / one)))
 }
 
 #[cfg(test)]
@@ -132,8 +176,39 @@ mod tests {
             assert_eq!(parents.len(), 1);
         }
         assert_eq!(cut_at_height(&m, n, 2.0).unwrap(), [0, 0, 0, 1, 1, 1, 2, 2]);
-        assert_eq!(choose_group_count(&m, n, 2, 6).unwrap().0, 3);
-        assert_eq!(choose_group_count(&m, n, 2, 7).unwrap().0, 3);
         assert!(cut_into_groups(&m, n, 9).unwrap_err().to_string().contains("groups:"));
+    }
+
+    #[test]
+    fn the_automatic_cut_stops_where_splits_stop_explaining_motion() {
+        // Three groups of four points, each turning about its own centre at its own pace; the
+        // dendrogram joins each group's points first. Splitting a group only fits noise.
+        let centres = [(0.0, 0.0), (40.0, 0.0), (20.0, 30.0)];
+        let corners = [(-3.0, -2.0), (3.0, -2.0), (-3.0, 2.0), (3.0, 2.5)];
+        let frames = 20;
+        let (mut x, mut y) = (vec![Vec::new(); frames], vec![Vec::new(); frames]);
+        for t in 0..frames {
+            for (g, &(cx, cy)) in centres.iter().enumerate() {
+                let a = 0.2 * (g as f64 + 1.0) * (0.3 * t as f64).sin();
+                for (k, &(dx, dy)) in corners.iter().enumerate() {
+                    let wobble = 0.01 * ((7 * g + 3 * k + t) % 5) as f64;
+                    x[t].push((cx + a.cos() * dx - a.sin() * dy + wobble) as f32);
+                    y[t].push((cy + a.sin() * dx + a.cos() * dy) as f32);
+                }
+            }
+        }
+        let paths = Paths { x, y };
+        let n = 12;
+        let mut d = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                d.push(if i / 4 == j / 4 { 1.0 + ((i + j) % 3) as f64 * 0.1 } else { 10.0 + (i / 4 + j / 4) as f64 });
+            }
+        }
+        let m = compute_linkage(&mut d, n, Linkage::Ward).unwrap();
+        let (k, choice) = choose_group_count(&m, &paths, 2, 8).unwrap();
+        assert_eq!(k, 3, "{choice:?}");
+        assert!(matches!(choice, Choice::Motion(e) if e > 0.99), "{choice:?}");
+        assert!(choose_group_count(&m, &paths, 1, 8).unwrap_err().to_string().contains("group_range"));
     }
 }

@@ -157,13 +157,16 @@ pub fn cluster_features(features: &Features, o: &ClusterOptions) -> Result<Hiera
         }
         Cut::Auto { min, max } => {
             // compute_distances has already refused fewer than 3 features.
-            let (k, choice) = choose_group_count(&merges, n, min, max.min(n - 1))?;
+            let (k, choice) = choose_group_count(&merges, &features.paths, min, max.min(n - 1))?;
+            let share = crate::cluster::cut::SPLIT_SHARE * 100.0;
             let why = match choice {
-                Choice::Elbow(depth) => format!(
-                    "the elbow of the within-group dispersion over {min} to {} groups ({depth:.2} below the chord of its log)",
-                    max.min(n - 1)
+                Choice::Motion(explained) => format!(
+                    "further splits would each explain under {share:.0}% of the motion one rigid similarity leaves; \
+                     a similarity per group explains {:.0}% of it",
+                    100.0 * explained
                 ),
                 Choice::Exact => "the fewest groups that hold identical features only".to_string(),
+                Choice::Rigid => "the features move as one rigid plant".to_string(),
             };
             (k, format!("{k} groups: {why}"))
         }

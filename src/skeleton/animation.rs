@@ -73,7 +73,7 @@ pub fn name_joints(nodes: &[Node]) -> NamedJoints {
 
 /// The shortest-arc rotation taking unit `a` to unit `b` (a half turn about a perpendicular
 /// axis when they are opposite).
-fn arc(a: &Vector3<f64>, b: &Vector3<f64>) -> UnitQuaternion<f64> {
+pub fn arc(a: &Vector3<f64>, b: &Vector3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::rotation_between(a, b).unwrap_or_else(|| {
         let perpendicular = if a.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
         UnitQuaternion::from_axis_angle(&Unit::new_normalize(a.cross(&perpendicular)), std::f64::consts::PI)
@@ -117,6 +117,33 @@ pub fn animate(
                 .collect();
         }
     }
+    // World rotations from the measured directions.
+    let mut measured = vec![vec![UnitQuaternion::identity(); joints.len()]; frames];
+    for (k, j) in joints.iter().enumerate() {
+        if j.kind == JointKind::Branch {
+            let rest = arc(&Vector3::y(), &directions[k][0]);
+            for t in 0..frames {
+                measured[t][k] = arc(&directions[k][0], &directions[k][t]) * rest;
+            }
+        }
+    }
+    let root = joints.iter().position(|j| j.parent.is_none()).map_or(0, |k| node_of[k]);
+    let base = nodes[root].parent.expect("the trunk starts at the base");
+    let origin: Vec<Vector3<f64>> = (0..frames).map(|t| positions[base][t]).collect();
+    compose(NamedJoints { joints, nodes: node_of }, &measured, &origin, edits)
+}
+
+/// The animation of `named` (their lengths set) from every branch joint's world rotation at
+/// every frame (`[frame][joint]`; a tip turns with its branch) and the root's world position,
+/// each branch joint at the end of its parent's; then applies `edits`.
+pub fn compose(
+    named: NamedJoints,
+    world_rotations: &[Vec<UnitQuaternion<f64>>],
+    origin: &[Vector3<f64>],
+    edits: &[PlaneEdit],
+) -> Result<Animation> {
+    let NamedJoints { joints, nodes: node_of } = named;
+    let frames = world_rotations.len();
     let mut edit_of = vec![None; joints.len()];
     for e in edits {
         let k = joints.iter().position(|j| j.name == e.joint && j.kind == JointKind::Branch).ok_or_else(|| {
@@ -132,17 +159,8 @@ pub fn animate(
         }
         edit_of[k] = Some(e);
     }
+    let measured = world_rotations;
     let mut local = vec![vec![Transform::identity(); joints.len()]; frames];
-    // World rotations from the measured directions; locals from them.
-    let mut measured = vec![vec![UnitQuaternion::identity(); joints.len()]; frames];
-    for (k, j) in joints.iter().enumerate() {
-        if j.kind == JointKind::Branch {
-            let rest = arc(&Vector3::y(), &directions[k][0]);
-            for t in 0..frames {
-                measured[t][k] = arc(&directions[k][0], &directions[k][t]) * rest;
-            }
-        }
-    }
     for t in 0..frames {
         for (k, j) in joints.iter().enumerate() {
             let parent_world = j.parent.map_or(UnitQuaternion::identity(), |p| measured[t][p]);
@@ -157,7 +175,7 @@ pub fn animate(
                 },
             };
             if j.parent.is_none() {
-                l.translation = positions[nodes[node_of[k]].parent.expect("the trunk starts at the base")][t];
+                l.translation = origin[t];
             }
             local[t][k] = l;
         }

@@ -21,6 +21,7 @@ pub mod json;
 pub mod model;
 pub mod picture;
 pub mod report;
+pub mod rig;
 pub mod topology;
 
 use nalgebra::{Vector2, Vector3};
@@ -43,9 +44,22 @@ pub enum Depth {
     Plane,
 }
 
+/// How the joints are placed and moved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Rig {
+    /// Points and angles fitted so the features, carried by the rig, reproduce their tracks
+    /// ([`rig`]).
+    Fitted,
+    /// The paper's: groups at their centroids, intermediate nodes shifted by alpha, rotations
+    /// from each branch's direction ([`fit`], [`animation::animate`]).
+    Paper,
+}
+
 /// The choices of the skeleton stage.
 #[derive(Debug, Clone)]
 pub struct SkeletonOptions {
+    pub rig: Rig,
     pub depth: Depth,
     /// The trunk base in the image, pixels; by default the bottom centre of the foreground.
     pub base_px: Option<[f64; 2]>,
@@ -58,7 +72,14 @@ pub struct SkeletonOptions {
 
 impl Default for SkeletonOptions {
     fn default() -> Self {
-        Self { depth: Depth::Auto, base_px: None, plant_height: 0.5, fit_alpha: true, plane_edits: Vec::new() }
+        Self {
+            rig: Rig::Fitted,
+            depth: Depth::Auto,
+            base_px: None,
+            plant_height: 0.5,
+            fit_alpha: true,
+            plane_edits: Vec::new(),
+        }
     }
 }
 
@@ -178,7 +199,8 @@ pub fn build_skeleton(
     cut: &CutLabels,
     o: &SkeletonOptions,
 ) -> Result<SkeletonFit> {
-    let mut tracked = clustered_paths(tracks, hierarchy)?;
+    let observed = clustered_paths(tracks, hierarchy)?;
+    let mut tracked = observed.clone();
     let n = tracked.len();
     let frames = tracks.frames;
     let nodes = build_tree(&hierarchy.linkage, n, cut.groups, &cut.labels)?;
@@ -188,7 +210,7 @@ pub fn build_skeleton(
         }
     }
     let paths: Vec<Vec<Vector2<f64>>> =
-        tracked.into_iter().map(|p| p.into_iter().map(|q| q.unwrap_or_else(Vector2::zeros)).collect()).collect();
+        tracked.iter().map(|p| p.iter().map(|q| q.unwrap_or_else(Vector2::zeros)).collect()).collect();
     let (base_px, units_per_pixel) = base_and_units_per_pixel(tracks, o)?;
     let mut ellipses = vec![vec![None; frames]; nodes.len()];
     for (i, node) in nodes.iter().enumerate() {
@@ -214,27 +236,64 @@ pub fn build_skeleton(
     };
     let base = Vector3::new(base_px[0], base_px[1], 0.0);
     let mut image = initial_positions(&nodes, &ellipses, depth.as_deref(), base, frames);
-    let alphas = if o.fit_alpha { fit_alphas(&nodes, &mut image) } else { vec![None; nodes.len()] };
+    let mut alphas = if o.fit_alpha { fit_alphas(&nodes, &mut image) } else { vec![None; nodes.len()] };
+    if o.rig == Rig::Fitted {
+        alphas = vec![None; nodes.len()];
+    }
     let to_scene = |p: &Vector3<f64>| {
         Vector3::new((p.x - base_px[0]) * units_per_pixel, (base_px[1] - p.y) * units_per_pixel, p.z * units_per_pixel)
     };
-    let world: Vec<Vec<Vector3<f64>>> = image.iter().map(|path| path.iter().map(to_scene).collect()).collect();
-    let animation = animate(&nodes, name_joints(&nodes), &world, &o.plane_edits)?;
+    let named = name_joints(&nodes);
+    let (animation, image, replica_shift) = match o.rig {
+        Rig::Paper => {
+            let world: Vec<Vec<Vector3<f64>>> = image.iter().map(|path| path.iter().map(to_scene).collect()).collect();
+            let animation = animate(&nodes, named, &world, &o.plane_edits)?;
+            // The replica's points move with their group onto its tip joint.
+            let shift: Vec<Vector3<f64>> = (0..nodes.len())
+                .map(|i| {
+                    match (0..animation.joints.len())
+                        .position(|k| animation.joints[k].kind == JointKind::Tip && animation.nodes[k] == i)
+                    {
+                        Some(tip) => animation.world[0][tip].translation - world[i][0],
+                        None => Vector3::zeros(),
+                    }
+                })
+                .collect();
+            (animation, image, shift)
+        }
+        Rig::Fitted => {
+            let scene = |p: Vector2<f64>| {
+                Vector2::new((p.x - base_px[0]) * units_per_pixel, (base_px[1] - p.y) * units_per_pixel)
+            };
+            let seen: Vec<Vec<Option<Vector2<f64>>>> =
+                observed.iter().map(|path| path.iter().map(|p| p.map(scene)).collect()).collect();
+            let rest: Vec<Vector2<f64>> = paths.iter().map(|p| scene(p[0])).collect();
+            let guess: Vec<Vector2<f64>> = image.iter().map(|p| to_scene(&p[0]).xy()).collect();
+            let fitted = rig::fit_rig(&nodes, &seen, &rest, Vector2::zeros(), &guess, o.plant_height);
+            let depth: Vec<f64> = image.iter().map(|p| p[0].z * units_per_pixel).collect();
+            let (animation, image) = rig::animate_fitted(&nodes, named, &fitted, &depth, &o.plane_edits)?;
+            let to_pixels = |p: &Vector3<f64>| {
+                Vector3::new(
+                    p.x / units_per_pixel + base_px[0],
+                    base_px[1] - p.y / units_per_pixel,
+                    p.z / units_per_pixel,
+                )
+            };
+            let image = image.iter().map(|path| path.iter().map(to_pixels).collect()).collect();
+            (animation, image, vec![Vector3::zeros(); nodes.len()])
+        }
+    };
     let replica = nodes
         .iter()
         .enumerate()
         .filter_map(|(i, node)| match &node.kind {
             NodeKind::Terminal { features, .. } => {
-                let tip = (0..animation.joints.len())
-                    .position(|k| animation.joints[k].kind == JointKind::Tip && animation.nodes[k] == i)
-                    .expect("every terminal has a tip");
-                let shift = animation.world[0][tip].translation - world[i][0];
                 let z = image[i][0].z;
                 Some((
                     i,
                     features
                         .iter()
-                        .map(|&f| to_scene(&Vector3::new(paths[f][0].x, paths[f][0].y, z)) + shift)
+                        .map(|&f| to_scene(&Vector3::new(paths[f][0].x, paths[f][0].y, z)) + replica_shift[i])
                         .collect(),
                 ))
             }

@@ -46,6 +46,11 @@ pub struct SynthOptions {
     /// Number of terminal branches.
     pub terminals: usize,
     pub leaves_per_terminal: usize,
+    /// The wind's strength, a multiple of the default breeze and gusts.
+    pub wind: f64,
+    /// The chance that a split leans one child towards the camera and one away (the others
+    /// spread their children at random around the parent).
+    pub toward_camera: f64,
     /// Standard deviation of the sensor noise, in sample units (`[0, 1]`).
     pub noise_sigma: f64,
     /// Camera shake, exposure flicker and scenery behind the plant.
@@ -65,6 +70,8 @@ impl Default for SynthOptions {
             seed: 1,
             terminals: 8,
             leaves_per_terminal: 36,
+            wind: 1.0,
+            toward_camera: 0.5,
             noise_sigma: 0.01,
             filming: Filming::default(),
             video: false,
@@ -125,10 +132,14 @@ impl Shot {
         check(options)?;
         let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
         let plant = grow_plant(
-            &PlantParams { terminals: options.terminals, leaves_per_terminal: options.leaves_per_terminal },
+            &PlantParams {
+                terminals: options.terminals,
+                leaves_per_terminal: options.leaves_per_terminal,
+                toward_camera: options.toward_camera,
+            },
             &mut rng,
         );
-        let wind = Wind::generate(options.frames, options.fps, &mut rng);
+        let wind = Wind::generate(options.frames, options.fps, options.wind, &mut rng);
         let poses = simulate(&plant, &wind, options.frames, options.fps, &mut rng);
         let camera = frame_camera(&plant, &poses, options.width, options.height);
         let centre = ((options.width as f64 - 1.0) / 2.0, (options.height as f64 - 1.0) / 2.0);
@@ -280,6 +291,12 @@ fn check(o: &SynthOptions) -> Result<()> {
     }
     if !(1..=400).contains(&o.leaves_per_terminal) {
         return bad("leaves_per_terminal", format!("{} is outside 1 to 400", o.leaves_per_terminal));
+    }
+    if !(o.wind.is_finite() && (0.0..=4.0).contains(&o.wind)) {
+        return bad("wind", format!("{} is outside 0 to 4 times the default wind", o.wind));
+    }
+    if !(o.toward_camera.is_finite() && (0.0..=1.0).contains(&o.toward_camera)) {
+        return bad("toward_camera", format!("{} is not a chance between 0 and 1", o.toward_camera));
     }
     if !(o.noise_sigma.is_finite() && (0.0..0.5).contains(&o.noise_sigma)) {
         return bad("noise_sigma", format!("{} is outside 0 to 0.5", o.noise_sigma));

@@ -65,6 +65,8 @@ pub struct PlantParams {
     pub terminals: usize,
     /// Leaves on each terminal branch.
     pub leaves_per_terminal: usize,
+    /// The chance that a split is turned to lean one child towards the camera and one away.
+    pub toward_camera: f64,
 }
 
 fn uniform(rng: &mut impl Rng, lo: f64, hi: f64) -> f64 {
@@ -106,7 +108,7 @@ pub fn grow_plant(params: &PlantParams, rng: &mut impl Rng) -> Plant {
         let room = params.terminals - ends.len();
         let k = if room >= 3 && rng.random::<f64>() < 0.35 { 3 } else { 2 };
         joints[p].terminal = false;
-        let toward_camera = rng.random::<f64>() < 0.5;
+        let toward_camera = rng.random::<f64>() < params.toward_camera;
         let azimuth0 = if toward_camera {
             std::f64::consts::FRAC_PI_2 + uniform(rng, -0.5, 0.5)
         } else {
@@ -196,7 +198,10 @@ mod tests {
     fn grows_the_asked_number_of_terminals_parents_first() {
         for terminals in [1, 2, 5, 8, 13] {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(terminals as u64);
-            let plant = grow_plant(&PlantParams { terminals: terminals.max(1), leaves_per_terminal: 3 }, &mut rng);
+            let plant = grow_plant(
+                &PlantParams { terminals: terminals.max(1), leaves_per_terminal: 3, toward_camera: 0.5 },
+                &mut rng,
+            );
             let ends = plant.joints.iter().filter(|j| j.terminal).count();
             assert_eq!(ends, terminals.max(1));
             assert_eq!(plant.leaves.len(), 3 * ends);

@@ -18,6 +18,8 @@ pub struct Wind {
     /// Frames whose wind is above [`GUST_ABOVE`].
     pub gust_frames: Vec<usize>,
     breeze_phase: [f64; 2],
+    /// What every strength is multiplied by (1 for the default breeze and gusts).
+    scale: f64,
     calm: (f64, f64),
     gusts: Vec<(f64, f64)>,
 }
@@ -29,8 +31,8 @@ pub const GUST_ABOVE: f64 = 0.75;
 const GUST_HALF_WIDTH_S: f64 = 0.22;
 
 impl Wind {
-    /// Draws the wind of a clip of `frames` frames at `fps`.
-    pub fn generate(frames: usize, fps: f64, rng: &mut impl Rng) -> Self {
+    /// Draws the wind of a clip of `frames` frames at `fps`, its strength times `scale`.
+    pub fn generate(frames: usize, fps: f64, scale: f64, rng: &mut impl Rng) -> Self {
         let duration = frames as f64 / fps;
         let calm = (0.16 * duration, 0.32 * duration);
         let count = (frames as f64 / 50.0).round().max(1.0) as usize;
@@ -42,8 +44,15 @@ impl Wind {
             gusts.push((centre, 0.9 + 0.4 * rng.random::<f64>()));
         }
         let breeze_phase = [rng.random::<f64>() * std::f64::consts::TAU, rng.random::<f64>() * std::f64::consts::TAU];
-        let mut wind =
-            Self { strength: Vec::new(), calm_frames: Vec::new(), gust_frames: Vec::new(), breeze_phase, calm, gusts };
+        let mut wind = Self {
+            strength: Vec::new(),
+            calm_frames: Vec::new(),
+            gust_frames: Vec::new(),
+            breeze_phase,
+            scale,
+            calm,
+            gusts,
+        };
         wind.strength = (0..frames).map(|f| wind.at(f as f64 / fps)).collect();
         wind.calm_frames = (0..frames).filter(|&f| wind.strength[f] < CALM_BELOW).collect();
         wind.gust_frames = (0..frames).filter(|&f| wind.strength[f] > GUST_ABOVE).collect();
@@ -68,7 +77,7 @@ impl Wind {
             0.5 + 0.5 * (std::f64::consts::PI * (t - b) / ramp).cos()
         };
         let gusts: f64 = self.gusts.iter().map(|&(c, amp)| amp * (-((t - c) / GUST_HALF_WIDTH_S).powi(2)).exp()).sum();
-        breeze * (1.0 - 0.93 * calm_depth) + gusts
+        self.scale * (breeze * (1.0 - 0.93 * calm_depth) + gusts)
     }
 
     /// The wind's direction at time `t`: mostly along +X (to the right on screen), swinging a

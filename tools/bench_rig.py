@@ -1,0 +1,100 @@
+"""Benchmark: the automatic cut and the rig over many synthetic shots, far from the default.
+
+    .venv/bin/python tools/bench_rig.py [--windcap PATH] [--shots 20] [--out DIR] [--frames 100]
+
+Makes `--shots` shots with `windcap synth`, each with its own seed (1 to 20) and its own
+settings: 4 to 14 terminal branches, 12 to 60 leaves a branch (sparse to dense), wind from 0.5
+to 2.5 times the default (light to strong), and every split or none turned to lean its children
+towards and away from the camera. On each it runs `windcap extract` (every cut from 2 to 16
+groups kept as a level of detail) with the default rig and with `--rig paper`, and prints:
+
+- the automatic cut's number of groups against the true number of terminal branches, its
+  adjusted Rand index against them, and the best any cut of the same dendrogram reaches;
+- the capture report's fidelity for both rigs: the share of the motion one rigid plant leaves
+  that the replica explains (`beyond_one_similarity`), beside a free similarity per group.
+
+Then the summary lines the targets are read from. Shots are kept in `--out` and reused.
+"""
+
+import argparse
+import json
+import pathlib
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from cluster_truth import agreement  # noqa: E402
+
+LEAVES = [12, 24, 36, 60]
+WIND = [0.5, 1.0, 1.6, 2.5]
+TOWARD = [0.0, 0.5, 1.0]
+
+
+def settings(seed):
+    """The synth settings of shot `seed` (1 to 20): every combination range is visited."""
+    return {
+        "seed": seed,
+        "terminals": 4 + (seed * 7) % 11,
+        "leaves": LEAVES[seed % 4],
+        "wind": WIND[(seed // 4) % 4],
+        "toward_camera": TOWARD[seed % 3],
+    }
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--windcap", default="target/release/windcap")
+    ap.add_argument("--shots", type=int, default=20)
+    ap.add_argument("--frames", type=int, default=100)
+    ap.add_argument("--out", type=pathlib.Path)
+    ap.add_argument("--rigs", default="fitted,paper", help="rigs to compare, comma-separated")
+    args = ap.parse_args()
+    out = args.out or pathlib.Path(tempfile.mkdtemp())
+    run = lambda *a: subprocess.run([args.windcap, *map(str, a)], check=True, capture_output=True, text=True)
+    rigs = args.rigs.split(",")
+    rows = []
+    print(f"{'shot':>4} {'term':>4} {'leaves':>6} {'wind':>4} {'toward':>6} | {'groups':>6} {'ARI':>5} {'best':>5} "
+          + " ".join(f"{r + ' beyond':>13}" for r in rigs) + f" {'group sim':>9}")
+    for seed in range(1, args.shots + 1):
+        s = settings(seed)
+        shot = out / f"shot{seed:02}"
+        if not (shot / "truth.json").is_file():
+            run("synth", "--out", shot, "--frames", args.frames, "--seed", s["seed"], "--terminals", s["terminals"],
+                "--leaves", s["leaves"], "--wind", s["wind"], "--toward-camera", s["toward_camera"])
+        row = dict(s)
+        for rig in rigs:
+            work = out / f"extract{seed:02}-{rig}"
+            run("extract", shot / "frames", "--out", work, "--rig", rig, "--lod", ",".join(map(str, range(2, 17))))
+            load = lambda name: json.loads((work / name).read_text())
+            report = load("report.json")
+            row[rig] = report["fidelity"]["rig"]["beyond_one_similarity"]
+            if rig == rigs[0]:
+                tracks, hierarchy = load("tracks.json"), load("hierarchy.json")
+                agree = agreement(shot, tracks, hierarchy)
+                row["true"] = agree["true_branches"]
+                row["groups"] = hierarchy["cuts"][0]["groups"]
+                row["ari"] = agree["terminal"]
+                row["best"] = max(v for k, v in agree.items() if isinstance(k, int))
+                row["group_similarity"] = report["fidelity"]["group_similarity"]["beyond_one_similarity"]
+        rows.append(row)
+        print(f"{seed:>4} {row['true']:>4} {s['leaves']:>6} {s['wind']:>4} {s['toward_camera']:>6} | "
+              f"{row['groups']:>6} {row['ari']:5.3f} {row['best']:5.3f} "
+              + " ".join(f"{row[r]:13.3f}" for r in rigs) + f" {row['group_similarity']:9.3f}", flush=True)
+    ari = np.array([r["ari"] for r in rows])
+    gap = np.array([r["best"] - r["ari"] for r in rows])
+    within_one = np.mean([abs(r["groups"] - r["true"]) <= 1 for r in rows])
+    print(f"automatic cut: ARI mean {ari.mean():.3f}, worst {ari.min():.3f}; below the best cut by at most "
+          f"{gap.max():.3f}; groups within one of the true count on {100 * within_one:.0f}% of shots")
+    for rig in rigs:
+        b = np.array([r[rig] for r in rows])
+        print(f"rig {rig}: beyond one similarity mean {b.mean():.3f}, worst {b.min():.3f}")
+    if len(rigs) > 1:
+        wins = np.mean([r[rigs[0]] > r[rigs[1]] for r in rows])
+        print(f"rig {rigs[0]} above {rigs[1]} on {100 * wins:.0f}% of shots")
+
+
+if __name__ == "__main__":
+    main()
