@@ -122,7 +122,9 @@ fn both_renderers_draw_the_plant_where_the_camera_says_and_agree() {
         let iou = both / either;
         let hard = a.iter().zip(&b).filter(|(x, y)| **x > 0.5 && **y > 0.5).count() as f64
             / a.iter().zip(&b).filter(|(x, y)| **x > 0.5 || **y > 0.5).count() as f64;
-        println!("frame {code}: silhouette intersection over union, POV-Ray against Mitsuba, {iou:.3} ({hard:.3} at alpha 0.5)");
+        println!(
+            "frame {code}: silhouette intersection over union, POV-Ray against Mitsuba, {iou:.3} ({hard:.3} at alpha 0.5)"
+        );
         assert!(iou >= 0.9, "{iou}");
     }
 

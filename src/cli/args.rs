@@ -68,8 +68,7 @@ pub struct ClipArgs {
 pub struct ClipAndBackground {
     #[command(flatten)]
     pub clip: ClipArgs,
-    /// A clip of the background alone (same camera), or `median` to estimate it from the clip
-    /// (default: windcap segments the plant by its colour and motion).
+    /// A background-only clip (same camera), or `median` (default: segment by colour and motion).
     #[arg(long)]
     pub background: Option<PathBuf>,
     /// The plant's matte: a still or a sequence of a frame per frame, white = plant.
@@ -153,8 +152,7 @@ pub struct MaskFlags {
     pub clean: usize,
 }
 
-/// How features are matched from frame to frame: with or without re-alignment to their
-/// original window.
+/// How features are matched from frame to frame: with or without re-alignment to their window.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Refine {
     /// Re-align each feature to its original window by an affine warp after every frame.
@@ -239,8 +237,7 @@ pub struct ClusterArgs {
     /// The clip the tracks came from, to draw the groups over its first frame.
     #[arg(long)]
     pub clip: Option<PathBuf>,
-    /// Also write the condensed distance matrix here: n(n-1)/2 little-endian f64, SciPy's
-    /// pdist order, the features in hierarchy.json's order.
+    /// Also write the condensed distance matrix here (little-endian f64, SciPy's pdist order).
     #[arg(long)]
     pub save_distances: Option<PathBuf>,
     #[command(flatten)]
@@ -294,8 +291,7 @@ pub struct SkeletonFlags {
     /// A plane-edits file (JSON): per branch joint, an angle to turn its motion plane by.
     #[arg(long)]
     pub plane_edits: Option<PathBuf>,
-    /// At most this many joints, for game engines: the cut is coarsened until its skeleton
-    /// fits, and levels of detail with more joints are left out.
+    /// At most this many joints (for game engines): the cut is coarsened until its skeleton fits.
     #[arg(long)]
     pub max_joints: Option<usize>,
     /// The USD time code of the clip's first frame (default: the clip's own first frame number).
@@ -362,8 +358,7 @@ pub struct BindArgs {
     pub out: PathBuf,
     #[arg(long, value_enum, default_value_t = FitArg::Height)]
     pub fit: FitArg,
-    /// A world-from-skeleton matrix instead of --fit: 16 numbers, row-major in USD's row-vector
-    /// convention (the translation in the last row), as a .usda matrix4d reads.
+    /// A world-from-skeleton matrix instead of --fit: 16 numbers, row-major as a .usda matrix4d.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_name = "M00,...,M33")]
     pub skeleton_transform: Option<Vec<f64>>,
     /// Weight falls as (1 / distance) to this power.
@@ -430,12 +425,10 @@ pub struct RenderArgs {
     /// Render only this chunk of --chunk (0 is the first).
     #[arg(long, requires = "chunk")]
     pub chunk_index: Option<usize>,
-    /// Remove each frame's scene files (scenes/NNNN/) once it has rendered; a failed frame's
-    /// are kept.
+    /// Remove each frame's scene files (scenes/NNNN/) once it has rendered (a failed frame's stay).
     #[arg(long)]
     pub discard_scenes: bool,
-    /// Instead of rendering, write a farm script: `--emit-jobs slurm render.sh` writes a Slurm
-    /// job array, one task per chunk.
+    /// Write a farm script instead: `--emit-jobs slurm render.sh`, a Slurm array, a task a chunk.
     #[arg(long, num_args = 2, value_names = ["KIND", "SCRIPT"])]
     pub emit_jobs: Option<Vec<String>>,
     /// The Mitsuba 3 program (default: mitsuba on PATH).
@@ -447,8 +440,7 @@ pub struct RenderArgs {
     /// The POV-Ray program.
     #[arg(long, default_value = "povray")]
     pub povray: PathBuf,
-    /// The renderer's scene template to use instead of windcap's (a copy of scenes/mitsuba.xml
-    /// or scenes/povray.pov, its {{placeholders}} kept).
+    /// A scene template instead of windcap's (a copy of scenes/mitsuba.xml or scenes/povray.pov).
     #[arg(long)]
     pub scene_template: Option<PathBuf>,
     /// Also assemble the previews into DIR/movie.mp4 with ffmpeg.
@@ -493,15 +485,13 @@ pub struct LoopArgs {
     /// The cycle's length, frames.
     #[arg(long, default_value_t = 120)]
     pub length: usize,
-    /// How far the cycle's length may stray from --length to find a closer seam, frames
-    /// (default a tenth of the length).
+    /// How far the cycle may stray from --length for a closer seam, frames (default a tenth).
     #[arg(long)]
     pub tolerance: Option<usize>,
     /// Frames cross-faded at the end of the cycle into the frames before its start.
     #[arg(long, default_value_t = 12)]
     pub blend: usize,
-    /// How many times the USD file repeats the cycle (enough to cover a shot, and the time
-    /// offsets of `windcap scatter`, which needs 2).
+    /// How many times the USD file repeats the cycle (`windcap scatter`'s offsets need 2).
     #[arg(long, default_value_t = 2)]
     pub repeats: usize,
     /// The looped skeleton asset, .usda (a .json of the same name is written beside it).
@@ -551,16 +541,13 @@ pub struct ScatterArgs {
     /// Each plant's scale is 1 plus a uniform draw in +-this.
     #[arg(long, default_value_t = 0.15)]
     pub scale_jitter: f64,
-    /// Each plant's sway strength is 1 plus a uniform draw in +-this (0: every plant plays the
-    /// footage's sway, through its reference alone).
+    /// Each plant's sway strength is 1 plus a uniform draw in +-this (0: the footage's sway).
     #[arg(long, default_value_t = 0.25)]
     pub strength_jitter: f64,
-    /// Where levels of detail are judged from, X,Y,Z metres (default 1.6 m high in front of the
-    /// patch, as far out as the patch is deep).
+    /// Where levels of detail are judged from, X,Y,Z metres (default 1.6 m up, in front).
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_name = "X,Y,Z")]
     pub camera: Option<Vec<f64>>,
-    /// Distances from the camera at which each level of detail gives way to the next coarser
-    /// one, metres (default: the plants' distances split evenly).
+    /// Distances at which each level of detail gives way to the next, metres (default: even).
     #[arg(long, value_delimiter = ',', value_name = "D1,D2,...")]
     pub lod_distances: Option<Vec<f64>>,
     /// The patch's length, frames (default the loop's cycle, or the whole clip).

@@ -90,12 +90,8 @@ pub fn run(command: Command) -> Result<()> {
             println!("{summary}");
         }
         Command::SynthMesh(a) => {
-            let o = crate::synth::target::TargetOptions {
-                levels: a.levels,
-                triangles: a.triangles,
-                seed: a.seed,
-                ..Default::default()
-            };
+            let (levels, triangles, seed) = (a.levels, a.triangles, a.seed);
+            let o = crate::synth::target::TargetOptions { levels, triangles, seed, ..Default::default() };
             println!("{}", synth_mesh(&o, &a.out)?);
         }
         Command::Bind(a) => println!("{}", bind(&bind_options(&a)?)?),
@@ -131,16 +127,15 @@ pub fn run(command: Command) -> Result<()> {
             };
             println!("{}", scatter_plant(&a.plant, &o, &a.out, &a.name)?);
         }
-        Command::Demo(a) => {
-            let o = crate::pipeline::demo::DemoOptions { out: a.out, seed: a.seed, frames: a.frames };
-            crate::pipeline::demo::demo(&o, &mut |line| println!("{line}"))?;
-        }
+        Command::Demo(a) => crate::pipeline::demo::demo(
+            &crate::pipeline::demo::DemoOptions { out: a.out, seed: a.seed, frames: a.frames },
+            &mut |line| println!("{line}"),
+        )?,
     }
     Ok(())
 }
 
-/// The flag of the library option `field`: its name with dashes, but where the command line
-/// names it otherwise.
+/// The flag of the library option `field`: its name with dashes, unless named otherwise.
 pub fn flag(field: &str) -> String {
     let name = match field {
         "base_px" => "base",
@@ -241,10 +236,7 @@ fn cluster_options(a: &ClusterFlags) -> ClusterOptions {
 }
 
 fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonStageOptions> {
-    let plane_edits = match &a.plane_edits {
-        Some(path) => crate::skeleton::json::read_plane_edits(path)?,
-        None => Vec::new(),
-    };
+    let plane_edits = a.plane_edits.as_deref().map(crate::skeleton::json::read_plane_edits).transpose()?;
     Ok(SkeletonStageOptions {
         fit: SkeletonOptions {
             rig: a.rig.into(),
@@ -256,7 +248,7 @@ fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonStageOptions> {
             },
             plant_height: a.plant_height,
             fit_alpha: true,
-            plane_edits,
+            plane_edits: plane_edits.unwrap_or_default(),
         },
         max_joints: a.max_joints,
         start_time_code: a.start_frame,

@@ -212,8 +212,8 @@ fn first_angles(nodes: &[Node], c: &Carried, points: &[Vector2<f64>], t: usize) 
 fn solve_angles(nodes: &[Node], c: &Carried, points: &[Vector2<f64>], angles: &mut [Vec<f64>], refine: bool) {
     let m = nodes.len();
     let slot = vec![None; m];
-    for t in 1..angles.len() {
-        let mut phi = if refine { angles[t].clone() } else { first_angles(nodes, c, points, t) };
+    for (t, frame) in angles.iter_mut().enumerate().skip(1) {
+        let mut phi = if refine { frame.clone() } else { first_angles(nodes, c, points, t) };
         let mut current = frame_cost(nodes, c, points, &phi, t);
         let mut damping = 1e-4;
         for _ in 0..STEPS {
@@ -252,14 +252,14 @@ fn solve_angles(nodes: &[Node], c: &Carried, points: &[Vector2<f64>], angles: &m
                 }
             }
         }
-        angles[t] = phi;
+        *frame = phi;
     }
 }
 
 /// The derivatives of one feature's position at one frame: `(node, d x / d phi)` for the
 /// angles up its chain and `(point slot, d x / d P)` for the intermediate points on it, and its
 /// residual against `seen`.
-#[allow(clippy::type_complexity)]
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
 fn feature_terms(
     nodes: &[Node],
     c: &Carried,
@@ -443,6 +443,7 @@ mod tests {
     use crate::skeleton::topology::build_tree;
 
     #[test]
+    #[allow(clippy::needless_range_loop)] // frames index the paths and the angles at once
     fn a_two_branch_plant_is_recovered_exactly() {
         // Base at the origin; the root group's point at (0, 1); two groups of three features
         // each, turning about it at their own pace while the trunk sways. The guess is off by
@@ -451,7 +452,7 @@ mod tests {
         let nodes = build_tree(&merges, 6, 2, &[0, 0, 0, 1, 1, 1]).unwrap();
         let fork = Vector2::new(0.0, 1.0);
         let mut rest = vec![Vector2::zeros(); 6];
-        let mut owner = vec![0; 6];
+        let mut owner = [0; 6];
         for (i, node) in nodes.iter().enumerate() {
             if let NodeKind::Terminal { features, .. } = &node.kind {
                 let side = if features[0] == 0 { -1.0 } else { 1.0 };
