@@ -14,11 +14,13 @@ fn main() -> anyhow::Result<()> {
     anyhow::ensure!(args.len() == 5, "usage: linkage MATRIX.f64 N ward|average OUT.json");
     // Read straight into the matrix, so the file's bytes are not held beside it.
     let file = std::fs::File::open(&args[1])?;
-    let mut condensed = Vec::with_capacity(file.metadata()?.len() as usize / 8);
+    // As windcap's own distance stage allocates it (huge pages asked for).
+    let mut condensed = windcap::numeric::zeroed_matrix(file.metadata()?.len() as usize / 8);
     let mut file = std::io::BufReader::new(file);
     let mut word = [0u8; 8];
-    while std::io::Read::read_exact(&mut file, &mut word).is_ok() {
-        condensed.push(f64::from_le_bytes(word));
+    for v in condensed.iter_mut() {
+        std::io::Read::read_exact(&mut file, &mut word)?;
+        *v = f64::from_le_bytes(word);
     }
     let n: usize = args[2].parse()?;
     let method = match args[3].as_str() {

@@ -45,3 +45,23 @@ pub fn dot2(d: &[f32], a: &[f32], b: &[f32]) -> (f32, f32) {
     }
     (la.iter().sum::<f32>() + ta, lb.iter().sum::<f32>() + tb)
 }
+
+/// A zeroed matrix of `len` entries whose pages the kernel is asked to back with huge pages
+/// (Linux's transparent huge pages, where they are on `madvise`): an O(n^2) dissimilarity
+/// matrix is walked down its columns, an entry a row apart, and with 4 KiB pages nearly every
+/// step of such a walk misses the address-translation cache. The pages are not touched yet, so
+/// they are faulted in large from the first write.
+pub fn zeroed_matrix(len: usize) -> Vec<f64> {
+    let mut v = vec![0f64; len];
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let start = v.as_mut_ptr() as usize;
+        let (first, last) = (start.next_multiple_of(HUGE), (start + len * 8) & !(HUGE - 1));
+        if last > first {
+            // SAFETY: the range lies inside `v`'s allocation; the advice changes no contents.
+            unsafe { libc::madvise(first as *mut libc::c_void, last - first, libc::MADV_HUGEPAGE) };
+        }
+    }
+    v
+}

@@ -1,4 +1,4 @@
-"""Benchmark: windcap's linkage (kodama) against fastcluster and SciPy on the same condensed
+"""Benchmark: windcap's linkage (its nearest-neighbour chain) against fastcluster and SciPy on the same condensed
 matrices, and windcap's distance accumulation.
 
     .venv/bin/python tools/bench_clustering.py

@@ -255,7 +255,7 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
             ),
         ));
     }
-    let mut condensed = vec![0f64; n * (n - 1) / 2];
+    let mut condensed = crate::numeric::zeroed_matrix(n * (n - 1) / 2);
     let row = |i: usize| Row { paths, dirs: &dirs, tracked: &tracked, i };
     if composite == Composite::Rigid {
         rows_of(&mut condensed, n).into_par_iter().for_each_init(

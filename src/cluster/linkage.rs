@@ -1,6 +1,9 @@
-//! Agglomerative clustering of a condensed dissimilarity matrix, by Müllner's algorithms (the
-//! `kodama` crate): the nearest-neighbour chain with the Lance-Williams update, O(n^2) time,
-//! the condensed `n (n - 1) / 2` matrix as the only O(n^2) memory.
+//! Agglomerative clustering of a condensed dissimilarity matrix by the nearest-neighbour chain
+//! (Murtagh 1983; Müllner 2011) with the Lance-Williams update: O(n^2) time, the condensed
+//! `n (n - 1) / 2` matrix as the only O(n^2) memory, updated in place. Only the clusters still
+//! active are visited (a sorted list), the strided half of each row is reached through
+//! precomputed row offsets, and Ward's criterion works on squared dissimilarities so that its
+//! update needs no square root; the heights are the square roots at the end.
 //!
 //! The result follows SciPy's `linkage` conventions: `n - 1` merges in order of height, the
 //! cluster made by merge `i` labelled `n + i`, the smaller label first. Ward's criterion is
@@ -51,24 +54,178 @@ pub fn compute_linkage(condensed: &mut [f64], n: usize, linkage: Linkage) -> Res
             format!("{} dissimilarities for {n} observations; {} expected", condensed.len(), condensed_len(n)),
         ));
     }
-    if let Some(i) = condensed.iter().position(|d| !(d.is_finite() && *d >= 0.0)) {
-        return Err(Error::invalid("linkage", format!("dissimilarity {i} is {}, not a finite distance", condensed[i])));
+    // One pass checks every entry and, for Ward, squares it (the matrix is consumed either way).
+    let square = linkage == Linkage::Ward;
+    for (i, v) in condensed.iter_mut().enumerate() {
+        if !(v.is_finite() && *v >= 0.0) {
+            return Err(Error::invalid("linkage", format!("dissimilarity {i} is {v}, not a finite distance")));
+        }
+        if square {
+            *v *= *v;
+        }
     }
-    let method = match linkage {
-        Linkage::Ward => kodama::Method::Ward,
-        Linkage::Average => kodama::Method::Average,
-    };
-    let dendrogram = kodama::linkage(condensed, n, method);
-    Ok(dendrogram
-        .steps()
-        .iter()
-        .map(|s| Merge {
-            a: s.cluster1.min(s.cluster2),
-            b: s.cluster1.max(s.cluster2),
-            height: s.dissimilarity,
-            count: s.size,
+    Ok(nn_chain(condensed, n, linkage))
+}
+
+/// The nearest-neighbour chain over `d` (consumed; squared already for Ward). Merges come out of the chain in no height
+/// order; they are sorted stably by height and labelled as SciPy does.
+fn nn_chain(d: &mut [f64], n: usize, linkage: Linkage) -> Vec<Merge> {
+    let ward = linkage == Linkage::Ward;
+    // d[row[i] + j] is the dissimilarity of i < j.
+    let row: Vec<usize> = (0..n).map(|i| (n * i).wrapping_sub(i * (i + 1) / 2).wrapping_sub(i + 1)).collect();
+    let at = |i: usize, j: usize| if i < j { row[i].wrapping_add(j) } else { row[j].wrapping_add(i) };
+    let mut size = vec![1usize; n];
+    let mut active: Vec<usize> = (0..n).collect();
+    let mut chain: Vec<usize> = Vec::with_capacity(n);
+    let mut raw: Vec<(usize, usize, f64)> = Vec::with_capacity(n - 1);
+    for _ in 0..n - 1 {
+        if chain.is_empty() {
+            chain.push(active[0]);
+        }
+        let (x, y, height) = loop {
+            let x = *chain.last().expect("not empty");
+            let previous = (chain.len() > 1).then(|| chain[chain.len() - 2]);
+            let (mut best, mut y) = match previous {
+                Some(p) => (d[at(x, p)], p),
+                None => (f64::INFINITY, usize::MAX),
+            };
+            let split = active.partition_point(|&i| i < x);
+            let column = &active[..split];
+            let mut nearest = |i: usize| {
+                let v = d[row[i].wrapping_add(x)];
+                if v < best {
+                    best = v;
+                    y = i;
+                }
+            };
+            // Prefetched a stretch ahead while there is one, then the tail.
+            let ahead = column.len().saturating_sub(PREFETCH);
+            for (&i, &later) in column[..ahead].iter().zip(&column[PREFETCH.min(column.len())..]) {
+                prefetch(d, row[later].wrapping_add(x));
+                nearest(i);
+            }
+            column[ahead..].iter().for_each(|&i| nearest(i));
+            let base = row[x];
+            // active[split] is x itself.
+            for &i in &active[split + 1..] {
+                let v = d[base.wrapping_add(i)];
+                if v < best {
+                    best = v;
+                    y = i;
+                }
+            }
+            if Some(y) == previous {
+                chain.truncate(chain.len() - 2);
+                break (x, y, best);
+            }
+            chain.push(y);
+        };
+        let (x, y) = (x.min(y), x.max(y));
+        let (nx, ny) = (size[x] as f64, size[y] as f64);
+        raw.push((x, y, if ward { height.sqrt() } else { height }));
+        // The merged cluster lives on at y.
+        size[y] += size[x];
+        size[x] = 0;
+        let gone = active.binary_search(&x).expect("x is active");
+        active.remove(gone);
+        let update = |dx: f64, dy: f64, i: usize| {
+            if ward {
+                let ni = size[i] as f64;
+                ((nx + ni) * dx + (ny + ni) * dy - ni * height) / (nx + ny + ni)
+            } else {
+                (nx * dx + ny * dy) / (nx + ny)
+            }
+        };
+        // Three stretches of the active list: below x (both entries down a column), between x
+        // and y (x's row, y's column), above y (both rows).
+        let (below_x, below_y) = (active.partition_point(|&i| i < x), active.partition_point(|&i| i < y));
+        let (rx, ry) = (row[x], row[y]);
+        walk(
+            d,
+            &active[..below_x],
+            |d, i| {
+                let r = row[i];
+                prefetch(d, r.wrapping_add(x));
+                prefetch(d, r.wrapping_add(y));
+            },
+            |d, i| {
+                let r = row[i];
+                d[r.wrapping_add(y)] = update(d[r.wrapping_add(x)], d[r.wrapping_add(y)], i);
+            },
+        );
+        walk(
+            d,
+            &active[below_x..below_y],
+            |d, i| prefetch(d, row[i].wrapping_add(y)),
+            |d, i| {
+                let iy = row[i].wrapping_add(y);
+                d[iy] = update(d[rx.wrapping_add(i)], d[iy], i);
+            },
+        );
+        for &i in &active[below_y + 1..] {
+            let iy = ry.wrapping_add(i);
+            d[iy] = update(d[rx.wrapping_add(i)], d[iy], i);
+        }
+    }
+    label(raw, n)
+}
+
+/// How many entries ahead a column walk asks for: a column's entries lie a row apart, a stride
+/// that shrinks by one entry a row, which the hardware's own prefetching does not follow.
+const PREFETCH: usize = 32;
+
+/// Runs `body` on each cluster of `column`, having asked with `ahead` for the entries of the
+/// one [`PREFETCH`] places further on.
+fn walk(
+    d: &mut [f64],
+    column: &[usize],
+    mut ahead: impl FnMut(&[f64], usize),
+    mut body: impl FnMut(&mut [f64], usize),
+) {
+    let split = column.len().saturating_sub(PREFETCH);
+    for (&i, &later) in column[..split].iter().zip(&column[PREFETCH.min(column.len())..]) {
+        ahead(d, later);
+        body(d, i);
+    }
+    column[split..].iter().for_each(|&i| body(d, i));
+}
+
+/// Asks the processor to bring `d[index]` into cache (nothing elsewhere, or out of range).
+#[inline(always)]
+fn prefetch(d: &[f64], index: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(v) = d.get(index) {
+        // SAFETY: a prefetch only hints the cache; the address is that of an element of `d`.
+        unsafe { std::arch::x86_64::_mm_prefetch(std::ptr::from_ref(v).cast::<i8>(), std::arch::x86_64::_MM_HINT_T0) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (d, index);
+}
+
+/// Sorts the chain's merges stably by height and gives each new cluster SciPy's label: merge
+/// `i` makes cluster `n + i`, the smaller label first.
+fn label(mut raw: Vec<(usize, usize, f64)>, n: usize) -> Vec<Merge> {
+    raw.sort_by(|a, b| a.2.total_cmp(&b.2));
+    let mut parent: Vec<usize> = (0..2 * n - 1).collect();
+    let mut size = vec![1usize; 2 * n - 1];
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    raw.into_iter()
+        .enumerate()
+        .map(|(k, (x, y, height))| {
+            let (rx, ry) = (root(&mut parent, x), root(&mut parent, y));
+            let new = n + k;
+            parent[rx] = new;
+            parent[ry] = new;
+            size[new] = size[rx] + size[ry];
+            Merge { a: rx.min(ry), b: rx.max(ry), height, count: size[new] }
         })
-        .collect())
+        .collect()
 }
 
 #[cfg(test)]

@@ -5,9 +5,9 @@
 //! and pictures of them. Start with [`hierarchy::cluster_features`]. In pipeline order:
 //! [`distance`] turns the paths into a composite dissimilarity of position (or rigidity) and
 //! velocity angle with outlier frames rejected, [`linkage`] agglomerates it into a dendrogram
-//! (Ward's criterion or the paper's average distance, through the `kodama` crate, in SciPy's
+//! (Ward's criterion or the paper's average distance, by the nearest-neighbour chain, in SciPy's
 //! conventions), and [`cut`] cuts that dendrogram into terminal groups (a number of groups, a
-//! height, or chosen at the elbow of the within-group dispersion) and nested levels of detail;
+//! height, or chosen by the motion each split explains) and nested levels of detail;
 //! [`pictures`] draws the dendrogram (SVG) and the groups over the first frame.
 
 pub mod cut;
