@@ -6,7 +6,8 @@ Makes `--shots` shots with `windcap synth`, each with its own seed (1 to 20) and
 settings: 4 to 14 terminal branches, 12 to 60 leaves a branch (sparse to dense), wind from 0.5
 to 2.5 times the default (light to strong), and every split or none turned to lean its children
 towards and away from the camera. On each it runs `windcap extract` (every cut from 2 to 16
-groups kept as a level of detail) with the default rig and with `--rig paper`, and prints:
+groups kept as a level of detail, for the last rig) with the default rig and with `--rig paper`,
+and prints:
 
 - the automatic cut's number of groups against the true number of terminal branches, its
   adjusted Rand index against them, and the best any cut of the same dendrogram reaches;
@@ -67,18 +68,22 @@ def main():
         row = dict(s)
         for rig in rigs:
             work = out / f"extract{seed:02}-{rig}"
-            run("extract", shot / "frames", "--out", work, "--rig", rig, "--lod", ",".join(map(str, range(2, 17))))
+            # Every cut of the dendrogram is kept as a level of detail for the last rig only (the
+            # cuts do not depend on the rig; each level of detail costs a fit).
+            lod = ["--lod", ",".join(map(str, range(2, 17)))] if rig == rigs[-1] else []
+            run("extract", shot / "frames", "--out", work, "--rig", rig, *lod)
             load = lambda name: json.loads((work / name).read_text())
             report = load("report.json")
             row[rig] = report["fidelity"]["rig"]["beyond_one_similarity"]
             if rig == rigs[0]:
+                row["group_similarity"] = report["fidelity"]["group_similarity"]["beyond_one_similarity"]
+            if rig == rigs[-1]:
                 tracks, hierarchy = load("tracks.json"), load("hierarchy.json")
                 agree = agreement(shot, tracks, hierarchy)
                 row["true"] = agree["true_branches"]
                 row["groups"] = hierarchy["cuts"][0]["groups"]
                 row["ari"] = agree["terminal"]
                 row["best"] = max(v for k, v in agree.items() if isinstance(k, int))
-                row["group_similarity"] = report["fidelity"]["group_similarity"]["beyond_one_similarity"]
         rows.append(row)
         print(f"{seed:>4} {row['true']:>4} {s['leaves']:>6} {s['wind']:>4} {s['toward_camera']:>6} | "
               f"{row['groups']:>6} {row['ari']:5.3f} {row['best']:5.3f} "

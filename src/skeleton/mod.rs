@@ -269,9 +269,10 @@ pub fn build_skeleton(
                 observed.iter().map(|path| path.iter().map(|p| p.map(scene)).collect()).collect();
             let rest: Vec<Vector2<f64>> = paths.iter().map(|p| scene(p[0])).collect();
             let guess: Vec<Vector2<f64>> = image.iter().map(|p| to_scene(&p[0]).xy()).collect();
-            let fitted = rig::fit_rig(&nodes, &seen, &rest, Vector2::zeros(), &guess, o.plant_height);
             let depth: Vec<f64> = image.iter().map(|p| p[0].z * units_per_pixel).collect();
-            let (animation, image) = rig::animate_fitted(&nodes, named, &fitted, &depth, &o.plane_edits)?;
+            let depth = (o.depth == Depth::Auto).then_some(depth.as_slice());
+            let fitted = rig::fit_rig(&nodes, &seen, &rest, Vector2::zeros(), &guess, depth, o.plant_height);
+            let (animation, image) = rig::animate_fitted(&nodes, named, &fitted, &o.plane_edits)?;
             let to_pixels = |p: &Vector3<f64>| {
                 Vector3::new(
                     p.x / units_per_pixel + base_px[0],
