@@ -18,7 +18,7 @@ pub enum Cut {
     Groups(usize),
     /// Every merge up to this height.
     Height(f64),
-    /// The elbow of the within-group dispersion, with `min..=max` groups.
+    /// As many groups, within `min..=max`, as splits explain motion (`cut::choose_group_count`).
     Auto { min: usize, max: usize },
 }
 
