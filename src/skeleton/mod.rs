@@ -7,9 +7,11 @@
 //! and [`json`] as `skeleton.json`. Start with [`model`]: every later stage reads only that. In
 //! pipeline order: [`topology`] builds the tree of groups above a cut, [`fit`] places the groups
 //! at every frame (terminal ellipses, depth, intermediate groups and their shifting coefficient
-//! alpha), [`animation`] turns the branches into fixed-length joints with rotation curves,
-//! [`skeleton_from_fits`] gathers the cuts into one model; [`picture`] draws a fit over the first
-//! frame.
+//! alpha: the paper's construction, `--rig paper`), [`animation`] turns the branches into
+//! fixed-length joints with rotation curves; by default [`rig`] then fits the joints' points and
+//! turns to the tracks themselves, from that start. [`skeleton_from_fits`] gathers the cuts into
+//! one model; [`picture`] draws a fit over the first frame; [`report`] measures how much of the
+//! footage's motion the rig reproduces.
 //!
 //! Image to scene: pixels scale by `plant height / the foreground's height in pixels` (medians
 //! over frames); X is image x less the base's, Y is the base's image y less image y (image y
@@ -100,7 +102,8 @@ pub struct SkeletonFit {
     pub base_px: [f64; 2],
     pub animation: Animation,
     /// The clustered features' positions at frame 0 in scene units, with their terminal node:
-    /// the replica's points, shifted with their group onto its tip joint.
+    /// the replica's points (the paper's rig shifts them with their group onto its tip joint;
+    /// the fitted rig carries them where they are).
     pub replica: Vec<(usize, Vec<Vector3<f64>>)>,
 }
 

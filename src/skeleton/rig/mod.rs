@@ -20,15 +20,17 @@
 //! x_f(t) = P_parent(g)(t) + Q_g(t) (X_f - P_parent(g))   for a feature f of group g,
 //! ```
 //!
-//! `X_f` being the feature's first-frame point at its group's depth. Each frame starts from
-//! closed-form swings about each joint, root first, refined (Levenberg-Marquardt, swings and
-//! tilts) with the points at the paper's construction. Then the points and all turns are solved
-//! together: given the turns, the features' positions are linear in the points (the joint-centre
-//! estimation of motion capture: the point about which a group turns relative to its parent), so
-//! each frame's turns are eliminated and the points solved first, in every Levenberg-Marquardt
-//! step. The turns are 0 at the first frame, which is the bind pose; a terminal group's own point
-//! (its tip) is its features' centroid there. Branch lengths are fixed by construction: a point
-//! never moves in its parent's frame.
+//! `X_f` being the feature's first-frame point at its group's depth. The swings come first:
+//! each frame from closed-form swings about each joint, root first, refined by
+//! Levenberg-Marquardt with the points at the paper's construction; then the points and all
+//! swings together: given the turns, the features' positions are linear in the points (the
+//! joint-centre estimation of motion capture: the point about which a group turns relative to
+//! its parent), so every step eliminates each frame's turns and solves the points first. Then,
+//! with depth, the tilts: frame by frame, each from the previous frame's lean and priced for
+//! leaving it (a branch in the image plane leans either way alike), then points and turns
+//! together once more, then frame by frame again. The turns are 0 at the first frame, which is
+//! the bind pose; a terminal group's own point (its tip) is its features' centroid there.
+//! Branch lengths are fixed by construction: a point never moves in its parent's frame.
 //!
 //! [`solve`] holds the least-squares solvers.
 //!
