@@ -120,7 +120,7 @@ fn check_jpeg_end(path: &Path) -> Result<()> {
 /// The most pixels windcap reads from one image: 16384 x 16384.
 pub const MAX_PIXELS: usize = 1 << 28;
 
-/// Refuses an OpenEXR file whose header claims more than [`MAX_PIXELS`] in a layer, before any
+/// Refuses an OpenEXR file whose header claims more than `MAX_PIXELS` in a layer, before any
 /// pixel buffer is made for it (the header's word alone must not decide an allocation).
 pub fn check_exr_size(path: &Path) -> Result<()> {
     let meta = exr::meta::MetaData::read_from_file(path, false)

@@ -32,7 +32,7 @@
 //! the bind pose; a terminal group's own point (its tip) is its features' centroid there.
 //! Branch lengths are fixed by construction: a point never moves in its parent's frame.
 //!
-//! [`solve`] holds the least-squares solvers.
+//! The least-squares solvers are in `solve`.
 //!
 //! In: the group tree, the features' paths in scene units (`None` where not tracked), the base,
 //! the depths. Out: a [`FittedRig`]: the points, the turns and every group's point at every frame.
