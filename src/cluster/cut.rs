@@ -95,14 +95,7 @@ pub fn similarity_sse(paths: &Paths, members: &[usize]) -> f64 {
             continue;
         }
         let s = Similarity::fit(&from, &to).unwrap_or(Similarity::IDENTITY);
-        sum += from
-            .iter()
-            .zip(&to)
-            .map(|(p, q)| {
-                let r = s.apply(*p);
-                (r[0] - q[0]).powi(2) + (r[1] - q[1]).powi(2)
-            })
-            .sum::<f64>();
+        sum += from.iter().zip(&to).map(|(p, q)| s.squared_error(*p, *q)).sum::<f64>();
     }
     sum
 }

@@ -203,8 +203,7 @@ fn similarity_errors(m: &Measured, members: &[usize], frames: usize) -> Vec<Vec<
         let to: Vec<[f64; 2]> = here.iter().map(|&k| now(k)).collect();
         let s = Similarity::fit(&from, &to).unwrap_or(Similarity::IDENTITY);
         for (&k, (f, g)) in here.iter().zip(from.iter().zip(&to)) {
-            let q = s.apply(*f);
-            out[k].push((q[0] - g[0]).powi(2) + (q[1] - g[1]).powi(2));
+            out[k].push(s.squared_error(*f, *g));
         }
     }
     out

@@ -77,6 +77,12 @@ impl Similarity {
         Some(Similarity { a, b, tx: mt[0] - (a * mf[0] - b * mf[1]), ty: mt[1] - (b * mf[0] + a * mf[1]) })
     }
 
+    /// The squared distance from where the similarity takes `from` to `to`.
+    pub fn squared_error(&self, from: [f64; 2], to: [f64; 2]) -> f64 {
+        let q = self.apply(from);
+        (q[0] - to[0]).powi(2) + (q[1] - to[1]).powi(2)
+    }
+
     /// How far the similarity moves point `p`, pixels.
     pub fn displacement(&self, p: [f64; 2]) -> f64 {
         let q = self.apply(p);
@@ -201,13 +207,8 @@ fn fit_frames(references: &[Vec<Option<[f32; 2]>>], frames: usize, use_ref: &[bo
                 if count >= MIN_REFERENCES && count as f64 >= MIN_INLIER_SHARE * from.len() as f64 {
                     previous = s;
                     here = ids.iter().zip(&inliers).filter(|(_, b)| **b).map(|(k, _)| *k).collect();
-                    let sse: f64 = (0..from.len())
-                        .filter(|&i| inliers[i])
-                        .map(|i| {
-                            let q = s.apply(from[i]);
-                            (q[0] - to[i][0]).powi(2) + (q[1] - to[i][1]).powi(2)
-                        })
-                        .sum();
+                    let sse: f64 =
+                        (0..from.len()).filter(|&i| inliers[i]).map(|i| s.squared_error(from[i], to[i])).sum();
                     residuals.push((sse / count as f64).sqrt());
                 } else {
                     unreliable += 1;
