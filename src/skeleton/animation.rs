@@ -159,15 +159,14 @@ pub fn compose(
         }
         edit_of[k] = Some(e);
     }
-    let measured = world_rotations;
     let mut local = vec![vec![Transform::identity(); joints.len()]; frames];
     for t in 0..frames {
         for (k, j) in joints.iter().enumerate() {
-            let parent_world = j.parent.map_or(UnitQuaternion::identity(), |p| measured[t][p]);
+            let parent_world = j.parent.map_or(UnitQuaternion::identity(), |p| world_rotations[t][p]);
             let mut l = match j.kind {
                 JointKind::Branch => Transform {
                     translation: j.parent.map_or(Vector3::zeros(), |p| Vector3::new(0.0, joints[p].length, 0.0)),
-                    rotation: parent_world.inverse() * measured[t][k],
+                    rotation: parent_world.inverse() * world_rotations[t][k],
                 },
                 JointKind::Tip => Transform {
                     translation: Vector3::new(0.0, joints[j.parent.expect("a tip has a branch")].length, 0.0),

@@ -239,10 +239,12 @@ pub fn build_skeleton(
     };
     let base = Vector3::new(base_px[0], base_px[1], 0.0);
     let mut image = initial_positions(&nodes, &ellipses, depth.as_deref(), base, frames);
-    let mut alphas = if o.fit_alpha { fit_alphas(&nodes, &mut image) } else { vec![None; nodes.len()] };
-    if o.rig == Rig::Fitted {
-        alphas = vec![None; nodes.len()];
-    }
+    let alphas = if o.fit_alpha { fit_alphas(&nodes, &mut image) } else { vec![None; nodes.len()] };
+    // The fitted rig starts from the alpha fit's points but has no alpha of its own.
+    let alphas = match o.rig {
+        Rig::Paper => alphas,
+        Rig::Fitted => vec![None; nodes.len()],
+    };
     let to_scene = |p: &Vector3<f64>| {
         Vector3::new((p.x - base_px[0]) * units_per_pixel, (base_px[1] - p.y) * units_per_pixel, p.z * units_per_pixel)
     };
@@ -265,9 +267,7 @@ pub fn build_skeleton(
             (animation, image, shift)
         }
         Rig::Fitted => {
-            let scene = |p: Vector2<f64>| {
-                Vector2::new((p.x - base_px[0]) * units_per_pixel, (base_px[1] - p.y) * units_per_pixel)
-            };
+            let scene = |p: Vector2<f64>| to_scene(&Vector3::new(p.x, p.y, 0.0)).xy();
             let seen: Vec<Vec<Option<Vector2<f64>>>> =
                 observed.iter().map(|path| path.iter().map(|p| p.map(scene)).collect()).collect();
             let rest: Vec<Vector2<f64>> = paths.iter().map(|p| scene(p[0])).collect();
@@ -275,7 +275,7 @@ pub fn build_skeleton(
             let depth: Vec<f64> = image.iter().map(|p| p[0].z * units_per_pixel).collect();
             let depth = (o.depth == Depth::Auto).then_some(depth.as_slice());
             let fitted = rig::fit_rig(&nodes, &seen, &rest, Vector2::zeros(), &guess, depth, o.plant_height);
-            let (animation, image) = rig::animate_fitted(&nodes, named, &fitted, &o.plane_edits)?;
+            let (animation, image) = rig::animate_fitted(&nodes, named, fitted, &o.plane_edits)?;
             let to_pixels = |p: &Vector3<f64>| {
                 Vector3::new(
                     p.x / units_per_pixel + base_px[0],

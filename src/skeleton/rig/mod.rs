@@ -190,7 +190,7 @@ fn tilt_axes(nodes: &[Node], points: &[Vector3<f64>]) -> Vec<Unit<Vector3<f64>>>
 pub fn animate_fitted(
     nodes: &[Node],
     named: NamedJoints,
-    rig: &FittedRig,
+    rig: FittedRig,
     edits: &[PlaneEdit],
 ) -> Result<(Animation, Vec<Vec<Vector3<f64>>>)> {
     let NamedJoints { mut joints, nodes: node_of } = named;
@@ -211,7 +211,7 @@ pub fn animate_fitted(
     }
     let origin = vec![rig.points[0]; frames];
     let animation = compose(NamedJoints { joints, nodes: node_of }, &rotations, &origin, edits)?;
-    Ok((animation, rig.positions.clone()))
+    Ok((animation, rig.positions))
 }
 
 /// Moves a point that lies within `shortest` of its parent's out to that distance, along the

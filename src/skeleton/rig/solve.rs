@@ -184,7 +184,7 @@ pub(super) fn solve_turns(c: &Carried, points: &[Vector3<f64>], turns: &mut [Vec
         }
         let mut v = c.vector_of(&start);
         let mut current = c.frame_cost_from(points, &start, t, &before);
-        let mut damping = 1e-4;
+        let mut damping = Damping::new();
         for _ in 0..STEPS {
             let u = c.turns_of(&v);
             let placed = c.place(points, &u);
@@ -193,34 +193,61 @@ pub(super) fn solve_turns(c: &Carried, points: &[Vector3<f64>], turns: &mut [Vec
             for &(g, f) in &c.members {
                 let Some(seen) = c.paths[f][t] else { continue };
                 let (columns, _, residual) = c.terms(&slot, points, &placed, &u, (g, f), seen);
-                for &(a, da) in &columns {
-                    jtr[a] += da.dot(&residual);
-                    for &(b, db) in &columns {
-                        jtj[(a, b)] += da.dot(&db);
-                    }
-                }
+                add_turn_terms(&columns, residual, &mut jtj, &mut jtr);
             }
             price_tilts(c, &u, &before, &mut jtj, &mut jtr);
-            condition(&mut jtj, damping);
+            condition(&mut jtj, damping.0);
             let Some(step) = jtj.cholesky().map(|ch| ch.solve(&jtr)) else { break };
             let tried: Vec<f64> = v.iter().zip(step.iter()).map(|(a, d)| a - d).collect();
             let cost = c.frame_cost_from(points, &c.turns_of(&tried), t, &before);
-            if cost < current {
-                let gain = current - cost;
+            let (take, done) = damping.judge(current, cost);
+            if take {
                 v = tried;
                 current = cost;
-                damping = (damping * 0.3).max(1e-9);
-                if gain <= 1e-12 * current {
-                    break;
-                }
-            } else {
-                damping *= 10.0;
-                if damping > 1e8 {
-                    break;
-                }
+            }
+            if done {
+                break;
             }
         }
         turns[t] = c.turns_of(&v);
+    }
+}
+
+/// Levenberg-Marquardt's damping: lowered after a step that lowers the cost, raised after one
+/// that does not.
+struct Damping(f64);
+
+impl Damping {
+    fn new() -> Self {
+        Damping(1e-4)
+    }
+
+    /// Whether to take a step from the cost `current` to `tried`, and whether the search is
+    /// over (the step gained next to nothing, or no damping finds a lower cost).
+    fn judge(&mut self, current: f64, tried: f64) -> (bool, bool) {
+        if tried < current {
+            self.0 = (self.0 * 0.3).max(1e-9);
+            (true, current - tried <= 1e-12 * tried.max(1e-300))
+        } else {
+            self.0 *= 10.0;
+            (false, self.0 > 1e8)
+        }
+    }
+}
+
+/// Adds one feature's derivatives with respect to the turns, and its residual, to one frame's
+/// normal equations.
+fn add_turn_terms(
+    columns: &[(usize, Vector2<f64>)],
+    residual: Vector2<f64>,
+    jtj: &mut DMatrix<f64>,
+    jtr: &mut DVector<f64>,
+) {
+    for &(a, da) in columns {
+        jtr[a] += da.dot(&residual);
+        for &(b, db) in columns {
+            jtj[(a, b)] += da.dot(&db);
+        }
     }
 }
 
@@ -263,7 +290,7 @@ pub(super) fn solve_jointly(c: &Carried, points: &mut [Vector3<f64>], turns: &mu
         slot[i] = Some(k);
     }
     let n = 2 * unknown.len();
-    let mut damping = 1e-4;
+    let mut damping = Damping::new();
     let mut current = c.cost(points, turns);
     for _ in 0..ITERATIONS {
         let mut d = DMatrix::<f64>::zeros(n, n);
@@ -277,11 +304,8 @@ pub(super) fn solve_jointly(c: &Carried, points: &mut [Vector3<f64>], turns: &mu
             for &(g, f) in &c.members {
                 let Some(seen) = c.paths[f][t] else { continue };
                 let (da, dp, res) = c.terms(&slot, points, &placed, u, (g, f), seen);
+                add_turn_terms(&da, res, &mut a, &mut ga);
                 for &(i, w) in &da {
-                    ga[i] += w.dot(&res);
-                    for &(j, v) in &da {
-                        a[(i, j)] += w.dot(&v);
-                    }
                     for &(s, b) in &dp {
                         let row = w.transpose() * b;
                         cross[(i, 2 * s)] += row[0];
@@ -311,13 +335,13 @@ pub(super) fn solve_jointly(c: &Carried, points: &mut [Vector3<f64>], turns: &mu
             }
         }
         for i in 0..n {
-            d[(i, i)] *= 1.0 + damping;
+            d[(i, i)] *= 1.0 + damping.0;
         }
         let mut schur = d;
         let mut rhs = -gp;
         let mut inverses = Vec::with_capacity(frames.len());
         for (_, a, cross, ga) in &mut frames {
-            condition(a, damping);
+            condition(a, damping.0);
             let Some(inv) = a.clone().cholesky().map(|ch| ch.inverse()) else { return };
             let ic = &inv * &*cross;
             schur -= cross.transpose() * &ic;
@@ -344,20 +368,14 @@ pub(super) fn solve_jointly(c: &Carried, points: &mut [Vector3<f64>], turns: &mu
             tried_turns[*t] = c.turns_of(&v);
         }
         let tried = c.cost(&tried_points, &tried_turns);
-        if tried < current {
-            let gain = current - tried;
+        let (take, done) = damping.judge(current, tried);
+        if take {
             points.copy_from_slice(&tried_points);
             turns.clone_from_slice(&tried_turns);
             current = tried;
-            damping = (damping * 0.3).max(1e-9);
-            if gain <= 1e-12 * current.max(1e-300) {
-                break;
-            }
-        } else {
-            damping *= 10.0;
-            if damping > 1e8 {
-                break;
-            }
+        }
+        if done {
+            break;
         }
     }
 }
