@@ -67,8 +67,9 @@ pub fn compute_linkage(condensed: &mut [f64], n: usize, linkage: Linkage) -> Res
     Ok(nn_chain(condensed, n, linkage))
 }
 
-/// The nearest-neighbour chain over `d` (consumed; squared already for Ward). Merges come out of the chain in no height
-/// order; they are sorted stably by height and labelled as SciPy does.
+/// The nearest-neighbour chain over `d` (consumed; squared already for Ward). Merges come out
+/// of the chain in no height order; they are sorted stably by height and labelled as SciPy
+/// does.
 fn nn_chain(d: &mut [f64], n: usize, linkage: Linkage) -> Vec<Merge> {
     let ward = linkage == Linkage::Ward;
     // d[row[i] + j] is the dissimilarity of i < j.
@@ -90,29 +91,23 @@ fn nn_chain(d: &mut [f64], n: usize, linkage: Linkage) -> Vec<Merge> {
                 None => (f64::INFINITY, usize::MAX),
             };
             let split = active.partition_point(|&i| i < x);
-            let column = &active[..split];
-            let mut nearest = |i: usize| {
-                let v = d[row[i].wrapping_add(x)];
-                if v < best {
-                    best = v;
+            let mut consider = |d: &[f64], i: usize, entry: usize| {
+                if d[entry] < best {
+                    best = d[entry];
                     y = i;
                 }
             };
-            // Prefetched a stretch ahead while there is one, then the tail.
-            let ahead = column.len().saturating_sub(PREFETCH);
-            for (&i, &later) in column[..ahead].iter().zip(&column[PREFETCH.min(column.len())..]) {
-                prefetch(d, row[later].wrapping_add(x));
-                nearest(i);
-            }
-            column[ahead..].iter().for_each(|&i| nearest(i));
+            // Down x's column below the diagonal, prefetched; along its row above it (active[split]
+            // is x itself).
+            walk(
+                d,
+                &active[..split],
+                |d, i| prefetch(d, row[i].wrapping_add(x)),
+                |d, i| consider(d, i, row[i].wrapping_add(x)),
+            );
             let base = row[x];
-            // active[split] is x itself.
             for &i in &active[split + 1..] {
-                let v = d[base.wrapping_add(i)];
-                if v < best {
-                    best = v;
-                    y = i;
-                }
+                consider(d, i, base.wrapping_add(i));
             }
             if Some(y) == previous {
                 chain.truncate(chain.len() - 2);
