@@ -123,13 +123,8 @@ pub fn step_features(
     o: &StepOptions,
 ) {
     // Features found after the first frame do not count: they are what re-detection adds.
-    let held = || {
-        features
-            .iter()
-            .filter(|f| f.lost.is_none() && f.reanchored == 0 && f.positions.first().is_some_and(Option::is_some))
-            .count()
-    };
-    let reanchor = o.reanchor_below > 0 && held() < o.reanchor_below;
+    let reanchor = o.reanchor_below > 0
+        && features.iter().filter(|f| f.is_complete() && f.reanchored == 0).count() < o.reanchor_below;
     features.par_iter_mut().for_each_init(Scratch::default, |scratch, f| {
         if f.lost.is_some() {
             f.positions.push(None);
