@@ -58,13 +58,14 @@ impl Error {
         Self::new(ErrorKind::Tool, format!("{tool}: {message}"))
     }
 
-    /// An I/O failure on `path`.
+    /// An I/O failure on `path`. A file that is not there is bad input (exit code 3), not a
+    /// failing disk: the user named it.
     pub fn io(path: &Path, action: &str, source: std::io::Error) -> Self {
-        Self {
-            kind: ErrorKind::Io,
-            message: format!("{}: cannot {action}: {source}", path.display()),
-            source: Some(Box::new(source)),
-        }
+        let kind = match source.kind() {
+            std::io::ErrorKind::NotFound => ErrorKind::Invalid,
+            _ => ErrorKind::Io,
+        };
+        Self { kind, message: format!("{}: cannot {action}: {source}", path.display()), source: Some(Box::new(source)) }
     }
 
     fn new(kind: ErrorKind, message: String) -> Self {
@@ -139,5 +140,13 @@ mod tests {
         let flag = |f: &str| format!("--{}", f.replace('_', "-"));
         assert_eq!(e.render(flag), "--plant-height: 0 is not a height; see --base-px");
         assert_eq!(e.exit_code(), 3);
+    }
+
+    #[test]
+    fn a_missing_file_is_bad_input_and_other_io_failures_are_io() {
+        let missing = std::io::Error::from(std::io::ErrorKind::NotFound);
+        assert_eq!(Error::io(Path::new("a.glb"), "read", missing).exit_code(), 3);
+        let denied = std::io::Error::from(std::io::ErrorKind::PermissionDenied);
+        assert_eq!(Error::io(Path::new("a.glb"), "read", denied).exit_code(), 5);
     }
 }

@@ -78,7 +78,7 @@ fn loop_retime_and_scatter_a_short_clip_and_refuse_what_cannot_be_done() {
     );
     refused(&windcap(&["scatter", &d("b/plant.usda"), "--frames", "9", "--out", &d("p/x.usda")]), 3, "--repeats 3");
     refused(&windcap(&["scatter", &d("m/shrub.usda"), "--out", &d("p/x.usda")]), 3, "customData");
-    refused(&windcap(&["scatter", &d("b/plant.usda"), "--area", "2by2", "--out", &d("p/x.usda")]), 3, "WIDTHxDEPTH");
+    refused(&windcap(&["scatter", &d("b/plant.usda"), "--area", "2by2", "--out", &d("p/x.usda")]), 2, "AxB");
     assert!(!dir.path().join("p/x.usda").exists());
 }
 

@@ -202,6 +202,18 @@ fn skeleton_refuses_mismatched_and_single_group_hierarchies_and_unwritable_folde
             "{f}"
         );
     }
+    // A mesh that is not there is bad input, named.
+    let out = windcap(&[
+        "bind",
+        "--skeleton",
+        &d("k/skeleton.usda"),
+        "--mesh",
+        &d("m/nothing.glb"),
+        "--out",
+        &d("b5/p.usda"),
+    ]);
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    assert!(stderr(&out).contains("nothing.glb"), "{}", stderr(&out));
     let out =
         windcap(&["bind", "--skeleton", &d("k/skeleton.usda"), "--mesh", &d("m/shrub.glb"), "--out", &d("b3/p.txt")]);
     assert_eq!(out.status.code(), Some(3));

@@ -163,8 +163,26 @@ fn a_rerun_skips_finished_frames_and_a_failing_frame_does_not_stop_the_others() 
     ok(&resumed);
     assert!(String::from_utf8_lossy(&resumed.stdout).contains("1 rendered, 2 already complete"));
 
-    // The previews as a movie, made without rendering anything again.
-    let movie = render(&asset, &out, &["--renderer", "povray", "--movie"]);
+    // The previews as a movie, made without rendering anything again, with `--out` relative to
+    // where windcap runs.
+    let movie = crate::common::windcap_in(
+        dir.path(),
+        &[
+            "render",
+            asset.to_str().unwrap(),
+            "--frames",
+            "1001-1003",
+            "--resolution",
+            "96x72",
+            "--spp",
+            "4",
+            "--out",
+            "r",
+            "--renderer",
+            "povray",
+            "--movie",
+        ],
+    );
     ok(&movie);
     let probe = std::process::Command::new("ffprobe")
         .args(["-v", "error", "-count_frames", "-show_entries", "stream=nb_read_frames", "-of", "csv=p=0"])

@@ -8,6 +8,7 @@ use clap::{Args, Parser, Subcommand};
 use crate::footage::FrameRange;
 
 pub use super::choices::{CameraArg, CompositeArg, DepthArg, FieldOrderArg, LinkageArg, RigArg, StabilizeArg};
+pub use super::values::{Numbers, Size};
 
 /// windcap: plant motion captured from a single video, retargeted to 3D plant models.
 #[derive(Debug, Parser)]
@@ -283,8 +284,8 @@ pub struct SkeletonFlags {
     #[arg(long, value_enum, default_value_t = DepthArg::Auto)]
     pub depth: DepthArg,
     /// The trunk base in the image, pixels (default: the bottom centre of the plant's mask).
-    #[arg(long, value_name = "X,Y", value_delimiter = ',', allow_negative_numbers = true)]
-    pub base: Option<Vec<f64>>,
+    #[arg(long, value_name = "X,Y", allow_hyphen_values = true)]
+    pub base: Option<Numbers<2>>,
     /// The plant's height in metres, which scales pixels to scene units.
     #[arg(long, default_value_t = 0.5)]
     pub plant_height: f64,
@@ -359,8 +360,8 @@ pub struct BindArgs {
     #[arg(long, value_enum, default_value_t = FitArg::Height)]
     pub fit: FitArg,
     /// A world-from-skeleton matrix instead of --fit: 16 numbers, row-major as a .usda matrix4d.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_name = "M00,...,M33")]
-    pub skeleton_transform: Option<Vec<f64>>,
+    #[arg(long, allow_hyphen_values = true, value_name = "M00,...,M33")]
+    pub skeleton_transform: Option<Numbers<16>>,
     /// Weight falls as (1 / distance) to this power.
     #[arg(long, default_value_t = 4.0)]
     pub dropoff: f64,
@@ -408,8 +409,8 @@ pub struct RenderArgs {
     #[arg(long, value_name = "FIRST-LAST[xSTEP]")]
     pub frames: Option<crate::render::batch::FrameSpec>,
     /// Image size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "640x480")]
-    pub resolution: String,
+    #[arg(long, default_value = "640x480", value_name = "WIDTHxHEIGHT")]
+    pub resolution: Size<usize>,
     /// Samples per pixel (POV-Ray: anti-aliasing depth about its square root).
     #[arg(long, default_value_t = 16)]
     pub spp: usize,
@@ -531,8 +532,8 @@ pub struct ScatterArgs {
     #[arg(long, default_value_t = 50)]
     pub count: usize,
     /// The ground area, WIDTHxDEPTH metres, centred on the origin.
-    #[arg(long, default_value = "10x10")]
-    pub area: String,
+    #[arg(long, default_value = "10x10", value_name = "WIDTHxDEPTH")]
+    pub area: Size<f64>,
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
     /// The least distance between two plants, metres (default 0.75 sqrt(area / count)).
@@ -545,8 +546,8 @@ pub struct ScatterArgs {
     #[arg(long, default_value_t = 0.25)]
     pub strength_jitter: f64,
     /// Where levels of detail are judged from, X,Y,Z metres (default 1.6 m up, in front).
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_name = "X,Y,Z")]
-    pub camera: Option<Vec<f64>>,
+    #[arg(long, allow_hyphen_values = true, value_name = "X,Y,Z")]
+    pub camera: Option<Numbers<3>>,
     /// Distances at which each level of detail gives way to the next, metres (default: even).
     #[arg(long, value_delimiter = ',', value_name = "D1,D2,...")]
     pub lod_distances: Option<Vec<f64>>,

@@ -5,6 +5,7 @@
 
 pub mod args;
 pub mod choices;
+pub mod values;
 
 use std::path::Path;
 
@@ -108,12 +109,8 @@ pub fn run(command: Command) -> Result<()> {
             println!("{}", retime_asset(&io, &o)?);
         }
         Command::Scatter(a) => {
-            let area = parse_pair(&a.area, "area", "WIDTHxDEPTH")?;
-            let camera = match a.camera.as_deref() {
-                None => [0.0, 1.6, 1.5 * area[1]],
-                Some(&[x, y, z]) => [x, y, z],
-                Some(_) => return Err(Error::option("camera", "give three numbers, X,Y,Z")),
-            };
+            let area = a.area.0;
+            let camera = a.camera.map_or([0.0, 1.6, 1.5 * area[1]], |c| c.0);
             let o = ScatterOptions {
                 count: a.count,
                 area,
@@ -160,13 +157,6 @@ fn warn<'a>(warnings: impl IntoIterator<Item = &'a String>) {
     for w in warnings {
         eprintln!("windcap: warning: {}", crate::error::render_options(w, flag));
     }
-}
-
-/// `AxB` as two numbers, for the option `field`.
-fn parse_pair<T: std::str::FromStr + Copy>(text: &str, field: &str, form: &str) -> Result<[T; 2]> {
-    text.split_once('x')
-        .and_then(|(a, b)| Some([a.parse::<T>().ok()?, b.parse::<T>().ok()?]))
-        .ok_or_else(|| Error::option(field, format!("'{text}' is not {form}")))
 }
 
 fn open_options(a: &ClipArgs) -> OpenOptions {
@@ -241,11 +231,7 @@ fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonStageOptions> {
         fit: SkeletonOptions {
             rig: a.rig.into(),
             depth: a.depth.into(),
-            base_px: match a.base.as_deref() {
-                None => None,
-                Some(&[x, y]) => Some([x, y]),
-                Some(_) => return Err(Error::option("base_px", "give two numbers, X,Y")),
-            },
+            base_px: a.base.map(|b| b.0),
             plant_height: a.plant_height,
             fit_alpha: true,
             plane_edits: plane_edits.unwrap_or_default(),
@@ -258,16 +244,8 @@ fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonStageOptions> {
 
 fn bind_options(a: &BindArgs) -> Result<BindOptions> {
     let fit = match (&a.skeleton_transform, a.fit) {
-        (Some(m), _) => {
-            if m.len() != 16 || m.iter().any(|v| !v.is_finite()) {
-                return Err(Error::option(
-                    "world_from_skel",
-                    format!("{} number(s); give the 16 finite entries of a 4x4 matrix", m.len()),
-                ));
-            }
-            // Row-major rows of a row-vector matrix: its transpose is the column-vector matrix.
-            Fit::Matrix(nalgebra::Matrix4::from_row_slice(m).transpose())
-        }
+        // Row-major rows of a row-vector matrix: its transpose is the column-vector matrix.
+        (Some(m), _) => Fit::Matrix(nalgebra::Matrix4::from_row_slice(&m.0).transpose()),
         (None, FitArg::Height) => Fit::Height,
         (None, FitArg::Bbox) => Fit::Bbox,
         (None, FitArg::None) => Fit::None,
@@ -292,7 +270,7 @@ fn bind_options(a: &BindArgs) -> Result<BindOptions> {
 }
 
 fn render_options(a: &RenderArgs) -> Result<RenderOptions> {
-    let [width, height] = parse_pair::<usize>(&a.resolution, "resolution", "WIDTHxHEIGHT")?;
+    let [width, height] = a.resolution.0;
     // A program given by a path (not a name looked up on PATH) must not depend on the folder
     // the renderer runs in.
     let program = |p: &Path| match p.components().count() {

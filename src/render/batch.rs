@@ -224,8 +224,13 @@ pub fn write_movie(out: &Path, previews: &[PathBuf], fps: f64) -> Result<PathBuf
         return Err(Error::option("movie", "no frame has a preview to put in a movie"));
     }
     let list = out.join(".movie-frames.txt");
-    let text: String =
-        previews.iter().map(|p| format!("file '{}'\n", p.display().to_string().replace('\'', "'\\''"))).collect();
+    // ffmpeg reads a relative path in the list relative to the list's folder, not to where
+    // windcap runs: every path goes in absolute.
+    let mut text = String::new();
+    for p in previews {
+        let p = std::path::absolute(p).map_err(|e| Error::io(p, "resolve", e))?;
+        text += &format!("file '{}'\n", p.display().to_string().replace('\'', "'\\''"));
+    }
     crate::output::write_atomic(&list, |w| w.write_all(text.as_bytes()))?;
     let movie = out.join("movie.mp4");
     let partial = out.join(".movie.partial.mp4");

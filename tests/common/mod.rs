@@ -32,6 +32,11 @@ pub fn windcap(args: &[&str]) -> Output {
     windcap_with_path(args, None)
 }
 
+/// Runs the windcap binary with `args` in the folder `dir`.
+pub fn windcap_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_windcap")).args(args).current_dir(dir).output().expect("the windcap binary runs")
+}
+
 /// Runs the windcap binary with `args` and, if given, `PATH` replaced.
 pub fn windcap_with_path(args: &[&str], path: Option<&Path>) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_windcap"));
