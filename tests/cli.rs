@@ -90,13 +90,17 @@ fn demo_runs_every_stage_so_far() {
     let usda = text("skeleton.usda");
     assert!(usda.contains("startTimeCode = 1001") && usda.contains("endTimeCode = 1006"), "the studio frame range");
     let plant = text("plant_anim.usda");
-    assert!(plant.contains("prepend references = @skeleton.usda@"), "the bound plant references the skeleton");
+    // The fit is baked into the joints: the skeleton is written in, with no transform of its own.
+    assert!(plant.contains("def Skeleton") && !plant.contains("xformOp:transform"), "the fit is in the joints");
     assert!(plant.contains("string windcapSkeleton = \"skeleton.usda\""));
     let glb = std::fs::read(dir.path().join("plant_anim.glb")).unwrap();
     assert_eq!(&glb[..4], b"glTF");
     let cycle = &json("loop.json")["cycle"];
     assert_eq!(cycle["repeats"], 2, "{cycle}");
-    assert!(text("plant_loop.usda").contains("@loop.usda@"), "the loop's plant references the loop");
+    assert!(
+        text("plant_loop.usda").contains("string windcapSkeleton = \"loop.usda\""),
+        "the loop's plant records the loop"
+    );
     let patch = json("patch.json");
     assert_eq!(patch["instances"].as_array().map(Vec::len), Some(16));
     assert_eq!(patch["plant"], "plant_loop.usda");

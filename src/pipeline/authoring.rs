@@ -7,12 +7,13 @@ use std::path::PathBuf;
 use crate::author::cycle::{LoopOptions, LoopReport, make_loop};
 use crate::author::retime::{RetimeOptions, retime};
 use crate::author::scatter::{Patch, PlantSource, ScatterOptions, scatter};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::output::relative_path;
 use crate::pipeline::{folder_of, usda_output};
 use crate::skeleton::json::read_skeleton_file;
 use crate::usd::patch::{PatchInstanceUsd, PatchUsd, write_patch_usda};
 use crate::usd::skel::write_skeleton_asset;
+use crate::usd::tokens::PLACEMENT_CUSTOM_DATA;
 use crate::usd::usda::Timing;
 
 /// A skeleton asset in and another out, with the output's root prim name.
@@ -145,7 +146,10 @@ pub fn scatter_plant(
 ) -> Result<ScatterSummary> {
     usda_output(out, "out", "the patch")?;
     let info = crate::usd::plant::read_plant_info(plant)?;
-    let skeleton = read_skeleton_file(&info.skeleton)?;
+    // The plant's joints are its skeleton asset's, placed on the mesh.
+    let skeleton = read_skeleton_file(&info.skeleton)?
+        .placed(&info.world_from_skel)
+        .ok_or_else(|| Error::invalid(plant.display(), format!("its {PLACEMENT_CUSTOM_DATA} is not a similarity")))?;
     let source = PlantSource {
         reference: relative_path(&folder_of(out), plant).display().to_string(),
         start_time_code: info.start_time_code,

@@ -4,7 +4,9 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use crate::error::Result;
+use nalgebra::Matrix4;
+
+use crate::error::{Error, Result};
 use crate::mesh::Model;
 use crate::output::relative_path;
 use crate::pipeline::{folder_of, usda_output};
@@ -73,19 +75,29 @@ pub fn bind(o: &BindOptions) -> Result<BindSummary> {
 /// Binds `model` to every level of detail of `skeleton` (read from `o.skeleton`) and writes
 /// what `o` asks for.
 pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Result<BindSummary> {
-    let levels: Vec<Skeleton> = skeleton.variants().map(Skeleton::level_alone).collect();
-    crate::skin::bake::check_frames(&levels[0], &o.bake_frames)?;
-    // One placement for every level of detail: they share the scene frame of the footage.
-    let world_from_skel = fit_transform(&levels[0], model, &o.fit)?;
+    crate::skin::bake::check_frames(skeleton, &o.bake_frames)?;
+    // One placement for every level of detail: they share the scene frame of the footage. It
+    // is baked into the joints, so the skeleton sits in the mesh's space with no transform of
+    // its own.
+    let world_from_skel = fit_transform(skeleton, model, &o.fit)?;
+    let placed = skeleton.placed(&world_from_skel).ok_or_else(|| {
+        Error::option(
+            "world_from_skel",
+            "not a similarity: windcap bakes the fit into the joints, which turn, move and scale evenly only",
+        )
+    })?;
+    let levels: Vec<Skeleton> = placed.variants().map(Skeleton::level_alone).collect();
+    let identity = Matrix4::identity();
     let weights: Vec<Vec<Weights>> =
-        levels.iter().map(|s| bind_model(s, model, &world_from_skel, &o.weights)).collect::<Result<_>>()?;
+        levels.iter().map(|s| bind_model(s, model, &identity, &o.weights)).collect::<Result<_>>()?;
     let out_dir = folder_of(&o.out);
     crate::output::create_dir(&out_dir)?;
     let skeleton_asset = relative_path(&out_dir, &o.skeleton).display().to_string();
     let usd = BoundPlantUsd {
         name: o.name.clone(),
         levels: levels.iter().zip(&weights).map(|(skeleton, weights)| BoundLevel { skeleton, weights }).collect(),
-        skeleton_reference: (!o.flatten).then(|| skeleton_asset.clone()),
+        // The skeleton file's joints are its own; placed anywhere else they are written in.
+        skeleton_reference: (!o.flatten && world_from_skel == identity).then(|| skeleton_asset.clone()),
         skeleton_asset,
         world_from_skel,
         model,
@@ -93,18 +105,12 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
     };
     write_bound_usda(&o.out, &usd)?;
     if let Some(glb) = &o.gltf {
-        let skin = GltfSkin { skeleton: &levels[0], weights: &weights[0], world_from_skel };
+        let skin = GltfSkin { skeleton: &levels[0], weights: &weights[0] };
         write_glb(glb, model, Some(&skin))?;
     }
     let bake_dir = o.bake_dir.clone().unwrap_or_else(|| out_dir.clone());
-    let baked = crate::skin::bake::write_baked_frames(
-        &levels[0],
-        model,
-        &weights[0],
-        &world_from_skel,
-        &o.bake_frames,
-        &bake_dir,
-    )?;
+    let baked =
+        crate::skin::bake::write_baked_frames(&levels[0], model, &weights[0], &identity, &o.bake_frames, &bake_dir)?;
     Ok(BindSummary {
         meshes: model.meshes.len(),
         points: model.point_count(),

@@ -281,6 +281,52 @@ impl Skeleton {
         (0..repeats).flat_map(|_| self.local.iter())
     }
 
+    /// This skeleton (every level of detail) placed by the similarity `world_from_skel`: the
+    /// placement baked into the joints, so the placed skeleton's own transform is the identity
+    /// and every UsdSkel client reads it one way. Each joint's world transform `W` becomes
+    /// `world_from_skel * W * scale(1 / s)` (s the similarity's scale): rotated and moved, its
+    /// translation scaled, no scale in any joint; skinning through it is the same as skinning
+    /// through `W` and then `world_from_skel`. Lengths, the replica and the loop's jumps scale
+    /// by s. `None` when `world_from_skel` is not a similarity (rotation, uniform scale,
+    /// translation).
+    pub fn placed(&self, world_from_skel: &Matrix4<f64>) -> Option<Skeleton> {
+        let (scale, rotation, shift) = similarity_parts(world_from_skel)?;
+        let world = |t: &Transform| Transform {
+            translation: rotation * (t.translation * scale) + shift,
+            rotation: rotation * t.rotation,
+        };
+        let parents = self.parents();
+        let local = |pose: &[Transform]| -> Vec<Transform> {
+            pose.iter()
+                .zip(&parents)
+                .map(|(t, p)| match p {
+                    None => world(t),
+                    Some(_) => Transform { translation: t.translation * scale, rotation: t.rotation },
+                })
+                .collect()
+        };
+        let mut out = self.level_alone();
+        out.rest_transforms = local(&self.rest_transforms);
+        out.bind_transforms = self.bind_transforms.iter().map(world).collect();
+        out.local = self.local.iter().map(|p| local(p)).collect();
+        out.scene_units_per_pixel *= scale;
+        for j in &mut out.joints {
+            j.length *= scale;
+            if let Some(points) = &mut j.replica_points {
+                for p in points.iter_mut() {
+                    *p = (rotation * (Vector3::from(*p) * scale) + shift).into();
+                }
+            }
+        }
+        if let Some(c) = &mut out.cycle {
+            c.cut_jump *= scale;
+            c.residual_jump *= scale;
+        }
+        out.levels_of_detail =
+            self.levels_of_detail.iter().map(|l| l.placed(world_from_skel)).collect::<Option<_>>()?;
+        Some(out)
+    }
+
     /// Replaces the animation by `local`. The footage's per-frame image positions and ellipses
     /// no longer match the frames, so they are dropped.
     pub fn set_local_poses(&mut self, local: Vec<Vec<Transform>>) {
@@ -290,6 +336,23 @@ impl Skeleton {
             j.ellipses = None;
         }
     }
+}
+
+/// The scale, rotation and translation of the similarity `m` (column vectors); `None` when `m`
+/// is not one (a shear, an uneven scale, a reflection, a projective row).
+pub fn similarity_parts(m: &Matrix4<f64>) -> Option<(f64, UnitQuaternion<f64>, Vector3<f64>)> {
+    let linear = m.fixed_view::<3, 3>(0, 0).into_owned();
+    let scale = linear.determinant().cbrt();
+    let bottom = [m[(3, 0)], m[(3, 1)], m[(3, 2)], m[(3, 3)]];
+    if !(scale.is_finite() && scale > 0.0) || bottom != [0.0, 0.0, 0.0, 1.0] {
+        return None;
+    }
+    let r = linear / scale;
+    if (r.transpose() * r - nalgebra::Matrix3::identity()).abs().max() > 1e-6 {
+        return None;
+    }
+    let rotation = UnitQuaternion::from_matrix(&r);
+    Some((scale, rotation, Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)])))
 }
 
 #[cfg(test)]
@@ -312,5 +375,40 @@ mod tests {
         let json = serde_json::to_string(&t).unwrap();
         assert_eq!(json, r#"{"translation":[1.0,2.0,3.0],"rotation":[0.7071067811865476,0.0,0.0,0.7071067811865475]}"#);
         assert_eq!(serde_json::from_str::<Transform>(&json).unwrap(), t);
+    }
+
+    #[test]
+    fn a_placed_skeleton_skins_as_the_skeleton_then_its_placement_and_scales_no_joint() {
+        let turn = |a: f64| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
+        let at = |x: f64, y: f64, a: f64| Transform { translation: Vector3::new(x, y, 0.0), rotation: turn(a) };
+        let joint = |name: &str, parent| Joint { length: 0.3, ..Joint::new(name.into(), parent, JointKind::Branch) };
+        let joints = vec![joint("trunk", None), joint("trunk/b", Some(0))];
+        let bind_local = [at(0.1, 0.0, 0.0), at(0.0, 0.3, 0.4)];
+        let s = Skeleton {
+            fps: 24.0,
+            start_time_code: 1001,
+            scene_units_per_pixel: 0.01,
+            base_px: [0.0, 0.0],
+            depth: Depth::Plane,
+            groups: 1,
+            variant: "groups1".into(),
+            rest_transforms: bind_local.to_vec(),
+            bind_transforms: compute_world_transforms(&[None, Some(0)], &bind_local),
+            local: vec![bind_local.to_vec(), vec![at(0.1, 0.0, 0.2), at(0.0, 0.3, -0.3)]],
+            joints,
+            cycle: None,
+            levels_of_detail: Vec::new(),
+        };
+        let yaw = nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), 0.7).to_homogeneous();
+        let place = Matrix4::new_translation(&Vector3::new(1.0, -2.0, 0.5)) * yaw * Matrix4::new_scaling(2.5);
+        let p = s.placed(&place).unwrap();
+        for f in 0..2 {
+            for (a, b) in s.skinning_transforms(f).iter().zip(p.skinning_transforms(f)) {
+                let expected = place * a * place.try_inverse().unwrap();
+                assert!((expected - b).abs().max() < 1e-12, "{expected} {b}");
+            }
+        }
+        assert!((p.joints[1].length - 0.75).abs() < 1e-12);
+        assert!(s.placed(&Matrix4::new_nonuniform_scaling(&Vector3::new(1.0, 2.0, 1.0))).is_none());
     }
 }

@@ -14,12 +14,11 @@ use crate::mesh::Model;
 use crate::skeleton::{Skeleton, Transform};
 use crate::skin::weights::Weights;
 
-/// What makes a glTF export skinned: the skeleton, each mesh's weights, the skeleton's
-/// placement.
+/// What makes a glTF export skinned: the skeleton, in the meshes' space, and each mesh's
+/// weights.
 pub struct GltfSkin<'a> {
     pub skeleton: &'a Skeleton,
     pub weights: &'a [Weights],
-    pub world_from_skel: Matrix4<f64>,
 }
 
 /// The binary chunk and the JSON arrays that describe it.
@@ -156,17 +155,13 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&GltfSkin>) -> Result<
     if let Some(s) = skin {
         let sk = s.skeleton;
         let first = nodes.len();
-        // A node placing the skeleton on the mesh, then one node per joint, parents first.
-        let f = s.world_from_skel;
-        let scale = f.fixed_view::<3, 1>(0, 0).norm();
+        // A node holding the skeleton, then one node per joint, parents first.
         let joint_node = |j: usize| first + 1 + j;
         let children = |parent: Option<usize>| -> Vec<usize> {
             sk.joints.iter().enumerate().filter(|(_, e)| e.parent == parent).map(|(j, _)| joint_node(j)).collect()
         };
         nodes.push(json!({
             "name": "skeleton",
-            "translation": [f[(0, 3)], f[(1, 3)], f[(2, 3)]],
-            "scale": [scale, scale, scale],
             "children": children(None),
         }));
         scene_nodes.push(first);
@@ -184,7 +179,7 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&GltfSkin>) -> Result<
             .bind_transforms
             .iter()
             .flat_map(|t| {
-                let m = (s.world_from_skel * t.matrix()).try_inverse().unwrap_or_else(Matrix4::identity);
+                let m = t.matrix().try_inverse().unwrap_or_else(Matrix4::identity);
                 m.as_slice().iter().map(|&v| v as f32).collect::<Vec<_>>()
             })
             .collect();

@@ -24,6 +24,88 @@ pub fn skin_meshes_at<'a>(
     meshes.into_iter().map(|(points, w, geom_bind)| skin_points_lbs(points, w, &transforms, geom_bind)).collect()
 }
 
+/// Point-frames (points x frames) up to which [`clip_bounds`] skins every point at every frame.
+const EXACT_BOUNDS_BUDGET: usize = 20_000_000;
+
+/// A box holding every point of `meshes` (rest points and weights, `geomBindTransform` the
+/// identity) at every frame of `skeleton`'s animation: what a `SkelRoot`'s `extentsHint` over
+/// the clip says. Up to [`EXACT_BOUNDS_BUDGET`] point-frames every point is skinned at every
+/// frame, for the exact box. Past it, the box is bounded instead at a cost of joints x frames: a
+/// skinned point is a weighted mean of its rest point moved rigidly by each joint that weighs
+/// on it, so it lies in the box of those moved points, and each joint's box of the rest points
+/// it weighs on, moved by the joint at every frame (its corners), bounds them all.
+pub fn clip_bounds<'a>(
+    skeleton: &Skeleton,
+    meshes: impl IntoIterator<Item = (&'a [[f32; 3]], &'a Weights)> + Clone,
+) -> Option<([f64; 3], [f64; 3])> {
+    clip_bounds_within(skeleton, meshes, EXACT_BOUNDS_BUDGET)
+}
+
+fn clip_bounds_within<'a>(
+    skeleton: &Skeleton,
+    meshes: impl IntoIterator<Item = (&'a [[f32; 3]], &'a Weights)> + Clone,
+    exact_budget: usize,
+) -> Option<([f64; 3], [f64; 3])> {
+    let mut bounds = Bounds::default();
+    let points: usize = meshes.clone().into_iter().map(|(p, _)| p.len()).sum();
+    if points * skeleton.frames() <= exact_budget {
+        let identity = Matrix4::identity();
+        for frame in 0..skeleton.frames() {
+            let transforms = skeleton.skinning_transforms(frame);
+            for (p, w) in meshes.clone() {
+                skin_points_lbs(p, w, &transforms, &identity).iter().for_each(|q| bounds.add(q.map(f64::from)));
+            }
+        }
+        return bounds.get();
+    }
+    let mut boxes = vec![Bounds::default(); skeleton.joints.len()];
+    for (points, w) in meshes {
+        let k = w.element_size;
+        for (i, p) in points.iter().enumerate() {
+            for slot in 0..k {
+                if w.joint_weights[i * k + slot] != 0.0 {
+                    boxes[w.joint_indices[i * k + slot] as usize].add(p.map(f64::from));
+                }
+            }
+        }
+    }
+    for frame in 0..skeleton.frames() {
+        for (m, b) in skeleton.skinning_transforms(frame).iter().zip(&boxes) {
+            let Some((lo, hi)) = b.get() else { continue };
+            for corner in 0..8 {
+                let c =
+                    nalgebra::Point3::from(std::array::from_fn(|a| if corner >> a & 1 == 0 { lo[a] } else { hi[a] }));
+                bounds.add(m.transform_point(&c).coords.into());
+            }
+        }
+    }
+    bounds.get()
+}
+
+/// An axis-aligned box grown point by point.
+#[derive(Debug, Clone, Copy)]
+struct Bounds {
+    lo: [f64; 3],
+    hi: [f64; 3],
+}
+
+impl Default for Bounds {
+    fn default() -> Self {
+        Bounds { lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3] }
+    }
+}
+
+impl Bounds {
+    fn add(&mut self, p: [f64; 3]) {
+        self.lo = std::array::from_fn(|c| self.lo[c].min(p[c]));
+        self.hi = std::array::from_fn(|c| self.hi[c].max(p[c]));
+    }
+
+    fn get(&self) -> Option<([f64; 3], [f64; 3])> {
+        (self.lo[0] <= self.hi[0]).then_some((self.lo, self.hi))
+    }
+}
+
 /// The top three rows of an affine matrix, row-major.
 type Affine = [[f64; 4]; 3];
 
@@ -86,5 +168,31 @@ mod tests {
         let moved = skin_points_lbs(&pts, &weights, &skinning(&world), &Matrix4::identity());
         assert!((moved[1][0] - 0.0).abs() < 1e-6 && (moved[1][1] - 2.0).abs() < 1e-6);
         assert!((moved[0][1] - 1.0).abs() < 1e-6 && moved[0][0].abs() < 1e-6);
+    }
+
+    #[test]
+    fn clip_bounds_hold_every_skinned_point_exactly_or_conservatively() {
+        let s = crate::author::tests::swinging_file(20, |t| 0.6 * (0.3 * t).sin());
+        let pts: Vec<[f32; 3]> = (0..30).map(|i| [0.1 * (i % 5) as f32 - 0.2, 0.05 * i as f32, 0.02]).collect();
+        let weights = Weights {
+            element_size: 2,
+            joint_indices: (0..30).flat_map(|_| [0, 1]).collect(),
+            joint_weights: (0..30).flat_map(|i| [1.0 - i as f32 / 29.0, i as f32 / 29.0]).collect(),
+        };
+        let meshes = [(pts.as_slice(), &weights)];
+        let (lo, hi) = clip_bounds_within(&s, meshes, usize::MAX).unwrap();
+        let (blo, bhi) = clip_bounds_within(&s, meshes, 0).unwrap();
+        let mut reach = Bounds::default();
+        for f in 0..s.frames() {
+            skin_points_lbs(&pts, &weights, &s.skinning_transforms(f), &Matrix4::identity())
+                .iter()
+                .for_each(|q| reach.add(q.map(f64::from)));
+        }
+        let (rlo, rhi) = reach.get().unwrap();
+        for c in 0..3 {
+            // Exact: the skinned points' own box (to f32 rounding); bounded: holds it.
+            assert!((lo[c] - rlo[c]).abs() < 1e-6 && (hi[c] - rhi[c]).abs() < 1e-6);
+            assert!(blo[c] <= rlo[c] + 1e-6 && bhi[c] >= rhi[c] - 1e-6, "{blo:?} {bhi:?} {rlo:?} {rhi:?}");
+        }
     }
 }

@@ -13,14 +13,14 @@ use crate::error::Result;
 use crate::mesh::Model;
 use crate::skeleton::Skeleton;
 use crate::skin::weights::Weights;
-use crate::usd::skel::{api_schemas, primvar_metadata, variant_selection, write_skeleton_prims, write_transform};
+use crate::usd::skel::{api_schemas, primvar_metadata, variant_selection, write_skeleton_prims};
 use crate::usd::tokens::{
-    DIFFUSE_COLOR, EXTENT, FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM, GEOM_PRIM, INFO_ID,
-    INPUTS_FILE, INPUTS_ST, INPUTS_VARNAME, INTERPOLATION, JOINT_INDICES, JOINT_WEIGHTS, KIND, LOD_VARIANT_SET,
-    LOOKS_PRIM, MATERIAL, MATERIAL_BINDING, MATERIAL_BINDING_API, MESH, NORMALS, OUTPUTS_RESULT, OUTPUTS_RGB,
-    OUTPUTS_SURFACE, POINTS_ATTR, PREVIEW_SURFACE, PRIMVAR_READER_FLOAT2, REPLICA_PRIM, ROUGHNESS, SCOPE, SHADER,
-    SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA, SKELETON_PRIM, SKELETON_REL, ST, SUBDIVISION_SCHEME, UV_TEXTURE,
-    XFORM, make_identifier,
+    DIFFUSE_COLOR, DOUBLE_SIDED, EXTENT, EXTENTS_HINT, FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM,
+    GEOM_MODEL_API, GEOM_PRIM, INFO_ID, INPUTS_FILE, INPUTS_ST, INPUTS_VARNAME, INTERPOLATION, JOINT_INDICES,
+    JOINT_WEIGHTS, KIND, LOD_VARIANT_SET, LOOKS_PRIM, MATERIAL, MATERIAL_BINDING, MATERIAL_BINDING_API, MESH, NORMALS,
+    OUTPUTS_RESULT, OUTPUTS_RGB, OUTPUTS_SURFACE, PLACEMENT_CUSTOM_DATA, POINTS_ATTR, PREVIEW_SURFACE,
+    PRIMVAR_READER_FLOAT2, REPLICA_PRIM, ROUGHNESS, SCOPE, SHADER, SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA,
+    SKELETON_PRIM, SKELETON_REL, ST, SUBDIVISION_SCHEME, UV_TEXTURE, XFORM, make_identifier,
 };
 use crate::usd::usda::{
     Lines, Metadata, Specifier, Timing, f32_array, float2_array, float3, float3_array, int_array, matrix4d, quoted,
@@ -45,6 +45,8 @@ pub struct BoundPlantUsd<'a> {
     /// The skeleton asset relative to the output's folder, recorded in the root prim's
     /// `customData` (as `windcapSkeleton`) for `windcap scatter`, flattened or not.
     pub skeleton_asset: String,
+    /// How the skeleton asset was placed on the mesh (already baked into `levels`' joints),
+    /// recorded in the root prim's `customData` (as `windcapPlacement`).
     pub world_from_skel: Matrix4<f64>,
     pub model: &'a Model,
     /// The output's folder, which texture paths are written relative to.
@@ -65,26 +67,41 @@ pub fn bound_usda(a: &BoundPlantUsd) -> String {
     let mut metadata = vec![
         Metadata::Dictionary(
             "customData",
-            vec![format!("string {SKELETON_CUSTOM_DATA} = {}", quoted(&a.skeleton_asset))],
+            vec![
+                format!("matrix4d {PLACEMENT_CUSTOM_DATA} = {}", matrix4d(&a.world_from_skel)),
+                format!("string {SKELETON_CUSTOM_DATA} = {}", quoted(&a.skeleton_asset)),
+            ],
         ),
         Metadata::entry(KIND, quoted("component")),
+        api_schemas(&[GEOM_MODEL_API]),
     ];
     metadata.push(match &a.skeleton_reference {
         Some(r) => Metadata::entry("prepend references", format!("@{r}@")),
         None => variant_selection(&default.variant),
     });
     metadata.push(Metadata::entry("prepend variantSets", quoted(LOD_VARIANT_SET)));
+    // Where the plant reaches over the clip, at every level of detail, for clients that frame
+    // or cull it without skinning it.
+    let reach = a.levels.iter().filter_map(|level| {
+        let meshes = a.model.meshes.iter().zip(level.weights).map(|(m, w)| (m.points.as_slice(), w));
+        crate::skin::lbs::clip_bounds(level.skeleton, meshes)
+    });
+    let reach = reach.reduce(|(alo, ahi), (blo, bhi)| {
+        (std::array::from_fn(|c| alo[c].min(blo[c])), std::array::from_fn(|c| ahi[c].max(bhi[c])))
+    });
     l.prim(Specifier::Def, Some(SKEL_ROOT), &root, &metadata, |l| {
-        if a.skeleton_reference.is_some() {
-            l.prim(Specifier::Over, None, SKELETON_PRIM, &[], |l| write_transform(l, &a.world_from_skel));
+        if let Some((lo, hi)) = reach {
+            let f = |v: [f64; 3]| float3(v.map(|x| x as f32));
+            l.attr("float3[]", EXTENTS_HINT, format!("[{}, {}]", f(lo), f(hi)), &[]);
             l.line("");
+        }
+        if a.skeleton_reference.is_some() {
             // The skeleton file's point replica stands in for leaves the mesh now has.
             l.prim(Specifier::Over, None, REPLICA_PRIM, &[Metadata::entry("active", "false")], |_| {});
             l.line("");
         }
         write_looks(l, &root, a.model, a.out_dir);
-        let geom_bind = a.world_from_skel.try_inverse().unwrap_or_else(Matrix4::identity);
-        let skin = MeshBinding { geom_bind: &geom_bind, skeleton: format!("/{root}/{SKELETON_PRIM}") };
+        let skin = MeshBinding { skeleton: format!("/{root}/{SKELETON_PRIM}") };
         let mut ids = Vec::new();
         l.prim(Specifier::Def, Some(XFORM), GEOM_PRIM, &[], |l| {
             let mut used = std::collections::BTreeSet::new();
@@ -95,7 +112,7 @@ pub fn bound_usda(a: &BoundPlantUsd) -> String {
         l.variant_set(LOD_VARIANT_SET, a.levels.iter().map(|level| level.skeleton.variant.as_str()), |l, name| {
             let level = a.levels.iter().find(|level| level.skeleton.variant == name).expect("a level per variant");
             if a.skeleton_reference.is_none() {
-                write_skeleton_prims(l, &root, level.skeleton, Some(&a.world_from_skel));
+                write_skeleton_prims(l, &root, level.skeleton, None);
                 l.line("");
             }
             l.prim(Specifier::Over, None, GEOM_PRIM, &[], |l| {
@@ -117,8 +134,7 @@ fn write_weights(l: &mut Lines, w: &Weights) {
 
 /// What binds a mesh prim to a skeleton (the joint indices and weights are per level of
 /// detail, written apart).
-struct MeshBinding<'a> {
-    geom_bind: &'a Matrix4<f64>,
+struct MeshBinding {
     skeleton: String,
 }
 
@@ -169,9 +185,11 @@ fn write_mesh_prim(
             l.attr("texCoord2f[]", ST, float2_array(uv), &vertex);
         }
         if let Some(s) = skin {
-            l.attr("matrix4d", GEOM_BIND_TRANSFORM, matrix4d(s.geom_bind), &[]);
+            l.attr("matrix4d", GEOM_BIND_TRANSFORM, matrix4d(&Matrix4::identity()), &[]);
             l.rel(SKELETON_REL, &s.skeleton);
         }
+        // Leaf cards are seen from both sides (as the glTF out says of every material).
+        l.attr("uniform bool", DOUBLE_SIDED, "1", &[]);
         l.attr("uniform token", SUBDIVISION_SCHEME, quoted("none"), &[]);
     });
     id

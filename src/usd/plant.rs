@@ -3,10 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
+use nalgebra::Matrix4;
 use openusd::sdf::Value;
 
 use crate::error::{Error, Result};
-use crate::usd::tokens::SKELETON_CUSTOM_DATA;
+use crate::usd::tokens::{PLACEMENT_CUSTOM_DATA, SKELETON_CUSTOM_DATA};
 
 /// A bound plant's root and timing.
 #[derive(Debug, Clone, PartialEq)]
@@ -17,6 +18,9 @@ pub struct PlantInfo {
     pub fps: f64,
     /// The skeleton asset it was bound to, resolved against the plant's folder.
     pub skeleton: PathBuf,
+    /// How that skeleton was placed on the mesh (baked into the plant's joints); the identity
+    /// where the plant records none.
+    pub world_from_skel: Matrix4<f64>,
 }
 
 /// Reads the bound plant at `path`.
@@ -25,16 +29,16 @@ pub fn read_plant_info(path: &Path) -> Result<PlantInfo> {
     let stage = crate::usd::read::open_stage(path)?;
     let root = stage.default_prim().ok_or_else(|| bad("the stage has no default prim".into()))?.as_str().to_string();
     let prim = stage.prim(format!("/{root}").as_str());
-    let skeleton = match prim.custom_data().map_err(|e| bad(e.to_string()))? {
-        Some(Value::Dictionary(d)) => match d.get(SKELETON_CUSTOM_DATA) {
-            Some(Value::String(s)) => s.clone(),
-            _ => {
-                return Err(bad(format!(
-                    "/{root} records no {SKELETON_CUSTOM_DATA}: bind the plant with windcap bind"
-                )));
-            }
-        },
-        _ => return Err(bad(format!("/{root} has no customData: is this a plant from windcap bind?"))),
+    let Some(Value::Dictionary(data)) = prim.custom_data().map_err(|e| bad(e.to_string()))? else {
+        return Err(bad(format!("/{root} has no customData: is this a plant from windcap bind?")));
+    };
+    let Some(Value::String(skeleton)) = data.get(SKELETON_CUSTOM_DATA) else {
+        return Err(bad(format!("/{root} records no {SKELETON_CUSTOM_DATA}: bind the plant with windcap bind")));
+    };
+    let world_from_skel = match data.get(PLACEMENT_CUSTOM_DATA) {
+        None => Matrix4::identity(),
+        Some(Value::Matrix4d(m)) => crate::usd::read::matrix(m),
+        Some(_) => return Err(bad(format!("/{root}: its {PLACEMENT_CUSTOM_DATA} is not a matrix4d"))),
     };
     let (start, end) = (stage.start_time_code(), stage.end_time_code());
     if !(end >= start && end - start < 1e7 && start.fract() == 0.0) {
@@ -47,5 +51,6 @@ pub fn read_plant_info(path: &Path) -> Result<PlantInfo> {
         frames: (end - start) as usize + 1,
         fps: stage.time_codes_per_second(),
         skeleton: dir.join(skeleton),
+        world_from_skel,
     })
 }

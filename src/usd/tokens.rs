@@ -45,6 +45,9 @@ pub const GEOM_BIND_TRANSFORM: &str = "primvars:skel:geomBindTransform";
 // UsdGeom's attributes.
 pub const POINTS_ATTR: &str = "points";
 pub const EXTENT: &str = "extent";
+pub const EXTENTS_HINT: &str = "extentsHint";
+pub const GEOM_MODEL_API: &str = "GeomModelAPI";
+pub const DOUBLE_SIDED: &str = "doubleSided";
 pub const WIDTHS: &str = "widths";
 pub const DISPLAY_COLOR: &str = "primvars:displayColor";
 pub const FACE_VERTEX_COUNTS: &str = "faceVertexCounts";
@@ -83,6 +86,8 @@ pub const GEOM_PRIM: &str = "Geom";
 pub const LOOKS_PRIM: &str = "Looks";
 /// The bound plant's `customData` key naming its skeleton asset.
 pub const SKELETON_CUSTOM_DATA: &str = "windcapSkeleton";
+/// The bound plant's `customData` entry holding how its skeleton asset was placed on the mesh.
+pub const PLACEMENT_CUSTOM_DATA: &str = "windcapPlacement";
 
 /// `name` as a USD identifier (`[A-Za-z_][A-Za-z0-9_]*`): every other character becomes `_`,
 /// and a leading digit, or an empty name, gets a `_` in front.

@@ -44,22 +44,57 @@ def bound(windcap, default_extract, tmp_path_factory):
     return out
 
 
-def test_fits_place_the_skeleton(bound):
-    def placement(name):
+def test_fits_are_baked_into_the_joints(bound, default_extract):
+    """The fit moves the joints themselves: the Skeleton prim and every mesh's geomBindTransform
+    stay the identity, so any UsdSkel client reads one placement."""
+    source = Usd.Stage.Open(str(default_extract / "skeleton.usda"))
+    source_bind = np.array(UsdSkel.Skeleton(source.GetPrimAtPath(f"{source.GetDefaultPrim().GetPath()}/Skeleton"))
+                           .GetBindTransformsAttr().Get())
+
+    def placed(name):
         stage = Usd.Stage.Open(str(bound / name / "plant_anim.usda"))
         skel = stage.GetPrimAtPath("/PlantAnim/Skeleton")
-        return np.array(UsdGeom.Xformable(skel).ComputeLocalToWorldTransform(Usd.TimeCode(1001)))
+        np.testing.assert_array_equal(UsdGeom.Xformable(skel).ComputeLocalToWorldTransform(Usd.TimeCode(1001)),
+                                      np.eye(4))
+        for prim in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren():
+            np.testing.assert_array_equal(UsdSkel.BindingAPI(prim).GetGeomBindTransformAttr().Get(), np.eye(4))
+        recorded = np.array(stage.GetDefaultPrim().GetCustomDataByKey("windcapPlacement"))
+        return stage, np.array(UsdSkel.Skeleton(skel).GetBindTransformsAttr().Get()), recorded
 
-    m = placement("matrix")
-    np.testing.assert_allclose(m, [[2, 0, 0, 0], [0, 2, 0, 0], [0, 0, 2, 0], [0.1, -0.2, 0.3, 1]], atol=1e-12)
-    # --fit height: a uniform scale, the skeleton's base (its origin) on the mesh's lowest centre.
-    h = placement("glb")
+    _, bind, recorded = placed("matrix")
+    fit = np.array([[2, 0, 0, 0], [0, 2, 0, 0], [0, 0, 2, 0], [0.1, -0.2, 0.3, 1]])
+    np.testing.assert_allclose(recorded, fit, atol=1e-12)
+    # Rotations as before, translations moved by the fit, no scale in any joint.
+    np.testing.assert_allclose(bind[:, :3, :3], source_bind[:, :3, :3], atol=1e-12)
+    np.testing.assert_allclose(bind[:, 3, :3], 2 * source_bind[:, 3, :3] + fit[3, :3], atol=1e-9)
+    # --fit height: a uniform scale, the skeleton's base (the root joint) on the mesh's lowest centre.
+    stage, bind, h = placed("glb")
     assert abs(h[0, 0] - h[1, 1]) < 1e-12 and abs(h[1, 1] - h[2, 2]) < 1e-12 and h[0, 0] > 0
-    stage = Usd.Stage.Open(str(bound / "glb" / "plant_anim.usda"))
     points = np.vstack([np.array(UsdGeom.Mesh(p).GetPointsAttr().Get())
                         for p in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren()])
     lo, hi = points.min(axis=0), points.max(axis=0)
-    np.testing.assert_allclose(h[3, :3], [(lo[0] + hi[0]) / 2, lo[1], (lo[2] + hi[2]) / 2], atol=1e-6)
+    np.testing.assert_allclose(bind[0, 3, :3], [(lo[0] + hi[0]) / 2, lo[1], (lo[2] + hi[2]) / 2], atol=1e-6)
+
+
+def test_extents_hint_holds_the_plant_over_the_whole_clip(bound):
+    stage = Usd.Stage.Open(str(bound / "glb" / "plant_anim.usda"))
+    lo, hi = np.array(UsdGeom.ModelAPI(stage.GetDefaultPrim()).GetExtentsHintAttr().Get())
+    reach_lo, reach_hi = np.full(3, np.inf), np.full(3, -np.inf)
+    # Over every level of detail: the hint is the SkelRoot's, outside the variants.
+    lod = stage.GetDefaultPrim().GetVariantSets().GetVariantSet("lod")
+    for variant in lod.GetVariantNames():
+        lod.SetVariantSelection(variant)
+        for t in range(0, int(stage.GetEndTimeCode() - stage.GetStartTimeCode()) + 1, 2):
+            points = np.vstack(usd_skinned_world(stage, t)[0])
+            reach_lo, reach_hi = np.minimum(reach_lo, points.min(0)), np.maximum(reach_hi, points.max(0))
+    size = (reach_hi - reach_lo).max()
+    print(f"extentsHint {lo} {hi}; UsdSkel's skinned points reach {reach_lo} {reach_hi}")
+    assert (lo <= reach_lo + 1e-6).all() and (hi >= reach_hi - 1e-6).all()
+    # A plant this size is skinned at every frame for its hint: tight (every other frame is
+    # sampled here).
+    assert (reach_lo - lo).max() < 0.02 * size and (hi - reach_hi).max() < 0.02 * size
+    for prim in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren():
+        assert UsdGeom.Mesh(prim).GetDoubleSidedAttr().Get() is True
 
 
 def read_ply_points(path):
