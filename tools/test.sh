@@ -4,7 +4,8 @@
 # oracles and Mitsuba 3; real footage from Debian's opencv-doc), builds
 # once in release mode, then runs the Rust tests and the Python oracle tests. With
 # WINDCAP_BLENDER_TESTS=1 it also checks that Blender (PyPI bpy, a large download, in its own
-# Python 3.11 environment .venv-blender) imports the demo's skeleton.usda. Last it runs every fuzz
+# Python 3.11 environment .venv-blender) imports the demo's skeleton.usda and deforms bound plants
+# (USD and glTF) as UsdSkel does (tools/tests/test_blender.py). Last it runs every fuzz
 # target for WINDCAP_FUZZ_SECONDS (default 25) through tools/fuzz.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -57,6 +58,14 @@ fi
 
 cargo build --release --locked --all-targets
 cargo test --release --locked
+# Blender (opt-in): its environment first, so the oracle tests below include tools/tests/test_blender.py.
+if [[ "${WINDCAP_BLENDER_TESTS:-}" == 1 ]]; then
+  if [[ ! -x .venv-blender/bin/python ]] || ! .venv-blender/bin/python -c "import bpy" 2>/dev/null; then
+    echo "tools/test.sh: preparing .venv-blender with bpy 5.0 (Python 3.11)"
+    python3.11 -m venv .venv-blender
+    .venv-blender/bin/python -m pip install -q "bpy==5.0.*"
+  fi
+fi
 WINDCAP="$PWD/target/release/windcap" .venv/bin/python -m pytest -q tools/tests
 
 # Every fuzz target briefly (tools/fuzz.sh installs cargo-fuzz when it is missing);
@@ -67,11 +76,6 @@ if [[ "$fuzz_seconds" != 0 ]]; then
 fi
 
 if [[ "${WINDCAP_BLENDER_TESTS:-}" == 1 ]]; then
-  if [[ ! -x .venv-blender/bin/python ]] || ! .venv-blender/bin/python -c "import bpy" 2>/dev/null; then
-    echo "tools/test.sh: preparing .venv-blender with bpy 5.0 (Python 3.11)"
-    python3.11 -m venv .venv-blender
-    .venv-blender/bin/python -m pip install -q "bpy==5.0.*"
-  fi
   blender_out="$(mktemp -d)"
   trap 'rm -rf "$blender_out"' EXIT
   target/release/windcap demo --out "$blender_out" >/dev/null
