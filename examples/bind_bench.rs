@@ -5,14 +5,14 @@
 
 use std::time::Instant;
 
-use windcap::skeleton::json::read_skeleton_file;
 use windcap::skin::bind::{Fit, bind_model, bones, fit_transform, skinned_frame};
 use windcap::skin::weights::WeightOptions;
+use windcap::usd::skel_read::read_skeleton_asset;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     anyhow::ensure!(args.len() == 4, "usage: bind_bench SKELETON_USDA MESH FRAMES");
-    let skeleton = read_skeleton_file(std::path::Path::new(&args[1]))?;
+    let skeleton = read_skeleton_asset(std::path::Path::new(&args[1]))?;
     let model = windcap::mesh::read_mesh(std::path::Path::new(&args[2]))?;
     let frames: usize = args[3].parse()?;
     let world_from_skel = fit_transform(&skeleton, &model, &Fit::Height)?;

@@ -11,8 +11,11 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
-    let cli = windcap::cli::args::Cli::parse();
-    if let Err(err) = windcap::cli::run(cli.command) {
+    let cli = windcap::cli::args::Cli::try_parse().unwrap_or_else(|e| {
+        windcap::cli::usage_error(&e);
+        e.exit()
+    });
+    if let Err(err) = windcap::cli::run(cli) {
         eprintln!("windcap: error: {}", err.render(windcap::cli::flag));
         std::process::exit(err.exit_code());
     }

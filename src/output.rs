@@ -116,16 +116,38 @@ mod unnamed {
             let tmp = dir.join(name);
             match linkat(file, &tmp) {
                 Ok(()) => {
-                    return std::fs::rename(&tmp, path).map_err(|e| {
+                    std::fs::rename(&tmp, path).map_err(|e| {
                         let _ = std::fs::remove_file(&tmp);
                         Error::io(path, "rename into place", e)
-                    });
+                    })?;
+                    super::remove_stale(dir);
+                    return Ok(());
                 }
                 Err(e) if e.raw_os_error() == Some(libc::EEXIST) => continue,
                 Err(e) => return Err(Error::io(path, "link into place", e)),
             }
         }
         Err(Error::io(path, "link into place", std::io::Error::from(std::io::ErrorKind::AlreadyExists)))
+    }
+}
+
+/// Removes the hidden names (`.windcap-PID-N.partial`) that a windcap process killed between
+/// linking and renaming left in `dir`: only those of processes no longer running.
+#[cfg(target_os = "linux")]
+fn remove_stale(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(pid) = name.to_str().and_then(|n| n.strip_prefix(".windcap-")?.split('-').next()?.parse::<i32>().ok())
+        else {
+            continue;
+        };
+        // SAFETY: signal 0 sends nothing; it only asks whether the process exists.
+        let gone =
+            unsafe { libc::kill(pid, 0) } == -1 && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH);
+        if gone && pid != std::process::id() as i32 && name.to_string_lossy().ends_with(".partial") {
+            let _ = std::fs::remove_file(entry.path());
+        }
     }
 }
 
@@ -172,5 +194,22 @@ mod tests {
         assert!(err.to_string().contains("a.txt"), "{err}");
         assert_eq!(std::fs::read(&path).unwrap(), b"first");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn an_overwrite_clears_what_a_killed_writer_left() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.txt");
+        write_atomic(&path, |w| w.write_all(b"first")).unwrap();
+        // A hidden name of a process that no longer runs (pid_max is at most 2^22), and one of
+        // this process, which may be mid-write.
+        let stale = dir.path().join(".windcap-4194305-0.partial");
+        let ours = dir.path().join(format!(".windcap-{}-7.partial", std::process::id()));
+        std::fs::write(&stale, "left").unwrap();
+        std::fs::write(&ours, "mine").unwrap();
+        write_atomic(&path, |w| w.write_all(b"second")).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"second");
+        assert!(!stale.exists() && ours.exists());
     }
 }

@@ -229,7 +229,7 @@ fn skeleton_refuses_mismatched_and_single_group_hierarchies_and_unwritable_folde
     std::fs::copy(dir.path().join("s/truth.json"), dir.path().join("s/truth.usda")).unwrap();
     let out =
         windcap(&["bind", "--skeleton", &d("s/truth.usda"), "--mesh", &d("m/shrub.glb"), "--out", &d("b4/p.usda")]);
-    assert!(stderr(&out).contains("truth.json: not a windcap skeleton file"), "{}", stderr(&out));
+    assert!(stderr(&out).contains("truth.usda: not a readable USD stage"), "{}", stderr(&out));
 
     // A hierarchy of other features.
     let h = std::fs::read_to_string(dir.path().join("c/hierarchy.json")).unwrap();

@@ -14,8 +14,33 @@ pub use super::values::{Numbers, Size};
 #[derive(Debug, Parser)]
 #[command(name = "windcap", version, about, long_about = None)]
 pub struct Cli {
+    /// Print one JSON object on standard output (what was written, counts, warnings, failed
+    /// frames, timing; schemas/run.schema.json), and everything else on standard error.
+    #[arg(long, global = true)]
+    pub json: bool,
     #[command(subcommand)]
     pub command: Command,
+}
+
+impl Command {
+    /// The subcommand's name, as typed.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Command::Synth(_) => "synth",
+            Command::Mask(_) => "mask",
+            Command::Track(_) => "track",
+            Command::Cluster(_) => "cluster",
+            Command::Skeleton(_) => "skeleton",
+            Command::SynthMesh(_) => "synth-mesh",
+            Command::Bind(_) => "bind",
+            Command::Render(_) => "render",
+            Command::Loop(_) => "loop",
+            Command::Retime(_) => "retime",
+            Command::Scatter(_) => "scatter",
+            Command::Extract(_) => "extract",
+            Command::Demo(_) => "demo",
+        }
+    }
 }
 
 #[derive(Debug, Subcommand)]

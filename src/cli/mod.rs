@@ -5,6 +5,7 @@
 
 pub mod args;
 pub mod choices;
+mod outcome;
 pub mod values;
 
 use std::path::Path;
@@ -19,6 +20,7 @@ use crate::mask::{Background, MaskOptions};
 use crate::pipeline::authoring::{SkeletonInOut, make_loop_asset, retime_asset, scatter_plant};
 use crate::pipeline::bind::{BindOptions, bind, synth_mesh};
 use crate::pipeline::extract::{ExtractOptions, SkeletonStageOptions};
+use crate::pipeline::outcome::Summary;
 use crate::pipeline::render::RenderJob;
 use crate::render::backends::{Renderer, RendererKind, SceneTemplate};
 use crate::render::batch::RenderOptions;
@@ -30,8 +32,55 @@ use args::{
     SkeletonFlags, TrackFlags,
 };
 
-/// Runs one parsed command line.
-pub fn run(command: Command) -> Result<()> {
+/// Runs one parsed command line. Its words go to standard output, or with `json` to standard
+/// error with one JSON object (`schemas/run.schema.json`) on standard output, the error's too
+/// when it fails; warnings always go to standard error.
+pub fn run(cli: args::Cli) -> Result<()> {
+    let started = std::time::Instant::now();
+    let name = cli.command.name();
+    let json = cli.json;
+    let result = execute(cli.command, json);
+    let seconds = started.elapsed().as_secs_f64();
+    match result {
+        Ok((text, outcome, failure)) => {
+            warn(&outcome.warnings);
+            if json {
+                eprintln!("{text}");
+                println!("{}", outcome::run_json(&outcome, seconds, failure.as_ref()));
+            } else {
+                println!("{text}");
+            }
+            failure.map_or(Ok(()), Err)
+        }
+        Err(e) => {
+            if json {
+                let empty = crate::pipeline::outcome::Outcome { command: name, ..Default::default() };
+                println!("{}", outcome::run_json(&empty, seconds, Some(&e)));
+            }
+            Err(e)
+        }
+    }
+}
+
+/// A command line clap refused: with `--json` anywhere on it, the usage error as the run's JSON
+/// object too (exit code 2), so a script reading standard output sees it.
+pub fn usage_error(e: &clap::Error) {
+    use clap::error::ErrorKind::{DisplayHelp, DisplayVersion};
+    if !matches!(e.kind(), DisplayHelp | DisplayVersion) && std::env::args().any(|a| a == "--json") {
+        let message = e.render().to_string();
+        println!("{}", outcome::usage_json(message.trim(), e.exit_code()));
+    }
+}
+
+/// What a command said, its outcome, and the error it ends with after writing what it could.
+type Done = (String, crate::pipeline::outcome::Outcome, Option<Error>);
+
+/// The summary's words and outcome.
+fn done(summary: &impl Summary) -> Result<Done> {
+    Ok((summary.to_string(), summary.outcome(), None))
+}
+
+fn execute(command: Command, json: bool) -> Result<Done> {
     use crate::pipeline::extract as x;
     match command {
         Command::Synth(a) => {
@@ -50,33 +99,29 @@ pub fn run(command: Command) -> Result<()> {
                 filming: crate::synth::Filming::chosen(a.as_filmed, a.shake, a.flicker, a.scenery),
                 video: a.video || a.as_filmed,
             };
-            println!("{}", crate::pipeline::synth(&o, &a.out)?);
+            done(&crate::pipeline::synth(&o, &a.out)?)
         }
         Command::Mask(a) => {
             let (clip, background) = open_clip_and_background(&a.input)?;
-            println!("{}", x::mask(&clip, &background, &mask_options(&a.mask), &a.out)?);
+            done(&x::mask(&clip, &background, &mask_options(&a.mask), &a.out)?)
         }
         Command::Track(a) => {
             let options = track_options(&a.track)?;
             let (clip, background) = open_clip_and_background(&a.input)?;
-            let summary = x::track(&clip, &background, &options, &a.out, a.overlay.as_deref())?;
-            warn(&summary.warning());
-            println!("{summary}");
+            done(&x::track(&clip, &background, &options, &a.out, a.overlay.as_deref())?)
         }
         Command::Cluster(a) => {
             let options = ClusterOptions { save_distances: a.save_distances.clone(), ..cluster_options(&a.cluster) };
             let tracks = crate::track::read_tracks(&a.tracks)?;
             let clip = a.clip.as_deref().map(|c| Clip::open(c, &OpenOptions::default())).transpose()?;
-            println!("{}", x::cluster(&tracks, &options, &a.out, clip.as_ref())?);
+            done(&x::cluster(&tracks, &options, &a.out, clip.as_ref())?)
         }
         Command::Skeleton(a) => {
             let options = skeleton_options(&a.skeleton)?;
             let tracks = crate::track::read_tracks(&a.tracks)?;
             let hierarchy = crate::cluster::hierarchy::read_hierarchy(&a.hierarchy)?;
             let clip = a.clip.as_deref().map(|c| Clip::open(c, &OpenOptions::default())).transpose()?;
-            let summary = x::skeleton(&tracks, &hierarchy, &options, &a.out, clip.as_ref())?;
-            warn(&summary.warnings);
-            println!("{summary}");
+            done(&x::skeleton(&tracks, &hierarchy, &options, &a.out, clip.as_ref())?)
         }
         Command::Extract(a) => {
             // Every option is resolved, and every input opened, before any work starts.
@@ -86,27 +131,28 @@ pub fn run(command: Command) -> Result<()> {
                 skeleton: skeleton_options(&a.skeleton)?,
             };
             let (clip, background) = open_clip_and_background(&a.input)?;
-            let summary = x::extract(&clip, &background, &o, &a.out)?;
-            warn(summary.track.warning().iter().chain(&summary.skeleton.warnings));
-            println!("{summary}");
+            done(&x::extract(&clip, &background, &o, &a.out)?)
         }
         Command::SynthMesh(a) => {
             let (levels, triangles, seed) = (a.levels, a.triangles, a.seed);
             let o = crate::synth::target::TargetOptions { levels, triangles, seed, ..Default::default() };
-            println!("{}", synth_mesh(&o, &a.out)?);
+            done(&synth_mesh(&o, &a.out)?)
         }
-        Command::Bind(a) => println!("{}", bind(&bind_options(&a)?)?),
-        Command::Render(a) => render(&a)?,
+        Command::Bind(a) => done(&bind(&bind_options(&a)?)?),
+        Command::Render(a) => {
+            let summary = render(&a)?;
+            Ok((summary.to_string(), summary.outcome(), summary.failure()))
+        }
         Command::Loop(a) => {
             let io = SkeletonInOut { skeleton: a.skeleton, out: a.out, name: a.name };
             let tolerance = a.tolerance.unwrap_or(a.length / 10);
             let o = LoopOptions { length: a.length, tolerance, blend: a.blend, repeats: a.repeats };
-            println!("{}", make_loop_asset(&io, &o)?);
+            done(&make_loop_asset(&io, &o)?)
         }
         Command::Retime(a) => {
             let io = SkeletonInOut { skeleton: a.skeleton, out: a.out, name: a.name };
             let o = RetimeOptions { strength: a.strength, mirror: a.mirror, speed: a.speed };
-            println!("{}", retime_asset(&io, &o)?);
+            done(&retime_asset(&io, &o)?)
         }
         Command::Scatter(a) => {
             let area = a.area.0;
@@ -122,14 +168,15 @@ pub fn run(command: Command) -> Result<()> {
                 lod_distances: a.lod_distances.clone(),
                 frames: a.frames,
             };
-            println!("{}", scatter_plant(&a.plant, &o, &a.out, &a.name)?);
+            done(&scatter_plant(&a.plant, &o, &a.out, &a.name)?)
         }
-        Command::Demo(a) => crate::pipeline::demo::demo(
-            &crate::pipeline::demo::DemoOptions { out: a.out, seed: a.seed, frames: a.frames },
-            &mut |line| println!("{line}"),
-        )?,
+        Command::Demo(a) => {
+            // Each stage's line as it finishes: the demo is long.
+            let say = |line: String| if json { eprintln!("{line}") } else { println!("{line}") };
+            let o = crate::pipeline::demo::DemoOptions { out: a.out, seed: a.seed, frames: a.frames };
+            done(&crate::pipeline::demo::demo(&o, &mut { say })?)
+        }
     }
-    Ok(())
 }
 
 /// The flag of the library option `field`: its name with dashes, unless named otherwise.
@@ -302,7 +349,7 @@ fn render_options(a: &RenderArgs) -> Result<RenderOptions> {
     })
 }
 
-fn render(a: &RenderArgs) -> Result<()> {
+fn render(a: &RenderArgs) -> Result<crate::pipeline::render::RenderSummary> {
     let options = render_options(a)?;
     let slurm_script = match &a.emit_jobs {
         Some(e) if e[0] != "slurm" => {
@@ -312,5 +359,5 @@ fn render(a: &RenderArgs) -> Result<()> {
         None => None,
     };
     let job = RenderJob { asset: &a.asset, options: &options, out: &a.out, slurm_script, movie: a.movie };
-    crate::pipeline::render::render(&job, &|summary| println!("{summary}"))
+    crate::pipeline::render::render(&job)
 }

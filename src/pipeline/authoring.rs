@@ -4,15 +4,18 @@
 use std::fmt;
 use std::path::PathBuf;
 
+use serde_json::json;
+
 use crate::author::cycle::{LoopOptions, LoopReport, make_loop};
 use crate::author::retime::{RetimeOptions, retime};
 use crate::author::scatter::{Patch, PlantSource, ScatterOptions, scatter};
 use crate::error::{Error, Result};
 use crate::output::relative_path;
+use crate::pipeline::outcome::{Outcome, Summary, outcome};
 use crate::pipeline::{folder_of, usda_output};
-use crate::skeleton::json::read_skeleton_file;
 use crate::usd::patch::{PatchInstanceUsd, PatchUsd, write_patch_usda};
 use crate::usd::skel::write_skeleton_asset;
+use crate::usd::skel_read::read_skeleton_asset;
 use crate::usd::tokens::PLACEMENT_CUSTOM_DATA;
 use crate::usd::usda::Timing;
 
@@ -56,10 +59,61 @@ impl fmt::Display for LoopSummary {
     }
 }
 
+impl Summary for LoopSummary {
+    fn outcome(&self) -> Outcome {
+        let (r, c) = (&self.report, &self.report.cycle);
+        let counts = json!({
+            "length": r.length,
+            "asked": self.asked,
+            "source_first_frame": c.source_first_frame,
+            "blend_frames": c.blend_frames,
+            "repeats": c.repeats,
+            "cut_jump": c.cut_jump,
+            "residual_jump": c.residual_jump,
+            "height": r.height,
+        });
+        outcome("loop", vec![self.out.clone(), self.out.with_extension("json")], counts)
+    }
+}
+
+impl Summary for RetimeSummary {
+    fn outcome(&self) -> Outcome {
+        let o = &self.options;
+        let counts = json!({
+            "strength": o.strength,
+            "mirror": o.mirror,
+            "speed": o.speed,
+            "frames_before": self.frames_before,
+            "frames_after": self.frames_after,
+            "loop": self.is_loop,
+        });
+        outcome("retime", vec![self.out.clone(), self.out.with_extension("json")], counts)
+    }
+}
+
+impl Summary for ScatterSummary {
+    fn outcome(&self) -> Outcome {
+        let p = &self.patch;
+        let per_lod: serde_json::Map<String, serde_json::Value> = p
+            .lod_bands
+            .iter()
+            .map(|b| (b.variant.clone(), json!(p.instances.iter().filter(|i| i.lod == b.variant).count())))
+            .collect();
+        let counts = json!({
+            "plants": p.instances.len(),
+            "own_animations": p.animations.iter().filter(|a| a.is_some()).count(),
+            "frames": p.frames,
+            "spacing": p.spacing,
+            "plants_per_lod": per_lod,
+        });
+        outcome("scatter", vec![self.out.clone(), self.out.with_extension("json")], counts)
+    }
+}
+
 /// Makes the skeleton asset `io.skeleton` a seamless loop, written as `io.out`.
 pub fn make_loop_asset(io: &SkeletonInOut, o: &LoopOptions) -> Result<LoopSummary> {
     usda_output(&io.out, "out", "a skeleton asset")?;
-    let mut skeleton = read_skeleton_file(&io.skeleton)?;
+    let mut skeleton = read_skeleton_asset(&io.skeleton)?;
     let report = make_loop(&mut skeleton, o)?;
     write_skeleton_asset(&io.out, &io.name, &skeleton)?;
     Ok(LoopSummary { report, asked: o.length, out: io.out.clone() })
@@ -94,7 +148,7 @@ impl fmt::Display for RetimeSummary {
 /// Retimes the skeleton asset `io.skeleton` by `o`, written as `io.out`.
 pub fn retime_asset(io: &SkeletonInOut, o: &RetimeOptions) -> Result<RetimeSummary> {
     usda_output(&io.out, "out", "a skeleton asset")?;
-    let mut skeleton = read_skeleton_file(&io.skeleton)?;
+    let mut skeleton = read_skeleton_asset(&io.skeleton)?;
     let frames_before = skeleton.frames();
     retime(&mut skeleton, o)?;
     write_skeleton_asset(&io.out, &io.name, &skeleton)?;
@@ -147,7 +201,7 @@ pub fn scatter_plant(
     usda_output(out, "out", "the patch")?;
     let info = crate::usd::plant::read_plant_info(plant)?;
     // The plant's joints are its skeleton asset's, placed on the mesh.
-    let skeleton = read_skeleton_file(&info.skeleton)?
+    let skeleton = read_skeleton_asset(&info.skeleton)?
         .placed(&info.world_from_skel)
         .ok_or_else(|| Error::invalid(plant.display(), format!("its {PLACEMENT_CUSTOM_DATA} is not a similarity")))?;
     let source = PlantSource {

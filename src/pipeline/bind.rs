@@ -5,10 +5,12 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use nalgebra::Matrix4;
+use serde_json::json;
 
 use crate::error::{Error, Result};
 use crate::mesh::Model;
 use crate::output::relative_path;
+use crate::pipeline::outcome::{Outcome, Summary, files_in, outcome};
 use crate::pipeline::{folder_of, usda_output};
 use crate::skeleton::Skeleton;
 use crate::skin::bind::{Fit, bind_model, fit_transform};
@@ -46,6 +48,7 @@ pub struct BindSummary {
     pub joints: usize,
     pub levels: usize,
     pub out: PathBuf,
+    pub gltf: Option<PathBuf>,
     pub baked: Vec<PathBuf>,
 }
 
@@ -64,10 +67,26 @@ impl fmt::Display for BindSummary {
     }
 }
 
+impl Summary for BindSummary {
+    fn outcome(&self) -> Outcome {
+        let counts = json!({
+            "meshes": self.meshes,
+            "points": self.points,
+            "influences": self.influences,
+            "joints": self.joints,
+            "levels_of_detail": self.levels,
+        });
+        let mut outputs = vec![self.out.clone()];
+        outputs.extend(self.gltf.clone());
+        outputs.extend(self.baked.iter().cloned());
+        outcome("bind", outputs, counts)
+    }
+}
+
 /// Reads the skeleton and the mesh `o` names and binds them.
 pub fn bind(o: &BindOptions) -> Result<BindSummary> {
     usda_output(&o.out, "out", "the bound plant")?;
-    let skeleton = crate::skeleton::json::read_skeleton_file(&o.skeleton)?;
+    let skeleton = crate::usd::skel_read::read_skeleton_asset(&o.skeleton)?;
     let model = crate::mesh::read_mesh(&o.mesh)?;
     bind_loaded(&skeleton, &model, o)
 }
@@ -118,6 +137,7 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
         joints: levels[0].joints.len(),
         levels: levels.len(),
         out: o.out.clone(),
+        gltf: o.gltf.clone(),
         baked,
     })
 }
@@ -139,6 +159,17 @@ impl fmt::Display for TargetSummary {
             self.triangles,
             self.meshes,
             self.out.join("shrub.{obj,glb,ply,usda}").display()
+        )
+    }
+}
+
+impl Summary for TargetSummary {
+    fn outcome(&self) -> Outcome {
+        let counts = json!({ "points": self.points, "triangles": self.triangles, "meshes": self.meshes });
+        outcome(
+            "synth-mesh",
+            files_in(&self.out, &["shrub.obj", "shrub.mtl", "shrub.glb", "shrub.ply", "shrub.usda"]),
+            counts,
         )
     }
 }

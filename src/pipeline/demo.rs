@@ -13,6 +13,7 @@ use crate::mask::{Background, MaskOptions};
 use crate::pipeline::authoring::{SkeletonInOut, make_loop_asset, scatter_plant};
 use crate::pipeline::bind::{BindOptions, bind_loaded, synth_mesh};
 use crate::pipeline::extract::{SkeletonStageOptions, cluster, mask, skeleton, track};
+use crate::pipeline::outcome::{Outcome, Summary, files_in, outcome};
 use crate::render::backends::Renderer;
 use crate::render::batch::{FrameSpec, RenderOptions, render_batch};
 use crate::render::scene::CameraMove;
@@ -32,7 +33,7 @@ pub struct DemoOptions {
 }
 
 /// Runs the demo, telling `say` what each step does and did.
-pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<()> {
+pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary> {
     let out = &o.out;
     let synth_dir = out.join("synth");
     let options = SynthOptions { seed: o.seed, frames: o.frames, ..SynthOptions::default() };
@@ -74,7 +75,7 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<()> {
         name: "PlantAnim".into(),
     };
     let model = crate::mesh::read_mesh(&bind.mesh)?;
-    let extracted = crate::skeleton::json::read_skeleton_file(&bind.skeleton)?;
+    let extracted = crate::usd::skel_read::read_skeleton_asset(&bind.skeleton)?;
     say(bind_loaded(&extracted, &model, &bind)?.to_string());
     say("demo 8/10: rendering every tenth frame through POV-Ray: a contact sheet".into());
     let rendered = demo_render(&bind.out, CameraMove::Fixed, &out.join("renders"), "8/10", say)?;
@@ -93,7 +94,7 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<()> {
         name: "PlantLoop".into(),
         ..bind
     };
-    let looped = crate::skeleton::json::read_skeleton_file(&loop_bind.skeleton)?;
+    let looped = crate::usd::skel_read::read_skeleton_asset(&loop_bind.skeleton)?;
     say(bind_loaded(&looped, &model, &loop_bind)?.to_string());
     say("demo 10/10: a patch of 16 plants, each with its own place, timing and sway: patch.usda".into());
     let area = [4.0, 4.0];
@@ -113,8 +114,26 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<()> {
     if rendered {
         demo_render(&patch, CameraMove::Overview, &out.join("renders_patch"), "10/10", say)?;
     }
-    say(format!("demo: done; outputs in {}", out.display()));
-    Ok(())
+    Ok(DemoSummary { out: out.clone() })
+}
+
+/// What `windcap demo` did: every output is in `out`.
+pub struct DemoSummary {
+    pub out: PathBuf,
+}
+
+impl std::fmt::Display for DemoSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "demo: done; outputs in {}", self.out.display())
+    }
+}
+
+impl Summary for DemoSummary {
+    fn outcome(&self) -> Outcome {
+        let names =
+            ["skeleton.usda", "plant_anim.usda", "plant_anim.glb", "loop.usda", "plant_loop.usda", "patch.usda"];
+        outcome("demo", files_in(&self.out, &names), serde_json::json!({}))
+    }
 }
 
 /// Renders every tenth frame of the USD asset at `path` through POV-Ray into `out`, with a

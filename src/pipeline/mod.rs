@@ -10,6 +10,7 @@ pub mod authoring;
 pub mod bind;
 pub mod demo;
 pub mod extract;
+pub mod outcome;
 pub mod render;
 
 use std::fmt;
@@ -58,6 +59,21 @@ impl fmt::Display for SynthSummary {
             s.wind.calm_frames.len(),
             self.out.display()
         )
+    }
+}
+
+impl outcome::Summary for SynthSummary {
+    fn outcome(&self) -> outcome::Outcome {
+        let (o, s) = (&self.options, &self.scene);
+        let counts = serde_json::json!({
+            "frames": o.frames,
+            "background_frames": o.background_frames,
+            "width": o.width,
+            "height": o.height,
+            "joints": s.plant.joints.len(),
+            "leaves": s.plant.leaves.len(),
+        });
+        outcome::outcome("synth", vec![self.out.clone()], counts)
     }
 }
 

@@ -4,7 +4,10 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use serde_json::json;
+
 use crate::error::{Error, Result};
+use crate::pipeline::outcome::{Outcome, Summary, outcome};
 use crate::render::batch::{RenderOptions, RenderReport, render_batch, write_movie};
 
 /// What `windcap render` did.
@@ -57,27 +60,54 @@ pub struct RenderJob<'a> {
     pub movie: bool,
 }
 
-/// Renders `job.asset` into `job.out` (or writes its farm script). Frames that failed are shown
-/// on standard error and make the error returned, after the summary is printed by `say`.
-pub fn render(job: &RenderJob, say: &dyn Fn(&RenderSummary)) -> Result<()> {
+/// Renders `job.asset` into `job.out` (or writes its farm script). Frames that fail do not stop
+/// the others: they are in the summary, whose [`RenderSummary::failure`] is the error to exit with.
+pub fn render(job: &RenderJob) -> Result<RenderSummary> {
     let asset = crate::render::asset::read_asset(job.asset)?;
     if let Some(script) = job.slurm_script {
         let exe =
             std::env::current_exe().map_err(|e| Error::io(Path::new("windcap"), "find the running program", e))?;
         let written = crate::render::farm::write_slurm_script(job.asset, &asset, job.options, job.out, script, &exe)?;
-        say(&RenderSummary::Farm { tasks: written.tasks, script: written.path });
-        return Ok(());
+        return Ok(RenderSummary::Farm { tasks: written.tasks, script: written.path });
     }
     let report = render_batch(&asset, job.options, job.out)?;
     let movie = if job.movie { Some(write_movie(job.out, &report.previews, asset.fps)?) } else { None };
-    let failed = report.failed.clone();
-    let total = report.failed.len() + report.rendered.len() + report.skipped.len();
-    say(&RenderSummary::Batch { report, out: job.out.to_path_buf(), movie });
-    if let Some((code, e)) = failed.first() {
-        for (c, e) in &failed {
-            eprintln!("render: frame {c} failed: {e}");
-        }
-        return Err(Error::tool("render", format!("{} of {total} frames failed, the first {code}: {e}", failed.len())));
+    Ok(RenderSummary::Batch { report, out: job.out.to_path_buf(), movie })
+}
+
+impl RenderSummary {
+    /// The error a render with failed frames exits with, naming each of them.
+    pub fn failure(&self) -> Option<Error> {
+        let RenderSummary::Batch { report, .. } = self else { return None };
+        let (code, e) = report.failed.first()?;
+        let total = report.failed.len() + report.rendered.len() + report.skipped.len();
+        let each: Vec<String> = report.failed.iter().map(|(c, e)| format!("frame {c} failed: {e}")).collect();
+        Some(Error::tool(
+            "render",
+            format!("{} of {total} frames failed, the first {code}: {e}\n{}", report.failed.len(), each.join("\n")),
+        ))
     }
-    Ok(())
+}
+
+impl Summary for RenderSummary {
+    fn outcome(&self) -> Outcome {
+        match self {
+            RenderSummary::Farm { tasks, script } => outcome("render", vec![script.clone()], json!({ "tasks": tasks })),
+            RenderSummary::Batch { report, out, movie } => {
+                let n = report.timings.len().max(1) as f64;
+                let counts = json!({
+                    "rendered": report.rendered.len(),
+                    "already_complete": report.skipped.len(),
+                    "failed": report.failed.len(),
+                    "windcap_s_per_frame": report.timings.iter().map(|t| t.0).sum::<f64>() / n,
+                    "renderer_s_per_frame": report.timings.iter().map(|t| t.1).sum::<f64>() / n,
+                });
+                let mut outputs = vec![out.join("contact_sheet.png")];
+                outputs.extend(report.rendered.iter().map(|c| out.join(format!("frame.{c:04}.exr"))));
+                outputs.extend(movie.clone());
+                let failed_frames = report.failed.iter().map(|(c, _)| *c).collect();
+                Outcome { failed_frames, ..outcome("render", outputs, counts) }
+            }
+        }
+    }
 }

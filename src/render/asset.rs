@@ -5,19 +5,19 @@
 
 use std::path::Path;
 
-use nalgebra::{Matrix4, Quaternion, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix4, Vector3};
 use openusd::sdf::Value;
-use openusd::usd::{PrimPredicate, SchemaBase, Stage, TimeCode};
+use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 
 use crate::error::{Error, Result};
-use crate::skeleton::model::{Joint, JointKind, Skeleton, Transform};
+use crate::skeleton::model::{Joint, JointKind, Skeleton};
 use crate::skin::lbs::skin_meshes_at;
 use crate::skin::weights::Weights;
 use crate::usd::read::{bound_material, matrix, open_stage, value, world_transform};
+use crate::usd::skel_read::{UsdSkeleton, read_skeleton_prim};
 use crate::usd::tokens::{
-    ANIMATION_PRIM, ANIMATION_SOURCE, BIND_TRANSFORMS, FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM,
-    GEOM_PRIM, JOINT_INDICES, JOINT_WEIGHTS, JOINTS, POINTS_ATTR, ROTATIONS, SKEL_ROOT, SKELETON_PRIM, TRANSLATIONS,
-    XFORM_OP_TRANSFORM,
+    FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM, GEOM_PRIM, JOINT_INDICES, JOINT_WEIGHTS, POINTS_ATTR,
+    SKEL_ROOT, SKELETON_PRIM, XFORM_OP_TRANSFORM,
 };
 
 /// One skinned mesh.
@@ -50,16 +50,6 @@ pub struct RenderAsset {
     pub frames: usize,
     pub fps: f64,
     pub plants: Vec<RenderedPlant>,
-}
-
-/// The rigid transform of a USD matrix (its rotation and translation; windcap's skeletons
-/// scale nothing).
-fn rigid(m: &Matrix4<f64>) -> Transform {
-    let r = Rotation3::from_matrix(&m.fixed_view::<3, 3>(0, 0).into_owned());
-    Transform {
-        translation: Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
-        rotation: UnitQuaternion::from_rotation_matrix(&r),
-    }
 }
 
 /// Reads the bound plant or the patch at `path`: its default prim is a `SkelRoot` holding
@@ -117,57 +107,14 @@ fn read_plant(
     let bad = |what: String| Error::invalid(path.display(), what);
     let get = |attr: &str| value(stage, attr, path);
     let skeleton = format!("{root}/{SKELETON_PRIM}");
-    let joints = match get(&format!("{skeleton}.{JOINTS}"))? {
-        Some(Value::TokenVec(t)) => t.iter().map(|t| t.as_str().to_string()).collect::<Vec<_>>(),
-        _ => return Err(bad(format!("{skeleton} has no joints: is this a plant from windcap bind?"))),
-    };
-    let parents = crate::skeleton::model::parents_from_paths(&joints);
-    let bind: Vec<Transform> = match get(&format!("{skeleton}.{BIND_TRANSFORMS}"))? {
-        Some(Value::Matrix4dVec(m)) if m.len() == joints.len() => m.iter().map(|m| rigid(&matrix(m))).collect(),
-        _ => return Err(bad(format!("{skeleton}: {BIND_TRANSFORMS} do not match its {} joints", joints.len()))),
-    };
     let skel_transform = match get(&format!("{skeleton}.{XFORM_OP_TRANSFORM}"))? {
         Some(Value::Matrix4d(m)) => matrix(&m),
         _ => Matrix4::identity(),
     };
     let world_from_skel = world_transform(stage, root, path)? * skel_transform;
-    let source = stage
-        .relationship(format!("{skeleton}.{ANIMATION_SOURCE}").as_str())
-        .targets()
-        .map_err(|e| bad(format!("{skeleton}.{ANIMATION_SOURCE}: {e}")))?;
-    let animation = source.first().map_or(format!("{skeleton}/{ANIMATION_PRIM}"), |p| p.as_str().to_string());
-    let mut local: Vec<Vec<Transform>> = Vec::with_capacity(frames);
-    for f in 0..frames {
-        let time = TimeCode::new(start + f as f64);
-        let at = |attr: &str| {
-            stage
-                .attribute(format!("{animation}.{attr}").as_str())
-                .get_at::<Value>(time)
-                .map_err(|e| bad(format!("{attr}: {e}")))
-        };
-        let (Some(Value::QuatfVec(r)), Some(Value::Vec3fVec(t))) = (at(ROTATIONS)?, at(TRANSLATIONS)?) else {
-            return Err(bad(format!("{animation} has no rotations and translations at time {}", start + f as f64)));
-        };
-        if r.len() != joints.len() || t.len() != joints.len() {
-            return Err(bad(format!(
-                "{animation}: {} rotations and {} translations for {} joints",
-                r.len(),
-                t.len(),
-                joints.len()
-            )));
-        }
-        local.push(
-            r.iter()
-                .zip(&t)
-                .map(|(q, t)| Transform {
-                    translation: Vector3::new(t.x as f64, t.y as f64, t.z as f64),
-                    rotation: UnitQuaternion::from_quaternion(Quaternion::new(
-                        q.w as f64, q.x as f64, q.y as f64, q.z as f64,
-                    )),
-                })
-                .collect(),
-        );
-    }
+    let UsdSkeleton { joints, bind_transforms: bind, local, .. } =
+        read_skeleton_prim(stage, &skeleton, (start, frames), path)?;
+    let parents = crate::skeleton::model::parents_from_paths(&joints);
     let mut meshes = Vec::new();
     for prim in prims.iter().filter(|p| p.starts_with(&format!("{root}/{GEOM_PRIM}/"))) {
         let Some(mesh) = openusd::schemas::geom::Mesh::get(stage, prim.as_str()).map_err(|e| bad(e.to_string()))?

@@ -128,20 +128,12 @@ impl SkeletonIn {
     }
 }
 
-/// Reads the skeleton file beside the skeleton asset `usda` (named after it: `skeleton.json`
-/// beside `skeleton.usda`) and checks that every level of detail is whole: a transform per
-/// joint at every frame, parents before children, unit rotations, the same frames throughout.
-pub fn read_skeleton_file(usda: &Path) -> Result<Skeleton> {
-    if usda.extension().is_none_or(|e| e != "usda") {
-        return Err(Error::invalid(
-            usda.display(),
-            "not a skeleton asset: give the .usda that windcap extract, skeleton, loop or retime wrote (the .json beside it is read)",
-        ));
-    }
-    let json = usda.with_extension("json");
-    let bytes = std::fs::read(&json).map_err(|e| {
-        Error::io(&json, "read (windcap reads a skeleton asset's joints from the .json written beside it)", e)
-    })?;
+/// Reads a skeleton file (`skeleton.json`) and checks that every level of detail is whole: a
+/// transform per joint at every frame, parents before children, unit rotations, the same frames
+/// throughout. A skeleton asset is read with [`crate::usd::skel_read::read_skeleton_asset`],
+/// which takes the joints and poses from its USD and the rest from this file.
+pub fn read_skeleton_json(json: &Path) -> Result<Skeleton> {
+    let bytes = std::fs::read(json).map_err(|e| Error::io(json, "read", e))?;
     let file: SkeletonIn = serde_json::from_slice(&bytes)
         .map_err(|e| Error::invalid(json.display(), format!("not a windcap skeleton file: {e}")))?;
     let bad = |what: String| Error::invalid(json.display(), what);
