@@ -44,6 +44,7 @@ pub mod output;
 pub mod palette;
 pub mod pipeline;
 pub mod progress;
+pub mod provenance;
 pub mod render;
 pub mod skeleton;
 pub mod skin;

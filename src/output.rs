@@ -156,6 +156,13 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     // Serialised first, so that a failing write reports the file system's own error.
     let mut bytes = serde_json::to_vec_pretty(value)
         .map_err(|e| Error::invalid(path.display(), format!("cannot be written as JSON: {e}")))?;
+    // Every object file records where it came from, as its last field, the others in their
+    // own order.
+    if bytes.ends_with(b"\n}") {
+        let record = serde_json::to_string(&crate::provenance::current()).expect("strings serialise");
+        bytes.truncate(bytes.len() - 2);
+        bytes.extend_from_slice(format!(",\n  \"provenance\": {record}\n}}").as_bytes());
+    }
     bytes.push(b'\n');
     write_atomic(path, |w| w.write_all(&bytes))
 }

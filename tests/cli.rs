@@ -173,19 +173,24 @@ fn skeleton_refuses_mismatched_and_single_group_hierarchies_and_unwritable_folde
     small_skeleton(dir.path(), 20, &[]);
     let usda = std::fs::read_to_string(dir.path().join("k/skeleton.usda")).unwrap();
     assert!(usda.starts_with("#usda 1.0\n") && usda.contains("def SkelRoot \"Plant\""));
-    // The same inputs give the same bytes.
-    ok(&windcap(&["skeleton", &d("t/tracks.json"), "--hierarchy", &d("c/hierarchy.json"), "--out", &d("again")]));
-    for f in ["skeleton.usda", "skeleton.json", "skeleton.png"] {
-        assert_eq!(
-            std::fs::read(dir.path().join("k").join(f)).unwrap(),
-            std::fs::read(dir.path().join("again").join(f)).unwrap(),
-            "{f}"
-        );
-    }
+    // The same command gives the same bytes (its outputs record the command line).
+    let same_bytes = |a: &str, b: &str, files: &[&str]| {
+        for f in files {
+            let same = std::fs::read(dir.path().join(a).join(f)).unwrap()
+                == std::fs::read(dir.path().join(b).join(f)).unwrap();
+            assert!(same, "{f} differs between two runs of one command");
+        }
+    };
+    std::fs::rename(dir.path().join("k"), dir.path().join("first")).unwrap();
+    ok(&windcap(&["skeleton", &d("t/tracks.json"), "--hierarchy", &d("c/hierarchy.json"), "--out", &d("k")]));
+    same_bytes("k", "first", &["skeleton.usda", "skeleton.json", "skeleton.png"]);
 
     // Binding a target plant: the same inputs give the same bytes too.
     ok(&windcap(&["synth-mesh", "--out", &d("m"), "--triangles", "2000", "--levels", "2"]));
-    for run in ["b1", "b2"] {
+    for run in 0..2 {
+        if run == 1 {
+            std::fs::rename(dir.path().join("b1"), dir.path().join("b_first")).unwrap();
+        }
         ok(&windcap(&[
             "bind",
             "--skeleton",
@@ -193,19 +198,13 @@ fn skeleton_refuses_mismatched_and_single_group_hierarchies_and_unwritable_folde
             "--mesh",
             &d("m/shrub.glb"),
             "--out",
-            &d(&format!("{run}/p.usda")),
+            &d("b1/p.usda"),
             "--gltf",
-            &d(&format!("{run}/p.glb")),
+            &d("b1/p.glb"),
             "--rigid-parts",
         ]));
     }
-    for f in ["p.usda", "p.glb"] {
-        assert_eq!(
-            std::fs::read(dir.path().join("b1").join(f)).unwrap(),
-            std::fs::read(dir.path().join("b2").join(f)).unwrap(),
-            "{f}"
-        );
-    }
+    same_bytes("b1", "b_first", &["p.usda", "p.glb"]);
     // A mesh that is not there is bad input, named.
     let out = windcap(&[
         "bind",

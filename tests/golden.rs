@@ -33,7 +33,15 @@ fn golden_dir() -> PathBuf {
 
 /// Runs the fixed pipeline into `dir` (every path relative to it, as the outputs record them).
 fn run_pipeline(dir: &Path) {
-    let input = golden_dir().join("input/plant.obj");
+    // The mesh is copied in, so that the command lines the outputs record are the same wherever
+    // the run happens.
+    for f in ["plant.obj", "plant.mtl"] {
+        let from = golden_dir().join("input").join(f);
+        if from.is_file() {
+            std::fs::copy(&from, dir.join(f)).unwrap();
+        }
+    }
+    let input = PathBuf::from("plant.obj");
     let run = |args: &[&str]| {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_windcap"))
             .args(args)

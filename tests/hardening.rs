@@ -83,15 +83,18 @@ fn commands(dir: &Path, out: &Path) -> Vec<(&'static str, Vec<String>)> {
 fn killed_runs_leave_whole_outputs_or_none_and_a_rerun_completes() {
     let dir = tempfile::tempdir().unwrap();
     inputs(dir.path());
+    // The reference run writes where the killed runs will (its outputs record the command
+    // line), then moves aside.
     let reference = dir.path().join("ref");
+    let killed = dir.path().join("killed");
     let mut durations = Vec::new();
-    for (_, args) in commands(dir.path(), &reference) {
+    for (_, args) in commands(dir.path(), &killed) {
         let started = Instant::now();
         ok(&exe().args(&args).output().unwrap());
         durations.push(started.elapsed());
     }
+    std::fs::rename(&killed, &reference).unwrap();
     let want = files(&reference);
-    let killed = dir.path().join("killed");
     for (k, (name, args)) in commands(dir.path(), &killed).into_iter().enumerate() {
         // Kills late in the command's run, where it writes, each on what the one before left:
         // three before it has ever finished, three over its previous complete outputs.
@@ -158,8 +161,10 @@ fn one_thread_and_all_threads_give_the_same_bytes() {
     inputs(dir.path());
     let mut runs = Vec::new();
     for (label, threads) in [("one", Some("1")), ("all", None), ("again", None)] {
+        // Every run writes into one folder (its outputs record the command line), moved aside.
+        let run = dir.path().join("run");
         let out = dir.path().join(label);
-        for (_, args) in commands(dir.path(), &out) {
+        for (_, args) in commands(dir.path(), &run) {
             let mut c = exe();
             c.args(&args);
             match threads {
@@ -168,6 +173,7 @@ fn one_thread_and_all_threads_give_the_same_bytes() {
             };
             ok(&c.output().unwrap());
         }
+        std::fs::rename(&run, &out).unwrap();
         // The render's scene files too: what each renderer was given (its own outputs and
         // logs, which carry timings, left out).
         let mut all = files(&out);

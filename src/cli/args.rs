@@ -23,6 +23,23 @@ pub struct Cli {
 }
 
 impl Command {
+    /// The input the command runs on, as typed: what its outputs record as their source.
+    pub fn source(&self) -> Option<&std::path::Path> {
+        match self {
+            Command::Mask(a) => Some(&a.input.clip.clip),
+            Command::Track(a) => Some(&a.input.clip.clip),
+            Command::Extract(a) => Some(&a.input.clip.clip),
+            Command::Cluster(a) => Some(&a.tracks),
+            Command::Skeleton(a) => Some(&a.tracks),
+            Command::Bind(a) => Some(&a.skeleton),
+            Command::Render(a) => Some(&a.asset),
+            Command::Loop(a) => Some(&a.skeleton),
+            Command::Retime(a) => Some(&a.skeleton),
+            Command::Scatter(a) => Some(&a.plant),
+            Command::Synth(_) | Command::SynthMesh(_) | Command::Demo(_) => None,
+        }
+    }
+
     /// The subcommand's name, as typed.
     pub fn name(&self) -> &'static str {
         match self {

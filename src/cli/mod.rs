@@ -39,6 +39,9 @@ pub fn run(cli: args::Cli) -> Result<()> {
     let started = std::time::Instant::now();
     let name = cli.command.name();
     let json = cli.json;
+    // `--json` changes what is printed, not what is written: outputs record the rest.
+    let arguments = std::env::args().skip(1).filter(|a| a != "--json").collect();
+    crate::provenance::set(arguments, cli.command.source().map(|p| p.display().to_string()));
     let result = execute(cli.command, json);
     let seconds = started.elapsed().as_secs_f64();
     match result {

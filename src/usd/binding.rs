@@ -13,7 +13,7 @@ use crate::error::Result;
 use crate::mesh::Model;
 use crate::skeleton::Skeleton;
 use crate::skin::weights::Weights;
-use crate::usd::skel::{api_schemas, primvar_metadata, variant_selection, write_skeleton_prims};
+use crate::usd::skel::{api_schemas, asset_info, primvar_metadata, variant_selection, write_skeleton_prims};
 use crate::usd::tokens::{
     DIFFUSE_COLOR, DOUBLE_SIDED, EXTENT, EXTENTS_HINT, FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM,
     GEOM_MODEL_API, GEOM_PRIM, INFO_ID, INPUTS_FILE, INPUTS_ST, INPUTS_VARNAME, INTERPOLATION, JOINT_INDICES,
@@ -65,6 +65,7 @@ pub fn bound_usda(a: &BoundPlantUsd) -> String {
         Some(Timing { start_time_code: default.start_time_code, frames: default.sampled_frames(), fps: default.fps }),
     );
     let mut metadata = vec![
+        asset_info(&root),
         Metadata::Dictionary(
             "customData",
             vec![

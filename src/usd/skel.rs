@@ -38,6 +38,7 @@ pub fn skeleton_usda(name: &str, skeleton: &Skeleton) -> String {
         }),
     );
     let metadata = [
+        asset_info(&root),
         Metadata::entry(KIND, quoted("component")),
         variant_selection(&skeleton.variant),
         Metadata::entry("prepend variantSets", quoted(LOD_VARIANT_SET)),
@@ -52,6 +53,13 @@ pub fn skeleton_usda(name: &str, skeleton: &Skeleton) -> String {
         });
     });
     l.into_text()
+}
+
+/// The `assetInfo` of a root prim named `name`: its name and windcap's provenance record.
+pub fn asset_info(name: &str) -> Metadata {
+    let mut entries = vec![format!("string name = {}", quoted(name))];
+    entries.extend(crate::usd::usda::provenance_entries());
+    Metadata::Dictionary("assetInfo", entries)
 }
 
 /// The `variants = { string lod = "..." }` metadata selecting `variant`.

@@ -136,6 +136,11 @@ pub struct Timing {
 /// prim, `doc`, Y up in metres and, when given, the timing.
 pub fn write_header(l: &mut Lines, default_prim: &str, doc: &str, timing: Option<Timing>) {
     l.line("#usda 1.0").open("(");
+    l.open("customLayerData = {");
+    for e in provenance_entries() {
+        l.line(e);
+    }
+    l.close("}");
     l.line(format!("defaultPrim = {}", quoted(default_prim)));
     l.line(format!("doc = {}", quoted(doc)));
     if let Some(t) = timing {
@@ -149,6 +154,20 @@ pub fn write_header(l: &mut Lines, default_prim: &str, doc: &str, timing: Option
     }
     l.line(format!("{UP_AXIS} = \"Y\""));
     l.close(")").line("");
+}
+
+/// The `windcap` dictionary of a layer's `customLayerData` and a root prim's `assetInfo`: what
+/// [`crate::provenance`] records, one entry a line.
+pub fn provenance_entries() -> Vec<String> {
+    let p = crate::provenance::current();
+    let mut out = vec!["dictionary windcap = {".to_string()];
+    out.push(format!("    string[] arguments = {}", array(p.arguments.iter().map(|a| quoted(a)))));
+    if let Some(s) = &p.source {
+        out.push(format!("    string source = {}", quoted(s)));
+    }
+    out.push(format!("    string version = {}", quoted(&p.windcap)));
+    out.push("}".to_string());
+    out
 }
 
 /// Lines of text at a growing and shrinking indent of four spaces.

@@ -220,9 +220,11 @@ def test_instances_with_their_own_strength_sway_as_numpy_scales_the_plant(windca
 
 
 def test_the_same_seed_gives_the_same_patch(windcap, planted):
+    # Each run writes one path (the patch records its command line) and is moved aside.
     for name, seed in (("c1", 3), ("c2", 3), ("c3", 4)):
         windcap("scatter", planted / "plant.usda", "--count", 8, "--area", "3x3", "--seed", seed,
-                "--out", planted / name / "patch.usda")
+                "--out", planted / "c" / "patch.usda")
+        (planted / "c").rename(planted / name)
     read = lambda name: (planted / name / "patch.usda").read_bytes()
     assert read("c1") == read("c2")
     assert read("c1") != read("c3")

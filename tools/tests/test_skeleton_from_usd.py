@@ -32,11 +32,13 @@ def assets(windcap, default_extract, tmp_path_factory):
     alone.mkdir()
     shutil.copy(default_extract / "skeleton.usda", alone / "skeleton.usda")
     # Edited with Pixar's library: the first branch under the trunk turned 20 degrees more about
-    # its local X at every frame, written as a new layer beside the skeleton file's .json copy.
+    # its local X at every frame, in a copy of the asset beside a copy of its .json.
     edited = out / "edited"
     edited.mkdir()
     shutil.copy(default_extract / "skeleton.json", edited / "skeleton.json")
-    stage = Usd.Stage.Open(str(default_extract / "skeleton.usda"))
+    # The copy is edited, not the source: the library keeps every layer it opened.
+    shutil.copy(default_extract / "skeleton.usda", edited / "skeleton.usda")
+    stage = Usd.Stage.Open(str(edited / "skeleton.usda"))
     anim = UsdSkel.Animation(stage.GetPrimAtPath(f"{stage.GetDefaultPrim().GetPath()}/Skeleton/Animation"))
     joints = list(anim.GetJointsAttr().Get())
     branch = next(i for i, j in enumerate(joints) if j.count("/") == 1)
@@ -46,7 +48,7 @@ def assets(windcap, default_extract, tmp_path_factory):
         r = list(rotations.Get(t))
         r[branch] = r[branch] * turn
         rotations.Set(Vt.QuatfArray(r), t)
-    stage.GetRootLayer().Export(str(edited / "skeleton.usda"))
+    stage.GetRootLayer().Save()
     edited_alone = out / "edited_alone"
     edited_alone.mkdir()
     shutil.copy(edited / "skeleton.usda", edited_alone / "skeleton.usda")
