@@ -378,13 +378,14 @@ fn a_patch_renders_with_every_plant_in_frame() {
     assert!(!out.join("scenes/1001").exists(), "--discard-scenes removes a rendered frame's scene");
     let asset = read_asset(&patch).unwrap();
     assert_eq!(asset.plants.len(), 4);
-    // Each instance plays its own animation (its own sway strength), not the plant's.
+    // Each instance plays the plant at its offset, or, with a sway strength of its own, its own
+    // animation, not the plant's.
     let single = read_asset(&plant).unwrap();
     let plan: serde_json::Value =
         serde_json::from_slice(&std::fs::read(patch.with_extension("json")).unwrap()).unwrap();
     let mut compared = 0;
     for (p, i) in asset.plants.iter().zip(plan["instances"].as_array().unwrap()) {
-        assert!(i["strength"].as_f64().unwrap() != 1.0);
+        let own = i["strength"].as_f64().unwrap() != 1.0;
         let theirs = &single.plants[0].skeleton.local[3 + i["time_offset"].as_u64().unwrap() as usize];
         // Where the instance has the plant's default level of detail, the poses are comparable.
         let ours = &p.skeleton.local[3];
@@ -392,7 +393,10 @@ fn a_patch_renders_with_every_plant_in_frame() {
             compared += 1;
             let largest =
                 ours.iter().zip(theirs).map(|(a, b)| (a.matrix() - b.matrix()).abs().max()).fold(0.0, f64::max);
-            assert!(largest > 1e-9, "{} plays the plant's own animation", p.prim);
+            match own {
+                true => assert!(largest > 1e-9, "{} plays the plant's own animation", p.prim),
+                false => assert!(largest < 1e-6, "{} does not play the plant at its offset", p.prim),
+            }
         }
     }
     assert!(compared > 0);

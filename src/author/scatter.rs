@@ -47,6 +47,9 @@ pub struct Instance {
     pub name: String,
     /// On the ground (y = 0), metres.
     pub position: [f64; 3],
+    /// The shared prototype it is an instance of: its level of detail, time offset and
+    /// strength.
+    pub prototype: String,
     pub scale: f64,
     pub strength: f64,
     /// The plant's animation runs this many frames ahead of the patch's time.
@@ -63,9 +66,28 @@ pub struct LodBand {
     pub variant: String,
 }
 
-/// An instance's own animation: the joints of its level of detail and a pose per patch frame.
+/// How many time offsets the instances share: a loop's cycle (or what a plain clip leaves)
+/// split evenly. With the strengths and levels of detail they make the patch's prototypes.
+pub const TIME_OFFSETS: usize = 8;
+/// How many sway strengths the instances share: 1 - jitter, 1 (the footage's) and 1 + jitter.
+pub const STRENGTHS: usize = 3;
+
+/// A prototype the instances share: one level of detail at one time offset and strength.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Prototype {
+    /// Its own sway animation (one of [`Patch::animations`]), where its strength is not 1.
+    pub animation: Option<String>,
+    pub lod: String,
+    pub name: String,
+    pub strength: f64,
+    pub time_offset: usize,
+}
+
+/// A sway animation of one level of detail at one strength, over every frame the plant's USD
+/// animation holds (at its own time codes), which prototypes share with their own offsets.
 #[derive(Debug, Clone, PartialEq)]
-pub struct OwnAnimation {
+pub struct SwayAnimation {
+    pub name: String,
     pub joints: Vec<String>,
     pub local: Poses,
 }
@@ -83,13 +105,15 @@ pub struct Patch {
     pub lod_bands: Vec<LodBand>,
     /// The bound plant, as the patch refers to it (relative to the patch's folder).
     pub plant: String,
+    /// The prototypes the instances share, in the order the `.usda` defines them.
+    pub prototypes: Vec<Prototype>,
     pub seed: u64,
     pub spacing: f64,
     pub start_time_code: i64,
     pub version: u32,
-    /// Per instance, its own animation where it has one.
+    /// The prototypes' sway animations.
     #[serde(skip)]
-    pub animations: Vec<Option<OwnAnimation>>,
+    pub animations: Vec<SwayAnimation>,
 }
 
 /// The identifier in `patch.json`'s `format` field.
@@ -106,24 +130,31 @@ pub struct PlantSource<'a> {
     pub skeleton: &'a Skeleton,
 }
 
-/// Plans the patch of `o` over `plant` and makes each instance's own animation where its sway
-/// strength is not the footage's (its time offset baked in).
+/// Plans the patch of `o` over `plant`: its instances, the prototypes they share (a level of
+/// detail, a time offset and a strength each) and the sway animations of the strengths that
+/// are not the footage's.
 pub fn scatter(o: &ScatterOptions, plant: &PlantSource) -> Result<Patch> {
-    let p = plan(o, plant.skeleton, plant.frames)?;
-    let animations = p
-        .instances
-        .iter()
-        .map(|i| {
-            if i.strength == 1.0 {
-                return None;
+    let mut p = plan(o, plant.skeleton, plant.frames)?;
+    let mut prototypes: Vec<Prototype> = Vec::new();
+    let mut animations: Vec<SwayAnimation> = Vec::new();
+    for i in &mut p.instances {
+        let level = strength_level(i.strength, o.strength_jitter);
+        let name = format!("{}_t{}_s{level}", i.lod, i.time_offset);
+        if !prototypes.iter().any(|q| q.name == name) {
+            let animation = (i.strength != 1.0).then(|| format!("{}_s{level}", i.lod));
+            if let Some(a) = animation.as_ref().filter(|a| !animations.iter().any(|s| &s.name == *a)) {
+                let v =
+                    plant.skeleton.variants().find(|v| v.variant == i.lod).expect("the plan picks the file's levels");
+                let scaled = scale_strength(&v.local, &mean_pose(&v.local), i.strength);
+                let n = scaled.len();
+                let local = (0..plant.frames).map(|k| scaled[k % n].clone()).collect();
+                animations.push(SwayAnimation { name: a.clone(), joints: v.joint_names(), local });
             }
-            let v = plant.skeleton.variants().find(|v| v.variant == i.lod).expect("the plan picks the file's levels");
-            let scaled = scale_strength(&v.local, &mean_pose(&v.local), i.strength);
-            let n = scaled.len();
-            let local = (0..p.frames).map(|k| scaled[(k + i.time_offset) % n].clone()).collect();
-            Some(OwnAnimation { joints: v.joint_names(), local })
-        })
-        .collect();
+            let (lod, time_offset, strength) = (i.lod.clone(), i.time_offset, i.strength);
+            prototypes.push(Prototype { animation, lod, name: name.clone(), strength, time_offset });
+        }
+        i.prototype = name;
+    }
     Ok(Patch {
         area: o.area,
         camera: o.camera,
@@ -137,12 +168,18 @@ pub fn scatter(o: &ScatterOptions, plant: &PlantSource) -> Result<Patch> {
             .collect(),
         instances: p.instances,
         plant: plant.reference.clone(),
+        prototypes,
         seed: o.seed,
         spacing: p.spacing,
         start_time_code: plant.start_time_code,
         version: 1,
         animations,
     })
+}
+
+/// The level (0 to [`STRENGTHS`] - 1) of a strength drawn with `jitter`: 1 is the footage's.
+fn strength_level(strength: f64, jitter: f64) -> usize {
+    if jitter == 0.0 { 1 } else { ((strength - 1.0) / jitter + 1.0).round() as usize }
 }
 
 /// The planted patch.
@@ -271,14 +308,17 @@ pub fn plan(o: &ScatterOptions, skeleton: &Skeleton, asset_frames: usize) -> Res
     for (k, (p, d)) in places.iter().zip(&distances).enumerate() {
         let yaw_deg = 360.0 * rng.random::<f64>();
         let scale = 1.0 + o.scale_jitter * (2.0 * rng.random::<f64>() - 1.0);
-        let time_offset = rng.random_range(0..offsets);
-        let strength = 1.0 + o.strength_jitter * (2.0 * rng.random::<f64>() - 1.0);
+        // Offsets and strengths from a few shared values, so that plants share prototypes.
+        let bins = offsets.min(TIME_OFFSETS);
+        let time_offset = rng.random_range(0..bins) * offsets / bins;
+        let strength = 1.0 + o.strength_jitter * (rng.random_range(0..STRENGTHS) as f64 - 1.0);
         let band = thresholds.iter().filter(|&&t| *d >= t).count();
         instances.push(Instance {
             camera_distance: *d,
             lod: levels[band].0.to_string(),
             name: format!("plant_{k:03}"),
             position: [p[0], 0.0, p[1]],
+            prototype: String::new(),
             scale,
             strength,
             time_offset,

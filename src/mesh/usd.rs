@@ -41,7 +41,9 @@ pub fn read_usd(path: &Path) -> Result<Model> {
 fn read_usd_unguarded(path: &Path) -> Result<Model> {
     let stage = open_stage(path)?;
     let mut prims = Vec::new();
-    stage.traverse(PrimPredicate::DEFAULT, |p| prims.push(p.as_str().to_string())).map_err(|e| bad(path, e))?;
+    stage
+        .traverse(PrimPredicate::DEFAULT.with_instance_proxies(true), |p| prims.push(p.as_str().to_string()))
+        .map_err(|e| bad(path, e))?;
     let mut model = Model::default();
     for prim in prims {
         let Some(mesh) = UsdMesh::get(&stage, prim.as_str()).map_err(|e| bad(path, format!("{prim}: {e}")))? else {

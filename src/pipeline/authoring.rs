@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::output::relative_path;
 use crate::pipeline::outcome::{Outcome, Summary, outcome};
 use crate::pipeline::{folder_of, usda_output};
-use crate::usd::patch::{PatchInstanceUsd, PatchUsd, write_patch_usda};
+use crate::usd::patch::{PatchInstanceUsd, PatchUsd, PrototypeUsd, SwayUsd, write_patch_usda};
 use crate::usd::skel::write_skeleton_asset;
 use crate::usd::skel_read::read_skeleton_asset;
 use crate::usd::tokens::PLACEMENT_CUSTOM_DATA;
@@ -101,7 +101,8 @@ impl Summary for ScatterSummary {
             .collect();
         let counts = json!({
             "plants": p.instances.len(),
-            "own_animations": p.animations.iter().filter(|a| a.is_some()).count(),
+            "prototypes": p.prototypes.len(),
+            "sway_animations": p.animations.len(),
             "frames": p.frames,
             "spacing": p.spacing,
             "plants_per_lod": per_lod,
@@ -170,7 +171,7 @@ pub struct ScatterSummary {
 impl fmt::Display for ScatterSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let p = &self.patch;
-        let own = p.animations.iter().filter(|a| a.is_some()).count();
+        let own = p.instances.iter().filter(|i| i.strength != 1.0).count();
         let per_lod: Vec<String> = p
             .lod_bands
             .iter()
@@ -178,12 +179,13 @@ impl fmt::Display for ScatterSummary {
             .collect();
         write!(
             f,
-            "scatter: {} plants {:.2} m apart or more in {} x {} m, {} frames, {own} with their own sway strength; levels of detail: {} -> {}",
+            "scatter: {} plants {:.2} m apart or more in {} x {} m, {} frames, {own} with their own sway strength, instances of {} prototypes; levels of detail: {} -> {}",
             p.instances.len(),
             p.spacing,
             p.area[0],
             p.area[1],
             p.frames,
+            p.prototypes.len(),
             per_lod.join(", "),
             self.out.display()
         )
@@ -217,18 +219,31 @@ pub fn scatter_plant(
         name,
         plant_reference: &patch.plant,
         timing: Timing { start_time_code: patch.start_time_code, frames: patch.frames, fps: patch.fps },
+        plant_start_time_code: info.start_time_code,
+        prototypes: patch
+            .prototypes
+            .iter()
+            .map(|q| PrototypeUsd {
+                name: &q.name,
+                lod: &q.lod,
+                time_offset: q.time_offset,
+                animation: q.animation.as_deref(),
+            })
+            .collect(),
+        animations: patch
+            .animations
+            .iter()
+            .map(|a| SwayUsd { name: &a.name, joints: &a.joints, local: &a.local })
+            .collect(),
         instances: patch
             .instances
             .iter()
-            .zip(&patch.animations)
-            .map(|(i, own)| PatchInstanceUsd {
+            .map(|i| PatchInstanceUsd {
                 name: &i.name,
+                prototype: &i.prototype,
                 position: i.position,
                 yaw_deg: i.yaw_deg,
                 scale: i.scale,
-                time_offset: i.time_offset,
-                lod: &i.lod,
-                animation: own.as_ref().map(|a| (a.joints.as_slice(), a.local.as_slice())),
             })
             .collect(),
     };

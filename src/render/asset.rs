@@ -59,7 +59,9 @@ pub fn read_asset(path: &Path) -> Result<RenderAsset> {
     let bad = |what: String| Error::invalid(path.display(), what);
     let stage = open_stage(path)?;
     let mut prims = Vec::new();
-    stage.traverse(PrimPredicate::DEFAULT, |p| prims.push(p.as_str().to_string())).map_err(|e| bad(e.to_string()))?;
+    stage
+        .traverse(PrimPredicate::DEFAULT.with_instance_proxies(true), |p| prims.push(p.as_str().to_string()))
+        .map_err(|e| bad(e.to_string()))?;
     let root = match stage.default_prim() {
         Some(r) => format!("/{}", r.as_str()),
         None => prims

@@ -1,8 +1,11 @@
-//! A patch of plants as USD: an `Xform` root (kind `assembly`) whose children each reference
-//! the bound plant, with the instance's own layer time offset (the plant's animation runs
-//! `time_offset` frames ahead), its `lod` variant selection and its place, yaw and scale as
-//! transform ops. An instance whose sway strength is not the footage's gets its own
-//! `SkelAnimation` beside the referenced plant, and its `Skeleton` is pointed at it.
+//! A patch of plants as USD, instanced: an `Xform` root (kind `assembly`) holding, as abstract
+//! `class` prims that nothing draws, the patch's prototypes (each a reference to the bound
+//! plant with its layer time offset, so its animation runs `time_offset` frames ahead, and its
+//! `lod` variant selection; one whose sway strength is not the footage's points its
+//! `Skeleton` at its own `SkelAnimation`, a reference to one of the shared sway animations at
+//! the same offset) and the sway animations themselves; then every plant, an `instanceable`
+//! prim referencing its prototype, with only its place, yaw and scale of its own. USD composes
+//! each prototype once for all its instances, so the patch's text grows by a few lines a plant.
 
 use std::path::Path;
 
@@ -15,22 +18,41 @@ use crate::usd::tokens::{
 };
 use crate::usd::usda::{Lines, Metadata, Specifier, Timing, array, f64_text, quoted, write_header};
 
-/// The name of an instance's own animation prim.
+/// The name of a prototype's own animation prim.
 pub const WIND_PRIM: &str = "Wind";
+/// The class holding the prototypes.
+pub const PROTOTYPES_PRIM: &str = "Prototypes";
+/// The class holding the shared sway animations.
+pub const ANIMATIONS_PRIM: &str = "Animations";
 
-/// One instance of the patch as USD holds it.
+/// One prototype as USD holds it.
+#[derive(Debug, Clone)]
+pub struct PrototypeUsd<'a> {
+    pub name: &'a str,
+    /// The `lod` variant selected.
+    pub lod: &'a str,
+    /// The plant's animation runs this many frames ahead of the patch's time.
+    pub time_offset: usize,
+    /// The shared sway animation it plays, where it has one.
+    pub animation: Option<&'a str>,
+}
+
+/// One plant of the patch as USD holds it.
 #[derive(Debug, Clone)]
 pub struct PatchInstanceUsd<'a> {
     pub name: &'a str,
+    pub prototype: &'a str,
     pub position: [f64; 3],
     pub yaw_deg: f64,
     pub scale: f64,
-    /// The plant's animation runs this many frames ahead of the patch's time.
-    pub time_offset: usize,
-    /// The `lod` variant selected.
-    pub lod: &'a str,
-    /// Its own animation, where it has one: the joints and a local pose per patch frame.
-    pub animation: Option<(&'a [String], &'a [Vec<Transform>])>,
+}
+
+/// A shared sway animation: its joints and a local pose at each of the plant's time codes.
+#[derive(Debug, Clone)]
+pub struct SwayUsd<'a> {
+    pub name: &'a str,
+    pub joints: &'a [String],
+    pub local: &'a [Vec<Transform>],
 }
 
 /// What goes into the patch's `.usda`.
@@ -41,7 +63,19 @@ pub struct PatchUsd<'a> {
     /// The bound plant, as the patch refers to it.
     pub plant_reference: &'a str,
     pub timing: Timing,
+    /// The plant's first time code, where the sway animations start.
+    pub plant_start_time_code: i64,
+    pub prototypes: Vec<PrototypeUsd<'a>>,
+    pub animations: Vec<SwayUsd<'a>>,
     pub instances: Vec<PatchInstanceUsd<'a>>,
+}
+
+/// ` (offset = -o)`: a reference's layer offset running its time `o` frames ahead.
+fn offset(o: usize) -> String {
+    match o {
+        0 => String::new(),
+        o => format!(" (offset = -{o})"),
+    }
 }
 
 /// The `.usda` text of the patch `p`.
@@ -50,20 +84,51 @@ pub fn patch_usda(p: &PatchUsd) -> String {
     let mut l = Lines::default();
     write_header(&mut l, &root, "windcap: a patch of plants moving in captured wind", Some(p.timing));
     l.prim(Specifier::Def, Some(XFORM), &root, &[Metadata::entry(KIND, quoted("assembly"))], |l| {
-        for (k, i) in p.instances.iter().enumerate() {
-            if k > 0 {
-                l.line("");
+        if !p.animations.is_empty() {
+            l.prim(Specifier::Class, None, ANIMATIONS_PRIM, &[], |l| {
+                for a in &p.animations {
+                    write_animation_prim(
+                        l,
+                        &make_identifier(a.name),
+                        a.joints,
+                        a.local.iter(),
+                        p.plant_start_time_code,
+                    );
+                }
+            });
+            l.line("");
+        }
+        l.prim(Specifier::Class, None, PROTOTYPES_PRIM, &[], |l| {
+            for (k, q) in p.prototypes.iter().enumerate() {
+                if k > 0 {
+                    l.line("");
+                }
+                let name = make_identifier(q.name);
+                let metadata = [
+                    Metadata::entry("prepend references", format!("@{}@{}", p.plant_reference, offset(q.time_offset))),
+                    variant_selection(q.lod),
+                ];
+                l.prim(Specifier::Def, None, &name, &metadata, |l| {
+                    let Some(a) = q.animation else { return };
+                    l.prim(Specifier::Over, None, SKELETON_PRIM, &[], |l| {
+                        l.rel(ANIMATION_SOURCE, &format!("/{root}/{PROTOTYPES_PRIM}/{name}/{WIND_PRIM}"));
+                    });
+                    let shared = format!("</{root}/{ANIMATIONS_PRIM}/{}>{}", make_identifier(a), offset(q.time_offset));
+                    let metadata = [Metadata::entry("prepend references", shared)];
+                    l.prim(Specifier::Def, None, WIND_PRIM, &metadata, |_| {});
+                });
             }
-            let name = make_identifier(i.name);
-            let offset = match i.time_offset {
-                0 => String::new(),
-                o => format!(" (offset = -{o})"),
-            };
+        });
+        for i in &p.instances {
+            l.line("");
             let metadata = [
-                Metadata::entry("prepend references", format!("@{}@{offset}", p.plant_reference)),
-                variant_selection(i.lod),
+                Metadata::entry("instanceable", "true"),
+                Metadata::entry(
+                    "prepend references",
+                    format!("</{root}/{PROTOTYPES_PRIM}/{}>", make_identifier(i.prototype)),
+                ),
             ];
-            l.prim(Specifier::Def, None, &name, &metadata, |l| {
+            l.prim(Specifier::Def, None, &make_identifier(i.name), &metadata, |l| {
                 let [x, y, z] = i.position;
                 l.attr(
                     "double3",
@@ -76,14 +141,6 @@ pub fn patch_usda(p: &PatchUsd) -> String {
                 l.attr("double3", XFORM_OP_SCALE, format!("({s}, {s}, {s})"), &[]);
                 let order = array([XFORM_OP_TRANSLATE, XFORM_OP_ROTATE_Y, XFORM_OP_SCALE].iter().map(|t| quoted(t)));
                 l.attr("uniform token[]", XFORM_OP_ORDER, order, &[]);
-                if let Some((joints, local)) = i.animation {
-                    l.line("");
-                    l.prim(Specifier::Over, None, SKELETON_PRIM, &[], |l| {
-                        l.rel(ANIMATION_SOURCE, &format!("/{root}/{name}/{WIND_PRIM}"));
-                    });
-                    l.line("");
-                    write_animation_prim(l, WIND_PRIM, joints, local.iter(), p.timing.start_time_code);
-                }
             });
         }
     });

@@ -116,11 +116,19 @@ pub fn write_animation_prim<'a>(
         let time = |f: usize| start_time_code + f as i64;
         let rotations = local.clone().enumerate().map(|(f, p)| (time(f), array(p.iter().map(|x| quatf(&x.rotation)))));
         l.time_samples("quatf[]", ROTATIONS, rotations);
-        let ones = array(joints.iter().map(|_| "(1, 1, 1)".to_string()));
-        l.time_samples("half3[]", SCALES, local.clone().enumerate().map(|(f, _)| (time(f), ones.clone())));
-        let translations =
-            local.enumerate().map(|(f, p)| (time(f), array(p.iter().map(|x| float3(f32x3(&x.translation))))));
-        l.time_samples("float3[]", TRANSLATIONS, translations);
+        // Constant over the clip: written once, not at every time code. No joint scales; a
+        // fixed-length rig's translations move only where a root does.
+        l.attr("half3[]", SCALES, array(joints.iter().map(|_| "(1, 1, 1)".to_string())), &[]);
+        let text = |p: &Vec<Transform>| array(p.iter().map(|x| float3(f32x3(&x.translation))));
+        let first = local.clone().next().map(text);
+        match first.filter(|f| local.clone().all(|p| text(p) == *f)) {
+            Some(constant) => {
+                l.attr("float3[]", TRANSLATIONS, constant, &[]);
+            }
+            None => {
+                l.time_samples("float3[]", TRANSLATIONS, local.enumerate().map(|(f, p)| (time(f), text(p))));
+            }
+        }
     });
 }
 

@@ -310,6 +310,8 @@ pub enum Specifier {
     Def,
     /// `over`: opinions over a prim defined elsewhere (a reference, a variant).
     Over,
+    /// `class`: an abstract prim, not drawn, for other prims to reference (prototypes).
+    Class,
 }
 
 impl Specifier {
@@ -317,6 +319,7 @@ impl Specifier {
         match self {
             Specifier::Def => "def",
             Specifier::Over => "over",
+            Specifier::Class => "class",
         }
     }
 }

@@ -207,8 +207,8 @@ def test_instances_with_their_own_strength_sway_as_numpy_scales_the_plant(windca
     plan = json.loads(path.with_suffix(".json").read_text())
     plant = Usd.Stage.Open(str(planted / "plant.usda"))
     cycle = plan["frames"]
+    assert sum(i["strength"] != 1.0 for i in plan["instances"]) >= 2
     for r, i in zip(instance_roots(stage), plan["instances"]):
-        assert i["strength"] != 1.0
         plant.GetDefaultPrim().GetVariantSet("lod").SetVariantSelection(i["lod"])
         source = skel_query(plant, "/PlantAnim")
         clip = np.array([local_rotations(source, START + t) for t in range(cycle)])
@@ -249,3 +249,27 @@ def test_a_looped_gltf_is_valid_and_closes_on_its_first_pose(windcap, looped, pl
         # One key a frame over the cycle and one more, a frame after the last: the first pose.
         assert len(times) == length + 1 and times[-1] == pytest.approx(length / fps)
         assert np.array_equal(values[-1], values[0])
+
+
+def test_a_thousand_plant_patch_is_instanced_small_and_composes_every_plant(windcap, planted, tmp_path):
+    """Plants are instanceable references to a few shared prototypes: the patch's own layer stays
+    small, and Pixar's library composes every instance's meshes (as instance proxies)."""
+    path = tmp_path / "big" / "patch.usda"
+    windcap("scatter", planted / "plant.usda", "--count", 1000, "--area", "60x60", "--out", path)
+    size = path.stat().st_size
+    stage = Usd.Stage.Open(str(path))
+    assert validate_stage(stage) == []
+    roots = [p for p in stage.GetDefaultPrim().GetChildren() if p.IsInstance()]
+    prototypes = stage.GetPrototypes()
+    meshes = {}
+    for prim in Usd.PrimRange(stage.GetDefaultPrim(), Usd.TraverseInstanceProxies()):
+        if prim.IsA(UsdGeom.Mesh):
+            name = prim.GetPath().pathString.split("/")[2]
+            meshes[name] = meshes.get(name, 0) + 1
+    plant = Usd.Stage.Open(str(planted / "plant.usda"))
+    plant_meshes = len([p for p in plant.Traverse() if p.IsA(UsdGeom.Mesh)])
+    print(f"1,000 plants: {size / 1e6:.2f} MB, {len(prototypes)} USD prototypes, "
+          f"{sum(meshes.values())} meshes composed")
+    assert size <= 5e6
+    assert len(roots) == 1000 and 1 < len(prototypes) <= 100
+    assert len(meshes) == 1000 and set(meshes.values()) == {plant_meshes}
