@@ -47,8 +47,8 @@ fn demo_runs_every_stage_so_far() {
     for p in [
         "synth/truth.json",
         "synth/frames/frame.0005.png",
-        "masks/frame.0005.png",
-        "masked/frame.0000.png",
+        "masks/frame.1006.png",
+        "masked/frame.1001.png",
         "mask.json",
         "tracks.json",
         "hierarchy.json",

@@ -7,10 +7,15 @@ use windcap::mask::{Background, MaskOptions, read_mask, run_mask};
 use windcap::synth::{SynthOptions, write_synth};
 
 /// The share of pixels, over all frames, where the mask agrees with the truth's coverage mask.
+/// The mask windcap wrote for clip frame `index` (named by its time code, from 1001).
+fn mask_of(masks: &Path, index: usize) -> std::path::PathBuf {
+    masks.join(format!("frame.{:04}.png", 1001 + index))
+}
+
 fn agreement(masks: &Path, truth: &Path, names: &[String], w: usize, h: usize) -> f64 {
     let mut same = 0usize;
-    for name in names {
-        let m = read_mask(&masks.join(format!("{name}.png")), w, h).unwrap();
+    for (i, name) in names.iter().enumerate() {
+        let m = read_mask(&mask_of(masks, i), w, h).unwrap();
         let t = read_mask(&truth.join(format!("{name}.png")), w, h).unwrap();
         same += m.iter().zip(&t).filter(|(a, b)| a == b).count();
     }
@@ -63,8 +68,8 @@ fn masked_frames_are_black_exactly_where_the_mask_is_background() {
     let out = dir.path().join("out");
     run_mask(&clip, &bg, &MaskOptions::default(), &out).unwrap();
     for frame in clip.read_all().unwrap() {
-        let mask = read_mask(&out.join(format!("masks/{}.png", frame.name)), 160, 120).unwrap();
-        let masked = read_image(&out.join(format!("masked/{}.png", frame.name))).unwrap();
+        let mask = read_mask(&mask_of(&out.join("masks"), frame.index), 160, 120).unwrap();
+        let masked = read_image(&mask_of(&out.join("masked"), frame.index)).unwrap();
         let plant = mask.iter().filter(|&&m| m == 255).count();
         assert!(plant > 500, "the plant is in view");
         for (i, &m) in mask.iter().enumerate() {
@@ -102,7 +107,7 @@ fn median_background_recovers_a_moving_object() {
     let out = dir.path().join("out");
     run_mask(&clip, &Background::Median, &MaskOptions::default(), &out).unwrap();
     for f in 0..n {
-        let mask = read_mask(&out.join(format!("masks/sq.{f:04}.png")), w, h).unwrap();
+        let mask = read_mask(&mask_of(&out.join("masks"), f), w, h).unwrap();
         let x0 = 2 + 5 * f;
         let wrong = (0..w * h)
             .filter(|&i| {
@@ -144,8 +149,8 @@ fn background_of_another_size_or_one_frame_is_refused() {
 /// Intersection over union of the plant pixels of two sets of masks, over all frames.
 fn plant_iou(masks: &Path, truth: &Path, names: &[String], w: usize, h: usize) -> f64 {
     let (mut both, mut either) = (0usize, 0usize);
-    for name in names {
-        let m = read_mask(&masks.join(format!("{name}.png")), w, h).unwrap();
+    for (i, name) in names.iter().enumerate() {
+        let m = read_mask(&mask_of(masks, i), w, h).unwrap();
         let t = read_mask(&truth.join(format!("{name}.png")), w, h).unwrap();
         both += m.iter().zip(&t).filter(|(a, b)| **a == 255 && **b == 255).count();
         either += m.iter().zip(&t).filter(|(a, b)| **a == 255 || **b == 255).count();
@@ -192,8 +197,8 @@ fn a_matte_is_the_mask_and_a_matte_of_another_size_is_refused() {
     let out = dir.path().join("seq");
     let report = run_mask(&clip, &matte, &options, &out).unwrap();
     assert_eq!(report.background, "matte");
-    for name in clip.frame_names() {
-        let m = read_mask(&out.join(format!("masks/{name}.png")), 96, 72).unwrap();
+    for (i, name) in clip.frame_names().iter().enumerate() {
+        let m = read_mask(&mask_of(&out.join("masks"), i), 96, 72).unwrap();
         let t = read_mask(&dir.path().join(format!("coverage/{name}.png")), 96, 72).unwrap();
         assert_eq!(m, t, "{name}: the mask is the matte");
     }
@@ -202,8 +207,8 @@ fn a_matte_is_the_mask_and_a_matte_of_another_size_is_refused() {
     let out = dir.path().join("still");
     run_mask(&clip, &Background::Matte(Clip::open(&still, &OpenOptions::default()).unwrap()), &options, &out).unwrap();
     let want = read_mask(&still, 96, 72).unwrap();
-    for name in clip.frame_names() {
-        assert_eq!(read_mask(&out.join(format!("masks/{name}.png")), 96, 72).unwrap(), want);
+    for i in 0..clip.frame_names().len() {
+        assert_eq!(read_mask(&mask_of(&out.join("masks"), i), 96, 72).unwrap(), want);
     }
     // Another camera's matte, and a sequence of the wrong length.
     let small = dir.path().join("small.png");

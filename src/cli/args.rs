@@ -179,6 +179,10 @@ pub struct MaskArgs {
     pub out: PathBuf,
     #[command(flatten)]
     pub mask: MaskFlags,
+    /// The time code of the clip's first frame, which numbers the masks (frame.1001.png, ...)
+    /// as the skeleton's USD and the renders are numbered.
+    #[arg(long, default_value_t = crate::footage::STUDIO_FIRST_FRAME)]
+    pub start_frame: i64,
 }
 
 /// The background model's options, shared by every stage that masks.
@@ -337,9 +341,9 @@ pub struct SkeletonFlags {
     /// At most this many joints (for game engines): the cut is coarsened until its skeleton fits.
     #[arg(long)]
     pub max_joints: Option<usize>,
-    /// The USD time code of the clip's first frame (default: the clip's own first frame number).
-    #[arg(long)]
-    pub start_frame: Option<i64>,
+    /// The USD time code of the clip's first frame (the studio convention's 1001 by default).
+    #[arg(long, default_value_t = crate::footage::STUDIO_FIRST_FRAME)]
+    pub start_frame: i64,
     /// The asset's root prim name (made a valid USD identifier).
     #[arg(long, default_value = "Plant")]
     pub name: String,

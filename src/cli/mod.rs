@@ -106,7 +106,8 @@ fn execute(command: Command, json: bool) -> Result<Done> {
         }
         Command::Mask(a) => {
             let (clip, background) = open_clip_and_background(&a.input)?;
-            done(&x::mask(&clip, &background, &mask_options(&a.mask), &a.out)?)
+            let options = MaskOptions { start_time_code: a.start_frame, ..mask_options(&a.mask) };
+            done(&x::mask(&clip, &background, &options, &a.out)?)
         }
         Command::Track(a) => {
             let options = track_options(&a.track)?;
@@ -227,7 +228,7 @@ fn open_clip_and_background(input: &ClipAndBackground) -> Result<(Clip, Backgrou
 }
 
 fn mask_options(a: &MaskFlags) -> MaskOptions {
-    MaskOptions { confidence: a.confidence, min_sigma: a.min_sigma, clean_radius: a.clean }
+    MaskOptions { confidence: a.confidence, min_sigma: a.min_sigma, clean_radius: a.clean, ..MaskOptions::default() }
 }
 
 fn track_options(a: &TrackFlags) -> Result<TrackOptions> {
@@ -287,7 +288,7 @@ fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonStageOptions> {
             plane_edits: plane_edits.unwrap_or_default(),
         },
         max_joints: a.max_joints,
-        start_time_code: a.start_frame,
+        start_time_code: Some(a.start_frame),
         name: a.name.clone(),
     })
 }

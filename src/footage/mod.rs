@@ -19,6 +19,10 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 
+/// The time code of a clip's first frame by default: the studio convention, which masks, the
+/// skeleton's USD and the renders all number frames from.
+pub const STUDIO_FIRST_FRAME: i64 = 1001;
+
 pub use fields::FieldOrder;
 pub use image::{check_exr_size, read_image, write_exr, write_gray_png, write_image, write_png, write_rgba_exr};
 pub use sequence::FrameRange;

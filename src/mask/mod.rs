@@ -174,12 +174,19 @@ pub struct MaskOptions {
     pub min_sigma: f32,
     /// Radius in pixels of the morphological open-then-close applied to each mask; 0 for none.
     pub clean_radius: usize,
+    /// The time code of the clip's first frame: the masks are `frame.CODE.png`.
+    pub start_time_code: i64,
 }
 
 impl Default for MaskOptions {
     fn default() -> Self {
-        Self { confidence: 0.95, min_sigma: 0.004, clean_radius: 1 }
+        Self { confidence: 0.95, min_sigma: 0.004, clean_radius: 1, start_time_code: footage::STUDIO_FIRST_FRAME }
     }
+}
+
+/// The name (without extension) of the mask and masked frame of clip frame `index`.
+pub fn output_name(options: &MaskOptions, index: usize) -> String {
+    format!("frame.{:04}", options.start_time_code + index as i64)
 }
 
 /// What `windcap mask` did, written as `mask.json`.
@@ -205,8 +212,10 @@ pub struct MaskReport {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub noise_sigma: Option<f32>,
     pub clean_radius: usize,
-    /// The frame names, in order.
+    /// The clip's frame names (its files' stems), in order.
     pub names: Vec<String>,
+    /// Each frame's time code, which its mask and masked frame are named by.
+    pub time_codes: Vec<i64>,
     /// The share of plant pixels in each frame.
     pub foreground_fraction: Vec<f64>,
 }
@@ -270,8 +279,9 @@ pub fn apply_mask(frame: &Frame, mask: &[u8]) -> Vec<f32> {
         .collect()
 }
 
-/// Fits the background model, then writes `out/masks/NAME.png`, `out/masked/NAME.{png,exr}`
-/// and `out/mask.json` for every frame of `clip`.
+/// Fits the background model, then writes `out/masks/frame.CODE.png`,
+/// `out/masked/frame.CODE.{png,exr}` (CODE the frame's time code, [`output_name`]) and
+/// `out/mask.json` for every frame of `clip`.
 pub fn run_mask(clip: &Clip, background: &Background, options: &MaskOptions, out: &Path) -> Result<MaskReport> {
     let masker = Masker::fit(clip, background, options)?;
     let info = clip.info();
@@ -280,9 +290,10 @@ pub fn run_mask(clip: &Clip, background: &Background, options: &MaskOptions, out
     create_dir(&masked_dir)?;
     let foreground_fraction = footage::map_frames(clip, "mask", |frame| {
         let mask = masker.mask(frame, options.clean_radius)?;
-        write_masked(&masked_dir, frame, &mask)?;
+        let name = output_name(options, frame.index);
+        write_masked(&masked_dir, &name, frame, &mask)?;
         let count = mask.iter().filter(|&&m| m == PLANT).count();
-        footage::write_gray_png(&masks_dir.join(format!("{}.png", frame.name)), frame.width, frame.height, mask)?;
+        footage::write_gray_png(&masks_dir.join(format!("{name}.png")), frame.width, frame.height, mask)?;
         Ok(count as f64 / (frame.width * frame.height) as f64)
     })?;
     let report = MaskReport {
@@ -303,17 +314,19 @@ pub fn run_mask(clip: &Clip, background: &Background, options: &MaskOptions, out
         },
         clean_radius: options.clean_radius,
         names: clip.frame_names().to_vec(),
+        time_codes: (0..foreground_fraction.len()).map(|i| options.start_time_code + i as i64).collect(),
         foreground_fraction,
     };
     write_json(&out.join("mask.json"), &report)?;
     Ok(report)
 }
 
-fn write_masked(dir: &Path, frame: &Frame, mask: &[u8]) -> Result<()> {
+/// Writes the masked `frame` as `dir/name.exr` (floating-point input) or `dir/name.png`.
+fn write_masked(dir: &Path, name: &str, frame: &Frame, mask: &[u8]) -> Result<()> {
     let rgb = apply_mask(frame, mask);
     let path: PathBuf = match frame.depth {
-        SampleDepth::F32 => dir.join(format!("{}.exr", frame.name)),
-        _ => dir.join(format!("{}.png", frame.name)),
+        SampleDepth::F32 => dir.join(format!("{name}.exr")),
+        _ => dir.join(format!("{name}.png")),
     };
     match frame.depth {
         SampleDepth::F32 => footage::write_exr(&path, frame.width, frame.height, &rgb),

@@ -259,7 +259,7 @@ pub fn skeleton(
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let start = o.start_time_code.unwrap_or(tracks.first_frame);
+    let start = o.start_time_code.unwrap_or(crate::footage::STUDIO_FIRST_FRAME);
     let skeleton = skeleton_from_fits(&fits, tracks.fps, start, o.fit.depth);
     crate::output::create_dir(out)?;
     let file = out.join("skeleton.usda");

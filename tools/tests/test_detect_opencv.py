@@ -13,7 +13,7 @@ def test_candidates_match_opencv_good_features(small_shot):
     bgr = cv2.imread(str(small_shot / "synth" / "frames" / "frame.0000.png"))
     rgb = bgr[:, :, ::-1].astype(np.float32) / 255.0
     luma = (0.2126 * rgb[:, :, 0] + 0.7152 * rgb[:, :, 1] + 0.0722 * rgb[:, :, 2]).astype(np.float32)
-    mask = cv2.imread(str(small_shot / "mask" / "masks" / "frame.0000.png"), cv2.IMREAD_GRAYSCALE)
+    mask = cv2.imread(str(small_shot / "mask" / "masks" / "frame.1001.png"), cv2.IMREAD_GRAYSCALE)
     # The track fixture asks for 20 features: 8 candidates each, a third of 15 px apart.
     theirs = cv2.goodFeaturesToTrack(luma, 160, 0.01, 0.34 * 15, mask=mask, blockSize=3, gradientSize=-1)
     theirs = theirs.reshape(-1, 2)

@@ -44,6 +44,9 @@ def test_every_subcommand_reports_its_run_as_json(check, small_shot, default_ext
     check("synth", "--out", t / "s", "--width", 96, "--height", 72, "--frames", 4, "--background-frames", 3)
     mask = check("mask", shot / "frames", "--background", shot / "background", "--out", t / "m")
     assert mask["counts"]["frames"] == 6
+    # The studio convention by default: masks, USD time codes and renders all start at 1001.
+    assert json.loads((t / "m" / "mask.json").read_text())["time_codes"] == list(range(1001, 1007))
+    assert (t / "m" / "masks" / "frame.1001.png").is_file() and (t / "m" / "masked" / "frame.1006.png").is_file()
     tracks = check("track", shot / "frames", "--background", shot / "background", "--out", t / "t",
                    "--features", 20, "--all-tracks")
     assert tracks["counts"]["features"] > 0 and tracks["outputs"] == [str(t / "t" / "tracks.json")]
@@ -51,6 +54,9 @@ def test_every_subcommand_reports_its_run_as_json(check, small_shot, default_ext
     skeleton = check("skeleton", t / "t" / "tracks.json", "--hierarchy", t / "c" / "hierarchy.json",
                      "--out", t / "k")
     assert skeleton["counts"]["groups"] == 3
+    from pxr import Usd
+    stage = Usd.Stage.Open(str(t / "k" / "skeleton.usda"))
+    assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (1001, 1006)
     extract = check("extract", shot / "frames", "--background", shot / "background", "--out", t / "x",
                     "--features", 20, "--all-tracks")
     assert set(extract["counts"]) == {"track", "cluster", "skeleton"}
@@ -65,9 +71,12 @@ def test_every_subcommand_reports_its_run_as_json(check, small_shot, default_ext
     scatter = check("scatter", t / "l" / "plant_loop.usda", "--count", 4, "--area", "2x2",
                     "--out", t / "p" / "patch.usda")
     assert scatter["counts"]["plants"] == 4
-    render = check("render", t / "b" / "plant.usda", "--frames", "1001-1002", "--resolution", "48x36",
+    check("bind", "--skeleton", t / "k" / "skeleton.usda", "--mesh", t / "mesh" / "shrub.glb",
+          "--out", t / "small" / "plant.usda")
+    render = check("render", t / "small" / "plant.usda", "--frames", "1001-1002", "--resolution", "48x36",
                    "--spp", 1, "--renderer", "povray", "--out", t / "r")
     assert render["counts"]["rendered"] == 2 and render["failed_frames"] == []
+    assert (t / "r" / "frame.1001.exr").is_file() and (t / "r" / "frame.1002.png").is_file()
     check("demo", "--out", t / "demo", "--frames", 6)
     assert check.seen == {"synth", "mask", "track", "cluster", "skeleton", "extract", "synth-mesh", "bind", "loop",
                           "retime", "scatter", "render", "demo"}
