@@ -43,9 +43,9 @@ fi
 if command -v povray >/dev/null 2>&1; then
     "$windcap" bind --skeleton "$seeds/k/skeleton.usda" --mesh "$seeds/m/shrub.glb" --out "$seeds/b/plant.usda" >/dev/null
     corpus usd "$seeds/b/plant.usda"
-    "$windcap" render "$seeds/b/plant.usda" --renderer povray --frames 0-0 --resolution 16x12 --spp 1 \
+    "$windcap" render "$seeds/b/plant.usda" --renderer povray --frames 1001-1001 --resolution 16x12 --spp 1 \
         --discard-scenes --out "$seeds/r" >/dev/null
-    corpus image "$seeds/r/frame.0000.exr"
+    corpus image "$seeds/r/frame.1001.exr"
 fi
 
 targets=("$@")
