@@ -44,21 +44,15 @@ fn alpha(path: &Path) -> (usize, usize, Vec<f32>) {
     (w, h, px.iter().map(|p| p[3]).collect())
 }
 
-fn render(asset: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    let mut args = vec![
-        "render",
-        asset.to_str().unwrap(),
-        "--frames",
-        "1001-1003",
-        "--resolution",
-        "96x72",
-        "--spp",
-        "4",
-        "--out",
-        out.to_str().unwrap(),
-    ];
+/// The arguments of a small render of `asset` into `out`, with `extra`.
+fn render_args<'a>(asset: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec!["render", asset, "--frames", "1001-1003", "--resolution", "96x72", "--spp", "4", "--out", out];
     args.extend_from_slice(extra);
-    windcap(&args)
+    args
+}
+
+fn render(asset: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    windcap(&render_args(asset.to_str().unwrap(), out.to_str().unwrap(), extra))
 }
 
 #[test]
@@ -167,21 +161,7 @@ fn a_rerun_skips_finished_frames_and_a_failing_frame_does_not_stop_the_others() 
     // where windcap runs.
     let movie = crate::common::windcap_in(
         dir.path(),
-        &[
-            "render",
-            asset.to_str().unwrap(),
-            "--frames",
-            "1001-1003",
-            "--resolution",
-            "96x72",
-            "--spp",
-            "4",
-            "--out",
-            "r",
-            "--renderer",
-            "povray",
-            "--movie",
-        ],
+        &render_args(asset.to_str().unwrap(), "r", &["--renderer", "povray", "--movie"]),
     );
     ok(&movie);
     let probe = std::process::Command::new("ffprobe")
