@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use rand::{RngExt, SeedableRng};
-use windcap::mesh::{Material, Mesh, Model, obj::write_obj, ply::write_ply, read_mesh};
+use windcap::mesh::{AlphaMode, Material, Mesh, Model, OpacityTexture, obj::write_obj, ply::write_ply, read_mesh};
 use windcap::skin::gltf_out::write_glb;
 
 /// Two quads and a triangle, with normals and UVs.
@@ -23,7 +23,15 @@ fn known() -> Model {
         face_vertex_indices: vec![0, 1, 2, 3, 3, 2, 4, 1, 5, 2],
         normals: Some(vec![[0.0, 0.0, 1.0]; 6]),
         uvs: Some(vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.75], [0.25, 0.5]]),
-        material: Some(Material { name: "leaf".into(), base_color: [0.2, 0.5, 0.1], base_color_texture: None }),
+        // A leaf card cut out by an opacity map, seen from both sides.
+        material: Some(Material {
+            name: "leaf".into(),
+            base_color: [0.2, 0.5, 0.1],
+            opacity_texture: Some(OpacityTexture::Own("leaf_alpha.png".into())),
+            alpha_mode: AlphaMode::Mask { cutoff: 0.4 },
+            double_sided: true,
+            ..Material::default()
+        }),
     };
     Model { meshes: vec![mesh] }
 }
@@ -67,13 +75,24 @@ fn same_surface(a: &Mesh, b: &Mesh, what: &str) {
 #[test]
 fn every_format_round_trips_a_known_mesh() {
     let dir = tempfile::tempdir().unwrap();
-    let model = known();
+    let mut model = known();
+    let alpha = dir.path().join("leaf_alpha.png");
+    image::GrayImage::new(4, 4).save(&alpha).unwrap();
+    model.meshes[0].material.as_mut().unwrap().opacity_texture = Some(OpacityTexture::Own(alpha.clone()));
+    let material = |m: &Model| m.meshes[0].material.clone().unwrap();
     let obj = dir.path().join("m.obj");
     write_obj(&obj, &model).unwrap();
     let back = read_mesh(&obj).unwrap();
     assert_eq!(back.meshes[0].face_vertex_counts, [4, 3, 3], "OBJ keeps polygons");
     same_surface(&model.meshes[0], &back.meshes[0], "OBJ");
-    assert_eq!(back.meshes[0].material.as_ref().unwrap().base_color, [0.2, 0.5, 0.1]);
+    let m = material(&back);
+    assert_eq!(m.base_color, [0.2, 0.5, 0.1]);
+    // MTL's map_d has no cutoff (one half, as engines read it) and no sidedness (both, then).
+    assert_eq!(
+        (m.alpha_mode, m.opacity_texture),
+        (AlphaMode::Mask { cutoff: 0.5 }, Some(OpacityTexture::Own(alpha.clone())))
+    );
+    assert!(m.double_sided);
     for binary in [false, true] {
         let ply = dir.path().join(format!("m{binary}.ply"));
         write_ply(&ply, &model, binary).unwrap();
@@ -89,10 +108,19 @@ fn every_format_round_trips_a_known_mesh() {
     let back = read_mesh(&usda).unwrap();
     assert_eq!(back.meshes[0].face_vertex_counts, [4, 3, 3], "USD keeps polygons");
     same_surface(&model.meshes[0], &back.meshes[0], "USD");
+    let m = material(&back);
+    assert_eq!((m.alpha_mode, m.double_sided), (AlphaMode::Mask { cutoff: 0.4 }, true), "USD keeps the cut-out");
+    let own = |t: &Option<OpacityTexture>| match t {
+        Some(OpacityTexture::Own(p)) => std::fs::canonicalize(p).ok(),
+        _ => None,
+    };
+    assert_eq!(own(&m.opacity_texture), std::fs::canonicalize(&alpha).ok(), "USD keeps the opacity map");
     let glb = dir.path().join("m.glb");
     write_glb(&glb, &model, None).unwrap();
     let back = read_mesh(&glb).unwrap();
     same_surface(&model.meshes[0], &back.meshes[0], "GLB");
+    let m = material(&back);
+    assert_eq!((m.alpha_mode, m.double_sided), (AlphaMode::Mask { cutoff: 0.4 }, true), "glTF keeps the cut-out");
     assert_eq!(back.meshes[0].normals.as_ref().unwrap()[0], [0.0, 0.0, 1.0]);
 }
 

@@ -13,7 +13,7 @@ use gltf::buffer::Source;
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
 use crate::error::{Error, Result};
-use crate::mesh::model::{Material, Mesh, Model, guarded};
+use crate::mesh::model::{AlphaMode, Material, Mesh, Model, OpacityTexture, guarded};
 
 /// `uri` as a path inside `folder`, refusing anything that could leave it.
 pub fn resolve_inside(folder: &Path, uri: &str, file: &Path) -> Result<PathBuf> {
@@ -174,7 +174,7 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
             };
             let material = primitive.material();
             let pbr = material.pbr_metallic_roughness();
-            let [r, g, b, _] = pbr.base_color_factor();
+            let [r, g, b, a] = pbr.base_color_factor();
             let texture = match pbr.base_color_texture().map(|t| t.texture().source().source()) {
                 Some(gltf::image::Source::Uri { uri, .. }) if !uri.starts_with("data:") => {
                     Some(resolve_inside(folder, uri, path)?)
@@ -198,8 +198,19 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
                     name: material
                         .name()
                         .map_or_else(|| format!("material{}", material.index().unwrap_or(0)), str::to_string),
+                    // glTF's opacity is the base-colour factor's alpha times its texture's.
+                    opacity_texture: texture.as_ref().map(|_| OpacityTexture::BaseColorAlpha),
                     base_color: [r, g, b],
                     base_color_texture: texture,
+                    opacity: a,
+                    alpha_mode: match material.alpha_mode() {
+                        gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+                        gltf::material::AlphaMode::Mask => {
+                            AlphaMode::Mask { cutoff: material.alpha_cutoff().unwrap_or(0.5) }
+                        }
+                        gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+                    },
+                    double_sided: material.double_sided(),
                 }),
             });
         }

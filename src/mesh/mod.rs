@@ -14,7 +14,7 @@ pub mod usd;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-pub use model::{Material, Mesh, Model};
+pub use model::{AlphaMode, Material, Mesh, Model, OpacityTexture};
 
 /// Reads the plant mesh at `path`, by its extension.
 pub fn read_mesh(path: &Path) -> Result<Model> {

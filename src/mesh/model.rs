@@ -6,14 +6,67 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 
-/// A surface material: what the bind stage carries over to UsdPreviewSurface.
-#[derive(Debug, Clone, PartialEq, Default)]
+/// A surface material: what the bind stage carries over to UsdPreviewSurface and glTF.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Material {
     pub name: String,
     /// Base colour, linear RGB.
     pub base_color: [f32; 3],
     /// The base-colour texture, as the input referred to it (resolved against its folder).
     pub base_color_texture: Option<PathBuf>,
+    /// Opacity where no texture gives it (glTF's base-colour alpha, MTL's `d`): 1 is opaque.
+    pub opacity: f32,
+    /// Where a texture gives the opacity.
+    pub opacity_texture: Option<OpacityTexture>,
+    /// How the opacity cuts the surface out or blends it.
+    pub alpha_mode: AlphaMode,
+    /// Seen from both sides (leaf cards), not culled from behind.
+    pub double_sided: bool,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material {
+            name: String::new(),
+            base_color: [0.8; 3],
+            base_color_texture: None,
+            opacity: 1.0,
+            opacity_texture: None,
+            alpha_mode: AlphaMode::Opaque,
+            double_sided: false,
+        }
+    }
+}
+
+/// Where a material's opacity comes from when a texture gives it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OpacityTexture {
+    /// The base-colour texture's alpha (glTF, UsdPreviewSurface's `outputs:a`).
+    BaseColorAlpha,
+    /// A texture of its own (MTL's `map_d`): its alpha where it has one, else its first channel.
+    Own(PathBuf),
+}
+
+/// How a material's opacity applies (glTF's `alphaMode`; UsdPreviewSurface's
+/// `opacityThreshold`, above 0 for a cut-out).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AlphaMode {
+    /// Opacity ignored.
+    Opaque,
+    /// Cut out where the opacity is below `cutoff`, opaque elsewhere (leaf cards).
+    Mask { cutoff: f32 },
+    /// Blended by the opacity.
+    Blend,
+}
+
+impl Material {
+    /// The cut-out threshold of a masked material.
+    pub fn cutoff(&self) -> Option<f32> {
+        match self.alpha_mode {
+            AlphaMode::Mask { cutoff } => Some(cutoff),
+            _ => None,
+        }
+    }
 }
 
 /// One polygon mesh.

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::mesh::model::{Material, Mesh, Model, guarded};
+use crate::mesh::model::{AlphaMode, Material, Mesh, Model, OpacityTexture, guarded};
 
 /// Reads an OBJ file and the MTL files it names.
 pub fn read_obj(path: &Path) -> Result<Model> {
@@ -30,10 +30,25 @@ pub fn read_obj(path: &Path) -> Result<Model> {
         let normals = (!g.normals.is_empty()).then(|| g.normals.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect());
         // OBJ's v runs up the texture; USD's st does too.
         let uvs = (!g.texcoords.is_empty()).then(|| g.texcoords.chunks_exact(2).map(|p| [p[0], p[1]]).collect());
-        let material = g.material_id.and_then(|i| materials.get(i)).map(|mt| Material {
-            name: mt.name.clone(),
-            base_color: mt.diffuse.unwrap_or([0.8; 3]),
-            base_color_texture: mt.diffuse_texture.as_ref().map(|t| folder.join(t)),
+        let material = g.material_id.and_then(|i| materials.get(i)).map(|mt| {
+            let opacity_texture = mt.dissolve_texture.as_ref().map(|t| OpacityTexture::Own(folder.join(t)));
+            let opacity = mt.dissolve.unwrap_or(1.0);
+            Material {
+                name: mt.name.clone(),
+                base_color: mt.diffuse.unwrap_or([0.8; 3]),
+                base_color_texture: mt.diffuse_texture.as_ref().map(|t| folder.join(t)),
+                // MTL has no cutoff: an opacity map cuts out at one half, as game engines read
+                // `map_d`; a `d` below 1 alone blends.
+                alpha_mode: match (&opacity_texture, opacity < 1.0) {
+                    (Some(_), _) => AlphaMode::Mask { cutoff: 0.5 },
+                    (None, true) => AlphaMode::Blend,
+                    (None, false) => AlphaMode::Opaque,
+                },
+                opacity,
+                opacity_texture,
+                // MTL says nothing of sides; OBJ meshes are drawn from both, as DCCs draw them.
+                double_sided: true,
+            }
         });
         let mesh =
             Mesh { name: m.name, points, face_vertex_counts, face_vertex_indices: g.indices, normals, uvs, material };
@@ -72,6 +87,17 @@ pub fn write_obj(path: &Path, model: &Model) -> Result<()> {
                 let _ = writeln!(mtl, "newmtl {}\nKd {} {} {}", mt.name, c[0], c[1], c[2]);
                 if let Some(t) = &mt.base_color_texture {
                     let _ = writeln!(mtl, "map_Kd {}", t.display());
+                }
+                if mt.opacity < 1.0 {
+                    let _ = writeln!(mtl, "d {}", mt.opacity);
+                }
+                let opacity_map = match &mt.opacity_texture {
+                    Some(OpacityTexture::Own(t)) => Some(t),
+                    Some(OpacityTexture::BaseColorAlpha) => mt.base_color_texture.as_ref(),
+                    None => None,
+                };
+                if let Some(t) = opacity_map {
+                    let _ = writeln!(mtl, "map_d {}", t.display());
                 }
             }
         }

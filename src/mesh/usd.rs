@@ -13,9 +13,9 @@ use openusd::sdf::Value;
 use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 
 use crate::error::Result;
-use crate::mesh::model::{Mesh, Model, guarded};
+use crate::mesh::model::{AlphaMode, Mesh, Model, OpacityTexture, guarded};
 use crate::usd::read::{bad, bound_material, open_stage, world_transform};
-use crate::usd::tokens::{ST, ST_INDICES};
+use crate::usd::tokens::{DOUBLE_SIDED, ST, ST_INDICES};
 
 /// The material bound to `prim`, its texture resolved against the USD file's folder (and
 /// refused if it leaves it).
@@ -26,10 +26,28 @@ fn material_of(stage: &Stage, prim: &openusd::usd::Prim, file: &Path) -> Result<
         Some(t) => Some(crate::mesh::gltf::resolve_inside(folder, t, file)?),
         None => None,
     };
+    let opacity_texture = match &m.opacity_texture {
+        // The base-colour texture's own alpha, or any other texture's channel.
+        Some((t, true)) if Some(t) == m.diffuse_texture.as_ref() => Some(OpacityTexture::BaseColorAlpha),
+        Some((t, _)) => Some(OpacityTexture::Own(crate::mesh::gltf::resolve_inside(folder, t, file)?)),
+        None => None,
+    };
+    let opacity = m.opacity.unwrap_or(1.0);
+    // UsdPreviewSurface cuts out below a threshold above 0, and blends otherwise.
+    let alpha_mode = match m.opacity_threshold.filter(|t| *t > 0.0) {
+        Some(cutoff) => AlphaMode::Mask { cutoff },
+        None if opacity_texture.is_some() || opacity < 1.0 => AlphaMode::Blend,
+        None => AlphaMode::Opaque,
+    };
+    let double_sided = matches!(prim.attribute(DOUBLE_SIDED).get::<bool>(), Ok(Some(true)));
     Ok(Some(crate::mesh::Material {
         name: m.name,
         base_color: m.diffuse_color.unwrap_or([0.8; 3]),
         base_color_texture,
+        opacity,
+        opacity_texture,
+        alpha_mode,
+        double_sided,
     }))
 }
 

@@ -10,7 +10,7 @@ use nalgebra::Matrix4;
 use serde_json::{Value, json};
 
 use crate::error::{Error, Result};
-use crate::mesh::Model;
+use crate::mesh::{AlphaMode, Model};
 use crate::skeleton::{Skeleton, Transform};
 use crate::skin::weights::Weights;
 
@@ -129,11 +129,20 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&GltfSkin>) -> Result<
         let mut primitive = json!({ "attributes": attributes, "indices": indices, "mode": 4 });
         if let Some(mt) = &m.material {
             let c = mt.base_color;
-            materials.push(json!({
+            let mut material = json!({
                 "name": mt.name,
-                "pbrMetallicRoughness": { "baseColorFactor": [c[0], c[1], c[2], 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.8 },
-                "doubleSided": true,
-            }));
+                "pbrMetallicRoughness": { "baseColorFactor": [c[0], c[1], c[2], mt.opacity], "metallicFactor": 0.0, "roughnessFactor": 0.8 },
+                "doubleSided": mt.double_sided,
+            });
+            match mt.alpha_mode {
+                AlphaMode::Opaque => {}
+                AlphaMode::Mask { cutoff } => {
+                    material["alphaMode"] = json!("MASK");
+                    material["alphaCutoff"] = json!(cutoff);
+                }
+                AlphaMode::Blend => material["alphaMode"] = json!("BLEND"),
+            }
+            materials.push(material);
             primitive["material"] = json!(materials.len() - 1);
         }
         meshes.push(json!({ "name": m.name, "primitives": [primitive] }));

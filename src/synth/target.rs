@@ -90,7 +90,7 @@ pub fn make_target(o: &TargetOptions) -> Result<Model> {
         name: "bark".into(),
         normals: Some(Vec::new()),
         uvs: Some(Vec::new()),
-        material: Some(Material { name: "bark".into(), base_color: [0.23, 0.14, 0.08], base_color_texture: None }),
+        material: Some(Material { name: "bark".into(), base_color: [0.23, 0.14, 0.08], ..Material::default() }),
         ..Mesh::default()
     };
     for b in &branches {
@@ -132,7 +132,13 @@ pub fn make_target(o: &TargetOptions) -> Result<Model> {
         name: "leaves".into(),
         normals: Some(Vec::new()),
         uvs: Some(Vec::new()),
-        material: Some(Material { name: "leaf".into(), base_color: [0.16, 0.42, 0.09], base_color_texture: None }),
+        // Leaf cards, seen from both sides.
+        material: Some(Material {
+            name: "leaf".into(),
+            base_color: [0.16, 0.42, 0.09],
+            double_sided: true,
+            ..Material::default()
+        }),
         ..Mesh::default()
     };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(o.seed ^ 0x5eed);

@@ -10,7 +10,7 @@ use std::path::Path;
 use nalgebra::Matrix4;
 
 use crate::error::Result;
-use crate::mesh::Model;
+use crate::mesh::{AlphaMode, Model, OpacityTexture};
 use crate::skeleton::Skeleton;
 use crate::skin::weights::Weights;
 use crate::usd::skel::{api_schemas, asset_info, primvar_metadata, variant_selection, write_skeleton_prims};
@@ -18,13 +18,14 @@ use crate::usd::tokens::{
     DIFFUSE_COLOR, DOUBLE_SIDED, EXTENT, EXTENTS_HINT, FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM,
     GEOM_MODEL_API, GEOM_PRIM, INFO_ID, INPUTS_FILE, INPUTS_ST, INPUTS_VARNAME, INTERPOLATION, JOINT_INDICES,
     JOINT_WEIGHTS, KIND, LOD_VARIANT_SET, LOOKS_PRIM, MATERIAL, MATERIAL_BINDING, MATERIAL_BINDING_API, MESH, NORMALS,
-    OUTPUTS_RESULT, OUTPUTS_RGB, OUTPUTS_SURFACE, PLACEMENT_CUSTOM_DATA, POINTS_ATTR, PREVIEW_SURFACE,
-    PRIMVAR_READER_FLOAT2, REPLICA_PRIM, ROUGHNESS, SCOPE, SHADER, SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA,
-    SKELETON_PRIM, SKELETON_REL, ST, SUBDIVISION_SCHEME, UV_TEXTURE, XFORM, make_identifier,
+    OPACITY, OPACITY_THRESHOLD, OUTPUTS_A, OUTPUTS_R, OUTPUTS_RESULT, OUTPUTS_RGB, OUTPUTS_SURFACE,
+    PLACEMENT_CUSTOM_DATA, POINTS_ATTR, PREVIEW_SURFACE, PRIMVAR_READER_FLOAT2, REPLICA_PRIM, ROUGHNESS, SCOPE, SHADER,
+    SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA, SKELETON_PRIM, SKELETON_REL, ST, SUBDIVISION_SCHEME, UV_TEXTURE,
+    XFORM, make_identifier,
 };
 use crate::usd::usda::{
-    Lines, Metadata, Specifier, Timing, f32_array, float2_array, float3, float3_array, int_array, matrix4d, quoted,
-    write_header,
+    Lines, Metadata, Specifier, Timing, f32_array, f32_text, float2_array, float3, float3_array, int_array, matrix4d,
+    quoted, write_header,
 };
 
 /// One level of detail of the bound plant: a skeleton and every mesh's weights on it.
@@ -189,8 +190,10 @@ fn write_mesh_prim(
             l.attr("matrix4d", GEOM_BIND_TRANSFORM, matrix4d(&Matrix4::identity()), &[]);
             l.rel(SKELETON_REL, &s.skeleton);
         }
-        // Leaf cards are seen from both sides (as the glTF out says of every material).
-        l.attr("uniform bool", DOUBLE_SIDED, "1", &[]);
+        // Leaf cards are seen from both sides; a mesh whose source says nothing (no material)
+        // is drawn from both, as the importer found it.
+        let both_sides = m.material.as_ref().is_none_or(|mt| mt.double_sided);
+        l.attr("uniform bool", DOUBLE_SIDED, if both_sides { "1" } else { "0" }, &[]);
         l.attr("uniform token", SUBDIVISION_SCHEME, quoted("none"), &[]);
     });
     id
@@ -229,19 +232,38 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
                         ),
                         None => l.attr("color3f", DIFFUSE_COLOR, float3(mt.base_color), &[]),
                     };
+                    write_opacity(l, &base, mt);
                     l.attr("float", ROUGHNESS, "0.8", &[]);
                     l.declare("token", OUTPUTS_SURFACE);
                 });
-                if let Some(tex) = &mt.base_color_texture {
+                let alpha_of_base = matches!(mt.opacity_texture, Some(OpacityTexture::BaseColorAlpha))
+                    && mt.alpha_mode != AlphaMode::Opaque;
+                let own_opacity = match (&mt.opacity_texture, mt.alpha_mode) {
+                    (Some(OpacityTexture::Own(t)), mode) if mode != AlphaMode::Opaque => Some(t),
+                    _ => None,
+                };
+                let textures =
+                    [("Texture", mt.base_color_texture.as_ref(), OUTPUTS_RGB), ("Opacity", own_opacity, OUTPUTS_R)];
+                for (name, tex, output) in textures {
+                    let Some(tex) = tex else { continue };
                     let file = crate::output::relative_path(out_dir, tex);
                     l.line("");
-                    l.prim(Specifier::Def, Some(SHADER), "Texture", &[], |l| {
+                    l.prim(Specifier::Def, Some(SHADER), name, &[], |l| {
                         l.attr("uniform token", INFO_ID, quoted(UV_TEXTURE), &[]);
                         l.attr("asset", INPUTS_FILE, format!("@{}@", file.display()), &[]);
                         let st = format!("<{base}/ST.{OUTPUTS_RESULT}>");
                         l.attr("float2", &format!("{INPUTS_ST}.connect"), st, &[]);
-                        l.declare("float3", OUTPUTS_RGB);
+                        if output == OUTPUTS_RGB {
+                            if alpha_of_base {
+                                l.declare("float", OUTPUTS_A);
+                            }
+                            l.declare("float3", OUTPUTS_RGB);
+                        } else {
+                            l.declare("float", OUTPUTS_R);
+                        }
                     });
+                }
+                if mt.base_color_texture.is_some() || own_opacity.is_some() {
                     l.line("");
                     l.prim(Specifier::Def, Some(SHADER), "ST", &[], |l| {
                         l.attr("uniform token", INFO_ID, quoted(PRIMVAR_READER_FLOAT2), &[]);
@@ -253,6 +275,29 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
         }
     });
     l.line("");
+}
+
+/// The surface's `inputs:opacity` (a value, or connected to the base-colour texture's alpha or
+/// an opacity texture's red) and, for a cut-out, `inputs:opacityThreshold`; nothing for an
+/// opaque material. `base` is the material prim's path.
+fn write_opacity(l: &mut Lines, base: &str, mt: &crate::mesh::Material) {
+    if mt.alpha_mode == AlphaMode::Opaque {
+        return;
+    }
+    match &mt.opacity_texture {
+        Some(OpacityTexture::BaseColorAlpha) if mt.base_color_texture.is_some() => {
+            l.attr("float", &format!("{OPACITY}.connect"), format!("<{base}/Texture.{OUTPUTS_A}>"), &[]);
+        }
+        Some(OpacityTexture::Own(_)) => {
+            l.attr("float", &format!("{OPACITY}.connect"), format!("<{base}/Opacity.{OUTPUTS_R}>"), &[]);
+        }
+        _ => {
+            l.attr("float", OPACITY, f32_text(f64::from(mt.opacity)), &[]);
+        }
+    }
+    if let Some(cutoff) = mt.cutoff() {
+        l.attr("float", OPACITY_THRESHOLD, f32_text(f64::from(cutoff)), &[]);
+    }
 }
 
 /// Writes `model` as a plain (unbound) USD stage: an `Xform` root (kind `component`) with its

@@ -12,7 +12,9 @@ use openusd::sdf::Value;
 use openusd::usd::{Prim, Stage, TimeCode};
 
 use crate::error::{Error, Result};
-use crate::usd::tokens::{DIFFUSE_COLOR, INFO_ID, INPUTS_FILE, MATERIAL_BINDING, PREVIEW_SURFACE};
+use crate::usd::tokens::{
+    DIFFUSE_COLOR, INFO_ID, INPUTS_FILE, MATERIAL_BINDING, OPACITY, OPACITY_THRESHOLD, OUTPUTS_A, PREVIEW_SURFACE,
+};
 
 /// An error about the USD file at `path`.
 pub fn bad(path: &Path, what: impl std::fmt::Display) -> Error {
@@ -86,6 +88,13 @@ pub struct PreviewMaterial {
     pub diffuse_color: Option<[f32; 3]>,
     /// The `inputs:file` of a texture connected to the diffuse colour, as authored.
     pub diffuse_texture: Option<String>,
+    /// `inputs:opacity`, when authored as a value.
+    pub opacity: Option<f32>,
+    /// The texture connected to the opacity, as authored, and whether through its alpha
+    /// (`outputs:a`) rather than a colour channel.
+    pub opacity_texture: Option<(String, bool)>,
+    /// `inputs:opacityThreshold`, when authored.
+    pub opacity_threshold: Option<f32>,
 }
 
 /// The UsdPreviewSurface material bound to `prim`, if any.
@@ -97,7 +106,19 @@ pub fn bound_material(stage: &Stage, prim: &Prim) -> Option<PreviewMaterial> {
         Ok(Some(Value::Token(t))) => Some(t.as_str().to_string()),
         _ => None,
     };
-    let mut out = PreviewMaterial { name, diffuse_color: None, diffuse_texture: None };
+    let mut out = PreviewMaterial {
+        name,
+        diffuse_color: None,
+        diffuse_texture: None,
+        opacity: None,
+        opacity_texture: None,
+        opacity_threshold: None,
+    };
+    let file_of =
+        |source: &openusd::sdf::Path| match stage.prim(source.prim_path()).attribute(INPUTS_FILE).get::<Value>() {
+            Ok(Some(Value::AssetPath(a))) => Some(a.authored_path.clone()),
+            _ => None,
+        };
     for shader in stage.prim(material.clone()).children().unwrap_or_default() {
         if token(&shader, INFO_ID).as_deref() != Some(PREVIEW_SURFACE) {
             continue;
@@ -107,10 +128,18 @@ pub fn bound_material(stage: &Stage, prim: &Prim) -> Option<PreviewMaterial> {
             out.diffuse_color = Some(c);
         }
         for source in colour.connections().unwrap_or_default() {
-            let texture = stage.prim(source.prim_path());
-            if let Ok(Some(Value::AssetPath(a))) = texture.attribute(INPUTS_FILE).get::<Value>() {
-                out.diffuse_texture = Some(a.authored_path.clone());
-            }
+            out.diffuse_texture = file_of(&source).or(out.diffuse_texture);
+        }
+        let opacity = shader.attribute(OPACITY);
+        if let Ok(Some(v)) = opacity.get::<f32>() {
+            out.opacity = Some(v);
+        }
+        for source in opacity.connections().unwrap_or_default() {
+            let through_alpha = source.as_str().ends_with(&format!(".{OUTPUTS_A}"));
+            out.opacity_texture = file_of(&source).map(|f| (f, through_alpha)).or(out.opacity_texture);
+        }
+        if let Ok(Some(v)) = shader.attribute(OPACITY_THRESHOLD).get::<f32>() {
+            out.opacity_threshold = Some(v);
         }
     }
     Some(out)

@@ -93,8 +93,39 @@ def test_extents_hint_holds_the_plant_over_the_whole_clip(bound):
     # A plant this size is skinned at every frame for its hint: tight (every other frame is
     # sampled here).
     assert (reach_lo - lo).max() < 0.02 * size and (hi - reach_hi).max() < 0.02 * size
-    for prim in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren():
-        assert UsdGeom.Mesh(prim).GetDoubleSidedAttr().Get() is True
+    # As the source GLB's materials say: leaf cards from both sides, the closed bark not.
+    sides = {p.GetName(): UsdGeom.Mesh(p).GetDoubleSidedAttr().Get()
+             for p in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren()}
+    assert sides == {"bark": False, "leaves": True}
+
+
+def test_an_alpha_cut_card_keeps_its_cut_out_in_usd(windcap, default_extract, tmp_path):
+    """An OBJ leaf card whose MTL cuts it out with an opacity map (map_d): usd-core reads the
+    opacity connection, the threshold and doubleSided back from the bound plant."""
+    import cv2
+
+    alpha = np.zeros((16, 16), np.uint8)
+    cv2.circle(alpha, (8, 8), 6, 255, -1)
+    cv2.imwrite(str(tmp_path / "leaf_alpha.png"), alpha)
+    (tmp_path / "card.mtl").write_text("newmtl leaf\nKd 0.2 0.5 0.1\nmap_d leaf_alpha.png\n")
+    (tmp_path / "card.obj").write_text(
+        "mtllib card.mtl\no card\nv -0.1 0 0\nv 0.1 0 0\nv 0.1 0.3 0\nv -0.1 0.3 0\n"
+        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl leaf\nf 1/1 2/2 3/3 4/4\n")
+    out = tmp_path / "bound" / "card.usda"
+    windcap("bind", "--skeleton", default_extract / "skeleton.usda", "--mesh", tmp_path / "card.obj", "--out", out)
+    assert validate(out) == []
+    stage = Usd.Stage.Open(str(out))
+    mesh = next(p for p in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren())
+    assert UsdGeom.Mesh(mesh).GetDoubleSidedAttr().Get() is True
+    material, _ = UsdShade.MaterialBindingAPI(mesh).ComputeBoundMaterial()
+    surface = material.ComputeSurfaceSource()[0]
+    threshold = surface.GetInput("opacityThreshold").Get()
+    source, output, _ = surface.GetInput("opacity").GetConnectedSource()
+    texture = UsdShade.Shader(source.GetPrim())
+    print(f"opacity <- {source.GetPath()}.{output}, threshold {threshold}, file {texture.GetInput('file').Get()}")
+    assert abs(threshold - 0.5) < 1e-6 and output == "r"
+    assert texture.GetIdAttr().Get() == "UsdUVTexture"
+    assert texture.GetInput("file").Get().resolvedPath == str((tmp_path / "leaf_alpha.png").resolve())
 
 
 def read_ply_points(path):
