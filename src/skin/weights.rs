@@ -88,9 +88,12 @@ fn raw_weights(p: &Vector3<f64>, bones: &[Prepared], o: &WeightOptions, floor: f
         }
     }
     let nearest = best[0].0.sqrt().max(floor);
-    // Relative to the nearest, so that (1/d)^dropoff cannot underflow for far points.
+    // Relative to the nearest, so that (1/d)^dropoff cannot underflow for far points; a whole
+    // dropoff (the default 4) by repeated multiplication, the same to rounding and far cheaper.
+    let whole = (o.dropoff.fract() == 0.0 && o.dropoff.abs() <= 64.0).then_some(o.dropoff as i32);
+    let power = |x: f64| whole.map_or_else(|| x.powf(o.dropoff), |n| x.powi(n));
     let mut w: Vec<(u32, f64)> =
-        best[..k].iter().map(|&(d2, joint)| (joint, (nearest / d2.sqrt().max(floor)).powf(o.dropoff))).collect();
+        best[..k].iter().map(|&(d2, joint)| (joint, power(nearest / d2.sqrt().max(floor)))).collect();
     strongest(&mut w, k);
     (w, nearest)
 }

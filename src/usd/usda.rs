@@ -3,13 +3,14 @@
 //! every bracket balanced in one place.
 //!
 //! Numbers are written in their shortest form that reads back to the same value (Rust's
-//! `Display` for `f32` and `f64`), negative zero as `0`: the same values always give the same
+//! `Display` for `f64`, the `zmij` crate for the `f32` arrays), negative zero as `0`: the same values always give the same
 //! bytes, so files diff line by line. Quaternions are written real part first, `(w, x, y, z)`,
 //! as USD's text format has them.
 
 use std::fmt::Write;
 
 use nalgebra::{Matrix4, UnitQuaternion, Vector3};
+use rayon::prelude::*;
 
 use crate::skeleton::Transform;
 use crate::usd::tokens::{
@@ -38,8 +39,32 @@ pub fn f32x3(v: &Vector3<f64>) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
+/// Appends `v` in its shortest round-trip form, negative zero as `0`, positional as `Display`
+/// writes it (`1`, `0.25`, `0.0000001`), made by the `zmij` crate: several times faster, and
+/// the mesh arrays of a bound plant are millions of numbers. (Where two shortest forms read
+/// back the same, `zmij` and `Display` may pick different ones.)
+fn push_f32(s: &mut String, v: f32) {
+    let v = v + 0.0;
+    let mut buffer = zmij::Buffer::new();
+    let text = buffer.format(v);
+    match text.strip_suffix(".0") {
+        Some(whole) => s.push_str(whole),
+        // An exponent (tiny or huge values): `Display` writes every digit out.
+        None if text.contains('e') => {
+            let _ = write!(s, "{v}");
+        }
+        None => s.push_str(text),
+    }
+}
+
 fn write_float3(s: &mut String, v: &[f32; 3]) {
-    let _ = write!(s, "({}, {}, {})", v[0] + 0.0, v[1] + 0.0, v[2] + 0.0);
+    s.push('(');
+    push_f32(s, v[0]);
+    s.push_str(", ");
+    push_f32(s, v[1]);
+    s.push_str(", ");
+    push_f32(s, v[2]);
+    s.push(')');
 }
 
 /// `(w, x, y, z)` in single precision.
@@ -74,18 +99,36 @@ pub fn matrix4d(m: &Matrix4<f64>) -> String {
 
 /// `[a, b, ...]` with each item written by `write`, into one string (a mesh's millions of
 /// numbers are not each made a string of their own).
-pub fn array_of<T>(items: &[T], mut write: impl FnMut(&mut String, &T)) -> String {
-    let mut s = String::with_capacity(2 + items.len() * 12);
+pub fn array_of<T: Sync>(items: &[T], write: impl Fn(&mut String, &T) + Sync) -> String {
+    let write_run = |run: &[T]| {
+        let mut s = String::with_capacity(run.len() * 12);
+        for (i, v) in run.iter().enumerate() {
+            if i > 0 {
+                s.push_str(", ");
+            }
+            write(&mut s, v);
+        }
+        s
+    };
+    // A mesh's millions of numbers are formatted in runs on every core, joined in order.
+    let runs: Vec<String> = match items.len() {
+        n if n > 4 * ARRAY_RUN => items.par_chunks(ARRAY_RUN).map(write_run).collect(),
+        _ => vec![write_run(items)],
+    };
+    let mut s = String::with_capacity(2 + runs.iter().map(|r| r.len() + 2).sum::<usize>());
     s.push('[');
-    for (i, v) in items.iter().enumerate() {
+    for (i, run) in runs.iter().enumerate() {
         if i > 0 {
             s.push_str(", ");
         }
-        write(&mut s, v);
+        s.push_str(run);
     }
     s.push(']');
     s
 }
+
+/// Items of an array formatted together, one task each, when the array is long.
+const ARRAY_RUN: usize = 16_384;
 
 /// `[(x, y, z), ...]` of `f32` triples.
 pub fn float3_array(values: &[[f32; 3]]) -> String {
@@ -95,22 +138,22 @@ pub fn float3_array(values: &[[f32; 3]]) -> String {
 /// `[(x, y), ...]` of `f32` pairs.
 pub fn float2_array(values: &[[f32; 2]]) -> String {
     array_of(values, |s, v| {
-        let _ = write!(s, "({}, {})", v[0] + 0.0, v[1] + 0.0);
+        s.push('(');
+        push_f32(s, v[0]);
+        s.push_str(", ");
+        push_f32(s, v[1]);
+        s.push(')');
     })
 }
 
 /// `[a, b, ...]` of `f32` values in their shortest round-trip form.
 pub fn f32_array(values: &[f32]) -> String {
-    array_of(values, |s, v| {
-        let _ = write!(s, "{}", v + 0.0);
-    })
+    array_of(values, |s, v| push_f32(s, *v))
 }
 
 /// `[a, b, ...]` of integers.
 pub fn int_array(values: &[u32]) -> String {
-    array_of(values, |s, v| {
-        let _ = write!(s, "{v}");
-    })
+    array_of(values, |s, v| s.push_str(itoa::Buffer::new().format(*v)))
 }
 
 /// `[a, b, c]` of already formatted items.
@@ -236,11 +279,19 @@ impl Lines {
     /// Writes an attribute, `type name = value`, with its metadata in parentheses when there
     /// is any.
     pub fn attr(&mut self, type_name: &str, name: &str, value: impl AsRef<str>, metadata: &[Metadata]) -> &mut Self {
-        let head = format!("{type_name} {name} = {}", value.as_ref());
-        if metadata.is_empty() {
-            return self.line(head);
+        // Pushed piece by piece: a mesh's value is hundreds of megabytes, copied once.
+        for _ in 0..self.depth {
+            self.text.push_str("    ");
         }
-        self.open(format!("{head} ("));
+        for piece in [type_name, " ", name, " = ", value.as_ref()] {
+            self.text.push_str(piece);
+        }
+        if metadata.is_empty() {
+            self.text.push('\n');
+            return self;
+        }
+        self.text.push_str(" (\n");
+        self.depth += 1;
         self.metadata(metadata);
         self.close(")")
     }
@@ -343,6 +394,34 @@ impl Metadata {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fast_f32_text_is_shortest_positional_and_reads_back() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut values = vec![0.0, -0.0, 1.0, -2.5, 0.1, 1e-7, 3.4e38, 1.17e-38, 123456.79, 16777216.0];
+        for _ in 0..200_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let v = f32::from_bits(state as u32);
+            if v.is_finite() {
+                values.push(v);
+            }
+            // Values of a mesh's size too, where the fast path runs.
+            values.push((state >> 40) as f32 / 1e6 - 8.0);
+        }
+        let mut same = 0;
+        for &v in &values {
+            let mut s = String::new();
+            push_f32(&mut s, v);
+            let display = format!("{}", v + 0.0);
+            assert_eq!(s.parse::<f32>().unwrap().to_bits(), (v + 0.0).to_bits(), "{s} for {v:e}");
+            assert!(s.len() <= display.len() && !s.contains('e'), "{s} for {display}");
+            same += usize::from(s == display);
+        }
+        // The same text as `Display` but for ties between two shortest forms.
+        assert!(same as f64 > 0.999 * values.len() as f64, "{same} of {}", values.len());
+    }
 
     #[test]
     fn numbers_and_transforms() {
