@@ -15,16 +15,18 @@ fn main() -> anyhow::Result<()> {
     let skeleton = read_skeleton_asset(std::path::Path::new(&args[1]))?;
     let model = windcap::mesh::read_mesh(std::path::Path::new(&args[2]))?;
     let frames: usize = args[3].parse()?;
+    // Placed on the mesh as `windcap bind` places it.
     let world_from_skel = fit_transform(&skeleton, &model, &Fit::Height)?;
+    let skeleton = skeleton.placed(&world_from_skel).ok_or_else(|| anyhow::anyhow!("the fit is not a similarity"))?;
     let start = Instant::now();
-    let bound = bind_model(&skeleton, &model, &world_from_skel, &WeightOptions::default())?;
+    let bound = bind_model(&skeleton, &model, &WeightOptions::default())?;
     let bind_s = start.elapsed().as_secs_f64();
     let start = Instant::now();
     let mut checksum = 0.0f64;
     for k in 0..frames {
         let clip = skeleton.frames();
         let f = k * (clip - 1) / frames.max(2).saturating_sub(1).max(1);
-        let skinned = skinned_frame(&skeleton, &model, &bound, &world_from_skel, f.min(clip - 1));
+        let skinned = skinned_frame(&skeleton, &model, &bound, f.min(clip - 1));
         checksum += skinned.iter().flatten().map(|p| p[1] as f64).sum::<f64>();
     }
     let lbs_s = start.elapsed().as_secs_f64() / frames as f64;

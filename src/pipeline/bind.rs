@@ -106,9 +106,7 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
         )
     })?;
     let levels: Vec<Skeleton> = placed.variants().map(Skeleton::level_alone).collect();
-    let identity = Matrix4::identity();
-    let weights: Vec<Vec<Weights>> =
-        levels.iter().map(|s| bind_model(s, model, &identity, &o.weights)).collect::<Result<_>>()?;
+    let weights: Vec<Vec<Weights>> = levels.iter().map(|s| bind_model(s, model, &o.weights)).collect::<Result<_>>()?;
     let out_dir = folder_of(&o.out);
     crate::output::create_dir(&out_dir)?;
     let skeleton_asset = relative_path(&out_dir, &o.skeleton).display().to_string();
@@ -116,7 +114,7 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
         name: o.name.clone(),
         levels: levels.iter().zip(&weights).map(|(skeleton, weights)| BoundLevel { skeleton, weights }).collect(),
         // The skeleton file's joints are its own; placed anywhere else they are written in.
-        skeleton_reference: (!o.flatten && world_from_skel == identity).then(|| skeleton_asset.clone()),
+        skeleton_reference: (!o.flatten && world_from_skel == Matrix4::identity()).then(|| skeleton_asset.clone()),
         skeleton_asset,
         world_from_skel,
         model,
@@ -128,8 +126,7 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
         write_glb(glb, model, Some(&skin))?;
     }
     let bake_dir = o.bake_dir.clone().unwrap_or_else(|| out_dir.clone());
-    let baked =
-        crate::skin::bake::write_baked_frames(&levels[0], model, &weights[0], &identity, &o.bake_frames, &bake_dir)?;
+    let baked = crate::skin::bake::write_baked_frames(&levels[0], model, &weights[0], &o.bake_frames, &bake_dir)?;
     Ok(BindSummary {
         meshes: model.meshes.len(),
         points: model.point_count(),

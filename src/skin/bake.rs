@@ -3,8 +3,6 @@
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::Matrix4;
-
 use crate::error::{Error, Result};
 use crate::mesh::Model;
 use crate::skeleton::Skeleton;
@@ -20,14 +18,13 @@ pub fn check_frames(skeleton: &Skeleton, frames: &[usize]) -> Result<()> {
     }
 }
 
-/// Writes the skinned points of `model` at each of `frames` (0 is the clip's first) into
+/// Writes the skinned points of `model` (bound to the placed `skeleton`) at each of `frames` (0 is the clip's first) into
 /// `dir`, and returns the files written. A frame past the clip is refused before any is
 /// written.
 pub fn write_baked_frames(
     skeleton: &Skeleton,
     model: &Model,
     weights: &[Weights],
-    world_from_skel: &Matrix4<f64>,
     frames: &[usize],
     dir: &Path,
 ) -> Result<Vec<PathBuf>> {
@@ -38,7 +35,7 @@ pub fn write_baked_frames(
     crate::output::create_dir(dir)?;
     let mut written = Vec::new();
     for &f in frames {
-        let skinned = skinned_frame(skeleton, model, weights, world_from_skel, f);
+        let skinned = skinned_frame(skeleton, model, weights, f);
         let mut meshes = model.meshes.clone();
         for (m, p) in meshes.iter_mut().zip(skinned) {
             m.points = p;

@@ -1,12 +1,12 @@
 //! `windcap bind`: an extracted skeleton fitted to a plant mesh and bound to it by distance.
 //!
-//! The skeleton is the model [`crate::skeleton::Skeleton`] (read from the `.json` beside the
-//! given skeleton asset: the same joints and poses, in a form windcap reads back exactly). The fit is a similarity (uniform scale, then
-//! translation) `world_from_skel` put on the `Skeleton` prim; each mesh's
-//! `geomBindTransform` is its inverse, so the meshes stay where they are at the bind pose and
-//! the weights are computed in skeleton space, against the branch bones at the bind pose.
+//! The skeleton is the model [`crate::skeleton::Skeleton`]. The fit is a similarity
+//! `world_from_skel` ([`fit_transform`]) baked into the skeleton's joints
+//! ([`Skeleton::placed`]), so the placed skeleton lives in the mesh's own space: the weights
+//! are computed there, against the branch bones at the bind pose, and the meshes skin with the
+//! identity as their `geomBindTransform`.
 
-use nalgebra::{Matrix4, Point3, Vector3};
+use nalgebra::{Matrix4, Vector3};
 
 use crate::error::{Error, Result};
 use crate::mesh::Model;
@@ -81,26 +81,17 @@ pub fn fit_transform(s: &Skeleton, model: &Model, fit: &Fit) -> Result<Matrix4<f
     }
 }
 
-/// Binds every mesh of `model` to `s`, placed by `world_from_skel`: each mesh's weights.
-pub fn bind_model(
-    s: &Skeleton,
-    model: &Model,
-    world_from_skel: &Matrix4<f64>,
-    o: &WeightOptions,
-) -> Result<Vec<Weights>> {
-    let skel_from_world =
-        world_from_skel.try_inverse().ok_or_else(|| Error::option("fit", "the fit is not invertible"))?;
+/// Binds every mesh of `model` to the placed skeleton `s` (in the mesh's space): each mesh's
+/// weights.
+pub fn bind_model(s: &Skeleton, model: &Model, o: &WeightOptions) -> Result<Vec<Weights>> {
     let bones = bones(s);
     let bar = crate::progress::bar(model.meshes.len(), "bind");
     let out = model
         .meshes
         .iter()
         .map(|m| {
-            let points: Vec<Vector3<f64>> = m
-                .points
-                .iter()
-                .map(|p| skel_from_world.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64)).coords)
-                .collect();
+            let points: Vec<Vector3<f64>> =
+                m.points.iter().map(|p| Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect();
             let weights = compute_weights(&points, (&m.face_vertex_counts, &m.face_vertex_indices), &bones, o)?;
             bar.inc(1);
             Ok(weights)
@@ -110,15 +101,10 @@ pub fn bind_model(
     out
 }
 
-/// The skinned points of every mesh of `model` at clip frame `frame`, in world space.
-pub fn skinned_frame(
-    s: &Skeleton,
-    model: &Model,
-    weights: &[Weights],
-    world_from_skel: &Matrix4<f64>,
-    frame: usize,
-) -> Vec<Vec<[f32; 3]>> {
-    let geom_bind = world_from_skel.try_inverse().unwrap_or_else(Matrix4::identity);
-    let meshes = model.meshes.iter().zip(weights).map(|(m, w)| (m.points.as_slice(), w, &geom_bind));
-    skin_meshes_at(s, frame, world_from_skel, meshes)
+/// The skinned points of every mesh of `model` at clip frame `frame`, skinned by the placed
+/// skeleton `s` (in the mesh's space).
+pub fn skinned_frame(s: &Skeleton, model: &Model, weights: &[Weights], frame: usize) -> Vec<Vec<[f32; 3]>> {
+    let identity = Matrix4::identity();
+    let meshes = model.meshes.iter().zip(weights).map(|(m, w)| (m.points.as_slice(), w, &identity));
+    skin_meshes_at(s, frame, &identity, meshes)
 }

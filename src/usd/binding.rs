@@ -114,7 +114,7 @@ pub fn bound_usda(a: &BoundPlantUsd) -> String {
         l.variant_set(LOD_VARIANT_SET, a.levels.iter().map(|level| level.skeleton.variant.as_str()), |l, name| {
             let level = a.levels.iter().find(|level| level.skeleton.variant == name).expect("a level per variant");
             if a.skeleton_reference.is_none() {
-                write_skeleton_prims(l, &root, level.skeleton, None);
+                write_skeleton_prims(l, &root, level.skeleton);
                 l.line("");
             }
             l.prim(Specifier::Over, None, GEOM_PRIM, &[], |l| {

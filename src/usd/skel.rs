@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use nalgebra::{Matrix4, Vector3};
+use nalgebra::Vector3;
 
 use crate::error::Result;
 use crate::skeleton::{Skeleton, Transform};
@@ -14,12 +14,10 @@ use crate::usd::tokens::{
     ANIMATION_PRIM, ANIMATION_SOURCE, API_SCHEMAS, BIND_TRANSFORMS, DISPLAY_COLOR, ELEMENT_SIZE, EXTENT,
     GEOM_BIND_TRANSFORM, INTERPOLATION, JOINT_INDICES, JOINT_WEIGHTS, JOINTS, KIND, LOD_VARIANT_SET, POINTS,
     POINTS_ATTR, REPLICA_PRIM, REST_TRANSFORMS, ROTATIONS, SCALES, SKEL_ANIMATION, SKEL_BINDING_API, SKEL_ROOT,
-    SKELETON, SKELETON_PRIM, SKELETON_REL, TRANSLATIONS, WIDTHS, XFORM, XFORM_OP_ORDER, XFORM_OP_TRANSFORM,
-    make_identifier,
+    SKELETON, SKELETON_PRIM, SKELETON_REL, TRANSLATIONS, WIDTHS, XFORM, make_identifier,
 };
 use crate::usd::usda::{
-    Lines, Metadata, Specifier, Timing, array, f32_text, f32x3, float3, matrix4d, quatf, quoted, transform_matrix4d,
-    write_header,
+    Lines, Metadata, Specifier, Timing, array, f32_text, f32x3, float3, quatf, quoted, transform_matrix4d, write_header,
 };
 
 /// The `.usda` text of `skeleton` (its levels of detail the `lod` variants, itself the
@@ -47,7 +45,7 @@ pub fn skeleton_usda(name: &str, skeleton: &Skeleton) -> String {
         let variants: Vec<&Skeleton> = skeleton.variants().collect();
         l.variant_set(LOD_VARIANT_SET, variants.iter().map(|v| v.variant.as_str()), |l, name| {
             let v = variants.iter().find(|v| v.variant == name).expect("a variant per level");
-            write_skeleton_prims(l, &root, v, None);
+            write_skeleton_prims(l, &root, v);
             l.line("");
             write_replica(l, &root, v);
         });
@@ -79,8 +77,8 @@ pub fn primvar_metadata(element_size: usize, interpolation: &str) -> [Metadata; 
 
 /// Writes the `Skeleton` prim named [`SKELETON_PRIM`] under `/root` for `s`, with its
 /// `SkelAnimation` sampled from its start time code onwards, one sample per frame (every repeat
-/// of a loop's cycle); `transform`, when given, is the prim's own transform.
-pub fn write_skeleton_prims(l: &mut Lines, root: &str, s: &Skeleton, transform: Option<&Matrix4<f64>>) {
+/// of a loop's cycle).
+pub fn write_skeleton_prims(l: &mut Lines, root: &str, s: &Skeleton) {
     let skeleton_path = format!("/{root}/{SKELETON_PRIM}");
     let joints = s.joint_names();
     l.prim(Specifier::Def, Some(SKELETON), SKELETON_PRIM, &[api_schemas(&[SKEL_BINDING_API])], |l| {
@@ -88,18 +86,9 @@ pub fn write_skeleton_prims(l: &mut Lines, root: &str, s: &Skeleton, transform: 
         l.attr("uniform token[]", JOINTS, array(joints.iter().map(|j| quoted(j))), &[]);
         l.attr("uniform matrix4d[]", REST_TRANSFORMS, array(s.rest_transforms.iter().map(transform_matrix4d)), &[]);
         l.rel(ANIMATION_SOURCE, &format!("{skeleton_path}/{ANIMATION_PRIM}"));
-        if let Some(m) = transform {
-            write_transform(l, m);
-        }
         l.line("");
         write_animation_prim(l, ANIMATION_PRIM, &joints, s.sampled_local(), s.start_time_code);
     });
-}
-
-/// Writes a prim's transform as one `xformOp:transform`.
-pub fn write_transform(l: &mut Lines, m: &Matrix4<f64>) {
-    l.attr("matrix4d", XFORM_OP_TRANSFORM, matrix4d(m), &[]);
-    l.attr("uniform token[]", XFORM_OP_ORDER, array([quoted(XFORM_OP_TRANSFORM)]), &[]);
 }
 
 /// Writes a `SkelAnimation` prim `name` over `joints`, sampled at `start_time_code` onwards,
