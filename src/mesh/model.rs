@@ -59,6 +59,18 @@ pub enum AlphaMode {
     Blend,
 }
 
+impl AlphaMode {
+    /// How an importer reads a material that gives no mode of its own: a cut-out at `cutoff`
+    /// where there is one, else blended where anything makes it less than opaque (`translucent`).
+    pub fn from_cutoff(cutoff: Option<f32>, translucent: bool) -> AlphaMode {
+        match cutoff {
+            Some(cutoff) => AlphaMode::Mask { cutoff },
+            None if translucent => AlphaMode::Blend,
+            None => AlphaMode::Opaque,
+        }
+    }
+}
+
 impl Material {
     /// The cut-out threshold of a masked material.
     pub fn cutoff(&self) -> Option<f32> {

@@ -39,11 +39,7 @@ pub fn read_obj(path: &Path) -> Result<Model> {
                 base_color_texture: mt.diffuse_texture.as_ref().map(|t| folder.join(t)),
                 // MTL has no cutoff: an opacity map cuts out at one half, as game engines read
                 // `map_d`; a `d` below 1 alone blends.
-                alpha_mode: match (&opacity_texture, opacity < 1.0) {
-                    (Some(_), _) => AlphaMode::Mask { cutoff: 0.5 },
-                    (None, true) => AlphaMode::Blend,
-                    (None, false) => AlphaMode::Opaque,
-                },
+                alpha_mode: AlphaMode::from_cutoff(opacity_texture.as_ref().map(|_| 0.5), opacity < 1.0),
                 opacity,
                 opacity_texture,
                 // MTL says nothing of sides; OBJ meshes are drawn from both, as DCCs draw them.

@@ -34,11 +34,8 @@ fn material_of(stage: &Stage, prim: &openusd::usd::Prim, file: &Path) -> Result<
     };
     let opacity = m.opacity.unwrap_or(1.0);
     // UsdPreviewSurface cuts out below a threshold above 0, and blends otherwise.
-    let alpha_mode = match m.opacity_threshold.filter(|t| *t > 0.0) {
-        Some(cutoff) => AlphaMode::Mask { cutoff },
-        None if opacity_texture.is_some() || opacity < 1.0 => AlphaMode::Blend,
-        None => AlphaMode::Opaque,
-    };
+    let alpha_mode =
+        AlphaMode::from_cutoff(m.opacity_threshold.filter(|t| *t > 0.0), opacity_texture.is_some() || opacity < 1.0);
     let double_sided = matches!(prim.attribute(DOUBLE_SIDED).get::<bool>(), Ok(Some(true)));
     Ok(Some(crate::mesh::Material {
         name: m.name,

@@ -11,7 +11,7 @@ use crate::author::retime::{RetimeOptions, retime};
 use crate::author::scatter::{Patch, PlantSource, ScatterOptions, scatter};
 use crate::error::{Error, Result};
 use crate::output::relative_path;
-use crate::pipeline::outcome::{Outcome, Summary, outcome};
+use crate::pipeline::outcome::{Outcome, Summary, outcome, with_json};
 use crate::pipeline::{folder_of, usda_output};
 use crate::usd::patch::{PatchInstanceUsd, PatchUsd, PrototypeUsd, SwayUsd, write_patch_usda};
 use crate::usd::skel::write_skeleton_asset;
@@ -72,7 +72,7 @@ impl Summary for LoopSummary {
             "residual_jump": c.residual_jump,
             "height": r.height,
         });
-        outcome("loop", vec![self.out.clone(), self.out.with_extension("json")], counts)
+        outcome("loop", with_json(&self.out), counts)
     }
 }
 
@@ -87,7 +87,7 @@ impl Summary for RetimeSummary {
             "frames_after": self.frames_after,
             "loop": self.is_loop,
         });
-        outcome("retime", vec![self.out.clone(), self.out.with_extension("json")], counts)
+        outcome("retime", with_json(&self.out), counts)
     }
 }
 
@@ -107,7 +107,7 @@ impl Summary for ScatterSummary {
             "spacing": p.spacing,
             "plants_per_lod": per_lod,
         });
-        outcome("scatter", vec![self.out.clone(), self.out.with_extension("json")], counts)
+        outcome("scatter", with_json(&self.out), counts)
     }
 }
 
@@ -219,7 +219,6 @@ pub fn scatter_plant(
         name,
         plant_reference: &patch.plant,
         timing: Timing { start_time_code: patch.start_time_code, frames: patch.frames, fps: patch.fps },
-        plant_start_time_code: info.start_time_code,
         prototypes: patch
             .prototypes
             .iter()

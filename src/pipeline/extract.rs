@@ -3,7 +3,7 @@
 
 use serde_json::json;
 
-use crate::pipeline::outcome::{Outcome, Summary, counts_value, files_in, outcome};
+use crate::pipeline::outcome::{Outcome, Summary, files_in, outcome};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -419,9 +419,9 @@ impl Summary for ExtractSummary {
     fn outcome(&self) -> Outcome {
         let stages = [self.track.outcome(), self.cluster.outcome(), self.skeleton.outcome()];
         let counts = json!({
-            "track": counts_value(&stages[0]),
-            "cluster": counts_value(&stages[1]),
-            "skeleton": counts_value(&stages[2]),
+            "track": stages[0].counts,
+            "cluster": stages[1].counts,
+            "skeleton": stages[2].counts,
         });
         let warnings = stages.iter().flat_map(|s| s.warnings.clone()).collect();
         Outcome { warnings, ..outcome("extract", files_in(&self.out, &EXTRACT_FILES), counts) }

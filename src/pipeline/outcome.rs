@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use serde_json::{Map, Value, json};
+use serde_json::{Map, Value};
 
 /// A command's result as scripts read it.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -39,7 +39,7 @@ pub fn files_in(folder: &Path, names: &[&str]) -> Vec<PathBuf> {
     names.iter().map(|n| folder.join(n)).collect()
 }
 
-/// The counts of an outcome as a JSON value, for the summaries of commands made of others.
-pub fn counts_value(o: &Outcome) -> Value {
-    json!(o.counts)
+/// An asset and the `.json` of the same name beside it (a skeleton asset, a patch).
+pub fn with_json(asset: &Path) -> Vec<PathBuf> {
+    vec![asset.to_path_buf(), asset.with_extension("json")]
 }

@@ -37,10 +37,7 @@ impl fmt::Display for RenderSummary {
         if let Some(m) = movie {
             write!(f, "\nrender: movie -> {}", m.display())?;
         }
-        if !report.timings.is_empty() {
-            let n = report.timings.len() as f64;
-            let ours = report.timings.iter().map(|t| t.0).sum::<f64>() / n;
-            let theirs = report.timings.iter().map(|t| t.1).sum::<f64>() / n;
+        if let Some((ours, theirs)) = report.mean_timings() {
             write!(
                 f,
                 "\nrender: per frame, windcap {ours:.3} s (deform, scene, files, preview), the renderer {theirs:.3} s"
@@ -94,13 +91,13 @@ impl Summary for RenderSummary {
         match self {
             RenderSummary::Farm { tasks, script } => outcome("render", vec![script.clone()], json!({ "tasks": tasks })),
             RenderSummary::Batch { report, out, movie } => {
-                let n = report.timings.len().max(1) as f64;
+                let (ours, theirs) = report.mean_timings().unwrap_or((0.0, 0.0));
                 let counts = json!({
                     "rendered": report.rendered.len(),
                     "already_complete": report.skipped.len(),
                     "failed": report.failed.len(),
-                    "windcap_s_per_frame": report.timings.iter().map(|t| t.0).sum::<f64>() / n,
-                    "renderer_s_per_frame": report.timings.iter().map(|t| t.1).sum::<f64>() / n,
+                    "windcap_s_per_frame": ours,
+                    "renderer_s_per_frame": theirs,
                 });
                 let mut outputs = vec![out.join("contact_sheet.png")];
                 outputs.extend(report.rendered.iter().map(|c| out.join(format!("frame.{c:04}.exr"))));

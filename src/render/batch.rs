@@ -81,6 +81,16 @@ pub struct RenderReport {
     pub previews: Vec<PathBuf>,
 }
 
+impl RenderReport {
+    /// The mean seconds a frame rendered now took, windcap's own and the renderer's; `None`
+    /// when none was rendered.
+    pub fn mean_timings(&self) -> Option<(f64, f64)> {
+        let n = self.timings.len() as f64;
+        let sum = |pick: fn(&(f64, f64)) -> f64| self.timings.iter().map(pick).sum::<f64>() / n;
+        (!self.timings.is_empty()).then(|| (sum(|t| t.0), sum(|t| t.1)))
+    }
+}
+
 /// Reads an RGBA EXR as linear floats, row-major, top row first.
 pub fn read_rgba_exr(path: &Path) -> Result<(usize, usize, Vec<[f32; 4]>)> {
     crate::footage::check_exr_size(path)?;

@@ -236,14 +236,14 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
                     l.attr("float", ROUGHNESS, "0.8", &[]);
                     l.declare("token", OUTPUTS_SURFACE);
                 });
-                let alpha_of_base = matches!(mt.opacity_texture, Some(OpacityTexture::BaseColorAlpha))
-                    && mt.alpha_mode != AlphaMode::Opaque;
-                let own_opacity = match (&mt.opacity_texture, mt.alpha_mode) {
-                    (Some(OpacityTexture::Own(t)), mode) if mode != AlphaMode::Opaque => Some(t),
+                let source = opacity_source(mt);
+                let alpha_of_base = matches!(source, Some(OpacitySource::BaseAlpha));
+                let own_opacity = match source {
+                    Some(OpacitySource::Own(t)) => Some(t),
                     _ => None,
                 };
                 let textures =
-                    [("Texture", mt.base_color_texture.as_ref(), OUTPUTS_RGB), ("Opacity", own_opacity, OUTPUTS_R)];
+                    [("Texture", mt.base_color_texture.as_deref(), OUTPUTS_RGB), ("Opacity", own_opacity, OUTPUTS_R)];
                 for (name, tex, output) in textures {
                     let Some(tex) = tex else { continue };
                     let file = crate::output::relative_path(out_dir, tex);
@@ -277,21 +277,42 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
     l.line("");
 }
 
+/// Where a material's written opacity comes from.
+enum OpacitySource<'a> {
+    /// The base-colour texture's alpha (`Texture.outputs:a`).
+    BaseAlpha,
+    /// An opacity texture of its own (`Opacity.outputs:r`).
+    Own(&'a Path),
+    /// The material's opacity value.
+    Value,
+}
+
+/// The opacity `mt` is written with; `None` for an opaque material. The one place that decides
+/// both the surface's `inputs:opacity` and the texture shaders written for it.
+fn opacity_source(mt: &crate::mesh::Material) -> Option<OpacitySource<'_>> {
+    if mt.alpha_mode == AlphaMode::Opaque {
+        return None;
+    }
+    Some(match &mt.opacity_texture {
+        Some(OpacityTexture::BaseColorAlpha) if mt.base_color_texture.is_some() => OpacitySource::BaseAlpha,
+        Some(OpacityTexture::Own(t)) => OpacitySource::Own(t),
+        _ => OpacitySource::Value,
+    })
+}
+
 /// The surface's `inputs:opacity` (a value, or connected to the base-colour texture's alpha or
 /// an opacity texture's red) and, for a cut-out, `inputs:opacityThreshold`; nothing for an
 /// opaque material. `base` is the material prim's path.
 fn write_opacity(l: &mut Lines, base: &str, mt: &crate::mesh::Material) {
-    if mt.alpha_mode == AlphaMode::Opaque {
-        return;
-    }
-    match &mt.opacity_texture {
-        Some(OpacityTexture::BaseColorAlpha) if mt.base_color_texture.is_some() => {
+    let Some(source) = opacity_source(mt) else { return };
+    match source {
+        OpacitySource::BaseAlpha => {
             l.attr("float", &format!("{OPACITY}.connect"), format!("<{base}/Texture.{OUTPUTS_A}>"), &[]);
         }
-        Some(OpacityTexture::Own(_)) => {
+        OpacitySource::Own(_) => {
             l.attr("float", &format!("{OPACITY}.connect"), format!("<{base}/Opacity.{OUTPUTS_R}>"), &[]);
         }
-        _ => {
+        OpacitySource::Value => {
             l.attr("float", OPACITY, f32_text(f64::from(mt.opacity)), &[]);
         }
     }

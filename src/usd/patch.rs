@@ -63,8 +63,6 @@ pub struct PatchUsd<'a> {
     /// The bound plant, as the patch refers to it.
     pub plant_reference: &'a str,
     pub timing: Timing,
-    /// The plant's first time code, where the sway animations start.
-    pub plant_start_time_code: i64,
     pub prototypes: Vec<PrototypeUsd<'a>>,
     pub animations: Vec<SwayUsd<'a>>,
     pub instances: Vec<PatchInstanceUsd<'a>>,
@@ -92,7 +90,7 @@ pub fn patch_usda(p: &PatchUsd) -> String {
                         &make_identifier(a.name),
                         a.joints,
                         a.local.iter(),
-                        p.plant_start_time_code,
+                        p.timing.start_time_code,
                     );
                 }
             });

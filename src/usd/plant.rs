@@ -40,15 +40,12 @@ pub fn read_plant_info(path: &Path) -> Result<PlantInfo> {
         Some(Value::Matrix4d(m)) => crate::usd::read::matrix(m),
         Some(_) => return Err(bad(format!("/{root}: its {PLACEMENT_CUSTOM_DATA} is not a matrix4d"))),
     };
-    let (start, end) = (stage.start_time_code(), stage.end_time_code());
-    if !(end >= start && end - start < 1e7 && start.fract() == 0.0) {
-        return Err(bad(format!("the stage's time codes run from {start} to {end}")));
-    }
+    let (start_time_code, frames) = crate::usd::read::frame_range(&stage, path)?;
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     Ok(PlantInfo {
         root,
-        start_time_code: start as i64,
-        frames: (end - start) as usize + 1,
+        start_time_code,
+        frames,
         fps: stage.time_codes_per_second(),
         skeleton: dir.join(skeleton),
         world_from_skel,

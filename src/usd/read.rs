@@ -30,6 +30,16 @@ pub fn open_stage(path: &Path) -> Result<Stage> {
     Stage::open(name).map_err(|e| bad(path, format!("not a readable USD stage: {e}")))
 }
 
+/// The stage's first time code and its number of frames: a whole first code, an end not
+/// before it, fewer than ten million frames; an error naming `path` otherwise.
+pub fn frame_range(stage: &Stage, path: &Path) -> Result<(i64, usize)> {
+    let (start, end) = (stage.start_time_code(), stage.end_time_code());
+    if !(end >= start && end - start < 1e7 && start.fract() == 0.0) {
+        return Err(bad(path, format!("the stage's time codes run from {start} to {end}")));
+    }
+    Ok((start as i64, (end - start) as usize + 1))
+}
+
 /// The matrix (column vectors) of a USD `matrix4d` (row vectors).
 pub fn matrix(m: &openusd::gf::Matrix4d) -> Matrix4<f64> {
     Matrix4::from_row_slice(&m.0).transpose()

@@ -109,10 +109,16 @@ pub fn write_animation_prim<'a>(
         // fixed-length rig's translations move only where a root does.
         l.attr("half3[]", SCALES, array(joints.iter().map(|_| "(1, 1, 1)".to_string())), &[]);
         let text = |p: &Vec<Transform>| array(p.iter().map(|x| float3(f32x3(&x.translation))));
-        let first = local.clone().next().map(text);
-        match first.filter(|f| local.clone().all(|p| text(p) == *f)) {
+        // Compared as the single-precision values written, each formatted once.
+        let values = |p: &Vec<Transform>| p.iter().map(|x| f32x3(&x.translation)).collect::<Vec<_>>();
+        let first = local.clone().next();
+        let constant = first.filter(|f| {
+            let v = values(f);
+            local.clone().all(|p| values(p) == v)
+        });
+        match constant {
             Some(constant) => {
-                l.attr("float3[]", TRANSLATIONS, constant, &[]);
+                l.attr("float3[]", TRANSLATIONS, text(constant), &[]);
             }
             None => {
                 l.time_samples("float3[]", TRANSLATIONS, local.enumerate().map(|(f, p)| (time(f), text(p))));

@@ -14,7 +14,7 @@ use crate::error::{Error, Result};
 use crate::skeleton::json::read_skeleton_json;
 use crate::skeleton::model::parents_from_paths;
 use crate::skeleton::{Joint, JointKind, Skeleton, Transform};
-use crate::usd::read::{matrix, open_stage, value};
+use crate::usd::read::{frame_range, matrix, open_stage, value};
 use crate::usd::tokens::{
     ANIMATION_PRIM, ANIMATION_SOURCE, BIND_TRANSFORMS, JOINTS, REST_TRANSFORMS, ROTATIONS, SKELETON_PRIM, TRANSLATIONS,
 };
@@ -136,11 +136,12 @@ pub fn read_skeleton_asset(path: &Path) -> Result<Skeleton> {
     let bad = |what: String| Error::invalid(path.display(), what);
     let root = stage.default_prim().ok_or_else(|| bad("the stage has no default prim".into()))?;
     let skeleton = format!("/{}/{SKELETON_PRIM}", root.as_str());
-    let (start, end, fps) = (stage.start_time_code(), stage.end_time_code(), stage.time_codes_per_second());
-    if !(end >= start && end - start < 1e7 && start.fract() == 0.0 && fps.is_finite() && fps > 0.0) {
-        return Err(bad(format!("the stage's time codes run from {start} to {end} at {fps} per second")));
+    let (start, frames) = frame_range(&stage, path)?;
+    let fps = stage.time_codes_per_second();
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(bad(format!("the stage has {fps} time codes per second")));
     }
-    let usd = read_skeleton_prim(&stage, &skeleton, (start, (end - start) as usize + 1), path)?;
+    let usd = read_skeleton_prim(&stage, &skeleton, (start as f64, frames), path)?;
     let parents = parents_from_paths(&usd.joints);
     if let Some(i) = parents.iter().enumerate().position(|(i, p)| p.is_some_and(|p| p >= i)) {
         return Err(bad(format!("{skeleton}: joint {} comes before its parent", usd.joints[i])));
@@ -165,7 +166,7 @@ pub fn read_skeleton_asset(path: &Path) -> Result<Skeleton> {
             }
             Ok(s)
         }
-        _ => Ok(skeleton_from_usd(usd, parents, fps, start as i64)),
+        _ => Ok(skeleton_from_usd(usd, parents, fps, start)),
     }
 }
 

@@ -3,8 +3,8 @@
 //! every bracket balanced in one place.
 //!
 //! Numbers are written in their shortest form that reads back to the same value (Rust's
-//! `Display` for `f64`, the `zmij` crate for the `f32` arrays), negative zero as `0`: the same values always give the same
-//! bytes, so files diff line by line. Quaternions are written real part first, `(w, x, y, z)`,
+//! `Display` for `f64`, the `zmij` crate for the `f32` arrays), negative zero as `0`: the same
+//! values always give the same bytes, so files diff line by line. Quaternions are written real part first, `(w, x, y, z)`,
 //! as USD's text format has them.
 
 use std::fmt::Write;
