@@ -78,7 +78,7 @@ fn every_format_round_trips_a_known_mesh() {
     let mut model = known();
     let alpha = dir.path().join("leaf_alpha.png");
     image::GrayImage::new(4, 4).save(&alpha).unwrap();
-    model.meshes[0].material.as_mut().unwrap().opacity_texture = Some(OpacityTexture::Own(alpha.clone()));
+    model.meshes[0].material.as_mut().unwrap().opacity_texture = Some(OpacityTexture::Own(alpha.clone().into()));
     let material = |m: &Model| m.meshes[0].material.clone().unwrap();
     let obj = dir.path().join("m.obj");
     write_obj(&obj, &model).unwrap();
@@ -90,7 +90,7 @@ fn every_format_round_trips_a_known_mesh() {
     // MTL's map_d has no cutoff (one half, as engines read it) and no sidedness (both, then).
     assert_eq!(
         (m.alpha_mode, m.opacity_texture),
-        (AlphaMode::Mask { cutoff: 0.5 }, Some(OpacityTexture::Own(alpha.clone())))
+        (AlphaMode::Mask { cutoff: 0.5 }, Some(OpacityTexture::Own(alpha.clone().into())))
     );
     assert!(m.double_sided);
     for binary in [false, true] {
@@ -111,7 +111,7 @@ fn every_format_round_trips_a_known_mesh() {
     let m = material(&back);
     assert_eq!((m.alpha_mode, m.double_sided), (AlphaMode::Mask { cutoff: 0.4 }, true), "USD keeps the cut-out");
     let own = |t: &Option<OpacityTexture>| match t {
-        Some(OpacityTexture::Own(p)) => std::fs::canonicalize(p).ok(),
+        Some(OpacityTexture::Own(p)) => p.path().and_then(|p| std::fs::canonicalize(p).ok()),
         _ => None,
     };
     assert_eq!(own(&m.opacity_texture), std::fs::canonicalize(&alpha).ok(), "USD keeps the opacity map");
@@ -238,4 +238,60 @@ fn truncated_and_mutated_files_only_ever_give_errors() {
     }
     println!("mutated meshes: {errors} errors, {oks} still readable, {caught} of the errors a parser's panic caught");
     assert!(errors > 100);
+}
+
+#[test]
+fn textures_and_normal_maps_round_trip_and_glb_images_come_out_as_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let (colour, normal, alpha) =
+        (dir.path().join("leaf.png"), dir.path().join("leaf_normal.png"), dir.path().join("leaf_alpha.png"));
+    image::RgbImage::from_fn(4, 4, |x, y| image::Rgb([40 * x as u8, 40 * y as u8, 90])).save(&colour).unwrap();
+    image::RgbImage::from_pixel(4, 4, image::Rgb([128, 128, 255])).save(&normal).unwrap();
+    // Opaque in the left half only.
+    image::GrayImage::from_fn(4, 4, |x, _| image::Luma([if x < 2 { 255 } else { 0 }])).save(&alpha).unwrap();
+    let mut model = known();
+    let mt = model.meshes[0].material.as_mut().unwrap();
+    mt.base_color_texture = Some(colour.clone().into());
+    mt.normal_texture = Some(normal.clone().into());
+    mt.opacity_texture = Some(OpacityTexture::Own(alpha.clone().into()));
+    let canonical = |i: &Option<windcap::mesh::Image>| i.as_ref().and_then(|i| std::fs::canonicalize(i.path()?).ok());
+    for ext in ["obj", "usda"] {
+        let path = dir.path().join(format!("m.{ext}"));
+        match ext {
+            "obj" => write_obj(&path, &model).unwrap(),
+            _ => windcap::usd::binding::write_mesh_usda(&path, &model, "Plant").unwrap(),
+        }
+        let back = read_mesh(&path).unwrap();
+        let m = back.meshes[0].material.clone().unwrap();
+        assert_eq!(canonical(&m.base_color_texture), std::fs::canonicalize(&colour).ok(), "{ext}: colour");
+        assert_eq!(canonical(&m.normal_texture), std::fs::canonicalize(&normal).ok(), "{ext}: normal map");
+    }
+    // The GLB embeds its images; glTF holds opacity in the colour's alpha, so the opacity map
+    // becomes the colour texture's alpha.
+    let glb = dir.path().join("m.glb");
+    write_glb(&glb, &model, None).unwrap();
+    let back = read_mesh(&glb).unwrap();
+    let m = back.meshes[0].material.clone().unwrap();
+    assert_eq!(m.opacity_texture, Some(OpacityTexture::BaseColorAlpha));
+    let embedded = m.base_color_texture.clone().unwrap();
+    assert!(embedded.path().is_none(), "a GLB's image is held, not a file: {embedded:?}");
+    let rgba = embedded.decode().unwrap().to_rgba8();
+    assert_eq!(rgba.get_pixel(1, 1).0, [40, 40, 90, 255]);
+    assert_eq!(rgba.get_pixel(3, 1).0[3], 0, "the opacity map is the alpha");
+    assert_eq!(m.normal_texture.as_ref().unwrap().decode().unwrap().to_rgb8().get_pixel(0, 0).0, [128, 128, 255]);
+    // Placed beside an output, both become files inside its folder, and the USD refers to them.
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let placed = windcap::mesh::images::place_images(&back, &out, "plant_textures").unwrap();
+    let usda = out.join("plant.usda");
+    windcap::usd::binding::write_mesh_usda(&usda, &placed, "Plant").unwrap();
+    let text = std::fs::read_to_string(&usda).unwrap();
+    for name in ["@plant_textures/", "inputs:opacity.connect", "inputs:normal.connect"] {
+        assert!(text.contains(name), "{name} missing");
+    }
+    let again = read_mesh(&usda).unwrap();
+    let m = again.meshes[0].material.clone().unwrap();
+    let file = m.base_color_texture.unwrap();
+    assert!(file.path().unwrap().starts_with(&out));
+    assert_eq!(image::open(file.path().unwrap()).unwrap().to_rgba8(), rgba);
 }

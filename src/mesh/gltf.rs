@@ -5,6 +5,8 @@
 //! or image URI may only name a file inside the asset's own folder (no `..`, no absolute path,
 //! no scheme but `data:`), and every accessor is checked to lie inside its buffer before it is
 //! read. glTF's texture v runs down the image, USD's t up: UVs are stored as `(u, 1 - v)`.
+//! Images the asset embeds (GLB buffer views, data URIs) are kept as bytes, to be written out
+//! as files beside whatever windcap writes.
 
 use std::path::{Component, Path, PathBuf};
 
@@ -13,7 +15,7 @@ use gltf::buffer::Source;
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
 use crate::error::{Error, Result};
-use crate::mesh::model::{AlphaMode, Material, Mesh, Model, OpacityTexture, guarded};
+use crate::mesh::model::{AlphaMode, Image, Material, Mesh, Model, OpacityTexture, guarded};
 
 /// `uri` as a path inside `folder`, refusing anything that could leave it.
 pub fn resolve_inside(folder: &Path, uri: &str, file: &Path) -> Result<PathBuf> {
@@ -107,6 +109,47 @@ fn check_accessor(a: &gltf::Accessor, buffers: &[Vec<u8>], path: &Path) -> Resul
     Ok(())
 }
 
+/// The image of `texture`: a file inside the asset's folder, or the bytes of an image the asset
+/// embeds (a buffer view of the GLB, a data URI), to be written out beside the output.
+fn image_of(texture: &gltf::Texture, buffers: &[Vec<u8>], folder: &Path, path: &Path) -> Result<Image> {
+    let image = texture.source();
+    let extension = |mime: &str| if mime.contains("jpeg") { "jpg" } else { "png" };
+    let name = |mime: &str| {
+        let stem = image.name().map(make_file_stem).unwrap_or_else(|| format!("image{}", image.index()));
+        format!("{stem}.{}", extension(mime))
+    };
+    let embedded = |name: String, bytes: Vec<u8>| Image::Embedded { name, bytes: bytes.into() };
+    Ok(match image.source() {
+        gltf::image::Source::Uri { uri, mime_type } if uri.starts_with("data:") => {
+            let (head, payload) = uri
+                .split_once(";base64,")
+                .ok_or_else(|| Error::invalid(path.display(), format!("image {}: a data URI that is not base64", image.index())))?;
+            let bytes = base64::engine::general_purpose::STANDARD
+                .decode(payload)
+                .map_err(|e| Error::invalid(path.display(), format!("image {}: {e}", image.index())))?;
+            embedded(name(mime_type.unwrap_or(head)), bytes)
+        }
+        gltf::image::Source::Uri { uri, .. } => Image::File(resolve_inside(folder, uri, path)?),
+        gltf::image::Source::View { view, mime_type } => {
+            let buffer = &buffers[view.buffer().index()];
+            let bytes = view
+                .offset()
+                .checked_add(view.length())
+                .and_then(|end| buffer.get(view.offset()..end))
+                .ok_or_else(|| {
+                    Error::invalid(path.display(), format!("image {}: its view runs past its buffer", image.index()))
+                })?;
+            embedded(name(mime_type), bytes.to_vec())
+        }
+    })
+}
+
+/// `name` as a file name's stem: letters, digits, `-` and `_` only.
+fn make_file_stem(name: &str) -> String {
+    let stem: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect();
+    if stem.is_empty() { "image".into() } else { stem }
+}
+
 /// Reads a `.gltf` or `.glb` file.
 pub fn read_gltf(path: &Path) -> Result<Model> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, "read", e))?;
@@ -175,12 +218,9 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
             let material = primitive.material();
             let pbr = material.pbr_metallic_roughness();
             let [r, g, b, a] = pbr.base_color_factor();
-            let texture = match pbr.base_color_texture().map(|t| t.texture().source().source()) {
-                Some(gltf::image::Source::Uri { uri, .. }) if !uri.starts_with("data:") => {
-                    Some(resolve_inside(folder, uri, path)?)
-                }
-                _ => None,
-            };
+            let texture = pbr.base_color_texture().map(|t| image_of(&t.texture(), &buffers, folder, path)).transpose()?;
+            let normal_texture =
+                material.normal_texture().map(|t| image_of(&t.texture(), &buffers, folder, path)).transpose()?;
             let name = match (node.name(), mesh.name()) {
                 (_, Some(m)) if mesh.primitives().len() == 1 => m.to_string(),
                 (_, Some(m)) => format!("{m}_{k}"),
@@ -211,6 +251,7 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
                         gltf::material::AlphaMode::Blend => AlphaMode::Blend,
                     },
                     double_sided: material.double_sided(),
+                    normal_texture,
                 }),
             });
         }

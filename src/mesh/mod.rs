@@ -6,6 +6,7 @@
 //! problem as an error naming the file.
 
 pub mod gltf;
+pub mod images;
 pub mod model;
 pub mod obj;
 pub mod ply;
@@ -14,7 +15,7 @@ pub mod usd;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-pub use model::{AlphaMode, Material, Mesh, Model, OpacityTexture};
+pub use model::{AlphaMode, Image, Material, Mesh, Model, OpacityTexture};
 
 /// Reads the plant mesh at `path`, by its extension.
 pub fn read_mesh(path: &Path) -> Result<Model> {

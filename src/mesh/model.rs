@@ -12,8 +12,8 @@ pub struct Material {
     pub name: String,
     /// Base colour, linear RGB.
     pub base_color: [f32; 3],
-    /// The base-colour texture, as the input referred to it (resolved against its folder).
-    pub base_color_texture: Option<PathBuf>,
+    /// The base-colour texture.
+    pub base_color_texture: Option<Image>,
     /// Opacity where no texture gives it (glTF's base-colour alpha, MTL's `d`): 1 is opaque.
     pub opacity: f32,
     /// Where a texture gives the opacity.
@@ -22,6 +22,9 @@ pub struct Material {
     pub alpha_mode: AlphaMode,
     /// Seen from both sides (leaf cards), not culled from behind.
     pub double_sided: bool,
+    /// A tangent-space normal map (glTF's `normalTexture`, MTL's `norm`, UsdPreviewSurface's
+    /// `normal`), in the same UVs.
+    pub normal_texture: Option<Image>,
 }
 
 impl Default for Material {
@@ -34,6 +37,7 @@ impl Default for Material {
             opacity_texture: None,
             alpha_mode: AlphaMode::Opaque,
             double_sided: false,
+            normal_texture: None,
         }
     }
 }
@@ -44,7 +48,74 @@ pub enum OpacityTexture {
     /// The base-colour texture's alpha (glTF, UsdPreviewSurface's `outputs:a`).
     BaseColorAlpha,
     /// A texture of its own (MTL's `map_d`): its alpha where it has one, else its first channel.
-    Own(PathBuf),
+    Own(Image),
+}
+
+/// An image a material uses: a file (resolved against the asset's folder), or bytes the asset
+/// holds itself (a GLB's buffer, a data URI), written out as a file beside whatever refers to
+/// it (see [`crate::mesh::images`]).
+#[derive(Clone, PartialEq)]
+pub enum Image {
+    File(PathBuf),
+    /// `name` is the file name it is written out as.
+    Embedded { name: String, bytes: std::sync::Arc<[u8]> },
+}
+
+impl std::fmt::Debug for Image {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Image::File(p) => write!(f, "File({})", p.display()),
+            Image::Embedded { name, bytes } => write!(f, "Embedded({name}, {} bytes)", bytes.len()),
+        }
+    }
+}
+
+impl From<PathBuf> for Image {
+    fn from(p: PathBuf) -> Self {
+        Image::File(p)
+    }
+}
+
+impl From<&str> for Image {
+    fn from(p: &str) -> Self {
+        Image::File(p.into())
+    }
+}
+
+impl Image {
+    /// The file, when it is one.
+    pub fn path(&self) -> Option<&Path> {
+        match self {
+            Image::File(p) => Some(p),
+            Image::Embedded { .. } => None,
+        }
+    }
+
+    /// The file name it has or is written out as.
+    pub fn file_name(&self) -> String {
+        match self {
+            Image::File(p) => p.file_name().map_or_else(|| "image.png".into(), |n| n.to_string_lossy().into_owned()),
+            Image::Embedded { name, .. } => name.clone(),
+        }
+    }
+
+    /// Its encoded bytes (PNG, JPEG).
+    pub fn bytes(&self) -> Result<std::borrow::Cow<'_, [u8]>> {
+        match self {
+            Image::File(p) => std::fs::read(p).map(Into::into).map_err(|e| Error::io(p, "read the texture", e)),
+            Image::Embedded { bytes, .. } => Ok(std::borrow::Cow::Borrowed(bytes)),
+        }
+    }
+
+    /// The decoded image; an error names the file (or the embedded image) and the problem.
+    pub fn decode(&self) -> Result<image::DynamicImage> {
+        let bytes = self.bytes()?;
+        let name = match self {
+            Image::File(p) => p.display().to_string(),
+            Image::Embedded { name, .. } => format!("the embedded image {name}"),
+        };
+        image::load_from_memory(&bytes).map_err(|e| Error::invalid(name, format!("not a readable texture: {e}")))
+    }
 }
 
 /// How a material's opacity applies (glTF's `alphaMode`; UsdPreviewSurface's

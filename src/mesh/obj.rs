@@ -6,7 +6,15 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::mesh::model::{AlphaMode, Material, Mesh, Model, OpacityTexture, guarded};
+use crate::mesh::model::{AlphaMode, Image, Material, Mesh, Model, OpacityTexture, guarded};
+
+/// The file of an MTL map statement's rest: its options (`-bm 1.0`, `-clamp on`) dropped.
+fn mtl_file(rest: &str) -> &str {
+    match rest.trim_start().starts_with('-') {
+        true => rest.split_whitespace().last().unwrap_or(rest),
+        false => rest.trim(),
+    }
+}
 
 /// Reads an OBJ file and the MTL files it names.
 pub fn read_obj(path: &Path) -> Result<Model> {
@@ -31,12 +39,13 @@ pub fn read_obj(path: &Path) -> Result<Model> {
         // OBJ's v runs up the texture; USD's st does too.
         let uvs = (!g.texcoords.is_empty()).then(|| g.texcoords.chunks_exact(2).map(|p| [p[0], p[1]]).collect());
         let material = g.material_id.and_then(|i| materials.get(i)).map(|mt| {
-            let opacity_texture = mt.dissolve_texture.as_ref().map(|t| OpacityTexture::Own(folder.join(t)));
+            let image = |t: &String| Image::File(folder.join(mtl_file(t)));
+            let opacity_texture = mt.dissolve_texture.as_ref().map(|t| OpacityTexture::Own(image(t)));
             let opacity = mt.dissolve.unwrap_or(1.0);
             Material {
                 name: mt.name.clone(),
                 base_color: mt.diffuse.unwrap_or([0.8; 3]),
-                base_color_texture: mt.diffuse_texture.as_ref().map(|t| folder.join(t)),
+                base_color_texture: mt.diffuse_texture.as_ref().map(image),
                 // MTL has no cutoff: an opacity map cuts out at one half, as game engines read
                 // `map_d`; a `d` below 1 alone blends.
                 alpha_mode: AlphaMode::from_cutoff(opacity_texture.as_ref().map(|_| 0.5), opacity < 1.0),
@@ -44,6 +53,8 @@ pub fn read_obj(path: &Path) -> Result<Model> {
                 opacity_texture,
                 // MTL says nothing of sides; OBJ meshes are drawn from both, as DCCs draw them.
                 double_sided: true,
+                // `norm` (the PBR extension), else `map_Bump`, which Blender writes for a normal map.
+                normal_texture: mt.unknown_param.get("norm").or(mt.normal_texture.as_ref()).map(image),
             }
         });
         let mesh =
@@ -57,7 +68,12 @@ pub fn read_obj(path: &Path) -> Result<Model> {
 }
 
 /// Writes `model` as `path` (OBJ) and `path` with `.mtl` beside it for its materials.
+///
+/// Texture files are named relative to the OBJ's folder; an embedded image is left out (place
+/// the model's images first, [`crate::mesh::images::place_images`]).
 pub fn write_obj(path: &Path, model: &Model) -> Result<()> {
+    let folder = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let file = |image: &Image| image.path().map(|p| crate::output::relative_path(folder, p).display().to_string());
     let mtl_path = path.with_extension("mtl");
     let mtl_name = mtl_path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let mut obj = format!("# windcap\nmtllib {mtl_name}\n");
@@ -81,8 +97,11 @@ pub fn write_obj(path: &Path, model: &Model) -> Result<()> {
             if seen.insert(mt.name.clone()) {
                 let c = mt.base_color;
                 let _ = writeln!(mtl, "newmtl {}\nKd {} {} {}", mt.name, c[0], c[1], c[2]);
-                if let Some(t) = &mt.base_color_texture {
-                    let _ = writeln!(mtl, "map_Kd {}", t.display());
+                if let Some(t) = mt.base_color_texture.as_ref().and_then(file) {
+                    let _ = writeln!(mtl, "map_Kd {t}");
+                }
+                if let Some(t) = mt.normal_texture.as_ref().and_then(file) {
+                    let _ = writeln!(mtl, "map_Bump {t}");
                 }
                 if mt.opacity < 1.0 {
                     let _ = writeln!(mtl, "d {}", mt.opacity);
@@ -92,8 +111,8 @@ pub fn write_obj(path: &Path, model: &Model) -> Result<()> {
                     Some(OpacityTexture::BaseColorAlpha) => mt.base_color_texture.as_ref(),
                     None => None,
                 };
-                if let Some(t) = opacity_map {
-                    let _ = writeln!(mtl, "map_d {}", t.display());
+                if let Some(t) = opacity_map.and_then(file) {
+                    let _ = writeln!(mtl, "map_d {t}");
                 }
             }
         }

@@ -13,25 +13,24 @@ use openusd::sdf::Value;
 use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 
 use crate::error::Result;
-use crate::mesh::model::{AlphaMode, Mesh, Model, OpacityTexture, guarded};
+use crate::mesh::model::{AlphaMode, Image, Mesh, Model, OpacityTexture, guarded};
 use crate::usd::read::{bad, bound_material, open_stage, world_transform};
 use crate::usd::tokens::{DOUBLE_SIDED, ST, ST_INDICES};
 
 /// The material bound to `prim`, its texture resolved against the USD file's folder (and
 /// refused if it leaves it).
-fn material_of(stage: &Stage, prim: &openusd::usd::Prim, file: &Path) -> Result<Option<crate::mesh::Material>> {
+pub(crate) fn material_of(stage: &Stage, prim: &openusd::usd::Prim, file: &Path) -> Result<Option<crate::mesh::Material>> {
     let Some(m) = bound_material(stage, prim) else { return Ok(None) };
     let folder = file.parent().unwrap_or(Path::new("."));
-    let base_color_texture = match &m.diffuse_texture {
-        Some(t) => Some(crate::mesh::gltf::resolve_inside(folder, t, file)?),
-        None => None,
-    };
+    let image = |t: &String| crate::mesh::gltf::resolve_inside(folder, t, file).map(Image::File);
+    let base_color_texture = m.diffuse_texture.as_ref().map(image).transpose()?;
     let opacity_texture = match &m.opacity_texture {
         // The base-colour texture's own alpha, or any other texture's channel.
         Some((t, true)) if Some(t) == m.diffuse_texture.as_ref() => Some(OpacityTexture::BaseColorAlpha),
-        Some((t, _)) => Some(OpacityTexture::Own(crate::mesh::gltf::resolve_inside(folder, t, file)?)),
+        Some((t, _)) => Some(OpacityTexture::Own(image(t)?)),
         None => None,
     };
+    let normal_texture = m.normal_texture.as_ref().map(image).transpose()?;
     let opacity = m.opacity.unwrap_or(1.0);
     // UsdPreviewSurface cuts out below a threshold above 0, and blends otherwise.
     let alpha_mode =
@@ -45,6 +44,7 @@ fn material_of(stage: &Stage, prim: &openusd::usd::Prim, file: &Path) -> Result<
         opacity_texture,
         alpha_mode,
         double_sided,
+        normal_texture,
     }))
 }
 

@@ -109,6 +109,10 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
     let weights: Vec<Vec<Weights>> = levels.iter().map(|s| bind_model(s, model, &o.weights)).collect::<Result<_>>()?;
     let out_dir = folder_of(&o.out);
     crate::output::create_dir(&out_dir)?;
+    // Textures from elsewhere (or embedded in a GLB) go beside the plant, referred to from
+    // inside its folder.
+    let stem = o.out.file_stem().map_or_else(|| "plant".into(), |s| s.to_string_lossy().into_owned());
+    let model = &*crate::mesh::images::place_images(model, &out_dir, &format!("{stem}_textures"))?;
     let skeleton_asset = relative_path(&out_dir, &o.skeleton).display().to_string();
     let usd = BoundPlantUsd {
         name: o.name.clone(),
@@ -165,7 +169,10 @@ impl Summary for TargetSummary {
         let counts = json!({ "points": self.points, "triangles": self.triangles, "meshes": self.meshes });
         outcome(
             "synth-mesh",
-            files_in(&self.out, &["shrub.obj", "shrub.mtl", "shrub.glb", "shrub.ply", "shrub.usda"]),
+            files_in(
+                &self.out,
+                &["shrub.obj", "shrub.mtl", "shrub.glb", "shrub.ply", "shrub.usda", "textures/bark.png", "textures/bark_normal.png", "textures/leaf.png"],
+            ),
             counts,
         )
     }
@@ -175,6 +182,8 @@ impl Summary for TargetSummary {
 pub fn synth_mesh(o: &crate::synth::target::TargetOptions, out: &Path) -> Result<TargetSummary> {
     let model = crate::synth::target::make_target(o)?;
     crate::output::create_dir(out)?;
+    // The generated textures as files, for the OBJ and the USD (the GLB embeds them).
+    let model = crate::mesh::images::place_images(&model, out, "textures")?;
     crate::mesh::obj::write_obj(&out.join("shrub.obj"), &model)?;
     write_glb(&out.join("shrub.glb"), &model, None)?;
     let merged = Model { meshes: vec![crate::mesh::model::merge(&model.meshes)] };

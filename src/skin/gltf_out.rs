@@ -1,5 +1,6 @@
 //! glTF 2.0 out, as one `.glb`: the meshes (polygons fanned into triangles, UVs as `(u, 1 - t)`,
-//! glTF's v running down the image), their materials as metallic-roughness, and, when given a
+//! glTF's v running down the image), their materials as metallic-roughness (textures, normal
+//! maps, alpha mode and sides; images embedded in the binary chunk), and, when given a
 //! skin, the skeleton as a node hierarchy with its inverse bind matrices, `JOINTS_0` and
 //! `WEIGHTS_0` on every vertex (the strongest four influences), and the clip as an animation of
 //! every joint's rotation and translation.
@@ -10,7 +11,7 @@ use nalgebra::Matrix4;
 use serde_json::{Value, json};
 
 use crate::error::{Error, Result};
-use crate::mesh::{AlphaMode, Model};
+use crate::mesh::{AlphaMode, Model, OpacityTexture};
 use crate::skeleton::{Skeleton, Transform};
 use crate::skin::weights::Weights;
 
@@ -71,9 +72,84 @@ fn trs_json(t: &Transform) -> (Vec<f64>, Vec<f64>) {
     (vec![t.translation.x, t.translation.y, t.translation.z], vec![q.i, q.j, q.k, q.w])
 }
 
-/// Writes `model` as `path`, skinned and animated when `skin` is given.
+/// The images of a GLB, embedded in its binary chunk, each written once.
+#[derive(Default)]
+struct Images {
+    images: Vec<Value>,
+    textures: Vec<Value>,
+    /// Each image's key (its file or name) and its texture's index.
+    seen: Vec<(String, usize)>,
+}
+
+impl Images {
+    /// The texture index of `bytes` (PNG or JPEG) known as `key`, embedded on first use.
+    fn add(&mut self, b: &mut Builder, key: String, name: &str, bytes: &[u8]) -> usize {
+        if let Some((_, t)) = self.seen.iter().find(|(k, _)| *k == key) {
+            return *t;
+        }
+        while !b.bin.len().is_multiple_of(4) {
+            b.bin.push(0);
+        }
+        b.views.push(json!({ "buffer": 0, "byteOffset": b.bin.len(), "byteLength": bytes.len() }));
+        b.bin.extend_from_slice(bytes);
+        let mime = if bytes.starts_with(&[0xff, 0xd8]) { "image/jpeg" } else { "image/png" };
+        self.images.push(json!({ "name": name, "bufferView": b.views.len() - 1, "mimeType": mime }));
+        self.textures.push(json!({ "source": self.images.len() - 1, "sampler": 0 }));
+        self.seen.push((key, self.textures.len() - 1));
+        self.textures.len() - 1
+    }
+
+    /// The base-colour texture of `mt`: its own image, or, where the opacity comes from a
+    /// texture of its own (MTL's `map_d`), the colour with that opacity as its alpha, as glTF
+    /// holds opacity only in the base colour's alpha.
+    fn base_color(&mut self, b: &mut Builder, mt: &crate::mesh::Material) -> Result<Option<usize>> {
+        let own = match &mt.opacity_texture {
+            Some(OpacityTexture::Own(o)) if mt.alpha_mode != AlphaMode::Opaque => Some(o),
+            _ => None,
+        };
+        let Some(opacity) = own else {
+            let Some(image) = &mt.base_color_texture else { return Ok(None) };
+            let bytes = image.bytes()?;
+            return Ok(Some(self.add(b, format!("{image:?}"), &stem(&image.file_name()), &bytes)));
+        };
+        let key = format!("{:?}+{opacity:?}", mt.base_color_texture);
+        if let Some((_, t)) = self.seen.iter().find(|(k, _)| *k == key) {
+            return Ok(Some(*t));
+        }
+        let alpha = opacity.decode()?;
+        let mut rgba = match &mt.base_color_texture {
+            Some(image) => image.decode()?.to_rgba8(),
+            None => image::RgbaImage::from_pixel(alpha.width(), alpha.height(), image::Rgba([255; 4])),
+        };
+        let alpha = image::imageops::resize(
+            &crate::mesh::images::opacity_channel(&alpha),
+            rgba.width(),
+            rgba.height(),
+            image::imageops::FilterType::Triangle,
+        );
+        for (p, a) in rgba.pixels_mut().zip(alpha.pixels()) {
+            p.0[3] = a.0[0];
+        }
+        let mut png = Vec::new();
+        image::DynamicImage::from(rgba)
+            .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+            .map_err(|e| Error::invalid(format!("{opacity:?}"), format!("cannot combine it with the colour: {e}")))?;
+        Ok(Some(self.add(b, key, &format!("{}_opacity", make_stem(&mt.name)), &png)))
+    }
+}
+
+fn stem(file_name: &str) -> String {
+    file_name.rsplit_once('.').map_or(file_name, |(s, _)| s).to_string()
+}
+
+fn make_stem(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect()
+}
+
+/// Writes `model` as `path`, skinned and animated when `skin` is given; its images embedded.
 pub fn write_glb(path: &Path, model: &Model, skin: Option<&GltfSkin>) -> Result<()> {
     let mut b = Builder::default();
+    let mut images = Images::default();
     let mut meshes = Vec::new();
     let mut materials = Vec::new();
     let mut nodes: Vec<Value> = Vec::new();
@@ -134,6 +210,14 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&GltfSkin>) -> Result<
                 "pbrMetallicRoughness": { "baseColorFactor": [c[0], c[1], c[2], mt.opacity], "metallicFactor": 0.0, "roughnessFactor": 0.8 },
                 "doubleSided": mt.double_sided,
             });
+            if let Some(t) = images.base_color(&mut b, mt)? {
+                material["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": t });
+            }
+            if let Some(image) = &mt.normal_texture {
+                let bytes = image.bytes()?;
+                let t = images.add(&mut b, format!("{image:?}"), &stem(&image.file_name()), &bytes);
+                material["normalTexture"] = json!({ "index": t });
+            }
             match mt.alpha_mode {
                 AlphaMode::Opaque => {}
                 AlphaMode::Mask { cutoff } => {
@@ -160,6 +244,12 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&GltfSkin>) -> Result<
     });
     if !materials.is_empty() {
         root["materials"] = json!(materials);
+    }
+    if !images.images.is_empty() {
+        root["images"] = json!(images.images);
+        root["textures"] = json!(images.textures);
+        // Linear filtering with mipmaps, repeating: what DCCs and engines assume.
+        root["samplers"] = json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497 }]);
     }
     if let Some(s) = skin {
         let sk = s.skeleton;

@@ -3,12 +3,16 @@
 //! shrub): every branch splits into three, turned by the golden angle about its parent, into
 //! tapered tubes, and the outer branches carry leaf cards with UVs, each card its own piece.
 //! Y up, metres, the trunk base at the origin.
+//!
+//! Its materials are a production plant's: textured bark with a normal map, and double-sided
+//! leaf cards whose RGBA texture's alpha cuts the leaf out of the card (a cut-out at one half).
+//! The images are generated here and held in the model; writers put them beside their files.
 
 use nalgebra::{Rotation3, Unit, Vector3};
 use rand::{RngExt, SeedableRng};
 
 use crate::error::{Error, Result};
-use crate::mesh::{Material, Mesh, Model};
+use crate::mesh::{AlphaMode, Image, Material, Mesh, Model, OpacityTexture};
 
 /// The target shrub's parameters.
 #[derive(Debug, Clone)]
@@ -90,7 +94,13 @@ pub fn make_target(o: &TargetOptions) -> Result<Model> {
         name: "bark".into(),
         normals: Some(Vec::new()),
         uvs: Some(Vec::new()),
-        material: Some(Material { name: "bark".into(), base_color: [0.23, 0.14, 0.08], ..Material::default() }),
+        material: Some(Material {
+            name: "bark".into(),
+            base_color: [0.23, 0.14, 0.08],
+            base_color_texture: Some(png("bark.png", bark_texture(o.seed).into())?),
+            normal_texture: Some(png("bark_normal.png", bark_normal_map().into())?),
+            ..Material::default()
+        }),
         ..Mesh::default()
     };
     for b in &branches {
@@ -132,10 +142,13 @@ pub fn make_target(o: &TargetOptions) -> Result<Model> {
         name: "leaves".into(),
         normals: Some(Vec::new()),
         uvs: Some(Vec::new()),
-        // Leaf cards, seen from both sides.
+        // Leaf cards, seen from both sides, the leaf cut out of each by its texture's alpha.
         material: Some(Material {
             name: "leaf".into(),
             base_color: [0.16, 0.42, 0.09],
+            base_color_texture: Some(png("leaf.png", leaf_texture().into())?),
+            opacity_texture: Some(OpacityTexture::BaseColorAlpha),
+            alpha_mode: AlphaMode::Mask { cutoff: LEAF_CUTOFF },
             double_sided: true,
             ..Material::default()
         }),
@@ -171,6 +184,85 @@ pub fn make_target(o: &TargetOptions) -> Result<Model> {
     Ok(Model { meshes: vec![bark, leaves] })
 }
 
+/// The leaf cards' alpha cut-out threshold.
+pub const LEAF_CUTOFF: f32 = 0.5;
+
+/// `image` encoded as a PNG held in the model as `name`.
+fn png(name: &str, image: image::DynamicImage) -> Result<Image> {
+    let mut bytes = Vec::new();
+    image
+        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| Error::invalid(name, format!("cannot encode the generated texture: {e}")))?;
+    Ok(Image::Embedded { name: name.into(), bytes: bytes.into() })
+}
+
+/// How much of the card's width the leaf fills at `v` along it (0 at the stalk, 1 at the
+/// tip): an ovate blade, widest a little below the middle, pointed at the tip.
+pub fn leaf_half_width(v: f64) -> f64 {
+    if !(0.04..1.0).contains(&v) {
+        return 0.0;
+    }
+    let t = (v - 0.04) / 0.96;
+    0.47 * (std::f64::consts::PI * t.powf(0.8)).sin().max(0.0).powf(0.9)
+}
+
+/// The leaf cards' texture, 64 x 128, v up the leaf: green with a paler midrib and veins,
+/// alpha 1 inside the blade and 0 outside, one texel of soft edge so that a cut-out at one
+/// half follows the outline between texels.
+fn leaf_texture() -> image::RgbaImage {
+    let (w, h) = (64u32, 128u32);
+    image::RgbaImage::from_fn(w, h, |x, y| {
+        let u = (x as f64 + 0.5) / w as f64 - 0.5;
+        // Row 0 is the image's top, where t (v) is 1.
+        let v = 1.0 - (y as f64 + 0.5) / h as f64;
+        let edge = leaf_half_width(v);
+        let alpha = ((edge - u.abs()) * w as f64 + 0.5).clamp(0.0, 1.0);
+        let rib = (1.0 - (u.abs() * w as f64 / 1.5)).max(0.0);
+        let vein = ((v * 26.0 - u.abs() * 18.0).rem_euclid(1.0) - 0.5).abs() < 0.08;
+        let shade = 0.88 + 0.12 * (1.0 - 2.0 * u.abs() / 0.47).max(0.0);
+        let (mut r, mut g, mut b) = (70.0 * shade, 140.0 * shade, 40.0 * shade);
+        if vein {
+            (r, g, b) = (r * 1.12, g * 1.1, b * 1.05);
+        }
+        r += 60.0 * rib;
+        g += 50.0 * rib;
+        b += 20.0 * rib;
+        image::Rgba([r.min(255.0) as u8, g.min(255.0) as u8, b.min(255.0) as u8, (alpha * 255.0).round() as u8])
+    })
+}
+
+/// The height of the bark's ridges at `(u, v)`: furrows running up the branch.
+fn bark_height(u: f64, v: f64) -> f64 {
+    let a = (u * std::f64::consts::TAU * 6.0 + (v * 9.0).sin() * 0.6).sin();
+    0.5 + 0.5 * a.abs().powf(0.6)
+}
+
+/// The bark's colour, 64 x 128: brown, darker in the furrows, with a seeded grain.
+fn bark_texture(seed: u64) -> image::RgbImage {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xba4c);
+    let (w, h) = (64u32, 128u32);
+    let grain: Vec<f64> = (0..w * h).map(|_| rng.random::<f64>()).collect();
+    image::RgbImage::from_fn(w, h, |x, y| {
+        let (u, v) = ((x as f64 + 0.5) / w as f64, 1.0 - (y as f64 + 0.5) / h as f64);
+        let k = (0.55 + 0.45 * bark_height(u, v)) * (0.9 + 0.2 * grain[(y * w + x) as usize]);
+        image::Rgb([(128.0 * k) as u8, (98.0 * k) as u8, (72.0 * k) as u8])
+    })
+}
+
+/// The bark's tangent-space normal map, 64 x 128, of [`bark_height`]'s ridges.
+fn bark_normal_map() -> image::RgbImage {
+    let (w, h) = (64u32, 128u32);
+    image::RgbImage::from_fn(w, h, |x, y| {
+        let (u, v) = ((x as f64 + 0.5) / w as f64, 1.0 - (y as f64 + 0.5) / h as f64);
+        let d = 1e-3;
+        let du = (bark_height(u + d, v) - bark_height(u - d, v)) / (2.0 * d) * 0.02;
+        let dv = (bark_height(u, v + d) - bark_height(u, v - d)) / (2.0 * d) * 0.02;
+        let n = Vector3::new(-du, -dv, 1.0).normalize();
+        let c = |c: f64| ((c * 0.5 + 0.5) * 255.0).round() as u8;
+        image::Rgb([c(n.x), c(n.y), c(n.z)])
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -186,5 +278,18 @@ mod tests {
             assert!(lo[1] >= -1e-6 && hi[1] > 0.3, "{lo:?} {hi:?}");
         }
         assert!(make_target(&TargetOptions { levels: 0, ..TargetOptions::default() }).is_err());
+    }
+
+    #[test]
+    fn leaf_texture_alpha_cuts_out_the_blade() {
+        let t = leaf_texture();
+        let alpha = |x: u32, y: u32| t.get_pixel(x, y).0[3];
+        // The middle of the blade is solid, the card's corners and stalk end are cut away.
+        assert_eq!(alpha(32, 64), 255);
+        for (x, y) in [(0, 0), (63, 0), (0, 127), (63, 127), (10, 10), (53, 10), (32, 127)] {
+            assert_eq!(alpha(x, y), 0, "({x}, {y})");
+        }
+        let inside = t.pixels().filter(|p| p.0[3] >= 128).count() as f64 / (64.0 * 128.0);
+        assert!((0.45..0.75).contains(&inside), "the leaf fills {inside} of its card");
     }
 }

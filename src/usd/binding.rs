@@ -10,14 +10,16 @@ use std::path::Path;
 use nalgebra::Matrix4;
 
 use crate::error::Result;
-use crate::mesh::{AlphaMode, Model, OpacityTexture};
+use crate::mesh::{AlphaMode, Image, Model, OpacityTexture};
 use crate::skeleton::Skeleton;
 use crate::skin::weights::Weights;
 use crate::usd::skel::{api_schemas, asset_info, primvar_metadata, variant_selection, write_skeleton_prims};
 use crate::usd::tokens::{
     DIFFUSE_COLOR, DOUBLE_SIDED, EXTENT, EXTENTS_HINT, FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM,
-    GEOM_MODEL_API, GEOM_PRIM, INFO_ID, INPUTS_FILE, INPUTS_ST, INPUTS_VARNAME, INTERPOLATION, JOINT_INDICES,
-    JOINT_WEIGHTS, KIND, LOD_VARIANT_SET, LOOKS_PRIM, MATERIAL, MATERIAL_BINDING, MATERIAL_BINDING_API, MESH, NORMALS,
+    GEOM_MODEL_API, GEOM_PRIM, INFO_ID, INPUTS_BIAS, INPUTS_FILE, INPUTS_SCALE, INPUTS_SOURCE_COLOR_SPACE, INPUTS_ST,
+    INPUTS_VARNAME, INTERPOLATION, JOINT_INDICES,
+    JOINT_WEIGHTS, KIND, LOD_VARIANT_SET, LOOKS_PRIM, MATERIAL, MATERIAL_BINDING, MATERIAL_BINDING_API, MESH, NORMAL_INPUT,
+    NORMALS,
     OPACITY, OPACITY_THRESHOLD, OUTPUTS_A, OUTPUTS_R, OUTPUTS_RESULT, OUTPUTS_RGB, OUTPUTS_SURFACE,
     PLACEMENT_CUSTOM_DATA, POINTS_ATTR, PREVIEW_SURFACE, PRIMVAR_READER_FLOAT2, REPLICA_PRIM, ROUGHNESS, SCOPE, SHADER,
     SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA, SKELETON_PRIM, SKELETON_REL, ST, SUBDIVISION_SCHEME, UV_TEXTURE,
@@ -233,6 +235,9 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
                         None => l.attr("color3f", DIFFUSE_COLOR, float3(mt.base_color), &[]),
                     };
                     write_opacity(l, &base, mt);
+                    if mt.normal_texture.as_ref().is_some_and(|t| t.path().is_some()) {
+                        l.attr("normal3f", &format!("{NORMAL_INPUT}.connect"), format!("<{base}/Normal.{OUTPUTS_RGB}>"), &[]);
+                    }
                     l.attr("float", ROUGHNESS, "0.8", &[]);
                     l.declare("token", OUTPUTS_SURFACE);
                 });
@@ -242,10 +247,13 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
                     Some(OpacitySource::Own(t)) => Some(t),
                     _ => None,
                 };
-                let textures =
-                    [("Texture", mt.base_color_texture.as_deref(), OUTPUTS_RGB), ("Opacity", own_opacity, OUTPUTS_R)];
+                let textures = [
+                    ("Texture", mt.base_color_texture.as_ref(), OUTPUTS_RGB),
+                    ("Opacity", own_opacity, OUTPUTS_R),
+                    ("Normal", mt.normal_texture.as_ref(), OUTPUTS_RGB),
+                ];
                 for (name, tex, output) in textures {
-                    let Some(tex) = tex else { continue };
+                    let Some(tex) = tex.and_then(Image::path) else { continue };
                     let file = crate::output::relative_path(out_dir, tex);
                     l.line("");
                     l.prim(Specifier::Def, Some(SHADER), name, &[], |l| {
@@ -253,8 +261,14 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
                         l.attr("asset", INPUTS_FILE, format!("@{}@", file.display()), &[]);
                         let st = format!("<{base}/ST.{OUTPUTS_RESULT}>");
                         l.attr("float2", &format!("{INPUTS_ST}.connect"), st, &[]);
+                        if name == "Normal" {
+                            // A tangent-space normal map: its [0, 1] texels to [-1, 1] vectors.
+                            l.attr("token", INPUTS_SOURCE_COLOR_SPACE, quoted("raw"), &[]);
+                            l.attr("float4", INPUTS_SCALE, "(2, 2, 2, 1)", &[]);
+                            l.attr("float4", INPUTS_BIAS, "(-1, -1, -1, 0)", &[]);
+                        }
                         if output == OUTPUTS_RGB {
-                            if alpha_of_base {
+                            if alpha_of_base && name == "Texture" {
                                 l.declare("float", OUTPUTS_A);
                             }
                             l.declare("float3", OUTPUTS_RGB);
@@ -263,7 +277,7 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
                         }
                     });
                 }
-                if mt.base_color_texture.is_some() || own_opacity.is_some() {
+                if mt.base_color_texture.is_some() || own_opacity.is_some() || mt.normal_texture.is_some() {
                     l.line("");
                     l.prim(Specifier::Def, Some(SHADER), "ST", &[], |l| {
                         l.attr("uniform token", INFO_ID, quoted(PRIMVAR_READER_FLOAT2), &[]);
@@ -282,7 +296,7 @@ enum OpacitySource<'a> {
     /// The base-colour texture's alpha (`Texture.outputs:a`).
     BaseAlpha,
     /// An opacity texture of its own (`Opacity.outputs:r`).
-    Own(&'a Path),
+    Own(&'a Image),
     /// The material's opacity value.
     Value,
 }

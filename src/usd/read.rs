@@ -13,7 +13,8 @@ use openusd::usd::{Prim, Stage, TimeCode};
 
 use crate::error::{Error, Result};
 use crate::usd::tokens::{
-    DIFFUSE_COLOR, INFO_ID, INPUTS_FILE, MATERIAL_BINDING, OPACITY, OPACITY_THRESHOLD, OUTPUTS_A, PREVIEW_SURFACE,
+    DIFFUSE_COLOR, INFO_ID, INPUTS_FILE, MATERIAL_BINDING, NORMAL_INPUT, OPACITY, OPACITY_THRESHOLD, OUTPUTS_A,
+    PREVIEW_SURFACE,
 };
 
 /// An error about the USD file at `path`.
@@ -105,6 +106,8 @@ pub struct PreviewMaterial {
     pub opacity_texture: Option<(String, bool)>,
     /// `inputs:opacityThreshold`, when authored.
     pub opacity_threshold: Option<f32>,
+    /// The `inputs:file` of a texture connected to the normal, as authored.
+    pub normal_texture: Option<String>,
 }
 
 /// The UsdPreviewSurface material bound to `prim`, if any.
@@ -123,6 +126,7 @@ pub fn bound_material(stage: &Stage, prim: &Prim) -> Option<PreviewMaterial> {
         opacity: None,
         opacity_texture: None,
         opacity_threshold: None,
+        normal_texture: None,
     };
     let file_of =
         |source: &openusd::sdf::Path| match stage.prim(source.prim_path()).attribute(INPUTS_FILE).get::<Value>() {
@@ -150,6 +154,9 @@ pub fn bound_material(stage: &Stage, prim: &Prim) -> Option<PreviewMaterial> {
         }
         if let Ok(Some(v)) = shader.attribute(OPACITY_THRESHOLD).get::<f32>() {
             out.opacity_threshold = Some(v);
+        }
+        for source in shader.attribute(NORMAL_INPUT).connections().unwrap_or_default() {
+            out.normal_texture = file_of(&source).or(out.normal_texture);
         }
     }
     Some(out)
