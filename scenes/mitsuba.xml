@@ -1,8 +1,10 @@
 <!-- windcap's Mitsuba 3 scene template: windcap fills each {{name}} for every frame (the
      camera, the lights, the shapes: one binary PLY per mesh). Copy it and edit the lights,
-     the integrator or the film; keep the placeholders. -->
+     the integrator or the film; keep the placeholders. The volumetric path tracer, for its
+     shadow rays pass through a mask BSDF (leaf cards cut out by their alpha): the plain path
+     tracer stops them at the card. -->
 <scene version="3.0.0">
-  <integrator type="path">
+  <integrator type="volpath">
     <integer name="max_depth" value="4"/>
     <boolean name="hide_emitters" value="true"/>
   </integrator>

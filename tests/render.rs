@@ -105,12 +105,22 @@ fn both_renderers_draw_the_plant_where_the_camera_says_and_agree() {
     }
     assert!(pov.join("contact_sheet.png").is_file() && mts.join("contact_sheet.png").is_file());
 
-    // The two renderers frame the same plant.
+    // The two renderers draw the same plant, its leaves cut out of their cards alike: at
+    // 160x120 and 16 samples, where the leaves are a few pixels long.
+    let (pov_fine, mts_fine) = (dir.path().join("pov_fine"), dir.path().join("mts_fine"));
+    let fine = |out: &Path, renderer: &[&str]| {
+        let (asset, out) = (asset_path.to_str().unwrap(), out.to_str().unwrap());
+        let mut args = vec!["render", asset, "--frames", "1001-1003x2", "--resolution", "160x120", "--spp", "16"];
+        args.extend_from_slice(&["--out", out]);
+        args.extend_from_slice(renderer);
+        ok(&windcap(&args));
+    };
+    fine(&pov_fine, &["--renderer", "povray", "--jobs", "2"]);
+    fine(&mts_fine, &["--renderer", "mitsuba", "--mitsuba", mitsuba.to_str().unwrap()]);
     for code in [1001, 1003] {
-        let (_, _, a) = alpha(&pov.join(format!("frame.{code}.exr")));
-        let (_, _, b) = alpha(&mts.join(format!("frame.{code}.exr")));
-        // Over the coverage itself, not coverage thresholded at a half: the two renderers
-        // anti-alias thin leaves differently, and a threshold flips their edge pixels.
+        let (_, _, a) = alpha(&pov_fine.join(format!("frame.{code}.exr")));
+        let (_, _, b) = alpha(&mts_fine.join(format!("frame.{code}.exr")));
+        // Over the coverage itself, and over coverage thresholded at a half.
         let both: f64 = a.iter().zip(&b).map(|(x, y)| x.min(*y) as f64).sum();
         let either: f64 = a.iter().zip(&b).map(|(x, y)| x.max(*y) as f64).sum();
         let iou = both / either;
@@ -119,7 +129,7 @@ fn both_renderers_draw_the_plant_where_the_camera_says_and_agree() {
         println!(
             "frame {code}: silhouette intersection over union, POV-Ray against Mitsuba, {iou:.3} ({hard:.3} at alpha 0.5)"
         );
-        assert!(iou >= 0.9, "{iou}");
+        assert!(iou >= 0.95 && hard >= 0.95, "{iou} {hard}");
     }
 
     // Consecutive frames differ where the plant moved; the turntable's differ far more.
@@ -437,4 +447,136 @@ fn regression_a_farm_render_uses_the_users_scene_template() {
     ok(&task);
     let scene = std::fs::read_to_string(farm.join("scenes/1001/scene.pov")).unwrap();
     assert!(scene.contains("ambient 0.9"), "the farm task rendered with windcap's template");
+}
+
+/// A card facing the camera, `side` metres square about the z axis in the plane z = `z`, UVs
+/// from (0, 0) at its lower left to (1, 1) at its upper right.
+fn card(name: &str, z: f32, side: f32, look: windcap::render::scene::Look) -> windcap::render::scene::SceneMesh {
+    let a = side / 2.0;
+    windcap::render::scene::SceneMesh {
+        name: name.into(),
+        points: vec![[-a, -a, z], [a, -a, z], [a, a, z], [-a, a, z]],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        uvs: Some(vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]),
+        look,
+    }
+}
+
+/// Where the texture's cut-out keeps the card: a Γ, the left column and the top row of the
+/// image, so that a texture turned or mirrored either way shows.
+fn kept(u: f64, v: f64) -> bool {
+    (0.0..=1.0).contains(&u) && (0.0..=1.0).contains(&v) && (u < 0.35 || v > 0.7)
+}
+
+#[test]
+fn both_renderers_cut_leaf_cards_out_where_the_texture_says_and_light_passes_the_cut_out() {
+    use windcap::mesh::{AlphaMode, Material, OpacityTexture};
+    use windcap::render::backends::Renderer;
+    use windcap::render::scene::{Camera, Scene};
+    let dir = tempfile::tempdir().unwrap();
+    // The card's RGBA texture: green where kept, alpha 0 elsewhere; row 0 is the image's top.
+    let n = 64u32;
+    let texture = dir.path().join("card.png");
+    image::RgbaImage::from_fn(n, n, |x, y| {
+        let (u, v) = ((x as f64 + 0.5) / n as f64, 1.0 - (y as f64 + 0.5) / n as f64);
+        if kept(u, v) { image::Rgba([60, 160, 50, 255]) } else { image::Rgba([255, 0, 255, 0]) }
+    })
+    .save(&texture)
+    .unwrap();
+    let leaf = Material {
+        name: "leaf".into(),
+        base_color_texture: Some(texture.clone().into()),
+        opacity_texture: Some(OpacityTexture::BaseColorAlpha),
+        alpha_mode: AlphaMode::Mask { cutoff: 0.5 },
+        double_sided: true,
+        ..Material::default()
+    };
+    let wall = Material { name: "wall".into(), base_color: [0.7; 3], ..Material::default() };
+    let looks =
+        windcap::render::looks::prepare_looks(&[(&leaf, true), (&wall, true)], &dir.path().join("textures")).unwrap();
+    let (w, h) = (128usize, 128usize);
+    let camera = Camera {
+        origin: Vector3::new(0.0, 0.0, 3.0),
+        target: Vector3::zeros(),
+        up: Vector3::y(),
+        fov_x_deg: 30.0,
+        width: w,
+        height: h,
+    };
+    // The truth: each pixel centre's ray met with the card's plane, the texture's rule there.
+    let tan = (15f64).to_radians().tan();
+    let on_card = |x: usize, y: usize, z: f64| {
+        let nx = (x as f64 + 0.5) / (0.5 * w as f64) - 1.0;
+        let ny = (0.5 * h as f64 - y as f64 - 0.5) / (0.5 * w as f64);
+        let t = (3.0 - z) / 1.0;
+        (nx * tan * t + 0.5, ny * tan * t + 0.5)
+    };
+    let truth: Vec<bool> = (0..w * h)
+        .map(|i| {
+            let (u, v) = on_card(i % w, i / w, 0.0);
+            kept(u, v)
+        })
+        .collect();
+    let iou = |a: &[bool], b: &[bool]| {
+        let both = a.iter().zip(b).filter(|(x, y)| **x && **y).count() as f64;
+        both / a.iter().zip(b).filter(|(x, y)| **x || **y).count() as f64
+    };
+    let scene = |meshes| Scene {
+        camera,
+        // The sun behind the camera: a cut-out's shadow falls where the camera sees through it.
+        sun_direction: Vector3::new(0.0, 0.0, 1.0),
+        sun_irradiance: 2.5,
+        sky_radiance: 0.6,
+        spp: 16,
+        meshes,
+    };
+    let renderers = [
+        Renderer::PovRay { program: "povray".into(), template: None },
+        Renderer::Mitsuba { program: mitsuba(), variant: "scalar_rgb".into(), template: None },
+    ];
+    let mut silhouettes = Vec::new();
+    for renderer in &renderers {
+        let run = |meshes, name: &str| {
+            let frame = dir.path().join(format!("{}_{name}", renderer.name()));
+            std::fs::create_dir_all(&frame).unwrap();
+            let (exr, _) = renderer.render(&scene(meshes), &frame, &frame.join("log.txt")).unwrap();
+            read_rgba_exr(&exr).unwrap().2
+        };
+        // The card alone: its silhouette against the truth.
+        let px = run(vec![card("leaf", 0.0, 1.0, looks[0].clone())], "card");
+        let silhouette: Vec<bool> = px.iter().map(|p| p[3] > 0.5).collect();
+        let score = iou(&silhouette, &truth);
+        println!("{}: cut-out card against the texture's truth, IoU {score:.3}", renderer.name());
+        assert!(score >= 0.95, "{}: {score}", renderer.name());
+        // Before a wall: the wall seen through the cut-out is sunlit (the sun's rays pass the
+        // cut-out too) about as brightly as where no card is in front of it.
+        let px = run(vec![card("leaf", 0.0, 1.0, looks[0].clone()), card("wall", -0.3, 3.0, looks[1].clone())], "wall");
+        let mean = |pick: &dyn Fn(usize, usize) -> bool| {
+            let (mut sum, mut count) = (0.0, 0usize);
+            for y in 0..h {
+                for x in 0..w {
+                    if pick(x, y) {
+                        sum += px[y * w + x][1] as f64;
+                        count += 1;
+                    }
+                }
+            }
+            sum / count.max(1) as f64
+        };
+        // Well inside the hole (the Γ's lower right), and the wall to the card's right.
+        let through = mean(&|x, y| {
+            let (u, v) = on_card(x, y, 0.0);
+            (0.5..0.9).contains(&u) && (0.1..0.55).contains(&v)
+        });
+        let open = mean(&|x, y| {
+            let (u, v) = on_card(x, y, 0.0);
+            u > 1.1 && (0.1..0.9).contains(&v)
+        });
+        println!("{}: wall through the cut-out {through:.3}, in the open {open:.3}", renderer.name());
+        assert!(through > 0.8 * open && open > 0.05, "{}: {through} against {open}", renderer.name());
+        silhouettes.push(silhouette);
+    }
+    let between = iou(&silhouettes[0], &silhouettes[1]);
+    println!("POV-Ray against Mitsuba on the cut-out card: IoU {between:.3}");
+    assert!(between >= 0.95, "{between}");
 }

@@ -14,7 +14,7 @@ use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 
 use crate::error::Result;
 use crate::mesh::model::{AlphaMode, Image, Mesh, Model, OpacityTexture, guarded};
-use crate::usd::read::{bad, bound_material, open_stage, world_transform};
+use crate::usd::read::{AuthoredAsset, bad, bound_material, open_stage, world_transform};
 use crate::usd::tokens::{DOUBLE_SIDED, ST, ST_INDICES};
 
 /// The material bound to `prim`, its texture resolved against the USD file's folder (and
@@ -22,7 +22,11 @@ use crate::usd::tokens::{DOUBLE_SIDED, ST, ST_INDICES};
 pub(crate) fn material_of(stage: &Stage, prim: &openusd::usd::Prim, file: &Path) -> Result<Option<crate::mesh::Material>> {
     let Some(m) = bound_material(stage, prim) else { return Ok(None) };
     let folder = file.parent().unwrap_or(Path::new("."));
-    let image = |t: &String| crate::mesh::gltf::resolve_inside(folder, t, file).map(Image::File);
+    // Relative to the layer that authored it, and inside that layer's folder.
+    let image = |t: &AuthoredAsset| {
+        let anchor = t.layer_folder.as_deref().unwrap_or(folder);
+        crate::mesh::gltf::resolve_inside(anchor, &t.authored, file).map(Image::File)
+    };
     let base_color_texture = m.diffuse_texture.as_ref().map(image).transpose()?;
     let opacity_texture = match &m.opacity_texture {
         // The base-colour texture's own alpha, or any other texture's channel.

@@ -13,11 +13,12 @@ use crate::error::{Error, Result};
 use crate::skeleton::model::{Joint, JointKind, Skeleton};
 use crate::skin::lbs::skin_meshes_at;
 use crate::skin::weights::Weights;
-use crate::usd::read::{bound_material, matrix, open_stage, value, world_transform};
+use crate::mesh::Material;
+use crate::usd::read::{matrix, open_stage, value, world_transform};
 use crate::usd::skel_read::{UsdSkeleton, read_skeleton_prim};
 use crate::usd::tokens::{
     FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM, GEOM_PRIM, JOINT_INDICES, JOINT_WEIGHTS, POINTS_ATTR,
-    SKEL_ROOT, SKELETON_PRIM, XFORM_OP_TRANSFORM,
+    SKEL_ROOT, SKELETON_PRIM, ST, XFORM_OP_TRANSFORM,
 };
 
 /// One skinned mesh.
@@ -26,7 +27,10 @@ pub struct SkinnedMesh {
     pub name: String,
     pub points: Vec<[f32; 3]>,
     pub triangles: Vec<[u32; 3]>,
-    pub colour: [f32; 3],
+    /// Per point (`primvars:st`), USD's t up the image.
+    pub uvs: Option<Vec<[f32; 2]>>,
+    /// Its UsdPreviewSurface: colour or texture, opacity and cut-out, sides.
+    pub material: Material,
     pub weights: Weights,
     pub geom_bind: Matrix4<f64>,
 }
@@ -157,7 +161,12 @@ fn read_plant(
             }
             at += c;
         }
-        let colour = bound_material(stage, mesh.prim()).map_or([0.6; 3], |m| m.diffuse_color.unwrap_or([0.8; 3]));
+        let material = crate::mesh::usd::material_of(stage, mesh.prim(), path)?
+            .unwrap_or(Material { base_color: [0.6; 3], double_sided: true, ..Material::default() });
+        let uvs = match mesh.prim().attribute(ST).get::<Vec<[f32; 2]>>() {
+            Ok(Some(st)) if st.len() == points.len() => Some(st),
+            _ => None,
+        };
         let mesh_name = prim.rsplit('/').next().unwrap_or("mesh");
         meshes.push(SkinnedMesh {
             name: match prefix {
@@ -166,7 +175,8 @@ fn read_plant(
             },
             points: points.iter().map(|p| [p.x, p.y, p.z]).collect(),
             triangles,
-            colour,
+            uvs,
+            material,
             weights: Weights {
                 element_size: k,
                 joint_indices: ji.iter().map(|&j| j as u32).collect(),

@@ -14,7 +14,7 @@ use std::process::Command;
 
 use crate::error::{Error, Result};
 use crate::mesh::{Mesh, Model};
-use crate::render::scene::Scene;
+use crate::render::scene::{Look, Scene};
 
 /// Which renderer, and how to run it.
 #[derive(Debug, Clone, PartialEq)]
@@ -105,10 +105,10 @@ impl Renderer {
                 for (i, m) in scene.meshes.iter().enumerate() {
                     let file = format!("mesh{i}.ply");
                     write_mesh_ply(&dir.join(&file), m)?;
-                    let [r, g, b] = m.colour;
+                    let bsdf = mitsuba_bsdf(&m.look, m.uvs.is_some(), dir);
                     let _ = writeln!(
                         shapes,
-                        "    <shape type=\"ply\"><string name=\"filename\" value=\"{file}\"/><boolean name=\"face_normals\" value=\"true\"/><bsdf type=\"twosided\"><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"{r},{g},{b}\"/></bsdf></bsdf></shape>"
+                        "    <shape type=\"ply\"><string name=\"filename\" value=\"{file}\"/><boolean name=\"face_normals\" value=\"true\"/>{bsdf}</shape>"
                     );
                 }
                 let xml = fill(
@@ -137,7 +137,7 @@ impl Renderer {
                 let mut includes = String::new();
                 for (i, m) in scene.meshes.iter().enumerate() {
                     let file = format!("mesh{i}.inc");
-                    write_text(&dir.join(&file), &mesh2(m))?;
+                    write_text(&dir.join(&file), &mesh2(m, dir))?;
                     let _ = writeln!(includes, "#include \"{file}\"");
                 }
                 let pov = fill(
@@ -192,28 +192,88 @@ fn write_text(path: &Path, text: &str) -> Result<()> {
     crate::output::write_atomic(path, |w| w.write_all(text.as_bytes()))
 }
 
+/// `path` as the renderer's scene in `dir` names it: relative, with `/` between folders.
+fn scene_path(dir: &Path, path: &Path) -> String {
+    let rel = crate::output::relative_path(dir, path);
+    rel.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/").replace('"', "")
+}
+
+/// A look as a Mitsuba BSDF: diffuse (its colour, or its texture, bilinear), lit from both
+/// sides, inside a `mask` when an image (by nearest texel) or a value gives it an opacity;
+/// Mitsuba's shadow rays pass through the cut-out too.
+fn mitsuba_bsdf(look: &Look, uvs: bool, dir: &Path) -> String {
+    let reflectance = match (&look.texture, uvs) {
+        (Some(t), true) => format!(
+            "<texture type=\"bitmap\" name=\"reflectance\"><string name=\"filename\" value=\"{}\"/></texture>",
+            scene_path(dir, t)
+        ),
+        _ => {
+            let [r, g, b] = look.colour;
+            format!("<rgb name=\"reflectance\" value=\"{r},{g},{b}\"/>")
+        }
+    };
+    let surface = format!("<bsdf type=\"twosided\"><bsdf type=\"diffuse\">{reflectance}</bsdf></bsdf>");
+    match (&look.opacity, uvs) {
+        (Some(o), true) => format!(
+            "<bsdf type=\"mask\"><texture type=\"bitmap\" name=\"opacity\"><string name=\"filename\" value=\"{}\"/><string name=\"filter_type\" value=\"nearest\"/><boolean name=\"raw\" value=\"true\"/></texture>{surface}</bsdf>",
+            scene_path(dir, o)
+        ),
+        _ if look.constant_opacity < 1.0 => {
+            format!("<bsdf type=\"mask\"><float name=\"opacity\" value=\"{}\"/>{surface}</bsdf>", look.constant_opacity)
+        }
+        _ => surface,
+    }
+}
+
 fn write_mesh_ply(path: &Path, m: &crate::render::scene::SceneMesh) -> Result<()> {
     let mesh = Mesh {
         name: m.name.clone(),
         points: m.points.clone(),
         face_vertex_counts: vec![3; m.triangles.len()],
         face_vertex_indices: m.triangles.iter().flatten().copied().collect(),
+        // Mitsuba's bitmap has v down the image; USD's t runs up.
+        uvs: m.uvs.as_ref().map(|uv| uv.iter().map(|&[s, t]| [s, 1.0 - t]).collect()),
         ..Mesh::default()
     };
     crate::mesh::ply::write_ply(path, &Model { meshes: vec![mesh] }, true)
 }
 
-fn mesh2(m: &crate::render::scene::SceneMesh) -> String {
+/// A mesh as POV-Ray's `mesh2`, Z negated: its points, UVs (POV-Ray's `uv_mapping` has v up
+/// the image, as USD's t) and triangles, and its look: the colour or the texture (sRGB), the
+/// RGBA image whose alpha POV-Ray takes as transparency for a cut-out, looked up by nearest
+/// texel; `double_illuminate` for a two-sided material.
+fn mesh2(m: &crate::render::scene::SceneMesh, dir: &Path) -> String {
     let mut s = String::from("mesh2 {\n  vertex_vectors {\n    ");
     let _ = write!(s, "{}", m.points.len());
     for p in &m.points {
         let _ = write!(s, ",\n    <{},{},{}>", p[0], p[1], -p[2]);
     }
-    let _ = write!(s, "\n  }}\n  face_indices {{\n    {}", m.triangles.len());
+    s.push_str("\n  }\n");
+    if let Some(uvs) = &m.uvs {
+        let _ = write!(s, "  uv_vectors {{\n    {}", uvs.len());
+        for [u, v] in uvs {
+            let _ = write!(s, ",\n    <{u},{v}>");
+        }
+        s.push_str("\n  }\n");
+    }
+    let _ = write!(s, "  face_indices {{\n    {}", m.triangles.len());
     for t in &m.triangles {
         let _ = write!(s, ",\n    <{},{},{}>", t[0], t[1], t[2]);
     }
-    let [r, g, b] = m.colour;
-    let _ = write!(s, "\n  }}\n  texture {{ pigment {{ rgb <{r},{g},{b}> }} finish {{ windcap_finish }} }}\n}}\n");
+    let look = &m.look;
+    let image = match m.uvs.is_some() {
+        true => look.rgba.as_ref().or(look.texture.as_ref()),
+        false => None,
+    };
+    let pigment = match image {
+        Some(image) => format!("uv_mapping image_map {{ png \"{}\" gamma srgb }}", scene_path(dir, image)),
+        None => {
+            let [r, g, b] = look.colour;
+            let transmit = if m.uvs.is_none() || look.opacity.is_none() { 1.0 - look.constant_opacity } else { 0.0 };
+            format!("rgbt <{r},{g},{b},{transmit}>")
+        }
+    };
+    let sides = if look.double_sided { "\n  double_illuminate" } else { "" };
+    let _ = write!(s, "\n  }}\n  texture {{ pigment {{ {pigment} }} finish {{ windcap_finish }} }}{sides}\n}}\n");
     s
 }

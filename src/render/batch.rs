@@ -108,7 +108,8 @@ pub fn read_rgba_exr(path: &Path) -> Result<(usize, usize, Vec<[f32; 4]>)> {
     Ok((w, h, px))
 }
 
-fn to_srgb(v: f32) -> u8 {
+/// A linear value as an 8-bit sRGB one.
+pub fn to_srgb(v: f32) -> u8 {
     let v = v.clamp(0.0, 1.0);
     let s = if v <= 0.0031308 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
     (s * 255.0).round() as u8
@@ -153,6 +154,8 @@ pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Resul
     crate::output::create_dir(out)?;
     crate::output::create_dir(&out.join("logs"))?;
     let (lo, hi) = asset.clip_bounds();
+    let materials: Vec<_> = asset.meshes().map(|m| (&m.material, m.uvs.is_some())).collect();
+    let looks = crate::render::looks::prepare_looks(&materials, &out.join("textures"))?;
     let exr_of = |c: i64| out.join(format!("frame.{c:04}.exr"));
     let png_of = |c: i64| out.join(format!("frame.{c:04}.png"));
     let bar = crate::progress::bar(todo.len(), &format!("render ({})", o.renderer.name()));
@@ -181,11 +184,13 @@ pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Resul
                         meshes: asset
                             .meshes()
                             .zip(points)
-                            .map(|(m, p)| SceneMesh {
+                            .zip(&looks)
+                            .map(|((m, p), look)| SceneMesh {
                                 name: m.name.clone(),
                                 points: p,
                                 triangles: m.triangles.clone(),
-                                colour: m.colour,
+                                uvs: m.uvs.clone(),
+                                look: look.clone(),
                             })
                             .collect(),
                     };

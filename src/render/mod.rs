@@ -4,7 +4,7 @@
 //! [`asset`] reads the plants from `windcap bind`'s or `windcap scatter`'s USD (each plant's
 //! skeleton as the skeleton model) and deforms them by windcap's own LBS, [`scene`] is the
 //! neutral scene of one frame (camera, lights, meshes) with the fixed, turntable and overview
-//! cameras, [`backends`] turns it into each renderer's files (templates in `scenes/`, or the
+//! cameras, [`looks`] prepares each material's images once for both renderers, [`backends`] turns it into each renderer's files (templates in `scenes/`, or the
 //! user's, checked for their placeholders) and runs the renderer, [`batch`] drives the frames
 //! (jobs at a time, chunks for a farm, skipping finished frames, EXR and PNG previews, a
 //! contact sheet, a movie), and [`farm`] writes the same render as a Slurm job array. Start with
@@ -14,4 +14,5 @@ pub mod asset;
 pub mod backends;
 pub mod batch;
 pub mod farm;
+pub mod looks;
 pub mod scene;

@@ -1,5 +1,5 @@
 //! The neutral scene of one frame, which every renderer backend turns into its own files: a
-//! perspective camera, a sun and a sky light, and the deformed meshes with their colours, in
+//! perspective camera, a sun and a sky light, and the deformed meshes with their looks, in
 //! windcap's space (metres, Y up, right-handed, +Z towards the front camera). No ground, so
 //! that the background stays transparent in the images' alpha.
 
@@ -37,8 +37,27 @@ pub struct SceneMesh {
     pub name: String,
     pub points: Vec<[f32; 3]>,
     pub triangles: Vec<[u32; 3]>,
-    /// Diffuse colour, linear RGB.
+    /// Per point, t up the image; `None` draws the look's colour only.
+    pub uvs: Option<Vec<[f32; 2]>>,
+    pub look: Look,
+}
+
+/// How a mesh looks, as both renderers draw it: the images prepared once for the whole batch
+/// (see [`crate::render::looks`]), named relative to the batch's output folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Look {
+    /// Diffuse colour, linear RGB, where no texture gives it.
     pub colour: [f32; 3],
+    /// The colour texture, sRGB, without alpha.
+    pub texture: Option<std::path::PathBuf>,
+    /// The opacity, a grey image: thresholded to 0 and 1 for a cut-out, graded for a blend.
+    pub opacity: Option<std::path::PathBuf>,
+    /// The colour with the opacity as its alpha, for POV-Ray, when an image gives the opacity.
+    pub rgba: Option<std::path::PathBuf>,
+    /// The opacity where no image gives it (1 is opaque).
+    pub constant_opacity: f32,
+    /// Lit from both sides (leaf cards).
+    pub double_sided: bool,
 }
 
 /// Everything a renderer needs for one frame.

@@ -97,17 +97,25 @@ pub struct PreviewMaterial {
     pub name: String,
     /// `inputs:diffuseColor`, when authored.
     pub diffuse_color: Option<[f32; 3]>,
-    /// The `inputs:file` of a texture connected to the diffuse colour, as authored.
-    pub diffuse_texture: Option<String>,
+    /// The `inputs:file` of a texture connected to the diffuse colour.
+    pub diffuse_texture: Option<AuthoredAsset>,
     /// `inputs:opacity`, when authored as a value.
     pub opacity: Option<f32>,
-    /// The texture connected to the opacity, as authored, and whether through its alpha
-    /// (`outputs:a`) rather than a colour channel.
-    pub opacity_texture: Option<(String, bool)>,
+    /// The texture connected to the opacity, and whether through its alpha (`outputs:a`)
+    /// rather than a colour channel.
+    pub opacity_texture: Option<(AuthoredAsset, bool)>,
     /// `inputs:opacityThreshold`, when authored.
     pub opacity_threshold: Option<f32>,
-    /// The `inputs:file` of a texture connected to the normal, as authored.
-    pub normal_texture: Option<String>,
+    /// The `inputs:file` of a texture connected to the normal.
+    pub normal_texture: Option<AuthoredAsset>,
+}
+
+/// An asset path as authored, and the folder of the layer that authored it, which a relative
+/// path is anchored to (a referenced plant's textures sit beside the plant, not the patch).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AuthoredAsset {
+    pub authored: String,
+    pub layer_folder: Option<std::path::PathBuf>,
 }
 
 /// The UsdPreviewSurface material bound to `prim`, if any.
@@ -128,11 +136,15 @@ pub fn bound_material(stage: &Stage, prim: &Prim) -> Option<PreviewMaterial> {
         opacity_threshold: None,
         normal_texture: None,
     };
-    let file_of =
-        |source: &openusd::sdf::Path| match stage.prim(source.prim_path()).attribute(INPUTS_FILE).get::<Value>() {
-            Ok(Some(Value::AssetPath(a))) => Some(a.authored_path.clone()),
-            _ => None,
-        };
+    let file_of = |source: &openusd::sdf::Path| {
+        let attribute = stage.prim(source.prim_path()).attribute(INPUTS_FILE);
+        let Ok(Some(Value::AssetPath(a))) = attribute.get::<Value>() else { return None };
+        let layer_folder = attribute.property_stack().ok().and_then(|stack| {
+            let (layer, _) = stack.into_iter().next()?;
+            Some(std::path::Path::new(&layer).parent()?.to_path_buf())
+        });
+        Some(AuthoredAsset { authored: a.authored_path.clone(), layer_folder })
+    };
     for shader in stage.prim(material.clone()).children().unwrap_or_default() {
         if token(&shader, INFO_ID).as_deref() != Some(PREVIEW_SURFACE) {
             continue;
