@@ -107,6 +107,14 @@ impl Image {
         }
     }
 
+    /// Whether it has an alpha channel (read from its header); `false` when unreadable.
+    pub fn has_alpha(&self) -> bool {
+        use image::ImageDecoder as _;
+        let Ok(bytes) = self.bytes() else { return false };
+        let reader = image::ImageReader::new(std::io::Cursor::new(&bytes[..])).with_guessed_format();
+        reader.ok().and_then(|r| r.into_decoder().ok()).is_some_and(|d| d.color_type().has_alpha())
+    }
+
     /// The decoded image; an error names the file (or the embedded image) and the problem.
     pub fn decode(&self) -> Result<image::DynamicImage> {
         let bytes = self.bytes()?;

@@ -40,7 +40,11 @@ pub fn read_obj(path: &Path) -> Result<Model> {
         let uvs = (!g.texcoords.is_empty()).then(|| g.texcoords.chunks_exact(2).map(|p| [p[0], p[1]]).collect());
         let material = g.material_id.and_then(|i| materials.get(i)).map(|mt| {
             let image = |t: &String| Image::File(folder.join(mtl_file(t)));
-            let opacity_texture = mt.dissolve_texture.as_ref().map(|t| OpacityTexture::Own(image(t)));
+            // A map_d naming the colour texture is its alpha.
+            let opacity_texture = mt.dissolve_texture.as_ref().map(|t| match mt.diffuse_texture.as_ref() {
+                Some(d) if mtl_file(d) == mtl_file(t) => OpacityTexture::BaseColorAlpha,
+                _ => OpacityTexture::Own(image(t)),
+            });
             let opacity = mt.dissolve.unwrap_or(1.0);
             Material {
                 name: mt.name.clone(),

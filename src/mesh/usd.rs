@@ -22,10 +22,15 @@ use crate::usd::tokens::{DOUBLE_SIDED, ST, ST_INDICES};
 pub(crate) fn material_of(stage: &Stage, prim: &openusd::usd::Prim, file: &Path) -> Result<Option<crate::mesh::Material>> {
     let Some(m) = bound_material(stage, prim) else { return Ok(None) };
     let folder = file.parent().unwrap_or(Path::new("."));
-    // Relative to the layer that authored it, and inside that layer's folder.
-    let image = |t: &AuthoredAsset| {
-        let anchor = t.layer_folder.as_deref().unwrap_or(folder);
-        crate::mesh::gltf::resolve_inside(anchor, &t.authored, file).map(Image::File)
+    let packaged = file.extension().is_some_and(|e| e.eq_ignore_ascii_case("usdz"));
+    // Relative to the layer that authored it, and inside that layer's folder; in a package,
+    // read from the package.
+    let image = |t: &AuthoredAsset| match packaged {
+        true => packaged_image(file, &t.authored),
+        false => {
+            let anchor = t.layer_folder.as_deref().unwrap_or(folder);
+            crate::mesh::gltf::resolve_inside(anchor, &t.authored, file).map(Image::File)
+        }
     };
     let base_color_texture = m.diffuse_texture.as_ref().map(image).transpose()?;
     let opacity_texture = match &m.opacity_texture {
@@ -50,6 +55,21 @@ pub(crate) fn material_of(stage: &Stage, prim: &openusd::usd::Prim, file: &Path)
         double_sided,
         normal_texture,
     }))
+}
+
+/// The image `entry` of the USDZ package `package`, as bytes held in the model.
+fn packaged_image(package: &Path, entry: &str) -> Result<Image> {
+    let bad = |what: String| crate::error::Error::invalid(package.display(), what);
+    let entry = entry.trim_start_matches("./");
+    // The same rule as files beside an asset: nothing that climbs out of the package.
+    crate::mesh::gltf::resolve_inside(Path::new(""), entry, package)?;
+    let file = std::fs::File::open(package).map_err(|e| crate::error::Error::io(package, "read", e))?;
+    let mut archive = zip::ZipArchive::new(file).map_err(|e| bad(format!("not a readable USDZ package: {e}")))?;
+    let mut found = archive.by_name(entry).map_err(|_| bad(format!("the package holds no texture '{entry}'")))?;
+    let mut bytes = Vec::new();
+    std::io::Read::read_to_end(&mut found, &mut bytes).map_err(|e| bad(format!("its texture '{entry}': {e}")))?;
+    let name = Path::new(entry).file_name().map_or_else(|| "image.png".into(), |n| n.to_string_lossy().into_owned());
+    Ok(Image::Embedded { name, bytes: bytes.into() })
 }
 
 /// Reads the meshes of a USD file.

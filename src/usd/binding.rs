@@ -272,6 +272,9 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
                                 l.declare("float", OUTPUTS_A);
                             }
                             l.declare("float3", OUTPUTS_RGB);
+                        } else if own_opacity.is_some_and(Image::has_alpha) {
+                            // An opacity map's alpha where it has one, else its first channel.
+                            l.declare("float", OUTPUTS_A);
                         } else {
                             l.declare("float", OUTPUTS_R);
                         }
@@ -295,7 +298,8 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
 enum OpacitySource<'a> {
     /// The base-colour texture's alpha (`Texture.outputs:a`).
     BaseAlpha,
-    /// An opacity texture of its own (`Opacity.outputs:r`).
+    /// An opacity texture of its own (`Opacity.outputs:a` where it has an alpha channel, else
+    /// `outputs:r`).
     Own(&'a Image),
     /// The material's opacity value.
     Value,
@@ -323,8 +327,9 @@ fn write_opacity(l: &mut Lines, base: &str, mt: &crate::mesh::Material) {
         OpacitySource::BaseAlpha => {
             l.attr("float", &format!("{OPACITY}.connect"), format!("<{base}/Texture.{OUTPUTS_A}>"), &[]);
         }
-        OpacitySource::Own(_) => {
-            l.attr("float", &format!("{OPACITY}.connect"), format!("<{base}/Opacity.{OUTPUTS_R}>"), &[]);
+        OpacitySource::Own(t) => {
+            let channel = if t.has_alpha() { OUTPUTS_A } else { OUTPUTS_R };
+            l.attr("float", &format!("{OPACITY}.connect"), format!("<{base}/Opacity.{channel}>"), &[]);
         }
         OpacitySource::Value => {
             l.attr("float", OPACITY, f32_text(f64::from(mt.opacity)), &[]);

@@ -125,7 +125,44 @@ def test_an_alpha_cut_card_keeps_its_cut_out_in_usd(windcap, default_extract, tm
     print(f"opacity <- {source.GetPath()}.{output}, threshold {threshold}, file {texture.GetInput('file').Get()}")
     assert abs(threshold - 0.5) < 1e-6 and output == "r"
     assert texture.GetIdAttr().Get() == "UsdUVTexture"
-    assert texture.GetInput("file").Get().resolvedPath == str((tmp_path / "leaf_alpha.png").resolve())
+    # The map, from outside the plant's folder, is copied beside it and referred to there.
+    resolved = pathlib.Path(texture.GetInput("file").Get().resolvedPath)
+    assert resolved.parent == (out.parent / "card_textures").resolve()
+    assert resolved.read_bytes() == (tmp_path / "leaf_alpha.png").read_bytes()
+
+
+@pytest.mark.parametrize("name", ["glb", "obj", "usdz"])
+def test_the_shrubs_textures_reach_the_bound_plant(bound, name):
+    """The target shrub's textured bark (with its normal map) and alpha-cut leaf cards, read from
+    a GLB (images embedded), an OBJ (files beside it) or a USDZ (files in the package): usd-core
+    finds every texture inside the bound plant's folder, the leaves' opacity from the colour
+    texture's alpha with a threshold of one half, the bark's normal map as a tangent-space
+    normal (scale 2, bias -1), and doubleSided leaves."""
+    import cv2
+
+    out = bound / name / "plant_anim.usda"
+    stage = Usd.Stage.Open(str(out))
+    found = {}
+    for mesh in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren():
+        material, _ = UsdShade.MaterialBindingAPI(mesh).ComputeBoundMaterial()
+        surface = material.ComputeSurfaceSource()[0]
+        colour, _, _ = surface.GetInput("diffuseColor").GetConnectedSource()
+        file = pathlib.Path(UsdShade.Shader(colour.GetPrim()).GetInput("file").Get().resolvedPath)
+        assert file.is_file() and out.parent.resolve() in file.parents, file
+        found[mesh.GetName()] = (surface, file, UsdGeom.Mesh(mesh).GetDoubleSidedAttr().Get())
+    leaf, leaf_file, leaf_sides = found["leaves"]
+    source, output, _ = leaf.GetInput("opacity").GetConnectedSource()
+    assert output == "a" and source.GetPrim().GetName() == "Texture" and leaf_sides is True
+    assert abs(leaf.GetInput("opacityThreshold").Get() - 0.5) < 1e-6
+    rgba = cv2.imread(str(leaf_file), cv2.IMREAD_UNCHANGED)
+    assert rgba.shape[2] == 4 and (rgba[..., 3] == 0).any() and (rgba[..., 3] == 255).any()
+    bark, _, _ = found["bark"]
+    source, output, _ = bark.GetInput("normal").GetConnectedSource()
+    normal = UsdShade.Shader(source.GetPrim())
+    assert output == "rgb" and tuple(normal.GetInput("scale").Get()) == (2, 2, 2, 1)
+    assert tuple(normal.GetInput("bias").Get()) == (-1, -1, -1, 0)
+    assert normal.GetInput("sourceColorSpace").Get() == "raw"
+    assert pathlib.Path(normal.GetInput("file").Get().resolvedPath).is_file()
 
 
 def read_ply_points(path):

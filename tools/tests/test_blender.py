@@ -73,3 +73,54 @@ def test_blender_deforms_the_bound_plant_as_usdskel_does(plants, plant, client):
     print(f"{plant}, Blender's {client} import: largest vertex distance from UsdSkel's {worst:.2e} m, "
           f"{worst / height:.2e} of the plant's height ({height:.3f} m), frames {FRAMES}")
     assert worst <= 1e-3 * height
+
+
+def exr_alpha(path):
+    import mitsuba as mi
+    mi.set_variant("scalar_rgb")
+    return np.array(mi.Bitmap(str(path)))[..., 3]
+
+
+def iou(a, b):
+    """Silhouettes' intersection over union, alpha thresholded at one half."""
+    a, b = a > 0.5, b > 0.5
+    return (a & b).sum() / (a | b).sum()
+
+
+@pytest.fixture(scope="module")
+def cutout_renders(windcap, default_extract, tmp_path_factory):
+    """Blender's alpha-cut bush bound as it is to the default skeleton and rendered at its bind
+    pose (the clip's first frame) at 160x120 and 64 samples by Mitsuba and POV-Ray, and by Cycles from windcap's
+    camera: the source GLB and windcap's bound USD as Blender imports them."""
+    out = tmp_path_factory.mktemp("cutout")
+    blender("bush", out / "bush.glb")
+    plant = out / "bound" / "plant.usda"
+    windcap("bind", "--skeleton", default_extract / "skeleton.usda", "--mesh", out / "bush.glb", "--fit", "none",
+            "--out", plant)
+    frame = int(Usd.Stage.Open(str(plant)).GetStartTimeCode())
+    alphas = {}
+    for renderer in ["mitsuba", "povray"]:
+        windcap("render", plant, "--renderer", renderer, "--mitsuba", ROOT / ".venv" / "bin" / "mitsuba",
+                "--frames", f"{frame}-{frame}", "--resolution", "160x120", "--spp", 64, "--out", out / renderer)
+        alphas[renderer] = exr_alpha(out / renderer / f"frame.{frame}.exr")
+    # windcap's camera, as its Mitsuba scene holds it.
+    import xml.etree.ElementTree as ET
+    sensor = ET.parse(out / "mitsuba" / "scenes" / str(frame) / "scene.xml").getroot().find("sensor")
+    look = sensor.find("transform/lookat")
+    vec = lambda k: [float(v) for v in look.get(k).split(",")]  # noqa: E731
+    camera = {"origin": vec("origin"), "target": vec("target"), "up": vec("up"), "width": 160, "height": 120,
+              "fov": float(sensor.find("float[@name='fov']").get("value"))}
+    (out / "camera.json").write_text(__import__("json").dumps(camera))
+    for name, asset, at in [("source", out / "bush.glb", 1), ("bound", plant, frame)]:
+        blender("render", asset, out / f"cycles_{name}.exr", at, out / "camera.json")
+        alphas[f"cycles {name}"] = exr_alpha(out / f"cycles_{name}.exr")
+    return alphas
+
+
+@pytest.mark.parametrize("which", ["mitsuba", "povray", "cycles bound"])
+def test_the_cut_out_leaves_render_as_blender_renders_the_source(cutout_renders, which):
+    score = iou(cutout_renders[which], cutout_renders["cycles source"])
+    coverage = (cutout_renders[which] > 0.5).mean()
+    print(f"{which} against Cycles' render of the source GLB: silhouette IoU {score:.3f} "
+          f"({coverage:.3f} of the frame covered, the source {(cutout_renders['cycles source'] > 0.5).mean():.3f})")
+    assert score >= 0.95
