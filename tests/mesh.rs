@@ -32,6 +32,7 @@ fn known() -> Model {
             double_sided: true,
             ..Material::default()
         }),
+        rigid_pieces: None,
     };
     Model { meshes: vec![mesh] }
 }
@@ -294,4 +295,44 @@ fn textures_and_normal_maps_round_trip_and_glb_images_come_out_as_files() {
     let file = m.base_color_texture.unwrap();
     assert!(file.path().unwrap().starts_with(&out));
     assert_eq!(image::open(file.path().unwrap()).unwrap().to_rgba8(), rgba);
+}
+
+#[test]
+fn a_point_instancer_reads_as_its_instances_each_a_rigid_piece() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |p: &str| dir.path().join(p).to_str().unwrap().to_string();
+    crate::common::ok(&crate::common::windcap(&["synth-mesh", "--out", &d("plain"), "--triangles", "3000", "--levels", "3"]));
+    let args = ["synth-mesh", "--out", &d("inst"), "--triangles", "3000", "--levels", "3", "--instanced-leaves"];
+    crate::common::ok(&crate::common::windcap(&args));
+    let plain = read_mesh(&dir.path().join("plain/shrub.usda")).unwrap();
+    let instanced = read_mesh(&dir.path().join("inst/shrub.usda")).unwrap();
+    let names: Vec<&str> = instanced.meshes.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["bark", "leaves_leaf0", "leaves_leaf1", "leaves_leaf2"]);
+    let (a, b) = (&instanced.meshes[0], &plain.meshes[0]);
+    assert!(a.points == b.points && a.face_vertex_indices == b.face_vertex_indices, "the bark is a plain mesh either way");
+    // The instances, expanded, are the plain shrub's leaf cards: every corner within the
+    // precision of the half-float orientations.
+    let key = |p: &[f32; 3]| p.map(|v| (v * 1e3).round() as i64);
+    let mut theirs: Vec<[f32; 3]> = plain.meshes[1].points.clone();
+    let mut ours: Vec<[f32; 3]> = instanced.meshes[1..].iter().flat_map(|m| m.points.clone()).collect();
+    assert_eq!(ours.len(), theirs.len());
+    theirs.sort_by_key(key);
+    ours.sort_by_key(key);
+    let mut worst = 0f32;
+    for p in &ours {
+        let nearest = theirs.iter().map(|q| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f32>()).fold(f32::MAX, f32::min);
+        worst = worst.max(nearest.sqrt());
+    }
+    println!("instanced leaf corners against the plain cards: at most {worst:.2e} m apart");
+    assert!(worst < 2e-4, "{worst}");
+    // Each instance is one rigid piece of four corners; the material is the leaves'.
+    for m in &instanced.meshes[1..] {
+        let pieces = m.rigid_pieces.as_ref().unwrap();
+        assert_eq!(pieces.len(), m.points.len());
+        for c in pieces.chunks(4) {
+            assert!(c.iter().all(|&p| p == c[0]), "{c:?}");
+        }
+        let mt = m.material.as_ref().unwrap();
+        assert_eq!((mt.alpha_mode, mt.double_sided), (AlphaMode::Mask { cutoff: 0.5 }, true));
+    }
 }

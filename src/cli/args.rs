@@ -379,6 +379,10 @@ pub struct SynthMeshArgs {
     pub levels: usize,
     #[arg(long, default_value_t = 3)]
     pub seed: u64,
+    /// Write shrub.usda's leaves as a point instancer of three leaf-card prototypes (the OBJ,
+    /// glTF and PLY hold the same cards as meshes).
+    #[arg(long)]
+    pub instanced_leaves: bool,
 }
 
 /// How `bind` places the skeleton on the mesh.

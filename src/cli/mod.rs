@@ -140,7 +140,7 @@ fn execute(command: Command, json: bool) -> Result<Done> {
         Command::SynthMesh(a) => {
             let (levels, triangles, seed) = (a.levels, a.triangles, a.seed);
             let o = crate::synth::target::TargetOptions { levels, triangles, seed, ..Default::default() };
-            done(&synth_mesh(&o, &a.out)?)
+            done(&synth_mesh(&o, &a.out, a.instanced_leaves)?)
         }
         Command::Bind(a) => done(&bind(&bind_options(&a)?)?),
         Command::Render(a) => {

@@ -234,6 +234,7 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
                 points,
                 normals,
                 uvs,
+                rigid_pieces: None,
                 material: Some(Material {
                     name: material
                         .name()

@@ -174,6 +174,9 @@ pub struct Mesh {
     /// Per point.
     pub uvs: Option<Vec<[f32; 2]>>,
     pub material: Option<Material>,
+    /// Per point, the rigid piece it belongs to (each instance of a point instancer's
+    /// prototype): every piece binds wholly to the bone nearest it, and moves rigidly.
+    pub rigid_pieces: Option<Vec<u32>>,
 }
 
 /// The meshes of one file.
@@ -203,8 +206,12 @@ impl Mesh {
         if let Some(&i) = self.face_vertex_indices.iter().find(|&&i| i as usize >= self.points.len()) {
             return Err(bad(format!("index {i} is out of range for {} points", self.points.len())));
         }
-        for (what, len) in [("normals", self.normals.as_ref().map(Vec::len)), ("uvs", self.uvs.as_ref().map(Vec::len))]
-        {
+        let lengths = [
+            ("normals", self.normals.as_ref().map(Vec::len)),
+            ("uvs", self.uvs.as_ref().map(Vec::len)),
+            ("rigid piece numbers", self.rigid_pieces.as_ref().map(Vec::len)),
+        ];
+        for (what, len) in lengths {
             if let Some(len) = len.filter(|&l| l != self.points.len()) {
                 return Err(bad(format!("{len} {what} for {} points", self.points.len())));
             }

@@ -62,7 +62,16 @@ pub fn read_obj(path: &Path) -> Result<Model> {
             }
         });
         let mesh =
-            Mesh { name: m.name, points, face_vertex_counts, face_vertex_indices: g.indices, normals, uvs, material };
+            Mesh {
+            name: m.name,
+            points,
+            face_vertex_counts,
+            face_vertex_indices: g.indices,
+            normals,
+            uvs,
+            material,
+            rigid_pieces: None,
+        };
         if n > 0 {
             model.meshes.push(mesh);
         }

@@ -7,15 +7,15 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use nalgebra::{Matrix3, Vector3, Vector4};
-use openusd::schemas::geom::{Mesh as UsdMesh, PointBased};
+use nalgebra::{Matrix3, Matrix4, Quaternion, UnitQuaternion, Vector3, Vector4};
+use openusd::schemas::geom::{Mesh as UsdMesh, PointBased, PointInstancer};
 use openusd::sdf::Value;
 use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 
 use crate::error::Result;
 use crate::mesh::model::{AlphaMode, Image, Mesh, Model, OpacityTexture, guarded};
 use crate::usd::read::{AuthoredAsset, bad, bound_material, open_stage, world_transform};
-use crate::usd::tokens::{DOUBLE_SIDED, ST, ST_INDICES};
+use crate::usd::tokens::{DOUBLE_SIDED, POINT_INSTANCER, PROTOTYPES, ST, ST_INDICES};
 
 /// The material bound to `prim`, its texture resolved against the USD file's folder (and
 /// refused if it leaves it).
@@ -72,6 +72,213 @@ fn packaged_image(package: &Path, entry: &str) -> Result<Image> {
     Ok(Image::Embedded { name, bytes: bytes.into() })
 }
 
+/// The `Mesh` at `prim`, its points taken through `m`; `None` when it is not a mesh or has no
+/// points. Face-varying normals and UVs give each distinct corner a point of its own.
+fn read_mesh_prim(stage: &Stage, prim: &str, m: &Matrix4<f64>, path: &Path) -> Result<Option<Mesh>> {
+    let Some(mesh) = UsdMesh::get(stage, prim).map_err(|e| bad(path, format!("{prim}: {e}")))? else {
+        return Ok(None);
+    };
+    let wrap = |e: anyhow::Error| bad(path, format!("{prim}: {e}"));
+    let points: Vec<[f32; 3]> = mesh.points_attr().get().map_err(wrap)?.unwrap_or_default();
+    let ints = |attr: openusd::usd::Attribute| -> Result<Vec<i32>> {
+        match attr.get::<Value>().map_err(wrap)? {
+            Some(Value::IntVec(v)) => Ok(v),
+            None => Ok(Vec::new()),
+            Some(_) => Err(bad(path, format!("{prim}: {} is not an int[]", attr.path().as_str()))),
+        }
+    };
+    let counts = ints(mesh.face_vertex_counts_attr())?;
+    let indices = ints(mesh.face_vertex_indices_attr())?;
+    if counts.iter().any(|&c| c < 3) || indices.iter().any(|&i| i < 0 || i as usize >= points.len()) {
+        return Err(bad(path, format!("{prim}: a polygon has fewer than 3 corners or an index out of range")));
+    }
+    let corners: usize = counts.iter().map(|&c| c as usize).sum();
+    if corners != indices.len() {
+        return Err(bad(path, format!("{prim}: {corners} corners but {} indices", indices.len())));
+    }
+    let normal_m: Matrix3<f64> =
+        m.fixed_view::<3, 3>(0, 0).try_inverse().map_or(Matrix3::identity(), |n| n.transpose());
+    let interpolation = |attr: &openusd::usd::Attribute| -> Option<String> {
+        attr.get_metadata::<openusd::tf::Token>("interpolation").ok().flatten().map(|t| t.as_str().to_string())
+    };
+    let normals_attr = mesh.normals_attr();
+    let normals: Option<Vec<[f32; 3]>> = normals_attr.get().ok().flatten();
+    let normals_mode = interpolation(&normals_attr).unwrap_or_else(|| "vertex".into());
+    let st_attr = mesh.prim().attribute(ST);
+    let st: Option<Vec<[f32; 2]>> = st_attr.get().ok().flatten();
+    let st_mode = interpolation(&st_attr).unwrap_or_else(|| "vertex".into());
+    let st_indices: Option<Vec<i32>> = match mesh.prim().attribute(ST_INDICES).get::<Value>() {
+        Ok(Some(Value::IntVec(v))) => Some(v),
+        _ => None,
+    };
+    // Per corner: (point, normal, uv) as given, resolved to per-point where they are.
+    let per_corner = |values: Option<&Vec<[f32; 3]>>, mode: &str, c: usize, p: usize| -> Option<[f32; 3]> {
+        let v = values?;
+        match mode {
+            "faceVarying" => v.get(c).copied(),
+            "vertex" | "varying" => v.get(p).copied(),
+            _ => None,
+        }
+    };
+    let uv_at = |c: usize, p: usize| -> Option<[f32; 2]> {
+        let v = st.as_ref()?;
+        let k = match st_mode.as_str() {
+            "faceVarying" => c,
+            "vertex" | "varying" => p,
+            _ => return None,
+        };
+        let k = match &st_indices {
+            Some(ix) => *ix.get(k)? as usize,
+            None => k,
+        };
+        v.get(k).copied()
+    };
+    let mut out = Mesh { name: prim.rsplit('/').next().unwrap_or("mesh").to_string(), ..Mesh::default() };
+    let has_normals = normals.is_some()
+        && per_corner(normals.as_ref(), &normals_mode, 0, indices.first().copied().unwrap_or(0) as usize).is_some();
+    let has_uvs = uv_at(0, indices.first().copied().unwrap_or(0) as usize).is_some();
+    let (mut ns, mut uvs) = (Vec::new(), Vec::new());
+    let mut seen: HashMap<(u32, [u32; 3], [u32; 2]), u32> = HashMap::new();
+    for (c, &p) in indices.iter().enumerate() {
+        let p = p as usize;
+        let n = if has_normals {
+            per_corner(normals.as_ref(), &normals_mode, c, p)
+                .ok_or_else(|| bad(path, format!("{prim}: too few normals")))?
+        } else {
+            [0.0; 3]
+        };
+        let uv = if has_uvs {
+            uv_at(c, p).ok_or_else(|| bad(path, format!("{prim}: too few st values")))?
+        } else {
+            [0.0; 2]
+        };
+        let key = (p as u32, n.map(f32::to_bits), uv.map(f32::to_bits));
+        let next = out.points.len() as u32;
+        let index = *seen.entry(key).or_insert_with(|| {
+            let q = m * Vector4::new(points[p][0] as f64, points[p][1] as f64, points[p][2] as f64, 1.0);
+            out.points.push([q.x as f32, q.y as f32, q.z as f32]);
+            let wn = normal_m * Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+            let wn = wn.try_normalize(0.0).unwrap_or(wn);
+            ns.push([wn.x as f32, wn.y as f32, wn.z as f32]);
+            uvs.push(uv);
+            next
+        });
+        out.face_vertex_indices.push(index);
+    }
+    out.face_vertex_counts = counts.iter().map(|&c| c as u32).collect();
+    out.normals = has_normals.then_some(ns);
+    out.uvs = has_uvs.then_some(uvs);
+    out.material = material_of(stage, mesh.prim(), path)?;
+    Ok((!out.points.is_empty()).then_some(out))
+}
+
+/// A point instancer's instances as meshes: for each mesh of each prototype, one mesh holding
+/// every instance of it, each instance a rigid piece of its own. An instance's transform is
+/// USD's: the instancer's own, then the instance's translation, orientation and scale, then the
+/// prototype root's own transform.
+fn expand_instancer(stage: &Stage, instancer: &str, prims: &[String], path: &Path) -> Result<Vec<Mesh>> {
+    let wrap = |e: anyhow::Error| bad(path, format!("{instancer}: {e}"));
+    let Some(pi) = PointInstancer::get(stage, instancer).map_err(wrap)? else { return Ok(Vec::new()) };
+    let prototypes = pi.prototypes_rel().targets().map_err(wrap)?;
+    let indices: Vec<i32> = match pi.proto_indices_attr().get::<Value>().map_err(wrap)? {
+        Some(Value::IntVec(v)) => v,
+        _ => Vec::new(),
+    };
+    let positions: Vec<[f32; 3]> = pi.positions_attr().get().map_err(wrap)?.unwrap_or_default();
+    let n = indices.len();
+    let orientations: Vec<UnitQuaternion<f64>> = match pi.orientations_attr().get::<Value>().map_err(wrap)? {
+        Some(Value::QuathVec(v)) => v
+            .iter()
+            .map(|q| quaternion(f64::from(q.w), f64::from(q.x), f64::from(q.y), f64::from(q.z)))
+            .collect(),
+        _ => match pi.orientationsf_attr().get::<Value>().map_err(wrap)? {
+            Some(Value::QuatfVec(v)) => v
+                .iter()
+                .map(|q| quaternion(f64::from(q.w), f64::from(q.x), f64::from(q.y), f64::from(q.z)))
+                .collect(),
+            _ => vec![UnitQuaternion::identity(); n],
+        },
+    };
+    let scales: Vec<[f32; 3]> = pi.scales_attr().get().map_err(wrap)?.unwrap_or_else(|| vec![[1.0; 3]; n]);
+    if positions.len() != n || orientations.len() != n || scales.len() != n {
+        return Err(bad(
+            path,
+            format!(
+                "{instancer}: {n} proto indices but {} positions, {} orientations and {} scales",
+                positions.len(),
+                orientations.len(),
+                scales.len()
+            ),
+        ));
+    }
+    if let Some(&k) = indices.iter().find(|&&k| k < 0 || k as usize >= prototypes.len()) {
+        return Err(bad(path, format!("{instancer}: proto index {k} of {} prototypes", prototypes.len())));
+    }
+    let world = world_transform(stage, instancer, path)?;
+    let mut out = Vec::new();
+    let name = instancer.rsplit('/').next().unwrap_or("instancer");
+    for (k, proto) in prototypes.iter().enumerate() {
+        let root = proto.as_str();
+        // The prototype's meshes in the space of its root's parent: its root's own transform kept.
+        let parent = root.rfind('/').map_or("/", |i| if i == 0 { "/" } else { &root[..i] });
+        let to_parent = match parent {
+            "/" => Matrix4::identity(),
+            p => world_transform(stage, p, path)?.try_inverse().unwrap_or_else(Matrix4::identity),
+        };
+        let members: Vec<&String> =
+            prims.iter().filter(|p| p.as_str() == root || p.starts_with(&format!("{root}/"))).collect();
+        for member in members {
+            let local = to_parent * world_transform(stage, member, path)?;
+            let Some(shape) = read_mesh_prim(stage, member, &local, path)? else { continue };
+            let mut mesh = Mesh {
+                name: format!("{name}_{}", shape.name),
+                normals: shape.normals.as_ref().map(|_| Vec::new()),
+                uvs: shape.uvs.as_ref().map(|_| Vec::new()),
+                material: shape.material.clone(),
+                rigid_pieces: Some(Vec::new()),
+                ..Mesh::default()
+            };
+            for i in (0..n).filter(|&i| indices[i] as usize == k) {
+                let [sx, sy, sz] = scales[i].map(f64::from);
+                let [px, py, pz] = positions[i].map(f64::from);
+                let t = world
+                    * Matrix4::new_translation(&Vector3::new(px, py, pz))
+                    * orientations[i].to_homogeneous()
+                    * Matrix4::new_nonuniform_scaling(&Vector3::new(sx, sy, sz));
+                let normal_t: Matrix3<f64> =
+                    t.fixed_view::<3, 3>(0, 0).try_inverse().map_or(Matrix3::identity(), |m| m.transpose());
+                let base = mesh.points.len() as u32;
+                for p in &shape.points {
+                    let q = t * Vector4::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]), 1.0);
+                    mesh.points.push([q.x as f32, q.y as f32, q.z as f32]);
+                }
+                if let (Some(out), Some(ns)) = (mesh.normals.as_mut(), &shape.normals) {
+                    for v in ns {
+                        let w = normal_t * Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
+                        let w = w.try_normalize(0.0).unwrap_or(w);
+                        out.push([w.x as f32, w.y as f32, w.z as f32]);
+                    }
+                }
+                if let (Some(out), Some(uvs)) = (mesh.uvs.as_mut(), &shape.uvs) {
+                    out.extend(uvs);
+                }
+                mesh.face_vertex_counts.extend(&shape.face_vertex_counts);
+                mesh.face_vertex_indices.extend(shape.face_vertex_indices.iter().map(|v| v + base));
+                let piece = mesh.rigid_pieces.as_mut().expect("set");
+                piece.extend(std::iter::repeat_n(i as u32, shape.points.len()));
+            }
+            if !mesh.points.is_empty() {
+                out.push(mesh);
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn quaternion(w: f64, x: f64, y: f64, z: f64) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
+}
+
 /// Reads the meshes of a USD file.
 pub fn read_usd(path: &Path) -> Result<Model> {
     guarded(path, || read_usd_unguarded(path))
@@ -84,105 +291,29 @@ fn read_usd_unguarded(path: &Path) -> Result<Model> {
         .traverse(PrimPredicate::DEFAULT.with_instance_proxies(true), |p| prims.push(p.as_str().to_string()))
         .map_err(|e| bad(path, e))?;
     let mut model = Model::default();
-    for prim in prims {
-        let Some(mesh) = UsdMesh::get(&stage, prim.as_str()).map_err(|e| bad(path, format!("{prim}: {e}")))? else {
+    // Point instancers' prototypes are read through their instances, not as meshes of their own.
+    let instancers: Vec<&String> = prims
+        .iter()
+        .filter(|p| matches!(stage.prim(p.as_str()).type_name(), Ok(Some(t)) if t.as_str() == POINT_INSTANCER))
+        .collect();
+    let mut skipped: Vec<String> = instancers.iter().map(|p| format!("{p}/")).collect();
+    for instancer in &instancers {
+        for target in stage.prim(instancer.as_str()).relationship(PROTOTYPES).targets().unwrap_or_default() {
+            skipped.push(format!("{}/", target.as_str()));
+            skipped.push(target.as_str().to_string());
+        }
+    }
+    for prim in &prims {
+        if skipped.iter().any(|s| prim == s || prim.starts_with(s.as_str()) && s.ends_with('/')) {
             continue;
-        };
-        let wrap = |e: anyhow::Error| bad(path, format!("{prim}: {e}"));
-        let points: Vec<[f32; 3]> = mesh.points_attr().get().map_err(wrap)?.unwrap_or_default();
-        let ints = |attr: openusd::usd::Attribute| -> Result<Vec<i32>> {
-            match attr.get::<Value>().map_err(wrap)? {
-                Some(Value::IntVec(v)) => Ok(v),
-                None => Ok(Vec::new()),
-                Some(_) => Err(bad(path, format!("{prim}: {} is not an int[]", attr.path().as_str()))),
-            }
-        };
-        let counts = ints(mesh.face_vertex_counts_attr())?;
-        let indices = ints(mesh.face_vertex_indices_attr())?;
-        if counts.iter().any(|&c| c < 3) || indices.iter().any(|&i| i < 0 || i as usize >= points.len()) {
-            return Err(bad(path, format!("{prim}: a polygon has fewer than 3 corners or an index out of range")));
         }
-        let corners: usize = counts.iter().map(|&c| c as usize).sum();
-        if corners != indices.len() {
-            return Err(bad(path, format!("{prim}: {corners} corners but {} indices", indices.len())));
+        let m = world_transform(&stage, prim, path)?;
+        if let Some(mesh) = read_mesh_prim(&stage, prim, &m, path)? {
+            model.meshes.push(mesh);
         }
-        let m = world_transform(&stage, &prim, path)?;
-        let normal_m: Matrix3<f64> =
-            m.fixed_view::<3, 3>(0, 0).try_inverse().map_or(Matrix3::identity(), |n| n.transpose());
-        let interpolation = |attr: &openusd::usd::Attribute| -> Option<String> {
-            attr.get_metadata::<openusd::tf::Token>("interpolation").ok().flatten().map(|t| t.as_str().to_string())
-        };
-        let normals_attr = mesh.normals_attr();
-        let normals: Option<Vec<[f32; 3]>> = normals_attr.get().ok().flatten();
-        let normals_mode = interpolation(&normals_attr).unwrap_or_else(|| "vertex".into());
-        let st_attr = mesh.prim().attribute(ST);
-        let st: Option<Vec<[f32; 2]>> = st_attr.get().ok().flatten();
-        let st_mode = interpolation(&st_attr).unwrap_or_else(|| "vertex".into());
-        let st_indices: Option<Vec<i32>> = match mesh.prim().attribute(ST_INDICES).get::<Value>() {
-            Ok(Some(Value::IntVec(v))) => Some(v),
-            _ => None,
-        };
-        // Per corner: (point, normal, uv) as given, resolved to per-point where they are.
-        let per_corner = |values: Option<&Vec<[f32; 3]>>, mode: &str, c: usize, p: usize| -> Option<[f32; 3]> {
-            let v = values?;
-            match mode {
-                "faceVarying" => v.get(c).copied(),
-                "vertex" | "varying" => v.get(p).copied(),
-                _ => None,
-            }
-        };
-        let uv_at = |c: usize, p: usize| -> Option<[f32; 2]> {
-            let v = st.as_ref()?;
-            let k = match st_mode.as_str() {
-                "faceVarying" => c,
-                "vertex" | "varying" => p,
-                _ => return None,
-            };
-            let k = match &st_indices {
-                Some(ix) => *ix.get(k)? as usize,
-                None => k,
-            };
-            v.get(k).copied()
-        };
-        let mut out = Mesh { name: prim.rsplit('/').next().unwrap_or("mesh").to_string(), ..Mesh::default() };
-        let has_normals = normals.is_some()
-            && per_corner(normals.as_ref(), &normals_mode, 0, indices.first().copied().unwrap_or(0) as usize).is_some();
-        let has_uvs = uv_at(0, indices.first().copied().unwrap_or(0) as usize).is_some();
-        let (mut ns, mut uvs) = (Vec::new(), Vec::new());
-        let mut seen: HashMap<(u32, [u32; 3], [u32; 2]), u32> = HashMap::new();
-        for (c, &p) in indices.iter().enumerate() {
-            let p = p as usize;
-            let n = if has_normals {
-                per_corner(normals.as_ref(), &normals_mode, c, p)
-                    .ok_or_else(|| bad(path, format!("{prim}: too few normals")))?
-            } else {
-                [0.0; 3]
-            };
-            let uv = if has_uvs {
-                uv_at(c, p).ok_or_else(|| bad(path, format!("{prim}: too few st values")))?
-            } else {
-                [0.0; 2]
-            };
-            let key = (p as u32, n.map(f32::to_bits), uv.map(f32::to_bits));
-            let next = out.points.len() as u32;
-            let index = *seen.entry(key).or_insert_with(|| {
-                let q = m * Vector4::new(points[p][0] as f64, points[p][1] as f64, points[p][2] as f64, 1.0);
-                out.points.push([q.x as f32, q.y as f32, q.z as f32]);
-                let wn = normal_m * Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
-                let wn = wn.try_normalize(0.0).unwrap_or(wn);
-                ns.push([wn.x as f32, wn.y as f32, wn.z as f32]);
-                uvs.push(uv);
-                next
-            });
-            out.face_vertex_indices.push(index);
-        }
-        out.face_vertex_counts = counts.iter().map(|&c| c as u32).collect();
-        out.normals = has_normals.then_some(ns);
-        out.uvs = has_uvs.then_some(uvs);
-        out.material = material_of(&stage, mesh.prim(), path)?;
-        if !out.points.is_empty() {
-            model.meshes.push(out);
-        }
+    }
+    for instancer in instancers {
+        model.meshes.extend(expand_instancer(&stage, instancer, &prims, path)?);
     }
     model.validate(path)?;
     Ok(model)

@@ -178,8 +178,9 @@ impl Summary for TargetSummary {
     }
 }
 
-/// Makes the target shrub and writes it as OBJ, GLB, PLY and USD into `out`.
-pub fn synth_mesh(o: &crate::synth::target::TargetOptions, out: &Path) -> Result<TargetSummary> {
+/// Makes the target shrub and writes it as OBJ, GLB, PLY and USD into `out`; the USD's leaves
+/// as a point instancer when `instanced_leaves`.
+pub fn synth_mesh(o: &crate::synth::target::TargetOptions, out: &Path, instanced_leaves: bool) -> Result<TargetSummary> {
     let model = crate::synth::target::make_target(o)?;
     crate::output::create_dir(out)?;
     // The generated textures as files, for the OBJ and the USD (the GLB embeds them).
@@ -188,7 +189,25 @@ pub fn synth_mesh(o: &crate::synth::target::TargetOptions, out: &Path) -> Result
     write_glb(&out.join("shrub.glb"), &model, None)?;
     let merged = Model { meshes: vec![crate::mesh::model::merge(&model.meshes)] };
     crate::mesh::ply::write_ply(&out.join("shrub.ply"), &merged, true)?;
-    crate::usd::binding::write_mesh_usda(&out.join("shrub.usda"), &model, "Shrub")?;
+    match instanced_leaves {
+        false => crate::usd::binding::write_mesh_usda(&out.join("shrub.usda"), &model, "Shrub")?,
+        true => {
+            let (bark, prototypes, cards) = crate::synth::target::make_target_instanced(o)?;
+            let bark = crate::mesh::images::place_images(&bark, out, "textures")?;
+            let prototypes = Model { meshes: prototypes };
+            let prototypes = crate::mesh::images::place_images(&prototypes, out, "textures")?;
+            let f = |v: f64| v as f32;
+            let instancer = crate::usd::binding::PointInstancerUsd {
+                name: "leaves".into(),
+                prototypes: &prototypes.meshes,
+                proto_indices: cards.iter().map(|c| c.prototype as u32).collect(),
+                positions: cards.iter().map(|c| [f(c.at.x), f(c.at.y), f(c.at.z)]).collect(),
+                orientations: cards.iter().map(|c| [f(c.rotation.w), f(c.rotation.i), f(c.rotation.j), f(c.rotation.k)]).collect(),
+                scales: cards.iter().map(|c| [1.0, f(c.stretch), 1.0]).collect(),
+            };
+            crate::usd::binding::write_mesh_usda_instanced(&out.join("shrub.usda"), &bark, "Shrub", &[instancer])?;
+        }
+    }
     Ok(TargetSummary {
         points: model.point_count(),
         triangles: model.meshes.iter().map(crate::mesh::Mesh::triangle_count).sum(),

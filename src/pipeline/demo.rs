@@ -60,7 +60,7 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary>
     say(skeleton(&tracked.tracks, &clustered.hierarchy, &stage, out, Some(&clip))?.to_string());
     say("demo 6/10: making a target shrub mesh, different from the filmed one".into());
     let target = out.join("target");
-    say(synth_mesh(&crate::synth::target::TargetOptions::default(), &target)?.to_string());
+    say(synth_mesh(&crate::synth::target::TargetOptions::default(), &target, false)?.to_string());
     say("demo 7/10: binding it to the skeleton: plant_anim.usda and plant_anim.glb".into());
     let bind = BindOptions {
         skeleton: out.join("skeleton.usda"),

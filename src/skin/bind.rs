@@ -92,7 +92,8 @@ pub fn bind_model(s: &Skeleton, model: &Model, o: &WeightOptions) -> Result<Vec<
         .map(|m| {
             let points: Vec<Vector3<f64>> =
                 m.points.iter().map(|p| Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect();
-            let weights = compute_weights(&points, (&m.face_vertex_counts, &m.face_vertex_indices), &bones, o)?;
+            let faces = (m.face_vertex_counts.as_slice(), m.face_vertex_indices.as_slice());
+            let weights = compute_weights(&points, faces, &bones, o, m.rigid_pieces.as_deref())?;
             bar.inc(1);
             Ok(weights)
         })

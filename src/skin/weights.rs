@@ -107,12 +107,14 @@ struct Prepared {
 }
 
 /// Weights for `points` (skeleton space), whose polygons `faces` (counts, indices) tie them into
-/// neighbours and pieces.
+/// neighbours and pieces; `rigid_pieces` (per point, a piece number: a point instancer's
+/// instances) are bound rigidly whatever `o` says, each wholly to the bone nearest it.
 pub fn compute_weights(
     points: &[Vector3<f64>],
     faces: (&[u32], &[u32]),
     bones: &[Bone],
     o: &WeightOptions,
+    rigid_pieces: Option<&[u32]>,
 ) -> Result<Weights> {
     if bones.is_empty() {
         return Err(Error::invalid("skeleton", "it has no bones to bind to"));
@@ -162,8 +164,11 @@ pub fn compute_weights(
                 .collect();
         }
     }
-    if o.rigid_parts {
-        let piece = pieces(points.len(), counts, indices);
+    if o.rigid_parts || rigid_pieces.is_some() {
+        let piece = match rigid_pieces {
+            Some(given) => given.iter().map(|&p| p as usize).collect(),
+            None => pieces(points.len(), counts, indices),
+        };
         let mut anchor: std::collections::HashMap<usize, usize> = std::collections::HashMap::new();
         for (i, &p) in piece.iter().enumerate() {
             let a = anchor.entry(p).or_insert(i);
@@ -244,7 +249,7 @@ mod tests {
         assert!((segment_distance(&Vector3::new(0.5, 0.5, 0.0), &bones[0].start, &bones[0].end) - 0.5).abs() < 1e-12);
         let points = [Vector3::new(0.1, 0.5, 0.0), Vector3::new(0.5, 1.1, 0.0), Vector3::new(0.0, 0.5, 0.0)];
         let w =
-            compute_weights(&points, (&[], &[]), &bones, &WeightOptions { max_influences: 2, ..Default::default() })
+            compute_weights(&points, (&[], &[]), &bones, &WeightOptions { max_influences: 2, ..Default::default() }, None)
                 .unwrap();
         // Point 0: 0.1 from bone 0, 0.5 from bone 1: weights 0.5^4 : 0.1^4 inverted.
         let expect0 = 1.0 / (1.0 + (0.1f64 / 0.5).powi(4));
@@ -268,19 +273,19 @@ mod tests {
         let points =
             [[0.0, 0.1, 0.0], [0.2, 0.1, 0.0], [0.2, 1.5, 0.0], [0.0, 1.5, 0.0]].map(|p: [f64; 3]| Vector3::from(p));
         let faces: (&[u32], &[u32]) = (&[4], &[0, 1, 2, 3]);
-        let rigid = compute_weights(&points, faces, &bones, &WeightOptions { rigid_parts: true, ..Default::default() })
+        let rigid = compute_weights(&points, faces, &bones, &WeightOptions { rigid_parts: true, ..Default::default() }, None)
             .unwrap();
         let k = rigid.element_size;
         for i in 0..4 {
             assert_eq!(rigid.joint_weights[i * k..i * k + k], [1.0, 0.0, 0.0, 0.0]);
             assert_eq!(rigid.joint_indices[i * k], 0, "the piece's anchor is nearest bone 0");
         }
-        let plain = compute_weights(&points, faces, &bones, &WeightOptions::default()).unwrap();
+        let plain = compute_weights(&points, faces, &bones, &WeightOptions::default(), None).unwrap();
         let smooth =
-            compute_weights(&points, faces, &bones, &WeightOptions { smooth: 3, ..Default::default() }).unwrap();
+            compute_weights(&points, faces, &bones, &WeightOptions { smooth: 3, ..Default::default() }, None).unwrap();
         let top = |w: &Weights, i: usize| w.joint_weights[i * k];
         assert!(top(&smooth, 0) < top(&plain, 0), "smoothing pulls the bottom towards the top's bone");
         assert_eq!(pieces(4, &[4], &[0, 1, 2, 3]), vec![0; 4]);
-        assert!(compute_weights(&points, faces, &[], &WeightOptions::default()).is_err());
+        assert!(compute_weights(&points, faces, &[], &WeightOptions::default(), None).is_err());
     }
 }

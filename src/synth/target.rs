@@ -83,6 +83,36 @@ fn grow(o: &TargetOptions) -> Vec<Branch> {
 
 /// Makes the target shrub: a `bark` mesh of tubes and a `leaves` mesh of cards.
 pub fn make_target(o: &TargetOptions) -> Result<Model> {
+    make_target_parts(o).map(|(model, _)| model)
+}
+
+/// The target shrub with its leaves as a point instancer: the `bark` mesh, and the leaf
+/// prototypes (one card per width of [`LEAF_WIDTHS`], with the leaves' material) with every
+/// card's prototype and placement. Expanded, the instances are [`make_target`]'s `leaves`.
+pub fn make_target_instanced(o: &TargetOptions) -> Result<(Model, Vec<Mesh>, Vec<LeafCard>)> {
+    let (mut model, cards) = make_target_parts(o)?;
+    let leaves = model.meshes.pop().expect("bark and leaves");
+    let prototypes = LEAF_WIDTHS
+        .iter()
+        .enumerate()
+        .map(|(k, &width)| {
+            let corners = card_corners(width);
+            Mesh {
+                name: format!("leaf{k}"),
+                points: corners.iter().map(|([x, y], _)| [*x as f32, *y as f32, 0.0]).collect(),
+                face_vertex_counts: vec![3, 3],
+                face_vertex_indices: vec![0, 1, 2, 0, 2, 3],
+                normals: Some(vec![[0.0, 0.0, 1.0]; 4]),
+                uvs: Some(corners.iter().map(|(_, uv)| *uv).collect()),
+                material: leaves.material.clone(),
+                rigid_pieces: None,
+            }
+        })
+        .collect();
+    Ok((model, prototypes, cards))
+}
+
+fn make_target_parts(o: &TargetOptions) -> Result<(Model, Vec<LeafCard>)> {
     if o.levels == 0 || o.levels > 7 {
         return Err(Error::option("levels", format!("{} branch generations; give 1 to 7", o.levels)));
     }
@@ -154,26 +184,12 @@ pub fn make_target(o: &TargetOptions) -> Result<Model> {
         }),
         ..Mesh::default()
     };
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(o.seed ^ 0x5eed);
-    for k in 0..cards {
-        let b = outer[k % outer.len()];
-        let along = 0.25 + 0.75 * rng.random::<f64>();
-        let at = b.start + (b.end - b.start) * along;
-        let axis = (b.end - b.start).normalize();
-        let out_dir = Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.2, rng.random::<f64>() - 0.5);
-        let out_dir = (out_dir - axis * out_dir.dot(&axis)).try_normalize(1e-9).unwrap_or(Vector3::x());
-        let blade = (out_dir * 0.8 + axis * 0.6).normalize();
-        let across = blade.cross(&axis).try_normalize(1e-9).unwrap_or(Vector3::z());
-        let normal = blade.cross(&across).normalize();
-        let (length, width) = (0.045 + 0.01 * rng.random::<f64>(), 0.02);
+    let cards = leaf_cards(o, &outer, cards);
+    for card in &cards {
         let base = leaves.points.len() as u32;
-        let corners = [
-            (at - across * (width / 2.0), [0.0, 0.0]),
-            (at + across * (width / 2.0), [1.0, 0.0]),
-            (at + across * (width / 2.0) + blade * length, [1.0, 1.0]),
-            (at - across * (width / 2.0) + blade * length, [0.0, 1.0]),
-        ];
-        for (p, uv) in corners {
+        let (t, normal) = (card.transform(), card.rotation * Vector3::z());
+        for ([x, y], uv) in card_corners(LEAF_WIDTHS[card.prototype]) {
+            let p = t * nalgebra::Vector4::new(x, y, 0.0, 1.0);
             leaves.points.push([p.x as f32, p.y as f32, p.z as f32]);
             leaves.normals.as_mut().expect("set").push([normal.x as f32, normal.y as f32, normal.z as f32]);
             leaves.uvs.as_mut().expect("set").push(uv);
@@ -181,7 +197,64 @@ pub fn make_target(o: &TargetOptions) -> Result<Model> {
         leaves.face_vertex_counts.extend([3, 3]);
         leaves.face_vertex_indices.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
     }
-    Ok(Model { meshes: vec![bark, leaves] })
+    Ok((Model { meshes: vec![bark, leaves] }, cards))
+}
+
+/// The leaf prototypes' widths, metres: every card is one of them, its length scaled.
+pub const LEAF_WIDTHS: [f64; 3] = [0.017, 0.02, 0.023];
+/// A leaf prototype's length before its card's scale, metres.
+pub const LEAF_LENGTH: f64 = 0.05;
+
+/// One leaf card: which prototype, where its stalk is, how it is turned (the prototype's x
+/// across the leaf, y along it to the tip, z its face) and how much longer or shorter it is.
+#[derive(Debug, Clone, Copy)]
+pub struct LeafCard {
+    pub prototype: usize,
+    pub at: Vector3<f64>,
+    pub rotation: nalgebra::UnitQuaternion<f64>,
+    /// Along the leaf (y).
+    pub stretch: f64,
+}
+
+impl LeafCard {
+    /// The card's transform from its prototype's space, as USD's point instancer composes
+    /// one: scaled, then turned, then moved.
+    pub fn transform(&self) -> nalgebra::Matrix4<f64> {
+        nalgebra::Matrix4::new_translation(&self.at)
+            * self.rotation.to_homogeneous()
+            * nalgebra::Matrix4::new_nonuniform_scaling(&Vector3::new(1.0, self.stretch, 1.0))
+    }
+}
+
+/// A prototype card `width` wide, its corners (x, y) and UVs, stalk at y = 0, the tip at
+/// `LEAF_LENGTH`: lower left, lower right, upper right, upper left.
+pub fn card_corners(width: f64) -> [([f64; 2], [f32; 2]); 4] {
+    let (a, l) = (width / 2.0, LEAF_LENGTH);
+    [([-a, 0.0], [0.0, 0.0]), ([a, 0.0], [1.0, 0.0]), ([a, l], [1.0, 1.0]), ([-a, l], [0.0, 1.0])]
+}
+
+/// The shrub's leaf cards on its outer branches, as the seed places them.
+fn leaf_cards(o: &TargetOptions, outer: &[&Branch], cards: usize) -> Vec<LeafCard> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(o.seed ^ 0x5eed);
+    (0..cards)
+        .map(|k| {
+            let b = outer[k % outer.len()];
+            let along = 0.25 + 0.75 * rng.random::<f64>();
+            let at = b.start + (b.end - b.start) * along;
+            let axis = (b.end - b.start).normalize();
+            let out_dir =
+                Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.2, rng.random::<f64>() - 0.5);
+            let out_dir = (out_dir - axis * out_dir.dot(&axis)).try_normalize(1e-9).unwrap_or(Vector3::x());
+            let blade = (out_dir * 0.8 + axis * 0.6).normalize();
+            let across = blade.cross(&axis).try_normalize(1e-9).unwrap_or(Vector3::z());
+            let face = across.cross(&blade).normalize();
+            let basis = nalgebra::Matrix3::from_columns(&[across, blade, face]);
+            let rotation =
+                nalgebra::UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(basis));
+            let length = 0.045 + 0.01 * rng.random::<f64>();
+            LeafCard { prototype: k % LEAF_WIDTHS.len(), at, rotation, stretch: length / LEAF_LENGTH }
+        })
+        .collect()
 }
 
 /// The leaf cards' alpha cut-out threshold.

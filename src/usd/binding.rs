@@ -21,7 +21,7 @@ use crate::usd::tokens::{
     JOINT_WEIGHTS, KIND, LOD_VARIANT_SET, LOOKS_PRIM, MATERIAL, MATERIAL_BINDING, MATERIAL_BINDING_API, MESH, NORMAL_INPUT,
     NORMALS,
     OPACITY, OPACITY_THRESHOLD, OUTPUTS_A, OUTPUTS_R, OUTPUTS_RESULT, OUTPUTS_RGB, OUTPUTS_SURFACE,
-    PLACEMENT_CUSTOM_DATA, POINTS_ATTR, PREVIEW_SURFACE, PRIMVAR_READER_FLOAT2, REPLICA_PRIM, ROUGHNESS, SCOPE, SHADER,
+    PLACEMENT_CUSTOM_DATA, POINT_INSTANCER, POINTS_ATTR, PROTOTYPES, PREVIEW_SURFACE, PRIMVAR_READER_FLOAT2, REPLICA_PRIM, ROUGHNESS, SCOPE, SHADER,
     SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA, SKELETON_PRIM, SKELETON_REL, ST, SUBDIVISION_SCHEME, UV_TEXTURE,
     XFORM, make_identifier,
 };
@@ -340,18 +340,68 @@ fn write_opacity(l: &mut Lines, base: &str, mt: &crate::mesh::Material) {
     }
 }
 
+/// A `UsdGeomPointInstancer` of `write_mesh_usda`: its prototype meshes (written beneath it)
+/// and, per instance, its prototype, position, orientation (w, x, y, z) and scale.
+pub struct PointInstancerUsd<'a> {
+    pub name: String,
+    pub prototypes: &'a [crate::mesh::Mesh],
+    pub proto_indices: Vec<u32>,
+    pub positions: Vec<[f32; 3]>,
+    pub orientations: Vec<[f32; 4]>,
+    pub scales: Vec<[f32; 3]>,
+}
+
 /// Writes `model` as a plain (unbound) USD stage: an `Xform` root (kind `component`) with its
 /// materials and a `Mesh` per mesh.
 pub fn write_mesh_usda(path: &Path, model: &Model, root_name: &str) -> Result<()> {
+    write_mesh_usda_instanced(path, model, root_name, &[])
+}
+
+/// [`write_mesh_usda`] with point instancers beside the meshes.
+pub fn write_mesh_usda_instanced(
+    path: &Path,
+    model: &Model,
+    root_name: &str,
+    instancers: &[PointInstancerUsd],
+) -> Result<()> {
     let root = make_identifier(root_name);
     let mut l = Lines::default();
     write_header(&mut l, &root, "windcap: a plant mesh", None);
     let out_dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    // Every material, the prototypes' too.
+    let mut looks = model.clone();
+    looks.meshes.extend(instancers.iter().flat_map(|i| i.prototypes.iter().cloned()));
     l.prim(Specifier::Def, Some(XFORM), &root, &[Metadata::entry(KIND, quoted("component"))], |l| {
-        write_looks(l, &root, model, out_dir);
+        write_looks(l, &root, &looks, out_dir);
         let mut used = std::collections::BTreeSet::new();
         for m in &model.meshes {
             write_mesh_prim(l, &root, m, &mut used, None);
+        }
+        for pi in instancers {
+            let id = make_identifier(&pi.name);
+            l.prim(Specifier::Def, Some(POINT_INSTANCER), &id, &[], |l| {
+                let at = format!("/{root}/{id}/Prototypes");
+                let mut names = std::collections::BTreeSet::new();
+                let ids: Vec<String> =
+                    pi.prototypes.iter().map(|m| make_identifier(&m.name)).filter(|n| names.insert(n.clone())).collect();
+                let targets: Vec<String> = ids.iter().map(|n| format!("<{at}/{n}>")).collect();
+                l.line(format!("rel {PROTOTYPES} = [{}]", targets.join(", ")));
+                l.attr("int[]", "protoIndices", int_array(&pi.proto_indices), &[]);
+                l.attr("point3f[]", "positions", float3_array(&pi.positions), &[]);
+                let quats: Vec<String> = pi
+                    .orientations
+                    .iter()
+                    .map(|q| format!("({})", q.map(|v| f32_text(f64::from(v))).join(", ")))
+                    .collect();
+                l.attr("quath[]", "orientations", format!("[{}]", quats.join(", ")), &[]);
+                l.attr("float3[]", "scales", float3_array(&pi.scales), &[]);
+                l.prim(Specifier::Def, Some(SCOPE), "Prototypes", &[], |l| {
+                    let mut used = std::collections::BTreeSet::new();
+                    for m in pi.prototypes {
+                        write_mesh_prim(l, &root, m, &mut used, None);
+                    }
+                });
+            });
         }
     });
     let text = l.into_text();

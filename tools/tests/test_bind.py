@@ -320,3 +320,54 @@ def test_gltf_is_valid_and_animates_like_usd(bound):
             worst = max(worst, np.abs(skinned[:, :3] - usd_points).max())
     print(f"largest difference between the glTF's animation and UsdSkel's: {worst:.2e}")
     assert worst <= 1e-5
+
+
+def test_a_point_instanced_plant_binds_rigidly_animates_and_renders(windcap, default_extract, tmp_path):
+    """`synth-mesh --instanced-leaves` writes the leaves as a UsdGeomPointInstancer of three card
+    prototypes. usd-core's own instance transforms, applied to the prototypes, put the cards
+    where windcap's bound plant has them; each instance is bound wholly to one joint, so UsdSkel
+    moves it rigidly; and the plant renders."""
+    windcap("synth-mesh", "--out", tmp_path / "mesh", "--triangles", 6000, "--instanced-leaves")
+    source = Usd.Stage.Open(str(tmp_path / "mesh" / "shrub.usda"))
+    assert validate(tmp_path / "mesh" / "shrub.usda") == []
+    instancer = UsdGeom.PointInstancer(source.GetPrimAtPath("/Shrub/leaves"))
+    transforms = instancer.ComputeInstanceTransformsAtTime(Usd.TimeCode.Default(), Usd.TimeCode.Default())
+    protos = instancer.GetPrototypesRel().GetTargets()
+    indices = np.array(instancer.GetProtoIndicesAttr().Get())
+    out = tmp_path / "bound" / "plant.usda"
+    windcap("bind", "--skeleton", default_extract / "skeleton.usda", "--mesh", tmp_path / "mesh" / "shrub.usda",
+            "--fit", "none", "--out", out)
+    assert validate(out) == []
+    stage = Usd.Stage.Open(str(out))
+    worst = 0.0
+    for k, proto in enumerate(protos):
+        local = np.array(UsdGeom.Mesh(source.GetPrimAtPath(proto)).GetPointsAttr().Get(), dtype=np.float64)
+        expected = [np.c_[local, np.ones(len(local))] @ np.array(transforms[int(i)])
+                    for i in np.nonzero(indices == k)[0]]
+        expected = np.vstack(expected)[:, :3]
+        mesh = UsdGeom.Mesh(stage.GetPrimAtPath(f"/PlantAnim/Geom/leaves_{proto.name}"))
+        ours = np.array(mesh.GetPointsAttr().Get(), dtype=np.float64)
+        assert ours.shape == expected.shape
+        worst = max(worst, np.abs(ours - expected).max())
+        # One joint, weight one, for all four corners of every card.
+        binding = UsdSkel.BindingAPI(mesh.GetPrim())
+        joints = np.array(binding.GetJointIndicesAttr().Get()).reshape(len(ours), -1)
+        weights = np.array(binding.GetJointWeightsAttr().Get()).reshape(len(ours), -1)
+        assert np.allclose(weights[:, 0], 1.0) and np.allclose(weights[:, 1:], 0.0)
+        assert (joints[:, 0].reshape(-1, 4) == joints[::4, :1]).all()
+    print(f"instanced leaves, usd-core's instance transforms against windcap's bound cards: {worst:.2e} m")
+    # USD holds orientations as half floats (11 bits): a 5 cm card's corner is placed to about
+    # 2.5e-5 m, and usd-core uses the rounded quaternion as it is where windcap normalises it.
+    assert worst < 5e-5
+    # UsdSkel keeps every card rigid at a sway frame: its edge lengths do not change.
+    points, meshes = usd_skinned_world(stage, 60)
+    rest, _ = usd_skinned_world(stage, 0)
+    for p, q, m in zip(points, rest, meshes):
+        if m.GetName().startswith("leaves_"):
+            cards, still = p.reshape(-1, 4, 3), q.reshape(-1, 4, 3)
+            edges = lambda c: np.linalg.norm(c[:, [1, 2, 3, 0]] - c, axis=2)  # noqa: E731
+            assert np.abs(edges(cards) - edges(still)).max() < 1e-5
+            assert np.abs(cards - still).max() > 1e-3, "the leaves sway"
+    windcap("render", out, "--renderer", "mitsuba", "--mitsuba", ROOT / ".venv" / "bin" / "mitsuba",
+            "--frames", "1001-1001", "--resolution", "64x48", "--spp", 4, "--out", tmp_path / "r")
+    assert (tmp_path / "r" / "frame.1001.exr").is_file()
