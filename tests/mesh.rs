@@ -301,7 +301,15 @@ fn textures_and_normal_maps_round_trip_and_glb_images_come_out_as_files() {
 fn a_point_instancer_reads_as_its_instances_each_a_rigid_piece() {
     let dir = tempfile::tempdir().unwrap();
     let d = |p: &str| dir.path().join(p).to_str().unwrap().to_string();
-    crate::common::ok(&crate::common::windcap(&["synth-mesh", "--out", &d("plain"), "--triangles", "3000", "--levels", "3"]));
+    crate::common::ok(&crate::common::windcap(&[
+        "synth-mesh",
+        "--out",
+        &d("plain"),
+        "--triangles",
+        "3000",
+        "--levels",
+        "3",
+    ]));
     let args = ["synth-mesh", "--out", &d("inst"), "--triangles", "3000", "--levels", "3", "--instanced-leaves"];
     crate::common::ok(&crate::common::windcap(&args));
     let plain = read_mesh(&dir.path().join("plain/shrub.usda")).unwrap();
@@ -309,7 +317,10 @@ fn a_point_instancer_reads_as_its_instances_each_a_rigid_piece() {
     let names: Vec<&str> = instanced.meshes.iter().map(|m| m.name.as_str()).collect();
     assert_eq!(names, ["bark", "leaves_leaf0", "leaves_leaf1", "leaves_leaf2"]);
     let (a, b) = (&instanced.meshes[0], &plain.meshes[0]);
-    assert!(a.points == b.points && a.face_vertex_indices == b.face_vertex_indices, "the bark is a plain mesh either way");
+    assert!(
+        a.points == b.points && a.face_vertex_indices == b.face_vertex_indices,
+        "the bark is a plain mesh either way"
+    );
     // The instances, expanded, are the plain shrub's leaf cards: every corner within the
     // precision of the half-float orientations.
     let key = |p: &[f32; 3]| p.map(|v| (v * 1e3).round() as i64);
@@ -320,7 +331,8 @@ fn a_point_instancer_reads_as_its_instances_each_a_rigid_piece() {
     ours.sort_by_key(key);
     let mut worst = 0f32;
     for p in &ours {
-        let nearest = theirs.iter().map(|q| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f32>()).fold(f32::MAX, f32::min);
+        let nearest =
+            theirs.iter().map(|q| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f32>()).fold(f32::MAX, f32::min);
         worst = worst.max(nearest.sqrt());
     }
     println!("instanced leaf corners against the plain cards: at most {worst:.2e} m apart");

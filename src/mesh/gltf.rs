@@ -121,9 +121,9 @@ fn image_of(texture: &gltf::Texture, buffers: &[Vec<u8>], folder: &Path, path: &
     let embedded = |name: String, bytes: Vec<u8>| Image::Embedded { name, bytes: bytes.into() };
     Ok(match image.source() {
         gltf::image::Source::Uri { uri, mime_type } if uri.starts_with("data:") => {
-            let (head, payload) = uri
-                .split_once(";base64,")
-                .ok_or_else(|| Error::invalid(path.display(), format!("image {}: a data URI that is not base64", image.index())))?;
+            let (head, payload) = uri.split_once(";base64,").ok_or_else(|| {
+                Error::invalid(path.display(), format!("image {}: a data URI that is not base64", image.index()))
+            })?;
             let bytes = base64::engine::general_purpose::STANDARD
                 .decode(payload)
                 .map_err(|e| Error::invalid(path.display(), format!("image {}: {e}", image.index())))?;
@@ -218,7 +218,8 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
             let material = primitive.material();
             let pbr = material.pbr_metallic_roughness();
             let [r, g, b, a] = pbr.base_color_factor();
-            let texture = pbr.base_color_texture().map(|t| image_of(&t.texture(), &buffers, folder, path)).transpose()?;
+            let texture =
+                pbr.base_color_texture().map(|t| image_of(&t.texture(), &buffers, folder, path)).transpose()?;
             let normal_texture =
                 material.normal_texture().map(|t| image_of(&t.texture(), &buffers, folder, path)).transpose()?;
             let name = match (node.name(), mesh.name()) {

@@ -14,7 +14,8 @@ use crate::mesh::{Image, Material, Model, OpacityTexture};
 /// ones written, into `out_dir/folder/`; `model` itself when every image is already inside.
 pub fn place_images<'a>(model: &'a Model, out_dir: &Path, folder: &str) -> Result<Cow<'a, Model>> {
     let root = std::fs::canonicalize(out_dir).map_err(|e| Error::io(out_dir, "resolve", e))?;
-    let inside = |image: &Image| image.path().is_some_and(|p| std::fs::canonicalize(p).is_ok_and(|c| c.starts_with(&root)));
+    let inside =
+        |image: &Image| image.path().is_some_and(|p| std::fs::canonicalize(p).is_ok_and(|c| c.starts_with(&root)));
     let all_inside = model.meshes.iter().filter_map(|m| m.material.as_ref()).all(|mt| {
         let own = match &mt.opacity_texture {
             Some(OpacityTexture::Own(i)) => Some(i),
@@ -114,7 +115,10 @@ mod tests {
         let already = textured([Image::File(out.join("bark.png")), file(1)]);
         let kept = place_images(&already, &out, "t").unwrap();
         assert!(matches!(kept, Cow::Borrowed(_)), "nothing to place, nothing copied");
-        assert_eq!(kept.meshes[0].material.as_ref().unwrap().base_color_texture, Some(Image::File(out.join("bark.png"))));
+        assert_eq!(
+            kept.meshes[0].material.as_ref().unwrap().base_color_texture,
+            Some(Image::File(out.join("bark.png")))
+        );
         assert!(!out.join("t").exists(), "images already inside the output's folder are not copied");
     }
 }

@@ -58,7 +58,10 @@ pub enum OpacityTexture {
 pub enum Image {
     File(PathBuf),
     /// `name` is the file name it is written out as.
-    Embedded { name: String, bytes: std::sync::Arc<[u8]> },
+    Embedded {
+        name: String,
+        bytes: std::sync::Arc<[u8]>,
+    },
 }
 
 impl std::fmt::Debug for Image {

@@ -61,8 +61,7 @@ pub fn read_obj(path: &Path) -> Result<Model> {
                 normal_texture: mt.unknown_param.get("norm").or(mt.normal_texture.as_ref()).map(image),
             }
         });
-        let mesh =
-            Mesh {
+        let mesh = Mesh {
             name: m.name,
             points,
             face_vertex_counts,

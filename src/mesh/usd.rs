@@ -19,7 +19,11 @@ use crate::usd::tokens::{DOUBLE_SIDED, POINT_INSTANCER, PROTOTYPES, ST, ST_INDIC
 
 /// The material bound to `prim`, its texture resolved against the USD file's folder (and
 /// refused if it leaves it).
-pub(crate) fn material_of(stage: &Stage, prim: &openusd::usd::Prim, file: &Path) -> Result<Option<crate::mesh::Material>> {
+pub(crate) fn material_of(
+    stage: &Stage,
+    prim: &openusd::usd::Prim,
+    file: &Path,
+) -> Result<Option<crate::mesh::Material>> {
     let Some(m) = bound_material(stage, prim) else { return Ok(None) };
     let folder = file.parent().unwrap_or(Path::new("."));
     let packaged = file.extension().is_some_and(|e| e.eq_ignore_ascii_case("usdz"));
@@ -187,15 +191,13 @@ fn expand_instancer(stage: &Stage, instancer: &str, prims: &[String], path: &Pat
     let positions: Vec<[f32; 3]> = pi.positions_attr().get().map_err(wrap)?.unwrap_or_default();
     let n = indices.len();
     let orientations: Vec<UnitQuaternion<f64>> = match pi.orientations_attr().get::<Value>().map_err(wrap)? {
-        Some(Value::QuathVec(v)) => v
-            .iter()
-            .map(|q| quaternion(f64::from(q.w), f64::from(q.x), f64::from(q.y), f64::from(q.z)))
-            .collect(),
+        Some(Value::QuathVec(v)) => {
+            v.iter().map(|q| quaternion(f64::from(q.w), f64::from(q.x), f64::from(q.y), f64::from(q.z))).collect()
+        }
         _ => match pi.orientationsf_attr().get::<Value>().map_err(wrap)? {
-            Some(Value::QuatfVec(v)) => v
-                .iter()
-                .map(|q| quaternion(f64::from(q.w), f64::from(q.x), f64::from(q.y), f64::from(q.z)))
-                .collect(),
+            Some(Value::QuatfVec(v)) => {
+                v.iter().map(|q| quaternion(f64::from(q.w), f64::from(q.x), f64::from(q.y), f64::from(q.z))).collect()
+            }
             _ => vec![UnitQuaternion::identity(); n],
         },
     };

@@ -171,7 +171,16 @@ impl Summary for TargetSummary {
             "synth-mesh",
             files_in(
                 &self.out,
-                &["shrub.obj", "shrub.mtl", "shrub.glb", "shrub.ply", "shrub.usda", "textures/bark.png", "textures/bark_normal.png", "textures/leaf.png"],
+                &[
+                    "shrub.obj",
+                    "shrub.mtl",
+                    "shrub.glb",
+                    "shrub.ply",
+                    "shrub.usda",
+                    "textures/bark.png",
+                    "textures/bark_normal.png",
+                    "textures/leaf.png",
+                ],
             ),
             counts,
         )
@@ -180,7 +189,11 @@ impl Summary for TargetSummary {
 
 /// Makes the target shrub and writes it as OBJ, GLB, PLY and USD into `out`; the USD's leaves
 /// as a point instancer when `instanced_leaves`.
-pub fn synth_mesh(o: &crate::synth::target::TargetOptions, out: &Path, instanced_leaves: bool) -> Result<TargetSummary> {
+pub fn synth_mesh(
+    o: &crate::synth::target::TargetOptions,
+    out: &Path,
+    instanced_leaves: bool,
+) -> Result<TargetSummary> {
     let model = crate::synth::target::make_target(o)?;
     crate::output::create_dir(out)?;
     // The generated textures as files, for the OBJ and the USD (the GLB embeds them).
@@ -202,7 +215,10 @@ pub fn synth_mesh(o: &crate::synth::target::TargetOptions, out: &Path, instanced
                 prototypes: &prototypes.meshes,
                 proto_indices: cards.iter().map(|c| c.prototype as u32).collect(),
                 positions: cards.iter().map(|c| [f(c.at.x), f(c.at.y), f(c.at.z)]).collect(),
-                orientations: cards.iter().map(|c| [f(c.rotation.w), f(c.rotation.i), f(c.rotation.j), f(c.rotation.k)]).collect(),
+                orientations: cards
+                    .iter()
+                    .map(|c| [f(c.rotation.w), f(c.rotation.i), f(c.rotation.j), f(c.rotation.k)])
+                    .collect(),
                 scales: cards.iter().map(|c| [1.0, f(c.stretch), 1.0]).collect(),
             };
             crate::usd::binding::write_mesh_usda_instanced(&out.join("shrub.usda"), &bark, "Shrub", &[instancer])?;

@@ -10,10 +10,10 @@ use openusd::sdf::Value;
 use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 
 use crate::error::{Error, Result};
+use crate::mesh::Material;
 use crate::skeleton::model::{Joint, JointKind, Skeleton};
 use crate::skin::lbs::skin_meshes_at;
 use crate::skin::weights::Weights;
-use crate::mesh::Material;
 use crate::usd::read::{matrix, open_stage, value, world_transform};
 use crate::usd::skel_read::{UsdSkeleton, read_skeleton_prim};
 use crate::usd::tokens::{
@@ -161,8 +161,11 @@ fn read_plant(
             }
             at += c;
         }
-        let material = crate::mesh::usd::material_of(stage, mesh.prim(), path)?
-            .unwrap_or(Material { base_color: [0.6; 3], double_sided: true, ..Material::default() });
+        let material = crate::mesh::usd::material_of(stage, mesh.prim(), path)?.unwrap_or(Material {
+            base_color: [0.6; 3],
+            double_sided: true,
+            ..Material::default()
+        });
         let uvs = match mesh.prim().attribute(ST).get::<Vec<[f32; 2]>>() {
             Ok(Some(st)) if st.len() == points.len() => Some(st),
             _ => None,

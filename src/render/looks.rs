@@ -82,7 +82,12 @@ fn prepare(m: &Material, has_uvs: bool, dir: &Path, k: usize) -> Result<Look> {
         let alpha = image::open(opacity).map_err(|e| crate::error::Error::invalid(opacity.display(), e.to_string()))?;
         let alpha = alpha.to_luma8();
         let rgb = match &colour {
-            Some(c) => image::imageops::resize(&c.to_rgb8(), alpha.width(), alpha.height(), image::imageops::FilterType::Nearest),
+            Some(c) => image::imageops::resize(
+                &c.to_rgb8(),
+                alpha.width(),
+                alpha.height(),
+                image::imageops::FilterType::Nearest,
+            ),
             None => {
                 let s = m.base_color.map(crate::render::batch::to_srgb);
                 image::RgbImage::from_pixel(alpha.width(), alpha.height(), image::Rgb(s))

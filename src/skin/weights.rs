@@ -248,9 +248,14 @@ mod tests {
         ];
         assert!((segment_distance(&Vector3::new(0.5, 0.5, 0.0), &bones[0].start, &bones[0].end) - 0.5).abs() < 1e-12);
         let points = [Vector3::new(0.1, 0.5, 0.0), Vector3::new(0.5, 1.1, 0.0), Vector3::new(0.0, 0.5, 0.0)];
-        let w =
-            compute_weights(&points, (&[], &[]), &bones, &WeightOptions { max_influences: 2, ..Default::default() }, None)
-                .unwrap();
+        let w = compute_weights(
+            &points,
+            (&[], &[]),
+            &bones,
+            &WeightOptions { max_influences: 2, ..Default::default() },
+            None,
+        )
+        .unwrap();
         // Point 0: 0.1 from bone 0, 0.5 from bone 1: weights 0.5^4 : 0.1^4 inverted.
         let expect0 = 1.0 / (1.0 + (0.1f64 / 0.5).powi(4));
         assert_eq!(w.joint_indices[0..2], [0, 1]);
@@ -273,8 +278,9 @@ mod tests {
         let points =
             [[0.0, 0.1, 0.0], [0.2, 0.1, 0.0], [0.2, 1.5, 0.0], [0.0, 1.5, 0.0]].map(|p: [f64; 3]| Vector3::from(p));
         let faces: (&[u32], &[u32]) = (&[4], &[0, 1, 2, 3]);
-        let rigid = compute_weights(&points, faces, &bones, &WeightOptions { rigid_parts: true, ..Default::default() }, None)
-            .unwrap();
+        let rigid =
+            compute_weights(&points, faces, &bones, &WeightOptions { rigid_parts: true, ..Default::default() }, None)
+                .unwrap();
         let k = rigid.element_size;
         for i in 0..4 {
             assert_eq!(rigid.joint_weights[i * k..i * k + k], [1.0, 0.0, 0.0, 0.0]);

@@ -242,8 +242,7 @@ fn leaf_cards(o: &TargetOptions, outer: &[&Branch], cards: usize) -> Vec<LeafCar
             let along = 0.25 + 0.75 * rng.random::<f64>();
             let at = b.start + (b.end - b.start) * along;
             let axis = (b.end - b.start).normalize();
-            let out_dir =
-                Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.2, rng.random::<f64>() - 0.5);
+            let out_dir = Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.2, rng.random::<f64>() - 0.5);
             let out_dir = (out_dir - axis * out_dir.dot(&axis)).try_normalize(1e-9).unwrap_or(Vector3::x());
             let blade = (out_dir * 0.8 + axis * 0.6).normalize();
             let across = blade.cross(&axis).try_normalize(1e-9).unwrap_or(Vector3::z());

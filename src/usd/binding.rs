@@ -17,13 +17,12 @@ use crate::usd::skel::{api_schemas, asset_info, primvar_metadata, variant_select
 use crate::usd::tokens::{
     DIFFUSE_COLOR, DOUBLE_SIDED, EXTENT, EXTENTS_HINT, FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM,
     GEOM_MODEL_API, GEOM_PRIM, INFO_ID, INPUTS_BIAS, INPUTS_FILE, INPUTS_SCALE, INPUTS_SOURCE_COLOR_SPACE, INPUTS_ST,
-    INPUTS_VARNAME, INTERPOLATION, JOINT_INDICES,
-    JOINT_WEIGHTS, KIND, LOD_VARIANT_SET, LOOKS_PRIM, MATERIAL, MATERIAL_BINDING, MATERIAL_BINDING_API, MESH, NORMAL_INPUT,
-    NORMALS,
-    OPACITY, OPACITY_THRESHOLD, OUTPUTS_A, OUTPUTS_R, OUTPUTS_RESULT, OUTPUTS_RGB, OUTPUTS_SURFACE,
-    PLACEMENT_CUSTOM_DATA, POINT_INSTANCER, POINTS_ATTR, PROTOTYPES, PREVIEW_SURFACE, PRIMVAR_READER_FLOAT2, REPLICA_PRIM, ROUGHNESS, SCOPE, SHADER,
-    SKEL_BINDING_API, SKEL_ROOT, SKELETON_CUSTOM_DATA, SKELETON_PRIM, SKELETON_REL, ST, SUBDIVISION_SCHEME, UV_TEXTURE,
-    XFORM, make_identifier,
+    INPUTS_VARNAME, INTERPOLATION, JOINT_INDICES, JOINT_WEIGHTS, KIND, LOD_VARIANT_SET, LOOKS_PRIM, MATERIAL,
+    MATERIAL_BINDING, MATERIAL_BINDING_API, MESH, NORMAL_INPUT, NORMALS, OPACITY, OPACITY_THRESHOLD, OUTPUTS_A,
+    OUTPUTS_R, OUTPUTS_RESULT, OUTPUTS_RGB, OUTPUTS_SURFACE, PLACEMENT_CUSTOM_DATA, POINT_INSTANCER, POINTS_ATTR,
+    PREVIEW_SURFACE, PRIMVAR_READER_FLOAT2, PROTOTYPES, REPLICA_PRIM, ROUGHNESS, SCOPE, SHADER, SKEL_BINDING_API,
+    SKEL_ROOT, SKELETON_CUSTOM_DATA, SKELETON_PRIM, SKELETON_REL, ST, SUBDIVISION_SCHEME, UV_TEXTURE, XFORM,
+    make_identifier,
 };
 use crate::usd::usda::{
     Lines, Metadata, Specifier, Timing, f32_array, f32_text, float2_array, float3, float3_array, int_array, matrix4d,
@@ -236,7 +235,12 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
                     };
                     write_opacity(l, &base, mt);
                     if mt.normal_texture.as_ref().is_some_and(|t| t.path().is_some()) {
-                        l.attr("normal3f", &format!("{NORMAL_INPUT}.connect"), format!("<{base}/Normal.{OUTPUTS_RGB}>"), &[]);
+                        l.attr(
+                            "normal3f",
+                            &format!("{NORMAL_INPUT}.connect"),
+                            format!("<{base}/Normal.{OUTPUTS_RGB}>"),
+                            &[],
+                        );
                     }
                     l.attr("float", ROUGHNESS, "0.8", &[]);
                     l.declare("token", OUTPUTS_SURFACE);
@@ -382,8 +386,12 @@ pub fn write_mesh_usda_instanced(
             l.prim(Specifier::Def, Some(POINT_INSTANCER), &id, &[], |l| {
                 let at = format!("/{root}/{id}/Prototypes");
                 let mut names = std::collections::BTreeSet::new();
-                let ids: Vec<String> =
-                    pi.prototypes.iter().map(|m| make_identifier(&m.name)).filter(|n| names.insert(n.clone())).collect();
+                let ids: Vec<String> = pi
+                    .prototypes
+                    .iter()
+                    .map(|m| make_identifier(&m.name))
+                    .filter(|n| names.insert(n.clone()))
+                    .collect();
                 let targets: Vec<String> = ids.iter().map(|n| format!("<{at}/{n}>")).collect();
                 l.line(format!("rel {PROTOTYPES} = [{}]", targets.join(", ")));
                 l.attr("int[]", "protoIndices", int_array(&pi.proto_indices), &[]);
