@@ -14,18 +14,30 @@ use crate::mesh::{Image, Material, Model, OpacityTexture};
 /// ones written, into `out_dir/folder/`; `model` itself when every image is already inside.
 pub fn place_images<'a>(model: &'a Model, out_dir: &Path, folder: &str) -> Result<Cow<'a, Model>> {
     let root = std::fs::canonicalize(out_dir).map_err(|e| Error::io(out_dir, "resolve", e))?;
-    let inside =
-        |image: &Image| image.path().is_some_and(|p| std::fs::canonicalize(p).is_ok_and(|c| c.starts_with(&root)));
     let all_inside = model.meshes.iter().filter_map(|m| m.material.as_ref()).all(|mt| {
         let own = match &mt.opacity_texture {
             Some(OpacityTexture::Own(i)) => Some(i),
             _ => None,
         };
-        [mt.base_color_texture.as_ref(), mt.normal_texture.as_ref(), own].into_iter().flatten().all(inside)
+        [mt.base_color_texture.as_ref(), mt.normal_texture.as_ref(), own].into_iter().flatten().all(|i| inside(i, &root))
     });
     if all_inside {
         return Ok(Cow::Borrowed(model));
     }
+    let mut out = model.clone();
+    place_images_in(&mut out, out_dir, folder)?;
+    Ok(Cow::Owned(out))
+}
+
+fn inside(image: &Image, root: &Path) -> bool {
+    image.path().is_some_and(|p| std::fs::canonicalize(p).is_ok_and(|c| c.starts_with(root)))
+}
+
+/// [`place_images`] in place: no copy of the geometry (a million-point mesh is not cloned for
+/// its textures' sake).
+pub fn place_images_in(model: &mut Model, out_dir: &Path, folder: &str) -> Result<()> {
+    let root = std::fs::canonicalize(out_dir).map_err(|e| Error::io(out_dir, "resolve", e))?;
+    let inside = |image: &Image| inside(image, &root);
     let mut placed: Vec<(Image, PathBuf)> = Vec::new();
     let mut taken: BTreeMap<String, usize> = BTreeMap::new();
     let mut place = |image: &Image| -> Result<Image> {
@@ -56,8 +68,7 @@ pub fn place_images<'a>(model: &'a Model, out_dir: &Path, folder: &str) -> Resul
         placed.push((image.clone(), at.clone()));
         Ok(Image::File(at))
     };
-    let mut out = model.clone();
-    for mesh in &mut out.meshes {
+    for mesh in &mut model.meshes {
         let Some(mt) = mesh.material.as_mut() else { continue };
         let Material { base_color_texture, opacity_texture, normal_texture, .. } = mt;
         for image in [base_color_texture.as_mut(), normal_texture.as_mut()].into_iter().flatten() {
@@ -67,7 +78,7 @@ pub fn place_images<'a>(model: &'a Model, out_dir: &Path, folder: &str) -> Resul
             *image = place(image)?;
         }
     }
-    Ok(Cow::Owned(out))
+    Ok(())
 }
 
 /// The opacity an image gives as a texture of its own: its alpha where it has one, else its

@@ -87,8 +87,19 @@ impl Summary for BindSummary {
 pub fn bind(o: &BindOptions) -> Result<BindSummary> {
     usda_output(&o.out, "out", "the bound plant")?;
     let skeleton = crate::usd::skel_read::read_skeleton_asset(&o.skeleton)?;
-    let model = crate::mesh::read_mesh(&o.mesh)?;
+    let mut model = crate::mesh::read_mesh(&o.mesh)?;
+    // Placed here, in the model read, so that bind_loaded has nothing to copy.
+    let (out_dir, folder) = texture_folder(o);
+    crate::output::create_dir(&out_dir)?;
+    crate::mesh::images::place_images_in(&mut model, &out_dir, &folder)?;
     bind_loaded(&skeleton, &model, o)
+}
+
+/// The bound plant's folder and, inside it, the folder its textures from elsewhere (or
+/// embedded in a GLB, packed in a USDZ) are written into: `NAME_textures`.
+fn texture_folder(o: &BindOptions) -> (PathBuf, String) {
+    let stem = o.out.file_stem().map_or_else(|| "plant".into(), |s| s.to_string_lossy().into_owned());
+    (folder_of(&o.out), format!("{stem}_textures"))
 }
 
 /// Binds `model` to every level of detail of `skeleton` (read from `o.skeleton`) and writes
@@ -107,12 +118,9 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
     })?;
     let levels: Vec<Skeleton> = placed.variants().map(Skeleton::level_alone).collect();
     let weights: Vec<Vec<Weights>> = levels.iter().map(|s| bind_model(s, model, &o.weights)).collect::<Result<_>>()?;
-    let out_dir = folder_of(&o.out);
+    let (out_dir, folder) = texture_folder(o);
     crate::output::create_dir(&out_dir)?;
-    // Textures from elsewhere (or embedded in a GLB) go beside the plant, referred to from
-    // inside its folder.
-    let stem = o.out.file_stem().map_or_else(|| "plant".into(), |s| s.to_string_lossy().into_owned());
-    let model = &*crate::mesh::images::place_images(model, &out_dir, &format!("{stem}_textures"))?;
+    let model = &*crate::mesh::images::place_images(model, &out_dir, &folder)?;
     let skeleton_asset = relative_path(&out_dir, &o.skeleton).display().to_string();
     let usd = BoundPlantUsd {
         name: o.name.clone(),
