@@ -15,7 +15,7 @@ use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 use crate::error::Result;
 use crate::mesh::model::{AlphaMode, Image, Mesh, Model, OpacityTexture, guarded};
 use crate::usd::read::{AuthoredAsset, bad, bound_material, open_stage, world_transform};
-use crate::usd::tokens::{DOUBLE_SIDED, POINT_INSTANCER, PROTOTYPES, ST, ST_INDICES};
+use crate::usd::tokens::{DOUBLE_SIDED, POINT_INSTANCER, PROTOTYPES, ST};
 
 /// The material bound to `prim`, its texture resolved against the USD file's folder (and
 /// refused if it leaves it).
@@ -108,10 +108,14 @@ fn read_mesh_prim(stage: &Stage, prim: &str, m: &Matrix4<f64>, path: &Path) -> R
     let normals_attr = mesh.normals_attr();
     let normals: Option<Vec<[f32; 3]>> = normals_attr.get().ok().flatten();
     let normals_mode = interpolation(&normals_attr).unwrap_or_else(|| "vertex".into());
-    let st_attr = mesh.prim().attribute(ST);
+    // The UV set the material's texture reads (Blender names it after its UV map), else `st`.
+    let uv_set = bound_material(stage, mesh.prim()).and_then(|m| m.uv_set).filter(|n| n != "st");
+    let st_name = uv_set.map_or_else(|| ST.to_string(), |n| format!("primvars:{n}"));
+    let st_attr = mesh.prim().attribute(st_name.as_str());
+    let st_indices_name = format!("{st_name}:indices");
     let st: Option<Vec<[f32; 2]>> = st_attr.get().ok().flatten();
     let st_mode = interpolation(&st_attr).unwrap_or_else(|| "vertex".into());
-    let st_indices: Option<Vec<i32>> = match mesh.prim().attribute(ST_INDICES).get::<Value>() {
+    let st_indices: Option<Vec<i32>> = match mesh.prim().attribute(st_indices_name.as_str()).get::<Value>() {
         Ok(Some(Value::IntVec(v))) => Some(v),
         _ => None,
     };

@@ -13,7 +13,7 @@ use openusd::usd::{Prim, Stage, TimeCode};
 
 use crate::error::{Error, Result};
 use crate::usd::tokens::{
-    DIFFUSE_COLOR, INFO_ID, INPUTS_FILE, MATERIAL_BINDING, NORMAL_INPUT, OPACITY, OPACITY_THRESHOLD, OUTPUTS_A,
+    DIFFUSE_COLOR, INFO_ID, INPUTS_FILE, INPUTS_ST, INPUTS_VARNAME, MATERIAL_BINDING, NORMAL_INPUT, OPACITY, OPACITY_THRESHOLD, OUTPUTS_A,
     PREVIEW_SURFACE,
 };
 
@@ -108,6 +108,9 @@ pub struct PreviewMaterial {
     pub opacity_threshold: Option<f32>,
     /// The `inputs:file` of a texture connected to the normal.
     pub normal_texture: Option<AuthoredAsset>,
+    /// The primvar the diffuse texture is looked up by (its `UsdPrimvarReader_float2`'s
+    /// `inputs:varname`), when it says.
+    pub uv_set: Option<String>,
 }
 
 /// An asset path as authored, and the folder of the layer that authored it, which a relative
@@ -135,6 +138,7 @@ pub fn bound_material(stage: &Stage, prim: &Prim) -> Option<PreviewMaterial> {
         opacity_texture: None,
         opacity_threshold: None,
         normal_texture: None,
+        uv_set: None,
     };
     let file_of = |source: &openusd::sdf::Path| {
         let attribute = stage.prim(source.prim_path()).attribute(INPUTS_FILE);
@@ -155,6 +159,15 @@ pub fn bound_material(stage: &Stage, prim: &Prim) -> Option<PreviewMaterial> {
         }
         for source in colour.connections().unwrap_or_default() {
             out.diffuse_texture = file_of(&source).or(out.diffuse_texture);
+            // The texture's st from a primvar reader: the UV set it names.
+            let st = stage.prim(source.prim_path()).attribute(INPUTS_ST);
+            for reader in st.connections().unwrap_or_default() {
+                out.uv_set = match stage.prim(reader.prim_path()).attribute(INPUTS_VARNAME).get::<Value>() {
+                    Ok(Some(Value::String(v))) => Some(v),
+                    Ok(Some(Value::Token(t))) => Some(t.as_str().to_string()),
+                    _ => out.uv_set,
+                };
+            }
         }
         let opacity = shader.attribute(OPACITY);
         if let Ok(Some(v)) = opacity.get::<f32>() {

@@ -56,7 +56,6 @@ pub const NORMALS: &str = "normals";
 pub const ST: &str = "primvars:st";
 pub const POINT_INSTANCER: &str = "PointInstancer";
 pub const PROTOTYPES: &str = "prototypes";
-pub const ST_INDICES: &str = "primvars:st:indices";
 pub const SUBDIVISION_SCHEME: &str = "subdivisionScheme";
 pub const XFORM_OP_TRANSFORM: &str = "xformOp:transform";
 pub const XFORM_OP_TRANSLATE: &str = "xformOp:translate";

@@ -371,3 +371,50 @@ def test_a_point_instanced_plant_binds_rigidly_animates_and_renders(windcap, def
     windcap("render", out, "--renderer", "mitsuba", "--mitsuba", ROOT / ".venv" / "bin" / "mitsuba",
             "--frames", "1001-1001", "--resolution", "64x48", "--spp", 4, "--out", tmp_path / "r")
     assert (tmp_path / "r" / "frame.1001.exr").is_file()
+
+
+def test_the_uv_set_a_material_reads_is_the_one_bound(windcap, default_extract, tmp_path):
+    """A card authored with usd-core the way Blender exports one: its texture's UsdPrimvarReader
+    reads `primvars:UVMap`, and a second, wrong set `primvars:st` is there too. windcap takes
+    the UVs the material uses into the bound plant's `st`."""
+    from pxr import Gf, Sdf, Vt
+
+    path = tmp_path / "card.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    mesh = UsdGeom.Mesh.Define(stage, "/Card/Leaf")
+    stage.SetDefaultPrim(stage.GetPrimAtPath("/Card"))
+    mesh.CreatePointsAttr([(-0.1, 0, 0), (0.1, 0, 0), (0.1, 0.3, 0), (-0.1, 0.3, 0)])
+    mesh.CreateFaceVertexCountsAttr([4])
+    mesh.CreateFaceVertexIndicesAttr([0, 1, 2, 3])
+    primvars = UsdGeom.PrimvarsAPI(mesh)
+    right = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+    primvars.CreatePrimvar("UVMap", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex).Set(right)
+    primvars.CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex).Set([(0.5, 0.5)] * 4)
+    cv2 = __import__("cv2")
+    cv2.imwrite(str(tmp_path / "leaf.png"), np.full((8, 8, 3), 90, np.uint8))
+    material = UsdShade.Material.Define(stage, "/Card/Looks/Leaf")
+    surface = UsdShade.Shader.Define(stage, "/Card/Looks/Leaf/Surface")
+    surface.CreateIdAttr("UsdPreviewSurface")
+    texture = UsdShade.Shader.Define(stage, "/Card/Looks/Leaf/Texture")
+    texture.CreateIdAttr("UsdUVTexture")
+    texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set("leaf.png")
+    reader = UsdShade.Shader.Define(stage, "/Card/Looks/Leaf/UVs")
+    reader.CreateIdAttr("UsdPrimvarReader_float2")
+    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("UVMap")
+    texture.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader.ConnectableAPI(), "result")
+    surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(texture.ConnectableAPI(), "rgb")
+    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
+    UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(material)
+    stage.Save()
+    out = tmp_path / "bound" / "card.usda"
+    windcap("bind", "--skeleton", default_extract / "skeleton.usda", "--mesh", path, "--out", out)
+    bound = Usd.Stage.Open(str(out))
+    leaf = next(iter(bound.GetPrimAtPath("/PlantAnim/Geom").GetChildren()))
+    st = UsdGeom.PrimvarsAPI(leaf).GetPrimvar("st")
+    points = np.array(UsdGeom.Mesh(leaf).GetPointsAttr().Get())
+    uv = np.array(st.Get())
+    # Each corner keeps its own UV: the lower left corner (-0.1, 0) has (0, 0), and so on.
+    for p, expected in zip([(-0.1, 0, 0), (0.1, 0, 0), (0.1, 0.3, 0), (-0.1, 0.3, 0)], right):
+        k = np.argmin(np.linalg.norm(points - np.array(p), axis=1))
+        assert np.allclose(uv[k], expected), (p, uv[k])
