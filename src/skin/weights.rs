@@ -164,7 +164,8 @@ pub fn compute_weights(
                 .collect();
         }
     }
-    if o.rigid_parts || rigid_pieces.is_some() {
+    let rigid = o.rigid_parts || rigid_pieces.is_some();
+    if rigid {
         let piece = match rigid_pieces {
             Some(given) => given.iter().map(|&p| p as usize).collect(),
             None => pieces(points.len(), counts, indices),
@@ -179,7 +180,8 @@ pub fn compute_weights(
         // One joint per piece: a blend of rigid transforms is not rigid, a single one is.
         per_point = piece.iter().map(|p| vec![(per_point[anchor[p]][0].0, 1.0)]).collect();
     }
-    let k = o.max_influences;
+    // A rigid binding has one influence a point: written so, the binding is a quarter the size.
+    let k = if rigid { 1 } else { o.max_influences };
     let mut out = Weights {
         element_size: k,
         joint_indices: vec![0; points.len() * k],
@@ -283,13 +285,13 @@ mod tests {
                 .unwrap();
         let k = rigid.element_size;
         for i in 0..4 {
-            assert_eq!(rigid.joint_weights[i * k..i * k + k], [1.0, 0.0, 0.0, 0.0]);
+            assert_eq!(rigid.joint_weights[i * k..i * k + k], [1.0], "one influence a point");
             assert_eq!(rigid.joint_indices[i * k], 0, "the piece's anchor is nearest bone 0");
         }
         let plain = compute_weights(&points, faces, &bones, &WeightOptions::default(), None).unwrap();
         let smooth =
             compute_weights(&points, faces, &bones, &WeightOptions { smooth: 3, ..Default::default() }, None).unwrap();
-        let top = |w: &Weights, i: usize| w.joint_weights[i * k];
+        let top = |w: &Weights, i: usize| w.joint_weights[i * w.element_size];
         assert!(top(&smooth, 0) < top(&plain, 0), "smoothing pulls the bottom towards the top's bone");
         assert_eq!(pieces(4, &[4], &[0, 1, 2, 3]), vec![0; 4]);
         assert!(compute_weights(&points, faces, &[], &WeightOptions::default(), None).is_err());
