@@ -56,7 +56,7 @@ impl fmt::Display for BindSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "bind: {} meshes, {} points, {} influences each, to {} joints ({} level(s) of detail) -> {}",
+            "bind: {} meshes, {} points, up to {} influences each, to {} joints ({} level(s) of detail) -> {}",
             self.meshes,
             self.points,
             self.influences,
@@ -142,7 +142,8 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
     Ok(BindSummary {
         meshes: model.meshes.len(),
         points: model.point_count(),
-        influences: o.weights.max_influences,
+        // Up to: a rigid binding has one.
+        influences: weights[0].iter().map(|w| w.element_size).max().unwrap_or(o.weights.max_influences),
         joints: levels[0].joints.len(),
         levels: levels.len(),
         out: o.out.clone(),
