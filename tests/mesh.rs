@@ -348,3 +348,31 @@ fn a_point_instancer_reads_as_its_instances_each_a_rigid_piece() {
         assert_eq!((mt.alpha_mode, mt.double_sided), (AlphaMode::Mask { cutoff: 0.5 }, true));
     }
 }
+
+#[test]
+fn a_point_instancer_out_of_step_is_an_error_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let stage = |indices: &str, positions: &str| {
+        format!(
+            "#usda 1.0\n(\n    defaultPrim = \"P\"\n)\n\ndef Xform \"P\"\n{{\n    def PointInstancer \"I\"\n    {{\n        rel prototypes = [</P/I/Protos/card>]\n        int[] protoIndices = {indices}\n        point3f[] positions = {positions}\n        def Scope \"Protos\"\n        {{\n            def Mesh \"card\"\n            {{\n                point3f[] points = [(0, 0, 0), (1, 0, 0), (1, 1, 0)]\n                int[] faceVertexCounts = [3]\n                int[] faceVertexIndices = [0, 1, 2]\n            }}\n        }}\n    }}\n}}\n"
+        )
+    };
+    let cases = [
+        ("[0, 3]", "[(0, 0, 0), (1, 0, 0)]", "proto index 3 of 1 prototypes"),
+        ("[0, 0]", "[(0, 0, 0)]", "2 proto indices but 1 positions"),
+    ];
+    for (k, (indices, positions, says)) in cases.into_iter().enumerate() {
+        let path = dir.path().join(format!("bad{k}.usda"));
+        std::fs::write(&path, stage(indices, positions)).unwrap();
+        let error = read_mesh(&path).unwrap_err().to_string();
+        assert!(error.contains(&format!("bad{k}.usda")) && error.contains(says), "{error}");
+    }
+    // In step, the two instances are the card twice, one metre apart.
+    let good = dir.path().join("good.usda");
+    std::fs::write(&good, stage("[0, 0]", "[(0, 0, 0), (0, 0, 1)]")).unwrap();
+    let model = read_mesh(&good).unwrap();
+    assert_eq!(model.meshes.len(), 1);
+    assert_eq!(model.meshes[0].points.len(), 6);
+    assert_eq!(model.meshes[0].points[3], [0.0, 0.0, 1.0]);
+    assert_eq!(model.meshes[0].rigid_pieces.as_deref(), Some(&[0, 0, 0, 1, 1, 1][..]));
+}

@@ -211,7 +211,8 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
                 .collect::<Vec<_>>()
             });
             // The UV set the base-colour texture reads (TEXCOORD_n), else the first.
-            let uv_set = primitive.material().pbr_metallic_roughness().base_color_texture().map_or(0, |t| t.tex_coord());
+            let uv_set =
+                primitive.material().pbr_metallic_roughness().base_color_texture().map_or(0, |t| t.tex_coord());
             let uvs =
                 reader.read_tex_coords(uv_set).map(|t| t.into_f32().map(|[u, v]| [u, 1.0 - v]).collect::<Vec<_>>());
             let indices: Vec<u32> = match reader.read_indices() {

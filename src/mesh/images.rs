@@ -19,7 +19,10 @@ pub fn place_images<'a>(model: &'a Model, out_dir: &Path, folder: &str) -> Resul
             Some(OpacityTexture::Own(i)) => Some(i),
             _ => None,
         };
-        [mt.base_color_texture.as_ref(), mt.normal_texture.as_ref(), own].into_iter().flatten().all(|i| inside(i, &root))
+        [mt.base_color_texture.as_ref(), mt.normal_texture.as_ref(), own]
+            .into_iter()
+            .flatten()
+            .all(|i| inside(i, &root))
     });
     if all_inside {
         return Ok(Cow::Borrowed(model));

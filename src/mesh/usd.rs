@@ -222,6 +222,7 @@ fn expand_instancer(stage: &Stage, instancer: &str, prims: &[String], path: &Pat
     }
     let world = world_transform(stage, instancer, path)?;
     let mut out = Vec::new();
+    let mut expanded = 0usize;
     let name = instancer.rsplit('/').next().unwrap_or("instancer");
     for (k, proto) in prototypes.iter().enumerate() {
         let root = proto.as_str();
@@ -236,6 +237,14 @@ fn expand_instancer(stage: &Stage, instancer: &str, prims: &[String], path: &Pat
         for member in members {
             let local = to_parent * world_transform(stage, member, path)?;
             let Some(shape) = read_mesh_prim(stage, member, &local, path)? else { continue };
+            let count = indices.iter().filter(|&&p| p as usize == k).count();
+            expanded = expanded.saturating_add(count.saturating_mul(shape.points.len()));
+            if expanded > MAX_INSTANCED_POINTS {
+                return Err(bad(
+                    path,
+                    format!("{instancer}: its instances come to more than {MAX_INSTANCED_POINTS} points"),
+                ));
+            }
             let mut mesh = Mesh {
                 name: format!("{name}_{}", shape.name),
                 normals: shape.normals.as_ref().map(|_| Vec::new()),
@@ -280,6 +289,9 @@ fn expand_instancer(stage: &Stage, instancer: &str, prims: &[String], path: &Pat
     }
     Ok(out)
 }
+
+/// The most points a point instancer's instances may come to, bound as meshes.
+const MAX_INSTANCED_POINTS: usize = 200_000_000;
 
 fn quaternion(w: f64, x: f64, y: f64, z: f64) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
