@@ -28,12 +28,14 @@ corpus() { mkdir -p "fuzz/corpus/$1"; cp "${@:2}" "fuzz/corpus/$1/"; }
 "$windcap" cluster "$seeds/t/tracks.json" --out "$seeds/c" --groups 2 >/dev/null
 "$windcap" skeleton "$seeds/t/tracks.json" --hierarchy "$seeds/c/hierarchy.json" --out "$seeds/k" >/dev/null
 "$windcap" synth-mesh --out "$seeds/m" --triangles 1000 --levels 2 >/dev/null
+"$windcap" synth-mesh --out "$seeds/mi" --triangles 1000 --levels 2 --instanced-leaves >/dev/null
+cp "$seeds/mi/shrub.usda" "$seeds/mi/instanced.usda"
 printf '{"format": "windcap-plane-edits", "version": 1, "frame": 2, "edits": [{"joint": "trunk", "angle_deg": 30}]}\n' \
     > "$seeds/edits.json"
 corpus mesh_obj "$seeds/m/shrub.obj"
 corpus mesh_gltf "$seeds/m/shrub.glb"
 corpus mesh_ply "$seeds/m/shrub.ply"
-corpus usd "$seeds/m/shrub.usda" "$seeds/k/skeleton.usda"
+corpus usd "$seeds/m/shrub.usda" "$seeds/mi/instanced.usda" "$seeds/k/skeleton.usda"
 corpus json "$seeds/t/tracks.json" "$seeds/c/hierarchy.json" "$seeds/k/skeleton.json" "$seeds/edits.json"
 corpus image "$seeds/s/frames/frame.0000.png"
 if command -v ffmpeg >/dev/null 2>&1; then
