@@ -580,3 +580,27 @@ fn both_renderers_cut_leaf_cards_out_where_the_texture_says_and_light_passes_the
     println!("POV-Ray against Mitsuba on the cut-out card: IoU {between:.3}");
     assert!(between >= 0.95, "{between}");
 }
+
+#[test]
+fn assembling_a_farms_frames_names_the_missing_ones_and_a_chunk_leaves_the_sheet_to_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let asset = bound_plant(dir.path());
+    let out = dir.path().join("r");
+    let tiny = ["--renderer", "povray", "--resolution", "32x24", "--spp", "1"];
+    // One chunk of two frames, as a farm task: it writes no contact sheet.
+    let chunk = [&tiny[..], &["--frames", "1001-1004", "--chunk", "2", "--chunk-index", "0"]].concat();
+    ok(&windcap(&[&["render", asset.to_str().unwrap(), "--out", out.to_str().unwrap()][..], &chunk].concat()));
+    assert!(out.join("frame.1002.exr").is_file() && !out.join("contact_sheet.png").exists());
+    let assemble = |frames: &str| {
+        windcap(&["render", asset.to_str().unwrap(), "--assemble", "--frames", frames, "--out", out.to_str().unwrap()])
+    };
+    let missing = assemble("1001-1004");
+    assert_eq!(missing.status.code(), Some(4));
+    let said = crate::common::stderr(&missing);
+    assert!(
+        said.contains("2 of 4 frames failed") && said.contains("frame 1003") && said.contains("frame 1004"),
+        "{said}"
+    );
+    ok(&assemble("1001-1002"));
+    assert!(out.join("contact_sheet.png").is_file());
+}

@@ -497,6 +497,10 @@ pub struct RenderArgs {
     /// Also assemble the previews into DIR/movie.mp4 with ffmpeg.
     #[arg(long)]
     pub movie: bool,
+    /// Render nothing: make the contact sheet (and with --movie the movie) of the frames already
+    /// rendered into --out, as a farm's last job does; a frame asked for and missing fails (exit 4).
+    #[arg(long, conflicts_with_all = ["chunk_index", "emit_jobs", "force"])]
+    pub assemble: bool,
     /// Output folder: frame.NNNN.exr and .png, contact_sheet.png, scenes/NNNN/, logs/.
     #[arg(long)]
     pub out: PathBuf,

@@ -362,6 +362,13 @@ fn render(a: &RenderArgs) -> Result<crate::pipeline::render::RenderSummary> {
         Some(e) => Some(Path::new(&e[1])),
         None => None,
     };
-    let job = RenderJob { asset: &a.asset, options: &options, out: &a.out, slurm_script, movie: a.movie };
+    let job = RenderJob {
+        asset: &a.asset,
+        options: &options,
+        out: &a.out,
+        slurm_script,
+        movie: a.movie,
+        assemble: a.assemble,
+    };
     crate::pipeline::render::render(&job)
 }

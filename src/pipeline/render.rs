@@ -12,8 +12,9 @@ use crate::render::batch::{RenderOptions, RenderReport, render_batch, write_movi
 
 /// What `windcap render` did.
 pub enum RenderSummary {
-    /// A Slurm job array written, of `tasks` tasks.
-    Farm { tasks: usize, script: PathBuf },
+    /// A Slurm job array written, of `tasks` tasks, with the job that assembles its frames and
+    /// the script that submits both.
+    Farm { tasks: usize, script: PathBuf, finish: PathBuf, submit: PathBuf },
     /// Frames rendered here, with the movie of their previews when asked for.
     Batch { report: RenderReport, out: PathBuf, movie: Option<PathBuf> },
 }
@@ -21,8 +22,15 @@ pub enum RenderSummary {
 impl fmt::Display for RenderSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let (report, out, movie) = match self {
-            RenderSummary::Farm { tasks, script } => {
-                return write!(f, "render: a Slurm job array of {tasks} task(s) -> {}", script.display());
+            RenderSummary::Farm { tasks, script, finish, submit } => {
+                return write!(
+                    f,
+                    "render: a Slurm job array of {tasks} task(s) -> {}, its contact sheet and movie after it -> {}; \
+                     submit both with {}",
+                    script.display(),
+                    finish.display(),
+                    submit.display()
+                );
             }
             RenderSummary::Batch { report, out, movie } => (report, out, movie),
         };
@@ -55,6 +63,8 @@ pub struct RenderJob<'a> {
     /// Write a Slurm job array with this script path instead of rendering here.
     pub slurm_script: Option<&'a Path>,
     pub movie: bool,
+    /// Render nothing: assemble the contact sheet (and the movie) of the frames rendered.
+    pub assemble: bool,
 }
 
 /// Renders `job.asset` into `job.out` (or writes its farm script). Frames that fail do not stop
@@ -64,10 +74,19 @@ pub fn render(job: &RenderJob) -> Result<RenderSummary> {
     if let Some(script) = job.slurm_script {
         let exe =
             std::env::current_exe().map_err(|e| Error::io(Path::new("windcap"), "find the running program", e))?;
-        let written = crate::render::farm::write_slurm_script(job.asset, &asset, job.options, job.out, script, &exe)?;
-        return Ok(RenderSummary::Farm { tasks: written.tasks, script: written.path });
+        let written =
+            crate::render::farm::write_slurm_script(job.asset, &asset, job.options, job.out, script, &exe, job.movie)?;
+        return Ok(RenderSummary::Farm {
+            tasks: written.tasks,
+            script: written.path,
+            finish: written.finish,
+            submit: written.submit,
+        });
     }
-    let report = render_batch(&asset, job.options, job.out)?;
+    let report = match job.assemble {
+        true => crate::render::batch::assemble(&asset, job.options, job.out)?,
+        false => render_batch(&asset, job.options, job.out)?,
+    };
     let movie = if job.movie { Some(write_movie(job.out, &report.previews, asset.fps)?) } else { None };
     Ok(RenderSummary::Batch { report, out: job.out.to_path_buf(), movie })
 }
@@ -89,7 +108,9 @@ impl RenderSummary {
 impl Summary for RenderSummary {
     fn outcome(&self) -> Outcome {
         match self {
-            RenderSummary::Farm { tasks, script } => outcome("render", vec![script.clone()], json!({ "tasks": tasks })),
+            RenderSummary::Farm { tasks, script, finish, submit } => {
+                outcome("render", vec![script.clone(), finish.clone(), submit.clone()], json!({ "tasks": tasks }))
+            }
             RenderSummary::Batch { report, out, movie } => {
                 let (ours, theirs) = report.mean_timings().unwrap_or((0.0, 0.0));
                 let counts = json!({
@@ -99,7 +120,9 @@ impl Summary for RenderSummary {
                     "windcap_s_per_frame": ours,
                     "renderer_s_per_frame": theirs,
                 });
-                let mut outputs = vec![out.join("contact_sheet.png")];
+                // A farm task leaves the contact sheet to the job after the array.
+                let mut outputs: Vec<PathBuf> =
+                    Some(out.join("contact_sheet.png")).filter(|p| p.is_file()).into_iter().collect();
                 outputs.extend(report.rendered.iter().map(|c| out.join(format!("frame.{c:04}.exr"))));
                 outputs.extend(movie.clone());
                 let failed_frames = report.failed.iter().map(|(c, _)| *c).collect();

@@ -228,6 +228,29 @@ pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Resul
         }
     }
     report.previews = codes.iter().map(|&c| png_of(c)).filter(|p| p.is_file()).collect();
+    // One chunk of a farm's array leaves the sheet to the job after it: tasks running at once
+    // would each write it with the frames finished so far.
+    if !matches!(o.chunk, Some((_, Some(_)))) {
+        write_contact_sheet(&out.join("contact_sheet.png"), &report.previews)?;
+    }
+    Ok(report)
+}
+
+/// The contact sheet of the frames `o` asks of `asset` already rendered into `out` (a farm's
+/// last job): every asked frame is `skipped` when its EXR and preview are there, `failed` when
+/// not; nothing is rendered.
+pub fn assemble(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Result<RenderReport> {
+    let mut report = RenderReport::default();
+    for c in frame_codes(asset, o) {
+        let (exr, png) = (out.join(format!("frame.{c:04}.exr")), out.join(format!("frame.{c:04}.png")));
+        match exr.is_file() && png.is_file() {
+            true => {
+                report.skipped.push(c);
+                report.previews.push(png);
+            }
+            false => report.failed.push((c, format!("not rendered: {} is missing", exr.display()))),
+        }
+    }
     write_contact_sheet(&out.join("contact_sheet.png"), &report.previews)?;
     Ok(report)
 }

@@ -1,7 +1,8 @@
 //! The render as farm jobs: a Slurm job-array script, one array task per chunk of frames, each
 //! task a `windcap render` of its chunk with the same resolved options (renderer, program,
 //! variant, scene template, camera, frames, size, samples). Tasks are independent, safe to run
-//! in any order and to re-run: finished frames are skipped.
+//! in any order and to re-run: finished frames are skipped. A second job, submitted to run after
+//! every task has succeeded, assembles the contact sheet and the movie.
 
 use std::path::{Path, PathBuf};
 
@@ -17,8 +18,13 @@ pub const DEFAULT_CHUNK: usize = 10;
 /// What a farm script holds.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct FarmScript {
+    /// The job array.
     pub path: PathBuf,
     pub tasks: usize,
+    /// The job after it: the contact sheet, and the movie when asked for.
+    pub finish: PathBuf,
+    /// Submits the array, then the finish job depending on it (`afterok`).
+    pub submit: PathBuf,
 }
 
 fn absolute(p: &Path) -> Result<PathBuf> {
@@ -77,7 +83,9 @@ fn task_arguments(asset_path: &Path, o: &RenderOptions, size: usize, spec: (i64,
 
 /// Writes `script`: a Slurm job array rendering the frames `o` asks of the asset at
 /// `asset_path` into `out`, one task per chunk of `o.chunk`'s size (or [`DEFAULT_CHUNK`]),
-/// each running the windcap program `exe`.
+/// each running the windcap program `exe`; beside it `NAME.finish.sh`, the job that assembles
+/// the contact sheet (and, with `movie`, the movie) once every task has succeeded, and
+/// `NAME.submit.sh`, which submits the array and then the finish job depending on it.
 pub fn write_slurm_script(
     asset_path: &Path,
     asset: &RenderAsset,
@@ -85,6 +93,7 @@ pub fn write_slurm_script(
     out: &Path,
     script: &Path,
     exe: &Path,
+    movie: bool,
 ) -> Result<FarmScript> {
     let size = o.chunk.map_or(DEFAULT_CHUNK, |(size, _)| size).max(1);
     let codes = frame_codes(asset, o);
@@ -107,9 +116,44 @@ pub fn write_slurm_script(
     );
     // Slurm opens the array's log files before the script runs: their folder must exist.
     crate::output::create_dir(&out.join("logs"))?;
-    crate::output::write_atomic(script, |w| w.write_all(text.as_bytes()))?;
+    write_executable(script, &text)?;
+    let sibling = |kind: &str| {
+        let stem = script.file_stem().map_or_else(|| "render".into(), |s| s.to_string_lossy().into_owned());
+        script.with_file_name(format!("{stem}.{kind}.sh"))
+    };
+    let (finish, submit) = (sibling("finish"), sibling("submit"));
+    let mut assemble = task_arguments(asset_path, o, size, spec, &out)?.replace(" --force", "");
+    if movie {
+        assemble.push_str(" --movie");
+    }
+    let finish_text = format!(
+        "#!/bin/bash\n# windcap render's last job: the contact sheet{} of the frames the array rendered,\n# \
+         submitted to run once every task of the array has succeeded.\n\
+         #SBATCH --job-name=windcap-render-finish\n#SBATCH --output={}/logs/slurm-finish-%j.log\n\
+         set -euo pipefail\nexec {} render {assemble} --assemble\n",
+        if movie { " and the movie" } else { "" },
+        out.display(),
+        quote(exe),
+    );
+    write_executable(&finish, &finish_text)?;
+    let script_abs = absolute(script)?;
+    let finish_abs = absolute(&finish)?;
+    let submit_text = format!(
+        "#!/bin/bash\n# Submits windcap's render: the job array, then its last job once every task has\n# \
+         succeeded (afterok). Prints the two job ids.\nset -euo pipefail\n\
+         array=\"$(sbatch --parsable {})\"\narray=\"${{array%%;*}}\"\n\
+         finish=\"$(sbatch --parsable --dependency=afterok:\"$array\" {})\"\necho \"$array ${{finish%%;*}}\"\n",
+        quote(&script_abs),
+        quote(&finish_abs),
+    );
+    write_executable(&submit, &submit_text)?;
+    Ok(FarmScript { path: script.to_path_buf(), tasks, finish, submit })
+}
+
+fn write_executable(path: &Path, text: &str) -> Result<()> {
+    crate::output::write_atomic(path, |w| w.write_all(text.as_bytes()))?;
     #[cfg(unix)]
-    std::fs::set_permissions(script, std::os::unix::fs::PermissionsExt::from_mode(0o755))
-        .map_err(|e| Error::io(script, "make executable", e))?;
-    Ok(FarmScript { path: script.to_path_buf(), tasks })
+    std::fs::set_permissions(path, std::os::unix::fs::PermissionsExt::from_mode(0o755))
+        .map_err(|e| Error::io(path, "make executable", e))?;
+    Ok(())
 }
