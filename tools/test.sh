@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # windcap's whole test suite on a fresh machine: installs what the tests need when it is
-# missing (Debian packages: ffmpeg, POV-Ray, node, Slurm and munge; a Python virtual environment in .venv with the
+# missing (Debian packages: ffmpeg, POV-Ray, node, Slurm and munge, Chromium; a Python virtual environment in .venv with the
 # oracles and Mitsuba 3; real footage from Debian's opencv-doc), builds
 # once in release mode, then runs the Rust tests and the Python oracle tests. With
 # WINDCAP_BLENDER_TESTS=1 it also checks that Blender (PyPI bpy, a large download, in its own
@@ -19,7 +19,8 @@ python3 -c "import venv, ensurepip" 2>/dev/null || packages+=(python3-venv)
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 command -v povray >/dev/null || packages+=(povray)
 # A throw-away single-node Slurm cluster for the farm tests (tools/tests/test_slurm.py).
-for tool in slurmctld:slurmctld slurmd:slurmd sbatch:slurm-client munged:munge; do
+# Headless Chromium loads the batch summary page (tools/tests/test_batch.py).
+for tool in slurmctld:slurmctld slurmd:slurmd sbatch:slurm-client munged:munge chromium:chromium; do
   command -v "${tool%%:*}" >/dev/null || packages+=("${tool#*:}")
 done
 if ((${#packages[@]})); then

@@ -36,6 +36,7 @@ impl Command {
             Command::Loop(a) => Some(&a.skeleton),
             Command::Retime(a) => Some(&a.skeleton),
             Command::Scatter(a) => Some(&a.plant),
+            Command::Batch(a) => Some(&a.manifest),
             Command::Synth(_) | Command::SynthMesh(_) | Command::Demo(_) => None,
         }
     }
@@ -56,6 +57,7 @@ impl Command {
             Command::Scatter(_) => "scatter",
             Command::Extract(_) => "extract",
             Command::Demo(_) => "demo",
+            Command::Batch(_) => "batch",
         }
     }
 }
@@ -86,6 +88,8 @@ pub enum Command {
     Scatter(ScatterArgs),
     /// Footage to a USD asset in one go: mask, track, cluster and skeleton.
     Extract(ExtractArgs),
+    /// A manifest of clips through the pipeline (extract, loop, bind, render), with a summary.
+    Batch(BatchArgs),
     /// Run every stage on a synthetic clip, end to end.
     Demo(DemoArgs),
 }
@@ -519,6 +523,29 @@ pub struct ExtractArgs {
     pub cluster: ClusterFlags,
     #[command(flatten)]
     pub skeleton: SkeletonFlags,
+}
+
+#[derive(Debug, Args)]
+pub struct BatchArgs {
+    /// The manifest (JSON, schemas/batch.schema.json): the clips and what to make of each.
+    pub manifest: PathBuf,
+    /// Output folder: a folder per clip, summary.json and summary.html.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Clips run at once.
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Write Slurm scripts instead (`--emit-jobs slurm`): an array per stage, a task a clip,
+    /// into OUT/slurm/, with submit.sh.
+    #[arg(long, value_name = "KIND", conflicts_with = "stage")]
+    pub emit_jobs: Option<String>,
+    /// Run one stage only (extract, loop, bind, render: of --clip-index; or summary), as a
+    /// farm task does.
+    #[arg(long)]
+    pub stage: Option<String>,
+    /// The clip (0 is the manifest's first) of --stage.
+    #[arg(long, requires = "stage")]
+    pub clip_index: Option<usize>,
 }
 
 #[derive(Debug, Args)]

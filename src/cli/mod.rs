@@ -4,6 +4,7 @@
 //! [`flag`] maps the library's option names back to flags for error messages.
 
 pub mod args;
+pub mod batch;
 pub mod choices;
 mod outcome;
 pub mod values;
@@ -39,8 +40,13 @@ pub fn run(cli: args::Cli) -> Result<()> {
     let started = std::time::Instant::now();
     let name = cli.command.name();
     let json = cli.json;
-    // `--json` changes what is printed, not what is written: outputs record the rest.
-    let arguments = std::env::args().skip(1).filter(|a| a != "--json").collect();
+    // `--json` changes what is printed, not what is written: outputs record the rest. A batch's
+    // outputs record the batch and its manifest alone, the same however it is run (every clip
+    // here, or a stage of a clip at a time on a farm, into any folder).
+    let arguments = match &cli.command {
+        Command::Batch(a) => vec!["batch".to_string(), a.manifest.display().to_string()],
+        _ => std::env::args().skip(1).filter(|a| a != "--json").collect(),
+    };
     crate::provenance::set(arguments, cli.command.source().map(|p| p.display().to_string()));
     let result = execute(cli.command, json);
     let seconds = started.elapsed().as_secs_f64();
@@ -83,7 +89,7 @@ fn done(summary: &impl Summary) -> Result<Done> {
     Ok((summary.to_string(), summary.outcome(), None))
 }
 
-fn execute(command: Command, json: bool) -> Result<Done> {
+pub(crate) fn execute(command: Command, json: bool) -> Result<Done> {
     use crate::pipeline::extract as x;
     match command {
         Command::Synth(a) => {
@@ -143,6 +149,10 @@ fn execute(command: Command, json: bool) -> Result<Done> {
             done(&synth_mesh(&o, &a.out, a.instanced_leaves)?)
         }
         Command::Bind(a) => done(&bind(&bind_options(&a)?)?),
+        Command::Batch(a) => {
+            let summary = batch::batch(&a)?;
+            Ok((summary.to_string(), summary.outcome(), summary.failure()))
+        }
         Command::Render(a) => {
             let summary = render(&a)?;
             Ok((summary.to_string(), summary.outcome(), summary.failure()))

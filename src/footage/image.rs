@@ -211,12 +211,18 @@ pub fn write_rgba_exr(path: &Path, width: usize, height: usize, rgba: &[[f32; 4]
         let [r, g, b, a] = rgba[pos.y() * width + pos.x()];
         (r, g, b, a)
     });
-    let image = Image::from_channels((width, height), channels);
+    let image = Image::from_encoded_channels((width, height), deterministic(), channels);
     write_atomic(path, |w| {
         let mut buf = std::io::Cursor::new(Vec::new());
         image.write().to_buffered(&mut buf).map_err(std::io::Error::other)?;
         w.write_all(buf.get_ref())
     })
+}
+
+/// The EXR encoding windcap writes: lossless RLE in tiles, the tiles in increasing order, so that
+/// the file's bytes do not depend on which of the compressing threads finished first.
+fn deterministic() -> exr::prelude::Encoding {
+    exr::prelude::Encoding { line_order: exr::prelude::LineOrder::Increasing, ..exr::prelude::Encoding::FAST_LOSSLESS }
 }
 
 /// Writes RGB samples as a 32-bit float OpenEXR file, atomically.
@@ -226,7 +232,7 @@ pub fn write_exr(path: &Path, width: usize, height: usize, rgb: &[f32]) -> Resul
         let i = 3 * (pos.y() * width + pos.x());
         (rgb[i], rgb[i + 1], rgb[i + 2])
     });
-    let image = Image::from_channels((width, height), channels);
+    let image = Image::from_encoded_channels((width, height), deterministic(), channels);
     write_atomic(path, |w| {
         let mut buf = std::io::Cursor::new(Vec::new());
         image.write().to_buffered(&mut buf).map_err(std::io::Error::other)?;

@@ -230,8 +230,11 @@ pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Resul
     report.previews = codes.iter().map(|&c| png_of(c)).filter(|p| p.is_file()).collect();
     // One chunk of a farm's array leaves the sheet to the job after it: tasks running at once
     // would each write it with the frames finished so far.
-    if !matches!(o.chunk, Some((_, Some(_)))) {
-        write_contact_sheet(&out.join("contact_sheet.png"), &report.previews)?;
+    // A re-run that rendered nothing leaves the sheet it made before.
+    let sheet = out.join("contact_sheet.png");
+    let unchanged = report.rendered.is_empty() && sheet.is_file();
+    if !matches!(o.chunk, Some((_, Some(_)))) && !unchanged {
+        write_contact_sheet(&sheet, &report.previews)?;
     }
     Ok(report)
 }

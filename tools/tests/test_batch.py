@@ -1,0 +1,165 @@
+"""`windcap batch`: a manifest of three synthetic clips of different plants (seeds, sizes,
+a loop, a plant height) runs here and on a throw-away single-node Slurm cluster (as
+tools/tests/test_slurm.py starts one) to the same bytes; a failed clip is reported while the
+others go on; a re-run redoes only what is missing; and headless Chromium (Debian chromium)
+loads the summary page with every contact sheet it shows."""
+
+import json
+import os
+import pathlib
+import shutil
+import subprocess
+import time
+
+import jsonschema
+import pytest
+
+from test_slurm import Cluster
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+EXE = os.environ.get("WINDCAP", str(ROOT / "target" / "release" / "windcap"))
+
+
+def windcap(*args, check=True):
+    return subprocess.run([EXE, *map(str, args)], check=check, capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def library(tmp_path_factory):
+    """Three shots of different plants, a target mesh in three formats, and their manifest."""
+    root = tmp_path_factory.mktemp("library")
+    for seed, (w, h) in [(1, (320, 240)), (2, (320, 240)), (3, (400, 300))]:
+        windcap("synth", "--out", root / f"shot{seed}", "--width", w, "--height", h, "--frames", 60,
+                "--background-frames", 10, "--seed", seed)
+    windcap("synth-mesh", "--out", root / "mesh", "--triangles", 3000, "--levels", 3)
+    render = {"renderer": "povray", "resolution": "96x72", "spp": 1}
+    clips = [
+        {"name": "shrub1", "clip": "shot1/frames", "background": "shot1/background",
+         "meshes": ["mesh/shrub.glb", "mesh/shrub.obj"], "render": {**render, "frames": "1001-1060x10"}},
+        {"name": "shrub2", "clip": "shot2/frames", "background": "shot2/background", "loop_frames": 30,
+         "meshes": ["mesh/shrub.glb"], "render": {**render, "frames": "1001-1030x10"}},
+        {"name": "shrub3", "clip": "shot3/frames", "background": "shot3/background", "plant_height_m": 1.5,
+         "meshes": ["mesh/shrub.usda"], "render": {**render, "frames": "1001-1060x20"}},
+    ]
+    manifest = root / "manifest.json"
+    manifest.write_text(json.dumps({"format": "windcap-batch", "version": 1, "clips": clips}, indent=2))
+    return manifest
+
+
+def tree(out):
+    """Every file windcap wrote under `out` as {relative path: bytes}: not the renderers' own
+    (their logs, and the raw render.exr each leaves in its scene folder, which windcap reads and
+    writes again as frame.NNNN.exr), nor the farm's scripts."""
+    def windcaps(rel):
+        return not ({"logs", "slurm"} & set(rel.parts)) and not ("scenes" in rel.parts and rel.name == "render.exr")
+    return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*"))
+            if p.is_file() and windcaps(p.relative_to(out))}
+
+
+def test_the_manifest_validates_against_its_schema(library, schema):
+    jsonschema.Draft202012Validator(schema("batch.schema.json")).validate(json.loads(library.read_text()))
+
+
+def test_a_batch_here_and_on_slurm_gives_the_same_bytes(library, schema, tmp_path):
+    local, farm = tmp_path / "local", tmp_path / "farm"
+    started = time.time()
+    windcap("batch", library, "--out", local, "--jobs", 2)
+    local_s = time.time() - started
+    summary = json.loads((local / "summary.json").read_text())
+    jsonschema.Draft202012Validator(schema("batch-summary.schema.json")).validate(summary)
+    assert [c["state"] for c in summary["clips"]] == ["done"] * 3
+    for c in summary["clips"]:
+        assert c["contact_sheet"] and (local / c["contact_sheet"]).is_file()
+        assert all((local / p).is_file() for p in c["outputs"]) and c["rig_explains"] > 0.5
+    cluster = Cluster(tmp_path / "slurm")
+    try:
+        cluster.start()
+        windcap("batch", library, "--out", farm, "--emit-jobs", "slurm")
+        started = time.time()
+        lines = cluster.run("bash", farm / "slurm" / "submit.sh").stdout.split("\n")
+        ids = {stage: job for stage, job in (line.split() for line in lines if line.strip())}
+        assert list(ids) == ["extract", "loop", "bind", "render", "summary"]
+        cluster.wait(*ids.values(), seconds=600)
+        farm_s = time.time() - started
+        states = {stage: sorted({t["JobState"] for t in cluster.job(job)}) for stage, job in ids.items()}
+    finally:
+        cluster.stop()
+    print(f"batch of 3 clips: {local_s:.1f} s here (--jobs 2), {farm_s:.1f} s on the single-node Slurm "
+          f"cluster (5 dependent arrays); states {states}")
+    assert all(s == ["COMPLETED"] for s in states.values()), states
+    ours, theirs = tree(local), tree(farm)
+    assert sorted(ours) == sorted(theirs)
+    differ = [p for p in ours if ours[p] != theirs[p]]
+    assert differ == [], f"{len(differ)} of {len(ours)} files differ, e.g. {differ[:5]}"
+    print(f"{len(ours)} files byte-identical")
+
+
+def test_a_failed_clip_is_reported_and_a_rerun_redoes_only_what_is_missing(library, tmp_path):
+    manifest = json.loads(library.read_text())
+    manifest["clips"].append({"name": "broken", "clip": "no-such-shot/frames", "meshes": ["mesh/shrub.glb"]})
+    path = library.parent / "manifest_broken.json"
+    path.write_text(json.dumps(manifest))
+    out = tmp_path / "out"
+    run = windcap("batch", path, "--out", out, "--jobs", 2, check=False)
+    assert run.returncode == 4, run.stderr
+    assert "clip 'broken' failed" in run.stdout + run.stderr and "no-such-shot" in run.stdout + run.stderr
+    summary = {c["name"]: c for c in json.loads((out / "summary.json").read_text())["clips"]}
+    assert [summary[n]["state"] for n in ["shrub1", "shrub2", "shrub3", "broken"]] == ["done"] * 3 + ["failed"]
+    assert "extract" in summary["broken"]["error"] and "no-such-shot" in summary["broken"]["error"]
+    # Take away a bound plant and a rendered frame: a re-run makes those again and nothing else.
+    (out / "shrub2" / "bind" / "shrub.usda").unlink()
+    for ext in ("exr", "png"):
+        (out / "shrub1" / "render" / f"frame.1011.{ext}").unlink()
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file() and "logs" not in p.parts}
+    time.sleep(0.05)
+    windcap("batch", path, "--out", out, "--jobs", 2, check=False)
+    remade = sorted(str(p.relative_to(out)) for p in out.rglob("*")
+                    if p.is_file() and "logs" not in p.parts and before.get(p) != p.stat().st_mtime_ns)
+    print(f"re-run remade {remade}")
+    assert "shrub2/bind/shrub.usda" in remade and "shrub1/render/frame.1011.exr" in remade
+    untouched = [p for p in remade if p.startswith(("shrub3/", "shrub1/extract/", "shrub2/extract/", "shrub2/loop/"))]
+    assert untouched == [], untouched
+    assert not any(p.startswith("shrub1/render/frame.") and "1011" not in p for p in remade), remade
+
+
+def chromium():
+    found = shutil.which("chromium") or shutil.which("chromium-browser")
+    if found is None:
+        pytest.fail("chromium is not installed: tools/test.sh installs Debian's chromium")
+    return found
+
+
+def test_the_summary_page_loads_every_contact_sheet_in_chromium(library, tmp_path):
+    out = tmp_path / "out"
+    windcap("batch", library, "--out", out, "--jobs", 2)
+    page = out / "summary.html"
+    # A page beside it loads it in a frame and reports, once everything has loaded, each image
+    # the summary shows and whether it decoded.
+    (out / "check.html").write_text("""<!DOCTYPE html><html><body><iframe id="f" src="summary.html"></iframe>
+<script>
+window.addEventListener("load", () => {
+  let lines;
+  try {
+    const images = [...document.getElementById("f").contentDocument.images];
+    lines = images.map(i => i.getAttribute("src") + " " + (i.complete && i.naturalWidth > 0 ? "loaded" : "broken"));
+  } catch (e) { lines = ["error " + e]; }
+  const out = document.createElement("pre");
+  out.id = "re" + "port";
+  out.textContent = lines.join("\\n");
+  document.body.appendChild(out);
+});
+</script></body></html>""")
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--allow-file-access-from-files",
+             "--virtual-time-budget=10000"]
+    dom = subprocess.run([chromium(), *flags, "--dump-dom", (out / "check.html").as_uri()],
+                         capture_output=True, text=True, timeout=120).stdout
+    report = dom.split('<pre id="report">')[1].split("</pre>")[0].strip().splitlines()
+    print(f"Chromium: {report}")
+    summary = json.loads((out / "summary.json").read_text())
+    sheets = sorted(c["contact_sheet"] for c in summary["clips"])
+    assert sorted(line.split()[0] for line in report) == sheets
+    assert all(line.endswith(" loaded") for line in report), report
+    shot = tmp_path / "summary.png"
+    subprocess.run([chromium(), *flags, "--hide-scrollbars", "--window-size=1280,900", f"--screenshot={shot}",
+                    page.as_uri()], capture_output=True, timeout=120, check=True)
+    assert shot.is_file() and shot.stat().st_size > 10_000
