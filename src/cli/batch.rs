@@ -253,7 +253,10 @@ impl BatchSummary {
     /// The error a batch with failed clips exits with (4, as a render with failed frames).
     pub fn failure(&self) -> Option<Error> {
         let (name, e) = self.failed.first()?;
-        Some(Error::tool("batch", format!("{} of {} clips failed, the first '{name}': {e}", self.failed.len(), self.clips)))
+        Some(Error::tool(
+            "batch",
+            format!("{} of {} clips failed, the first '{name}': {e}", self.failed.len(), self.clips),
+        ))
     }
 }
 
@@ -278,7 +281,8 @@ pub fn batch(a: &BatchArgs) -> Result<BatchSummary> {
             let failed = write_summary(&manifest, &out)?;
             return Ok(BatchSummary { clips: manifest.clips.len(), failed, out, emitted: None });
         }
-        let index = a.clip_index.ok_or_else(|| Error::option("stage", "a stage runs for one clip: give --clip-index"))?;
+        let index =
+            a.clip_index.ok_or_else(|| Error::option("stage", "a stage runs for one clip: give --clip-index"))?;
         let c = manifest.clips.get(index).ok_or_else(|| {
             Error::option("clip_index", format!("clip {index} of {} (numbered from 0)", manifest.clips.len()))
         })?;
@@ -337,9 +341,8 @@ fn write_summary(m: &Manifest, out: &Path) -> Result<Vec<(String, String)>> {
         let dir = out.join(&c.name);
         let rel = |p: &str| format!("{}/{p}", c.name);
         let error = std::fs::read_to_string(dir.join("failed.txt")).ok();
-        let report: Option<serde_json::Value> = std::fs::read_to_string(dir.join("extract/report.json"))
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok());
+        let report: Option<serde_json::Value> =
+            std::fs::read_to_string(dir.join("extract/report.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
         let figure = |path: &[&str]| {
             path.iter().try_fold(report.as_ref()?, |v, k| v.get(*k)).and_then(serde_json::Value::as_f64)
         };
@@ -381,8 +384,10 @@ fn write_summary(m: &Manifest, out: &Path) -> Result<Vec<(String, String)>> {
             Some(s) => format!("<img src=\"{}\" alt=\"{} contact sheet\">", html(s), html(&c.name)),
             None => "<p class=\"none\">no contact sheet</p>".into(),
         };
-        let links: Vec<String> =
-            outputs.iter().map(|p| format!("<a href=\"{}\">{}</a>", html(p), html(p.rsplit('/').next().unwrap_or(p)))).collect();
+        let links: Vec<String> = outputs
+            .iter()
+            .map(|p| format!("<a href=\"{}\">{}</a>", html(p), html(p.rsplit('/').next().unwrap_or(p))))
+            .collect();
         let _ = write!(
             rows,
             "<section class=\"{state}\"><h2>{}</h2><p class=\"state\">{state}{}</p>{image}<table>\
@@ -443,7 +448,10 @@ fn write_slurm(manifest_path: &Path, m: &Manifest, out: &Path) -> Result<PathBuf
         let script = dir.join(format!("{stage}.sh"));
         let (array, index) = match stage {
             "summary" => (String::new(), String::new()),
-            _ => (format!("#SBATCH --array=0-{}\n", n - 1), " --clip-index \"${SLURM_ARRAY_TASK_ID:?run as a Slurm array task}\"".into()),
+            _ => (
+                format!("#SBATCH --array=0-{}\n", n - 1),
+                " --clip-index \"${SLURM_ARRAY_TASK_ID:?run as a Slurm array task}\"".into(),
+            ),
         };
         let text = format!(
             "#!/bin/bash\n# windcap batch, stage {stage}{}.\n#SBATCH --job-name=windcap-{stage}\n{array}#SBATCH --output={}/logs/{stage}-%A_%a.log\n\

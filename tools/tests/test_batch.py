@@ -163,3 +163,20 @@ window.addEventListener("load", () => {
     subprocess.run([chromium(), *flags, "--hide-scrollbars", "--window-size=1280,900", f"--screenshot={shot}",
                     page.as_uri()], capture_output=True, timeout=120, check=True)
     assert shot.is_file() and shot.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("manifest, says", [
+    ("{not json", "not a windcap batch manifest"),
+    ('{"format": "windcap-batch", "version": 2, "clips": []}', "version 2"),
+    ('{"format": "windcap-batch", "version": 1, "clips": [{"name": "a", "clip": "x"}, {"name": "a", "clip": "y"}]}',
+     "clip name 'a' is given twice"),
+    ('{"format": "windcap-batch", "version": 1, "clips": [{"name": "a/b", "clip": "x"}]}', "clip name 'a/b'"),
+    ('{"format": "windcap-batch", "version": 1, "clips": [{"name": "a", "clip": "x", "render": {}}]}',
+     "a render needs a mesh"),
+])
+def test_a_bad_manifest_is_an_error_naming_it(tmp_path, manifest, says):
+    path = tmp_path / "library.json"
+    path.write_text(manifest)
+    run = windcap("batch", path, "--out", tmp_path / "out", check=False)
+    assert run.returncode == 3 and str(path) in run.stderr and says in run.stderr, run.stderr
+    assert not (tmp_path / "out" / "summary.json").exists()

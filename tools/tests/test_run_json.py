@@ -78,8 +78,14 @@ def test_every_subcommand_reports_its_run_as_json(check, small_shot, default_ext
     assert render["counts"]["rendered"] == 2 and render["failed_frames"] == []
     assert (t / "r" / "frame.1001.exr").is_file() and (t / "r" / "frame.1002.png").is_file()
     check("demo", "--out", t / "demo", "--frames", 6)
+    manifest = t / "library.json"
+    manifest.write_text(json.dumps({"format": "windcap-batch", "version": 1, "clips": [
+        {"name": "a", "clip": str(shot / "frames"), "background": str(shot / "background"),
+         "meshes": [str(t / "mesh" / "shrub.glb")]}]}))
+    batch = check("batch", manifest, "--out", t / "batch")
+    assert batch["counts"] == {"clips": 1, "failed": 0}
     assert check.seen == {"synth", "mask", "track", "cluster", "skeleton", "extract", "synth-mesh", "bind", "loop",
-                          "retime", "scatter", "render", "demo"}
+                          "retime", "scatter", "render", "demo", "batch"}
 
 
 def test_errors_are_json_objects_with_their_exit_code(check, tmp_path):
