@@ -388,12 +388,12 @@ fn write_summary(m: &Manifest, out: &Path) -> Result<Vec<(String, String)>> {
             .iter()
             .map(|p| format!("<a href=\"{}\">{}</a>", html(p), html(p.rsplit('/').next().unwrap_or(p))))
             .collect();
-        let _ = write!(
+        let _ = writeln!(
             rows,
             "<section class=\"{state}\"><h2>{}</h2><p class=\"state\">{state}{}</p>{image}<table>\
              <tr><th>capture</th><td>{}</td></tr><tr><th>joints</th><td>{}</td></tr>\
              <tr><th>motion the rig explains</th><td>{}</td></tr><tr><th>beyond one rigid plant</th><td>{}</td></tr>\
-             <tr><th>residual, RMS</th><td>{}</td></tr></table><p class=\"files\">{}</p></section>\n",
+             <tr><th>residual, RMS</th><td>{}</td></tr></table><p class=\"files\">{}</p></section>",
             html(&c.name),
             error.as_deref().map_or(String::new(), |e| format!(": {}", html(e.trim()))),
             grade.as_deref().map_or("-", |g| g),
