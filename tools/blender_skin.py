@@ -108,15 +108,23 @@ def bush(out):
     bpy.ops.export_scene.gltf(filepath=out, export_format="GLB", export_apply=True)
 
 
-def evaluate(asset, out, frames, fps):
+def load(asset, fps=None):
+    """A fresh scene holding `asset`: `.usda` through the USD importer, else the glTF one (at
+    `fps`, when given, so that Blender's frames are the clip's)."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     if asset.endswith(".usda"):
         bpy.ops.wm.usd_import(filepath=asset)
     else:
-        scene.render.fps = round(fps)
-        scene.render.fps_base = round(fps) / fps
+        if fps is not None:
+            scene.render.fps = round(fps)
+            scene.render.fps_base = round(fps) / fps
         bpy.ops.import_scene.gltf(filepath=asset)
+    return scene
+
+
+def evaluate(asset, out, frames, fps):
+    scene = load(asset, fps)
     arrays = {}
     for frame in frames:
         scene.frame_set(frame)
@@ -138,12 +146,7 @@ def evaluate(asset, out, frames, fps):
 
 def render(asset, out, frame, camera_json):
     import json
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    scene = bpy.context.scene
-    if asset.endswith(".usda"):
-        bpy.ops.wm.usd_import(filepath=asset)
-    else:
-        bpy.ops.import_scene.gltf(filepath=asset)
+    scene = load(asset)
     scene.frame_set(frame)
     c = json.load(open(camera_json))
     # Y-up (x, y, z) is Blender's (x, -z, y).
