@@ -527,7 +527,8 @@ pub struct ExtractArgs {
 
 #[derive(Debug, Args)]
 pub struct BatchArgs {
-    /// The manifest (JSON, schemas/batch.schema.json): the clips and what to make of each.
+    /// The manifest (JSON, or TOML by its .toml extension; schemas/batch.schema.json): the clips
+    /// and what to make of each.
     pub manifest: PathBuf,
     /// Output folder: a folder per clip, summary.json and summary.html.
     #[arg(long)]

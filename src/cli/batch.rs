@@ -15,7 +15,8 @@ use serde_json::json;
 use crate::cli::args::{BatchArgs, Cli};
 use crate::error::{Error, Result};
 
-/// The manifest (`schemas/batch.schema.json`).
+/// The manifest (`schemas/batch.schema.json`), JSON, or TOML (`.toml`: the same fields, the
+/// clips as `[[clips]]` tables).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
@@ -74,7 +75,11 @@ pub const STAGES: [&str; 4] = ["extract", "loop", "bind", "render"];
 pub fn read_manifest(path: &Path) -> Result<Manifest> {
     let bad = |what: String| Error::invalid(path.display(), what);
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "read", e))?;
-    let m: Manifest = serde_json::from_str(&text).map_err(|e| bad(format!("not a windcap batch manifest: {e}")))?;
+    let toml = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    let m: Manifest = match toml {
+        true => toml::from_str(&text).map_err(|e| bad(format!("not a windcap batch manifest: {e}")))?,
+        false => serde_json::from_str(&text).map_err(|e| bad(format!("not a windcap batch manifest: {e}")))?,
+    };
     if m.format != "windcap-batch" || m.version != 1 {
         return Err(bad(format!("format '{}' version {}: windcap reads windcap-batch version 1", m.format, m.version)));
     }

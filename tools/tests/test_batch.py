@@ -171,12 +171,28 @@ window.addEventListener("load", () => {
     ('{"format": "windcap-batch", "version": 1, "clips": [{"name": "a", "clip": "x"}, {"name": "a", "clip": "y"}]}',
      "clip name 'a' is given twice"),
     ('{"format": "windcap-batch", "version": 1, "clips": [{"name": "a/b", "clip": "x"}]}', "clip name 'a/b'"),
+    ('format = "windcap-batch"\nversion = 1\nclips = 3\n', "not a windcap batch manifest"),
     ('{"format": "windcap-batch", "version": 1, "clips": [{"name": "a", "clip": "x", "render": {}}]}',
      "a render needs a mesh"),
 ])
 def test_a_bad_manifest_is_an_error_naming_it(tmp_path, manifest, says):
-    path = tmp_path / "library.json"
+    path = tmp_path / ("library.toml" if manifest.startswith("format =") else "library.json")
     path.write_text(manifest)
     run = windcap("batch", path, "--out", tmp_path / "out", check=False)
     assert run.returncode == 3 and str(path) in run.stderr and says in run.stderr, run.stderr
     assert not (tmp_path / "out" / "summary.json").exists()
+
+
+def test_a_toml_manifest_is_the_json_one(library, tmp_path):
+    """The same clip as TOML (`[[clips]]` tables) and as JSON: the same summary."""
+    toml = library.parent / "one.toml"
+    toml.write_text('format = "windcap-batch"\nversion = 1\n\n[[clips]]\nname = "shrub3"\nclip = "shot3/frames"\n'
+                    'background = "shot3/background"\nplant_height_m = 1.5\nmeshes = ["mesh/shrub.usda"]\n')
+    one = library.parent / "one.json"
+    one.write_text(json.dumps({"format": "windcap-batch", "version": 1, "clips": [
+        {"name": "shrub3", "clip": "shot3/frames", "background": "shot3/background", "plant_height_m": 1.5,
+         "meshes": ["mesh/shrub.usda"]}]}))
+    for m in (toml, one):
+        windcap("batch", m, "--out", tmp_path / m.suffix[1:])
+    clips = [json.loads((tmp_path / k / "summary.json").read_text())["clips"] for k in ("toml", "json")]
+    assert clips[0] == clips[1] and clips[0][0]["state"] == "done"
