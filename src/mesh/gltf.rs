@@ -144,9 +144,9 @@ fn image_of(texture: &gltf::Texture, buffers: &[Vec<u8>], folder: &Path, path: &
     })
 }
 
-/// `name` as a file name's stem: letters, digits, `-` and `_` only.
+/// `name` as a file name's stem ([`crate::mesh::images::file_stem`]), `image` when empty.
 fn make_file_stem(name: &str) -> String {
-    let stem: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect();
+    let stem = crate::mesh::images::file_stem(name);
     if stem.is_empty() { "image".into() } else { stem }
 }
 
@@ -210,17 +210,16 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
                 })
                 .collect::<Vec<_>>()
             });
+            let material = primitive.material();
+            let pbr = material.pbr_metallic_roughness();
             // The UV set the base-colour texture reads (TEXCOORD_n), else the first.
-            let uv_set =
-                primitive.material().pbr_metallic_roughness().base_color_texture().map_or(0, |t| t.tex_coord());
+            let uv_set = pbr.base_color_texture().map_or(0, |t| t.tex_coord());
             let uvs =
                 reader.read_tex_coords(uv_set).map(|t| t.into_f32().map(|[u, v]| [u, 1.0 - v]).collect::<Vec<_>>());
             let indices: Vec<u32> = match reader.read_indices() {
                 Some(i) => i.into_u32().collect(),
                 None => (0..points.len() as u32).collect(),
             };
-            let material = primitive.material();
-            let pbr = material.pbr_metallic_roughness();
             let [r, g, b, a] = pbr.base_color_factor();
             let texture =
                 pbr.base_color_texture().map(|t| image_of(&t.texture(), &buffers, folder, path)).transpose()?;

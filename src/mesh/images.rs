@@ -8,22 +8,14 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::mesh::{Image, Material, Model, OpacityTexture};
+use crate::mesh::{Image, Material, Model};
 
 /// `model` with every image a file inside `out_dir`: those outside it copied, and embedded
 /// ones written, into `out_dir/folder/`; `model` itself when every image is already inside.
 pub fn place_images<'a>(model: &'a Model, out_dir: &Path, folder: &str) -> Result<Cow<'a, Model>> {
     let root = std::fs::canonicalize(out_dir).map_err(|e| Error::io(out_dir, "resolve", e))?;
-    let all_inside = model.meshes.iter().filter_map(|m| m.material.as_ref()).all(|mt| {
-        let own = match &mt.opacity_texture {
-            Some(OpacityTexture::Own(i)) => Some(i),
-            _ => None,
-        };
-        [mt.base_color_texture.as_ref(), mt.normal_texture.as_ref(), own]
-            .into_iter()
-            .flatten()
-            .all(|i| inside(i, &root))
-    });
+    let all_inside =
+        model.meshes.iter().filter_map(|m| m.material.as_ref()).flat_map(Material::images).all(|i| inside(i, &root));
     if all_inside {
         return Ok(Cow::Borrowed(model));
     }
@@ -71,17 +63,15 @@ pub fn place_images_in(model: &mut Model, out_dir: &Path, folder: &str) -> Resul
         placed.push((image.clone(), at.clone()));
         Ok(Image::File(at))
     };
-    for mesh in &mut model.meshes {
-        let Some(mt) = mesh.material.as_mut() else { continue };
-        let Material { base_color_texture, opacity_texture, normal_texture, .. } = mt;
-        for image in [base_color_texture.as_mut(), normal_texture.as_mut()].into_iter().flatten() {
-            *image = place(image)?;
-        }
-        if let Some(OpacityTexture::Own(image)) = opacity_texture.as_mut() {
-            *image = place(image)?;
-        }
+    for image in model.meshes.iter_mut().filter_map(|m| m.material.as_mut()).flat_map(Material::images_mut) {
+        *image = place(image)?;
     }
     Ok(())
+}
+
+/// `name` as a file name's stem: letters, digits, `-` and `_` only.
+pub fn file_stem(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect()
 }
 
 /// The opacity an image gives as a texture of its own: its alpha where it has one, else its

@@ -154,6 +154,24 @@ impl AlphaMode {
 }
 
 impl Material {
+    /// Every image the material uses: its colour texture, its normal map, its own opacity map.
+    pub fn images(&self) -> impl Iterator<Item = &Image> {
+        let own = match &self.opacity_texture {
+            Some(OpacityTexture::Own(i)) => Some(i),
+            _ => None,
+        };
+        [self.base_color_texture.as_ref(), self.normal_texture.as_ref(), own].into_iter().flatten()
+    }
+
+    /// [`Material::images`], to change.
+    pub fn images_mut(&mut self) -> impl Iterator<Item = &mut Image> {
+        let own = match &mut self.opacity_texture {
+            Some(OpacityTexture::Own(i)) => Some(i),
+            _ => None,
+        };
+        [self.base_color_texture.as_mut(), self.normal_texture.as_mut(), own].into_iter().flatten()
+    }
+
     /// The cut-out threshold of a masked material.
     pub fn cutoff(&self) -> Option<f32> {
         match self.alpha_mode {

@@ -14,7 +14,7 @@ use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 
 use crate::error::Result;
 use crate::mesh::model::{AlphaMode, Image, Mesh, Model, OpacityTexture, guarded};
-use crate::usd::read::{AuthoredAsset, bad, bound_material, open_stage, world_transform};
+use crate::usd::read::{AuthoredAsset, PreviewMaterial, bad, bound_material, open_stage, world_transform};
 use crate::usd::tokens::{DOUBLE_SIDED, POINT_INSTANCER, PROTOTYPES, ST};
 
 /// The material bound to `prim`, its texture resolved against the USD file's folder (and
@@ -24,7 +24,11 @@ pub(crate) fn material_of(
     prim: &openusd::usd::Prim,
     file: &Path,
 ) -> Result<Option<crate::mesh::Material>> {
-    let Some(m) = bound_material(stage, prim) else { return Ok(None) };
+    bound_material(stage, prim).map(|m| material_from(m, prim, file)).transpose()
+}
+
+/// [`material_of`] of the material `m` already read from `prim`'s binding.
+fn material_from(m: PreviewMaterial, prim: &openusd::usd::Prim, file: &Path) -> Result<crate::mesh::Material> {
     let folder = file.parent().unwrap_or(Path::new("."));
     let packaged = file.extension().is_some_and(|e| e.eq_ignore_ascii_case("usdz"));
     // Relative to the layer that authored it, and inside that layer's folder; in a package,
@@ -49,7 +53,7 @@ pub(crate) fn material_of(
     let alpha_mode =
         AlphaMode::from_cutoff(m.opacity_threshold.filter(|t| *t > 0.0), opacity_texture.is_some() || opacity < 1.0);
     let double_sided = matches!(prim.attribute(DOUBLE_SIDED).get::<bool>(), Ok(Some(true)));
-    Ok(Some(crate::mesh::Material {
+    Ok(crate::mesh::Material {
         name: m.name,
         base_color: m.diffuse_color.unwrap_or([0.8; 3]),
         base_color_texture,
@@ -58,7 +62,7 @@ pub(crate) fn material_of(
         alpha_mode,
         double_sided,
         normal_texture,
-    }))
+    })
 }
 
 /// The image `entry` of the USDZ package `package`, as bytes held in the model.
@@ -76,12 +80,19 @@ fn packaged_image(package: &Path, entry: &str) -> Result<Image> {
     Ok(Image::Embedded { name, bytes: bytes.into() })
 }
 
-/// The `Mesh` at `prim`, its points taken through `m`; `None` when it is not a mesh or has no
-/// points. Face-varying normals and UVs give each distinct corner a point of its own.
-fn read_mesh_prim(stage: &Stage, prim: &str, m: &Matrix4<f64>, path: &Path) -> Result<Option<Mesh>> {
+/// The `Mesh` at `prim`, its points taken through the transform `space` gives (asked only of
+/// a mesh); `None` when it is not a mesh or has no points. Face-varying normals and UVs give
+/// each distinct corner a point of its own.
+fn read_mesh_prim(
+    stage: &Stage,
+    prim: &str,
+    space: impl FnOnce() -> Result<Matrix4<f64>>,
+    path: &Path,
+) -> Result<Option<Mesh>> {
     let Some(mesh) = UsdMesh::get(stage, prim).map_err(|e| bad(path, format!("{prim}: {e}")))? else {
         return Ok(None);
     };
+    let m = &space()?;
     let wrap = |e: anyhow::Error| bad(path, format!("{prim}: {e}"));
     let points: Vec<[f32; 3]> = mesh.points_attr().get().map_err(wrap)?.unwrap_or_default();
     let ints = |attr: openusd::usd::Attribute| -> Result<Vec<i32>> {
@@ -100,16 +111,16 @@ fn read_mesh_prim(stage: &Stage, prim: &str, m: &Matrix4<f64>, path: &Path) -> R
     if corners != indices.len() {
         return Err(bad(path, format!("{prim}: {corners} corners but {} indices", indices.len())));
     }
-    let normal_m: Matrix3<f64> =
-        m.fixed_view::<3, 3>(0, 0).try_inverse().map_or(Matrix3::identity(), |n| n.transpose());
+    let normal_m = normal_matrix(m);
     let interpolation = |attr: &openusd::usd::Attribute| -> Option<String> {
         attr.get_metadata::<openusd::tf::Token>("interpolation").ok().flatten().map(|t| t.as_str().to_string())
     };
     let normals_attr = mesh.normals_attr();
     let normals: Option<Vec<[f32; 3]>> = normals_attr.get().ok().flatten();
     let normals_mode = interpolation(&normals_attr).unwrap_or_else(|| "vertex".into());
+    let preview = bound_material(stage, mesh.prim());
     // The UV set the material's texture reads (Blender names it after its UV map), else `st`.
-    let uv_set = bound_material(stage, mesh.prim()).and_then(|m| m.uv_set).filter(|n| n != "st");
+    let uv_set = preview.as_ref().and_then(|m| m.uv_set.clone()).filter(|n| n != "st");
     let st_name = uv_set.map_or_else(|| ST.to_string(), |n| format!("primvars:{n}"));
     let st_attr = mesh.prim().attribute(st_name.as_str());
     let st_indices_name = format!("{st_name}:indices");
@@ -176,7 +187,7 @@ fn read_mesh_prim(stage: &Stage, prim: &str, m: &Matrix4<f64>, path: &Path) -> R
     out.face_vertex_counts = counts.iter().map(|&c| c as u32).collect();
     out.normals = has_normals.then_some(ns);
     out.uvs = has_uvs.then_some(uvs);
-    out.material = material_of(stage, mesh.prim(), path)?;
+    out.material = preview.map(|m| material_from(m, mesh.prim(), path)).transpose()?;
     Ok((!out.points.is_empty()).then_some(out))
 }
 
@@ -221,6 +232,11 @@ fn expand_instancer(stage: &Stage, instancer: &str, prims: &[String], path: &Pat
         return Err(bad(path, format!("{instancer}: proto index {k} of {} prototypes", prototypes.len())));
     }
     let world = world_transform(stage, instancer, path)?;
+    // Each prototype's instances, in order.
+    let mut instances: Vec<Vec<usize>> = vec![Vec::new(); prototypes.len()];
+    for (i, &k) in indices.iter().enumerate() {
+        instances[k as usize].push(i);
+    }
     let mut out = Vec::new();
     let mut expanded = 0usize;
     let name = instancer.rsplit('/').next().unwrap_or("instancer");
@@ -232,13 +248,10 @@ fn expand_instancer(stage: &Stage, instancer: &str, prims: &[String], path: &Pat
             "/" => Matrix4::identity(),
             p => world_transform(stage, p, path)?.try_inverse().unwrap_or_else(Matrix4::identity),
         };
-        let members: Vec<&String> =
-            prims.iter().filter(|p| p.as_str() == root || p.starts_with(&format!("{root}/"))).collect();
-        for member in members {
-            let local = to_parent * world_transform(stage, member, path)?;
-            let Some(shape) = read_mesh_prim(stage, member, &local, path)? else { continue };
-            let count = indices.iter().filter(|&&p| p as usize == k).count();
-            expanded = expanded.saturating_add(count.saturating_mul(shape.points.len()));
+        for member in prims.iter().filter(|p| within(p, root)) {
+            let local = || Ok(to_parent * world_transform(stage, member, path)?);
+            let Some(shape) = read_mesh_prim(stage, member, local, path)? else { continue };
+            expanded = expanded.saturating_add(instances[k].len().saturating_mul(shape.points.len()));
             if expanded > MAX_INSTANCED_POINTS {
                 return Err(bad(
                     path,
@@ -253,15 +266,14 @@ fn expand_instancer(stage: &Stage, instancer: &str, prims: &[String], path: &Pat
                 rigid_pieces: Some(Vec::new()),
                 ..Mesh::default()
             };
-            for i in (0..n).filter(|&i| indices[i] as usize == k) {
+            for &i in &instances[k] {
                 let [sx, sy, sz] = scales[i].map(f64::from);
                 let [px, py, pz] = positions[i].map(f64::from);
                 let t = world
                     * Matrix4::new_translation(&Vector3::new(px, py, pz))
                     * orientations[i].to_homogeneous()
                     * Matrix4::new_nonuniform_scaling(&Vector3::new(sx, sy, sz));
-                let normal_t: Matrix3<f64> =
-                    t.fixed_view::<3, 3>(0, 0).try_inverse().map_or(Matrix3::identity(), |m| m.transpose());
+                let normal_t = normal_matrix(&t);
                 let base = mesh.points.len() as u32;
                 for p in &shape.points {
                     let q = t * Vector4::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]), 1.0);
@@ -290,6 +302,16 @@ fn expand_instancer(stage: &Stage, instancer: &str, prims: &[String], path: &Pat
     Ok(out)
 }
 
+/// What takes a transform's normals: its inverse transpose (the identity where it has none).
+fn normal_matrix(m: &Matrix4<f64>) -> Matrix3<f64> {
+    m.fixed_view::<3, 3>(0, 0).try_inverse().map_or(Matrix3::identity(), |n| n.transpose())
+}
+
+/// Whether the prim `path` is `root` or beneath it.
+fn within(path: &str, root: &str) -> bool {
+    path.strip_prefix(root).is_some_and(|rest| rest.is_empty() || rest.starts_with('/'))
+}
+
 /// The most points a point instancer's instances may come to, bound as meshes.
 const MAX_INSTANCED_POINTS: usize = 200_000_000;
 
@@ -314,19 +336,16 @@ fn read_usd_unguarded(path: &Path) -> Result<Model> {
         .iter()
         .filter(|p| matches!(stage.prim(p.as_str()).type_name(), Ok(Some(t)) if t.as_str() == POINT_INSTANCER))
         .collect();
-    let mut skipped: Vec<String> = instancers.iter().map(|p| format!("{p}/")).collect();
+    let mut skipped: Vec<String> = instancers.iter().map(|p| p.to_string()).collect();
     for instancer in &instancers {
-        for target in stage.prim(instancer.as_str()).relationship(PROTOTYPES).targets().unwrap_or_default() {
-            skipped.push(format!("{}/", target.as_str()));
-            skipped.push(target.as_str().to_string());
-        }
+        let targets = stage.prim(instancer.as_str()).relationship(PROTOTYPES).targets().unwrap_or_default();
+        skipped.extend(targets.iter().map(|t| t.as_str().to_string()));
     }
     for prim in &prims {
-        if skipped.iter().any(|s| prim == s || prim.starts_with(s.as_str()) && s.ends_with('/')) {
+        if skipped.iter().any(|root| within(prim, root)) {
             continue;
         }
-        let m = world_transform(&stage, prim, path)?;
-        if let Some(mesh) = read_mesh_prim(&stage, prim, &m, path)? {
+        if let Some(mesh) = read_mesh_prim(&stage, prim, || world_transform(&stage, prim, path), path)? {
             model.meshes.push(mesh);
         }
     }
