@@ -14,6 +14,18 @@ pub fn create_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create the folder", e))
 }
 
+/// Writes `bytes` as `path` (atomically, its folder made) unless the file there already holds
+/// them: a re-run leaves what it would write again as it is.
+pub fn write_unless_same(path: &Path, bytes: &[u8]) -> Result<()> {
+    if std::fs::read(path).ok().as_deref() == Some(bytes) {
+        return Ok(());
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        create_dir(dir)?;
+    }
+    write_atomic(path, |w| w.write_all(bytes))
+}
+
 /// Writes `path` through `fill`, atomically: the bytes go to a temporary file in the same
 /// folder, which is flushed, synced and put in place only when `fill` succeeded.
 ///

@@ -53,13 +53,8 @@ pub fn place_images_in(model: &mut Model, out_dir: &Path, folder: &str) -> Resul
                 None => format!("{name}_{k}"),
             },
         };
-        let dir = out_dir.join(folder);
-        crate::output::create_dir(&dir)?;
-        let at = dir.join(&name);
-        // The same bytes already there (a re-run) are left as they are.
-        if std::fs::read(&at).ok().as_deref() != Some(&bytes[..]) {
-            crate::output::write_atomic(&at, |w| w.write_all(&bytes))?;
-        }
+        let at = out_dir.join(folder).join(&name);
+        crate::output::write_unless_same(&at, &bytes)?;
         placed.push((image.clone(), at.clone()));
         Ok(Image::File(at))
     };
@@ -72,6 +67,15 @@ pub fn place_images_in(model: &mut Model, out_dir: &Path, folder: &str) -> Resul
 /// `name` as a file name's stem: letters, digits, `-` and `_` only.
 pub fn file_stem(name: &str) -> String {
     name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect()
+}
+
+/// `image` encoded as a PNG; an error names `what` it is.
+pub fn png_bytes(image: &image::DynamicImage, what: impl std::fmt::Display) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    image
+        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| Error::invalid(what, format!("cannot be encoded as a PNG: {e}")))?;
+    Ok(bytes)
 }
 
 /// The opacity an image gives as a texture of its own: its alpha where it has one, else its

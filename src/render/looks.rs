@@ -46,15 +46,18 @@ fn prepare(m: &Material, has_uvs: bool, dir: &Path, k: usize) -> Result<Look> {
         (Some(image), true) => Some(image.decode()?),
         _ => None,
     };
+    // The opacity as a grey image where a texture gives it, thresholded for a cut-out.
+    let mut opacity: Option<image::GrayImage> = None;
     if m.alpha_mode != AlphaMode::Opaque {
-        let from_texture = match (&m.opacity_texture, has_uvs) {
-            (Some(OpacityTexture::BaseColorAlpha), true) => colour.as_ref().filter(|c| c.color().has_alpha()).cloned(),
-            (Some(OpacityTexture::Own(image)), true) => Some(image.decode()?),
+        let grey = match (&m.opacity_texture, has_uvs) {
+            (Some(OpacityTexture::BaseColorAlpha), true) => {
+                colour.as_ref().filter(|c| c.color().has_alpha()).map(crate::mesh::images::opacity_channel)
+            }
+            (Some(OpacityTexture::Own(image)), true) => Some(crate::mesh::images::opacity_channel(&image.decode()?)),
             _ => None,
         };
-        match from_texture {
-            Some(image) => {
-                let grey = crate::mesh::images::opacity_channel(&image);
+        match grey {
+            Some(grey) => {
                 let grey = at_least(grey, OPACITY_SIDE);
                 let grey = match m.alpha_mode {
                     AlphaMode::Mask { cutoff } => {
@@ -65,7 +68,8 @@ fn prepare(m: &Material, has_uvs: bool, dir: &Path, k: usize) -> Result<Look> {
                     }
                     _ => grey,
                 };
-                look.opacity = Some(write(dir, &format!("look{k}_opacity.png"), grey.into())?);
+                look.opacity = Some(write(dir, &format!("look{k}_opacity.png"), grey.clone().into())?);
+                opacity = Some(grey);
             }
             None => {
                 look.constant_opacity = match m.alpha_mode {
@@ -75,19 +79,13 @@ fn prepare(m: &Material, has_uvs: bool, dir: &Path, k: usize) -> Result<Look> {
             }
         }
     }
+    let colour = colour.map(|c| c.to_rgb8());
     if let Some(c) = &colour {
-        look.texture = Some(write(dir, &format!("look{k}_colour.png"), c.to_rgb8().into())?);
+        look.texture = Some(write(dir, &format!("look{k}_colour.png"), c.clone().into())?);
     }
-    if let Some(opacity) = &look.opacity {
-        let alpha = image::open(opacity).map_err(|e| crate::error::Error::invalid(opacity.display(), e.to_string()))?;
-        let alpha = alpha.to_luma8();
+    if let Some(alpha) = &opacity {
         let rgb = match &colour {
-            Some(c) => image::imageops::resize(
-                &c.to_rgb8(),
-                alpha.width(),
-                alpha.height(),
-                image::imageops::FilterType::Nearest,
-            ),
+            Some(c) => image::imageops::resize(c, alpha.width(), alpha.height(), image::imageops::FilterType::Nearest),
             None => {
                 let s = m.base_color.map(crate::render::batch::to_srgb);
                 image::RgbImage::from_pixel(alpha.width(), alpha.height(), image::Rgb(s))
@@ -115,13 +113,6 @@ fn at_least(grey: image::GrayImage, side: u32) -> image::GrayImage {
 /// Writes `image` as `dir/name` (PNG) unless the same bytes are there, and returns its path.
 fn write(dir: &Path, name: &str, image: image::DynamicImage) -> Result<PathBuf> {
     let path = dir.join(name);
-    let mut bytes = Vec::new();
-    image
-        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .map_err(|e| crate::error::Error::invalid(path.display(), format!("cannot encode: {e}")))?;
-    if std::fs::read(&path).ok().as_deref() != Some(&bytes[..]) {
-        crate::output::create_dir(dir)?;
-        crate::output::write_atomic(&path, |w| w.write_all(&bytes))?;
-    }
+    crate::output::write_unless_same(&path, &crate::mesh::images::png_bytes(&image, path.display())?)?;
     Ok(path)
 }

@@ -31,8 +31,8 @@ struct Builder {
 }
 
 impl Builder {
-    /// Appends `bytes` as a buffer view (4-byte aligned) and an accessor over it.
-    fn add(&mut self, bytes: &[u8], target: Option<u32>, accessor: Value) -> usize {
+    /// Appends `bytes` as a buffer view, 4-byte aligned: its index.
+    fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
         while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
@@ -42,6 +42,12 @@ impl Builder {
         }
         self.bin.extend_from_slice(bytes);
         self.views.push(view);
+        self.views.len() - 1
+    }
+
+    /// Appends `bytes` as a buffer view and an accessor over it.
+    fn add(&mut self, bytes: &[u8], target: Option<u32>, accessor: Value) -> usize {
+        self.view(bytes, target);
         let mut a = accessor;
         a["bufferView"] = json!(self.views.len() - 1);
         self.accessors.push(a);
@@ -82,21 +88,32 @@ struct Images {
 }
 
 impl Images {
-    /// The texture index of `bytes` (PNG or JPEG) known as `key`, embedded on first use.
-    fn add(&mut self, b: &mut Builder, key: String, name: &str, bytes: &[u8]) -> usize {
+    /// The texture index of the image known as `key`, its bytes (PNG or JPEG) made by `bytes`
+    /// and embedded on first use only.
+    fn add(
+        &mut self,
+        b: &mut Builder,
+        key: String,
+        name: &str,
+        bytes: impl FnOnce() -> Result<Vec<u8>>,
+    ) -> Result<usize> {
         if let Some((_, t)) = self.seen.iter().find(|(k, _)| *k == key) {
-            return *t;
+            return Ok(*t);
         }
-        while !b.bin.len().is_multiple_of(4) {
-            b.bin.push(0);
-        }
-        b.views.push(json!({ "buffer": 0, "byteOffset": b.bin.len(), "byteLength": bytes.len() }));
-        b.bin.extend_from_slice(bytes);
+        let bytes = bytes()?;
+        let view = b.view(&bytes, None);
         let mime = if bytes.starts_with(&[0xff, 0xd8]) { "image/jpeg" } else { "image/png" };
-        self.images.push(json!({ "name": name, "bufferView": b.views.len() - 1, "mimeType": mime }));
+        self.images.push(json!({ "name": name, "bufferView": view, "mimeType": mime }));
         self.textures.push(json!({ "source": self.images.len() - 1, "sampler": 0 }));
         self.seen.push((key, self.textures.len() - 1));
-        self.textures.len() - 1
+        Ok(self.textures.len() - 1)
+    }
+
+    /// The texture index of `image`, embedded as it is.
+    fn add_image(&mut self, b: &mut Builder, image: &crate::mesh::Image) -> Result<usize> {
+        let name = image.file_name();
+        let stem = name.rsplit_once('.').map_or(name.as_str(), |(s, _)| s);
+        self.add(b, format!("{image:?}"), stem, || Ok(image.bytes()?.into_owned()))
     }
 
     /// The base-colour texture of `mt`: its own image, or, where the opacity comes from a
@@ -108,42 +125,32 @@ impl Images {
             _ => None,
         };
         let Some(opacity) = own else {
-            let Some(image) = &mt.base_color_texture else { return Ok(None) };
-            let bytes = image.bytes()?;
-            return Ok(Some(self.add(b, format!("{image:?}"), &stem(&image.file_name()), &bytes)));
+            return mt.base_color_texture.as_ref().map(|image| self.add_image(b, image)).transpose();
         };
         let key = format!("{:?}+{opacity:?}", mt.base_color_texture);
-        if let Some((_, t)) = self.seen.iter().find(|(k, _)| *k == key) {
-            return Ok(Some(*t));
-        }
-        let alpha = opacity.decode()?;
-        let mut rgba = match &mt.base_color_texture {
-            Some(image) => image.decode()?.to_rgba8(),
-            None => image::RgbaImage::from_pixel(alpha.width(), alpha.height(), image::Rgba([255; 4])),
-        };
-        let alpha = image::imageops::resize(
-            &crate::mesh::images::opacity_channel(&alpha),
-            rgba.width(),
-            rgba.height(),
-            image::imageops::FilterType::Triangle,
-        );
-        for (p, a) in rgba.pixels_mut().zip(alpha.pixels()) {
-            p.0[3] = a.0[0];
-        }
-        let mut png = Vec::new();
-        image::DynamicImage::from(rgba)
-            .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-            .map_err(|e| Error::invalid(format!("{opacity:?}"), format!("cannot combine it with the colour: {e}")))?;
-        Ok(Some(self.add(b, key, &format!("{}_opacity", make_stem(&mt.name)), &png)))
+        let name = format!("{}_opacity", crate::mesh::images::file_stem(&mt.name));
+        self.add(b, key, &name, || combined(mt.base_color_texture.as_ref(), opacity)).map(Some)
     }
 }
 
-fn stem(file_name: &str) -> String {
-    file_name.rsplit_once('.').map_or(file_name, |(s, _)| s).to_string()
-}
-
-fn make_stem(name: &str) -> String {
-    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect()
+/// The colour image `colour` (white where there is none) with the opacity map `opacity` as its
+/// alpha, as a PNG.
+fn combined(colour: Option<&crate::mesh::Image>, opacity: &crate::mesh::Image) -> Result<Vec<u8>> {
+    let alpha = opacity.decode()?;
+    let mut rgba = match colour {
+        Some(image) => image.decode()?.to_rgba8(),
+        None => image::RgbaImage::from_pixel(alpha.width(), alpha.height(), image::Rgba([255; 4])),
+    };
+    let alpha = image::imageops::resize(
+        &crate::mesh::images::opacity_channel(&alpha),
+        rgba.width(),
+        rgba.height(),
+        image::imageops::FilterType::Triangle,
+    );
+    for (p, a) in rgba.pixels_mut().zip(alpha.pixels()) {
+        p.0[3] = a.0[0];
+    }
+    crate::mesh::images::png_bytes(&rgba.into(), format!("{opacity:?} combined with its colour"))
 }
 
 /// Writes `model` as `path`, skinned and animated when `skin` is given; its images embedded.
@@ -214,9 +221,7 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&GltfSkin>) -> Result<
                 material["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": t });
             }
             if let Some(image) = &mt.normal_texture {
-                let bytes = image.bytes()?;
-                let t = images.add(&mut b, format!("{image:?}"), &stem(&image.file_name()), &bytes);
-                material["normalTexture"] = json!({ "index": t });
+                material["normalTexture"] = json!({ "index": images.add_image(&mut b, image)? });
             }
             match mt.alpha_mode {
                 AlphaMode::Opaque => {}

@@ -261,10 +261,7 @@ pub const LEAF_CUTOFF: f32 = 0.5;
 
 /// `image` encoded as a PNG held in the model as `name`.
 fn png(name: &str, image: image::DynamicImage) -> Result<Image> {
-    let mut bytes = Vec::new();
-    image
-        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .map_err(|e| Error::invalid(name, format!("cannot encode the generated texture: {e}")))?;
+    let bytes = crate::mesh::images::png_bytes(&image, format!("the generated texture {name}"))?;
     Ok(Image::Embedded { name: name.into(), bytes: bytes.into() })
 }
 
