@@ -103,7 +103,7 @@ pub fn bound_usda(a: &BoundPlantUsd) -> String {
             l.prim(Specifier::Over, None, REPLICA_PRIM, &[Metadata::entry("active", "false")], |_| {});
             l.line("");
         }
-        write_looks(l, &root, a.model, a.out_dir);
+        write_looks(l, &root, a.model.meshes.iter().filter_map(|m| m.material.as_ref()), a.out_dir);
         let skin = MeshBinding { skeleton: format!("/{root}/{SKELETON_PRIM}") };
         let mut ids = Vec::new();
         l.prim(Specifier::Def, Some(XFORM), GEOM_PRIM, &[], |l| {
@@ -200,16 +200,19 @@ fn write_mesh_prim(
     id
 }
 
-/// Writes the materials of `model` as a `Looks` scope of UsdPreviewSurface under `/root`,
+/// Writes `materials` (each name once) as a `Looks` scope of UsdPreviewSurface under `/root`,
 /// textures relative to `out_dir`.
-fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
+fn write_looks<'a>(
+    l: &mut Lines,
+    root: &str,
+    materials: impl IntoIterator<Item = &'a crate::mesh::Material>,
+    out_dir: &Path,
+) {
     let mut looks: Vec<(String, &crate::mesh::Material)> = Vec::new();
-    for m in &model.meshes {
-        if let Some(mt) = &m.material {
-            let id = make_identifier(&mt.name);
-            if !looks.iter().any(|(n, _)| *n == id) {
-                looks.push((id, mt));
-            }
+    for mt in materials {
+        let id = make_identifier(&mt.name);
+        if !looks.iter().any(|(n, _)| *n == id) {
+            looks.push((id, mt));
         }
     }
     if looks.is_empty() {
@@ -218,6 +221,7 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
     l.prim(Specifier::Def, Some(SCOPE), LOOKS_PRIM, &[], |l| {
         for (id, mt) in &looks {
             let base = format!("/{root}/{LOOKS_PRIM}/{id}");
+            let source = opacity_source(mt);
             l.prim(Specifier::Def, Some(MATERIAL), id, &[], |l| {
                 let surface = format!("<{base}/Surface.{OUTPUTS_SURFACE}>");
                 l.attr("token", &format!("{OUTPUTS_SURFACE}.connect"), surface, &[]);
@@ -233,7 +237,7 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
                         ),
                         None => l.attr("color3f", DIFFUSE_COLOR, float3(mt.base_color), &[]),
                     };
-                    write_opacity(l, &base, mt);
+                    write_opacity(l, &base, mt, source.as_ref());
                     if mt.normal_texture.as_ref().is_some_and(|t| t.path().is_some()) {
                         l.attr(
                             "normal3f",
@@ -245,18 +249,21 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
                     l.attr("float", ROUGHNESS, "0.8", &[]);
                     l.declare("token", OUTPUTS_SURFACE);
                 });
-                let source = opacity_source(mt);
-                let alpha_of_base = matches!(source, Some(OpacitySource::BaseAlpha));
-                let own_opacity = match source {
-                    Some(OpacitySource::Own(t)) => Some(t),
-                    _ => None,
+                let (own_opacity, own_output) = match &source {
+                    Some(OpacitySource::Own { image, output }) => (Some(*image), vec![("float", *output)]),
+                    _ => (None, Vec::new()),
                 };
+                let colour_outputs = match source {
+                    Some(OpacitySource::BaseAlpha) => vec![("float", OUTPUTS_A), ("float3", OUTPUTS_RGB)],
+                    _ => vec![("float3", OUTPUTS_RGB)],
+                };
+                // Each texture shader and the outputs it declares.
                 let textures = [
-                    ("Texture", mt.base_color_texture.as_ref(), OUTPUTS_RGB),
-                    ("Opacity", own_opacity, OUTPUTS_R),
-                    ("Normal", mt.normal_texture.as_ref(), OUTPUTS_RGB),
+                    ("Texture", mt.base_color_texture.as_ref(), colour_outputs),
+                    ("Opacity", own_opacity, own_output),
+                    ("Normal", mt.normal_texture.as_ref(), vec![("float3", OUTPUTS_RGB)]),
                 ];
-                for (name, tex, output) in textures {
+                for (name, tex, outputs) in textures {
                     let Some(tex) = tex.and_then(Image::path) else { continue };
                     let file = crate::output::relative_path(out_dir, tex);
                     l.line("");
@@ -271,16 +278,8 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
                             l.attr("float4", INPUTS_SCALE, "(2, 2, 2, 1)", &[]);
                             l.attr("float4", INPUTS_BIAS, "(-1, -1, -1, 0)", &[]);
                         }
-                        if output == OUTPUTS_RGB {
-                            if alpha_of_base && name == "Texture" {
-                                l.declare("float", OUTPUTS_A);
-                            }
-                            l.declare("float3", OUTPUTS_RGB);
-                        } else if own_opacity.is_some_and(Image::has_alpha) {
-                            // An opacity map's alpha where it has one, else its first channel.
-                            l.declare("float", OUTPUTS_A);
-                        } else {
-                            l.declare("float", OUTPUTS_R);
+                        for (kind, output) in &outputs {
+                            l.declare(kind, output);
                         }
                     });
                 }
@@ -302,9 +301,9 @@ fn write_looks(l: &mut Lines, root: &str, model: &Model, out_dir: &Path) {
 enum OpacitySource<'a> {
     /// The base-colour texture's alpha (`Texture.outputs:a`).
     BaseAlpha,
-    /// An opacity texture of its own (`Opacity.outputs:a` where it has an alpha channel, else
-    /// `outputs:r`).
-    Own(&'a Image),
+    /// An opacity texture of its own, read through `output`: `Opacity.outputs:a` where it has
+    /// an alpha channel, else `outputs:r` (its first channel).
+    Own { image: &'a Image, output: &'static str },
     /// The material's opacity value.
     Value,
 }
@@ -317,23 +316,24 @@ fn opacity_source(mt: &crate::mesh::Material) -> Option<OpacitySource<'_>> {
     }
     Some(match &mt.opacity_texture {
         Some(OpacityTexture::BaseColorAlpha) if mt.base_color_texture.is_some() => OpacitySource::BaseAlpha,
-        Some(OpacityTexture::Own(t)) => OpacitySource::Own(t),
+        Some(OpacityTexture::Own(image)) => {
+            OpacitySource::Own { image, output: if image.has_alpha() { OUTPUTS_A } else { OUTPUTS_R } }
+        }
         _ => OpacitySource::Value,
     })
 }
 
 /// The surface's `inputs:opacity` (a value, or connected to the base-colour texture's alpha or
 /// an opacity texture's red) and, for a cut-out, `inputs:opacityThreshold`; nothing for an
-/// opaque material. `base` is the material prim's path.
-fn write_opacity(l: &mut Lines, base: &str, mt: &crate::mesh::Material) {
-    let Some(source) = opacity_source(mt) else { return };
+/// opaque material (`source`, from [`opacity_source`]). `base` is the material prim's path.
+fn write_opacity(l: &mut Lines, base: &str, mt: &crate::mesh::Material, source: Option<&OpacitySource>) {
+    let Some(source) = source else { return };
     match source {
         OpacitySource::BaseAlpha => {
             l.attr("float", &format!("{OPACITY}.connect"), format!("<{base}/Texture.{OUTPUTS_A}>"), &[]);
         }
-        OpacitySource::Own(t) => {
-            let channel = if t.has_alpha() { OUTPUTS_A } else { OUTPUTS_R };
-            l.attr("float", &format!("{OPACITY}.connect"), format!("<{base}/Opacity.{channel}>"), &[]);
+        OpacitySource::Own { output, .. } => {
+            l.attr("float", &format!("{OPACITY}.connect"), format!("<{base}/Opacity.{output}>"), &[]);
         }
         OpacitySource::Value => {
             l.attr("float", OPACITY, f32_text(f64::from(mt.opacity)), &[]);
@@ -372,11 +372,11 @@ pub fn write_mesh_usda_instanced(
     let mut l = Lines::default();
     write_header(&mut l, &root, "windcap: a plant mesh", None);
     let out_dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    // Every material, the prototypes' too.
-    let mut looks = model.clone();
-    looks.meshes.extend(instancers.iter().flat_map(|i| i.prototypes.iter().cloned()));
     l.prim(Specifier::Def, Some(XFORM), &root, &[Metadata::entry(KIND, quoted("component"))], |l| {
-        write_looks(l, &root, &looks, out_dir);
+        // Every material, the prototypes' too.
+        let prototypes = instancers.iter().flat_map(|i| i.prototypes);
+        let materials = model.meshes.iter().chain(prototypes).filter_map(|m| m.material.as_ref());
+        write_looks(l, &root, materials, out_dir);
         let mut used = std::collections::BTreeSet::new();
         for m in &model.meshes {
             write_mesh_prim(l, &root, m, &mut used, None);

@@ -91,7 +91,7 @@ pub fn world_transform(stage: &Stage, prim: &str, file: &Path) -> Result<Matrix4
 }
 
 /// A UsdPreviewSurface material as USD holds it.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct PreviewMaterial {
     /// The material prim's name.
     pub name: String,
@@ -130,16 +130,7 @@ pub fn bound_material(stage: &Stage, prim: &Prim) -> Option<PreviewMaterial> {
         Ok(Some(Value::Token(t))) => Some(t.as_str().to_string()),
         _ => None,
     };
-    let mut out = PreviewMaterial {
-        name,
-        diffuse_color: None,
-        diffuse_texture: None,
-        opacity: None,
-        opacity_texture: None,
-        opacity_threshold: None,
-        normal_texture: None,
-        uv_set: None,
-    };
+    let mut out = PreviewMaterial { name, ..PreviewMaterial::default() };
     let file_of = |source: &openusd::sdf::Path| {
         let attribute = stage.prim(source.prim_path()).attribute(INPUTS_FILE);
         let Ok(Some(Value::AssetPath(a))) = attribute.get::<Value>() else { return None };
