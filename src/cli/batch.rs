@@ -14,6 +14,7 @@ use serde_json::json;
 
 use crate::cli::args::{BatchArgs, Cli};
 use crate::error::{Error, Result};
+use crate::render::farm::{quote, write_executable};
 
 /// The manifest (`schemas/batch.schema.json`), JSON, or TOML (`.toml`: the same fields, the
 /// clips as `[[clips]]` tables).
@@ -442,7 +443,6 @@ fn html(s: &str) -> String {
 fn write_slurm(manifest_path: &Path, m: &Manifest, out: &Path) -> Result<PathBuf> {
     let exe = std::env::current_exe().map_err(|e| Error::io(Path::new("windcap"), "find the running program", e))?;
     let manifest = std::path::absolute(manifest_path).map_err(|e| Error::io(manifest_path, "resolve", e))?;
-    let quote = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', "'\\''"));
     let dir = out.join("slurm");
     crate::output::create_dir(&dir.join("logs"))?;
     let n = m.clips.len();
@@ -467,7 +467,7 @@ fn write_slurm(manifest_path: &Path, m: &Manifest, out: &Path) -> Result<PathBuf
             quote(&manifest),
             quote(out),
         );
-        crate::output::write_atomic(&script, |w| w.write_all(text.as_bytes()))?;
+        write_executable(&script, &text)?;
         let _ = writeln!(
             submit,
             "id=\"$(sbatch --parsable ${{prev:+--dependency=afterany:$prev}} {})\"\nprev=\"${{id%%;*}}\"\necho \"{stage} $prev\"",
@@ -475,12 +475,6 @@ fn write_slurm(manifest_path: &Path, m: &Manifest, out: &Path) -> Result<PathBuf
         );
     }
     let path = dir.join("submit.sh");
-    crate::output::write_atomic(&path, |w| w.write_all(submit.as_bytes()))?;
-    #[cfg(unix)]
-    for entry in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, "read", e))?.flatten() {
-        if entry.path().extension().is_some_and(|e| e == "sh") {
-            let _ = std::fs::set_permissions(entry.path(), std::os::unix::fs::PermissionsExt::from_mode(0o755));
-        }
-    }
+    write_executable(&path, &submit)?;
     Ok(path)
 }

@@ -123,7 +123,7 @@ impl Summary for RenderSummary {
                 // A farm task leaves the contact sheet to the job after the array.
                 let mut outputs: Vec<PathBuf> =
                     Some(out.join("contact_sheet.png")).filter(|p| p.is_file()).into_iter().collect();
-                outputs.extend(report.rendered.iter().map(|c| out.join(format!("frame.{c:04}.exr"))));
+                outputs.extend(report.rendered.iter().map(|&c| crate::render::batch::frame_files(out, c).0));
                 outputs.extend(movie.clone());
                 let failed_frames = report.failed.iter().map(|(c, _)| *c).collect();
                 Outcome { failed_frames, ..outcome("render", outputs, counts) }

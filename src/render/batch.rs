@@ -91,6 +91,11 @@ impl RenderReport {
     }
 }
 
+/// Frame `code`'s EXR and preview in `out`.
+pub fn frame_files(out: &Path, code: i64) -> (PathBuf, PathBuf) {
+    (out.join(format!("frame.{code:04}.exr")), out.join(format!("frame.{code:04}.png")))
+}
+
 /// Reads an RGBA EXR as linear floats, row-major, top row first.
 pub fn read_rgba_exr(path: &Path) -> Result<(usize, usize, Vec<[f32; 4]>)> {
     crate::footage::check_exr_size(path)?;
@@ -156,8 +161,8 @@ pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Resul
     let (lo, hi) = asset.clip_bounds();
     let materials: Vec<_> = asset.meshes().map(|m| (&m.material, m.uvs.is_some())).collect();
     let looks = crate::render::looks::prepare_looks(&materials, &out.join("textures"))?;
-    let exr_of = |c: i64| out.join(format!("frame.{c:04}.exr"));
-    let png_of = |c: i64| out.join(format!("frame.{c:04}.png"));
+    let exr_of = |c: i64| frame_files(out, c).0;
+    let png_of = |c: i64| frame_files(out, c).1;
     let bar = crate::progress::bar(todo.len(), &format!("render ({})", o.renderer.name()));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(o.jobs.max(1))
@@ -245,7 +250,7 @@ pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Resul
 pub fn assemble(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Result<RenderReport> {
     let mut report = RenderReport::default();
     for c in frame_codes(asset, o) {
-        let (exr, png) = (out.join(format!("frame.{c:04}.exr")), out.join(format!("frame.{c:04}.png")));
+        let (exr, png) = frame_files(out, c);
         match exr.is_file() && png.is_file() {
             true => {
                 report.skipped.push(c);

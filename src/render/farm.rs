@@ -36,7 +36,8 @@ fn program(p: &Path) -> Result<PathBuf> {
     if p.components().count() > 1 { absolute(p) } else { Ok(p.to_path_buf()) }
 }
 
-fn quote(p: &Path) -> String {
+/// `p` quoted for a shell script.
+pub(crate) fn quote(p: &Path) -> String {
     format!("'{}'", p.display().to_string().replace('\'', "'\\''"))
 }
 
@@ -122,7 +123,8 @@ pub fn write_slurm_script(
         script.with_file_name(format!("{stem}.{kind}.sh"))
     };
     let (finish, submit) = (sibling("finish"), sibling("submit"));
-    let mut assemble = task_arguments(asset_path, o, size, spec, &out)?.replace(" --force", "");
+    // The last job renders nothing: nothing to force.
+    let mut assemble = task_arguments(asset_path, &RenderOptions { force: false, ..o.clone() }, size, spec, &out)?;
     if movie {
         assemble.push_str(" --movie");
     }
@@ -150,7 +152,8 @@ pub fn write_slurm_script(
     Ok(FarmScript { path: script.to_path_buf(), tasks, finish, submit })
 }
 
-fn write_executable(path: &Path, text: &str) -> Result<()> {
+/// Writes the script `text` as `path`, atomically, and makes it executable.
+pub(crate) fn write_executable(path: &Path, text: &str) -> Result<()> {
     crate::output::write_atomic(path, |w| w.write_all(text.as_bytes()))?;
     #[cfg(unix)]
     std::fs::set_permissions(path, std::os::unix::fs::PermissionsExt::from_mode(0o755))
