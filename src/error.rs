@@ -68,6 +68,11 @@ impl Error {
         Self { kind, message: format!("{}: cannot {action}: {source}", path.display()), source: Some(Box::new(source)) }
     }
 
+    /// The same error with `context` (a stage, a clip) before its message.
+    pub fn context(self, context: impl fmt::Display) -> Self {
+        Self { message: format!("{context}: {}", self.message), ..self }
+    }
+
     fn new(kind: ErrorKind, message: String) -> Self {
         Self { kind, message, source: None }
     }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
 use windcap::render::asset::read_asset;
-use windcap::render::batch::read_rgba_exr;
+use windcap::render::frames::read_rgba_exr;
 use windcap::render::scene::{CameraMove, camera_for};
 
 use crate::common::{ok, small_skeleton, windcap};
@@ -471,7 +471,7 @@ fn kept(u: f64, v: f64) -> bool {
 #[test]
 fn both_renderers_cut_leaf_cards_out_where_the_texture_says_and_light_passes_the_cut_out() {
     use windcap::mesh::{AlphaMode, Material, OpacityTexture};
-    use windcap::render::backends::Renderer;
+    use windcap::render::renderer::Renderer;
     use windcap::render::scene::{Camera, Scene};
     let dir = tempfile::tempdir().unwrap();
     // The card's RGBA texture: green where kept, alpha 0 elsewhere; row 0 is the image's top.

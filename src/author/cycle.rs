@@ -28,6 +28,20 @@ pub struct LoopOptions {
     pub repeats: usize,
 }
 
+impl LoopOptions {
+    /// A cycle of about `length` frames: it may stray by a tenth of that, with the default
+    /// blend and repeats.
+    pub fn for_length(length: usize) -> Self {
+        Self { length, tolerance: length / 10, ..Self::default() }
+    }
+}
+
+impl Default for LoopOptions {
+    fn default() -> Self {
+        Self { length: 120, tolerance: 12, blend: 12, repeats: 2 }
+    }
+}
+
 /// What `windcap loop` found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoopReport {

@@ -37,6 +37,31 @@ pub struct ScatterOptions {
     pub frames: Option<usize>,
 }
 
+impl ScatterOptions {
+    /// Where levels of detail are judged from by default over a ground `area`: 1.6 m up, in
+    /// front of it.
+    pub fn camera_for_area(area: [f64; 2]) -> [f64; 3] {
+        [0.0, 1.6, 1.5 * area[1]]
+    }
+}
+
+impl Default for ScatterOptions {
+    fn default() -> Self {
+        let area = [10.0, 10.0];
+        Self {
+            count: 50,
+            area,
+            seed: 7,
+            spacing: None,
+            scale_jitter: 0.15,
+            strength_jitter: 0.25,
+            camera: Self::camera_for_area(area),
+            lod_distances: None,
+            frames: None,
+        }
+    }
+}
+
 /// One plant of the patch. (Fields in the order `patch.json` writes them: alphabetical.)
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Instance {

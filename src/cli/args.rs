@@ -1,13 +1,28 @@
 //! What the user typed: the clap (derive) description of every subcommand and flag. Nothing here
-//! does work; `cli/mod.rs` resolves these into the library's option structs.
+//! does work; `cli/mod.rs` resolves these into the library's option structs. Every default is
+//! the library's own (its `Default`s and constants), and a flag whose library field has another
+//! name carries that field's name as its clap id, so errors naming the field show the flag.
 
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::footage::FrameRange;
+use crate::author::cycle::LoopOptions;
+use crate::author::retime::RetimeOptions;
+use crate::author::scatter::ScatterOptions;
+use crate::cluster::hierarchy::{AUTO_GROUPS, ClusterOptions};
+use crate::footage::{FrameRange, STUDIO_FIRST_FRAME};
+use crate::mask::MaskOptions;
+use crate::pipeline::authoring::{DEFAULT_NAME, PATCH_NAME};
+use crate::render::frames::RenderOptions;
+use crate::render::renderer::{MITSUBA_PROGRAM, MITSUBA_VARIANT, POVRAY_PROGRAM};
+use crate::skeleton::SkeletonOptions;
+use crate::skin::weights::WeightOptions;
+use crate::synth::SynthOptions;
+use crate::synth::target::TargetOptions;
+use crate::track::TrackOptions;
 
-pub use super::choices::{CameraArg, CompositeArg, DepthArg, FieldOrderArg, LinkageArg, RigArg, StabilizeArg};
+pub use super::choices::{CameraArg, CompositeArg, DepthArg, FieldOrderArg, LinkageArg, RendererArg, RigArg, StabilizeArg};
 pub use super::values::{Numbers, Size};
 
 /// windcap: plant motion captured from a single video, retargeted to 3D plant models.
@@ -128,40 +143,40 @@ pub struct SynthArgs {
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
-    #[arg(long, default_value_t = 640)]
+    #[arg(long, default_value_t = SynthOptions::default().width)]
     pub width: usize,
-    #[arg(long, default_value_t = 480)]
+    #[arg(long, default_value_t = SynthOptions::default().height)]
     pub height: usize,
     /// Frames of the plant clip.
-    #[arg(long, default_value_t = 150)]
+    #[arg(long, default_value_t = SynthOptions::default().frames)]
     pub frames: usize,
     /// Frames of the background-only clip.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = SynthOptions::default().background_frames)]
     pub background_frames: usize,
-    #[arg(long, default_value_t = 25.0)]
+    #[arg(long, default_value_t = SynthOptions::default().fps)]
     pub fps: f64,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = SynthOptions::default().seed)]
     pub seed: u64,
     /// Terminal branches (branch ends carrying leaves).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = SynthOptions::default().terminals)]
     pub terminals: usize,
     /// Leaves on each terminal branch.
-    #[arg(long, default_value_t = 36)]
+    #[arg(long, id = "leaves_per_terminal", default_value_t = SynthOptions::default().leaves_per_terminal)]
     pub leaves: usize,
     /// The wind's strength, a multiple of the default breeze and gusts (0 to 4).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = SynthOptions::default().wind)]
     pub wind: f64,
     /// The chance that a split leans one child towards the camera and one away (0 to 1).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = SynthOptions::default().toward_camera)]
     pub toward_camera: f64,
     /// Standard deviation of the sensor noise, in [0, 1] sample units.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, id = "noise_sigma", default_value_t = SynthOptions::default().noise_sigma)]
     pub noise: f64,
     /// Footage as a camera gives it: shake 3 px, flicker 0.08, --scenery, --video, motion blur.
     #[arg(long)]
     pub as_filmed: bool,
     /// Camera shake, pixels.
-    #[arg(long)]
+    #[arg(long, id = "shake_px")]
     pub shake: Option<f64>,
     /// Exposure flicker, a share of the brightness.
     #[arg(long)]
@@ -185,7 +200,7 @@ pub struct MaskArgs {
     pub mask: MaskFlags,
     /// The time code of the clip's first frame, which numbers the masks (frame.1001.png, ...)
     /// as the skeleton's USD and the renders are numbered.
-    #[arg(long, default_value_t = crate::footage::STUDIO_FIRST_FRAME)]
+    #[arg(long, default_value_t = MaskOptions::default().start_time_code)]
     pub start_frame: i64,
 }
 
@@ -193,13 +208,13 @@ pub struct MaskArgs {
 #[derive(Debug, Args, Clone)]
 pub struct MaskFlags {
     /// Probability mass of each pixel's background Gaussian that counts as background.
-    #[arg(long, default_value_t = 0.95)]
+    #[arg(long, default_value_t = MaskOptions::default().confidence)]
     pub confidence: f64,
     /// Floor on each pixel's background standard deviation, in [0, 1] sample units.
-    #[arg(long, default_value_t = 0.004)]
+    #[arg(long, default_value_t = MaskOptions::default().min_sigma)]
     pub min_sigma: f32,
     /// Radius in pixels of the morphological open-then-close clean-up; 0 turns it off.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, id = "clean_radius", default_value_t = MaskOptions::default().clean_radius)]
     pub clean: usize,
 }
 
@@ -230,49 +245,49 @@ pub struct TrackArgs {
 #[derive(Debug, Args, Clone)]
 pub struct TrackFlags {
     /// Complete tracks to keep.
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = TrackOptions::default().features)]
     pub features: usize,
     /// Candidates followed, as a multiple of --features.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, id = "candidates_factor", default_value_t = TrackOptions::default().candidates_factor)]
     pub candidates: usize,
     /// Minimum distance between kept features at the first frame, pixels.
-    #[arg(long, default_value_t = 15.0)]
+    #[arg(long, default_value_t = TrackOptions::default().detect.min_distance)]
     pub min_distance: f32,
     /// Minimum corner response relative to the strongest.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = TrackOptions::default().detect.quality)]
     pub quality: f32,
     /// Block the structure tensor is summed over (odd).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = TrackOptions::default().detect.block_size)]
     pub block_size: usize,
     /// Pyramid levels above the full-resolution image.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = TrackOptions::default().levels)]
     pub levels: usize,
     /// Tracking window side, pixels (odd).
-    #[arg(long, default_value_t = 21)]
+    #[arg(long, id = "half_window", default_value_t = 2 * TrackOptions::default().step.lk.half_window + 1)]
     pub window: usize,
     /// Lucas-Kanade iterations per pyramid level.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, id = "max_iterations", default_value_t = TrackOptions::default().step.lk.max_iterations)]
     pub iterations: usize,
     /// Lucas-Kanade stops when an update is smaller than this, pixels.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = TrackOptions::default().step.lk.epsilon)]
     pub epsilon: f32,
     /// Minimum eigenvalue of the spatial gradient matrix per window pixel.
-    #[arg(long, default_value_t = 1e-5)]
+    #[arg(long, default_value_t = TrackOptions::default().step.lk.min_eigen)]
     pub min_eigen: f32,
     /// Forward-backward check: drop a feature whose round trip misses by more, pixels.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = TrackOptions::default().step.fb_threshold)]
     pub fb_threshold: f32,
     /// Template refinement against drift.
-    #[arg(long, value_enum, default_value_t = Refine::Affine)]
+    #[arg(long, value_enum, default_value_t = if TrackOptions::default().step.refine.is_some() { Refine::Affine } else { Refine::None })]
     pub refine: Refine,
     /// Drop a feature whose aligned window's residual exceeds this share of its contrast.
-    #[arg(long, default_value_t = 0.7)]
+    #[arg(long, default_value_t = crate::track::refine::RefineOptions::default().max_residual)]
     pub max_residual: f32,
     /// Keep every candidate's track, with null after it is lost, not only complete ones.
-    #[arg(long)]
+    #[arg(long, id = "keep_partial")]
     pub all_tracks: bool,
     /// Remove the camera's motion, estimated from background corners.
-    #[arg(long, value_enum, default_value_t = StabilizeArg::Auto)]
+    #[arg(long, value_enum, default_value_t = TrackOptions::default().stabilize.into())]
     pub stabilize: StabilizeArg,
     #[command(flatten)]
     pub mask: MaskFlags,
@@ -299,13 +314,13 @@ pub struct ClusterArgs {
 #[derive(Debug, Args, Clone)]
 pub struct ClusterFlags {
     /// How position and velocity-angle distances combine.
-    #[arg(long, value_enum, default_value_t = CompositeArg::Rigid)]
+    #[arg(long, value_enum, default_value_t = ClusterOptions::default().distance.into())]
     pub distance: CompositeArg,
     /// The merge criterion.
-    #[arg(long, value_enum, default_value_t = LinkageArg::Ward)]
+    #[arg(long, value_enum, default_value_t = ClusterOptions::default().linkage.into())]
     pub linkage: LinkageArg,
     /// Reject frames whose mean distance is further than this many standard deviations from the mean.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = ClusterOptions::default().reject_sigmas)]
     pub reject_sigmas: f64,
     /// Cut the dendrogram into this many terminal groups.
     #[arg(long, conflicts_with = "cut_height")]
@@ -314,10 +329,10 @@ pub struct ClusterFlags {
     #[arg(long)]
     pub cut_height: Option<f64>,
     /// Fewest groups the automatic cut may choose.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = AUTO_GROUPS.0)]
     pub min_groups: usize,
     /// Most groups the automatic cut may choose.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = AUTO_GROUPS.1)]
     pub max_groups: usize,
     /// Further cuts to keep as levels of detail, for example 4,8,16.
     #[arg(long, value_delimiter = ',')]
@@ -328,16 +343,16 @@ pub struct ClusterFlags {
 #[derive(Debug, Args, Clone)]
 pub struct SkeletonFlags {
     /// How the joints are placed and moved: fitted to the tracks, or the paper's construction.
-    #[arg(long, value_enum, default_value_t = RigArg::Fitted)]
+    #[arg(long, value_enum, default_value_t = SkeletonOptions::default().rig.into())]
     pub rig: RigArg,
     /// How the skeleton gets its depth: from the plant's global ellipsoid, or none.
-    #[arg(long, value_enum, default_value_t = DepthArg::Auto)]
+    #[arg(long, value_enum, default_value_t = SkeletonOptions::default().depth.into())]
     pub depth: DepthArg,
     /// The trunk base in the image, pixels (default: the bottom centre of the plant's mask).
-    #[arg(long, value_name = "X,Y", allow_hyphen_values = true)]
+    #[arg(long, id = "base_px", value_name = "X,Y", allow_hyphen_values = true)]
     pub base: Option<Numbers<2>>,
     /// The plant's height in metres, which scales pixels to scene units.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = SkeletonOptions::default().plant_height)]
     pub plant_height: f64,
     /// A plane-edits file (JSON): per branch joint, an angle to turn its motion plane by.
     #[arg(long)]
@@ -346,10 +361,10 @@ pub struct SkeletonFlags {
     #[arg(long)]
     pub max_joints: Option<usize>,
     /// The USD time code of the clip's first frame (the studio convention's 1001 by default).
-    #[arg(long, default_value_t = crate::footage::STUDIO_FIRST_FRAME)]
+    #[arg(long, default_value_t = STUDIO_FIRST_FRAME)]
     pub start_frame: i64,
     /// The asset's root prim name (made a valid USD identifier).
-    #[arg(long, default_value = "Plant")]
+    #[arg(long, default_value = DEFAULT_NAME)]
     pub name: String,
 }
 
@@ -376,12 +391,12 @@ pub struct SynthMeshArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Roughly how many triangles (20,000 to over 1,000,000).
-    #[arg(long, default_value_t = 20_000)]
+    #[arg(long, default_value_t = TargetOptions::default().triangles)]
     pub triangles: usize,
     /// Branch generations above the trunk.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = TargetOptions::default().levels)]
     pub levels: usize,
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = TargetOptions::default().seed)]
     pub seed: u64,
     /// Write shrub.usda's leaves as a point instancer of three leaf-card prototypes (the OBJ,
     /// glTF and PLY hold the same cards as meshes).
@@ -414,16 +429,16 @@ pub struct BindArgs {
     #[arg(long, value_enum, default_value_t = FitArg::Height)]
     pub fit: FitArg,
     /// A world-from-skeleton matrix instead of --fit: 16 numbers, row-major as a .usda matrix4d.
-    #[arg(long, allow_hyphen_values = true, value_name = "M00,...,M33")]
+    #[arg(long, id = "world_from_skel", allow_hyphen_values = true, value_name = "M00,...,M33")]
     pub skeleton_transform: Option<Numbers<16>>,
     /// Weight falls as (1 / distance) to this power.
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = WeightOptions::default().dropoff)]
     pub dropoff: f64,
     /// Bones kept per point.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = WeightOptions::default().max_influences)]
     pub max_influences: usize,
     /// Passes of weight smoothing over mesh neighbours.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = WeightOptions::default().smooth)]
     pub smooth: usize,
     /// Bind every connected piece (a leaf card) wholly to its attachment point's strongest bone.
     #[arg(long)]
@@ -441,35 +456,29 @@ pub struct BindArgs {
     #[arg(long)]
     pub bake_dir: Option<PathBuf>,
     /// The root prim's name (made a valid USD identifier).
-    #[arg(long, default_value = "PlantAnim")]
+    #[arg(long, default_value = crate::pipeline::bind::DEFAULT_NAME)]
     pub name: String,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum RendererArg {
-    Mitsuba,
-    Povray,
 }
 
 #[derive(Debug, Args)]
 pub struct RenderArgs {
     /// The bound plant, from `windcap bind`.
     pub asset: PathBuf,
-    #[arg(long, value_enum, default_value_t = RendererArg::Povray)]
+    #[arg(long, value_enum, default_value_t = RendererArg::from(RenderOptions::default().renderer.kind()))]
     pub renderer: RendererArg,
-    #[arg(long, value_enum, default_value_t = CameraArg::Fixed)]
+    #[arg(long, value_enum, default_value_t = RenderOptions::default().camera.into())]
     pub camera: CameraArg,
     /// Frames by time code: 1001-1150, or 1001-1150x5 for every fifth (default: all).
     #[arg(long, value_name = "FIRST-LAST[xSTEP]")]
-    pub frames: Option<crate::render::batch::FrameSpec>,
+    pub frames: Option<crate::render::frames::FrameSpec>,
     /// Image size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "640x480", value_name = "WIDTHxHEIGHT")]
+    #[arg(long, default_value_t = Size([RenderOptions::default().width, RenderOptions::default().height]), value_name = "WIDTHxHEIGHT")]
     pub resolution: Size<usize>,
     /// Samples per pixel (POV-Ray: anti-aliasing depth about its square root).
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = RenderOptions::default().spp)]
     pub spp: usize,
     /// Renderer processes at once.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = RenderOptions::default().jobs)]
     pub jobs: usize,
     /// Render frames again even where their outputs are complete.
     #[arg(long)]
@@ -487,13 +496,13 @@ pub struct RenderArgs {
     #[arg(long, num_args = 2, value_names = ["KIND", "SCRIPT"])]
     pub emit_jobs: Option<Vec<String>>,
     /// The Mitsuba 3 program (default: mitsuba on PATH).
-    #[arg(long, default_value = "mitsuba")]
+    #[arg(long, default_value = MITSUBA_PROGRAM)]
     pub mitsuba: PathBuf,
     /// Mitsuba's variant: scalar_rgb, or llvm_ad_rgb where an LLVM Mitsuba accepts is installed.
-    #[arg(long, default_value = "scalar_rgb")]
+    #[arg(long, default_value = MITSUBA_VARIANT)]
     pub mitsuba_variant: String,
     /// The POV-Ray program.
-    #[arg(long, default_value = "povray")]
+    #[arg(long, default_value = POVRAY_PROGRAM)]
     pub povray: PathBuf,
     /// A scene template instead of windcap's (a copy of scenes/mitsuba.xml or scenes/povray.pov).
     #[arg(long)]
@@ -552,12 +561,12 @@ pub struct BatchArgs {
 #[derive(Debug, Args)]
 pub struct DemoArgs {
     /// Output folder.
-    #[arg(long, default_value = "demo_out")]
+    #[arg(long, default_value_os_t = crate::pipeline::demo::DemoOptions::default().out)]
     pub out: PathBuf,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = crate::pipeline::demo::DemoOptions::default().seed)]
     pub seed: u64,
     /// Frames of the synthetic clip.
-    #[arg(long, default_value_t = 150)]
+    #[arg(long, default_value_t = crate::pipeline::demo::DemoOptions::default().frames)]
     pub frames: usize,
 }
 
@@ -566,22 +575,22 @@ pub struct LoopArgs {
     /// The skeleton asset (.usda from extract, skeleton or retime; its .json beside it is read).
     pub skeleton: PathBuf,
     /// The cycle's length, frames.
-    #[arg(long, default_value_t = 120)]
+    #[arg(long, default_value_t = LoopOptions::default().length)]
     pub length: usize,
     /// How far the cycle may stray from --length for a closer seam, frames (default a tenth).
     #[arg(long)]
     pub tolerance: Option<usize>,
     /// Frames cross-faded at the end of the cycle into the frames before its start.
-    #[arg(long, default_value_t = 12)]
+    #[arg(long, default_value_t = LoopOptions::default().blend)]
     pub blend: usize,
     /// How many times the USD file repeats the cycle (`windcap scatter`'s offsets need 2).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = LoopOptions::default().repeats)]
     pub repeats: usize,
     /// The looped skeleton asset, .usda (a .json of the same name is written beside it).
     #[arg(long)]
     pub out: PathBuf,
     /// The asset's root prim name (made a valid USD identifier).
-    #[arg(long, default_value = "Plant")]
+    #[arg(long, default_value = DEFAULT_NAME)]
     pub name: String,
 }
 
@@ -590,19 +599,19 @@ pub struct RetimeArgs {
     /// The skeleton asset (.usda from extract, skeleton or loop; its .json beside it is read).
     pub skeleton: PathBuf,
     /// Sway strength: 0 holds the rest (mean) pose, 1 is the footage, 2 twice its sway.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = RetimeOptions::default().strength)]
     pub strength: f64,
     /// Mirror the sway left to right, so the wind blows the other way.
     #[arg(long)]
     pub mirror: bool,
     /// Playback speed: 2 plays twice as fast, 0.5 half as fast (resampled by slerp).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = RetimeOptions::default().speed)]
     pub speed: f64,
     /// The retimed skeleton asset, .usda (a .json of the same name is written beside it).
     #[arg(long)]
     pub out: PathBuf,
     /// The asset's root prim name (made a valid USD identifier).
-    #[arg(long, default_value = "Plant")]
+    #[arg(long, default_value = DEFAULT_NAME)]
     pub name: String,
 }
 
@@ -611,21 +620,21 @@ pub struct ScatterArgs {
     /// The bound plant (.usda from `windcap bind`), best bound to a loop (`windcap loop`).
     pub plant: PathBuf,
     /// How many plants.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = ScatterOptions::default().count)]
     pub count: usize,
     /// The ground area, WIDTHxDEPTH metres, centred on the origin.
-    #[arg(long, default_value = "10x10", value_name = "WIDTHxDEPTH")]
+    #[arg(long, default_value_t = Size(ScatterOptions::default().area), value_name = "WIDTHxDEPTH")]
     pub area: Size<f64>,
-    #[arg(long, default_value_t = 7)]
+    #[arg(long, default_value_t = ScatterOptions::default().seed)]
     pub seed: u64,
     /// The least distance between two plants, metres (default 0.75 sqrt(area / count)).
     #[arg(long)]
     pub spacing: Option<f64>,
     /// Each plant's scale is 1 plus a uniform draw in +-this.
-    #[arg(long, default_value_t = 0.15)]
+    #[arg(long, default_value_t = ScatterOptions::default().scale_jitter)]
     pub scale_jitter: f64,
     /// Each plant's sway strength is 1 plus a uniform draw in +-this (0: the footage's sway).
-    #[arg(long, default_value_t = 0.25)]
+    #[arg(long, default_value_t = ScatterOptions::default().strength_jitter)]
     pub strength_jitter: f64,
     /// Where levels of detail are judged from, X,Y,Z metres (default 1.6 m up, in front).
     #[arg(long, allow_hyphen_values = true, value_name = "X,Y,Z")]
@@ -640,6 +649,6 @@ pub struct ScatterArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// The root prim's name (made a valid USD identifier).
-    #[arg(long, default_value = "Patch")]
+    #[arg(long, default_value = PATCH_NAME)]
     pub name: String,
 }

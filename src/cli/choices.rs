@@ -1,6 +1,6 @@
 //! The command line's enumerated choices, each mirroring a library enum (the same variants,
-//! clap's derive here and a conversion into the library's type), so the library knows nothing
-//! of clap.
+//! clap's derive here and conversions both ways: into the library's type, and from its default
+//! for clap's), so the library knows nothing of clap.
 
 macro_rules! choice {
     ($(#[$meta:meta])* $name:ident => $lib:path { $($(#[$vmeta:meta])* $variant:ident),+ $(,)? }) => {
@@ -14,6 +14,14 @@ macro_rules! choice {
             fn from(c: $name) -> Self {
                 match c {
                     $($name::$variant => <$lib>::$variant),+
+                }
+            }
+        }
+
+        impl From<$lib> for $name {
+            fn from(c: $lib) -> Self {
+                match c {
+                    $(<$lib>::$variant => $name::$variant),+
                 }
             }
         }
@@ -71,6 +79,17 @@ choice! {
         Fitted,
         /// The paper's: groups at their centroids, rotations from each branch's direction.
         Paper,
+    }
+}
+
+choice! {
+    /// Which renderer draws the frames.
+    RendererArg => crate::render::renderer::RendererKind {
+        /// Mitsuba 3, a physically based path tracer.
+        Mitsuba,
+        /// POV-Ray 3.7, a ray tracer.
+        #[value(name = "povray")]
+        PovRay,
     }
 }
 

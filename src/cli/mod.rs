@@ -4,7 +4,6 @@
 //! [`flag`] maps the library's option names back to flags for error messages.
 
 pub mod args;
-pub mod batch;
 pub mod choices;
 mod outcome;
 pub mod values;
@@ -20,16 +19,16 @@ use crate::footage::{Clip, OpenOptions};
 use crate::mask::{Background, MaskOptions};
 use crate::pipeline::authoring::{SkeletonInOut, make_loop_asset, retime_asset, scatter_plant};
 use crate::pipeline::bind::{BindOptions, bind, synth_mesh};
-use crate::pipeline::extract::{ExtractOptions, SkeletonStageOptions};
+use crate::pipeline::extract::{ClipInput, ExtractOptions, SkeletonStageOptions};
 use crate::pipeline::outcome::Summary;
 use crate::pipeline::render::RenderJob;
-use crate::render::backends::{Renderer, RendererKind, SceneTemplate};
-use crate::render::batch::RenderOptions;
+use crate::render::renderer::{Renderer, RendererKind, SceneTemplate};
+use crate::render::frames::RenderOptions;
 use crate::skeleton::SkeletonOptions;
 use crate::skin::bind::Fit;
 use crate::track::TrackOptions;
 use args::{
-    BindArgs, ClipAndBackground, ClipArgs, ClusterFlags, Command, FitArg, MaskFlags, Refine, RenderArgs, RendererArg,
+    BindArgs, ClipAndBackground, ClusterFlags, Command, FitArg, MaskFlags, Refine, RenderArgs,
     SkeletonFlags, TrackFlags,
 };
 
@@ -150,7 +149,23 @@ pub(crate) fn execute(command: Command, json: bool) -> Result<Done> {
         }
         Command::Bind(a) => done(&bind(&bind_options(&a)?)?),
         Command::Batch(a) => {
-            let summary = batch::batch(&a)?;
+            use crate::pipeline::batch::{BatchRun, Stage, plan_batch, run_batch};
+            let how = match (&a.emit_jobs, &a.stage) {
+                (Some(kind), _) if kind != "slurm" => {
+                    return Err(Error::option("emit_jobs", format!("'{kind}': the farm kinds are: slurm")));
+                }
+                (Some(_), _) => BatchRun::EmitSlurm,
+                (None, Some(s)) if s == "summary" => BatchRun::Summary,
+                (None, Some(s)) => {
+                    let stage = Stage::named(s)?;
+                    let clip = a
+                        .clip_index
+                        .ok_or_else(|| Error::option("stage", "a stage runs for one clip: give --clip-index"))?;
+                    BatchRun::Stage { stage, clip }
+                }
+                (None, None) => BatchRun::Here { jobs: a.jobs },
+            };
+            let summary = run_batch(&plan_batch(&a.manifest, &a.out)?, how)?;
             Ok((summary.to_string(), summary.outcome(), summary.failure()))
         }
         Command::Render(a) => {
@@ -159,8 +174,8 @@ pub(crate) fn execute(command: Command, json: bool) -> Result<Done> {
         }
         Command::Loop(a) => {
             let io = SkeletonInOut { skeleton: a.skeleton, out: a.out, name: a.name };
-            let tolerance = a.tolerance.unwrap_or(a.length / 10);
-            let o = LoopOptions { length: a.length, tolerance, blend: a.blend, repeats: a.repeats };
+            let cycle = LoopOptions::for_length(a.length);
+            let o = LoopOptions { tolerance: a.tolerance.unwrap_or(cycle.tolerance), blend: a.blend, repeats: a.repeats, ..cycle };
             done(&make_loop_asset(&io, &o)?)
         }
         Command::Retime(a) => {
@@ -170,7 +185,7 @@ pub(crate) fn execute(command: Command, json: bool) -> Result<Done> {
         }
         Command::Scatter(a) => {
             let area = a.area.0;
-            let camera = a.camera.map_or([0.0, 1.6, 1.5 * area[1]], |c| c.0);
+            let camera = a.camera.map_or(ScatterOptions::camera_for_area(area), |c| c.0);
             let o = ScatterOptions {
                 count: a.count,
                 area,
@@ -193,24 +208,18 @@ pub(crate) fn execute(command: Command, json: bool) -> Result<Done> {
     }
 }
 
-/// The flag of the library option `field`: its name with dashes, unless named otherwise.
+/// The flag of the library option `field`, as clap knows it: the argument whose id is the
+/// field's name (`args.rs` gives a flag named otherwise its field's id); a field no flag sets
+/// shows as its name with dashes.
 pub fn flag(field: &str) -> String {
-    let name = match field {
-        "base_px" => "base",
-        "world_from_skel" => "skeleton-transform",
-        "candidates_factor" => "candidates",
-        "keep_partial" => "all-tracks",
-        "half_window" => "window",
-        "max_iterations" => "iterations",
-        "clean_radius" => "clean",
-        "leaves_per_terminal" => "leaves",
-        "noise_sigma" => "noise",
-        "shake_px" => "shake",
-        "size" => "width/--height",
-        "group_range" => "min-groups/--max-groups",
-        other => return format!("--{}", other.replace('_', "-")),
-    };
-    format!("--{name}")
+    use clap::CommandFactory as _;
+    let cli = args::Cli::command();
+    let long = std::iter::once(&cli)
+        .chain(cli.get_subcommands())
+        .flat_map(|c| c.get_arguments())
+        .find(|a| a.get_id() == field)
+        .and_then(|a| a.get_long().map(str::to_string));
+    format!("--{}", long.unwrap_or_else(|| field.replace('_', "-")))
 }
 
 /// Shows each warning on standard error, its option names as flags.
@@ -220,21 +229,19 @@ fn warn<'a>(warnings: impl IntoIterator<Item = &'a String>) {
     }
 }
 
-fn open_options(a: &ClipArgs) -> OpenOptions {
-    OpenOptions { frames: a.frames, fps: a.fps, deinterlace: a.deinterlace.map(Into::into) }
+fn clip_input(input: &ClipAndBackground) -> ClipInput {
+    let a = &input.clip;
+    ClipInput {
+        clip: a.clip.clone(),
+        open: OpenOptions { frames: a.frames, fps: a.fps, deinterlace: a.deinterlace.map(Into::into) },
+        background: input.background.clone(),
+        matte: input.matte.clone(),
+    }
 }
 
-/// Opens the plant clip and its background (the same reading options, all its frames).
+/// Opens the plant clip and its background.
 fn open_clip_and_background(input: &ClipAndBackground) -> Result<(Clip, Background)> {
-    let open = open_options(&input.clip);
-    let plant = Clip::open(&input.clip.clip, &open)?;
-    let background = match (&input.background, &input.matte) {
-        (Some(b), _) if b.as_os_str() == "median" => Background::Median,
-        (Some(b), _) => Background::Clip(Clip::open(b, &OpenOptions { frames: None, ..open })?),
-        (None, Some(m)) => Background::Matte(Clip::open(m, &OpenOptions { fps: None, deinterlace: None, ..open })?),
-        (None, None) => Background::Segment,
-    };
-    Ok((plant, background))
+    crate::pipeline::extract::open_clip_and_background(&clip_input(input))
 }
 
 fn mask_options(a: &MaskFlags) -> MaskOptions {
@@ -338,10 +345,7 @@ fn render_options(a: &RenderArgs) -> Result<RenderOptions> {
         1 => p.to_path_buf(),
         _ => std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()),
     };
-    let kind = match a.renderer {
-        RendererArg::Mitsuba => RendererKind::Mitsuba,
-        RendererArg::Povray => RendererKind::PovRay,
-    };
+    let kind = RendererKind::from(a.renderer);
     let template = a.scene_template.as_deref().map(|p| SceneTemplate::read(p, kind)).transpose()?;
     let renderer = match kind {
         RendererKind::Mitsuba => {
@@ -381,4 +385,70 @@ fn render(a: &RenderArgs) -> Result<crate::pipeline::render::RenderSummary> {
         assemble: a.assemble,
     };
     crate::pipeline::render::render(&job)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::{CommandFactory as _, Parser as _};
+
+    fn parse(words: &[&str]) -> Command {
+        args::Cli::try_parse_from(std::iter::once("windcap").chain(words.iter().copied())).unwrap().command
+    }
+
+    #[test]
+    fn the_command_line_is_well_formed() {
+        args::Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn a_command_given_no_options_resolves_to_the_librarys_defaults() {
+        let Command::Extract(a) = parse(&["extract", "clip", "--out", "o"]) else { panic!() };
+        let o = ExtractOptions {
+            track: track_options(&a.track).unwrap(),
+            cluster: cluster_options(&a.cluster),
+            skeleton: skeleton_options(&a.skeleton).unwrap(),
+        };
+        assert_eq!(o, ExtractOptions::default());
+        assert_eq!(clip_input(&a.input).open, OpenOptions::default());
+        let Command::Mask(a) = parse(&["mask", "clip", "--out", "o"]) else { panic!() };
+        assert_eq!(MaskOptions { start_time_code: a.start_frame, ..mask_options(&a.mask) }, MaskOptions::default());
+        let Command::Bind(a) = parse(&["bind", "--skeleton", "s.usda", "--mesh", "m.glb", "--out", "p.usda"]) else {
+            panic!()
+        };
+        let expected = BindOptions::new("s.usda".into(), "m.glb".into(), "p.usda".into());
+        assert_eq!(bind_options(&a).unwrap(), expected);
+        let Command::Render(a) = parse(&["render", "p.usda", "--out", "r"]) else { panic!() };
+        assert_eq!(render_options(&a).unwrap(), RenderOptions::default());
+        let Command::Loop(a) = parse(&["loop", "s.usda", "--out", "l.usda"]) else { panic!() };
+        let o = LoopOptions::for_length(a.length);
+        assert_eq!((o, a.blend, a.repeats, a.name.as_str()), (LoopOptions::default(), 12, 2, "Plant"));
+        let Command::Retime(a) = parse(&["retime", "s.usda", "--out", "r.usda"]) else { panic!() };
+        assert_eq!(RetimeOptions { strength: a.strength, mirror: a.mirror, speed: a.speed }, RetimeOptions::default());
+        let Command::Synth(a) = parse(&["synth", "--out", "s"]) else { panic!() };
+        let d = crate::synth::SynthOptions::default();
+        assert_eq!((a.width, a.height, a.frames, a.seed, a.leaves, a.noise), (d.width, d.height, d.frames, d.seed, 36, 0.01));
+        let Command::Scatter(a) = parse(&["scatter", "p.usda", "--out", "patch.usda"]) else { panic!() };
+        let d = ScatterOptions::default();
+        assert_eq!((a.count, a.area.0, a.seed, a.scale_jitter, a.strength_jitter), (d.count, d.area, d.seed, 0.15, 0.25));
+    }
+
+    #[test]
+    fn library_options_show_as_the_flags_clap_knows() {
+        for (field, shown) in [
+            ("half_window", "--window"),
+            ("candidates_factor", "--candidates"),
+            ("keep_partial", "--all-tracks"),
+            ("clean_radius", "--clean"),
+            ("base_px", "--base"),
+            ("world_from_skel", "--skeleton-transform"),
+            ("leaves_per_terminal", "--leaves"),
+            ("plant_height", "--plant-height"),
+            ("min_groups", "--min-groups"),
+            ("chunk_index", "--chunk-index"),
+            ("shutter", "--shutter"),
+        ] {
+            assert_eq!(flag(field), shown, "{field}");
+        }
+    }
 }

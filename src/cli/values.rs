@@ -16,6 +16,12 @@ impl<T: FromStr + Copy> FromStr for Size<T> {
     }
 }
 
+impl<T: std::fmt::Display> std::fmt::Display for Size<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}x{}", self.0[0], self.0[1])
+    }
+}
+
 /// Exactly `N` finite numbers written `A,B,...` (a point, a matrix).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Numbers<const N: usize>(pub [f64; N]);

@@ -112,7 +112,10 @@ pub fn choose_group_count(merges: &[Merge], paths: &Paths, min: usize, max: usiz
     let n = merges.len() + 1;
     let max = max.min(n);
     if min < 2 || min > max {
-        return Err(Error::option("group_range", format!("no group count between {min} and {max} for {n} features")));
+        return Err(Error::option(
+            "min_groups",
+            format!("no group count between {min} and {max} ({}) for {n} features", crate::error::option_ref("max_groups")),
+        ));
     }
     if let Some(k) = (min..=max).find(|&k| k < n && merges[n - k - 1].height <= 0.0) {
         return Ok((k, Choice::Exact));
@@ -202,6 +205,6 @@ mod tests {
         let (k, choice) = choose_group_count(&m, &paths, 2, 8).unwrap();
         assert_eq!(k, 3, "{choice:?}");
         assert!(matches!(choice, Choice::Motion(e) if e > 0.99), "{choice:?}");
-        assert!(choose_group_count(&m, &paths, 1, 8).unwrap_err().to_string().contains("group_range"));
+        assert!(choose_group_count(&m, &paths, 1, 8).unwrap_err().to_string().contains("min_groups"));
     }
 }

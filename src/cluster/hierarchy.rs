@@ -23,7 +23,7 @@ pub enum Cut {
 }
 
 /// The choices of the cluster stage.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ClusterOptions {
     pub distance: Composite,
     pub linkage: Linkage,
@@ -36,13 +36,16 @@ pub struct ClusterOptions {
     pub save_distances: Option<std::path::PathBuf>,
 }
 
+/// The fewest and most groups the automatic cut may choose by default.
+pub const AUTO_GROUPS: (usize, usize) = (3, 16);
+
 impl Default for ClusterOptions {
     fn default() -> Self {
         Self {
             distance: Composite::Rigid,
             linkage: Linkage::Ward,
             reject_sigmas: 2.0,
-            cut: Cut::Auto { min: 3, max: 16 },
+            cut: Cut::Auto { min: AUTO_GROUPS.0, max: AUTO_GROUPS.1 },
             lod: Vec::new(),
             save_distances: None,
         }

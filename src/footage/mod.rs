@@ -92,7 +92,7 @@ pub struct ClipInfo {
 }
 
 /// How to open a clip: the choices a user makes on the command line.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct OpenOptions {
     /// Only these frame numbers (inclusive).
     pub frames: Option<FrameRange>,

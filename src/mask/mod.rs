@@ -166,7 +166,7 @@ impl Masker {
 }
 
 /// The choices of the mask stage.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct MaskOptions {
     /// The probability mass of the background Gaussian counted as background.
     pub confidence: f64,

@@ -19,6 +19,11 @@ use crate::usd::skel_read::read_skeleton_asset;
 use crate::usd::tokens::PLACEMENT_CUSTOM_DATA;
 use crate::usd::usda::Timing;
 
+/// A skeleton asset's root prim name when none is given.
+pub const DEFAULT_NAME: &str = "Plant";
+/// A patch's root prim name when none is given.
+pub const PATCH_NAME: &str = "Patch";
+
 /// A skeleton asset in and another out, with the output's root prim name.
 #[derive(Debug, Clone)]
 pub struct SkeletonInOut {

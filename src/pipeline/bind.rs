@@ -19,7 +19,7 @@ use crate::skin::weights::{WeightOptions, Weights};
 use crate::usd::binding::{BoundLevel, BoundPlantUsd, write_bound_usda};
 
 /// `windcap bind`'s choices.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct BindOptions {
     /// The skeleton asset (`.usda`; the `.json` beside it is read).
     pub skeleton: PathBuf,
@@ -39,6 +39,27 @@ pub struct BindOptions {
     /// The root prim's name.
     pub name: String,
 }
+
+impl BindOptions {
+    /// Binds `mesh` to `skeleton` into `out` with the default fit, weights and name.
+    pub fn new(skeleton: PathBuf, mesh: PathBuf, out: PathBuf) -> Self {
+        Self {
+            skeleton,
+            mesh,
+            out,
+            fit: Fit::Height,
+            weights: WeightOptions::default(),
+            flatten: false,
+            gltf: None,
+            bake_frames: Vec::new(),
+            bake_dir: None,
+            name: DEFAULT_NAME.into(),
+        }
+    }
+}
+
+/// The bound plant's root prim name when none is given.
+pub const DEFAULT_NAME: &str = "PlantAnim";
 
 /// What `windcap bind` did.
 pub struct BindSummary {

@@ -14,8 +14,8 @@ use crate::pipeline::authoring::{SkeletonInOut, make_loop_asset, scatter_plant};
 use crate::pipeline::bind::{BindOptions, bind_loaded, synth_mesh};
 use crate::pipeline::extract::{SkeletonStageOptions, cluster, mask, skeleton, track};
 use crate::pipeline::outcome::{Outcome, Summary, files_in, outcome};
-use crate::render::backends::Renderer;
-use crate::render::batch::{FrameSpec, RenderOptions, render_batch};
+use crate::render::renderer::Renderer;
+use crate::render::frames::{FrameSpec, RenderOptions, render_batch};
 use crate::render::scene::CameraMove;
 use crate::skeleton::SkeletonOptions;
 use crate::skin::bind::Fit;
@@ -30,6 +30,12 @@ pub struct DemoOptions {
     pub seed: u64,
     /// Frames of the synthetic clip.
     pub frames: usize,
+}
+
+impl Default for DemoOptions {
+    fn default() -> Self {
+        Self { out: PathBuf::from("demo_out"), seed: 1, frames: SynthOptions::default().frames }
+    }
 }
 
 /// Runs the demo, telling `say` what each step does and did.
@@ -102,15 +108,11 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary>
         count: 16,
         area,
         seed: o.seed,
-        spacing: None,
-        scale_jitter: 0.15,
-        strength_jitter: 0.25,
-        camera: [0.0, 1.6, 1.5 * area[1]],
-        lod_distances: None,
-        frames: None,
+        camera: ScatterOptions::camera_for_area(area),
+        ..ScatterOptions::default()
     };
     let patch = out.join("patch.usda");
-    say(scatter_plant(&loop_bind.out, &scatter, &patch, "Patch")?.to_string());
+    say(scatter_plant(&loop_bind.out, &scatter, &patch, crate::pipeline::authoring::PATCH_NAME)?.to_string());
     if rendered {
         demo_render(&patch, CameraMove::Overview, &out.join("renders_patch"), "10/10", say)?;
     }

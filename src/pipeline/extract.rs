@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use crate::cluster::distance::Paths;
 use crate::cluster::hierarchy::{ClusterOptions, Features, Hierarchy, cluster_features};
 use crate::error::{Error, Result};
-use crate::footage::Clip;
+use crate::footage::{Clip, OpenOptions};
 use crate::mask::{Background, MaskOptions, MaskReport, run_mask};
 use crate::skeleton::{SkeletonOptions, build_skeleton, skeleton_from_fits};
 use crate::track::{TrackOptions, Tracks, track_clip, write_overlays, write_tracks};
@@ -27,6 +27,33 @@ impl fmt::Display for MaskSummary {
         let r = &self.report;
         write!(f, "mask: {} frames, {:.1}% plant on average -> {}", r.frames, 100.0 * r.coverage, self.out.display())
     }
+}
+
+/// A plant clip to open, and what tells the plant from its background.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClipInput {
+    pub clip: PathBuf,
+    pub open: OpenOptions,
+    /// A background-only clip, or `median` (the clip's temporal median).
+    pub background: Option<PathBuf>,
+    /// The plant's matte, a still or a frame per frame (when there is no background).
+    pub matte: Option<PathBuf>,
+}
+
+/// Opens the plant clip and its background (the same reading options, all its frames); with
+/// neither a background nor a matte, windcap segments the plant itself.
+pub fn open_clip_and_background(input: &ClipInput) -> Result<(Clip, Background)> {
+    let open = &input.open;
+    let plant = Clip::open(&input.clip, open)?;
+    let background = match (&input.background, &input.matte) {
+        (Some(b), _) if b.as_os_str() == "median" => Background::Median,
+        (Some(b), _) => Background::Clip(Clip::open(b, &OpenOptions { frames: None, ..open.clone() })?),
+        (None, Some(m)) => {
+            Background::Matte(Clip::open(m, &OpenOptions { fps: None, deinterlace: None, ..open.clone() })?)
+        }
+        (None, None) => Background::Segment,
+    };
+    Ok((plant, background))
 }
 
 /// Masks `clip` against `background` into `out`.
@@ -198,15 +225,26 @@ fn first_frame_or_black(clip: Option<&Clip>, tracks: &Tracks) -> Result<image::R
 }
 
 /// The skeleton stage's choices beyond the fit's.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SkeletonStageOptions {
     pub fit: SkeletonOptions,
     /// At most this many joints: the cut coarsened until it fits, finer levels left out.
     pub max_joints: Option<usize>,
-    /// The USD time code of the clip's first frame (default its own first frame number).
+    /// The USD time code of the clip's first frame (`None`: its own first frame number).
     pub start_time_code: Option<i64>,
     /// The asset's root prim name.
     pub name: String,
+}
+
+impl Default for SkeletonStageOptions {
+    fn default() -> Self {
+        Self {
+            fit: SkeletonOptions::default(),
+            max_joints: None,
+            start_time_code: Some(crate::footage::STUDIO_FIRST_FRAME),
+            name: crate::pipeline::authoring::DEFAULT_NAME.into(),
+        }
+    }
 }
 
 /// What `windcap skeleton` did.
@@ -220,7 +258,7 @@ pub struct SkeletonSummary {
     pub units_per_pixel: f64,
     pub file: PathBuf,
     /// The capture report of the chosen cut (written as `report.json` and `report.png`).
-    pub report: crate::skeleton::report::Report,
+    pub report: crate::report::Report,
 }
 
 impl fmt::Display for SkeletonSummary {
@@ -267,7 +305,7 @@ pub fn skeleton(
     let chosen = &fits[0];
     let first = first_frame_or_black(clip, tracks)?;
     crate::skeleton::picture::write_skeleton_png(&out.join("skeleton.png"), first.clone(), chosen)?;
-    let report = crate::skeleton::report::capture_report(tracks, hierarchy, chosen, &skeleton);
+    let report = crate::report::capture_report(tracks, hierarchy, chosen, &skeleton);
     crate::output::write_json(&out.join("report.json"), &report)?;
     let by_id: std::collections::HashMap<usize, [f32; 2]> =
         tracks.features.iter().filter_map(|t| Some((t.id, t.positions[0]?))).collect();
@@ -300,7 +338,7 @@ fn runs_off_the_bottom(tracks: &Tracks) -> bool {
 }
 
 /// `windcap extract`'s choices: every stage's.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct ExtractOptions {
     pub track: TrackOptions,
     pub cluster: ClusterOptions,
@@ -341,10 +379,10 @@ impl fmt::Display for ExtractSummary {
             f,
             "  rig fidelity     {} ({} of the motion, {} beyond one rigid similarity; a similarity per group: {}, {})",
             r.grade,
-            crate::skeleton::report::percent(rig.explained),
-            crate::skeleton::report::percent(rig.beyond_one_similarity),
-            crate::skeleton::report::percent(best.explained),
-            crate::skeleton::report::percent(best.beyond_one_similarity)
+            crate::report::percent(rig.explained),
+            crate::report::percent(rig.beyond_one_similarity),
+            crate::report::percent(best.explained),
+            crate::report::percent(best.beyond_one_similarity)
         )?;
         write!(f, "  files            {}", self.out.display())?;
         for name in EXTRACT_FILES {
@@ -429,7 +467,7 @@ impl Summary for ExtractSummary {
 }
 
 /// The camera line of the summary.
-fn camera_words(c: &crate::skeleton::report::CameraReport) -> String {
+fn camera_words(c: &crate::report::CameraReport) -> String {
     if c.stabilized {
         format!("moved {:.2} px RMS, removed ({} background corners agreeing)", c.rms_px, c.references)
     } else {

@@ -7,6 +7,8 @@
 //! a synthetic clip). The stages below it know nothing of each other's files.
 
 pub mod authoring;
+pub mod batch;
+pub mod batch_summary;
 pub mod bind;
 pub mod demo;
 pub mod extract;

@@ -8,7 +8,7 @@ use serde_json::json;
 
 use crate::error::{Error, Result};
 use crate::pipeline::outcome::{Outcome, Summary, outcome};
-use crate::render::batch::{RenderOptions, RenderReport, render_batch, write_movie};
+use crate::render::frames::{RenderOptions, RenderReport, render_batch, write_movie};
 
 /// What `windcap render` did.
 pub enum RenderSummary {
@@ -72,10 +72,7 @@ pub struct RenderJob<'a> {
 pub fn render(job: &RenderJob) -> Result<RenderSummary> {
     let asset = crate::render::asset::read_asset(job.asset)?;
     if let Some(script) = job.slurm_script {
-        let exe =
-            std::env::current_exe().map_err(|e| Error::io(Path::new("windcap"), "find the running program", e))?;
-        let written =
-            crate::render::farm::write_slurm_script(job.asset, &asset, job.options, job.out, script, &exe, job.movie)?;
+        let written = crate::render::farm::write_slurm_script(job.asset, &asset, job.options, job.out, script, job.movie)?;
         return Ok(RenderSummary::Farm {
             tasks: written.tasks,
             script: written.path,
@@ -84,7 +81,7 @@ pub fn render(job: &RenderJob) -> Result<RenderSummary> {
         });
     }
     let report = match job.assemble {
-        true => crate::render::batch::assemble(&asset, job.options, job.out)?,
+        true => crate::render::frames::assemble(&asset, job.options, job.out)?,
         false => render_batch(&asset, job.options, job.out)?,
     };
     let movie = if job.movie { Some(write_movie(job.out, &report.previews, asset.fps)?) } else { None };
@@ -123,7 +120,7 @@ impl Summary for RenderSummary {
                 // A farm task leaves the contact sheet to the job after the array.
                 let mut outputs: Vec<PathBuf> =
                     Some(out.join("contact_sheet.png")).filter(|p| p.is_file()).into_iter().collect();
-                outputs.extend(report.rendered.iter().map(|&c| crate::render::batch::frame_files(out, c).0));
+                outputs.extend(report.rendered.iter().map(|&c| crate::render::frames::frame_files(out, c).0));
                 outputs.extend(movie.clone());
                 let failed_frames = report.failed.iter().map(|(c, _)| *c).collect();
                 Outcome { failed_frames, ..outcome("render", outputs, counts) }

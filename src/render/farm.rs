@@ -1,15 +1,17 @@
-//! The render as farm jobs: a Slurm job-array script, one array task per chunk of frames, each
-//! task a `windcap render` of its chunk with the same resolved options (renderer, program,
-//! variant, scene template, camera, frames, size, samples). Tasks are independent, safe to run
-//! in any order and to re-run: finished frames are skipped. A second job, submitted to run after
-//! every task has succeeded, assembles the contact sheet and the movie.
+//! The render as farm jobs: a Slurm job array, one task per chunk of frames, each task a
+//! `windcap render` of its chunk with the same resolved options (renderer, program, variant,
+//! scene template, camera, frames, size, samples). Tasks are independent, safe to run in any
+//! order and to re-run: finished frames are skipped. A second job, submitted to run after every
+//! task has succeeded, assembles the contact sheet and the movie. The scripts are written by
+//! [`crate::farm`].
 
 use std::path::{Path, PathBuf};
 
-use crate::error::{Error, Result};
+use crate::error::Result;
+use crate::farm::{After, Invocation, SlurmJob, write_job, write_submit};
 use crate::render::asset::RenderAsset;
-use crate::render::backends::Renderer;
-use crate::render::batch::{RenderOptions, chunks, frame_codes};
+use crate::render::renderer::Renderer;
+use crate::render::frames::{RenderOptions, chunks, frame_codes};
 use crate::render::scene::CameraMove;
 
 /// The frames per task when the options name no chunk size.
@@ -27,73 +29,59 @@ pub struct FarmScript {
     pub submit: PathBuf,
 }
 
-fn absolute(p: &Path) -> Result<PathBuf> {
-    std::path::absolute(p).map_err(|e| Error::io(p, "resolve", e))
-}
-
-/// A program given by a path (not a name looked up on PATH), made absolute.
-fn program(p: &Path) -> Result<PathBuf> {
-    if p.components().count() > 1 { absolute(p) } else { Ok(p.to_path_buf()) }
-}
-
-/// `p` quoted for a shell script.
-pub(crate) fn quote(p: &Path) -> String {
-    format!("'{}'", p.display().to_string().replace('\'', "'\\''"))
-}
-
-/// The `windcap render` arguments (after the subcommand) of one task of `o`, its chunk index
-/// left to the task.
-fn task_arguments(asset_path: &Path, o: &RenderOptions, size: usize, spec: (i64, i64), out: &Path) -> Result<String> {
-    let mut args = vec![quote(&absolute(asset_path)?), format!("--renderer {}", o.renderer.name())];
+/// The `windcap render` command of a task of `o` over the time codes `spec` in chunks of
+/// `size`, its chunk left to the task.
+fn task_command(asset_path: &Path, o: &RenderOptions, size: usize, spec: (i64, i64), out: &Path) -> Result<Invocation> {
     let camera = match o.camera {
         CameraMove::Fixed => "fixed",
         CameraMove::Turntable => "turntable",
         CameraMove::Overview => "overview",
     };
     let step = o.frames.map_or(1, |f| f.step);
-    args.extend([
-        format!("--camera {camera}"),
-        format!("--frames {}-{}x{step}", spec.0, spec.1),
-        format!("--resolution {}x{}", o.width, o.height),
-        format!("--spp {}", o.spp),
-        format!("--jobs {}", o.jobs),
-        format!("--chunk {size}"),
-        format!("--out {}", quote(out)),
-    ]);
+    let mut c = Invocation::windcap("render")?
+        .path(asset_path)
+        .flag("--renderer", o.renderer.name())
+        .flag("--camera", camera)
+        .flag("--frames", format!("{}-{}x{step}", spec.0, spec.1))
+        .flag("--resolution", format!("{}x{}", o.width, o.height))
+        .flag("--spp", o.spp)
+        .flag("--jobs", o.jobs)
+        .flag("--chunk", size)
+        .arg("--out")
+        .path(out);
     let template = match &o.renderer {
-        Renderer::Mitsuba { program: p, variant, template } => {
-            args.push(format!("--mitsuba {} --mitsuba-variant {variant}", quote(&program(p)?)));
+        Renderer::Mitsuba { program, variant, template } => {
+            c = c.arg("--mitsuba").program(program).flag("--mitsuba-variant", variant);
             template
         }
-        Renderer::PovRay { program: p, template } => {
-            args.push(format!("--povray {}", quote(&program(p)?)));
+        Renderer::PovRay { program, template } => {
+            c = c.arg("--povray").program(program);
             template
         }
     };
     if let Some(t) = template {
-        args.push(format!("--scene-template {}", quote(&absolute(&t.path)?)));
+        c = c.arg("--scene-template").path(&t.path);
     }
     if o.force {
-        args.push("--force".into());
+        c = c.arg("--force");
     }
     if !o.keep_scenes {
-        args.push("--discard-scenes".into());
+        c = c.arg("--discard-scenes");
     }
-    Ok(args.join(" "))
+    Ok(c)
 }
 
 /// Writes `script`: a Slurm job array rendering the frames `o` asks of the asset at
-/// `asset_path` into `out`, one task per chunk of `o.chunk`'s size (or [`DEFAULT_CHUNK`]),
-/// each running the windcap program `exe`; beside it `NAME.finish.sh`, the job that assembles
-/// the contact sheet (and, with `movie`, the movie) once every task has succeeded, and
-/// `NAME.submit.sh`, which submits the array and then the finish job depending on it.
+/// `asset_path` into `out`, one task per chunk of `o.chunk`'s size (or [`DEFAULT_CHUNK`]);
+/// beside it `NAME.finish.sh`, the job that assembles the contact sheet (and, with `movie`,
+/// the movie) once every task has succeeded, and `NAME.submit.sh`, which submits the array and
+/// then the finish job depending on it.
 pub fn write_slurm_script(
     asset_path: &Path,
     asset: &RenderAsset,
     o: &RenderOptions,
     out: &Path,
     script: &Path,
-    exe: &Path,
     movie: bool,
 ) -> Result<FarmScript> {
     let size = o.chunk.map_or(DEFAULT_CHUNK, |(size, _)| size).max(1);
@@ -103,60 +91,45 @@ pub fn write_slurm_script(
         None => (codes[0], codes[codes.len() - 1]),
     };
     let tasks = chunks(&codes, size).len();
-    let out = absolute(out)?;
-    let text = format!(
-        "#!/bin/bash\n# windcap render as a Slurm job array: {tasks} task(s) of up to {size} frame(s) each,\n# \
-         independent, safe to run in any order and to re-run (finished frames are skipped).\n\
-         #SBATCH --job-name=windcap-render\n#SBATCH --array=0-{}\n#SBATCH --output={}/logs/slurm-%A_%a.log\n\
-         set -euo pipefail\nmkdir -p {}/logs\nexec {} render {} --chunk-index \"${{SLURM_ARRAY_TASK_ID:?run as a Slurm array task}}\"\n",
-        tasks - 1,
-        out.display(),
-        quote(&out),
-        quote(exe),
-        task_arguments(asset_path, o, size, spec, &out)?,
-    );
-    // Slurm opens the array's log files before the script runs: their folder must exist.
-    crate::output::create_dir(&out.join("logs"))?;
-    write_executable(script, &text)?;
+    let array = SlurmJob {
+        name: "windcap-render".into(),
+        about: format!(
+            "windcap render as a Slurm job array: {tasks} task(s) of up to {size} frame(s) each,\n\
+             independent, safe to run in any order and to re-run (finished frames are skipped)."
+        ),
+        tasks: Some(tasks),
+        log: out.join("logs/slurm-%A_%a.log"),
+        command: task_command(asset_path, o, size, spec, out)?.task_index("--chunk-index"),
+    };
+    write_job(script, &array)?;
     let sibling = |kind: &str| {
         let stem = script.file_stem().map_or_else(|| "render".into(), |s| s.to_string_lossy().into_owned());
         script.with_file_name(format!("{stem}.{kind}.sh"))
     };
     let (finish, submit) = (sibling("finish"), sibling("submit"));
     // The last job renders nothing: nothing to force.
-    let mut assemble = task_arguments(asset_path, &RenderOptions { force: false, ..o.clone() }, size, spec, &out)?;
+    let mut assemble = task_command(asset_path, &RenderOptions { force: false, ..o.clone() }, size, spec, out)?;
     if movie {
-        assemble.push_str(" --movie");
+        assemble = assemble.arg("--movie");
     }
-    let finish_text = format!(
-        "#!/bin/bash\n# windcap render's last job: the contact sheet{} of the frames the array rendered,\n# \
-         submitted to run once every task of the array has succeeded.\n\
-         #SBATCH --job-name=windcap-render-finish\n#SBATCH --output={}/logs/slurm-finish-%j.log\n\
-         set -euo pipefail\nexec {} render {assemble} --assemble\n",
-        if movie { " and the movie" } else { "" },
-        out.display(),
-        quote(exe),
-    );
-    write_executable(&finish, &finish_text)?;
-    let script_abs = absolute(script)?;
-    let finish_abs = absolute(&finish)?;
-    let submit_text = format!(
-        "#!/bin/bash\n# Submits windcap's render: the job array, then its last job once every task has\n# \
-         succeeded (afterok). Prints the two job ids.\nset -euo pipefail\n\
-         array=\"$(sbatch --parsable {})\"\narray=\"${{array%%;*}}\"\n\
-         finish=\"$(sbatch --parsable --dependency=afterok:\"$array\" {})\"\necho \"$array ${{finish%%;*}}\"\n",
-        quote(&script_abs),
-        quote(&finish_abs),
-    );
-    write_executable(&submit, &submit_text)?;
+    let last = SlurmJob {
+        name: "windcap-render-finish".into(),
+        about: format!(
+            "windcap render's last job: the contact sheet{} of the frames the array rendered,\n\
+             submitted to run once every task of the array has succeeded.",
+            if movie { " and the movie" } else { "" }
+        ),
+        tasks: None,
+        log: out.join("logs/slurm-finish-%j.log"),
+        command: assemble.arg("--assemble"),
+    };
+    write_job(&finish, &last)?;
+    write_submit(
+        &submit,
+        "Submits windcap's render: the job array, then its last job once every task has\n\
+         succeeded (afterok). Prints each job's name and id.",
+        &[("render", script), ("finish", &finish)],
+        After::Ok,
+    )?;
     Ok(FarmScript { path: script.to_path_buf(), tasks, finish, submit })
-}
-
-/// Writes the script `text` as `path`, atomically, and makes it executable.
-pub(crate) fn write_executable(path: &Path, text: &str) -> Result<()> {
-    crate::output::write_atomic(path, |w| w.write_all(text.as_bytes()))?;
-    #[cfg(unix)]
-    std::fs::set_permissions(path, std::os::unix::fs::PermissionsExt::from_mode(0o755))
-        .map_err(|e| Error::io(path, "make executable", e))?;
-    Ok(())
 }

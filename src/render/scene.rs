@@ -6,8 +6,10 @@
 use nalgebra::{Rotation3, Vector3};
 
 /// How the camera moves over the frames.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum CameraMove {
+    #[default]
     /// A front view, like the footage, framing the plant over the whole clip.
     Fixed,
     /// A full orbit about the plant over the frame range.

@@ -22,7 +22,6 @@ pub mod fit;
 pub mod json;
 pub mod model;
 pub mod picture;
-pub mod report;
 pub mod rig;
 pub mod topology;
 
@@ -59,7 +58,7 @@ pub enum Rig {
 }
 
 /// The choices of the skeleton stage.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SkeletonOptions {
     pub rig: Rig,
     pub depth: Depth,

@@ -95,7 +95,7 @@ fn error_colour(t: f64) -> Rgb<u8> {
 pub fn write_report_png(
     path: &Path,
     background: RgbImage,
-    report: &crate::skeleton::report::Report,
+    report: &crate::report::Report,
     at: &dyn Fn(usize) -> Option<[f32; 2]>,
 ) -> Result<()> {
     let mut img = background;

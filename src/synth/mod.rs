@@ -278,7 +278,10 @@ impl Shot {
 fn check(o: &SynthOptions) -> Result<()> {
     let bad = |field: &str, why: String| Err(Error::option(field, why));
     if o.width < 64 || o.height < 48 || o.width > 16384 || o.height > 16384 {
-        return bad("size", format!("{}x{} is outside 64x48 to 16384x16384", o.width, o.height));
+        return bad(
+            "width",
+            format!("{}x{} (with {}) is outside 64x48 to 16384x16384", o.width, o.height, crate::error::option_ref("height")),
+        );
     }
     if o.frames < 2 {
         return bad("frames", format!("{} frames: a clip needs at least 2", o.frames));

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use crate::track::pyramid::Plane;
 
 /// The choices of feature selection.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct DetectOptions {
     /// Side of the block the structure tensor is summed over (odd).
     pub block_size: usize,

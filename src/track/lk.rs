@@ -13,7 +13,7 @@ pub const MAX_HALF_WINDOW: usize = 20;
 const MAX_WINDOW_PIXELS: usize = (2 * MAX_HALF_WINDOW + 1) * (2 * MAX_HALF_WINDOW + 1);
 
 /// The choices of one Lucas-Kanade match.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LkOptions {
     /// Half the window side: 10 for a 21x21 window.
     pub half_window: usize,

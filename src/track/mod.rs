@@ -38,7 +38,7 @@ use tracks::{Feature, Loss, StepOptions, choose_tracks, luma_plane, near_plant, 
 pub use overlay::write_overlays;
 
 /// The choices of the track stage.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TrackOptions {
     /// Complete tracks wanted (the paper's 200).
     pub features: usize,

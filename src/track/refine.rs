@@ -81,7 +81,7 @@ pub struct Template {
 }
 
 /// The choices of template refinement.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefineOptions {
     pub max_iterations: usize,
     /// Stop when an update moves no window corner by more than this, pixels.

@@ -56,7 +56,7 @@ impl Feature {
 }
 
 /// The choices of the frame-to-frame step.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepOptions {
     pub lk: LkOptions,
     /// Forward-backward threshold, pixels.

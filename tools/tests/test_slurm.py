@@ -165,9 +165,10 @@ def test_an_emitted_array_and_its_last_job_run_on_slurm(windcap, cluster, plant,
     out = tmp_path / "r"
     windcap("render", plant, "--renderer", "povray", "--frames", "1001-1008", "--resolution", "64x48",
             "--spp", 1, "--chunk", 2, "--movie", "--emit-jobs", "slurm", tmp_path / "render.sh", "--out", out)
-    ids = cluster.run("bash", tmp_path / "render.submit.sh").stdout.split()
-    assert len(ids) == 2, ids
-    array, finish = ids
+    lines = cluster.run("bash", tmp_path / "render.submit.sh").stdout.splitlines()
+    ids = dict(line.split() for line in lines if line.strip())
+    assert list(ids) == ["render", "finish"], lines
+    array, finish = ids["render"], ids["finish"]
     waiting = cluster.job(finish)[0]
     assert waiting["Dependency"].startswith(f"afterok:{array}"), waiting["Dependency"]
     cluster.wait(array, finish)

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::render::asset::RenderAsset;
-use crate::render::backends::Renderer;
+use crate::render::renderer::Renderer;
 use crate::render::scene::{CameraMove, Scene, SceneMesh, camera_for};
 
 /// The frames to render: `A-B` or `A-BxN` (every Nth), in time codes.
@@ -39,7 +39,7 @@ impl std::str::FromStr for FrameSpec {
 }
 
 /// The batch's choices.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RenderOptions {
     pub renderer: Renderer,
     pub camera: CameraMove,
@@ -54,6 +54,23 @@ pub struct RenderOptions {
     pub chunk: Option<(usize, Option<usize>)>,
     /// Keep each rendered frame's scene files (a failed frame's are always kept).
     pub keep_scenes: bool,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        Self {
+            renderer: Renderer::default(),
+            camera: CameraMove::default(),
+            frames: None,
+            width: 640,
+            height: 480,
+            spp: 16,
+            jobs: 1,
+            force: false,
+            chunk: None,
+            keep_scenes: true,
+        }
+    }
 }
 
 /// The frames of `spec` split into chunks of `size`: each chunk's time codes.

@@ -36,15 +36,13 @@ pub const FORMAT: &str = "windcap-report";
 pub struct Report {
     pub format: String,
     pub version: u32,
-    /// `"good"`, `"fair"` or `"poor"`: see [`grade`].
-    pub grade: String,
+    /// See [`grade`].
+    pub grade: Grade,
     /// Why the grade is not `"good"`, in words.
     pub concerns: Vec<String>,
     pub frames: usize,
     pub fps: f64,
-    /// How the footage's time was kept: `"constant"` (as filmed) or `"resampled"` (unevenly
-    /// spaced frames resampled to `fps` over the filmed duration).
-    pub timing: String,
+    pub timing: Timing,
     /// The animation's span, `(frames - 1) / fps`, seconds; for resampled footage, the filmed
     /// duration.
     pub duration_s: f64,
@@ -59,6 +57,42 @@ pub struct Report {
     pub per_group: Vec<GroupFidelity>,
     /// Per clustered feature: its group and the rig's RMS error over the frames, pixels.
     pub per_feature: Vec<FeatureFidelity>,
+}
+
+/// How good a capture is, at a glance.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Grade {
+    Good,
+    Fair,
+    Poor,
+}
+
+impl Grade {
+    /// The grade as `report.json` writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Grade::Good => "good",
+            Grade::Fair => "fair",
+            Grade::Poor => "poor",
+        }
+    }
+}
+
+impl std::fmt::Display for Grade {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// How the footage's time was kept.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Timing {
+    /// As filmed.
+    Constant,
+    /// Unevenly spaced frames resampled to `fps` over the filmed duration.
+    Resampled,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -240,11 +274,11 @@ pub const GOOD_BEYOND_ONE: f64 = 0.5;
 /// Below this many features a capture is poor whatever its fit.
 pub const POOR_FEATURES: usize = 20;
 
-/// The grade of a capture: `"poor"` when the rig does worse than one rigid similarity or rests
-/// on fewer than [`POOR_FEATURES`] features; `"good"` when it explains at least
+/// The grade of a capture: poor when the rig does worse than one rigid similarity or rests
+/// on fewer than [`POOR_FEATURES`] features; good when it explains at least
 /// [`GOOD_BEYOND_ONE`] of what one similarity leaves, on at least [`GOOD_FEATURES`] features;
-/// `"fair"` between. Returns it with the concerns behind it.
-pub fn grade(used: usize, rig: &Shares) -> (String, Vec<String>) {
+/// fair between. Returns it with the concerns behind it.
+pub fn grade(used: usize, rig: &Shares) -> (Grade, Vec<String>) {
     let mut concerns = Vec::new();
     let beyond = rig.beyond_one_similarity.unwrap_or(1.0);
     if used < POOR_FEATURES {
@@ -265,13 +299,13 @@ pub fn grade(used: usize, rig: &Shares) -> (String, Vec<String>) {
         ));
     }
     let g = if used < POOR_FEATURES || beyond < 0.0 {
-        "poor"
+        Grade::Poor
     } else if concerns.is_empty() {
-        "good"
+        Grade::Good
     } else {
-        "fair"
+        Grade::Fair
     };
-    (g.into(), concerns)
+    (g, concerns)
 }
 
 /// The capture report of `skeleton` (the model of `fit`, the chosen cut) over `tracks`.
@@ -345,7 +379,7 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
         concerns,
         frames,
         fps: tracks.fps,
-        timing: if tracks.source_times.is_some() { "resampled" } else { "constant" }.into(),
+        timing: if tracks.source_times.is_some() { Timing::Resampled } else { Timing::Constant },
         duration_s: (frames.max(1) - 1) as f64 / tracks.fps,
         coverage: tracks.coverage,
         features: FeatureCounts {

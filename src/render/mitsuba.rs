@@ -1,0 +1,95 @@
+//! Mitsuba 3 (PyPI `mitsuba`): binary PLY meshes and an XML scene, from `scenes/mitsuba.xml`
+//! or the user's template; run as `mitsuba -m VARIANT -o render.exr scene.xml` (the variant
+//! always given: without it Mitsuba picks an LLVM variant whenever it finds a libLLVM);
+//! float32 RGBA film.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::process::Command;
+
+use crate::error::Result;
+use crate::mesh::{Mesh, Model};
+use crate::render::renderer::{SceneTemplate, fill, scene_path, write_text};
+use crate::render::scene::{Look, Scene};
+
+const MITSUBA_TEMPLATE: &str = include_str!("../../scenes/mitsuba.xml");
+
+fn v3(v: nalgebra::Vector3<f64>) -> String {
+    format!("{},{},{}", v.x, v.y, v.z)
+}
+
+/// Writes the scene's files into `dir`: the command that renders `dir/render.exr`.
+pub fn prepare(program: &Path, variant: &str, template: Option<&SceneTemplate>, scene: &Scene, dir: &Path) -> Result<Command> {
+    let c = &scene.camera;
+    let mut shapes = String::new();
+    for (i, m) in scene.meshes.iter().enumerate() {
+        let file = format!("mesh{i}.ply");
+        write_mesh_ply(&dir.join(&file), m)?;
+        let bsdf = mitsuba_bsdf(&m.look, m.uvs.is_some(), dir);
+        let _ = writeln!(
+            shapes,
+            "    <shape type=\"ply\"><string name=\"filename\" value=\"{file}\"/><boolean name=\"face_normals\" value=\"true\"/>{bsdf}</shape>"
+        );
+    }
+    let xml = fill(
+        template.as_ref().map_or(MITSUBA_TEMPLATE, |t| t.text.as_str()),
+        &[
+            ("origin", v3(c.origin)),
+            ("target", v3(c.target)),
+            ("up", v3(c.up)),
+            ("fov", c.fov_x_deg.to_string()),
+            ("width", c.width.to_string()),
+            ("height", c.height.to_string()),
+            ("spp", scene.spp.to_string()),
+            ("sun_direction", v3(-scene.sun_direction)),
+            ("sun_irradiance", scene.sun_irradiance.to_string()),
+            ("sky_radiance", scene.sky_radiance.to_string()),
+            ("shapes", shapes),
+        ],
+    );
+    write_text(&dir.join("scene.xml"), &xml)?;
+    let mut cmd = Command::new(program);
+    cmd.current_dir(dir).args(["-m", variant, "-o", "render.exr", "scene.xml"]);
+    Ok(cmd)
+}
+
+/// A look as a Mitsuba BSDF: diffuse (its colour, or its texture, bilinear), lit from both
+/// sides, inside a `mask` when an image (by nearest texel) or a value gives it an opacity;
+/// Mitsuba's shadow rays pass through the cut-out too.
+fn mitsuba_bsdf(look: &Look, uvs: bool, dir: &Path) -> String {
+    let reflectance = match (&look.texture, uvs) {
+        (Some(t), true) => format!(
+            "<texture type=\"bitmap\" name=\"reflectance\"><string name=\"filename\" value=\"{}\"/></texture>",
+            scene_path(dir, t)
+        ),
+        _ => {
+            let [r, g, b] = look.colour;
+            format!("<rgb name=\"reflectance\" value=\"{r},{g},{b}\"/>")
+        }
+    };
+    let surface = format!("<bsdf type=\"twosided\"><bsdf type=\"diffuse\">{reflectance}</bsdf></bsdf>");
+    match (&look.opacity, uvs) {
+        (Some(o), true) => format!(
+            "<bsdf type=\"mask\"><texture type=\"bitmap\" name=\"opacity\"><string name=\"filename\" value=\"{}\"/><string name=\"filter_type\" value=\"nearest\"/><boolean name=\"raw\" value=\"true\"/></texture>{surface}</bsdf>",
+            scene_path(dir, o)
+        ),
+        _ if look.constant_opacity < 1.0 => {
+            format!("<bsdf type=\"mask\"><float name=\"opacity\" value=\"{}\"/>{surface}</bsdf>", look.constant_opacity)
+        }
+        _ => surface,
+    }
+}
+
+fn write_mesh_ply(path: &Path, m: &crate::render::scene::SceneMesh) -> Result<()> {
+    let mesh = Mesh {
+        name: m.name.clone(),
+        points: m.points.clone(),
+        face_vertex_counts: vec![3; m.triangles.len()],
+        face_vertex_indices: m.triangles.iter().flatten().copied().collect(),
+        // Mitsuba's bitmap has v down the image; USD's t runs up.
+        uvs: m.uvs.as_ref().map(|uv| uv.iter().map(|&[s, t]| [s, 1.0 - t]).collect()),
+        ..Mesh::default()
+    };
+    crate::mesh::ply::write_ply(path, &Model { meshes: vec![mesh] }, true)
+}
+
