@@ -31,7 +31,8 @@ pub struct Invocation {
 impl Invocation {
     /// The windcap program running now, with its subcommand.
     pub fn windcap(subcommand: &str) -> Result<Self> {
-        let exe = std::env::current_exe().map_err(|e| Error::io(Path::new("windcap"), "find the running program", e))?;
+        let exe =
+            std::env::current_exe().map_err(|e| Error::io(Path::new("windcap"), "find the running program", e))?;
         Ok(Self { words: vec![Word::Path(exe), Word::Text(subcommand.into())] })
     }
 

@@ -23,10 +23,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::cluster::hierarchy::Hierarchy;
 use crate::numeric::percentile;
+use crate::similarity::Similarity;
 use crate::skeleton::topology::NodeKind;
 use crate::skeleton::{JointKind, Skeleton, SkeletonFit};
 use crate::track::Tracks;
-use crate::track::camera::Similarity;
 
 /// The identifier in `report.json`'s `format` field.
 pub const FORMAT: &str = "windcap-report";

@@ -12,8 +12,8 @@
 
 use crate::author::{Poses, blend_pose, joint_positions, largest_displacement};
 use crate::error::{Error, Result};
-use crate::skeleton::Skeleton;
-use crate::skeleton::model::Cycle;
+use crate::model::Cycle;
+use crate::model::Skeleton;
 
 /// The choices of `windcap loop`.
 #[derive(Debug, Clone, PartialEq)]

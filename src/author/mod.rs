@@ -2,7 +2,7 @@
 //! ([`cycle`]), scaled, mirrored and retimed ([`retime`]), and planted many times over with
 //! per-instance variation ([`scatter`]).
 //!
-//! In: the skeleton model ([`crate::skeleton::Skeleton`], every level of detail). Out: another
+//! In: the skeleton model ([`crate::model::Skeleton`], every level of detail). Out: another
 //! skeleton (written by [`crate::usd::skel`]) or a patch of plants ([`scatter::Patch`], written
 //! by [`crate::usd::patch`]). Every operation works on local joint transforms, frame
 //! by frame, and never changes a translation: the branches keep their lengths. Every level of
@@ -15,8 +15,8 @@ pub mod scatter;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-use crate::skeleton::Skeleton;
-use crate::skeleton::model::{Transform, compute_world_transforms};
+use crate::model::Skeleton;
+use crate::model::{Transform, compute_world_transforms};
 
 /// `[frame][joint]` local transforms of one level of detail.
 pub type Poses = Vec<Vec<Transform>>;
@@ -90,7 +90,7 @@ pub fn map_levels(skeleton: &mut Skeleton, f: impl Fn(&Skeleton) -> Poses) {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::skeleton::{Joint, JointKind};
+    use crate::model::{Joint, JointKind};
 
     /// A two-joint skeleton (a 1-unit branch under a root and its tip) whose branch rotation
     /// about Z is `angle(t)` radians, with a small out-of-plane tilt, for `frames`.
@@ -111,7 +111,7 @@ pub(crate) mod tests {
             start_time_code: 1001,
             scene_units_per_pixel: 0.01,
             base_px: [0.0, 0.0],
-            depth: crate::skeleton::Depth::Plane,
+            depth: crate::model::Depth::Plane,
             groups: 1,
             variant: "groups1".into(),
             joints: vec![

@@ -12,8 +12,8 @@ use nalgebra::UnitQuaternion;
 
 use crate::author::{Poses, blend_pose, map_levels, mean_pose};
 use crate::error::{Error, Result};
-use crate::skeleton::Skeleton;
-use crate::skeleton::model::{Transform, compute_world_transforms};
+use crate::model::Skeleton;
+use crate::model::{Transform, compute_world_transforms};
 
 /// The choices of `windcap retime`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -222,7 +222,7 @@ mod tests {
         assert!((half.angle_to(&b.rotation) - 0.5 * gap).abs() < 1e-12);
         // A loop of 30 frames at 1.5 is a loop of 20.
         let mut looped = swinging_file(30, |t| 0.2 * (std::f64::consts::TAU * t / 30.0).sin());
-        looped.cycle = Some(crate::skeleton::model::Cycle {
+        looped.cycle = Some(crate::model::Cycle {
             repeats: 2,
             source_first_frame: 0,
             blend_frames: 0,

@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::author::retime::scale_strength;
 use crate::author::{Poses, mean_pose};
 use crate::error::{Error, Result, option_ref};
-use crate::skeleton::Skeleton;
+use crate::model::Skeleton;
 
 /// The choices of `windcap scatter`.
 #[derive(Debug, Clone, PartialEq)]

@@ -22,7 +22,9 @@ use crate::synth::SynthOptions;
 use crate::synth::target::TargetOptions;
 use crate::track::TrackOptions;
 
-pub use super::choices::{CameraArg, CompositeArg, DepthArg, FieldOrderArg, LinkageArg, RendererArg, RigArg, StabilizeArg};
+pub use super::choices::{
+    CameraArg, CompositeArg, DepthArg, FieldOrderArg, LinkageArg, RendererArg, RigArg, StabilizeArg,
+};
 pub use super::values::{Numbers, Size};
 
 /// windcap: plant motion captured from a single video, retargeted to 3D plant models.

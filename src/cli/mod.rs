@@ -22,14 +22,14 @@ use crate::pipeline::bind::{BindOptions, bind, synth_mesh};
 use crate::pipeline::extract::{ClipInput, ExtractOptions, SkeletonStageOptions};
 use crate::pipeline::outcome::Summary;
 use crate::pipeline::render::RenderJob;
-use crate::render::renderer::{Renderer, RendererKind, SceneTemplate};
 use crate::render::frames::RenderOptions;
+use crate::render::renderer::{Renderer, RendererKind, SceneTemplate};
 use crate::skeleton::SkeletonOptions;
 use crate::skin::bind::Fit;
 use crate::track::TrackOptions;
 use args::{
-    BindArgs, ClipAndBackground, ClusterFlags, Command, FitArg, MaskFlags, Refine, RenderArgs,
-    SkeletonFlags, TrackFlags,
+    BindArgs, ClipAndBackground, ClusterFlags, Command, FitArg, MaskFlags, Refine, RenderArgs, SkeletonFlags,
+    TrackFlags,
 };
 
 /// Runs one parsed command line. Its words go to standard output, or with `json` to standard
@@ -175,7 +175,12 @@ pub(crate) fn execute(command: Command, json: bool) -> Result<Done> {
         Command::Loop(a) => {
             let io = SkeletonInOut { skeleton: a.skeleton, out: a.out, name: a.name };
             let cycle = LoopOptions::for_length(a.length);
-            let o = LoopOptions { tolerance: a.tolerance.unwrap_or(cycle.tolerance), blend: a.blend, repeats: a.repeats, ..cycle };
+            let o = LoopOptions {
+                tolerance: a.tolerance.unwrap_or(cycle.tolerance),
+                blend: a.blend,
+                repeats: a.repeats,
+                ..cycle
+            };
             done(&make_loop_asset(&io, &o)?)
         }
         Command::Retime(a) => {
@@ -427,10 +432,16 @@ mod tests {
         assert_eq!(RetimeOptions { strength: a.strength, mirror: a.mirror, speed: a.speed }, RetimeOptions::default());
         let Command::Synth(a) = parse(&["synth", "--out", "s"]) else { panic!() };
         let d = crate::synth::SynthOptions::default();
-        assert_eq!((a.width, a.height, a.frames, a.seed, a.leaves, a.noise), (d.width, d.height, d.frames, d.seed, 36, 0.01));
+        assert_eq!(
+            (a.width, a.height, a.frames, a.seed, a.leaves, a.noise),
+            (d.width, d.height, d.frames, d.seed, 36, 0.01)
+        );
         let Command::Scatter(a) = parse(&["scatter", "p.usda", "--out", "patch.usda"]) else { panic!() };
         let d = ScatterOptions::default();
-        assert_eq!((a.count, a.area.0, a.seed, a.scale_jitter, a.strength_jitter), (d.count, d.area, d.seed, 0.15, 0.25));
+        assert_eq!(
+            (a.count, a.area.0, a.seed, a.scale_jitter, a.strength_jitter),
+            (d.count, d.area, d.seed, 0.15, 0.25)
+        );
     }
 
     #[test]

@@ -6,7 +6,7 @@
 use crate::cluster::distance::Paths;
 use crate::cluster::linkage::Merge;
 use crate::error::{Error, Result};
-use crate::track::camera::Similarity;
+use crate::similarity::Similarity;
 
 /// Group labels for `n` observations after the first `n - k` merges: `k` groups, labelled
 /// 0 to k - 1 in order of their first observation.
@@ -114,7 +114,10 @@ pub fn choose_group_count(merges: &[Merge], paths: &Paths, min: usize, max: usiz
     if min < 2 || min > max {
         return Err(Error::option(
             "min_groups",
-            format!("no group count between {min} and {max} ({}) for {n} features", crate::error::option_ref("max_groups")),
+            format!(
+                "no group count between {min} and {max} ({}) for {n} features",
+                crate::error::option_ref("max_groups")
+            ),
         ));
     }
     if let Some(k) = (min..=max).find(|&k| k < n && merges[n - k - 1].height <= 0.0) {

@@ -23,8 +23,8 @@ use crate::pipeline::authoring::{SkeletonInOut, make_loop_asset};
 use crate::pipeline::bind::{BindOptions, bind};
 use crate::pipeline::extract::{ClipInput, ExtractOptions, extract, open_clip_and_background};
 use crate::pipeline::render::{RenderJob, render};
-use crate::render::renderer::{Renderer, RendererKind};
 use crate::render::frames::{FrameSpec, RenderOptions};
+use crate::render::renderer::{Renderer, RendererKind};
 use crate::render::scene::CameraMove;
 
 /// The manifest (`schemas/batch.schema.json`), JSON, or TOML (`.toml`: the same fields, the
@@ -187,7 +187,8 @@ impl Stage {
             Stage::Render => match (&plan.render, Stage::Bind.outputs(plan).first()) {
                 (Some(options), Some(asset)) => {
                     let out = plan.out.join("render");
-                    let job = RenderJob { asset, options, out: &out, slurm_script: None, movie: false, assemble: false };
+                    let job =
+                        RenderJob { asset, options, out: &out, slurm_script: None, movie: false, assemble: false };
                     let summary = render(&job)?;
                     if let Some(e) = summary.failure() {
                         return Err(e);
@@ -507,7 +508,13 @@ impl BatchSummary {
         let first = self.failed.first()?;
         Some(Error::tool(
             "batch",
-            format!("{} of {} clips failed, the first '{}': {}", self.failed.len(), self.clips, first.name, first.error),
+            format!(
+                "{} of {} clips failed, the first '{}': {}",
+                self.failed.len(),
+                self.clips,
+                first.name,
+                first.error
+            ),
         ))
     }
 }

@@ -143,6 +143,14 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
     crate::output::create_dir(&out_dir)?;
     let model = &*crate::mesh::images::place_images(model, &out_dir, &folder)?;
     let skeleton_asset = relative_path(&out_dir, &o.skeleton).display().to_string();
+    // Where the plant reaches over the clip, at every level of detail.
+    let reach = levels.iter().zip(&weights).filter_map(|(skeleton, weights)| {
+        let meshes = model.meshes.iter().zip(weights).map(|(m, w)| (m.points.as_slice(), w));
+        crate::skin::lbs::clip_bounds(skeleton, meshes)
+    });
+    let reach = reach.reduce(|(alo, ahi), (blo, bhi)| {
+        (std::array::from_fn(|c| alo[c].min(blo[c])), std::array::from_fn(|c| ahi[c].max(bhi[c])))
+    });
     let usd = BoundPlantUsd {
         name: o.name.clone(),
         levels: levels.iter().zip(&weights).map(|(skeleton, weights)| BoundLevel { skeleton, weights }).collect(),
@@ -152,6 +160,7 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
         world_from_skel,
         model,
         out_dir: &out_dir,
+        reach,
     };
     write_bound_usda(&o.out, &usd)?;
     if let Some(glb) = &o.gltf {

@@ -72,7 +72,8 @@ pub struct RenderJob<'a> {
 pub fn render(job: &RenderJob) -> Result<RenderSummary> {
     let asset = crate::render::asset::read_asset(job.asset)?;
     if let Some(script) = job.slurm_script {
-        let written = crate::render::farm::write_slurm_script(job.asset, &asset, job.options, job.out, script, job.movie)?;
+        let written =
+            crate::render::farm::write_slurm_script(job.asset, &asset, job.options, job.out, script, job.movie)?;
         return Ok(RenderSummary::Farm {
             tasks: written.tasks,
             script: written.path,

@@ -11,7 +11,7 @@ use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 
 use crate::error::{Error, Result};
 use crate::mesh::Material;
-use crate::skeleton::model::{Joint, JointKind, Skeleton};
+use crate::model::{Joint, JointKind, Skeleton};
 use crate::skin::lbs::skin_meshes_at;
 use crate::skin::weights::Weights;
 use crate::usd::read::{matrix, open_stage, value, world_transform};
@@ -120,7 +120,7 @@ fn read_plant(
     let world_from_skel = world_transform(stage, root, path)? * skel_transform;
     let UsdSkeleton { joints, bind_transforms: bind, local, .. } =
         read_skeleton_prim(stage, &skeleton, (start, frames), path)?;
-    let parents = crate::skeleton::model::parents_from_paths(&joints);
+    let parents = crate::model::parents_from_paths(&joints);
     let mut meshes = Vec::new();
     for prim in prims.iter().filter(|p| p.starts_with(&format!("{root}/{GEOM_PRIM}/"))) {
         let Some(mesh) = openusd::schemas::geom::Mesh::get(stage, prim.as_str()).map_err(|e| bad(e.to_string()))?
@@ -205,7 +205,7 @@ fn read_plant(
         start_time_code: start.round() as i64,
         scene_units_per_pixel: 0.0,
         base_px: [0.0, 0.0],
-        depth: crate::skeleton::Depth::Plane,
+        depth: crate::model::Depth::Plane,
         groups: 0,
         variant: String::new(),
         joints,

@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 use crate::error::Result;
 use crate::farm::{After, Invocation, SlurmJob, write_job, write_submit};
 use crate::render::asset::RenderAsset;
-use crate::render::renderer::Renderer;
 use crate::render::frames::{RenderOptions, chunks, frame_codes};
+use crate::render::renderer::Renderer;
 use crate::render::scene::CameraMove;
 
 /// The frames per task when the options name no chunk size.

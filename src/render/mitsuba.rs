@@ -19,7 +19,13 @@ fn v3(v: nalgebra::Vector3<f64>) -> String {
 }
 
 /// Writes the scene's files into `dir`: the command that renders `dir/render.exr`.
-pub fn prepare(program: &Path, variant: &str, template: Option<&SceneTemplate>, scene: &Scene, dir: &Path) -> Result<Command> {
+pub fn prepare(
+    program: &Path,
+    variant: &str,
+    template: Option<&SceneTemplate>,
+    scene: &Scene,
+    dir: &Path,
+) -> Result<Command> {
     let c = &scene.camera;
     let mut shapes = String::new();
     for (i, m) in scene.meshes.iter().enumerate() {
@@ -92,4 +98,3 @@ fn write_mesh_ply(path: &Path, m: &crate::render::scene::SceneMesh) -> Result<()
     };
     crate::mesh::ply::write_ply(path, &Model { meshes: vec![mesh] }, true)
 }
-

@@ -11,10 +11,10 @@
 //! [`batch::render_batch`].
 
 pub mod asset;
+pub mod farm;
+pub mod frames;
+pub mod looks;
 pub mod mitsuba;
 pub mod povray;
 pub mod renderer;
-pub mod frames;
-pub mod farm;
-pub mod looks;
 pub mod scene;

@@ -73,11 +73,9 @@ impl Renderer {
     /// The renderer `kind` by its default program (and variant), with windcap's template.
     pub fn default_for(kind: RendererKind) -> Self {
         match kind {
-            RendererKind::Mitsuba => Renderer::Mitsuba {
-                program: MITSUBA_PROGRAM.into(),
-                variant: MITSUBA_VARIANT.into(),
-                template: None,
-            },
+            RendererKind::Mitsuba => {
+                Renderer::Mitsuba { program: MITSUBA_PROGRAM.into(), variant: MITSUBA_VARIANT.into(), template: None }
+            }
             RendererKind::PovRay => Renderer::PovRay { program: POVRAY_PROGRAM.into(), template: None },
         }
     }
@@ -123,7 +121,9 @@ impl Renderer {
             Renderer::Mitsuba { program, variant, template } => {
                 crate::render::mitsuba::prepare(program, variant, template.as_ref(), scene, dir)?
             }
-            Renderer::PovRay { program, template } => crate::render::povray::prepare(program, template.as_ref(), scene, dir)?,
+            Renderer::PovRay { program, template } => {
+                crate::render::povray::prepare(program, template.as_ref(), scene, dir)?
+            }
         };
         let started = std::time::Instant::now();
         let output = command.output().map_err(|e| Error::tool(self.name(), format!("cannot run it: {e}")))?;
@@ -150,4 +150,3 @@ pub(crate) fn scene_path(dir: &Path, path: &Path) -> String {
     let rel = crate::output::relative_path(dir, path);
     rel.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/").replace('"', "")
 }
-

@@ -14,7 +14,7 @@
 use nalgebra::{Unit, UnitQuaternion, Vector3};
 
 use crate::error::{Error, Result};
-use crate::skeleton::model::{Joint, JointKind, Transform, compute_world_transforms};
+use crate::model::{Joint, JointKind, Transform, compute_world_transforms};
 use crate::skeleton::topology::{Node, NodeKind};
 
 /// A plane edit: turn the motion plane of the branch `joint` by `angle_rad` about its own axis,

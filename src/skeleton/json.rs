@@ -10,9 +10,9 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::model::{Cycle, Joint, Skeleton, Transform, compute_world_transforms};
 use crate::skeleton::Depth;
 use crate::skeleton::animation::PlaneEdit;
-use crate::skeleton::model::{Cycle, Joint, Skeleton, Transform, compute_world_transforms};
 
 /// The identifier in `skeleton.json`'s `format` field.
 pub const FORMAT: &str = "windcap-skeleton";

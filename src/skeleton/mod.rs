@@ -20,7 +20,6 @@
 pub mod animation;
 pub mod fit;
 pub mod json;
-pub mod model;
 pub mod picture;
 pub mod rig;
 pub mod topology;
@@ -29,21 +28,11 @@ use nalgebra::{Vector2, Vector3};
 
 use crate::cluster::hierarchy::{CutLabels, Hierarchy};
 use crate::error::{Error, Result, option_ref};
+pub use crate::model::{Depth, Joint, JointKind, Skeleton, Transform};
 use crate::skeleton::animation::{Animation, PlaneEdit, animate, name_joints};
 use crate::skeleton::fit::{Ellipse, ellipse, ellipsoid_depth, fit_alphas, initial_positions, sides};
-pub use crate::skeleton::model::{Joint, JointKind, Skeleton, Transform};
 use crate::skeleton::topology::{Node, NodeKind, build_tree, terminals};
 use crate::track::Tracks;
-
-/// How the skeleton gets its third dimension.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Depth {
-    /// Depth from one global ellipsoid over all features, mirrored to both sides.
-    Auto,
-    /// Every branch in the image plane (plane edits may turn them out of it).
-    Plane,
-}
 
 /// How the joints are placed and moved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -172,7 +161,7 @@ fn clustered_paths(tracks: &Tracks, hierarchy: &Hierarchy) -> Result<Vec<Vec<Opt
 /// the least-squares similarity that takes the group's features tracked at both frames from one
 /// to the other (held where none is).
 fn fill_gaps(paths: &mut [Vec<Option<Vector2<f64>>>], members: &[usize]) {
-    use crate::track::camera::Similarity;
+    use crate::similarity::Similarity;
     let frames = paths.first().map_or(0, Vec::len);
     let observed: Vec<Vec<Option<Vector2<f64>>>> = members.iter().map(|&g| paths[g].clone()).collect();
     for (k, &f) in members.iter().enumerate() {

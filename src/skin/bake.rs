@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::mesh::Model;
-use crate::skeleton::Skeleton;
+use crate::model::Skeleton;
 use crate::skin::bind::skinned_frame;
 use crate::skin::weights::Weights;
 

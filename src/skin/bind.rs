@@ -1,6 +1,6 @@
 //! `windcap bind`: an extracted skeleton fitted to a plant mesh and bound to it by distance.
 //!
-//! The skeleton is the model [`crate::skeleton::Skeleton`]. The fit is a similarity
+//! The skeleton is the model [`crate::model::Skeleton`]. The fit is a similarity
 //! `world_from_skel` ([`fit_transform`]) baked into the skeleton's joints
 //! ([`Skeleton::placed`]), so the placed skeleton lives in the mesh's own space: the weights
 //! are computed there, against the branch bones at the bind pose, and the meshes skin with the
@@ -10,7 +10,7 @@ use nalgebra::{Matrix4, Vector3};
 
 use crate::error::{Error, Result};
 use crate::mesh::Model;
-use crate::skeleton::{JointKind, Skeleton};
+use crate::model::{JointKind, Skeleton};
 use crate::skin::lbs::skin_meshes_at;
 use crate::skin::weights::{Bone, WeightOptions, Weights, compute_weights};
 

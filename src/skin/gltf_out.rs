@@ -12,7 +12,7 @@ use serde_json::{Value, json};
 
 use crate::error::{Error, Result};
 use crate::mesh::{AlphaMode, Model, OpacityTexture};
-use crate::skeleton::{Skeleton, Transform};
+use crate::model::{Skeleton, Transform};
 use crate::skin::weights::Weights;
 
 /// What makes a glTF export skinned: the skeleton, in the meshes' space, and each mesh's

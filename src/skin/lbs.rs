@@ -6,7 +6,7 @@
 use nalgebra::Matrix4;
 use rayon::prelude::*;
 
-use crate::skeleton::Skeleton;
+use crate::model::Skeleton;
 use crate::skin::weights::Weights;
 
 /// The points of each of `meshes` (its rest points, weights and `geomBindTransform`) skinned

@@ -280,7 +280,12 @@ fn check(o: &SynthOptions) -> Result<()> {
     if o.width < 64 || o.height < 48 || o.width > 16384 || o.height > 16384 {
         return bad(
             "width",
-            format!("{}x{} (with {}) is outside 64x48 to 16384x16384", o.width, o.height, crate::error::option_ref("height")),
+            format!(
+                "{}x{} (with {}) is outside 64x48 to 16384x16384",
+                o.width,
+                o.height,
+                crate::error::option_ref("height")
+            ),
         );
     }
     if o.frames < 2 {

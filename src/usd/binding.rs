@@ -11,7 +11,7 @@ use nalgebra::Matrix4;
 
 use crate::error::Result;
 use crate::mesh::{AlphaMode, Image, Model, OpacityTexture};
-use crate::skeleton::Skeleton;
+use crate::model::Skeleton;
 use crate::skin::weights::Weights;
 use crate::usd::skel::{api_schemas, asset_info, primvar_metadata, variant_selection, write_skeleton_prims};
 use crate::usd::tokens::{
@@ -53,6 +53,10 @@ pub struct BoundPlantUsd<'a> {
     pub model: &'a Model,
     /// The output's folder, which texture paths are written relative to.
     pub out_dir: &'a Path,
+    /// Where the skinned plant reaches over the clip at every level of detail (low and high
+    /// corners), written as the root's `extentsHint` for clients that frame or cull it without
+    /// skinning it.
+    pub reach: Option<([f64; 3], [f64; 3])>,
 }
 
 /// The `.usda` text of `a`.
@@ -83,17 +87,8 @@ pub fn bound_usda(a: &BoundPlantUsd) -> String {
         None => variant_selection(&default.variant),
     });
     metadata.push(Metadata::entry("prepend variantSets", quoted(LOD_VARIANT_SET)));
-    // Where the plant reaches over the clip, at every level of detail, for clients that frame
-    // or cull it without skinning it.
-    let reach = a.levels.iter().filter_map(|level| {
-        let meshes = a.model.meshes.iter().zip(level.weights).map(|(m, w)| (m.points.as_slice(), w));
-        crate::skin::lbs::clip_bounds(level.skeleton, meshes)
-    });
-    let reach = reach.reduce(|(alo, ahi), (blo, bhi)| {
-        (std::array::from_fn(|c| alo[c].min(blo[c])), std::array::from_fn(|c| ahi[c].max(bhi[c])))
-    });
     l.prim(Specifier::Def, Some(SKEL_ROOT), &root, &metadata, |l| {
-        if let Some((lo, hi)) = reach {
+        if let Some((lo, hi)) = a.reach {
             let f = |v: [f64; 3]| float3(v.map(|x| x as f32));
             l.attr("float3[]", EXTENTS_HINT, format!("[{}, {}]", f(lo), f(hi)), &[]);
             l.line("");

@@ -10,7 +10,7 @@
 use std::path::Path;
 
 use crate::error::Result;
-use crate::skeleton::Transform;
+use crate::model::Transform;
 use crate::usd::skel::{variant_selection, write_animation_prim};
 use crate::usd::tokens::{
     ANIMATION_SOURCE, KIND, SKELETON_PRIM, XFORM, XFORM_OP_ORDER, XFORM_OP_ROTATE_Y, XFORM_OP_SCALE,

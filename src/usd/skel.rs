@@ -9,7 +9,7 @@ use std::path::Path;
 use nalgebra::Vector3;
 
 use crate::error::Result;
-use crate::skeleton::{Skeleton, Transform};
+use crate::model::{Skeleton, Transform};
 use crate::usd::tokens::{
     ANIMATION_PRIM, ANIMATION_SOURCE, API_SCHEMAS, BIND_TRANSFORMS, DISPLAY_COLOR, ELEMENT_SIZE, EXTENT,
     GEOM_BIND_TRANSFORM, INTERPOLATION, JOINT_INDICES, JOINT_WEIGHTS, JOINTS, KIND, LOD_VARIANT_SET, POINTS,

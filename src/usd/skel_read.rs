@@ -11,9 +11,9 @@ use openusd::sdf::Value;
 use openusd::usd::{Stage, TimeCode};
 
 use crate::error::{Error, Result};
+use crate::model::parents_from_paths;
+use crate::model::{Joint, JointKind, Skeleton, Transform};
 use crate::skeleton::json::read_skeleton_json;
-use crate::skeleton::model::parents_from_paths;
-use crate::skeleton::{Joint, JointKind, Skeleton, Transform};
 use crate::usd::read::{frame_range, matrix, open_stage, value};
 use crate::usd::tokens::{
     ANIMATION_PRIM, ANIMATION_SOURCE, BIND_TRANSFORMS, JOINTS, REST_TRANSFORMS, ROTATIONS, SKELETON_PRIM, TRANSLATIONS,
@@ -198,7 +198,7 @@ fn skeleton_from_usd(usd: UsdSkeleton, parents: Vec<Option<usize>>, fps: f64, st
         start_time_code,
         scene_units_per_pixel: 0.0,
         base_px: [0.0, 0.0],
-        depth: crate::skeleton::Depth::Plane,
+        depth: crate::model::Depth::Plane,
         groups,
         variant: format!("groups{groups}"),
         joints,

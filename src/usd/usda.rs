@@ -12,7 +12,7 @@ use std::fmt::Write;
 use nalgebra::{Matrix4, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
-use crate::skeleton::Transform;
+use crate::model::Transform;
 use crate::usd::tokens::{
     END_TIME_CODE, FRAMES_PER_SECOND, METERS_PER_UNIT, START_TIME_CODE, TIME_CODES_PER_SECOND, UP_AXIS,
 };

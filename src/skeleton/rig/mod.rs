@@ -42,8 +42,8 @@ mod solve;
 use nalgebra::{Matrix3, Rotation3, Unit, UnitQuaternion, Vector2, Vector3};
 
 use crate::error::Result;
+use crate::model::JointKind;
 use crate::skeleton::animation::{Animation, NamedJoints, PlaneEdit, arc, compose};
-use crate::skeleton::model::JointKind;
 use crate::skeleton::topology::{Node, NodeKind};
 use solve::{Carried, solve_jointly, solve_turns};
 

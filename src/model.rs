@@ -1,4 +1,5 @@
-//! The animated skeleton: the one model every stage after `skeleton` works on (`usd` writes it,
+//! The animated skeleton: the one model every stage after `skeleton` works on, kept below the
+//! stages so none of them depends on the skeleton stage to read it (`usd` writes it,
 //! `skin` binds meshes to it, `render` deforms them by it, `author` loops and retimes it).
 //!
 //! Plain data in UsdSkel's words: joints in parents-first order, each with its parent index
@@ -11,7 +12,15 @@
 use nalgebra::{Matrix4, Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::skeleton::Depth;
+/// How the skeleton gets its third dimension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Depth {
+    /// Depth from one global ellipsoid over all features, mirrored to both sides.
+    Auto,
+    /// Every branch in the image plane (plane edits may turn them out of it).
+    Plane,
+}
 
 /// A rigid transform: rotate, then translate. In `skeleton.json` it is a translation and a
 /// rotation quaternion `[w, x, y, z]` (real part first, as `.usda` writes them).
