@@ -202,8 +202,8 @@ fn read_any(kind: &str, path: &Path) -> Result<(), windcap::Error> {
         "image" => windcap::footage::read_image(path).map(drop),
         "tracks" => windcap::track::read_tracks(path).map(drop),
         "hierarchy" => windcap::cluster::hierarchy::read_hierarchy(path).map(drop),
-        "skeleton" => windcap::skeleton::json::read_skeleton_json(path).map(drop),
-        "edits" => windcap::skeleton::json::read_plane_edits(path).map(drop),
+        "skeleton" => windcap::model::json::read_skeleton_json(path).map(drop),
+        "edits" => windcap::skeleton::plane_edits::read_plane_edits(path).map(drop),
         "usd" => {
             windcap::mesh::read_mesh(path).map(drop).and(windcap::render::asset::read_asset(path).map(drop).or(Ok(())))
         }

@@ -170,7 +170,7 @@ pub fn make_loop(file: &mut Skeleton, o: &LoopOptions) -> Result<LoopReport> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::author::tests::swinging_file;
+    use crate::model::skeleton::tests::swinging_file;
 
     #[test]
     fn a_periodic_swing_loops_at_its_period_with_no_jump() {

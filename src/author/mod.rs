@@ -88,46 +88,9 @@ pub fn map_levels(skeleton: &mut Skeleton, f: impl Fn(&Skeleton) -> Poses) {
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
+mod tests {
     use super::*;
-    use crate::model::{Joint, JointKind};
-
-    /// A two-joint skeleton (a 1-unit branch under a root and its tip) whose branch rotation
-    /// about Z is `angle(t)` radians, with a small out-of-plane tilt, for `frames`.
-    pub fn swinging_file(frames: usize, angle: impl Fn(f64) -> f64) -> Skeleton {
-        let joint = |name: &str, parent: Option<usize>, kind: JointKind, length: f64| Joint {
-            length,
-            ..Joint::new(name.into(), parent, kind)
-        };
-        let pose = |t: f64| {
-            let q = UnitQuaternion::from_euler_angles(0.1 * angle(t), 0.0, angle(t));
-            vec![
-                Transform { translation: Vector3::zeros(), rotation: q },
-                Transform { translation: Vector3::new(0.0, 1.0, 0.0), rotation: UnitQuaternion::identity() },
-            ]
-        };
-        let mut file = Skeleton {
-            fps: 25.0,
-            start_time_code: 1001,
-            scene_units_per_pixel: 0.01,
-            base_px: [0.0, 0.0],
-            depth: crate::model::Depth::Plane,
-            groups: 1,
-            variant: "groups1".into(),
-            joints: vec![
-                joint("trunk", None, JointKind::Branch, 1.0),
-                joint("trunk/tip", Some(0), JointKind::Tip, 0.0),
-            ],
-            rest_transforms: pose(0.0),
-            bind_transforms: Vec::new(),
-            local: Vec::new(),
-            cycle: None,
-            levels_of_detail: Vec::new(),
-        };
-        file.set_local_poses((0..frames).map(|t| pose(t as f64)).collect());
-        file.bind_transforms = file.world_transforms(0);
-        file
-    }
+    use crate::model::skeleton::tests::swinging_file;
 
     #[test]
     fn slerp_ends_are_exact_and_world_transforms_compose() {

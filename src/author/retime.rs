@@ -154,7 +154,7 @@ pub fn retime(file: &mut Skeleton, o: &RetimeOptions) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::author::tests::swinging_file;
+    use crate::model::skeleton::tests::swinging_file;
 
     fn angle_from(poses: &Poses, rest: &[Transform], joint: usize) -> Vec<f64> {
         poses.iter().map(|p| p[joint].rotation.angle_to(&rest[joint].rotation)).collect()

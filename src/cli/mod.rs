@@ -299,7 +299,7 @@ fn cluster_options(a: &ClusterFlags) -> ClusterOptions {
 }
 
 fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonStageOptions> {
-    let plane_edits = a.plane_edits.as_deref().map(crate::skeleton::json::read_plane_edits).transpose()?;
+    let plane_edits = a.plane_edits.as_deref().map(crate::skeleton::plane_edits::read_plane_edits).transpose()?;
     Ok(SkeletonStageOptions {
         fit: SkeletonOptions {
             rig: a.rig.into(),

@@ -15,7 +15,7 @@ use gltf::buffer::Source;
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
 use crate::error::{Error, Result};
-use crate::mesh::model::{AlphaMode, Image, Material, Mesh, Model, OpacityTexture, guarded};
+use crate::model::mesh::{AlphaMode, Image, Material, Mesh, Model, OpacityTexture, guarded};
 
 /// `uri` as a path inside `folder`, refusing anything that could leave it.
 pub fn resolve_inside(folder: &Path, uri: &str, file: &Path) -> Result<PathBuf> {

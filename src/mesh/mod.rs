@@ -1,4 +1,4 @@
-//! Stage 6's input: plant meshes read into one model ([`model`]), from Wavefront OBJ with MTL
+//! Stage 6's input: plant meshes read into one model ([`crate::model::mesh`]), from Wavefront OBJ with MTL
 //! ([`obj`]), glTF 2.0 (`.gltf` and `.glb`, [`gltf`]), PLY ([`ply`]) and USD (`.usda`, `.usdc`,
 //! `.usdz`, [`usd`]). [`read_mesh`] picks the
 //! importer by the file's extension. Every importer checks what it reads (indices in range,
@@ -7,7 +7,6 @@
 
 pub mod gltf;
 pub mod images;
-pub mod model;
 pub mod obj;
 pub mod ply;
 pub mod usd;
@@ -15,7 +14,7 @@ pub mod usd;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-pub use model::{AlphaMode, Image, Material, Mesh, Model, OpacityTexture};
+pub use crate::model::mesh::{AlphaMode, Image, Material, Mesh, Model, OpacityTexture};
 
 /// Reads the plant mesh at `path`, by its extension.
 pub fn read_mesh(path: &Path) -> Result<Model> {

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::mesh::model::{AlphaMode, Image, Material, Mesh, Model, OpacityTexture, guarded};
+use crate::model::mesh::{AlphaMode, Image, Material, Mesh, Model, OpacityTexture, guarded};
 
 /// The file of an MTL map statement's rest: its options (`-bm 1.0`, `-clamp on`) dropped.
 fn mtl_file(rest: &str) -> &str {

@@ -11,7 +11,7 @@ use ply_rs_bw::ply::{
 use ply_rs_bw::writer::Writer;
 
 use crate::error::{Error, Result};
-use crate::mesh::model::{Mesh, Model, guarded};
+use crate::model::mesh::{Mesh, Model, guarded};
 
 fn scalar(p: &Property) -> Option<f64> {
     Some(match *p {

@@ -13,7 +13,7 @@ use openusd::sdf::Value;
 use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 
 use crate::error::Result;
-use crate::mesh::model::{AlphaMode, Image, Mesh, Model, OpacityTexture, guarded};
+use crate::model::mesh::{AlphaMode, Image, Mesh, Model, OpacityTexture, guarded};
 use crate::usd::read::{AuthoredAsset, PreviewMaterial, bad, bound_material, open_stage, world_transform};
 use crate::usd::tokens::{DOUBLE_SIDED, POINT_INSTANCER, PROTOTYPES, ST};
 

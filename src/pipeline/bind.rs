@@ -239,7 +239,7 @@ pub fn synth_mesh(
     let model = crate::mesh::images::place_images(&model, out, "textures")?;
     crate::mesh::obj::write_obj(&out.join("shrub.obj"), &model)?;
     write_glb(&out.join("shrub.glb"), &model, None)?;
-    let merged = Model { meshes: vec![crate::mesh::model::merge(&model.meshes)] };
+    let merged = Model { meshes: vec![crate::model::mesh::merge(&model.meshes)] };
     crate::mesh::ply::write_ply(&out.join("shrub.ply"), &merged, true)?;
     match instanced_leaves {
         false => crate::usd::binding::write_mesh_usda(&out.join("shrub.usda"), &model, "Shrub")?,

@@ -19,7 +19,7 @@
 
 pub mod animation;
 pub mod fit;
-pub mod json;
+pub mod plane_edits;
 pub mod picture;
 pub mod rig;
 pub mod topology;

@@ -41,7 +41,7 @@ pub fn write_baked_frames(
             m.points = p;
             m.normals = None;
         }
-        let merged = Model { meshes: vec![crate::mesh::model::merge(&meshes)] };
+        let merged = Model { meshes: vec![crate::model::mesh::merge(&meshes)] };
         let path = dir.join(format!("skinned.{f:04}.ply"));
         crate::mesh::ply::write_ply(&path, &merged, true)?;
         written.push(path);

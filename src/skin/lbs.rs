@@ -172,7 +172,7 @@ mod tests {
 
     #[test]
     fn clip_bounds_hold_every_skinned_point_exactly_or_conservatively() {
-        let s = crate::author::tests::swinging_file(20, |t| 0.6 * (0.3 * t).sin());
+        let s = crate::model::skeleton::tests::swinging_file(20, |t| 0.6 * (0.3 * t).sin());
         let pts: Vec<[f32; 3]> = (0..30).map(|i| [0.1 * (i % 5) as f32 - 0.2, 0.05 * i as f32, 0.02]).collect();
         let weights = Weights {
             element_size: 2,

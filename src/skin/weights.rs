@@ -39,14 +39,7 @@ impl Default for WeightOptions {
     }
 }
 
-/// Per point, `element_size` (joint index, weight) pairs, the strongest first; unused slots
-/// have weight 0 and joint 0, as UsdSkel pads them.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Weights {
-    pub element_size: usize,
-    pub joint_indices: Vec<u32>,
-    pub joint_weights: Vec<f32>,
-}
+pub use crate::model::weights::Weights;
 
 /// The distance from `p` to the segment `a`-`b`.
 pub fn segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {

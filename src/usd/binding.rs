@@ -10,9 +10,9 @@ use std::path::Path;
 use nalgebra::Matrix4;
 
 use crate::error::Result;
-use crate::mesh::{AlphaMode, Image, Model, OpacityTexture};
+use crate::model::mesh::{AlphaMode, Image, Model, OpacityTexture};
 use crate::model::Skeleton;
-use crate::skin::weights::Weights;
+use crate::model::weights::Weights;
 use crate::usd::skel::{api_schemas, asset_info, primvar_metadata, variant_selection, write_skeleton_prims};
 use crate::usd::tokens::{
     DIFFUSE_COLOR, DOUBLE_SIDED, EXTENT, EXTENTS_HINT, FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM,
@@ -141,7 +141,7 @@ struct MeshBinding {
 fn write_mesh_prim(
     l: &mut Lines,
     root: &str,
-    m: &crate::mesh::Mesh,
+    m: &crate::model::mesh::Mesh,
     used: &mut std::collections::BTreeSet<String>,
     skin: Option<&MeshBinding>,
 ) -> String {
@@ -200,10 +200,10 @@ fn write_mesh_prim(
 fn write_looks<'a>(
     l: &mut Lines,
     root: &str,
-    materials: impl IntoIterator<Item = &'a crate::mesh::Material>,
+    materials: impl IntoIterator<Item = &'a crate::model::mesh::Material>,
     out_dir: &Path,
 ) {
-    let mut looks: Vec<(String, &crate::mesh::Material)> = Vec::new();
+    let mut looks: Vec<(String, &crate::model::mesh::Material)> = Vec::new();
     for mt in materials {
         let id = make_identifier(&mt.name);
         if !looks.iter().any(|(n, _)| *n == id) {
@@ -305,7 +305,7 @@ enum OpacitySource<'a> {
 
 /// The opacity `mt` is written with; `None` for an opaque material. The one place that decides
 /// both the surface's `inputs:opacity` and the texture shaders written for it.
-fn opacity_source(mt: &crate::mesh::Material) -> Option<OpacitySource<'_>> {
+fn opacity_source(mt: &crate::model::mesh::Material) -> Option<OpacitySource<'_>> {
     if mt.alpha_mode == AlphaMode::Opaque {
         return None;
     }
@@ -321,7 +321,7 @@ fn opacity_source(mt: &crate::mesh::Material) -> Option<OpacitySource<'_>> {
 /// The surface's `inputs:opacity` (a value, or connected to the base-colour texture's alpha or
 /// an opacity texture's red) and, for a cut-out, `inputs:opacityThreshold`; nothing for an
 /// opaque material (`source`, from [`opacity_source`]). `base` is the material prim's path.
-fn write_opacity(l: &mut Lines, base: &str, mt: &crate::mesh::Material, source: Option<&OpacitySource>) {
+fn write_opacity(l: &mut Lines, base: &str, mt: &crate::model::mesh::Material, source: Option<&OpacitySource>) {
     let Some(source) = source else { return };
     match source {
         OpacitySource::BaseAlpha => {
@@ -343,7 +343,7 @@ fn write_opacity(l: &mut Lines, base: &str, mt: &crate::mesh::Material, source: 
 /// and, per instance, its prototype, position, orientation (w, x, y, z) and scale.
 pub struct PointInstancerUsd<'a> {
     pub name: String,
-    pub prototypes: &'a [crate::mesh::Mesh],
+    pub prototypes: &'a [crate::model::mesh::Mesh],
     pub proto_indices: Vec<u32>,
     pub positions: Vec<[f32; 3]>,
     pub orientations: Vec<[f32; 4]>,

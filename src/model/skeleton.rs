@@ -6,7 +6,7 @@
 //! (`None` for the root, USD's -1), its kind and its fixed length; the rest and bind transforms;
 //! a local transform per joint at every frame. Everything else is computed from it by the
 //! query functions below ([`compute_world_transforms`], [`Skeleton::skinning_transforms`]), so
-//! no stage keeps a second copy of the poses. [`crate::skeleton::json`] reads and writes it as
+//! no stage keeps a second copy of the poses. [`json`](crate::model::json) reads and writes it as
 //! `skeleton.json`.
 
 use nalgebra::{Matrix4, Quaternion, UnitQuaternion, Vector3};
@@ -365,8 +365,46 @@ pub fn similarity_parts(m: &Matrix4<f64>) -> Option<(f64, UnitQuaternion<f64>, V
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// A two-joint skeleton (a 1-unit branch under a root and its tip) whose branch rotation
+    /// about Z is `angle(t)` radians, with a small out-of-plane tilt, for `frames`.
+    pub fn swinging_file(frames: usize, angle: impl Fn(f64) -> f64) -> Skeleton {
+        let joint = |name: &str, parent: Option<usize>, kind: JointKind, length: f64| Joint {
+            length,
+            ..Joint::new(name.into(), parent, kind)
+        };
+        let pose = |t: f64| {
+            let q = UnitQuaternion::from_euler_angles(0.1 * angle(t), 0.0, angle(t));
+            vec![
+                Transform { translation: Vector3::zeros(), rotation: q },
+                Transform { translation: Vector3::new(0.0, 1.0, 0.0), rotation: UnitQuaternion::identity() },
+            ]
+        };
+        let mut file = Skeleton {
+            fps: 25.0,
+            start_time_code: 1001,
+            scene_units_per_pixel: 0.01,
+            base_px: [0.0, 0.0],
+            depth: Depth::Plane,
+            groups: 1,
+            variant: "groups1".into(),
+            joints: vec![
+                joint("trunk", None, JointKind::Branch, 1.0),
+                joint("trunk/tip", Some(0), JointKind::Tip, 0.0),
+            ],
+            rest_transforms: pose(0.0),
+            bind_transforms: Vec::new(),
+            local: Vec::new(),
+            cycle: None,
+            levels_of_detail: Vec::new(),
+        };
+        file.set_local_poses((0..frames).map(|t| pose(t as f64)).collect());
+        file.bind_transforms = file.world_transforms(0);
+        file
+    }
+
 
     #[test]
     fn world_transforms_compose_down_the_tree_and_parents_come_from_paths() {
