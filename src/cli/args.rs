@@ -417,6 +417,18 @@ pub enum FitArg {
     None,
 }
 
+impl FitArg {
+    /// The choice that names `placement` (a matrix is `--skeleton-transform`'s).
+    fn of(placement: &crate::skin::bind::Placement) -> FitArg {
+        use crate::skin::bind::Placement;
+        match placement {
+            Placement::Bbox => FitArg::Bbox,
+            Placement::None => FitArg::None,
+            Placement::Height | Placement::Matrix(_) => FitArg::Height,
+        }
+    }
+}
+
 #[derive(Debug, Args)]
 pub struct BindArgs {
     /// skeleton.usda from `windcap extract` or `windcap skeleton` (skeleton.json beside it is read).
@@ -428,7 +440,7 @@ pub struct BindArgs {
     /// The bound plant, .usda.
     #[arg(long)]
     pub out: PathBuf,
-    #[arg(long, value_enum, default_value_t = FitArg::Height)]
+    #[arg(long, id = "placement", value_enum, default_value_t = FitArg::of(&crate::skin::bind::DEFAULT_PLACEMENT))]
     pub fit: FitArg,
     /// A world-from-skeleton matrix instead of --fit: 16 numbers, row-major as a .usda matrix4d.
     #[arg(long, id = "world_from_skel", allow_hyphen_values = true, value_name = "M00,...,M33")]

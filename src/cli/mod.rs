@@ -25,7 +25,7 @@ use crate::pipeline::render::RenderJob;
 use crate::render::frames::RenderOptions;
 use crate::render::renderer::{Renderer, RendererKind, SceneTemplate};
 use crate::skeleton::SkeletonOptions;
-use crate::skin::bind::Fit;
+use crate::skin::bind::Placement;
 use crate::track::TrackOptions;
 use args::{
     BindArgs, ClipAndBackground, ClusterFlags, Command, FitArg, MaskFlags, Refine, RenderArgs, SkeletonFlags,
@@ -50,7 +50,7 @@ pub fn run(cli: args::Cli) -> Result<()> {
     let result = execute(cli.command, json);
     let seconds = started.elapsed().as_secs_f64();
     match result {
-        Ok((text, outcome, failure)) => {
+        Ok(Done { text, outcome, failure }) => {
             warn(&outcome.warnings);
             if json {
                 eprintln!("{text}");
@@ -80,15 +80,25 @@ pub fn usage_error(e: &clap::Error) {
     }
 }
 
-/// What a command said, its outcome, and the error it ends with after writing what it could.
-type Done = (String, crate::pipeline::outcome::Outcome, Option<Error>);
+/// What a command did: what it said, its outcome, and the error it ends with after writing
+/// what it could (failed frames, failed clips).
+struct Done {
+    text: String,
+    outcome: crate::pipeline::outcome::Outcome,
+    failure: Option<Error>,
+}
 
 /// The summary's words and outcome.
 fn done(summary: &impl Summary) -> Result<Done> {
-    Ok((summary.to_string(), summary.outcome(), None))
+    Ok(Done { text: summary.to_string(), outcome: summary.outcome(), failure: None })
 }
 
-pub(crate) fn execute(command: Command, json: bool) -> Result<Done> {
+/// The summary's words and outcome, and the error it ends with.
+fn done_or_failed(summary: &impl Summary, failure: Option<Error>) -> Result<Done> {
+    Ok(Done { failure, ..done(summary)? })
+}
+
+fn execute(command: Command, json: bool) -> Result<Done> {
     use crate::pipeline::extract as x;
     match command {
         Command::Synth(a) => {
@@ -166,11 +176,11 @@ pub(crate) fn execute(command: Command, json: bool) -> Result<Done> {
                 (None, None) => BatchRun::Here { jobs: a.jobs },
             };
             let summary = run_batch(&plan_batch(&a.manifest, &a.out)?, how)?;
-            Ok((summary.to_string(), summary.outcome(), summary.failure()))
+            done_or_failed(&summary, summary.failure())
         }
         Command::Render(a) => {
             let summary = render(&a)?;
-            Ok((summary.to_string(), summary.outcome(), summary.failure()))
+            done_or_failed(&summary, summary.failure())
         }
         Command::Loop(a) => {
             let io = SkeletonInOut { skeleton: a.skeleton, out: a.out, name: a.name };
@@ -301,7 +311,7 @@ fn cluster_options(a: &ClusterFlags) -> ClusterOptions {
 fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonStageOptions> {
     let plane_edits = a.plane_edits.as_deref().map(crate::skeleton::plane_edits::read_plane_edits).transpose()?;
     Ok(SkeletonStageOptions {
-        fit: SkeletonOptions {
+        build: SkeletonOptions {
             rig: a.rig.into(),
             depth: a.depth.into(),
             base_px: a.base.map(|b| b.0),
@@ -316,18 +326,18 @@ fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonStageOptions> {
 }
 
 fn bind_options(a: &BindArgs) -> Result<BindOptions> {
-    let fit = match (&a.skeleton_transform, a.fit) {
+    let placement = match (&a.skeleton_transform, a.fit) {
         // Row-major rows of a row-vector matrix: its transpose is the column-vector matrix.
-        (Some(m), _) => Fit::Matrix(nalgebra::Matrix4::from_row_slice(&m.0).transpose()),
-        (None, FitArg::Height) => Fit::Height,
-        (None, FitArg::Bbox) => Fit::Bbox,
-        (None, FitArg::None) => Fit::None,
+        (Some(m), _) => Placement::Matrix(nalgebra::Matrix4::from_row_slice(&m.0).transpose()),
+        (None, FitArg::Height) => Placement::Height,
+        (None, FitArg::Bbox) => Placement::Bbox,
+        (None, FitArg::None) => Placement::None,
     };
     Ok(BindOptions {
         skeleton: a.skeleton.clone(),
         mesh: a.mesh.clone(),
         out: a.out.clone(),
-        fit,
+        placement,
         weights: crate::skin::weights::WeightOptions {
             dropoff: a.dropoff,
             max_influences: a.max_influences,

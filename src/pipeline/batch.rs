@@ -258,7 +258,7 @@ pub fn plan_batch(path: &Path, out: &Path) -> Result<Batch> {
 fn plan_clip(c: &ClipEntry, base: &Path, out: &Path) -> ClipPlan {
     let mut extract = ExtractOptions::default();
     if let Some(h) = c.plant_height_m {
-        extract.skeleton.fit.plant_height = h;
+        extract.skeleton.build.plant_height = h;
     }
     let render = c.render.as_ref().map(|r| {
         let d = RenderOptions::default();

@@ -13,7 +13,7 @@ use crate::output::relative_path;
 use crate::pipeline::outcome::{Outcome, Summary, files_in, outcome};
 use crate::pipeline::{folder_of, usda_output};
 use crate::skeleton::Skeleton;
-use crate::skin::bind::{Fit, bind_model, fit_transform};
+use crate::skin::bind::{Placement, bind_model, compute_placement};
 use crate::skin::gltf_out::{GltfSkin, write_glb};
 use crate::skin::weights::{WeightOptions, Weights};
 use crate::usd::binding::{BoundLevel, BoundPlantUsd, write_bound_usda};
@@ -26,7 +26,7 @@ pub struct BindOptions {
     pub mesh: PathBuf,
     /// The bound plant, `.usda`.
     pub out: PathBuf,
-    pub fit: Fit,
+    pub placement: Placement,
     pub weights: WeightOptions,
     /// Write the skeleton in instead of referencing the skeleton asset.
     pub flatten: bool,
@@ -47,7 +47,7 @@ impl BindOptions {
             skeleton,
             mesh,
             out,
-            fit: Fit::Height,
+            placement: crate::skin::bind::DEFAULT_PLACEMENT,
             weights: WeightOptions::default(),
             flatten: false,
             gltf: None,
@@ -130,7 +130,7 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
     // One placement for every level of detail: they share the scene frame of the footage. It
     // is baked into the joints, so the skeleton sits in the mesh's space with no transform of
     // its own.
-    let world_from_skel = fit_transform(skeleton, model, &o.fit)?;
+    let world_from_skel = compute_placement(skeleton, model, &o.placement)?;
     let placed = skeleton.placed(&world_from_skel).ok_or_else(|| {
         Error::option(
             "world_from_skel",

@@ -18,7 +18,7 @@ use crate::render::frames::{FrameSpec, RenderOptions, render_batch};
 use crate::render::renderer::Renderer;
 use crate::render::scene::CameraMove;
 use crate::skeleton::SkeletonOptions;
-use crate::skin::bind::Fit;
+use crate::skin::bind::Placement;
 use crate::skin::weights::WeightOptions;
 use crate::synth::{SynthOptions, write_synth};
 use crate::track::TrackOptions;
@@ -58,7 +58,7 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary>
     say(clustered.to_string());
     say("demo 5/10: building the skeleton and writing it as UsdSkel".into());
     let stage = SkeletonStageOptions {
-        fit: SkeletonOptions::default(),
+        build: SkeletonOptions::default(),
         max_joints: None,
         start_time_code: Some(1001),
         name: "Plant".into(),
@@ -72,7 +72,7 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary>
         skeleton: out.join("skeleton.usda"),
         mesh: target.join("shrub.glb"),
         out: out.join("plant_anim.usda"),
-        fit: Fit::Height,
+        placement: Placement::Height,
         weights: WeightOptions { rigid_parts: true, ..WeightOptions::default() },
         flatten: false,
         gltf: Some(out.join("plant_anim.glb")),

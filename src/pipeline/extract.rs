@@ -227,7 +227,7 @@ fn first_frame_or_black(clip: Option<&Clip>, tracks: &Tracks) -> Result<image::R
 /// The skeleton stage's choices beyond the fit's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SkeletonStageOptions {
-    pub fit: SkeletonOptions,
+    pub build: SkeletonOptions,
     /// At most this many joints: the cut coarsened until it fits, finer levels left out.
     pub max_joints: Option<usize>,
     /// The USD time code of the clip's first frame (`None`: its own first frame number).
@@ -239,7 +239,7 @@ pub struct SkeletonStageOptions {
 impl Default for SkeletonStageOptions {
     fn default() -> Self {
         Self {
-            fit: SkeletonOptions::default(),
+            build: SkeletonOptions::default(),
             max_joints: None,
             start_time_code: Some(crate::footage::STUDIO_FIRST_FRAME),
             name: crate::pipeline::authoring::DEFAULT_NAME.into(),
@@ -293,12 +293,12 @@ pub fn skeleton(
     let bar = crate::progress::bar(cuts.len(), "skeleton");
     let mut fits = Vec::new();
     for cut in &cuts {
-        fits.push(build_skeleton(tracks, hierarchy, cut, &o.fit)?);
+        fits.push(build_skeleton(tracks, hierarchy, cut, &o.build)?);
         bar.inc(1);
     }
     bar.finish_and_clear();
     let start = o.start_time_code.unwrap_or(crate::footage::STUDIO_FIRST_FRAME);
-    let skeleton = skeleton_from_fits(&fits, tracks.fps, start, o.fit.depth);
+    let skeleton = skeleton_from_fits(&fits, tracks.fps, start, o.build.depth);
     crate::output::create_dir(out)?;
     let file = out.join("skeleton.usda");
     write_skeleton_asset(&file, &o.name, &skeleton)?;
@@ -311,7 +311,7 @@ pub fn skeleton(
         tracks.features.iter().filter_map(|t| Some((t.id, t.positions[0]?))).collect();
     crate::skeleton::picture::write_report_png(&out.join("report.png"), first, &report, &|id| by_id.get(&id).copied())?;
     let mut warnings = Vec::new();
-    if o.fit.base_px.is_none() && runs_off_the_bottom(tracks) {
+    if o.build.base_px.is_none() && runs_off_the_bottom(tracks) {
         warnings.push(format!(
             "the plant runs off the bottom of the frame in most frames: its base is taken at the bottom edge (y = {}), so its height and scale count only what is in view; give {} X,Y where the trunk's base is known",
             tracks.height - 1,
@@ -323,7 +323,7 @@ pub fn skeleton(
         groups: chosen.groups,
         joints: skeleton.joints.len(),
         variants: fits.len(),
-        depth: o.fit.depth,
+        depth: o.build.depth,
         units_per_pixel: chosen.units_per_pixel,
         file,
         report,

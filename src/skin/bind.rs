@@ -1,7 +1,7 @@
 //! `windcap bind`: an extracted skeleton fitted to a plant mesh and bound to it by distance.
 //!
 //! The skeleton is the model [`crate::model::Skeleton`]. The fit is a similarity
-//! `world_from_skel` ([`fit_transform`]) baked into the skeleton's joints
+//! `world_from_skel` ([`compute_placement`]) baked into the skeleton's joints
 //! ([`Skeleton::placed`]), so the placed skeleton lives in the mesh's own space: the weights
 //! are computed there, against the branch bones at the bind pose, and the meshes skin with the
 //! identity as their `geomBindTransform`.
@@ -16,7 +16,7 @@ use crate::skin::weights::{Bone, WeightOptions, Weights, compute_weights};
 
 /// How the skeleton is placed on the mesh.
 #[derive(Debug, Clone, PartialEq)]
-pub enum Fit {
+pub enum Placement {
     /// The skeleton's base on the mesh's lowest centre, scaled to the mesh's height.
     Height,
     /// The skeleton's bounding box onto the mesh's: centres matched, scaled by the diagonals.
@@ -26,6 +26,9 @@ pub enum Fit {
     /// This `world_from_skel` matrix (column vectors).
     Matrix(Matrix4<f64>),
 }
+
+/// How `bind` places the skeleton when told nothing.
+pub const DEFAULT_PLACEMENT: Placement = Placement::Height;
 
 /// The branch bones at the bind pose, in skeleton space.
 pub fn bones(s: &Skeleton) -> Vec<Bone> {
@@ -53,31 +56,31 @@ fn skeleton_bounds(s: &Skeleton) -> (Vector3<f64>, Vector3<f64>) {
     (lo, hi)
 }
 
-/// The `world_from_skel` transform that `fit` asks for.
-pub fn fit_transform(s: &Skeleton, model: &Model, fit: &Fit) -> Result<Matrix4<f64>> {
+/// The `world_from_skel` transform that `placement` asks for.
+pub fn compute_placement(s: &Skeleton, model: &Model, placement: &Placement) -> Result<Matrix4<f64>> {
     let (mlo, mhi) = model.bounds();
     let (mlo, mhi) = (Vector3::from(mlo.map(f64::from)), Vector3::from(mhi.map(f64::from)));
     let (slo, shi) = skeleton_bounds(s);
     let similarity = |scale: f64, from: Vector3<f64>, to: Vector3<f64>| -> Result<Matrix4<f64>> {
         if !(scale.is_finite() && scale > 0.0) {
-            return Err(Error::option("fit", "the mesh or the skeleton has no extent to scale by"));
+            return Err(Error::option("placement", "the mesh or the skeleton has no extent to scale by"));
         }
         Ok(Matrix4::new_translation(&(to - from * scale)) * Matrix4::new_scaling(scale))
     };
-    match fit {
-        Fit::None => Ok(Matrix4::identity()),
-        Fit::Matrix(m) => {
+    match placement {
+        Placement::None => Ok(Matrix4::identity()),
+        Placement::Matrix(m) => {
             if m.try_inverse().is_none() {
                 return Err(Error::option("world_from_skel", "the matrix is not invertible"));
             }
             Ok(*m)
         }
-        Fit::Height => {
+        Placement::Height => {
             let base = Vector3::new(0.5 * (mlo.x + mhi.x), mlo.y, 0.5 * (mlo.z + mhi.z));
             // The skeleton's base is its origin; its height is its highest point above it.
             similarity((mhi.y - mlo.y) / shi.y, Vector3::zeros(), base)
         }
-        Fit::Bbox => similarity((mhi - mlo).norm() / (shi - slo).norm(), 0.5 * (slo + shi), 0.5 * (mlo + mhi)),
+        Placement::Bbox => similarity((mhi - mlo).norm() / (shi - slo).norm(), 0.5 * (slo + shi), 0.5 * (mlo + mhi)),
     }
 }
 
