@@ -38,6 +38,7 @@ pub mod cli;
 pub mod cluster;
 pub mod error;
 pub mod farm;
+pub mod ffmpeg;
 pub mod footage;
 pub mod mask;
 pub mod mesh;

@@ -3,9 +3,7 @@
 //! come from `ffprobe` first, so the clip is known before decoding starts.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-use ffmpeg_sidecar::command::FfmpegCommand;
 use ffmpeg_sidecar::event::{FfmpegEvent, LogLevel};
 
 use crate::error::{Error, Result, option_ref};
@@ -13,8 +11,6 @@ use crate::footage::{Frame, FrameRange, SampleDepth};
 
 /// The extensions read as video, lower case.
 pub const VIDEO_EXTENSIONS: &[&str] = &["mp4", "mov", "avi", "mkv"];
-
-const INSTALL_HINT: &str = "is not installed or not on PATH; install it with `apt-get install ffmpeg` (Debian, Ubuntu) or your system's package manager";
 
 /// Whether `path` names a video container windcap reads.
 pub fn is_video(path: &Path) -> bool {
@@ -101,21 +97,10 @@ impl Video {
         if !path.is_file() {
             return Err(Error::invalid(path.display(), "no such video file"));
         }
-        let output = Command::new(ffmpeg_sidecar::ffprobe::ffprobe_path())
-            .args(["-v", "error", "-select_streams", "v:0", "-count_packets", "-show_entries"])
-            .arg("stream=width,height,r_frame_rate,nb_read_packets:packet=pts_time")
-            .args(["-of", "json"])
-            .arg(path)
-            .output()
-            .map_err(|e| match e.kind() {
-                std::io::ErrorKind::NotFound => Error::tool("ffprobe", INSTALL_HINT),
-                _ => Error::tool("ffprobe", format!("cannot run: {e}")),
-            })?;
-        if !output.status.success() {
-            let msg = String::from_utf8_lossy(&output.stderr);
-            return Err(Error::invalid(path.display(), format!("not a readable video: {}", msg.trim())));
-        }
-        let probe: Probe = serde_json::from_slice(&output.stdout)
+        let args = ["-v", "error", "-select_streams", "v:0", "-count_packets", "-show_entries"];
+        let entries = ["stream=width,height,r_frame_rate,nb_read_packets:packet=pts_time", "-of", "json"];
+        let stdout = crate::ffmpeg::probe(args.iter().chain(&entries), path)?;
+        let probe: Probe = serde_json::from_slice(&stdout)
             .map_err(|e| Error::tool("ffprobe", format!("unexpected output for {}: {e}", path.display())))?;
         let stream =
             probe.streams.first().ok_or_else(|| Error::invalid(path.display(), "the file has no video stream"))?;
@@ -156,16 +141,7 @@ impl Video {
 
     /// Starts `ffmpeg` and streams the selected frames.
     pub fn decode(&self) -> Result<Decoded> {
-        let mut child = FfmpegCommand::new()
-            .hide_banner()
-            .input(&self.path)
-            .args(["-map", "0:v:0", "-vsync", "passthrough"])
-            .rawvideo()
-            .spawn()
-            .map_err(|e| match e.kind() {
-                std::io::ErrorKind::NotFound => Error::tool("ffmpeg", INSTALL_HINT),
-                _ => Error::tool("ffmpeg", format!("cannot run: {e}")),
-            })?;
+        let mut child = crate::ffmpeg::decode(&self.path)?;
         let events = child.iter().map_err(|e| Error::tool("ffmpeg", format!("cannot read its output: {e}")))?;
         Ok(Decoded { video: self.clone(), events: Box::new(events), child, next: 0, errors: Vec::new(), done: false })
     }

@@ -405,7 +405,6 @@ pub(crate) mod tests {
         file
     }
 
-
     #[test]
     fn world_transforms_compose_down_the_tree_and_parents_come_from_paths() {
         let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);

@@ -296,24 +296,28 @@ pub fn write_movie(out: &Path, previews: &[PathBuf], fps: f64) -> Result<PathBuf
     }
     crate::output::write_atomic(&list, |w| w.write_all(text.as_bytes()))?;
     let movie = out.join("movie.mp4");
-    let partial = out.join(".movie.partial.mp4");
-    let status = std::process::Command::new("ffmpeg")
-        .args(["-y", "-loglevel", "error", "-f", "concat", "-safe", "0", "-r"])
-        .arg(format!("{fps}"))
-        .arg("-i")
-        .arg(&list)
+    let fps = fps.to_string();
+    let args: [&std::ffi::OsStr; 15] = [
+        "-f".as_ref(),
+        "concat".as_ref(),
+        "-safe".as_ref(),
+        "0".as_ref(),
+        "-r".as_ref(),
+        fps.as_ref(),
+        "-i".as_ref(),
+        list.as_os_str(),
         // Even dimensions for yuv420p, which every player reads.
-        .args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-r"])
-        .arg(format!("{fps}"))
-        .arg(&partial)
-        .status()
-        .map_err(|e| Error::tool("ffmpeg", format!("cannot run it ({e}): apt-get install ffmpeg (Debian)")))?;
+        "-vf".as_ref(),
+        "pad=ceil(iw/2)*2:ceil(ih/2)*2".as_ref(),
+        "-c:v".as_ref(),
+        "libx264".as_ref(),
+        "-pix_fmt".as_ref(),
+        "yuv420p".as_ref(),
+        "-r".as_ref(),
+    ];
+    let made = crate::ffmpeg::encode(args.iter().copied().chain([fps.as_ref()]), &movie);
     let _ = std::fs::remove_file(&list);
-    if !status.success() {
-        let _ = std::fs::remove_file(&partial);
-        return Err(Error::tool("ffmpeg", format!("failed to make {} ({status})", movie.display())));
-    }
-    std::fs::rename(&partial, &movie).map_err(|e| Error::io(&movie, "rename into place", e))?;
+    made?;
     Ok(movie)
 }
 

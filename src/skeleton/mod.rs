@@ -19,8 +19,8 @@
 
 pub mod animation;
 pub mod fit;
-pub mod plane_edits;
 pub mod picture;
+pub mod plane_edits;
 pub mod rig;
 pub mod topology;
 

@@ -385,22 +385,11 @@ pub fn write_synth(options: &SynthOptions, out: &Path) -> Result<Shot> {
 /// Encodes `frames/frame.%04d.png` as H.264 in `path` as a camera or phone would (yuv420p,
 /// constant rate factor 23, ffmpeg's default quality), written to a temporary name first.
 fn encode_h264(frames: &Path, fps: f64, path: &Path) -> Result<()> {
-    let partial = path.with_extension("partial.mp4");
-    let output = std::process::Command::new(ffmpeg_sidecar::paths::ffmpeg_path())
-        .args(["-v", "error", "-y", "-framerate", &fps.to_string(), "-i"])
-        .arg(frames.join("frame.%04d.png"))
-        .args(["-c:v", "libx264", "-preset", "medium", "-crf", "23", "-pix_fmt", "yuv420p", "-threads", "1"])
-        .arg(&partial)
-        .output()
-        .map_err(|e| Error::io(path, "encode with ffmpeg (is it installed?)", e))?;
-    if !output.status.success() {
-        let _ = std::fs::remove_file(&partial);
-        return Err(Error::invalid(
-            path.display(),
-            format!("ffmpeg could not encode H.264: {}", String::from_utf8_lossy(&output.stderr).trim()),
-        ));
-    }
-    std::fs::rename(&partial, path).map_err(|e| Error::io(path, "rename into place", e))
+    let pattern = frames.join("frame.%04d.png");
+    let fps = fps.to_string();
+    let codec = ["-c:v", "libx264", "-preset", "medium", "-crf", "23", "-pix_fmt", "yuv420p", "-threads", "1"];
+    let args = ["-framerate".as_ref(), fps.as_ref(), "-i".as_ref(), pattern.as_os_str()];
+    crate::ffmpeg::encode(args.into_iter().chain(codec.iter().map(std::ffi::OsStr::new)), path)
 }
 
 /// Frame 0's topmost leaf per pixel as a 16-bit PNG: the leaf index plus one, 0 where no leaf.

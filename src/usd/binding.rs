@@ -10,8 +10,8 @@ use std::path::Path;
 use nalgebra::Matrix4;
 
 use crate::error::Result;
-use crate::model::mesh::{AlphaMode, Image, Model, OpacityTexture};
 use crate::model::Skeleton;
+use crate::model::mesh::{AlphaMode, Image, Model, OpacityTexture};
 use crate::model::weights::Weights;
 use crate::usd::skel::{api_schemas, asset_info, primvar_metadata, variant_selection, write_skeleton_prims};
 use crate::usd::tokens::{

@@ -11,9 +11,9 @@ use openusd::sdf::Value;
 use openusd::usd::{Stage, TimeCode};
 
 use crate::error::{Error, Result};
+use crate::model::json::read_skeleton_json;
 use crate::model::parents_from_paths;
 use crate::model::{Joint, JointKind, Skeleton, Transform};
-use crate::model::json::read_skeleton_json;
 use crate::usd::read::{frame_range, matrix, open_stage, value};
 use crate::usd::tokens::{
     ANIMATION_PRIM, ANIMATION_SOURCE, BIND_TRANSFORMS, JOINTS, REST_TRANSFORMS, ROTATIONS, SKELETON_PRIM, TRANSLATIONS,
