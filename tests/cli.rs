@@ -105,7 +105,7 @@ fn demo_runs_every_stage_so_far() {
     assert_eq!(patch["instances"].as_array().map(Vec::len), Some(16));
     assert_eq!(patch["plant"], "plant_loop.usda");
     // The rendered frame shows the plant: some pixels covered, not all.
-    let (w, h, rgba) = windcap::render::frames::read_rgba_exr(&dir.path().join("renders/frame.1001.exr")).unwrap();
+    let (w, h, rgba) = windcap::footage::read_rgba_exr(&dir.path().join("renders/frame.1001.exr")).unwrap();
     let covered = rgba.iter().filter(|p| p[3] > 0.5).count();
     assert!((w, h) == (320, 240) && covered > 100 && covered < w * h / 2, "{covered} of {} pixels covered", w * h);
 }

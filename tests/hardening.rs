@@ -317,6 +317,6 @@ fn regression_fuzz_exr_header_claiming_152_gb_is_refused_before_allocating() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz/exr-header-claims-152-gb.exr");
     let e = windcap::footage::read_image(&path).unwrap_err().to_string();
     assert!(e.contains("exr-header-claims-152-gb.exr") && e.contains("more than windcap reads"), "{e}");
-    let e = windcap::render::frames::read_rgba_exr(&path).unwrap_err().to_string();
+    let e = windcap::footage::read_rgba_exr(&path).unwrap_err().to_string();
     assert!(e.contains("more than windcap reads"), "{e}");
 }

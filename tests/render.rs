@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
+use windcap::footage::read_rgba_exr;
 use windcap::render::asset::read_asset;
-use windcap::render::frames::read_rgba_exr;
 use windcap::render::scene::{CameraMove, camera_for};
 
 use crate::common::{ok, small_skeleton, windcap};

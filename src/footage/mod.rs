@@ -12,6 +12,7 @@
 
 mod fields;
 mod image;
+pub mod openexr;
 mod sequence;
 mod video;
 
@@ -24,7 +25,8 @@ use crate::error::{Error, Result};
 pub const STUDIO_FIRST_FRAME: i64 = 1001;
 
 pub use fields::FieldOrder;
-pub use image::{check_exr_size, read_image, write_exr, write_gray_png, write_image, write_png, write_rgba_exr};
+pub use image::{read_image, write_gray_png, write_image, write_png};
+pub use openexr::{MAX_PIXELS, check_exr_size, read_rgba_exr, write_exr, write_rgba_exr};
 pub use sequence::FrameRange;
 
 /// How the samples of a frame were stored, so outputs derived from it can keep the precision.

@@ -113,23 +113,6 @@ pub fn frame_files(out: &Path, code: i64) -> (PathBuf, PathBuf) {
     (out.join(format!("frame.{code:04}.exr")), out.join(format!("frame.{code:04}.png")))
 }
 
-/// Reads an RGBA EXR as linear floats, row-major, top row first.
-pub fn read_rgba_exr(path: &Path) -> Result<(usize, usize, Vec<[f32; 4]>)> {
-    crate::footage::check_exr_size(path)?;
-    let image = exr::prelude::read_first_rgba_layer_from_file(
-        path,
-        |resolution, _| {
-            (resolution.width(), resolution.height(), vec![[0f32; 4]; resolution.width() * resolution.height()])
-        },
-        |(w, _, px): &mut (usize, usize, Vec<[f32; 4]>),
-         pos: exr::math::Vec2<usize>,
-         (r, g, b, a): (f32, f32, f32, f32)| { px[pos.y() * *w + pos.x()] = [r, g, b, a] },
-    )
-    .map_err(|e| Error::invalid(path.display(), format!("not a readable EXR: {e}")))?;
-    let (w, h, px) = image.layer_data.channel_data.pixels;
-    Ok((w, h, px))
-}
-
 /// A linear value as an 8-bit sRGB one.
 pub fn to_srgb(v: f32) -> u8 {
     let v = v.clamp(0.0, 1.0);
@@ -223,7 +206,7 @@ pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Resul
                     // The renderer's image is written again by windcap: one plain layout for
                     // both renderers, without their time stamps, so the same scene gives the
                     // same bytes. The EXR last: a frame counts as done only once it is there.
-                    let (w, h, rgba) = read_rgba_exr(&exr)?;
+                    let (w, h, rgba) = crate::footage::read_rgba_exr(&exr)?;
                     let png = preview_of(w, h, &rgba);
                     crate::footage::write_image(&png_of(code), &png.into())?;
                     crate::footage::write_rgba_exr(&exr_of(code), w, h, &rgba)?;
