@@ -240,6 +240,18 @@ impl Mesh {
         Ok(())
     }
 
+    /// Every polygon fanned into triangles from its first corner, in order.
+    pub fn triangles(&self) -> Vec<[u32; 3]> {
+        let mut triangles = Vec::with_capacity(self.triangle_count());
+        let mut at = 0;
+        for &c in &self.face_vertex_counts {
+            let f = &self.face_vertex_indices[at..at + c as usize];
+            triangles.extend((1..f.len().saturating_sub(1)).map(|k| [f[0], f[k], f[k + 1]]));
+            at += c as usize;
+        }
+        triangles
+    }
+
     /// The number of triangles once every polygon is fanned.
     pub fn triangle_count(&self) -> usize {
         self.face_vertex_counts.iter().map(|&c| c as usize - 2).sum()

@@ -144,9 +144,10 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
     let model = &*crate::mesh::images::place_images(model, &out_dir, &folder)?;
     let skeleton_asset = relative_path(&out_dir, &o.skeleton).display().to_string();
     // Where the plant reaches over the clip, at every level of detail.
+    let identity = Matrix4::identity();
     let reach = levels.iter().zip(&weights).filter_map(|(skeleton, weights)| {
-        let meshes = model.meshes.iter().zip(weights).map(|(m, w)| (m.points.as_slice(), w));
-        crate::skin::lbs::clip_bounds(skeleton, meshes)
+        let meshes = model.meshes.iter().zip(weights).map(|(m, w)| (m.points.as_slice(), w, &identity));
+        crate::skin::lbs::clip_bounds(skeleton, &identity, meshes)
     });
     let reach = reach.reduce(|(alo, ahi), (blo, bhi)| {
         (std::array::from_fn(|c| alo[c].min(blo[c])), std::array::from_fn(|c| ahi[c].max(bhi[c])))

@@ -10,29 +10,32 @@ use openusd::sdf::Value;
 use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 
 use crate::error::{Error, Result};
-use crate::mesh::Material;
-use crate::model::{Joint, JointKind, Skeleton};
-use crate::skin::lbs::skin_meshes_at;
+use crate::model::Skeleton;
+use crate::model::mesh::{Material, Mesh};
+use crate::skin::lbs::{clip_bounds, skin_meshes_at};
 use crate::skin::weights::Weights;
 use crate::usd::read::{matrix, open_stage, value, world_transform};
-use crate::usd::skel_read::{UsdSkeleton, read_skeleton_prim};
+use crate::usd::skel_read::skeleton_from_prim;
 use crate::usd::tokens::{
     FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM, GEOM_PRIM, JOINT_INDICES, JOINT_WEIGHTS, POINTS_ATTR,
     SKEL_ROOT, SKELETON_PRIM, ST, XFORM_OP_TRANSFORM,
 };
 
-/// One skinned mesh.
+/// One skinned mesh: the model's mesh (UVs per point, USD's t up the image; its
+/// UsdPreviewSurface always given), its triangles, and its binding.
 #[derive(Debug, Clone)]
 pub struct SkinnedMesh {
-    pub name: String,
-    pub points: Vec<[f32; 3]>,
+    pub mesh: Mesh,
     pub triangles: Vec<[u32; 3]>,
-    /// Per point (`primvars:st`), USD's t up the image.
-    pub uvs: Option<Vec<[f32; 2]>>,
-    /// Its UsdPreviewSurface: colour or texture, opacity and cut-out, sides.
-    pub material: Material,
     pub weights: Weights,
     pub geom_bind: Matrix4<f64>,
+}
+
+impl SkinnedMesh {
+    /// Its material (a grey two-sided one where the plant binds none).
+    pub fn material(&self) -> &Material {
+        self.mesh.material.as_ref().expect("a rendered mesh always has a material")
+    }
 }
 
 /// One plant: its skeleton (as USD holds it: joints, bind transforms, and the local transforms
@@ -118,9 +121,8 @@ fn read_plant(
         _ => Matrix4::identity(),
     };
     let world_from_skel = world_transform(stage, root, path)? * skel_transform;
-    let UsdSkeleton { joints, bind_transforms: bind, local, .. } =
-        read_skeleton_prim(stage, &skeleton, (start, frames), path)?;
-    let parents = crate::model::parents_from_paths(&joints);
+    let skeleton = skeleton_from_prim(stage, &skeleton, (start, frames, fps), path)?;
+    let joints = skeleton.joints.len();
     let mut meshes = Vec::new();
     for prim in prims.iter().filter(|p| p.starts_with(&format!("{root}/{GEOM_PRIM}/"))) {
         let Some(mesh) = openusd::schemas::geom::Mesh::get(stage, prim.as_str()).map_err(|e| bad(e.to_string()))?
@@ -138,29 +140,13 @@ fn read_plant(
         };
         // Vertex interpolation: the element size is the influences per point.
         let k = if points.is_empty() { 1 } else { (ji.len() / points.len()).max(1) };
-        if ji.len() != points.len() * k
-            || jw.len() != ji.len()
-            || ji.iter().any(|&j| j < 0 || j as usize >= joints.len())
-        {
+        if ji.len() != points.len() * k || jw.len() != ji.len() || ji.iter().any(|&j| j < 0 || j as usize >= joints) {
             return Err(bad(format!("{prim}: joint indices and weights do not match its {} points", points.len())));
         }
         let geom_bind = match a(GEOM_BIND_TRANSFORM)? {
             Some(Value::Matrix4d(m)) => matrix(&m),
             _ => Matrix4::identity(),
         };
-        let mut triangles = Vec::new();
-        let mut at = 0usize;
-        for &c in &counts {
-            let c = c.max(0) as usize;
-            let f = indices.get(at..at + c).ok_or_else(|| bad(format!("{prim}: faces run past the indices")))?;
-            if f.iter().any(|&i| i < 0 || i as usize >= points.len()) {
-                return Err(bad(format!("{prim}: a face index is out of range")));
-            }
-            for q in 1..c.saturating_sub(1) {
-                triangles.push([f[0] as u32, f[q] as u32, f[q + 1] as u32]);
-            }
-            at += c;
-        }
         let material = crate::mesh::usd::material_of(stage, mesh.prim(), path)?.unwrap_or(Material {
             base_color: [0.6; 3],
             double_sided: true,
@@ -171,15 +157,22 @@ fn read_plant(
             _ => None,
         };
         let mesh_name = prim.rsplit('/').next().unwrap_or("mesh");
-        meshes.push(SkinnedMesh {
+        let mesh = Mesh {
             name: match prefix {
                 true => format!("{}_{mesh_name}", root.rsplit('/').next().unwrap_or("plant")),
                 false => mesh_name.to_string(),
             },
             points: points.iter().map(|p| [p.x, p.y, p.z]).collect(),
-            triangles,
+            face_vertex_counts: counts.iter().map(|&c| u32::try_from(c).unwrap_or(u32::MAX)).collect(),
+            face_vertex_indices: indices.iter().map(|&i| u32::try_from(i).unwrap_or(u32::MAX)).collect(),
             uvs,
-            material,
+            material: Some(material),
+            ..Mesh::default()
+        };
+        mesh.validate(path)?;
+        meshes.push(SkinnedMesh {
+            triangles: mesh.triangles(),
+            mesh,
             weights: Weights {
                 element_size: k,
                 joint_indices: ji.iter().map(|&j| j as u32).collect(),
@@ -191,43 +184,19 @@ fn read_plant(
     if meshes.is_empty() {
         return Err(bad(format!("{root}/Geom holds no bound mesh: render a plant from windcap bind")));
     }
-    // USD holds the joints, their bind transforms and the animation: what skinning needs.
-    let joints = joints
-        .iter()
-        .zip(parents)
-        .map(|(name, parent)| {
-            let kind = if name.ends_with("_tip") { JointKind::Tip } else { JointKind::Branch };
-            Joint::new(name.clone(), parent, kind)
-        })
-        .collect();
-    let skeleton = Skeleton {
-        fps,
-        start_time_code: start.round() as i64,
-        scene_units_per_pixel: 0.0,
-        base_px: [0.0, 0.0],
-        depth: crate::model::Depth::Plane,
-        groups: 0,
-        variant: String::new(),
-        joints,
-        rest_transforms: local[0].clone(),
-        bind_transforms: bind,
-        local,
-        cycle: None,
-        levels_of_detail: Vec::new(),
-    };
     Ok(RenderedPlant { prim: root.to_string(), skeleton, world_from_skel, meshes })
 }
 
 impl RenderAsset {
-    /// The box the plant fills over the whole clip (every fifth frame, and the last), world space.
+    /// The box every plant fills over the whole clip, world space.
     pub fn clip_bounds(&self) -> (Vector3<f64>, Vector3<f64>) {
         let mut lo = Vector3::repeat(f64::INFINITY);
         let mut hi = Vector3::repeat(f64::NEG_INFINITY);
-        for f in (0..self.frames).step_by(5).chain([self.frames - 1]) {
-            for p in self.deform(f).iter().flatten() {
-                let v = Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-                lo = lo.inf(&v);
-                hi = hi.sup(&v);
+        for p in &self.plants {
+            let meshes = p.meshes.iter().map(|m| (m.mesh.points.as_slice(), &m.weights, &m.geom_bind));
+            if let Some((a, b)) = clip_bounds(&p.skeleton, &p.world_from_skel, meshes) {
+                lo = lo.inf(&Vector3::from(a));
+                hi = hi.sup(&Vector3::from(b));
             }
         }
         (lo, hi)
@@ -248,7 +217,7 @@ impl RenderAsset {
 impl RenderedPlant {
     /// Every mesh's points at frame `frame`, in world space.
     pub fn deform(&self, frame: usize) -> Vec<Vec<[f32; 3]>> {
-        let meshes = self.meshes.iter().map(|m| (m.points.as_slice(), &m.weights, &m.geom_bind));
+        let meshes = self.meshes.iter().map(|m| (m.mesh.points.as_slice(), &m.weights, &m.geom_bind));
         skin_meshes_at(&self.skeleton, frame, &self.world_from_skel, meshes)
     }
 }

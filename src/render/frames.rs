@@ -159,7 +159,7 @@ pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Resul
     crate::output::create_dir(out)?;
     crate::output::create_dir(&out.join("logs"))?;
     let (lo, hi) = asset.clip_bounds();
-    let materials: Vec<_> = asset.meshes().map(|m| (&m.material, m.uvs.is_some())).collect();
+    let materials: Vec<_> = asset.meshes().map(|m| (m.material(), m.mesh.uvs.is_some())).collect();
     let looks = crate::render::looks::prepare_looks(&materials, &out.join("textures"))?;
     let exr_of = |c: i64| frame_files(out, c).0;
     let png_of = |c: i64| frame_files(out, c).1;
@@ -191,10 +191,10 @@ pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Resul
                             .zip(points)
                             .zip(&looks)
                             .map(|((m, p), look)| SceneMesh {
-                                name: m.name.clone(),
+                                name: m.mesh.name.clone(),
                                 points: p,
                                 triangles: m.triangles.clone(),
-                                uvs: m.uvs.clone(),
+                                uvs: m.mesh.uvs.clone(),
                                 look: look.clone(),
                             })
                             .collect(),

@@ -162,15 +162,7 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&GltfSkin>) -> Result<
     let mut nodes: Vec<Value> = Vec::new();
     let mut scene_nodes = Vec::new();
     for (i, m) in model.meshes.iter().enumerate() {
-        let mut triangles: Vec<u32> = Vec::with_capacity(3 * m.triangle_count());
-        let mut at = 0;
-        for &c in &m.face_vertex_counts {
-            let f = &m.face_vertex_indices[at..at + c as usize];
-            for k in 1..f.len() - 1 {
-                triangles.extend([f[0], f[k], f[k + 1]]);
-            }
-            at += c as usize;
-        }
+        let triangles: Vec<u32> = m.triangles().into_iter().flatten().collect();
         let n = m.points.len();
         let flat: Vec<f32> = m.points.iter().flatten().copied().collect();
         let mut attributes = json!({ "POSITION": b.floats(&flat, "VEC3", n, Some(34962), true) });

@@ -27,50 +27,51 @@ pub fn skin_meshes_at<'a>(
 /// Point-frames (points x frames) up to which [`clip_bounds`] skins every point at every frame.
 const EXACT_BOUNDS_BUDGET: usize = 20_000_000;
 
-/// A box holding every point of `meshes` (rest points and weights, `geomBindTransform` the
-/// identity) at every frame of `skeleton`'s animation: what a `SkelRoot`'s `extentsHint` over
-/// the clip says. Up to [`EXACT_BOUNDS_BUDGET`] point-frames every point is skinned at every
+/// A box holding every point of `meshes` (rest points, weights and `geomBindTransform`) at
+/// every frame of `skeleton`'s animation, in the space `world_from_skel` takes skeleton space
+/// to: what a `SkelRoot`'s `extentsHint` over the clip says, and what the renderer frames. Up to [`EXACT_BOUNDS_BUDGET`] point-frames every point is skinned at every
 /// frame, for the exact box. Past it, the box is bounded instead at a cost of joints x frames: a
 /// skinned point is a weighted mean of its rest point moved rigidly by each joint that weighs
 /// on it, so it lies in the box of those moved points, and each joint's box of the rest points
 /// it weighs on, moved by the joint at every frame (its corners), bounds them all.
 pub fn clip_bounds<'a>(
     skeleton: &Skeleton,
-    meshes: impl IntoIterator<Item = (&'a [[f32; 3]], &'a Weights)> + Clone,
+    world_from_skel: &Matrix4<f64>,
+    meshes: impl IntoIterator<Item = (&'a [[f32; 3]], &'a Weights, &'a Matrix4<f64>)> + Clone,
 ) -> Option<([f64; 3], [f64; 3])> {
-    clip_bounds_within(skeleton, meshes, EXACT_BOUNDS_BUDGET)
+    clip_bounds_within(skeleton, world_from_skel, meshes, EXACT_BOUNDS_BUDGET)
 }
 
 fn clip_bounds_within<'a>(
     skeleton: &Skeleton,
-    meshes: impl IntoIterator<Item = (&'a [[f32; 3]], &'a Weights)> + Clone,
+    world_from_skel: &Matrix4<f64>,
+    meshes: impl IntoIterator<Item = (&'a [[f32; 3]], &'a Weights, &'a Matrix4<f64>)> + Clone,
     exact_budget: usize,
 ) -> Option<([f64; 3], [f64; 3])> {
     let mut bounds = Bounds::default();
-    let points: usize = meshes.clone().into_iter().map(|(p, _)| p.len()).sum();
+    let points: usize = meshes.clone().into_iter().map(|(p, _, _)| p.len()).sum();
     if points * skeleton.frames() <= exact_budget {
-        let identity = Matrix4::identity();
         for frame in 0..skeleton.frames() {
-            let transforms = skeleton.skinning_transforms(frame);
-            for (p, w) in meshes.clone() {
-                skin_points_lbs(p, w, &transforms, &identity).iter().for_each(|q| bounds.add(q.map(f64::from)));
+            for moved in skin_meshes_at(skeleton, frame, world_from_skel, meshes.clone()) {
+                moved.iter().for_each(|q| bounds.add(q.map(f64::from)));
             }
         }
         return bounds.get();
     }
     let mut boxes = vec![Bounds::default(); skeleton.joints.len()];
-    for (points, w) in meshes {
+    for (points, w, geom_bind) in meshes {
         let k = w.element_size;
         for (i, p) in points.iter().enumerate() {
+            let bound = geom_bind.transform_point(&nalgebra::Point3::from(p.map(f64::from))).coords.into();
             for slot in 0..k {
                 if w.joint_weights[i * k + slot] != 0.0 {
-                    boxes[w.joint_indices[i * k + slot] as usize].add(p.map(f64::from));
+                    boxes[w.joint_indices[i * k + slot] as usize].add(bound);
                 }
             }
         }
     }
     for frame in 0..skeleton.frames() {
-        for (m, b) in skeleton.skinning_transforms(frame).iter().zip(&boxes) {
+        for (m, b) in skeleton.skinning_transforms(frame).iter().map(|m| world_from_skel * m).zip(&boxes) {
             let Some((lo, hi)) = b.get() else { continue };
             for corner in 0..8 {
                 let c =
@@ -179,9 +180,10 @@ mod tests {
             joint_indices: (0..30).flat_map(|_| [0, 1]).collect(),
             joint_weights: (0..30).flat_map(|i| [1.0 - i as f32 / 29.0, i as f32 / 29.0]).collect(),
         };
-        let meshes = [(pts.as_slice(), &weights)];
-        let (lo, hi) = clip_bounds_within(&s, meshes, usize::MAX).unwrap();
-        let (blo, bhi) = clip_bounds_within(&s, meshes, 0).unwrap();
+        let identity = Matrix4::identity();
+        let meshes = [(pts.as_slice(), &weights, &identity)];
+        let (lo, hi) = clip_bounds_within(&s, &identity, meshes, usize::MAX).unwrap();
+        let (blo, bhi) = clip_bounds_within(&s, &identity, meshes, 0).unwrap();
         let mut reach = Bounds::default();
         for f in 0..s.frames() {
             skin_points_lbs(&pts, &weights, &s.skinning_transforms(f), &Matrix4::identity())

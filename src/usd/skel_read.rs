@@ -142,10 +142,7 @@ pub fn read_skeleton_asset(path: &Path) -> Result<Skeleton> {
         return Err(bad(format!("the stage has {fps} time codes per second")));
     }
     let usd = read_skeleton_prim(&stage, &skeleton, (start as f64, frames), path)?;
-    let parents = parents_from_paths(&usd.joints);
-    if let Some(i) = parents.iter().enumerate().position(|(i, p)| p.is_some_and(|p| p >= i)) {
-        return Err(bad(format!("{skeleton}: joint {} comes before its parent", usd.joints[i])));
-    }
+    let parents = checked_parents(&usd, &skeleton, path)?;
     let json = path.with_extension("json");
     let file = match json.is_file() {
         true => Some(read_skeleton_json(&json)?),
@@ -168,6 +165,32 @@ pub fn read_skeleton_asset(path: &Path) -> Result<Skeleton> {
         }
         _ => Ok(skeleton_from_usd(usd, parents, fps, start)),
     }
+}
+
+/// The parent of each of `usd`'s joints (the prim `skeleton` of the file `path`), each before
+/// its children.
+fn checked_parents(usd: &UsdSkeleton, skeleton: &str, path: &Path) -> Result<Vec<Option<usize>>> {
+    let parents = parents_from_paths(&usd.joints);
+    if let Some(i) = parents.iter().enumerate().position(|(i, p)| p.is_some_and(|p| p >= i)) {
+        return Err(Error::invalid(
+            path.display(),
+            format!("{skeleton}: joint {} comes before its parent", usd.joints[i]),
+        ));
+    }
+    Ok(parents)
+}
+
+/// The skeleton of the `Skeleton` prim `skeleton` of `stage` from what USD holds alone (a bound
+/// plant's, a patch plant's), animated at `frames` time codes from `start` at `fps`.
+pub fn skeleton_from_prim(
+    stage: &Stage,
+    skeleton: &str,
+    (start, frames, fps): (f64, usize, f64),
+    path: &Path,
+) -> Result<Skeleton> {
+    let usd = read_skeleton_prim(stage, skeleton, (start, frames), path)?;
+    let parents = checked_parents(&usd, skeleton, path)?;
+    Ok(skeleton_from_usd(usd, parents, fps, start.round() as i64))
 }
 
 /// Whether two poses are the same to single precision.
