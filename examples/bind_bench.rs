@@ -5,7 +5,7 @@
 
 use std::time::Instant;
 
-use windcap::skin::bind::{Fit, bind_model, bones, fit_transform, skinned_frame};
+use windcap::skin::bind::{Placement, bind_model, bones, compute_placement, skinned_frame};
 use windcap::skin::weights::WeightOptions;
 use windcap::usd::skel_read::read_skeleton_asset;
 
@@ -16,7 +16,7 @@ fn main() -> anyhow::Result<()> {
     let model = windcap::mesh::read_mesh(std::path::Path::new(&args[2]))?;
     let frames: usize = args[3].parse()?;
     // Placed on the mesh as `windcap bind` places it.
-    let world_from_skel = fit_transform(&skeleton, &model, &Fit::Height)?;
+    let world_from_skel = compute_placement(&skeleton, &model, &Placement::Height)?;
     let skeleton = skeleton.placed(&world_from_skel).ok_or_else(|| anyhow::anyhow!("the fit is not a similarity"))?;
     let start = Instant::now();
     let bound = bind_model(&skeleton, &model, &WeightOptions::default())?;

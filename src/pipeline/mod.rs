@@ -8,7 +8,6 @@
 
 pub mod authoring;
 pub mod batch;
-pub mod batch_summary;
 pub mod bind;
 pub mod demo;
 pub mod extract;
