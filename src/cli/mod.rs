@@ -6,30 +6,23 @@
 pub mod args;
 pub mod choices;
 mod outcome;
+mod resolve;
 pub mod values;
-
-use std::path::Path;
 
 use crate::author::cycle::LoopOptions;
 use crate::author::retime::RetimeOptions;
 use crate::author::scatter::ScatterOptions;
-use crate::cluster::hierarchy::{ClusterOptions, Cut};
+use crate::cluster::hierarchy::ClusterOptions;
 use crate::error::{Error, Result};
 use crate::footage::{Clip, OpenOptions};
-use crate::mask::{Background, MaskOptions};
+use crate::mask::MaskOptions;
 use crate::pipeline::authoring::{SkeletonInOut, make_loop_asset, retime_asset, scatter_plant};
-use crate::pipeline::bind::{BindOptions, bind, synth_mesh};
-use crate::pipeline::extract::{ClipInput, ExtractOptions, SkeletonStageOptions};
+use crate::pipeline::bind::{bind, synth_mesh};
+use crate::pipeline::extract::ExtractOptions;
 use crate::pipeline::outcome::Summary;
-use crate::pipeline::render::RenderJob;
-use crate::render::frames::RenderOptions;
-use crate::render::renderer::{Renderer, RendererKind, SceneTemplate};
-use crate::skeleton::SkeletonOptions;
-use crate::skin::bind::Placement;
-use crate::track::TrackOptions;
-use args::{
-    BindArgs, ClipAndBackground, ClusterFlags, Command, FitArg, MaskFlags, Refine, RenderArgs, SkeletonFlags,
-    TrackFlags,
+use args::Command;
+use resolve::{
+    bind_options, cluster_options, mask_options, open_clip_and_background, render, skeleton_options, track_options,
 };
 
 /// Runs one parsed command line. Its words go to standard output, or with `json` to standard
@@ -244,232 +237,5 @@ fn warn<'a>(warnings: impl IntoIterator<Item = &'a String>) {
     }
 }
 
-fn clip_input(input: &ClipAndBackground) -> ClipInput {
-    let a = &input.clip;
-    ClipInput {
-        clip: a.clip.clone(),
-        open: OpenOptions { frames: a.frames, fps: a.fps, deinterlace: a.deinterlace.map(Into::into) },
-        background: input.background.clone(),
-        matte: input.matte.clone(),
-    }
-}
-
-/// Opens the plant clip and its background.
-fn open_clip_and_background(input: &ClipAndBackground) -> Result<(Clip, Background)> {
-    crate::pipeline::extract::open_clip_and_background(&clip_input(input))
-}
-
-fn mask_options(a: &MaskFlags) -> MaskOptions {
-    MaskOptions { confidence: a.confidence, min_sigma: a.min_sigma, clean_radius: a.clean, ..MaskOptions::default() }
-}
-
-fn track_options(a: &TrackFlags) -> Result<TrackOptions> {
-    if a.window.is_multiple_of(2) {
-        return Err(Error::option("window", format!("{} is even; the window needs a centre pixel", a.window)));
-    }
-    let mut o = TrackOptions {
-        features: a.features,
-        candidates_factor: a.candidates,
-        levels: a.levels,
-        mask: mask_options(&a.mask),
-        keep_partial: a.all_tracks,
-        stabilize: a.stabilize.into(),
-        ..TrackOptions::default()
-    };
-    o.detect.block_size = a.block_size;
-    o.detect.quality = a.quality;
-    o.detect.min_distance = a.min_distance;
-    o.step.lk.half_window = a.window / 2;
-    o.step.lk.max_iterations = a.iterations;
-    o.step.lk.epsilon = a.epsilon;
-    o.step.lk.min_eigen = a.min_eigen;
-    o.step.fb_threshold = a.fb_threshold;
-    o.step.refine = match a.refine {
-        Refine::Affine => {
-            o.step.refine.map(|r| crate::track::refine::RefineOptions { max_residual: a.max_residual, ..r })
-        }
-        Refine::None => None,
-    };
-    Ok(o)
-}
-
-fn cluster_options(a: &ClusterFlags) -> ClusterOptions {
-    ClusterOptions {
-        distance: a.distance.into(),
-        linkage: a.linkage.into(),
-        reject_sigmas: a.reject_sigmas,
-        cut: match (a.groups, a.cut_height) {
-            (Some(k), _) => Cut::Groups(k),
-            (None, Some(h)) => Cut::Height(h),
-            (None, None) => Cut::Auto { min: a.min_groups, max: a.max_groups },
-        },
-        lod: a.lod.clone(),
-        save_distances: None,
-    }
-}
-
-fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonStageOptions> {
-    let plane_edits = a.plane_edits.as_deref().map(crate::skeleton::plane_edits::read_plane_edits).transpose()?;
-    Ok(SkeletonStageOptions {
-        build: SkeletonOptions {
-            rig: a.rig.into(),
-            depth: a.depth.into(),
-            base_px: a.base.map(|b| b.0),
-            plant_height: a.plant_height,
-            fit_alpha: true,
-            plane_edits: plane_edits.unwrap_or_default(),
-        },
-        max_joints: a.max_joints,
-        start_time_code: Some(a.start_frame),
-        name: a.name.clone(),
-    })
-}
-
-fn bind_options(a: &BindArgs) -> Result<BindOptions> {
-    let placement = match (&a.skeleton_transform, a.fit) {
-        // Row-major rows of a row-vector matrix: its transpose is the column-vector matrix.
-        (Some(m), _) => Placement::Matrix(nalgebra::Matrix4::from_row_slice(&m.0).transpose()),
-        (None, FitArg::Height) => Placement::Height,
-        (None, FitArg::Bbox) => Placement::Bbox,
-        (None, FitArg::None) => Placement::None,
-    };
-    Ok(BindOptions {
-        skeleton: a.skeleton.clone(),
-        mesh: a.mesh.clone(),
-        out: a.out.clone(),
-        placement,
-        weights: crate::skin::weights::WeightOptions {
-            dropoff: a.dropoff,
-            max_influences: a.max_influences,
-            smooth: a.smooth,
-            rigid_parts: a.rigid_parts,
-        },
-        flatten: a.flatten,
-        gltf: a.gltf.clone(),
-        bake_frames: a.bake_frames.clone(),
-        bake_dir: a.bake_dir.clone(),
-        name: a.name.clone(),
-    })
-}
-
-fn render_options(a: &RenderArgs) -> Result<RenderOptions> {
-    let [width, height] = a.resolution.0;
-    // A program given by a path (not a name looked up on PATH) must not depend on the folder
-    // the renderer runs in.
-    let program = |p: &Path| match p.components().count() {
-        1 => p.to_path_buf(),
-        _ => std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()),
-    };
-    let kind = RendererKind::from(a.renderer);
-    let template = a.scene_template.as_deref().map(|p| SceneTemplate::read(p, kind)).transpose()?;
-    let renderer = match kind {
-        RendererKind::Mitsuba => {
-            Renderer::Mitsuba { program: program(&a.mitsuba), variant: a.mitsuba_variant.clone(), template }
-        }
-        RendererKind::PovRay => Renderer::PovRay { program: program(&a.povray), template },
-    };
-    Ok(RenderOptions {
-        renderer,
-        camera: a.camera.into(),
-        frames: a.frames,
-        width,
-        height,
-        spp: a.spp,
-        jobs: a.jobs,
-        force: a.force,
-        chunk: a.chunk.map(|size| (size, a.chunk_index)),
-        keep_scenes: !a.discard_scenes,
-    })
-}
-
-fn render(a: &RenderArgs) -> Result<crate::pipeline::render::RenderSummary> {
-    let options = render_options(a)?;
-    let slurm_script = match &a.emit_jobs {
-        Some(e) if e[0] != "slurm" => {
-            return Err(Error::option("emit_jobs", format!("'{}': the farm kinds are: slurm", e[0])));
-        }
-        Some(e) => Some(Path::new(&e[1])),
-        None => None,
-    };
-    let job = RenderJob {
-        asset: &a.asset,
-        options: &options,
-        out: &a.out,
-        slurm_script,
-        movie: a.movie,
-        assemble: a.assemble,
-    };
-    crate::pipeline::render::render(&job)
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use clap::{CommandFactory as _, Parser as _};
-
-    fn parse(words: &[&str]) -> Command {
-        args::Cli::try_parse_from(std::iter::once("windcap").chain(words.iter().copied())).unwrap().command
-    }
-
-    #[test]
-    fn the_command_line_is_well_formed() {
-        args::Cli::command().debug_assert();
-    }
-
-    #[test]
-    fn a_command_given_no_options_resolves_to_the_librarys_defaults() {
-        let Command::Extract(a) = parse(&["extract", "clip", "--out", "o"]) else { panic!() };
-        let o = ExtractOptions {
-            track: track_options(&a.track).unwrap(),
-            cluster: cluster_options(&a.cluster),
-            skeleton: skeleton_options(&a.skeleton).unwrap(),
-        };
-        assert_eq!(o, ExtractOptions::default());
-        assert_eq!(clip_input(&a.input).open, OpenOptions::default());
-        let Command::Mask(a) = parse(&["mask", "clip", "--out", "o"]) else { panic!() };
-        assert_eq!(MaskOptions { start_time_code: a.start_frame, ..mask_options(&a.mask) }, MaskOptions::default());
-        let Command::Bind(a) = parse(&["bind", "--skeleton", "s.usda", "--mesh", "m.glb", "--out", "p.usda"]) else {
-            panic!()
-        };
-        let expected = BindOptions::new("s.usda".into(), "m.glb".into(), "p.usda".into());
-        assert_eq!(bind_options(&a).unwrap(), expected);
-        let Command::Render(a) = parse(&["render", "p.usda", "--out", "r"]) else { panic!() };
-        assert_eq!(render_options(&a).unwrap(), RenderOptions::default());
-        let Command::Loop(a) = parse(&["loop", "s.usda", "--out", "l.usda"]) else { panic!() };
-        let o = LoopOptions::for_length(a.length);
-        assert_eq!((o, a.blend, a.repeats, a.name.as_str()), (LoopOptions::default(), 12, 2, "Plant"));
-        let Command::Retime(a) = parse(&["retime", "s.usda", "--out", "r.usda"]) else { panic!() };
-        assert_eq!(RetimeOptions { strength: a.strength, mirror: a.mirror, speed: a.speed }, RetimeOptions::default());
-        let Command::Synth(a) = parse(&["synth", "--out", "s"]) else { panic!() };
-        let d = crate::synth::SynthOptions::default();
-        assert_eq!(
-            (a.width, a.height, a.frames, a.seed, a.leaves, a.noise),
-            (d.width, d.height, d.frames, d.seed, 36, 0.01)
-        );
-        let Command::Scatter(a) = parse(&["scatter", "p.usda", "--out", "patch.usda"]) else { panic!() };
-        let d = ScatterOptions::default();
-        assert_eq!(
-            (a.count, a.area.0, a.seed, a.scale_jitter, a.strength_jitter),
-            (d.count, d.area, d.seed, 0.15, 0.25)
-        );
-    }
-
-    #[test]
-    fn library_options_show_as_the_flags_clap_knows() {
-        for (field, shown) in [
-            ("half_window", "--window"),
-            ("candidates_factor", "--candidates"),
-            ("keep_partial", "--all-tracks"),
-            ("clean_radius", "--clean"),
-            ("base_px", "--base"),
-            ("world_from_skel", "--skeleton-transform"),
-            ("leaves_per_terminal", "--leaves"),
-            ("plant_height", "--plant-height"),
-            ("min_groups", "--min-groups"),
-            ("chunk_index", "--chunk-index"),
-            ("shutter", "--shutter"),
-        ] {
-            assert_eq!(flag(field), shown, "{field}");
-        }
-    }
-}
+mod tests;

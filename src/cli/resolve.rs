@@ -1,0 +1,179 @@
+//! The second phase of reading a command line: what the user typed ([`super::args`]) resolved
+//! into the library's option types, complete before any work starts.
+
+use std::path::Path;
+
+use crate::cli::args::{
+    BindArgs, ClipAndBackground, ClusterFlags, FitArg, MaskFlags, Refine, RenderArgs, SkeletonFlags, TrackFlags,
+};
+use crate::cluster::hierarchy::{ClusterOptions, Cut};
+use crate::error::{Error, Result};
+use crate::footage::{Clip, OpenOptions};
+use crate::mask::{Background, MaskOptions};
+use crate::pipeline::bind::BindOptions;
+use crate::pipeline::extract::{ClipInput, SkeletonStageOptions};
+use crate::pipeline::render::RenderJob;
+use crate::render::frames::RenderOptions;
+use crate::render::renderer::{Renderer, RendererKind, SceneTemplate};
+use crate::skeleton::SkeletonOptions;
+use crate::skin::bind::Placement;
+use crate::track::TrackOptions;
+
+/// The plant clip and its background as the library opens them.
+pub(super) fn clip_input(input: &ClipAndBackground) -> ClipInput {
+    let a = &input.clip;
+    ClipInput {
+        clip: a.clip.clone(),
+        open: OpenOptions { frames: a.frames, fps: a.fps, deinterlace: a.deinterlace.map(Into::into) },
+        background: input.background.clone(),
+        matte: input.matte.clone(),
+    }
+}
+
+/// Opens the plant clip and its background.
+pub(super) fn open_clip_and_background(input: &ClipAndBackground) -> Result<(Clip, Background)> {
+    crate::pipeline::extract::open_clip_and_background(&clip_input(input))
+}
+
+pub(super) fn mask_options(a: &MaskFlags) -> MaskOptions {
+    MaskOptions { confidence: a.confidence, min_sigma: a.min_sigma, clean_radius: a.clean, ..MaskOptions::default() }
+}
+
+pub(super) fn track_options(a: &TrackFlags) -> Result<TrackOptions> {
+    if a.window.is_multiple_of(2) {
+        return Err(Error::option("window", format!("{} is even; the window needs a centre pixel", a.window)));
+    }
+    let mut o = TrackOptions {
+        features: a.features,
+        candidates_factor: a.candidates,
+        levels: a.levels,
+        mask: mask_options(&a.mask),
+        keep_partial: a.all_tracks,
+        stabilize: a.stabilize.into(),
+        ..TrackOptions::default()
+    };
+    o.detect.block_size = a.block_size;
+    o.detect.quality = a.quality;
+    o.detect.min_distance = a.min_distance;
+    o.step.lk.half_window = a.window / 2;
+    o.step.lk.max_iterations = a.iterations;
+    o.step.lk.epsilon = a.epsilon;
+    o.step.lk.min_eigen = a.min_eigen;
+    o.step.fb_threshold = a.fb_threshold;
+    o.step.refine = match a.refine {
+        Refine::Affine => {
+            o.step.refine.map(|r| crate::track::refine::RefineOptions { max_residual: a.max_residual, ..r })
+        }
+        Refine::None => None,
+    };
+    Ok(o)
+}
+
+pub(super) fn cluster_options(a: &ClusterFlags) -> ClusterOptions {
+    ClusterOptions {
+        distance: a.distance.into(),
+        linkage: a.linkage.into(),
+        reject_sigmas: a.reject_sigmas,
+        cut: match (a.groups, a.cut_height) {
+            (Some(k), _) => Cut::Groups(k),
+            (None, Some(h)) => Cut::Height(h),
+            (None, None) => Cut::Auto { min: a.min_groups, max: a.max_groups },
+        },
+        lod: a.lod.clone(),
+        save_distances: None,
+    }
+}
+
+pub(super) fn skeleton_options(a: &SkeletonFlags) -> Result<SkeletonStageOptions> {
+    let plane_edits = a.plane_edits.as_deref().map(crate::skeleton::plane_edits::read_plane_edits).transpose()?;
+    Ok(SkeletonStageOptions {
+        build: SkeletonOptions {
+            rig: a.rig.into(),
+            depth: a.depth.into(),
+            base_px: a.base.map(|b| b.0),
+            plant_height: a.plant_height,
+            fit_alpha: true,
+            plane_edits: plane_edits.unwrap_or_default(),
+        },
+        max_joints: a.max_joints,
+        start_time_code: Some(a.start_frame),
+        name: a.name.clone(),
+    })
+}
+
+pub(super) fn bind_options(a: &BindArgs) -> Result<BindOptions> {
+    let placement = match (&a.skeleton_transform, a.fit) {
+        // Row-major rows of a row-vector matrix: its transpose is the column-vector matrix.
+        (Some(m), _) => Placement::Matrix(nalgebra::Matrix4::from_row_slice(&m.0).transpose()),
+        (None, FitArg::Height) => Placement::Height,
+        (None, FitArg::Bbox) => Placement::Bbox,
+        (None, FitArg::None) => Placement::None,
+    };
+    Ok(BindOptions {
+        skeleton: a.skeleton.clone(),
+        mesh: a.mesh.clone(),
+        out: a.out.clone(),
+        placement,
+        weights: crate::skin::weights::WeightOptions {
+            dropoff: a.dropoff,
+            max_influences: a.max_influences,
+            smooth: a.smooth,
+            rigid_parts: a.rigid_parts,
+        },
+        flatten: a.flatten,
+        gltf: a.gltf.clone(),
+        bake_frames: a.bake_frames.clone(),
+        bake_dir: a.bake_dir.clone(),
+        name: a.name.clone(),
+    })
+}
+
+pub(super) fn render_options(a: &RenderArgs) -> Result<RenderOptions> {
+    let [width, height] = a.resolution.0;
+    // A program given by a path (not a name looked up on PATH) must not depend on the folder
+    // the renderer runs in.
+    let program = |p: &Path| match p.components().count() {
+        1 => p.to_path_buf(),
+        _ => std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()),
+    };
+    let kind = RendererKind::from(a.renderer);
+    let template = a.scene_template.as_deref().map(|p| SceneTemplate::read(p, kind)).transpose()?;
+    let renderer = match kind {
+        RendererKind::Mitsuba => {
+            Renderer::Mitsuba { program: program(&a.mitsuba), variant: a.mitsuba_variant.clone(), template }
+        }
+        RendererKind::PovRay => Renderer::PovRay { program: program(&a.povray), template },
+    };
+    Ok(RenderOptions {
+        renderer,
+        camera: a.camera.into(),
+        frames: a.frames,
+        width,
+        height,
+        spp: a.spp,
+        jobs: a.jobs,
+        force: a.force,
+        chunk: a.chunk.map(|size| (size, a.chunk_index)),
+        keep_scenes: !a.discard_scenes,
+    })
+}
+
+pub(super) fn render(a: &RenderArgs) -> Result<crate::pipeline::render::RenderSummary> {
+    let options = render_options(a)?;
+    let slurm_script = match &a.emit_jobs {
+        Some(e) if e[0] != "slurm" => {
+            return Err(Error::option("emit_jobs", format!("'{}': the farm kinds are: slurm", e[0])));
+        }
+        Some(e) => Some(Path::new(&e[1])),
+        None => None,
+    };
+    let job = RenderJob {
+        asset: &a.asset,
+        options: &options,
+        out: &a.out,
+        slurm_script,
+        movie: a.movie,
+        assemble: a.assemble,
+    };
+    crate::pipeline::render::render(&job)
+}

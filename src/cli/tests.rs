@@ -1,0 +1,73 @@
+//! The command line against the library: its defaults are the library's, its flags are how
+//! errors name the library's options.
+
+use clap::{CommandFactory as _, Parser as _};
+
+use super::resolve::*;
+use super::*;
+use crate::footage::OpenOptions;
+use crate::pipeline::bind::BindOptions;
+use crate::render::frames::RenderOptions;
+
+fn parse(words: &[&str]) -> Command {
+    args::Cli::try_parse_from(std::iter::once("windcap").chain(words.iter().copied())).unwrap().command
+}
+
+#[test]
+fn the_command_line_is_well_formed() {
+    args::Cli::command().debug_assert();
+}
+
+#[test]
+fn a_command_given_no_options_resolves_to_the_librarys_defaults() {
+    let Command::Extract(a) = parse(&["extract", "clip", "--out", "o"]) else { panic!() };
+    let o = ExtractOptions {
+        track: track_options(&a.track).unwrap(),
+        cluster: cluster_options(&a.cluster),
+        skeleton: skeleton_options(&a.skeleton).unwrap(),
+    };
+    assert_eq!(o, ExtractOptions::default());
+    assert_eq!(clip_input(&a.input).open, OpenOptions::default());
+    let Command::Mask(a) = parse(&["mask", "clip", "--out", "o"]) else { panic!() };
+    assert_eq!(MaskOptions { start_time_code: a.start_frame, ..mask_options(&a.mask) }, MaskOptions::default());
+    let Command::Bind(a) = parse(&["bind", "--skeleton", "s.usda", "--mesh", "m.glb", "--out", "p.usda"]) else {
+        panic!()
+    };
+    let expected = BindOptions::new("s.usda".into(), "m.glb".into(), "p.usda".into());
+    assert_eq!(bind_options(&a).unwrap(), expected);
+    let Command::Render(a) = parse(&["render", "p.usda", "--out", "r"]) else { panic!() };
+    assert_eq!(render_options(&a).unwrap(), RenderOptions::default());
+    let Command::Loop(a) = parse(&["loop", "s.usda", "--out", "l.usda"]) else { panic!() };
+    let o = LoopOptions::for_length(a.length);
+    assert_eq!((o, a.blend, a.repeats, a.name.as_str()), (LoopOptions::default(), 12, 2, "Plant"));
+    let Command::Retime(a) = parse(&["retime", "s.usda", "--out", "r.usda"]) else { panic!() };
+    assert_eq!(RetimeOptions { strength: a.strength, mirror: a.mirror, speed: a.speed }, RetimeOptions::default());
+    let Command::Synth(a) = parse(&["synth", "--out", "s"]) else { panic!() };
+    let d = crate::synth::SynthOptions::default();
+    assert_eq!(
+        (a.width, a.height, a.frames, a.seed, a.leaves, a.noise),
+        (d.width, d.height, d.frames, d.seed, 36, 0.01)
+    );
+    let Command::Scatter(a) = parse(&["scatter", "p.usda", "--out", "patch.usda"]) else { panic!() };
+    let d = ScatterOptions::default();
+    assert_eq!((a.count, a.area.0, a.seed, a.scale_jitter, a.strength_jitter), (d.count, d.area, d.seed, 0.15, 0.25));
+}
+
+#[test]
+fn library_options_show_as_the_flags_clap_knows() {
+    for (field, shown) in [
+        ("half_window", "--window"),
+        ("candidates_factor", "--candidates"),
+        ("keep_partial", "--all-tracks"),
+        ("clean_radius", "--clean"),
+        ("base_px", "--base"),
+        ("world_from_skel", "--skeleton-transform"),
+        ("leaves_per_terminal", "--leaves"),
+        ("plant_height", "--plant-height"),
+        ("min_groups", "--min-groups"),
+        ("chunk_index", "--chunk-index"),
+        ("shutter", "--shutter"),
+    ] {
+        assert_eq!(flag(field), shown, "{field}");
+    }
+}
