@@ -6,6 +6,8 @@
 pub mod json;
 pub mod mesh;
 pub mod skeleton;
+pub mod transform;
 pub mod weights;
 
 pub use skeleton::*;
+pub use transform::{Transform, similarity_parts};
