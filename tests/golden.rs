@@ -111,7 +111,17 @@ const STAGES: &[StageRun] = &[
     StageRun {
         name: "bind",
         inputs: &["skeleton.usda", "skeleton.json", "plant.obj", "plant.mtl"],
-        args: &["bind", "--skeleton", "skeleton.usda", "--mesh", "plant.obj", "--out", "plant.usda", "--gltf", "plant.glb"],
+        args: &[
+            "bind",
+            "--skeleton",
+            "skeleton.usda",
+            "--mesh",
+            "plant.obj",
+            "--out",
+            "plant.usda",
+            "--gltf",
+            "plant.glb",
+        ],
         outputs: &["plant.usda", "plant.glb"],
     },
     StageRun {
@@ -217,7 +227,11 @@ fn every_output_matches_its_golden_file() {
         let golden = std::fs::read(&golden_path)
             .unwrap_or_else(|e| panic!("{}: {e}; write it with REGENERATE=1", golden_path.display()));
         if golden != now {
-            failures.push(format!("{name} differs from {} at {}", golden_path.display(), first_difference(&golden, &now)));
+            failures.push(format!(
+                "{name} differs from {} at {}",
+                golden_path.display(),
+                first_difference(&golden, &now)
+            ));
         }
     }
     let mut present = Vec::new();

@@ -142,8 +142,14 @@ fn both_renderers_draw_the_plant_where_the_camera_says_and_agree() {
     let (_, _, t1) = alpha(&turn.join("frame.1001.exr"));
     let (_, _, t2) = alpha(&turn.join("frame.1002.exr"));
     let turn_change = differ(&t1, &t2);
-    println!("pixels changing between frames: fixed camera {fixed_change}, turntable {turn_change}");
-    assert!(fixed_change > 0 && turn_change > fixed_change);
+    let silhouette = f1.iter().filter(|a| **a > 0.5).count();
+    println!(
+        "pixels changing between frames: fixed camera {fixed_change}, turntable {turn_change}, of a {silhouette}-pixel silhouette"
+    );
+    // The plant sways a little between two frames two apart: some of its edge changes, never
+    // most of it; a turntable's quarter of a turn moves far more.
+    assert!(fixed_change > 0 && fixed_change < silhouette / 4, "{fixed_change} of {silhouette}");
+    assert!(turn_change > 2 * fixed_change, "{turn_change} against {fixed_change}");
 }
 
 #[test]

@@ -45,7 +45,8 @@ fn truth_round_trips_and_describes_the_default_shot() {
     let path = dir.path().join("truth.json");
     windcap::output::write_json(&path, &truth).unwrap();
     let back: Truth = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
-    assert_eq!(back.leaves.len(), truth.leaves.len());
+    // Every value comes back as it was written (serde_json's float round trip is exact).
+    assert_eq!(serde_json::to_value(&back).unwrap(), serde_json::to_value(&truth).unwrap());
     assert_eq!(back.terminals.len(), 8);
     let depth = back.joints.iter().map(|j| j.depth).max().unwrap();
     assert!((3..=4).contains(&depth), "hierarchy depth {depth}");

@@ -94,6 +94,41 @@ def test_a_batch_here_and_on_slurm_gives_the_same_bytes(library, schema, tmp_pat
     print(f"{len(ours)} files byte-identical")
 
 
+def without_provenance(path):
+    """A file's content less what records the command that wrote it: a JSON file's
+    `provenance`, a USD layer's `arguments` and `source` lines; other files as they are."""
+    if path.suffix == ".json":
+        data = json.loads(path.read_text())
+        data.pop("provenance", None)
+        return data
+    if path.suffix == ".usda":
+        return [line for line in path.read_text().splitlines()
+                if not line.strip().startswith(("string[] arguments =", "string source ="))]
+    return path.read_bytes()
+
+
+def test_a_batch_makes_what_its_commands_typed_by_hand_make(library, tmp_path):
+    """The batch resolves each stage to the options the command of that name takes by default:
+    the loop clip's stages typed as commands, into the same layout, write the same files (the
+    command line each records aside)."""
+    batch = tmp_path / "batch"
+    windcap("batch", library, "--out", batch)
+    root, hand = library.parent, tmp_path / "hand" / "shrub2"
+    windcap("extract", root / "shot2" / "frames", "--background", root / "shot2" / "background",
+            "--out", hand / "extract")
+    windcap("loop", hand / "extract" / "skeleton.usda", "--length", 30, "--out", hand / "loop" / "loop.usda")
+    windcap("bind", "--skeleton", hand / "loop" / "loop.usda", "--mesh", root / "mesh" / "shrub.glb",
+            "--out", hand / "bind" / "shrub.usda")
+    windcap("render", hand / "bind" / "shrub.usda", "--renderer", "povray", "--frames", "1001-1030x10",
+            "--resolution", "96x72", "--spp", 1, "--out", hand / "render")
+    names = ["extract/tracks.json", "extract/hierarchy.json", "extract/skeleton.usda", "extract/skeleton.json",
+             "extract/report.json", "loop/loop.usda", "loop/loop.json", "bind/shrub.usda",
+             "render/frame.1001.exr", "render/frame.1021.exr", "render/contact_sheet.png"]
+    differ = [n for n in names if without_provenance(hand / n) != without_provenance(batch / "shrub2" / n)]
+    assert differ == [], differ
+    print(f"{len(names)} files of the batch's loop clip the same as its commands typed by hand")
+
+
 def test_a_failed_clip_is_reported_and_a_rerun_redoes_only_what_is_missing(library, tmp_path):
     manifest = json.loads(library.read_text())
     manifest["clips"].append({"name": "broken", "clip": "no-such-shot/frames", "meshes": ["mesh/shrub.glb"]})
@@ -162,7 +197,14 @@ window.addEventListener("load", () => {
     shot = tmp_path / "summary.png"
     subprocess.run([chromium(), *flags, "--hide-scrollbars", "--window-size=1280,900", f"--screenshot={shot}",
                     page.as_uri()], capture_output=True, timeout=120, check=True)
-    assert shot.is_file() and shot.stat().st_size > 10_000
+    # The screenshot is the page at the window's size, with the contact sheets drawn in it: far
+    # more colours than a blank or an error page has.
+    import cv2
+    import numpy as np
+    picture = cv2.imread(str(shot))
+    assert picture is not None and picture.shape == (900, 1280, 3)
+    colours = len(np.unique(picture.reshape(-1, 3), axis=0))
+    assert colours > 1000, colours
 
 
 @pytest.mark.parametrize("manifest, says", [

@@ -49,7 +49,9 @@ def test_every_subcommand_reports_its_run_as_json(check, small_shot, default_ext
     assert (t / "m" / "masks" / "frame.1001.png").is_file() and (t / "m" / "masked" / "frame.1006.png").is_file()
     tracks = check("track", shot / "frames", "--background", shot / "background", "--out", t / "t",
                    "--features", 20, "--all-tracks")
-    assert tracks["counts"]["features"] > 0 and tracks["outputs"] == [str(t / "t" / "tracks.json")]
+    written = json.loads((t / "t" / "tracks.json").read_text())
+    assert tracks["outputs"] == [str(t / "t" / "tracks.json")]
+    assert tracks["counts"]["features"] == len(written["features"]) >= 10
     check("cluster", t / "t" / "tracks.json", "--out", t / "c", "--groups", 3)
     skeleton = check("skeleton", t / "t" / "tracks.json", "--hierarchy", t / "c" / "hierarchy.json",
                      "--out", t / "k")
