@@ -2,13 +2,14 @@
 //! Mitsuba 3 or POV-Ray.
 //!
 //! [`asset`] reads the plants from `windcap bind`'s or `windcap scatter`'s USD (each plant's
-//! skeleton as the skeleton model) and deforms them by windcap's own LBS, [`scene`] is the
-//! neutral scene of one frame (camera, lights, meshes) with the fixed, turntable and overview
-//! cameras, [`looks`] prepares each material's images once for both renderers, [`backends`] turns it into each renderer's files (templates in `scenes/`, or the
-//! user's, checked for their placeholders) and runs the renderer, [`batch`] drives the frames
-//! (jobs at a time, chunks for a farm, skipping finished frames, EXR and PNG previews, a
-//! contact sheet, a movie), and [`farm`] writes the same render as a Slurm job array. Start with
-//! [`batch::render_batch`].
+//! meshes as the model's, its skeleton as the skeleton model) and deforms them by windcap's own
+//! LBS, [`scene`] is the neutral scene of one frame (camera, lights, meshes) with the fixed,
+//! turntable and overview cameras, [`looks`] prepares each material's images once for both
+//! renderers, [`renderer`] is the one interface over them ([`mitsuba`], [`povray`]: each turns
+//! the scene into its files, from templates in `scenes/` or the user's, checked for their
+//! placeholders) and runs them, [`frames`] drives the frames (jobs at a time, chunks for a farm,
+//! skipping finished frames, EXR and PNG previews, a contact sheet, a movie), and [`farm`]
+//! describes the same render as Slurm jobs. Start with [`frames::render_batch`].
 
 pub mod asset;
 pub mod farm;

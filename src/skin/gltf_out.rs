@@ -5,6 +5,9 @@
 //! `WEIGHTS_0` on every vertex (the strongest four influences), and the clip as an animation of
 //! every joint's rotation and translation.
 
+use gltf::json::accessor::{FLOAT, UNSIGNED_INT, UNSIGNED_SHORT};
+use gltf::json::buffer::{ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER};
+use gltf::json::texture::{LINEAR, LINEAR_MIPMAP_LINEAR, REPEAT};
 use std::path::Path;
 
 use nalgebra::Matrix4;
@@ -56,7 +59,7 @@ impl Builder {
 
     fn floats(&mut self, values: &[f32], kind: &str, count: usize, target: Option<u32>, bounds: bool) -> usize {
         let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-        let mut a = json!({ "componentType": 5126, "count": count, "type": kind });
+        let mut a = json!({ "componentType": FLOAT, "count": count, "type": kind });
         if bounds {
             let width = values.len() / count.max(1);
             let (mut lo, mut hi) = (vec![f32::INFINITY; width], vec![f32::NEG_INFINITY; width]);
@@ -165,14 +168,14 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&GltfSkin>) -> Result<
         let triangles: Vec<u32> = m.triangles().into_iter().flatten().collect();
         let n = m.points.len();
         let flat: Vec<f32> = m.points.iter().flatten().copied().collect();
-        let mut attributes = json!({ "POSITION": b.floats(&flat, "VEC3", n, Some(34962), true) });
+        let mut attributes = json!({ "POSITION": b.floats(&flat, "VEC3", n, Some(ARRAY_BUFFER), true) });
         if let Some(normals) = &m.normals {
             let flat: Vec<f32> = normals.iter().flatten().copied().collect();
-            attributes["NORMAL"] = json!(b.floats(&flat, "VEC3", n, Some(34962), false));
+            attributes["NORMAL"] = json!(b.floats(&flat, "VEC3", n, Some(ARRAY_BUFFER), false));
         }
         if let Some(uvs) = &m.uvs {
             let flat: Vec<f32> = uvs.iter().flat_map(|[u, v]| [*u, 1.0 - *v]).collect();
-            attributes["TEXCOORD_0"] = json!(b.floats(&flat, "VEC2", n, Some(34962), false));
+            attributes["TEXCOORD_0"] = json!(b.floats(&flat, "VEC2", n, Some(ARRAY_BUFFER), false));
         }
         if let Some(s) = skin {
             let w = &s.weights[i];
@@ -190,16 +193,22 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&GltfSkin>) -> Result<
                     weights.extend((if total > 0.0 { wt / total } else { 0.0 }).to_le_bytes());
                 }
             }
-            attributes["JOINTS_0"] =
-                json!(b.add(&joints, Some(34962), json!({ "componentType": 5123, "count": n, "type": "VEC4" })));
-            attributes["WEIGHTS_0"] =
-                json!(b.add(&weights, Some(34962), json!({ "componentType": 5126, "count": n, "type": "VEC4" })));
+            attributes["JOINTS_0"] = json!(b.add(
+                &joints,
+                Some(ARRAY_BUFFER),
+                json!({ "componentType": UNSIGNED_SHORT, "count": n, "type": "VEC4" })
+            ));
+            attributes["WEIGHTS_0"] = json!(b.add(
+                &weights,
+                Some(ARRAY_BUFFER),
+                json!({ "componentType": FLOAT, "count": n, "type": "VEC4" })
+            ));
         }
         let index_bytes: Vec<u8> = triangles.iter().flat_map(|v| v.to_le_bytes()).collect();
         let indices = b.add(
             &index_bytes,
-            Some(34963),
-            json!({ "componentType": 5125, "count": triangles.len(), "type": "SCALAR" }),
+            Some(ELEMENT_ARRAY_BUFFER),
+            json!({ "componentType": UNSIGNED_INT, "count": triangles.len(), "type": "SCALAR" }),
         );
         let mut primitive = json!({ "attributes": attributes, "indices": indices, "mode": 4 });
         if let Some(mt) = &m.material {
@@ -246,7 +255,8 @@ pub fn write_glb(path: &Path, model: &Model, skin: Option<&GltfSkin>) -> Result<
         root["images"] = json!(images.images);
         root["textures"] = json!(images.textures);
         // Linear filtering with mipmaps, repeating: what DCCs and engines assume.
-        root["samplers"] = json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497 }]);
+        root["samplers"] =
+            json!([{ "magFilter": LINEAR, "minFilter": LINEAR_MIPMAP_LINEAR, "wrapS": REPEAT, "wrapT": REPEAT }]);
     }
     if let Some(s) = skin {
         let sk = s.skeleton;

@@ -7,7 +7,7 @@
 //! and the plant's extent is the nearer source frame's. In: the tracks of the source frames and
 //! their time stamps. Out: the tracks at the constant rate, `source_times` recording the stamps.
 
-use crate::track::camera::Similarity;
+use crate::similarity::Similarity;
 use crate::track::{Lost, Track, Tracks};
 
 /// The source frames around time `t` of `times` (ascending, from 0) and the blend weight of the
