@@ -17,17 +17,8 @@ use crate::model::mesh::{AlphaMode, Image, Mesh, Model, OpacityTexture, guarded}
 use crate::usd::read::{AuthoredAsset, PreviewMaterial, bad, bound_material, open_stage, world_transform};
 use crate::usd::tokens::{DOUBLE_SIDED, POINT_INSTANCER, PROTOTYPES, ST};
 
-/// The material bound to `prim`, its texture resolved against the USD file's folder (and
-/// refused if it leaves it).
-pub(crate) fn material_of(
-    stage: &Stage,
-    prim: &openusd::usd::Prim,
-    file: &Path,
-) -> Result<Option<crate::mesh::Material>> {
-    bound_material(stage, prim).map(|m| material_from(m, prim, file)).transpose()
-}
-
-/// [`material_of`] of the material `m` already read from `prim`'s binding.
+/// The material `m` read from `prim`'s binding, its texture resolved against the USD file's
+/// folder (and refused if it leaves it).
 fn material_from(m: PreviewMaterial, prim: &openusd::usd::Prim, file: &Path) -> Result<crate::mesh::Material> {
     let folder = file.parent().unwrap_or(Path::new("."));
     let packaged = file.extension().is_some_and(|e| e.eq_ignore_ascii_case("usdz"));
@@ -89,6 +80,27 @@ fn read_mesh_prim(
     space: impl FnOnce() -> Result<Matrix4<f64>>,
     path: &Path,
 ) -> Result<Option<Mesh>> {
+    Ok(read_mesh_points(stage, prim, space, path)?.map(|m| m.mesh))
+}
+
+/// A mesh prim as [`read_mesh_points`] reads it, with where each of its points came from.
+pub(crate) struct MeshPoints {
+    pub mesh: Mesh,
+    /// Per point of `mesh`, the authored point it is (a point split for its corners' normals
+    /// or UVs is that point more than once), so per-point data such as skin weights follow.
+    pub sources: Vec<u32>,
+    /// The points the prim authors.
+    pub authored: usize,
+}
+
+/// [`read_mesh_prim`], keeping each point's authored point: what reads a bound plant's
+/// meshes with their weights.
+pub(crate) fn read_mesh_points(
+    stage: &Stage,
+    prim: &str,
+    space: impl FnOnce() -> Result<Matrix4<f64>>,
+    path: &Path,
+) -> Result<Option<MeshPoints>> {
     let Some(mesh) = UsdMesh::get(stage, prim).map_err(|e| bad(path, format!("{prim}: {e}")))? else {
         return Ok(None);
     };
@@ -158,6 +170,7 @@ fn read_mesh_prim(
     let has_uvs = uv_at(0, indices.first().copied().unwrap_or(0) as usize).is_some();
     let (mut ns, mut uvs) = (Vec::new(), Vec::new());
     let mut seen: HashMap<(u32, [u32; 3], [u32; 2]), u32> = HashMap::new();
+    let mut sources = Vec::new();
     for (c, &p) in indices.iter().enumerate() {
         let p = p as usize;
         let n = if has_normals {
@@ -176,6 +189,7 @@ fn read_mesh_prim(
         let index = *seen.entry(key).or_insert_with(|| {
             let q = m * Vector4::new(points[p][0] as f64, points[p][1] as f64, points[p][2] as f64, 1.0);
             out.points.push([q.x as f32, q.y as f32, q.z as f32]);
+            sources.push(p as u32);
             let wn = normal_m * Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
             let wn = wn.try_normalize(0.0).unwrap_or(wn);
             ns.push([wn.x as f32, wn.y as f32, wn.z as f32]);
@@ -188,7 +202,8 @@ fn read_mesh_prim(
     out.normals = has_normals.then_some(ns);
     out.uvs = has_uvs.then_some(uvs);
     out.material = preview.map(|m| material_from(m, mesh.prim(), path)).transpose()?;
-    Ok((!out.points.is_empty()).then_some(out))
+    let authored = points.len();
+    Ok((!out.points.is_empty()).then_some(MeshPoints { mesh: out, sources, authored }))
 }
 
 /// A point instancer's instances as meshes: for each mesh of each prototype, one mesh holding

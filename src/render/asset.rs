@@ -7,9 +7,10 @@ use std::path::Path;
 
 use nalgebra::{Matrix4, Vector3};
 use openusd::sdf::Value;
-use openusd::usd::{PrimPredicate, SchemaBase, Stage};
+use openusd::usd::{PrimPredicate, Stage};
 
 use crate::error::{Error, Result};
+use crate::mesh::usd::{MeshPoints, read_mesh_points};
 use crate::model::Skeleton;
 use crate::model::mesh::{Material, Mesh};
 use crate::skin::lbs::{clip_bounds, skin_meshes_at};
@@ -17,8 +18,7 @@ use crate::skin::weights::Weights;
 use crate::usd::read::{matrix, open_stage, value, world_transform};
 use crate::usd::skel_read::skeleton_from_prim;
 use crate::usd::tokens::{
-    FACE_VERTEX_COUNTS, FACE_VERTEX_INDICES, GEOM_BIND_TRANSFORM, GEOM_PRIM, JOINT_INDICES, JOINT_WEIGHTS, POINTS_ATTR,
-    SKEL_ROOT, SKELETON_PRIM, ST, XFORM_OP_TRANSFORM,
+    GEOM_BIND_TRANSFORM, GEOM_PRIM, JOINT_INDICES, JOINT_WEIGHTS, SKEL_ROOT, SKELETON_PRIM, XFORM_OP_TRANSFORM,
 };
 
 /// One skinned mesh: the model's mesh (UVs per point, USD's t up the image; its
@@ -125,61 +125,35 @@ fn read_plant(
     let joints = skeleton.joints.len();
     let mut meshes = Vec::new();
     for prim in prims.iter().filter(|p| p.starts_with(&format!("{root}/{GEOM_PRIM}/"))) {
-        let Some(mesh) = openusd::schemas::geom::Mesh::get(stage, prim.as_str()).map_err(|e| bad(e.to_string()))?
-        else {
-            continue;
-        };
+        // The mesh as the importer reads any USD mesh (its UV set, its material), in its own
+        // space: skinning takes it from there by its geomBindTransform.
+        let Some(read) = read_mesh_points(stage, prim, || Ok(Matrix4::identity()), path)? else { continue };
+        let MeshPoints { mut mesh, sources, authored } = read;
         let a = |n: &str| get(&format!("{prim}.{n}"));
-        let (Some(Value::Vec3fVec(points)), Some(Value::IntVec(counts)), Some(Value::IntVec(indices))) =
-            (a(POINTS_ATTR)?, a(FACE_VERTEX_COUNTS)?, a(FACE_VERTEX_INDICES)?)
-        else {
-            return Err(bad(format!("{prim}: a mesh without points and faces")));
-        };
         let (Some(Value::IntVec(ji)), Some(Value::FloatVec(jw))) = (a(JOINT_INDICES)?, a(JOINT_WEIGHTS)?) else {
             return Err(bad(format!("{prim}: not bound to the skeleton (no joint indices and weights)")));
         };
-        // Vertex interpolation: the element size is the influences per point.
-        let k = if points.is_empty() { 1 } else { (ji.len() / points.len()).max(1) };
-        if ji.len() != points.len() * k || jw.len() != ji.len() || ji.iter().any(|&j| j < 0 || j as usize >= joints) {
-            return Err(bad(format!("{prim}: joint indices and weights do not match its {} points", points.len())));
+        // Vertex interpolation: the element size is the influences per authored point.
+        let k = (ji.len() / authored.max(1)).max(1);
+        if ji.len() != authored * k || jw.len() != ji.len() || ji.iter().any(|&j| j < 0 || j as usize >= joints) {
+            return Err(bad(format!("{prim}: joint indices and weights do not match its {authored} points")));
         }
         let geom_bind = match a(GEOM_BIND_TRANSFORM)? {
             Some(Value::Matrix4d(m)) => matrix(&m),
             _ => Matrix4::identity(),
         };
-        let material = crate::mesh::usd::material_of(stage, mesh.prim(), path)?.unwrap_or(Material {
-            base_color: [0.6; 3],
-            double_sided: true,
-            ..Material::default()
-        });
-        let uvs = match mesh.prim().attribute(ST).get::<Vec<[f32; 2]>>() {
-            Ok(Some(st)) if st.len() == points.len() => Some(st),
-            _ => None,
-        };
-        let mesh_name = prim.rsplit('/').next().unwrap_or("mesh");
-        let mesh = Mesh {
-            name: match prefix {
-                true => format!("{}_{mesh_name}", root.rsplit('/').next().unwrap_or("plant")),
-                false => mesh_name.to_string(),
-            },
-            points: points.iter().map(|p| [p.x, p.y, p.z]).collect(),
-            face_vertex_counts: counts.iter().map(|&c| u32::try_from(c).unwrap_or(u32::MAX)).collect(),
-            face_vertex_indices: indices.iter().map(|&i| u32::try_from(i).unwrap_or(u32::MAX)).collect(),
-            uvs,
-            material: Some(material),
-            ..Mesh::default()
-        };
+        mesh.material.get_or_insert(Material { base_color: [0.6; 3], double_sided: true, ..Material::default() });
+        if prefix {
+            mesh.name = format!("{}_{}", root.rsplit('/').next().unwrap_or("plant"), mesh.name);
+        }
         mesh.validate(path)?;
-        meshes.push(SkinnedMesh {
-            triangles: mesh.triangles(),
-            mesh,
-            weights: Weights {
-                element_size: k,
-                joint_indices: ji.iter().map(|&j| j as u32).collect(),
-                joint_weights: jw,
-            },
-            geom_bind,
-        });
+        let slots = |s: u32| (s as usize * k)..(s as usize + 1) * k;
+        let weights = Weights {
+            element_size: k,
+            joint_indices: sources.iter().flat_map(|&s| ji[slots(s)].iter().map(|&j| j as u32)).collect(),
+            joint_weights: sources.iter().flat_map(|&s| jw[slots(s)].iter().copied()).collect(),
+        };
+        meshes.push(SkinnedMesh { triangles: mesh.triangles(), mesh, weights, geom_bind });
     }
     if meshes.is_empty() {
         return Err(bad(format!("{root}/Geom holds no bound mesh: render a plant from windcap bind")));
