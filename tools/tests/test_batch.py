@@ -216,6 +216,12 @@ window.addEventListener("load", () => {
     ('format = "windcap-batch"\nversion = 1\nclips = 3\n', "not a windcap batch manifest"),
     ('{"format": "windcap-batch", "version": 1, "clips": [{"name": "a", "clip": "x", "render": {}}]}',
      "a render needs a mesh"),
+    ('{"format": "windcap-batch", "version": 1, "clips": [{"name": "a", "clip": "x", "frames": "ten"}]}',
+     "'ten' is not a frame range"),
+    ('{"format": "windcap-batch", "version": 1, "clips": [{"name": "a", "clip": "x", "meshes": ["m.glb"], '
+     '"render": {"resolution": "96by72"}}]}', "'96by72' is not an image size"),
+    ('{"format": "windcap-batch", "version": 1, "clips": [{"name": "a", "clip": "x", "meshes": ["m.glb"], '
+     '"render": {"renderer": "blender"}}]}', "unknown variant `blender`"),
 ])
 def test_a_bad_manifest_is_an_error_naming_it(tmp_path, manifest, says):
     path = tmp_path / ("library.toml" if manifest.startswith("format =") else "library.json")
