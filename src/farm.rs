@@ -123,10 +123,7 @@ pub fn write_job(path: &Path, job: &SlurmJob) -> Result<()> {
     if let Some(dir) = log.parent() {
         crate::output::create_dir(dir)?;
     }
-    let mut text = String::from("#!/bin/bash\n");
-    for line in job.about.lines() {
-        let _ = writeln!(text, "# {line}");
-    }
+    let mut text = script_head(&job.about);
     let _ = writeln!(text, "#SBATCH --job-name={}", job.name);
     if let Some(n) = job.tasks {
         let _ = writeln!(text, "#SBATCH --array=0-{}", n.saturating_sub(1));
@@ -158,10 +155,7 @@ impl After {
 /// each), every job after the first depending on the one before by `after`; it prints each
 /// job's label and id on a line.
 pub fn write_submit(path: &Path, about: &str, jobs: &[(&str, &Path)], after: After) -> Result<()> {
-    let mut text = String::from("#!/bin/bash\n");
-    for line in about.lines() {
-        let _ = writeln!(text, "# {line}");
-    }
+    let mut text = script_head(about);
     text.push_str("set -euo pipefail\nprev=\"\"\n");
     for (label, script) in jobs {
         let script = absolute(script)?;
@@ -173,6 +167,15 @@ pub fn write_submit(path: &Path, about: &str, jobs: &[(&str, &Path)], after: Aft
         );
     }
     write_executable(path, &text)
+}
+
+/// A bash script's first lines: the shebang, and `about` as comments.
+fn script_head(about: &str) -> String {
+    let mut text = String::from("#!/bin/bash\n");
+    for line in about.lines() {
+        let _ = writeln!(text, "# {line}");
+    }
+    text
 }
 
 /// Writes the script `text` as `path`, atomically, and makes it executable.

@@ -54,17 +54,17 @@ pub fn decode(path: &Path) -> Result<FfmpegChild> {
         .map_err(|e| launch_error("ffmpeg", e))
 }
 
-/// Encodes `out` with ffmpeg: `-v error -y`, the `args` (inputs and codec), then a temporary
-/// name beside `out` that is renamed to it once ffmpeg has succeeded.
-pub fn encode<I, S>(args: I, out: &Path) -> Result<()>
-where
-    I: IntoIterator<Item = S>,
-    S: AsRef<OsStr>,
-{
+/// Encodes `out` with ffmpeg from `input` (read with the options `input_args`, its format and
+/// rate), with the options `output_args` (the codec), through a temporary name beside `out`
+/// that is renamed to it once ffmpeg has succeeded.
+pub fn encode(input_args: &[&str], input: &Path, output_args: &[&str], out: &Path) -> Result<()> {
     let partial = out.with_extension("partial.mp4");
     let output = Command::new(ffmpeg_sidecar::paths::ffmpeg_path())
         .args(["-v", "error", "-y"])
-        .args(args)
+        .args(input_args)
+        .arg("-i")
+        .arg(input)
+        .args(output_args)
         .arg(&partial)
         .output()
         .map_err(|e| launch_error("ffmpeg", e))?;

@@ -22,7 +22,8 @@ use crate::pipeline::extract::ExtractOptions;
 use crate::pipeline::outcome::Summary;
 use args::Command;
 use resolve::{
-    bind_options, cluster_options, mask_options, open_clip_and_background, render, skeleton_options, track_options,
+    batch_run, bind_options, cluster_options, mask_options, open_clip_and_background, render, skeleton_options,
+    track_options,
 };
 
 /// Runs one parsed command line. Its words go to standard output, or with `json` to standard
@@ -152,22 +153,8 @@ fn execute(command: Command, json: bool) -> Result<Done> {
         }
         Command::Bind(a) => done(&bind(&bind_options(&a)?)?),
         Command::Batch(a) => {
-            use crate::pipeline::batch::{BatchRun, Stage, plan_batch, run_batch};
-            let how = match (&a.emit_jobs, &a.stage) {
-                (Some(kind), _) if kind != "slurm" => {
-                    return Err(Error::option("emit_jobs", format!("'{kind}': the farm kinds are: slurm")));
-                }
-                (Some(_), _) => BatchRun::EmitSlurm,
-                (None, Some(s)) if s == "summary" => BatchRun::Summary,
-                (None, Some(s)) => {
-                    let stage = Stage::named(s)?;
-                    let clip = a
-                        .clip_index
-                        .ok_or_else(|| Error::option("stage", "a stage runs for one clip: give --clip-index"))?;
-                    BatchRun::Stage { stage, clip }
-                }
-                (None, None) => BatchRun::Here { jobs: a.jobs },
-            };
+            use crate::pipeline::batch::{plan_batch, run_batch};
+            let how = batch_run(&a)?;
             let summary = run_batch(&plan_batch(&a.manifest, &a.out)?, how)?;
             done_or_failed(&summary, summary.failure())
         }

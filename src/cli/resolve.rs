@@ -4,12 +4,13 @@
 use std::path::Path;
 
 use crate::cli::args::{
-    BindArgs, ClipAndBackground, ClusterFlags, FitArg, MaskFlags, Refine, RenderArgs, SkeletonFlags, TrackFlags,
+    BatchArgs, BindArgs, ClipAndBackground, ClusterFlags, MaskFlags, Refine, RenderArgs, SkeletonFlags, TrackFlags,
 };
 use crate::cluster::hierarchy::{ClusterOptions, Cut};
 use crate::error::{Error, Result};
 use crate::footage::{Clip, OpenOptions};
 use crate::mask::{Background, MaskOptions};
+use crate::pipeline::batch::{BatchRun, Stage};
 use crate::pipeline::bind::BindOptions;
 use crate::pipeline::extract::{ClipInput, SkeletonStageOptions};
 use crate::pipeline::render::RenderJob;
@@ -105,9 +106,7 @@ pub(super) fn bind_options(a: &BindArgs) -> Result<BindOptions> {
     let placement = match (&a.skeleton_transform, a.fit) {
         // Row-major rows of a row-vector matrix: its transpose is the column-vector matrix.
         (Some(m), _) => Placement::Matrix(nalgebra::Matrix4::from_row_slice(&m.0).transpose()),
-        (None, FitArg::Height) => Placement::Height,
-        (None, FitArg::Bbox) => Placement::Bbox,
-        (None, FitArg::None) => Placement::None,
+        (None, fit) => fit.into(),
     };
     Ok(BindOptions {
         skeleton: a.skeleton.clone(),
@@ -161,10 +160,10 @@ pub(super) fn render_options(a: &RenderArgs) -> Result<RenderOptions> {
 pub(super) fn render(a: &RenderArgs) -> Result<crate::pipeline::render::RenderSummary> {
     let options = render_options(a)?;
     let slurm_script = match &a.emit_jobs {
-        Some(e) if e[0] != "slurm" => {
-            return Err(Error::option("emit_jobs", format!("'{}': the farm kinds are: slurm", e[0])));
+        Some(e) => {
+            check_farm_kind(&e[0])?;
+            Some(Path::new(&e[1]))
         }
-        Some(e) => Some(Path::new(&e[1])),
         None => None,
     };
     let job = RenderJob {
@@ -176,4 +175,30 @@ pub(super) fn render(a: &RenderArgs) -> Result<crate::pipeline::render::RenderSu
         assemble: a.assemble,
     };
     crate::pipeline::render::render(&job)
+}
+
+/// Refuses a farm kind (`--emit-jobs KIND`) windcap does not write.
+fn check_farm_kind(kind: &str) -> Result<()> {
+    match kind {
+        "slurm" => Ok(()),
+        _ => Err(Error::option("emit_jobs", format!("'{kind}': the farm kinds are: slurm"))),
+    }
+}
+
+/// What `windcap batch` is asked to do.
+pub(super) fn batch_run(a: &BatchArgs) -> Result<BatchRun> {
+    if let Some(kind) = &a.emit_jobs {
+        check_farm_kind(kind)?;
+        return Ok(BatchRun::EmitSlurm);
+    }
+    Ok(match a.stage.as_deref() {
+        Some("summary") => BatchRun::Summary,
+        Some(s) => {
+            let stage = Stage::named(s)?;
+            let clip =
+                a.clip_index.ok_or_else(|| Error::option("stage", "a stage runs for one clip: give --clip-index"))?;
+            BatchRun::Stage { stage, clip }
+        }
+        None => BatchRun::Here { jobs: a.jobs },
+    })
 }

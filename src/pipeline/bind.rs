@@ -41,7 +41,7 @@ pub struct BindOptions {
 }
 
 impl BindOptions {
-    /// Binds `mesh` to `skeleton` into `out` with the default fit, weights and name.
+    /// Binds `mesh` to `skeleton` into `out` with the default placement, weights and name.
     pub fn new(skeleton: PathBuf, mesh: PathBuf, out: PathBuf) -> Self {
         Self {
             skeleton,

@@ -115,13 +115,13 @@ fn read_plant(
 ) -> Result<RenderedPlant> {
     let bad = |what: String| Error::invalid(path.display(), what);
     let get = |attr: &str| value(stage, attr, path);
-    let skeleton = format!("{root}/{SKELETON_PRIM}");
-    let skel_transform = match get(&format!("{skeleton}.{XFORM_OP_TRANSFORM}"))? {
+    let skeleton_prim = format!("{root}/{SKELETON_PRIM}");
+    let skel_transform = match get(&format!("{skeleton_prim}.{XFORM_OP_TRANSFORM}"))? {
         Some(Value::Matrix4d(m)) => matrix(&m),
         _ => Matrix4::identity(),
     };
     let world_from_skel = world_transform(stage, root, path)? * skel_transform;
-    let skeleton = skeleton_from_prim(stage, &skeleton, (start, frames, fps), path)?;
+    let skeleton = skeleton_from_prim(stage, &skeleton_prim, (start, frames, fps), path)?;
     let joints = skeleton.joints.len();
     let mut meshes = Vec::new();
     for prim in prims.iter().filter(|p| p.starts_with(&format!("{root}/{GEOM_PRIM}/"))) {
@@ -167,8 +167,7 @@ impl RenderAsset {
         let mut lo = Vector3::repeat(f64::INFINITY);
         let mut hi = Vector3::repeat(f64::NEG_INFINITY);
         for p in &self.plants {
-            let meshes = p.meshes.iter().map(|m| (m.mesh.points.as_slice(), &m.weights, &m.geom_bind));
-            if let Some((a, b)) = clip_bounds(&p.skeleton, &p.world_from_skel, meshes) {
+            if let Some((a, b)) = clip_bounds(&p.skeleton, &p.world_from_skel, p.skinning_inputs()) {
                 lo = lo.inf(&Vector3::from(a));
                 hi = hi.sup(&Vector3::from(b));
             }
@@ -191,7 +190,11 @@ impl RenderAsset {
 impl RenderedPlant {
     /// Every mesh's points at frame `frame`, in world space.
     pub fn deform(&self, frame: usize) -> Vec<Vec<[f32; 3]>> {
-        let meshes = self.meshes.iter().map(|m| (m.mesh.points.as_slice(), &m.weights, &m.geom_bind));
-        skin_meshes_at(&self.skeleton, frame, &self.world_from_skel, meshes)
+        skin_meshes_at(&self.skeleton, frame, &self.world_from_skel, self.skinning_inputs())
+    }
+
+    /// Each mesh's rest points, weights and `geomBindTransform`: what skinning takes.
+    fn skinning_inputs(&self) -> impl Iterator<Item = (&[[f32; 3]], &Weights, &Matrix4<f64>)> + Clone {
+        self.meshes.iter().map(|m| (m.mesh.points.as_slice(), &m.weights, &m.geom_bind))
     }
 }

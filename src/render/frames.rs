@@ -280,25 +280,9 @@ pub fn write_movie(out: &Path, previews: &[PathBuf], fps: f64) -> Result<PathBuf
     crate::output::write_atomic(&list, |w| w.write_all(text.as_bytes()))?;
     let movie = out.join("movie.mp4");
     let fps = fps.to_string();
-    let args: [&std::ffi::OsStr; 15] = [
-        "-f".as_ref(),
-        "concat".as_ref(),
-        "-safe".as_ref(),
-        "0".as_ref(),
-        "-r".as_ref(),
-        fps.as_ref(),
-        "-i".as_ref(),
-        list.as_os_str(),
-        // Even dimensions for yuv420p, which every player reads.
-        "-vf".as_ref(),
-        "pad=ceil(iw/2)*2:ceil(ih/2)*2".as_ref(),
-        "-c:v".as_ref(),
-        "libx264".as_ref(),
-        "-pix_fmt".as_ref(),
-        "yuv420p".as_ref(),
-        "-r".as_ref(),
-    ];
-    let made = crate::ffmpeg::encode(args.iter().copied().chain([fps.as_ref()]), &movie);
+    // Even dimensions for yuv420p, which every player reads.
+    let codec = ["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-r", &fps];
+    let made = crate::ffmpeg::encode(&["-f", "concat", "-safe", "0", "-r", &fps], &list, &codec, &movie);
     let _ = std::fs::remove_file(&list);
     made?;
     Ok(movie)

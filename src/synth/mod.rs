@@ -385,11 +385,8 @@ pub fn write_synth(options: &SynthOptions, out: &Path) -> Result<Shot> {
 /// Encodes `frames/frame.%04d.png` as H.264 in `path` as a camera or phone would (yuv420p,
 /// constant rate factor 23, ffmpeg's default quality), written to a temporary name first.
 fn encode_h264(frames: &Path, fps: f64, path: &Path) -> Result<()> {
-    let pattern = frames.join("frame.%04d.png");
-    let fps = fps.to_string();
     let codec = ["-c:v", "libx264", "-preset", "medium", "-crf", "23", "-pix_fmt", "yuv420p", "-threads", "1"];
-    let args = ["-framerate".as_ref(), fps.as_ref(), "-i".as_ref(), pattern.as_os_str()];
-    crate::ffmpeg::encode(args.into_iter().chain(codec.iter().map(std::ffi::OsStr::new)), path)
+    crate::ffmpeg::encode(&["-framerate", &fps.to_string()], &frames.join("frame.%04d.png"), &codec, path)
 }
 
 /// Frame 0's topmost leaf per pixel as a 16-bit PNG: the leaf index plus one, 0 where no leaf.

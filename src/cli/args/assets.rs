@@ -59,6 +59,16 @@ impl FitArg {
     }
 }
 
+impl From<FitArg> for crate::skin::bind::Placement {
+    fn from(fit: FitArg) -> Self {
+        match fit {
+            FitArg::Height => Self::Height,
+            FitArg::Bbox => Self::Bbox,
+            FitArg::None => Self::None,
+        }
+    }
+}
+
 #[derive(Debug, Args)]
 pub struct BindArgs {
     /// skeleton.usda from `windcap extract` or `windcap skeleton` (skeleton.json beside it is read).

@@ -78,19 +78,23 @@ impl Stage {
     /// The files this stage makes of `plan`, in the order the summary lists them; none where
     /// the clip asks nothing of it.
     pub fn outputs(self, plan: &ClipPlan) -> Vec<PathBuf> {
-        let o = |rel: &str| plan.out.join(rel);
         match self {
-            Stage::Extract => vec![o("extract/skeleton.usda"), o("extract/report.json")],
-            Stage::Loop => plan.looping.iter().map(|_| o("loop/loop.usda")).collect(),
-            Stage::Bind => plan.meshes.iter().map(|(_, name)| o(&format!("bind/{name}.usda"))).collect(),
-            Stage::Render => plan.render.iter().map(|_| o("render/contact_sheet.png")).collect(),
+            Stage::Extract => vec![plan.extracted_skeleton(), plan.capture_report()],
+            Stage::Loop => plan.looping.iter().map(|_| plan.loop_asset()).collect(),
+            Stage::Bind => plan.meshes.iter().map(|(_, name)| plan.bound_plant(name)).collect(),
+            Stage::Render => plan.render.iter().map(|_| plan.contact_sheet()).collect(),
         }
     }
 
-    /// Whether every output is there. A render is never skipped whole: it skips its finished
-    /// frames itself.
+    /// Whether every output is there.
+    fn made(self, plan: &ClipPlan) -> bool {
+        self.outputs(plan).iter().all(|p| p.is_file())
+    }
+
+    /// Whether the stage need not run again. A render is never skipped whole: it skips its
+    /// finished frames itself.
     pub fn done(self, plan: &ClipPlan) -> bool {
-        self != Stage::Render && self.outputs(plan).iter().all(|p| p.is_file())
+        self != Stage::Render && self.made(plan)
     }
 
     /// Runs this stage of `plan` unless it is done; what it said.
@@ -106,8 +110,8 @@ impl Stage {
             Stage::Loop => match &plan.looping {
                 Some(o) => {
                     let io = SkeletonInOut {
-                        skeleton: plan.out.join("extract/skeleton.usda"),
-                        out: plan.out.join("loop/loop.usda"),
+                        skeleton: plan.extracted_skeleton(),
+                        out: plan.loop_asset(),
                         name: crate::pipeline::authoring::DEFAULT_NAME.into(),
                     };
                     vec![make_loop_asset(&io, o)?.to_string()]
@@ -139,10 +143,37 @@ impl Stage {
 }
 
 impl ClipPlan {
+    /// The skeleton asset `extract` writes.
+    pub fn extracted_skeleton(&self) -> PathBuf {
+        self.out.join("extract/skeleton.usda")
+    }
+
+    /// The capture report `extract` writes.
+    pub fn capture_report(&self) -> PathBuf {
+        self.out.join("extract/report.json")
+    }
+
+    /// The looped skeleton asset.
+    pub fn loop_asset(&self) -> PathBuf {
+        self.out.join("loop/loop.usda")
+    }
+
+    /// The bound plant `name` (one of `meshes`' names).
+    pub fn bound_plant(&self, name: &str) -> PathBuf {
+        self.out.join(format!("bind/{name}.usda"))
+    }
+
+    /// The review render's contact sheet.
+    pub fn contact_sheet(&self) -> PathBuf {
+        self.out.join("render/contact_sheet.png")
+    }
+
     /// The skeleton asset the meshes are bound to: the loop where there is one.
     pub fn skeleton(&self) -> PathBuf {
-        let looped = Stage::Loop.outputs(self);
-        looped.into_iter().next().unwrap_or_else(|| Stage::Extract.outputs(self).swap_remove(0))
+        match self.looping {
+            Some(_) => self.loop_asset(),
+            None => self.extracted_skeleton(),
+        }
     }
 
     /// The file that records why the clip failed.
@@ -152,7 +183,7 @@ impl ClipPlan {
 
     /// Whether a stage the clip asks for has not made its outputs yet.
     pub fn pending(&self) -> bool {
-        Stage::ALL.iter().any(|s| !s.outputs(self).iter().all(|p| p.is_file()))
+        Stage::ALL.iter().any(|s| !s.made(self))
     }
 
     /// Every stage in order; the first error stops the clip, and says which stage it was.

@@ -53,7 +53,6 @@ pub fn run_batch(batch: &Batch, how: BatchRun) -> Result<BatchSummary> {
             if stage != Stage::Extract && failure.is_file() {
                 return Ok(BatchSummary { clips: 1, ..summary(Vec::new()) });
             }
-            crate::output::create_dir(&plan.out)?;
             let failed = match stage.run(plan) {
                 Ok(_) => {
                     let _ = std::fs::remove_file(&failure);
@@ -71,7 +70,6 @@ pub fn run_batch(batch: &Batch, how: BatchRun) -> Result<BatchSummary> {
                         let _ = std::fs::remove_file(plan.failure_file());
                     }
                     Err(e) => {
-                        crate::output::create_dir(&plan.out)?;
                         record_failure(plan, &e)?;
                     }
                 }
@@ -111,8 +109,10 @@ fn run_clips(plans: &[ClipPlan], jobs: usize) -> Vec<Result<()>> {
         .collect()
 }
 
-/// Writes the clip's `failed.txt`: the error's words.
+/// Writes the clip's `failed.txt` (its folder made, for a clip that failed before making it):
+/// the error's words.
 fn record_failure(plan: &ClipPlan, e: &Error) -> Result<ClipFailure> {
+    crate::output::create_dir(&plan.out)?;
     let text = e.to_string();
     crate::output::write_atomic(&plan.failure_file(), |w| w.write_all(text.as_bytes()))?;
     Ok(ClipFailure { name: plan.name.clone(), error: text })

@@ -51,11 +51,11 @@ pub fn write_summary(batch: &Batch) -> Result<Vec<ClipFailure>> {
 fn clip_row(plan: &ClipPlan, out: &Path) -> ClipRow {
     let rel = |p: &Path| p.strip_prefix(out).unwrap_or(p).to_string_lossy().into_owned();
     let error = std::fs::read_to_string(plan.failure_file()).ok().map(|e| e.trim().to_string());
-    let report_file = &Stage::Extract.outputs(plan)[1];
-    let report: Option<Report> = std::fs::read_to_string(report_file).ok().and_then(|t| serde_json::from_str(&t).ok());
+    let report: Option<Report> =
+        std::fs::read_to_string(plan.capture_report()).ok().and_then(|t| serde_json::from_str(&t).ok());
     let rig = report.as_ref().map(|r| &r.fidelity.rig);
     let made: Vec<_> = Stage::ALL.iter().flat_map(|s| s.outputs(plan)).filter(|p| p.is_file()).collect();
-    let sheet = Stage::Render.outputs(plan).into_iter().find(|p| p.is_file()).map(|p| rel(&p));
+    let sheet = Some(plan.contact_sheet()).filter(|p| made.contains(p)).map(|p| rel(&p));
     let state = match &error {
         Some(_) => "failed",
         None if plan.pending() => "incomplete",
