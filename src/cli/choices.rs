@@ -114,3 +114,13 @@ choice! {
         None,
     }
 }
+
+choice! {
+    /// Which skeleton a plant is bound to.
+    RetargetArg => crate::skin::retarget::Retarget {
+        /// The plant's own branches, each turning about its own pivot, driven by the captured joints.
+        Structure,
+        /// The captured skeleton itself, fitted to the mesh, points bound to its nearest bones.
+        Capture,
+    }
+}

@@ -113,6 +113,7 @@ pub(super) fn bind_options(a: &BindArgs) -> Result<BindOptions> {
         mesh: a.mesh.clone(),
         out: a.out.clone(),
         placement,
+        retarget: a.retarget.into(),
         weights: crate::skin::weights::WeightOptions {
             dropoff: a.dropoff,
             max_influences: a.max_influences,

@@ -15,7 +15,10 @@ use crate::pipeline::{folder_of, usda_output};
 use crate::skeleton::Skeleton;
 use crate::skin::bind::{Placement, bind_model, compute_placement};
 use crate::skin::gltf_out::{GltfSkin, write_glb};
+use crate::skin::retarget::{Retarget, compute_structure_weights, match_branches, motion_kept, retarget};
+use crate::skin::structure::compute_plant_graph;
 use crate::skin::weights::{WeightOptions, Weights};
+use crate::skin::wholeness::{Wholeness, measure_wholeness};
 use crate::usd::binding::{BoundLevel, BoundPlantUsd, write_bound_usda};
 
 /// `windcap bind`'s choices.
@@ -27,6 +30,9 @@ pub struct BindOptions {
     /// The bound plant, `.usda`.
     pub out: PathBuf,
     pub placement: Placement,
+    /// The plant's own branches or the captured skeleton.
+    pub retarget: Retarget,
+    /// How points bind to the captured skeleton's bones, with [`Retarget::Capture`].
     pub weights: WeightOptions,
     /// Write the skeleton in instead of referencing the skeleton asset.
     pub flatten: bool,
@@ -48,6 +54,7 @@ impl BindOptions {
             mesh,
             out,
             placement: crate::skin::bind::DEFAULT_PLACEMENT,
+            retarget: crate::skin::retarget::DEFAULT_RETARGET,
             weights: WeightOptions::default(),
             flatten: false,
             gltf: None,
@@ -63,12 +70,23 @@ pub const DEFAULT_NAME: &str = "PlantAnim";
 
 /// What `windcap bind` did.
 pub struct BindSummary {
+    /// The plant's own skeleton asset, when it has one.
+    pub skeleton_asset: Option<PathBuf>,
+    pub retarget: Retarget,
+    /// The plant graph's branches and leaves.
+    pub branches: usize,
+    pub leaves: usize,
+    /// Whether the bound plant stays whole as it moves (its first level of detail).
+    pub wholeness: Wholeness,
+    /// With [`Retarget::Structure`]: the median share of its captured joint's motion a branch keeps.
+    pub motion_kept: Option<f64>,
     pub meshes: usize,
     pub points: usize,
     pub influences: usize,
     pub joints: usize,
     pub levels: usize,
     pub out: PathBuf,
+    pub picture: Option<PathBuf>,
     pub gltf: Option<PathBuf>,
     pub baked: Vec<PathBuf>,
 }
@@ -84,7 +102,29 @@ impl fmt::Display for BindSummary {
             self.joints,
             self.levels,
             self.out.display()
-        )
+        )?;
+        let w = &self.wholeness;
+        let pct = |x: f64| 100.0 * x;
+        write!(
+            f,
+            "\nbind: {} branches and {} leaves, retargeted by {}; as it moves, touching pieces part by {:.2}% of its height (99th percentile), edges stretch {:.2}% (leaves {:.2}%), the foot moves {:.2}%, points move {:.2}% (95th percentile), {:.0}% of the branches move",
+            self.branches,
+            self.leaves,
+            match self.retarget {
+                Retarget::Structure => "its own structure",
+                Retarget::Capture => "the captured skeleton",
+            },
+            pct(w.separation_p99),
+            pct(w.stretch_p99),
+            pct(w.leaf_stretch_p99),
+            pct(w.foot),
+            pct(w.motion_p95),
+            pct(w.branches_moving)
+        )?;
+        if let Some(k) = self.motion_kept {
+            write!(f, ", keeping {:.0}% of their captured joints' motion (median)", pct(k))?;
+        }
+        Ok(())
     }
 }
 
@@ -96,8 +136,18 @@ impl Summary for BindSummary {
             "influences": self.influences,
             "joints": self.joints,
             "levels_of_detail": self.levels,
+            "retarget": match self.retarget {
+                Retarget::Structure => "structure",
+                Retarget::Capture => "capture",
+            },
+            "branches": self.branches,
+            "leaves": self.leaves,
+            "wholeness": self.wholeness,
+            "motion_kept": self.motion_kept,
         });
         let mut outputs = vec![self.out.clone()];
+        outputs.extend(self.skeleton_asset.iter().flat_map(|a| crate::pipeline::outcome::with_json(a)));
+        outputs.extend(self.picture.clone());
         outputs.extend(self.gltf.clone());
         outputs.extend(self.baked.iter().cloned());
         outcome("bind", outputs, counts)
@@ -123,6 +173,12 @@ fn texture_folder(o: &BindOptions) -> (PathBuf, String) {
     (folder_of(&o.out), format!("{stem}_textures"))
 }
 
+/// Where a plant bound by its own structure keeps its skeleton: `NAME_skeleton.usda` beside it.
+pub fn own_skeleton_asset(out: &Path) -> PathBuf {
+    let stem = out.file_stem().map_or_else(|| "plant".into(), |s| s.to_string_lossy().into_owned());
+    out.with_file_name(format!("{stem}_skeleton.usda"))
+}
+
 /// Binds `model` to every level of detail of `skeleton` (read from `o.skeleton`) and writes
 /// what `o` asks for.
 pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Result<BindSummary> {
@@ -137,12 +193,41 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
             "not a similarity: windcap bakes the fit into the joints, which turn, move and scale evenly only",
         )
     })?;
-    let levels: Vec<Skeleton> = placed.variants().map(Skeleton::level_alone).collect();
-    let weights: Vec<Vec<Weights>> = levels.iter().map(|s| bind_model(s, model, &o.weights)).collect::<Result<_>>()?;
+    let graph = compute_plant_graph(model)?;
+    let (levels, weights, drives) = match o.retarget {
+        Retarget::Capture => {
+            let levels: Vec<Skeleton> = placed.variants().map(Skeleton::level_alone).collect();
+            let weights: Vec<Vec<Weights>> =
+                levels.iter().map(|s| bind_model(s, model, &o.weights)).collect::<Result<_>>()?;
+            (levels, weights, None)
+        }
+        Retarget::Structure => {
+            // One structure, one binding; each level of detail drives it by its own joints.
+            let drives: Vec<_> = placed.variants().map(|s| match_branches(&graph, s)).collect();
+            let levels: Vec<Skeleton> = placed.variants().zip(&drives).map(|(s, d)| retarget(&graph, s, d)).collect();
+            let weights = compute_structure_weights(&graph);
+            let n = levels.len();
+            (levels, vec![weights; n], Some(drives))
+        }
+    };
+    let wholeness = measure_wholeness(model, &levels[0], &weights[0], &graph);
+    let motion_kept = drives.as_ref().map(|d| motion_kept(&levels[0], &placed, &d[0]));
     let (out_dir, folder) = texture_folder(o);
     crate::output::create_dir(&out_dir)?;
     let model = &*crate::mesh::images::place_images(model, &out_dir, &folder)?;
-    let skeleton_asset = relative_path(&out_dir, &o.skeleton).display().to_string();
+    // The retargeted skeleton is the plant's own: an asset of its own beside the plant, which the
+    // plant refers to (and `windcap scatter` reads) as it would the captured one.
+    let (asset, world_from_skel) = match o.retarget {
+        Retarget::Capture => (o.skeleton.clone(), world_from_skel),
+        Retarget::Structure => {
+            let path = own_skeleton_asset(&o.out);
+            let mut own = levels[0].clone();
+            own.levels_of_detail = levels[1..].to_vec();
+            crate::usd::skel::write_skeleton_asset(&path, &format!("{}Skeleton", o.name), &own)?;
+            (path, Matrix4::identity())
+        }
+    };
+    let skeleton_asset = relative_path(&out_dir, &asset).display().to_string();
     // Where the plant reaches over the clip, at every level of detail.
     let identity = Matrix4::identity();
     let reach = levels.iter().zip(&weights).filter_map(|(skeleton, weights)| {
@@ -170,7 +255,23 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
     }
     let bake_dir = o.bake_dir.clone().unwrap_or_else(|| out_dir.clone());
     let baked = crate::skin::bake::write_baked_frames(&levels[0], model, &weights[0], &o.bake_frames, &bake_dir)?;
+    let picture = match &drives {
+        Some(d) => {
+            let path = out_dir.join("retarget.png");
+            crate::skin::pictures::write_retarget_picture(&path, &graph, model, &placed, &d[0])?;
+            Some(path)
+        }
+        None => None,
+    };
+    let skeleton_asset = (o.retarget == Retarget::Structure).then_some(asset);
     Ok(BindSummary {
+        skeleton_asset,
+        retarget: o.retarget,
+        branches: graph.branches.len(),
+        leaves: graph.leaf_pieces.iter().filter(|&&l| l).count(),
+        wholeness,
+        motion_kept,
+        picture,
         meshes: model.meshes.len(),
         points: model.point_count(),
         // Up to: a rigid binding has one.

@@ -18,8 +18,6 @@ use crate::render::frames::{FrameSpec, RenderOptions, render_batch};
 use crate::render::renderer::Renderer;
 use crate::render::scene::CameraMove;
 use crate::skeleton::SkeletonOptions;
-use crate::skin::bind::Placement;
-use crate::skin::weights::WeightOptions;
 use crate::synth::{SynthOptions, write_synth};
 use crate::track::TrackOptions;
 
@@ -69,16 +67,8 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary>
     say(synth_mesh(&crate::synth::target::TargetOptions::default(), &target, false)?.to_string());
     say("demo 7/10: binding it to the skeleton: plant_anim.usda and plant_anim.glb".into());
     let bind = BindOptions {
-        skeleton: out.join("skeleton.usda"),
-        mesh: target.join("shrub.glb"),
-        out: out.join("plant_anim.usda"),
-        placement: Placement::Height,
-        weights: WeightOptions { rigid_parts: true, ..WeightOptions::default() },
-        flatten: false,
         gltf: Some(out.join("plant_anim.glb")),
-        bake_frames: Vec::new(),
-        bake_dir: None,
-        name: "PlantAnim".into(),
+        ..BindOptions::new(out.join("skeleton.usda"), target.join("shrub.glb"), out.join("plant_anim.usda"))
     };
     let model = crate::mesh::read_mesh(&bind.mesh)?;
     let extracted = crate::usd::skel_read::read_skeleton_asset(&bind.skeleton)?;

@@ -10,4 +10,8 @@ pub mod bake;
 pub mod bind;
 pub mod gltf_out;
 pub mod lbs;
+pub mod pictures;
+pub mod retarget;
+pub mod structure;
 pub mod weights;
+pub mod wholeness;

@@ -14,7 +14,7 @@ use crate::render::renderer::{MITSUBA_PROGRAM, MITSUBA_VARIANT, POVRAY_PROGRAM};
 use crate::skin::weights::WeightOptions;
 use crate::synth::target::TargetOptions;
 
-use crate::cli::choices::{CameraArg, RendererArg};
+use crate::cli::choices::{CameraArg, RendererArg, RetargetArg};
 use crate::cli::values::{Numbers, Size};
 
 #[derive(Debug, Args)]
@@ -85,16 +85,19 @@ pub struct BindArgs {
     /// A world-from-skeleton matrix instead of --fit: 16 numbers, row-major as a .usda matrix4d.
     #[arg(long, id = "world_from_skel", allow_hyphen_values = true, value_name = "M00,...,M33")]
     pub skeleton_transform: Option<Numbers<16>>,
-    /// Weight falls as (1 / distance) to this power.
+    /// The plant's own branches driven by the captured joints, or the captured skeleton itself.
+    #[arg(long, value_enum, default_value_t = crate::skin::retarget::DEFAULT_RETARGET.into())]
+    pub retarget: RetargetArg,
+    /// With --retarget capture: weight falls as (1 / distance) to this power.
     #[arg(long, default_value_t = WeightOptions::default().dropoff)]
     pub dropoff: f64,
-    /// Bones kept per point.
+    /// With --retarget capture: bones kept per point.
     #[arg(long, default_value_t = WeightOptions::default().max_influences)]
     pub max_influences: usize,
-    /// Passes of weight smoothing over mesh neighbours.
+    /// With --retarget capture: passes of weight smoothing over mesh neighbours.
     #[arg(long, default_value_t = WeightOptions::default().smooth)]
     pub smooth: usize,
-    /// Bind every connected piece (a leaf card) wholly to its attachment point's strongest bone.
+    /// With --retarget capture: bind every connected piece wholly to its attachment point's strongest bone.
     #[arg(long)]
     pub rigid_parts: bool,
     /// Write the skeleton into the output instead of referencing the skeleton file.

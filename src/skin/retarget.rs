@@ -1,0 +1,376 @@
+//! Hierarchical retargeting: the captured skeleton's motion put onto the target plant's own
+//! branches ([`crate::skin::structure::PlantGraph`]), as production plant rigs move a plant:
+//! each branch turns about its own pivot on its parent, children inherit their parents' motion,
+//! so nothing tears and nothing stretches.
+//!
+//! [`match_branches`] chooses each target branch's captured joint by order in the hierarchy,
+//! direction and position within the placed capture, preferring a child of the joint that
+//! drives its parent. The best target branch of each captured joint takes its motion as it is;
+//! every other branch driven by the same joint takes it with a phase of its own and an
+//! amplitude scaled by its length and thickness against that best branch's, so neighbours do
+//! not move in lockstep. [`retarget`] builds the skeleton: a still root at the trunk's foot (the
+//! anchor), a joint at every branch's pivot whose rotation curve is its captured joint's
+//! rotation relative to that joint's parent, fixed lengths, a tip at every branch end that
+//! carries no branch. [`compute_structure_weights`] binds each point to its branch, blending
+//! only across the joint at the branch's base; leaves are rigid on their twig.
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::model::{Joint, JointKind, Skeleton, Transform};
+use crate::skin::structure::PlantGraph;
+use crate::skin::weights::Weights;
+
+/// Which skeleton a plant is bound to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Retarget {
+    /// The plant's own branches, each driven by a captured joint (this module).
+    Structure,
+    /// The captured skeleton itself, placed on the mesh, points bound to its nearest bones.
+    Capture,
+}
+
+/// How `bind` retargets when told nothing.
+pub const DEFAULT_RETARGET: Retarget = Retarget::Structure;
+
+/// How one target branch is driven.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Drive {
+    /// The captured joint.
+    pub joint: usize,
+    /// Whether the branch sways on its parent as the joint does on its own parent (no joint of
+    /// the capture lies under the parent's: no good match); otherwise the branch turns in the
+    /// world as the joint does.
+    pub sway: bool,
+    /// Whether this is the joint's best match, which moves as the joint does.
+    pub exact: bool,
+    /// Frames the joint's motion is shifted by.
+    pub phase: f64,
+    /// The share of the joint's rotation the branch turns by.
+    pub amplitude: f64,
+}
+
+/// A captured branch joint at the bind pose, in the mesh's space.
+struct Captured {
+    joint: usize,
+    order: usize,
+    mid: Vector3<f64>,
+    direction: Vector3<f64>,
+}
+
+fn captured_branches(s: &Skeleton) -> Vec<Captured> {
+    let mut order = vec![0usize; s.joints.len()];
+    let mut out = Vec::new();
+    for (k, j) in s.joints.iter().enumerate() {
+        order[k] = j.parent.map_or(0, |p| order[p] + usize::from(s.joints[p].kind == JointKind::Branch));
+        if j.kind == JointKind::Branch {
+            let t = &s.bind_transforms[k];
+            let direction = t.rotation * Vector3::y();
+            out.push(Captured {
+                joint: k,
+                order: order[k],
+                mid: t.translation + direction * (0.5 * j.length),
+                direction,
+            });
+        }
+    }
+    out
+}
+
+/// Whether captured joint `a` lies under `b`.
+fn under(s: &Skeleton, mut a: usize, b: usize) -> bool {
+    while let Some(p) = s.joints[a].parent {
+        if p == b {
+            return true;
+        }
+        a = p;
+    }
+    false
+}
+
+/// A number in [0, 1) from `k`, the same on every machine (SplitMix64).
+fn unit_hash(k: u64) -> f64 {
+    let mut z = k.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    (z ^ (z >> 31)) as f64 / 2f64.powi(64)
+}
+
+/// Each target branch's drive from the placed captured skeleton `s` (one level of detail).
+pub fn match_branches(graph: &PlantGraph, s: &Skeleton) -> Vec<Drive> {
+    let captured = captured_branches(s);
+    let root = captured.iter().find(|c| s.joints[c.joint].parent.is_none()).map_or(0, |c| c.joint);
+    let max_order_c = captured.iter().map(|c| c.order).max().unwrap_or(0).max(1) as f64;
+    // How many generations grow from each captured joint and each target branch.
+    let mut below_c = vec![0usize; s.joints.len()];
+    for c in captured.iter().rev() {
+        if let Some(p) = s.joints[c.joint].parent {
+            below_c[p] = below_c[p].max(below_c[c.joint] + 1);
+        }
+    }
+    let mut below_t = vec![0usize; graph.branches.len()];
+    for (k, b) in graph.branches.iter().enumerate().rev() {
+        if let Some(p) = b.parent {
+            below_t[p] = below_t[p].max(below_t[k] + 1);
+        }
+    }
+    let max_order_t = graph.branches.iter().map(|b| b.order).max().unwrap_or(0).max(1) as f64;
+    let h = graph.height;
+    let mut chosen: Vec<(usize, f64)> = Vec::with_capacity(graph.branches.len());
+    for (k, b) in graph.branches.iter().enumerate() {
+        let Some(parent) = b.parent else {
+            chosen.push((root, 0.0));
+            continue;
+        };
+        let parent_joint = chosen[parent].0;
+        let mid = 0.5 * (b.base + b.end);
+        let direction = (b.end - b.base).try_normalize(1e-12).unwrap_or_else(Vector3::y);
+        let has_children = captured.iter().any(|c| c.joint != root && under(s, c.joint, parent_joint));
+        let score = |c: &Captured| {
+            let order = (b.order as f64 / max_order_t - c.order as f64 / max_order_c).abs()
+                + (below_t[k] as f64 / max_order_t - below_c[c.joint] as f64 / max_order_c).abs();
+            let turn = 0.5 * (1.0 - direction.dot(&c.direction));
+            let apart = (mid - c.mid).norm() / h;
+            let lineage = if has_children && !under(s, c.joint, parent_joint) { 0.5 } else { 0.0 };
+            order + turn + apart + lineage
+        };
+        let best = captured
+            .iter()
+            .filter(|c| c.joint != root || captured.len() == 1)
+            .map(|c| (c.joint, score(c)))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+            .unwrap_or((root, 0.0));
+        chosen.push(best);
+    }
+    // Each captured joint's best branch moves as it does; the others take its motion late or
+    // early, scaled.
+    let mut best_of = std::collections::HashMap::new();
+    for (k, &(joint, score)) in chosen.iter().enumerate() {
+        let e = best_of.entry(joint).or_insert(k);
+        if score < chosen[*e].1 {
+            *e = k;
+        }
+    }
+    // Phases within a quarter of a second either way (and a tenth of the clip): enough that
+    // neighbours do not move in lockstep, little enough that a branch still sways with its
+    // parent as the captured branches swayed with theirs.
+    let spread = (0.1 * s.frames() as f64).min(0.25 * s.fps);
+    let lengths: Vec<f64> = s.joints.iter().map(|j| j.length).collect();
+    // A branch longer than its captured joint turns by less (by the square root of their
+    // lengths' ratio), so that its end moves not much farther than the joint's end did.
+    let reach = |k: usize, joint: usize| (lengths[joint] / graph.branches[k].length().max(1e-12)).sqrt().min(1.0);
+    (0..chosen.len())
+        .map(|k| {
+            let joint = chosen[k].0;
+            let b = &graph.branches[k];
+            let Some(parent) = b.parent else {
+                return Drive { joint, sway: false, exact: true, phase: 0.0, amplitude: reach(k, joint) };
+            };
+            let parent_joint = chosen[parent].0;
+            let phase = (2.0 * unit_hash(k as u64) - 1.0) * spread;
+            if !under(s, joint, parent_joint) {
+                // No joint of the capture under the parent's: a captured branch's own sway,
+                // late or early, the more the longer and thinner the branch against its parent.
+                let q = &graph.branches[parent];
+                let ratio =
+                    (b.length() / lengths[joint].max(1e-12)).sqrt() * (q.thickness / b.thickness.max(1e-12)).powf(0.25);
+                let amplitude = (0.5 * ratio).clamp(0.1, 0.5);
+                return Drive { joint, sway: true, exact: false, phase, amplitude };
+            }
+            let best = best_of[&joint];
+            if best == k {
+                let amplitude = reach(k, joint);
+                return Drive { joint, sway: false, exact: true, phase: 0.0, amplitude };
+            }
+            let r = &graph.branches[best];
+            let ratio = (b.length() / r.length().max(1e-12)) * (r.thickness / b.thickness.max(1e-12));
+            let amplitude = ratio.sqrt().clamp(0.5, 1.0) * reach(k, joint);
+            Drive { joint, sway: false, exact: false, phase, amplitude }
+        })
+        .collect()
+}
+
+/// Captured joint `c`'s world rotation at `frame` from its bind pose.
+fn world_motion(s: &Skeleton, world: &[Transform], c: usize) -> UnitQuaternion<f64> {
+    world[c].rotation * s.bind_transforms[c].rotation.inverse()
+}
+
+/// Captured joint `c`'s rotation relative to its parent at `frame`, in the bind pose's world
+/// axes: what it adds to its parent's motion (the parent's world motion undone, then `c`'s).
+fn relative_rotation(s: &Skeleton, c: usize, frame: usize) -> UnitQuaternion<f64> {
+    let bind = &s.bind_transforms;
+    match s.joints[c].parent {
+        None => s.local[frame][c].rotation * bind[c].rotation.inverse(),
+        Some(p) => {
+            let bind_local = bind[p].rotation.inverse() * bind[c].rotation;
+            let q = s.local[frame][c].rotation * bind_local.inverse();
+            bind[p].rotation * q * bind[p].rotation.inverse()
+        }
+    }
+}
+
+/// Where a shifted time falls in the animation: around a loop, back and forth in a clip.
+fn shifted(s: &Skeleton, t: f64) -> f64 {
+    let n = s.frames() as f64;
+    if n <= 1.0 {
+        return 0.0;
+    }
+    if s.cycle.is_some() {
+        t.rem_euclid(n)
+    } else {
+        let period = 2.0 * (n - 1.0);
+        let x = t.rem_euclid(period);
+        if x > n - 1.0 { period - x } else { x }
+    }
+}
+
+/// Every captured joint's world rotation from its bind pose, at every frame.
+fn world_motions(s: &Skeleton) -> Vec<Vec<UnitQuaternion<f64>>> {
+    (0..s.frames())
+        .map(|f| {
+            let world = s.world_transforms(f);
+            (0..s.joints.len()).map(|c| world_motion(s, &world, c)).collect()
+        })
+        .collect()
+}
+
+/// The rotation drive `d` turns its branch by at `frame`, in the bind pose's world axes: in the
+/// world (`motions`, from [`world_motions`]), or on its parent for a sway.
+fn driven_rotation(s: &Skeleton, motions: &[Vec<UnitQuaternion<f64>>], d: &Drive, frame: usize) -> UnitQuaternion<f64> {
+    let t = shifted(s, frame as f64 + d.phase);
+    let n = s.frames();
+    let (a, f) = (t.floor() as usize, t.fract());
+    let (a, b) = (a.min(n - 1), (a + 1).min(n - 1));
+    let at = |frame: usize| match d.sway {
+        false => motions[frame][d.joint],
+        true => relative_rotation(s, d.joint, frame),
+    };
+    let q = at(a).slerp(&at(b), f);
+    UnitQuaternion::identity().slerp(&q, d.amplitude)
+}
+
+/// A rotation turning +Y onto `direction`.
+fn frame_along(direction: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let d = direction.try_normalize(1e-12).unwrap_or_else(Vector3::y);
+    UnitQuaternion::rotation_between(&Vector3::y(), &d)
+        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI))
+}
+
+/// The joint of branch `k`; joint 0 is the anchor at the foot.
+pub fn branch_joint(k: usize) -> usize {
+    k + 1
+}
+
+/// The target plant's skeleton, animated by the captured skeleton `s` through `drives`.
+pub fn retarget(graph: &PlantGraph, s: &Skeleton, drives: &[Drive]) -> Skeleton {
+    let branches = &graph.branches;
+    let foot = branches[0].base;
+    let mut joints = vec![Joint::new("root".into(), None, JointKind::Branch)];
+    let mut world = vec![Transform { translation: foot, rotation: UnitQuaternion::identity() }];
+    for (k, b) in branches.iter().enumerate() {
+        let parent = b.parent.map_or(0, branch_joint);
+        let name = format!("{}/b{k}", joints[parent].name);
+        joints.push(Joint { length: b.length(), ..Joint::new(name, Some(parent), JointKind::Branch) });
+        world.push(Transform { translation: b.base, rotation: frame_along(&(b.end - b.base)) });
+    }
+    let mut carries = vec![false; branches.len()];
+    for b in branches {
+        if let Some(p) = b.parent {
+            carries[p] = true;
+        }
+    }
+    for (k, b) in branches.iter().enumerate().filter(|(k, _)| !carries[*k]) {
+        let parent = branch_joint(k);
+        let name = format!("{}/b{k}_tip", joints[parent].name);
+        joints.push(Joint::new(name, Some(parent), JointKind::Tip));
+        world.push(world[parent].then_local(&Transform {
+            translation: Vector3::new(0.0, b.length(), 0.0),
+            rotation: UnitQuaternion::identity(),
+        }));
+    }
+    let rest: Vec<Transform> = joints
+        .iter()
+        .zip(&world)
+        .map(|(j, w)| match j.parent {
+            None => *w,
+            Some(p) => Transform {
+                translation: world[p].rotation.inverse() * (w.translation - world[p].translation),
+                rotation: world[p].rotation.inverse() * w.rotation,
+            },
+        })
+        .collect();
+    let motions = world_motions(s);
+    let local: Vec<Vec<Transform>> = (0..s.frames())
+        .map(|f| {
+            // Each branch's world rotation from its bind pose, parents first.
+            let mut moved: Vec<UnitQuaternion<f64>> = Vec::with_capacity(branches.len());
+            let mut pose = rest.clone();
+            for (k, d) in drives.iter().enumerate() {
+                let turn = driven_rotation(s, &motions, d, f);
+                let parent_moved = branches[k].parent.map_or_else(UnitQuaternion::identity, |p| moved[p]);
+                moved.push(if d.sway { parent_moved * turn } else { turn });
+                let j = branch_joint(k);
+                let parent = joints[j].parent.expect("a branch has a parent");
+                // W_j = W_parent * L_j, each W the moved bind pose: L_j = B_p^-1 M_p^-1 M_j B_j.
+                let rotation = world[parent].rotation.inverse() * parent_moved.inverse() * moved[k] * world[j].rotation;
+                pose[j].rotation = rotation;
+            }
+            pose
+        })
+        .collect();
+    Skeleton {
+        variant: s.variant.clone(),
+        joints,
+        rest_transforms: rest,
+        bind_transforms: world,
+        local,
+        cycle: s.cycle.clone(),
+        levels_of_detail: Vec::new(),
+        ..*s
+    }
+}
+
+/// Every mesh's weights to the retargeted skeleton: two influences a point, its branch's joint
+/// and its branch's parent's (the anchor's, for the trunk).
+pub fn compute_structure_weights(graph: &PlantGraph) -> Vec<Weights> {
+    graph
+        .owners
+        .iter()
+        .map(|owners| {
+            let mut w = Weights {
+                element_size: 2,
+                joint_indices: Vec::with_capacity(2 * owners.len()),
+                joint_weights: Vec::with_capacity(2 * owners.len()),
+            };
+            for o in owners {
+                let b = o.branch as usize;
+                let parent = graph.branches[b].parent.map_or(0, branch_joint);
+                w.joint_indices.extend([branch_joint(b) as u32, parent as u32]);
+                w.joint_weights.extend([1.0 - o.to_parent, o.to_parent]);
+            }
+            w
+        })
+        .collect()
+}
+
+/// How much of its captured joint's motion each target branch keeps: the median, over the
+/// branches, of the root-mean-square angle its joint turns by in the world against its
+/// captured joint's.
+pub fn motion_kept(target: &Skeleton, s: &Skeleton, drives: &[Drive]) -> f64 {
+    let rms = |sk: &Skeleton| -> Vec<f64> {
+        let mut sum = vec![0.0; sk.joints.len()];
+        for f in 0..sk.frames() {
+            for (j, w) in sk.world_transforms(f).iter().enumerate() {
+                sum[j] += (w.rotation * sk.bind_transforms[j].rotation.inverse()).angle().powi(2);
+            }
+        }
+        sum.iter().map(|s| (s / sk.frames().max(1) as f64).sqrt()).collect()
+    };
+    let (moved, captured) = (rms(target), rms(s));
+    let mut ratios: Vec<f64> = drives
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| captured[d.joint] > 1e-9)
+        .map(|(k, d)| moved[branch_joint(k)] / captured[d.joint])
+        .collect();
+    crate::numeric::percentile(&mut ratios, 0.5)
+}
