@@ -60,6 +60,9 @@ fn demo_runs_every_stage_so_far() {
         "target/shrub.glb",
         "plant_anim.usda",
         "plant_anim.glb",
+        "plant_anim_skeleton.usda",
+        "plant_anim_skeleton.json",
+        "retarget.png",
         "renders/contact_sheet.png",
         "renders/frame.1001.exr",
         "loop.usda",
@@ -90,17 +93,24 @@ fn demo_runs_every_stage_so_far() {
     let usda = text("skeleton.usda");
     assert!(usda.contains("startTimeCode = 1001") && usda.contains("endTimeCode = 1006"), "the studio frame range");
     let plant = text("plant_anim.usda");
-    // The fit is baked into the joints: the skeleton is written in, with no transform of its own.
-    assert!(plant.contains("def Skeleton") && !plant.contains("xformOp:transform"), "the fit is in the joints");
-    assert!(plant.contains("string windcapSkeleton = \"skeleton.usda\""));
+    // The plant's own skeleton, retargeted onto its branches in its own space: an asset beside it,
+    // with no transform of its own.
+    let own = text("plant_anim_skeleton.usda");
+    assert!(own.contains("def Skeleton") && !own.contains("xformOp:transform"), "the plant's joints in its space");
+    assert!(plant.contains("string windcapSkeleton = \"plant_anim_skeleton.usda\""));
+    assert!(plant.contains("@plant_anim_skeleton.usda@"), "the plant refers to its own skeleton");
     let glb = std::fs::read(dir.path().join("plant_anim.glb")).unwrap();
     assert_eq!(&glb[..4], b"glTF");
     let cycle = &json("loop.json")["cycle"];
     assert_eq!(cycle["repeats"], 2, "{cycle}");
     assert!(
-        text("plant_loop.usda").contains("string windcapSkeleton = \"loop.usda\""),
-        "the loop's plant records the loop"
+        text("plant_loop.usda").contains("string windcapSkeleton = \"plant_loop_skeleton.usda\""),
+        "the loop's plant records its own skeleton"
     );
+    let own_cycle = &json("plant_loop_skeleton.json")["cycle"];
+    for k in ["repeats", "source_first_frame", "blend_frames"] {
+        assert_eq!(own_cycle[k], cycle[k], "retargeted from the loop, a loop itself: {k}");
+    }
     let patch = json("patch.json");
     assert_eq!(patch["instances"].as_array().map(Vec::len), Some(16));
     assert_eq!(patch["plant"], "plant_loop.usda");

@@ -61,6 +61,13 @@ if [[ ! -d tools/gltf/node_modules/gltf-validator ]]; then
   npm ci --silent --prefix tools/gltf
 fi
 
+# ez-tree (npm @dgreenheck/ez-tree, with three.js), a plant generator windcap did not write, for
+# the bind tests' third-party plants (tools/tests/test_wholeness.py), pinned by tools/plants/package-lock.json.
+if [[ ! -d tools/plants/node_modules/@dgreenheck/ez-tree ]]; then
+  echo "tools/test.sh: installing ez-tree into tools/plants/node_modules"
+  npm ci --silent --prefix tools/plants
+fi
+
 cargo build --release --locked --all-targets
 cargo test --release --locked
 # Blender (opt-in): its environment first, so the oracle tests below include tools/tests/test_blender.py.

@@ -82,7 +82,7 @@ pub fn write_retarget_picture(
     for (m, mesh) in model.meshes.iter().enumerate() {
         for (i, p) in mesh.points.iter().enumerate() {
             n += 1;
-            if n % step != 0 {
+            if !n.is_multiple_of(step) {
                 continue;
             }
             let driver = drives[graph.owners[m][i].branch as usize].joint;

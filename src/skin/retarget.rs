@@ -173,7 +173,7 @@ pub fn match_branches(graph: &PlantGraph, s: &Skeleton) -> Vec<Drive> {
                 let q = &graph.branches[parent];
                 let ratio =
                     (b.length() / lengths[joint].max(1e-12)).sqrt() * (q.thickness / b.thickness.max(1e-12)).powf(0.25);
-                let amplitude = (0.5 * ratio).clamp(0.1, 0.5);
+                let amplitude = (0.3 * ratio).clamp(0.05, 0.3);
                 return Drive { joint, sway: true, exact: false, phase, amplitude };
             }
             let best = best_of[&joint];
@@ -373,4 +373,48 @@ pub fn motion_kept(target: &Skeleton, s: &Skeleton, drives: &[Drive]) -> f64 {
         .map(|(k, d)| moved[branch_joint(k)] / captured[d.joint])
         .collect();
     crate::numeric::percentile(&mut ratios, 0.5)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skin::structure::{PlantBranch, PlantGraph, PointOwner};
+
+    #[test]
+    fn a_trunk_as_long_as_the_captured_one_turns_as_it_does_about_its_foot() {
+        let s = crate::model::skeleton::tests::swinging_file(8, |t| 0.1 * t.sin());
+        let trunk = PlantBranch {
+            parent: None,
+            order: 0,
+            base: Vector3::new(0.5, 0.0, 0.0),
+            end: Vector3::new(0.5, 1.0, 0.0),
+            thickness: 0.05,
+            leaves: 0,
+        };
+        let graph = PlantGraph {
+            height: 1.0,
+            branches: vec![trunk],
+            owners: vec![vec![PointOwner { branch: 0, to_parent: 0.25 }]],
+            pieces: vec![vec![0]],
+            leaf_pieces: vec![false],
+            piece_parents: vec![None],
+        };
+        let drives = match_branches(&graph, &s);
+        assert_eq!(drives, [Drive { joint: 0, sway: false, exact: true, phase: 0.0, amplitude: 1.0 }]);
+        let t = retarget(&graph, &s, &drives);
+        assert_eq!(t.parents(), [None, Some(0), Some(1)], "the anchor, the trunk, its tip");
+        for f in 0..8 {
+            let (ours, theirs) = (t.world_transforms(f), s.world_transforms(f));
+            assert!((ours[0].translation - Vector3::new(0.5, 0.0, 0.0)).norm() < 1e-12, "the anchor stays");
+            let moved = ours[1].rotation * t.bind_transforms[1].rotation.inverse();
+            let captured = theirs[0].rotation * s.bind_transforms[0].rotation.inverse();
+            assert!(moved.angle_to(&captured) < 1e-9, "frame {f}");
+            assert!((ours[1].translation - ours[0].translation).norm() < 1e-12, "the trunk turns about its foot");
+        }
+        let w = compute_structure_weights(&graph);
+        assert_eq!(
+            (w[0].joint_indices.as_slice(), w[0].joint_weights.as_slice()),
+            ([1, 0].as_slice(), [0.75, 0.25].as_slice())
+        );
+    }
 }

@@ -675,10 +675,12 @@ mod tests {
     fn separate_tubes_and_a_card_make_a_trunk_a_branch_and_a_leaf() {
         let trunk = tube(V3::zeros(), V3::new(0.0, 1.0, 0.0), 0.05, 6, 8);
         let branch = tube(V3::new(0.0, 0.6, 0.0), V3::new(0.5, 1.0, 0.0), 0.02, 4, 6);
-        let mut leaf = Mesh::default();
-        leaf.points = vec![[0.5, 1.0, 0.0], [0.55, 1.0, 0.0], [0.55, 1.08, 0.0], [0.5, 1.08, 0.0]];
-        leaf.face_vertex_counts = vec![4];
-        leaf.face_vertex_indices = vec![0, 1, 2, 3];
+        let leaf = Mesh {
+            points: vec![[0.5, 1.0, 0.0], [0.55, 1.0, 0.0], [0.55, 1.08, 0.0], [0.5, 1.08, 0.0]],
+            face_vertex_counts: vec![4],
+            face_vertex_indices: vec![0, 1, 2, 3],
+            ..Mesh::default()
+        };
         let g = compute_plant_graph(&merged(&[trunk, branch, leaf])).unwrap();
         assert_eq!(g.branches.len(), 2, "{:?}", g.branches);
         assert_eq!(g.branches[0].parent, None);

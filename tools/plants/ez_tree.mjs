@@ -5,7 +5,9 @@
 //
 // PRESET is one of ez-tree's presets ('Oak Medium', 'Bush 1', 'Ash Small', 'Pine Medium', ...). The
 // branches are one object (a tube per branch, each its own piece), the leaves another (a quad
-// per leaf, two crossed where the preset says so).
+// per leaf, two crossed where the preset says so). truth.json beside it holds the generator's own
+// hierarchy: each branch's points (first, count, in the OBJ's order), its parent (-1 for the
+// trunk), and each leaf quad's points and the branch carrying it.
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -24,11 +26,27 @@ if (!preset || !seed || !out) {
   process.exit(2);
 }
 const tree = new Tree();
+// The generator's own hierarchy, recorded as it grows the tree: each branch's points (a range of
+// the branch geometry's), its parent branch, and each leaf's points and the branch carrying it.
+const truth = { branches: [], leaves: [] };
+const ids = new Map();
+const grow = tree.generateBranch;
+tree.generateBranch = function (branch) {
+  const id = truth.branches.length;
+  const first = this.branches.verts.length / 3;
+  const queued = this.branchQueue.length;
+  const leaves = this.leaves.verts.length / 3;
+  truth.branches.push({ first, count: 0, parent: ids.has(branch) ? ids.get(branch) : -1 });
+  grow.call(this, branch);
+  truth.branches[id].count = this.branches.verts.length / 3 - first;
+  for (const child of this.branchQueue.slice(queued)) ids.set(child, id);
+  for (let v = leaves; v < this.leaves.verts.length / 3; v += 4) truth.leaves.push({ first: v, count: 4, branch: id });
+};
 if (!(preset in TreePreset)) {
   console.error(`ez_tree.mjs: no preset '${preset}'; ez-tree has: ${Object.keys(TreePreset).join(', ')}`);
   process.exit(2);
 }
-tree.loadPreset(preset);
+tree.options.copy(TreePreset[preset]);
 tree.options.seed = Number(seed);
 tree.generate();
 
@@ -58,4 +76,8 @@ for (const [name, material, g] of [['branches', 'bark', tree.branches], ['leaves
   base += n;
 }
 fs.writeFileSync(path.join(out, 'tree.obj'), lines.join('\n') + '\n');
+// In the OBJ's numbering: the leaves' points follow the branches'.
+const branchPoints = tree.branches.verts.length / 3;
+for (const l of truth.leaves) l.first += branchPoints;
+fs.writeFileSync(path.join(out, 'truth.json'), JSON.stringify(truth));
 console.log(`ez-tree ${preset}: ${base} points -> ${path.join(out, 'tree.obj')}`);

@@ -31,13 +31,16 @@ def bound(windcap, default_extract, tmp_path_factory):
     skeleton = default_extract / "skeleton.usda"
     frames = ",".join(map(str, FRAMES))
     runs = {
-        "glb": ["--mesh", out / "mesh" / "shrub.glb", "--rigid-parts", "--gltf", out / "glb" / "plant_anim.glb"],
+        "glb": ["--mesh", out / "mesh" / "shrub.glb", "--retarget", "capture", "--rigid-parts",
+                "--gltf", out / "glb" / "plant_anim.glb"],
+        "structure": ["--mesh", out / "mesh" / "shrub.glb", "--gltf", out / "structure" / "plant_anim.glb"],
         "obj": ["--mesh", out / "mesh" / "shrub.obj", "--smooth", "1"],
         "ply": ["--mesh", out / "mesh" / "shrub.ply", "--flatten", "--fit", "bbox"],
         "usda": ["--mesh", out / "mesh" / "shrub.usda", "--max-influences", "6"],
         "usdc": ["--mesh", out / "mesh" / "shrub.usdc"],
         "usdz": ["--mesh", out / "mesh" / "shrub.usdz"],
-        "matrix": ["--mesh", out / "mesh" / "shrub.glb", "--skeleton-transform", "2,0,0,0,0,2,0,0,0,0,2,0,0.1,-0.2,0.3,1"],
+        "matrix": ["--mesh", out / "mesh" / "shrub.glb", "--retarget", "capture",
+                   "--skeleton-transform", "2,0,0,0,0,2,0,0,0,0,2,0,0.1,-0.2,0.3,1"],
     }
     for name, args in runs.items():
         windcap("bind", "--skeleton", skeleton, "--out", out / name / "plant_anim.usda", "--bake-frames", frames, *args)
@@ -195,12 +198,12 @@ def usd_skinned_world(stage, t):
     return out, meshes
 
 
-@pytest.mark.parametrize("name", ["glb", "obj", "ply", "usda", "usdc", "usdz"])
+@pytest.mark.parametrize("name", ["glb", "structure", "obj", "ply", "usda", "usdc", "usdz"])
 def test_bound_plant_validates(bound, name):
     assert validate(bound / name / "plant_anim.usda") == []
 
 
-@pytest.mark.parametrize("name", ["glb", "obj", "ply", "usda", "usdc", "usdz"])
+@pytest.mark.parametrize("name", ["glb", "structure", "obj", "ply", "usda", "usdc", "usdz"])
 def test_usdskel_skins_like_windcap(bound, name):
     stage = Usd.Stage.Open(str(bound / name / "plant_anim.usda"))
     worst, size = 0.0, 0.0
