@@ -153,7 +153,7 @@ def planted(windcap, looped, tmp_path_factory):
     out = tmp_path_factory.mktemp("patch")
     windcap("synth-mesh", "--out", out / "m", "--triangles", 3000, "--levels", 3)
     windcap("bind", "--skeleton", looped / "loop.usda", "--mesh", out / "m" / "shrub.glb",
-            "--out", out / "plant.usda", "--rigid-parts")
+            "--out", out / "plant.usda", "--retarget", "capture", "--rigid-parts")
     return out
 
 

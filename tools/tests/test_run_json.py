@@ -65,7 +65,11 @@ def test_every_subcommand_reports_its_run_as_json(check, small_shot, default_ext
     check("synth-mesh", "--out", t / "mesh", "--triangles", 2000, "--levels", 2)
     bind = check("bind", "--skeleton", default_extract / "skeleton.usda", "--mesh", t / "mesh" / "shrub.glb",
                  "--out", t / "b" / "plant.usda", "--gltf", t / "b" / "plant.glb")
-    assert bind["counts"]["meshes"] == 2 and len(bind["outputs"]) == 2
+    assert bind["counts"]["meshes"] == 2 and bind["counts"]["retarget"] == "structure"
+    assert sorted(bind["outputs"]) == sorted(str(t / "b" / n) for n in [
+        "plant.usda", "plant_skeleton.usda", "plant_skeleton.json", "retarget.png", "plant.glb"])
+    assert set(bind["counts"]["wholeness"]) == {"separation_p99", "stretch_p99", "leaf_stretch_p99", "foot",
+                                                "motion_p95", "branches_moving"}
     check("loop", default_extract / "skeleton.usda", "--length", 40, "--out", t / "l" / "loop.usda")
     check("retime", t / "l" / "loop.usda", "--strength", 1.5, "--out", t / "l" / "gusty.usda")
     check("bind", "--skeleton", t / "l" / "loop.usda", "--mesh", t / "mesh" / "shrub.glb",

@@ -58,8 +58,9 @@ def assets(windcap, default_extract, tmp_path_factory):
 
 
 def bind(windcap, assets, skeleton, name):
+    """Bound to the skeleton asset itself (`--retarget capture`), whose joints the plant then has."""
     out = assets["out"] / name / "plant.usda"
-    windcap("bind", "--skeleton", skeleton, "--mesh", assets["mesh"], "--out", out)
+    windcap("bind", "--skeleton", skeleton, "--mesh", assets["mesh"], "--out", out, "--retarget", "capture")
     return out
 
 
