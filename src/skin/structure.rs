@@ -4,10 +4,11 @@
 //! carries it. [`crate::skin::retarget`] drives the graph's branches by the captured joints.
 //!
 //! The mesh's connected pieces come first ([`crate::skin::weights::pieces`], or a point
-//! instancer's instances): small flat pieces are leaves, the others branch pieces. The branch
-//! pieces form a tree from the piece holding the lowest point (the trunk): each hangs from the
-//! piece it comes nearest at one of its ends (a minimum spanning tree grown from the trunk, each
-//! contact weighed by how far along the piece it lies). Within a piece, the branches are the
+//! instancer's instances): flat pieces facing across their thin axis, not large against the
+//! plant, are leaves, the others branch pieces. The branch pieces form a tree: each hangs from
+//! the piece it comes nearest at one of its ends (Prim's tree over the contacts, each weighed by
+//! how far along the piece it lies and whether it is at the parent's own base), grown from the
+//! trunk, which is the piece among those reaching lowest that the others hang from most cheaply. Within a piece, the branches are the
 //! piece's curve skeleton: geodesic level sets from the piece's base (its contact with its
 //! parent; the trunk's foot) split into connected bands, the bands form a tree, and a fork
 //! starts new branches (the largest continues its parent), so a mesh that is one piece still
@@ -83,10 +84,14 @@ struct Piece {
 /// thickness under this share of its extent.
 const LEAF_EXTENT: f64 = 0.5;
 const LEAF_FLATNESS: f64 = 0.08;
+/// A leaf's faces face along its thin axis: the area-weighted mean of how much, at least.
+const LEAF_FACING: f64 = 0.5;
 /// The trunk's foot: its points within this share of the height of its lowest.
 const FOOT: f64 = crate::skin::wholeness::FOOT;
-/// The trunk reaches down to within this share of the height of the lowest branch point.
-const TRUNK_REACH: f64 = 0.1;
+/// So many of the branch pieces reaching lowest are tried as the trunk.
+const TRUNK_CANDIDATES: usize = 64;
+/// What reaching higher than the lowest costs a trunk, per unit of height.
+const TRUNK_LOWER: f64 = 0.1;
 /// A branch blends into its parent over this share of its length from its base.
 const BLEND_SHARE: f64 = 0.3;
 /// Level-set bands are this share of the height wide.
@@ -236,27 +241,48 @@ fn connected_pieces(model: &Model, height: f64) -> (Vec<Vec<u32>>, Vec<Piece>) {
             .collect();
         pieces_of.push(of);
     }
-    pieces.par_iter_mut().for_each(|p| {
-        let pts: Vec<V3> = p.points.iter().map(|&i| point(&model.meshes[p.mesh].points[i as usize])).collect();
-        p.leaf = is_leaf(&pts, height);
-    });
+    let thin: Vec<Option<V3>> = pieces
+        .par_iter()
+        .map(|p| {
+            let pts: Vec<V3> = p.points.iter().map(|&i| point(&model.meshes[p.mesh].points[i as usize])).collect();
+            flat_axis(&pts, height)
+        })
+        .collect();
+    // A leaf faces across its thin axis; a short wide tube (a trunk's stub) is as flat, but its
+    // faces look out sideways.
+    let mut facing = vec![(0.0f64, 0.0f64); pieces.len()];
+    for (mi, m) in model.meshes.iter().enumerate() {
+        for t in m.triangles() {
+            let piece = pieces_of[mi][t[0] as usize] as usize;
+            let Some(axis) = thin[piece] else { continue };
+            let [a, b, c] = t.map(|k| point(&m.points[k as usize]));
+            let n = (b - a).cross(&(c - a));
+            facing[piece].0 += n.dot(&axis).abs();
+            facing[piece].1 += n.norm();
+        }
+    }
+    for (p, (along, total)) in pieces.iter_mut().zip(facing) {
+        p.leaf = total > 0.0 && along >= LEAF_FACING * total;
+    }
     (pieces_of, pieces)
 }
 
-/// Whether the points of a piece are a leaf's: flat, and not large against the plant.
-pub fn is_leaf(points: &[V3], height: f64) -> bool {
+/// A piece's thin axis when it is flat and not large against the plant, as a leaf is.
+fn flat_axis(points: &[V3], height: f64) -> Option<V3> {
     let lo = points.iter().fold(V3::repeat(f64::INFINITY), |a, p| a.inf(p));
     let hi = points.iter().fold(V3::repeat(f64::NEG_INFINITY), |a, p| a.sup(p));
-    let extent = (hi - lo).norm();
-    if extent > LEAF_EXTENT * height {
-        return false;
+    if (hi - lo).norm() > LEAF_EXTENT * height {
+        return None;
     }
     let mean = points.iter().sum::<V3>() / points.len() as f64;
     let cov = points.iter().fold(Matrix3::zeros(), |a, p| a + (p - mean) * (p - mean).transpose());
-    let mut e: Vec<f64> = cov.symmetric_eigenvalues().iter().map(|v| v.max(0.0)).collect();
-    e.sort_by(f64::total_cmp);
+    let eigen = cov.symmetric_eigen();
+    let mut order: Vec<usize> = (0..3).collect();
+    order.sort_by(|&a, &b| eigen.eigenvalues[a].total_cmp(&eigen.eigenvalues[b]));
+    let e: Vec<f64> = order.iter().map(|&k| eigen.eigenvalues[k].max(0.0)).collect();
     // Flat: thin across its face, which is not itself thin (as a twig's tube would be).
-    e[1] > 0.0 && (e[0] / e[1]).sqrt() < LEAF_FLATNESS && (e[1] / e[2]).sqrt() > LEAF_FLATNESS
+    let flat = e[1] > 0.0 && (e[0] / e[1]).sqrt() < LEAF_FLATNESS && (e[1] / e[2]).sqrt() > LEAF_FLATNESS;
+    flat.then(|| eigen.eigenvectors.column(order[0]).into_owned())
 }
 
 /// The branch pieces in the order they hang from one another, the trunk first: each piece,
@@ -273,23 +299,8 @@ fn attach_pieces(
         let p = &pieces[piece];
         *p.points.iter().min_by(|&&a, &&b| at(piece, a).y.total_cmp(&at(piece, b).y).then(a.cmp(&b))).expect("a point")
     };
-    // The trunk: the thickest piece reaching down to near the lowest point (a branch may droop
-    // lower than the trunk's foot, but is thinner).
-    let bottom = branch_pieces.iter().map(|&i| at(i, lowest(i)).y).fold(f64::INFINITY, f64::min);
-    let thickness = |i: usize| {
-        let p = &pieces[i];
-        let step = p.points.len().div_ceil(4 * CONTACT_SAMPLES).max(1);
-        spread_across(p.points.iter().step_by(step).map(|&k| at(i, k)))
-    };
-    let trunk = *branch_pieces
-        .iter()
-        .filter(|&&i| at(i, lowest(i)).y <= bottom + TRUNK_REACH * height)
-        .map(|i| (i, thickness(*i)))
-        .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(a.0)))
-        .expect("a branch piece")
-        .0;
     if branch_pieces.len() == 1 {
-        return vec![(trunk, lowest(trunk), None)];
+        return vec![(branch_pieces[0], lowest(branch_pieces[0]), None)];
     }
     // Each branch piece's bounds and a tree of its points, for contacts between pieces.
     let bounds: Vec<(V3, V3)> = branch_pieces
@@ -352,49 +363,74 @@ fn attach_pieces(
     for c in contacts.iter().flatten() {
         into[c.2].push((c.0, c.1, c.3, c.4));
     }
-    // Prim's minimum spanning tree from the trunk over the contacts.
-    let trunk_at = branch_pieces.iter().position(|&i| i == trunk).expect("the trunk is a branch piece");
-    let mut done = vec![false; branch_pieces.len()];
-    let mut out = vec![(trunk, lowest(trunk), None)];
-    let mut heap = BinaryHeap::new();
+    // Prim's tree over the contacts from a trunk, and what its contacts cost in all.
     let extent = |i: usize| (bounds[i].1 - bounds[i].0).norm();
-    // A piece hangs from its parent along the parent, not at the parent's own base, where the
-    // parent's siblings start too: a contact there costs up to half the child's extent more.
-    let push_from = |heap: &mut BinaryHeap<_>, b: usize, root: u32| {
-        let base = at(branch_pieces[b], root);
-        for &(cost, a, ka, kb) in &into[b] {
-            let near = 1.0 - (at(branch_pieces[b], kb) - base).norm() / (0.25 * extent(b)).max(1e-12);
-            heap.push(Reverse((Ordered(cost + 0.5 * extent(a) * near.max(0.0)), a, b, ka, kb)));
-        }
-    };
-    done[trunk_at] = true;
-    push_from(&mut heap, trunk_at, lowest(trunk));
-    loop {
-        while let Some(Reverse((_, a, b, ka, kb))) = heap.pop() {
-            if done[a] {
-                continue;
+    let grow = |trunk: usize| {
+        let trunk_at = branch_pieces.iter().position(|&i| i == trunk).expect("the trunk is a branch piece");
+        let mut done = vec![false; branch_pieces.len()];
+        let mut out = vec![(trunk, lowest(trunk), None)];
+        let mut total = 0.0;
+        let mut heap = BinaryHeap::new();
+        // A piece hangs from its parent along the parent, not at the parent's own base, where the
+        // parent's siblings start too: a contact there costs up to half the child's extent more
+        // (the trunk aside, whose base is the ground: stems start from its foot).
+        let push_from = |heap: &mut BinaryHeap<_>, b: usize, root: u32| {
+            let base = at(branch_pieces[b], root);
+            for &(cost, a, ka, kb) in &into[b] {
+                let near = match branch_pieces[b] == trunk {
+                    true => 0.0,
+                    false => 1.0 - (at(branch_pieces[b], kb) - base).norm() / (0.25 * extent(b)).max(1e-12),
+                };
+                heap.push(Reverse((Ordered(cost + 0.5 * extent(a) * near.max(0.0)), a, b, ka, kb)));
             }
-            done[a] = true;
-            out.push((branch_pieces[a], ka, Some((pieces[branch_pieces[b]].mesh, kb))));
-            push_from(&mut heap, a, ka);
-        }
-        // A piece that touches nothing hangs from the nearest piece already in the tree.
-        let Some(a) = (0..branch_pieces.len()).find(|&a| !done[a]) else { break };
-        let pa = &pieces[branch_pieces[a]];
-        let step = pa.points.len().div_ceil(CONTACT_SAMPLES).max(1);
-        let mut best = (f64::INFINITY, 0usize, 0u32, 0u32);
-        for b in (0..branch_pieces.len()).filter(|&b| done[b]) {
-            for &k in pa.points.iter().step_by(step) {
-                let q: [f64; 3] = at(branch_pieces[a], k).into();
-                let n = trees[b].query(&q).nearest_one::<SquaredEuclidean<f64>>().execute();
-                if n.distance < best.0 {
-                    best = (n.distance, b, k, pieces[branch_pieces[b]].points[n.item as usize]);
+        };
+        done[trunk_at] = true;
+        push_from(&mut heap, trunk_at, lowest(trunk));
+        loop {
+            while let Some(Reverse((Ordered(cost), a, b, ka, kb))) = heap.pop() {
+                if done[a] {
+                    continue;
+                }
+                done[a] = true;
+                total += cost;
+                out.push((branch_pieces[a], ka, Some((pieces[branch_pieces[b]].mesh, kb))));
+                push_from(&mut heap, a, ka);
+            }
+            // A piece that touches nothing hangs from the nearest piece already in the tree.
+            let Some(a) = (0..branch_pieces.len()).find(|&a| !done[a]) else { break };
+            let pa = &pieces[branch_pieces[a]];
+            let step = pa.points.len().div_ceil(CONTACT_SAMPLES).max(1);
+            let mut best = (f64::INFINITY, 0usize, 0u32, 0u32);
+            for b in (0..branch_pieces.len()).filter(|&b| done[b]) {
+                for &k in pa.points.iter().step_by(step) {
+                    let q: [f64; 3] = at(branch_pieces[a], k).into();
+                    let n = trees[b].query(&q).nearest_one::<SquaredEuclidean<f64>>().execute();
+                    if n.distance < best.0 {
+                        best = (n.distance, b, k, pieces[branch_pieces[b]].points[n.item as usize]);
+                    }
                 }
             }
+            heap.push(Reverse((Ordered(best.0), a, best.1, best.2, best.3)));
         }
-        heap.push(Reverse((Ordered(best.0), a, best.1, best.2, best.3)));
-    }
-    out
+        (out, total)
+    };
+    // The trunk: of the pieces reaching lowest, the one the others hang from most cheaply (a
+    // drooping branch made the trunk would have the trunk hang from it halfway along the trunk).
+    let mut candidates: Vec<usize> = branch_pieces.to_vec();
+    candidates.sort_by(|&a, &b| at(a, lowest(a)).y.total_cmp(&at(b, lowest(b)).y).then(a.cmp(&b)));
+    candidates.truncate(TRUNK_CANDIDATES);
+    // Near ties (a piece and those starting where it ends hang as cheaply from one another) go
+    // to the piece reaching lower.
+    let bottom = at(candidates[0], lowest(candidates[0])).y;
+    candidates
+        .into_iter()
+        .map(|i| {
+            let (tree, cost) = grow(i);
+            (tree, cost + TRUNK_LOWER * (at(i, lowest(i)).y - bottom))
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("a branch piece")
+        .0
 }
 
 /// An `f64` ordered by `total_cmp`, for heaps.
@@ -410,16 +446,6 @@ impl Ord for Ordered {
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
         self.0.total_cmp(&other.0)
     }
-}
-
-/// How far points spread across the direction they spread most along: a tube's radius.
-fn spread_across(points: impl Iterator<Item = V3> + Clone) -> f64 {
-    let n = points.clone().count().max(1) as f64;
-    let mean = points.clone().sum::<V3>() / n;
-    let cov = points.fold(Matrix3::zeros(), |a, p| a + (p - mean) * (p - mean).transpose()) / n;
-    let mut e: Vec<f64> = cov.symmetric_eigenvalues().iter().map(|v| v.max(0.0)).collect();
-    e.sort_by(f64::total_cmp);
-    e[1].sqrt()
 }
 
 /// The direction along which points spread most.

@@ -168,6 +168,7 @@ def test_a_plant_bound_by_its_own_structure_keeps_its_shape_and_moves(measured, 
     results = measured(name, skeleton)
     (ours, counts), (theirs, _) = results["structure"], results["capture"]
     assert ours["stretch_p99"] <= 0.05 and ours["leaf_stretch_p99"] <= 0.001
+    assert ours["foot"] <= 0.005, "the trunk's foot stays put"
     assert ours["motion_p95"] >= theirs["motion_p95"]
     assert counts["wholeness"]["branches_moving"] >= 0.9
     # windcap's own figures are UsdSkel's (the same skinning, the same edges).
@@ -178,13 +179,12 @@ def test_a_plant_bound_by_its_own_structure_keeps_its_shape_and_moves(measured, 
 
 @pytest.mark.parametrize("name,skeleton", [("oak", "default"), ("oak", "tree.avi"), ("shrub", "default"),
                                            ("shrub", "tree.avi")])
-def test_touching_pieces_stay_together_and_the_foot_stays_put(measured, name, skeleton):
+def test_touching_pieces_stay_together(measured, name, skeleton):
     """Against the generator's own hierarchy. ez-tree's bush is not here: windcap's plant graph
-    hangs many of its stems from other pieces than the generator did, and they part from their
-    true parents (11-13% of the height), docs/BENCHMARKS.md."""
+    hangs a quarter of its stems from other pieces than the generator did, and they part from
+    their true parents (5.1% and 1.2% of the height), docs/BENCHMARKS.md."""
     (ours, _), (theirs, _) = measured(name, skeleton)["structure"], measured(name, skeleton)["capture"]
     assert ours["pairs"] > 0, "the plant has pieces touching at rest to judge"
-    assert ours["foot"] <= 0.005
     # The target on the default shot's skeleton; on tree.avi's, less than the captured
     # skeleton's binding parts them (ez-tree's oak: 0.74% against 0.99%).
     assert ours["separation_p99"] <= (0.005 if skeleton == "default" else max(0.005, theirs["separation_p99"]))
