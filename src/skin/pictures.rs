@@ -44,9 +44,10 @@ pub fn write_retarget_picture(
             (k, t.translation, t.translation + t.rotation * Vector3::new(0.0, j.length, 0.0))
         })
         .collect();
-    for (_, a, b) in &bones {
-        lo = lo.inf(a).inf(b);
-        hi = hi.sup(a).sup(b);
+    let replica = captured.joints.iter().filter_map(|j| j.replica_points.as_ref()).flatten().map(|p| Vector3::from(*p));
+    for p in bones.iter().flat_map(|(_, a, b)| [*a, *b]).chain(replica) {
+        lo = lo.inf(&p);
+        hi = hi.sup(&p);
     }
     let side = PANEL as f64 - 2.0 * MARGIN;
     let scale = side / (hi.x - lo.x).max(hi.y - lo.y).max(1e-12);
