@@ -1,11 +1,15 @@
 //! Times windcap's binding and skinning, for `tools/bench_bind.py`:
-//! `bind_bench SKELETON_USDA MESH FRAMES` binds MESH (4 influences, fit to its height), then
-//! skins it at FRAMES frames spread over the clip, and prints a JSON line with the points,
-//! bones, the binding's seconds and the skinning's seconds per frame.
+//! `bind_bench SKELETON_USDA MESH FRAMES` binds MESH to the captured skeleton (4 influences, fit
+//! to its height), then skins it at FRAMES frames spread over the clip; and binds it by its own
+//! structure (the plant graph, the retargeted skeleton, its weights). Prints a JSON line with the
+//! points, bones, the binding's seconds, the skinning's seconds per frame and the structure
+//! binding's seconds.
 
 use std::time::Instant;
 
 use windcap::skin::bind::{Placement, bind_model, bones, compute_placement, skinned_frame};
+use windcap::skin::retarget::{compute_structure_weights, match_branches, retarget};
+use windcap::skin::structure::compute_plant_graph;
 use windcap::skin::weights::WeightOptions;
 use windcap::usd::skel_read::read_skeleton_asset;
 
@@ -30,8 +34,15 @@ fn main() -> anyhow::Result<()> {
         checksum += skinned.iter().flatten().map(|p| p[1] as f64).sum::<f64>();
     }
     let lbs_s = start.elapsed().as_secs_f64() / frames as f64;
+    let start = Instant::now();
+    let graph = compute_plant_graph(&model)?;
+    let drives = match_branches(&graph, &skeleton);
+    let own = retarget(&graph, &skeleton, &drives);
+    let weights = compute_structure_weights(&graph);
+    let structure_s = start.elapsed().as_secs_f64();
+    checksum += own.joints.len() as f64 + weights.len() as f64;
     println!(
-        "{{\"points\": {}, \"bones\": {}, \"influences\": 4, \"bind_s\": {bind_s}, \"lbs_s_per_frame\": {lbs_s}, \"checksum\": {checksum}}}",
+        "{{\"points\": {}, \"bones\": {}, \"influences\": 4, \"bind_s\": {bind_s}, \"lbs_s_per_frame\": {lbs_s}, \"structure_s\": {structure_s}, \"checksum\": {checksum}}}",
         model.point_count(),
         bones(&skeleton).len()
     );

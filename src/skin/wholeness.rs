@@ -127,25 +127,28 @@ pub fn measure_wholeness(model: &Model, skeleton: &Skeleton, weights: &[Weights]
     // Touching pieces: each sampled point and the nearest point within reach at rest of the
     // piece it hangs from or of a piece hanging from it (a branch and its parent, a leaf and its
     // twig); pieces that merely cross part as their branches sway.
-    let coords: Vec<[f64; 3]> = refs.iter().map(|&(m, i)| v(&model.meshes[m].points[i]).into()).collect();
-    let piece = |k: usize| graph.pieces[refs[k].0][refs[k].1] as usize;
-    let tree = ImmutableKdTree::<f64, 3>::new_from_slice(&coords).expect("the model has points");
+    // Only branch pieces carry others, so the points looked among are theirs.
+    let piece = |r: (usize, usize)| graph.pieces[r.0][r.1] as usize;
+    let carriers: Vec<(usize, usize)> = refs.iter().copied().filter(|&r| !graph.leaf_pieces[piece(r)]).collect();
+    let coords: Vec<[f64; 3]> = carriers.iter().map(|&(m, i)| v(&model.meshes[m].points[i]).into()).collect();
+    let tree = ImmutableKdTree::<f64, 3>::new_from_slice(&coords).expect("the plant graph has branch points");
     let reach2 = (TOUCHING * h).powi(2);
     let mut separation: Vec<f64> = (0..refs.len())
         .into_par_iter()
         .step_by(step)
         .filter_map(|k| {
-            let own = piece(k);
-            let near = tree.query(&coords[k]).within::<SquaredEuclidean<f64>>(reach2).unsorted().execute();
+            let own = piece(refs[k]);
+            let at: [f64; 3] = v(&model.meshes[refs[k].0].points[refs[k].1]).into();
+            let near = tree.query(&at).within::<SquaredEuclidean<f64>>(reach2).unsorted().execute();
             let hangs = |a: usize, b: usize| graph.piece_parents[a] == Some(b as u32);
             let other = near
                 .iter()
                 .filter(|n| {
-                    let p = piece(n.item as usize);
+                    let p = piece(carriers[n.item as usize]);
                     hangs(own, p) || hangs(p, own)
                 })
                 .min_by(|a, b| a.distance.total_cmp(&b.distance).then(a.item.cmp(&b.item)))?;
-            let (a, b) = (refs[k], refs[other.item as usize]);
+            let (a, b) = (refs[k], carriers[other.item as usize]);
             let apart = |f: &Vec<Vec<[f32; 3]>>| (v(&f[a.0][a.1]) - v(&f[b.0][b.1])).norm();
             let first = apart(&frames[0]);
             Some(frames.iter().map(|f| (apart(f) - first).max(0.0)).fold(0.0, f64::max))
