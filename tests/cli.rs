@@ -62,7 +62,7 @@ fn demo_runs_every_stage_so_far() {
         "plant_anim.glb",
         "plant_anim_skeleton.usda",
         "plant_anim_skeleton.json",
-        "retarget.png",
+        "plant_anim_retarget.png",
         "renders/contact_sheet.png",
         "renders/frame.1001.exr",
         "loop.usda",

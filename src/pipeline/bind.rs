@@ -15,8 +15,8 @@ use crate::pipeline::{folder_of, usda_output};
 use crate::skeleton::Skeleton;
 use crate::skin::bind::{Placement, bind_model, compute_placement};
 use crate::skin::gltf_out::{GltfSkin, write_glb};
-use crate::skin::retarget::{Retarget, compute_structure_weights, match_branches, motion_kept, retarget};
-use crate::skin::structure::compute_plant_graph;
+use crate::skin::retarget::{Drive, Retarget, compute_structure_weights, match_branches, motion_kept, retarget};
+use crate::skin::structure::{PlantGraph, compute_plant_graph};
 use crate::skin::weights::{WeightOptions, Weights};
 use crate::skin::wholeness::{Wholeness, measure_wholeness};
 use crate::usd::binding::{BoundLevel, BoundPlantUsd, write_bound_usda};
@@ -173,10 +173,41 @@ fn texture_folder(o: &BindOptions) -> (PathBuf, String) {
     (folder_of(&o.out), format!("{stem}_textures"))
 }
 
+/// The file `NAME_what` beside the bound plant `NAME.usda`.
+fn beside(out: &Path, what: &str) -> PathBuf {
+    let stem = out.file_stem().map_or_else(|| "plant".into(), |s| s.to_string_lossy().into_owned());
+    out.with_file_name(format!("{stem}_{what}"))
+}
+
 /// Where a plant bound by its own structure keeps its skeleton: `NAME_skeleton.usda` beside it.
 pub fn own_skeleton_asset(out: &Path) -> PathBuf {
-    let stem = out.file_stem().map_or_else(|| "plant".into(), |s| s.to_string_lossy().into_owned());
-    out.with_file_name(format!("{stem}_skeleton.usda"))
+    beside(out, "skeleton.usda")
+}
+
+/// Every level of detail's skeleton and weights (each mesh's), and with
+/// [`Retarget::Structure`] each level's drives: the captured skeleton `placed` on the mesh
+/// itself, or the plant's own, retargeted from it.
+#[allow(clippy::type_complexity)]
+fn bind_levels(
+    placed: &Skeleton,
+    model: &Model,
+    graph: &PlantGraph,
+    o: &BindOptions,
+) -> Result<(Vec<Skeleton>, Vec<Vec<Weights>>, Option<Vec<Vec<Drive>>>)> {
+    Ok(match o.retarget {
+        Retarget::Capture => {
+            let levels: Vec<Skeleton> = placed.variants().map(Skeleton::level_alone).collect();
+            let weights = levels.iter().map(|s| bind_model(s, model, &o.weights)).collect::<Result<_>>()?;
+            (levels, weights, None)
+        }
+        Retarget::Structure => {
+            // One structure, one binding; each level of detail drives it by its own joints.
+            let drives: Vec<Vec<Drive>> = placed.variants().map(|s| match_branches(graph, s)).collect();
+            let levels: Vec<Skeleton> = placed.variants().zip(&drives).map(|(s, d)| retarget(graph, s, d)).collect();
+            let weights = vec![compute_structure_weights(graph); levels.len()];
+            (levels, weights, Some(drives))
+        }
+    })
 }
 
 /// Binds `model` to every level of detail of `skeleton` (read from `o.skeleton`) and writes
@@ -194,22 +225,7 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
         )
     })?;
     let graph = compute_plant_graph(model)?;
-    let (levels, weights, drives) = match o.retarget {
-        Retarget::Capture => {
-            let levels: Vec<Skeleton> = placed.variants().map(Skeleton::level_alone).collect();
-            let weights: Vec<Vec<Weights>> =
-                levels.iter().map(|s| bind_model(s, model, &o.weights)).collect::<Result<_>>()?;
-            (levels, weights, None)
-        }
-        Retarget::Structure => {
-            // One structure, one binding; each level of detail drives it by its own joints.
-            let drives: Vec<_> = placed.variants().map(|s| match_branches(&graph, s)).collect();
-            let levels: Vec<Skeleton> = placed.variants().zip(&drives).map(|(s, d)| retarget(&graph, s, d)).collect();
-            let weights = compute_structure_weights(&graph);
-            let n = levels.len();
-            (levels, vec![weights; n], Some(drives))
-        }
-    };
+    let (levels, weights, drives) = bind_levels(&placed, model, &graph, o)?;
     let wholeness = measure_wholeness(model, &levels[0], &weights[0], &graph);
     let motion_kept = drives.as_ref().map(|d| motion_kept(&levels[0], &placed, &d[0]));
     let (out_dir, folder) = texture_folder(o);
@@ -257,7 +273,7 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
     let baked = crate::skin::bake::write_baked_frames(&levels[0], model, &weights[0], &o.bake_frames, &bake_dir)?;
     let picture = match &drives {
         Some(d) => {
-            let path = out_dir.join("retarget.png");
+            let path = beside(&o.out, "retarget.png");
             crate::skin::pictures::write_retarget_picture(&path, &graph, model, &placed, &d[0])?;
             Some(path)
         }

@@ -1,5 +1,5 @@
-//! `retarget.png`: how the captured motion was mapped onto the plant, for a TD to check at a
-//! glance. Left, the captured skeleton placed on the plant (its branches and its groups'
+//! `NAME_retarget.png`, beside the bound plant `NAME.usda`: how the captured motion was mapped
+//! onto the plant, for a TD to check at a glance. Left, the captured skeleton placed on the plant (its branches and its groups'
 //! points), each captured joint in a colour of its own; right, the plant seen from the front,
 //! every point in the colour of the captured joint that drives its branch, and the plant's own
 //! branches drawn over it. Both panels share one frame: the mesh's, +Y up.

@@ -153,7 +153,7 @@ def measured(windcap, plants, skeletons, tmp_path_factory):
                               "--retarget", retarget, "--json")
                 assert validate(path) == []
                 results[retarget] = (measure(path, name, truth), json.loads(run.stdout)["counts"])
-            assert (out / "structure" / "retarget.png").is_file()
+            assert (out / "structure" / "plant_retarget.png").is_file()
             print(f"{name} on {skeleton}: structure {results['structure'][0]}; capture {results['capture'][0]}; "
                   f"windcap says {results['structure'][1]['wholeness']}")
             done[(name, skeleton)] = results

@@ -8,14 +8,14 @@
 //! plant, are leaves, the others branch pieces. The branch pieces form a tree: each hangs from
 //! the piece it comes nearest at one of its ends (Prim's tree over the contacts, each weighed by
 //! how far along the piece it lies and whether it is at the parent's own base), grown from the
-//! trunk, which is the piece among those reaching lowest that the others hang from most cheaply. Within a piece, the branches are the
-//! piece's curve skeleton: geodesic level sets from the piece's base (its contact with its
-//! parent; the trunk's foot) split into connected bands, the bands form a tree, and a fork
-//! starts new branches (the largest continues its parent), so a mesh that is one piece still
-//! gets its branches. Each leaf hangs rigidly from the branch nearest its stalk.
+//! trunk, which is the piece among those reaching lowest that the others hang from most cheaply
+//! (`attach.rs`). Within a piece, the branches are its curve skeleton (`level_sets.rs`):
+//! geodesic level sets from the piece's base (its contact with its parent; the trunk's foot)
+//! split into connected bands, the bands form a tree, and a fork starts new branches (the
+//! largest continues its parent), so a mesh that is one piece still gets its branches. Each
+//! leaf hangs rigidly from the branch nearest its stalk.
 
 use std::cmp::Reverse;
-use std::collections::BinaryHeap;
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::{Matrix3, Vector3};
@@ -23,6 +23,12 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::mesh::Model;
+
+mod attach;
+mod level_sets;
+
+use attach::attach_pieces;
+use level_sets::level_set_branches;
 
 type V3 = Vector3<f64>;
 
@@ -74,7 +80,7 @@ pub struct PlantGraph {
 }
 
 /// A connected piece: its mesh and its points there.
-struct Piece {
+pub(super) struct Piece {
     mesh: usize,
     points: Vec<u32>,
     leaf: bool,
@@ -283,338 +289,6 @@ fn flat_axis(points: &[V3], height: f64) -> Option<V3> {
     // Flat: thin across its face, which is not itself thin (as a twig's tube would be).
     let flat = e[1] > 0.0 && (e[0] / e[1]).sqrt() < LEAF_FLATNESS && (e[1] / e[2]).sqrt() > LEAF_FLATNESS;
     flat.then(|| eigen.eigenvectors.column(order[0]).into_owned())
-}
-
-/// The branch pieces in the order they hang from one another, the trunk first: each piece,
-/// its root point (where its level sets start) and the parent piece's point it touches there.
-#[allow(clippy::type_complexity)]
-fn attach_pieces(
-    pieces: &[Piece],
-    branch_pieces: &[usize],
-    meshes: &[Vec<V3>],
-    height: f64,
-) -> Vec<(usize, u32, Option<(usize, u32)>)> {
-    let at = |piece: usize, k: u32| meshes[pieces[piece].mesh][k as usize];
-    let lowest = |piece: usize| {
-        let p = &pieces[piece];
-        *p.points.iter().min_by(|&&a, &&b| at(piece, a).y.total_cmp(&at(piece, b).y).then(a.cmp(&b))).expect("a point")
-    };
-    if branch_pieces.len() == 1 {
-        return vec![(branch_pieces[0], lowest(branch_pieces[0]), None)];
-    }
-    // Each branch piece's bounds and a tree of its points, for contacts between pieces.
-    let bounds: Vec<(V3, V3)> = branch_pieces
-        .iter()
-        .map(|&i| {
-            let pts = pieces[i].points.iter().map(|&k| at(i, k));
-            pts.fold((V3::repeat(f64::INFINITY), V3::repeat(f64::NEG_INFINITY)), |(l, h), p| (l.inf(&p), h.sup(&p)))
-        })
-        .collect();
-    let trees: Vec<ImmutableKdTree<f64, 3>> = branch_pieces
-        .par_iter()
-        .map(|&i| {
-            let pts: Vec<[f64; 3]> = pieces[i].points.iter().map(|&k| at(i, k).into()).collect();
-            ImmutableKdTree::new_from_slice(&pts).expect("a piece has points")
-        })
-        .collect();
-    let reach = CONTACT_SHARE * height;
-    // Every piece's contact with every piece near it: (cost, child, parent, child point, parent point).
-    let contacts: Vec<Vec<(f64, usize, usize, u32, u32)>> = (0..branch_pieces.len())
-        .into_par_iter()
-        .map(|a| {
-            let pa = &pieces[branch_pieces[a]];
-            let (alo, ahi) = bounds[a];
-            let axis_lo = alo - V3::repeat(reach);
-            let axis_hi = ahi + V3::repeat(reach);
-            let step = pa.points.len().div_ceil(CONTACT_SAMPLES).max(1);
-            let extent = (ahi - alo).norm().max(1e-12);
-            let along = principal_axis(pa.points.iter().map(|&k| at(branch_pieces[a], k)));
-            let (t_lo, t_hi) = pa.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &k| {
-                let t = at(branch_pieces[a], k).dot(&along);
-                (l.min(t), h.max(t))
-            });
-            let mut out = Vec::new();
-            for b in 0..branch_pieces.len() {
-                let (blo, bhi) = bounds[b];
-                if b == a || (0..3).any(|c| blo[c] > axis_hi[c] || bhi[c] < axis_lo[c]) {
-                    continue;
-                }
-                let mut best = (f64::INFINITY, 0u32, 0u32);
-                for &k in pa.points.iter().step_by(step) {
-                    let q: [f64; 3] = at(branch_pieces[a], k).into();
-                    let n = trees[b].query(&q).nearest_one::<SquaredEuclidean<f64>>().execute();
-                    if n.distance < best.0 {
-                        best = (n.distance, k, pieces[branch_pieces[b]].points[n.item as usize]);
-                    }
-                }
-                let d = best.0.sqrt();
-                if d <= reach {
-                    // A piece hangs from its parent at one of its ends: a contact halfway along
-                    // it costs a quarter of its extent more.
-                    let t = (at(branch_pieces[a], best.1).dot(&along) - t_lo) / (t_hi - t_lo).max(1e-12);
-                    let cost = d + 0.5 * t.min(1.0 - t).max(0.0) * extent;
-                    out.push((cost, a, b, best.1, best.2));
-                }
-            }
-            out
-        })
-        .collect();
-    let mut into: Vec<Vec<(f64, usize, u32, u32)>> = vec![Vec::new(); branch_pieces.len()];
-    for c in contacts.iter().flatten() {
-        into[c.2].push((c.0, c.1, c.3, c.4));
-    }
-    // Prim's tree over the contacts from a trunk, and what its contacts cost in all.
-    let extent = |i: usize| (bounds[i].1 - bounds[i].0).norm();
-    let grow = |trunk: usize| {
-        let trunk_at = branch_pieces.iter().position(|&i| i == trunk).expect("the trunk is a branch piece");
-        let mut done = vec![false; branch_pieces.len()];
-        let mut out = vec![(trunk, lowest(trunk), None)];
-        let mut total = 0.0;
-        let mut heap = BinaryHeap::new();
-        // A piece hangs from its parent along the parent, not at the parent's own base, where the
-        // parent's siblings start too: a contact there costs up to half the child's extent more
-        // (the trunk aside, whose base is the ground: stems start from its foot).
-        let push_from = |heap: &mut BinaryHeap<_>, b: usize, root: u32| {
-            let base = at(branch_pieces[b], root);
-            for &(cost, a, ka, kb) in &into[b] {
-                let near = match branch_pieces[b] == trunk {
-                    true => 0.0,
-                    false => 1.0 - (at(branch_pieces[b], kb) - base).norm() / (0.25 * extent(b)).max(1e-12),
-                };
-                heap.push(Reverse((Ordered(cost + 0.5 * extent(a) * near.max(0.0)), a, b, ka, kb)));
-            }
-        };
-        done[trunk_at] = true;
-        push_from(&mut heap, trunk_at, lowest(trunk));
-        loop {
-            while let Some(Reverse((Ordered(cost), a, b, ka, kb))) = heap.pop() {
-                if done[a] {
-                    continue;
-                }
-                done[a] = true;
-                total += cost;
-                out.push((branch_pieces[a], ka, Some((pieces[branch_pieces[b]].mesh, kb))));
-                push_from(&mut heap, a, ka);
-            }
-            // A piece that touches nothing hangs from the nearest piece already in the tree.
-            let Some(a) = (0..branch_pieces.len()).find(|&a| !done[a]) else { break };
-            let pa = &pieces[branch_pieces[a]];
-            let step = pa.points.len().div_ceil(CONTACT_SAMPLES).max(1);
-            let mut best = (f64::INFINITY, 0usize, 0u32, 0u32);
-            for b in (0..branch_pieces.len()).filter(|&b| done[b]) {
-                for &k in pa.points.iter().step_by(step) {
-                    let q: [f64; 3] = at(branch_pieces[a], k).into();
-                    let n = trees[b].query(&q).nearest_one::<SquaredEuclidean<f64>>().execute();
-                    if n.distance < best.0 {
-                        best = (n.distance, b, k, pieces[branch_pieces[b]].points[n.item as usize]);
-                    }
-                }
-            }
-            heap.push(Reverse((Ordered(best.0), a, best.1, best.2, best.3)));
-        }
-        (out, total)
-    };
-    // The trunk: of the pieces reaching lowest, the one the others hang from most cheaply (a
-    // drooping branch made the trunk would have the trunk hang from it halfway along the trunk).
-    let mut candidates: Vec<usize> = branch_pieces.to_vec();
-    candidates.sort_by(|&a, &b| at(a, lowest(a)).y.total_cmp(&at(b, lowest(b)).y).then(a.cmp(&b)));
-    candidates.truncate(TRUNK_CANDIDATES);
-    // Near ties (a piece and those starting where it ends hang as cheaply from one another) go
-    // to the piece reaching lower.
-    let bottom = at(candidates[0], lowest(candidates[0])).y;
-    candidates
-        .into_iter()
-        .map(|i| {
-            let (tree, cost) = grow(i);
-            (tree, cost + TRUNK_LOWER * (at(i, lowest(i)).y - bottom))
-        })
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .expect("a branch piece")
-        .0
-}
-
-/// An `f64` ordered by `total_cmp`, for heaps.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Ordered(f64);
-impl Eq for Ordered {}
-impl PartialOrd for Ordered {
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Ordered {
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        self.0.total_cmp(&other.0)
-    }
-}
-
-/// The direction along which points spread most.
-fn principal_axis(points: impl Iterator<Item = V3> + Clone) -> V3 {
-    let n = points.clone().count().max(1) as f64;
-    let mean = points.clone().sum::<V3>() / n;
-    let cov = points.fold(Matrix3::zeros(), |a, p| a + (p - mean) * (p - mean).transpose());
-    let e = cov.symmetric_eigen();
-    let k = e.eigenvalues.imax();
-    e.eigenvectors.column(k).into_owned()
-}
-
-/// The branches of one piece and which carries each of its points.
-struct PieceBranches {
-    /// Each branch's parent within the piece (`None` for the piece's first) and its geometry.
-    branches: Vec<SubBranch>,
-    /// Per point of the piece, in its order.
-    owners: Vec<PointOwner>,
-}
-
-struct SubBranch {
-    parent: Option<usize>,
-    branch: PlantBranch,
-}
-
-/// The piece's curve skeleton by geodesic level sets from `roots` (points of the piece).
-fn level_set_branches(
-    points: &[V3],
-    edges: &[Vec<(usize, f64)>],
-    piece: &[u32],
-    roots: &[usize],
-    height: f64,
-) -> PieceBranches {
-    let n = piece.len();
-    let band = (BAND_SHARE * height).max(1e-12);
-    // Geodesic distance from the root along edges.
-    let mut dist = vec![f64::INFINITY; n];
-    let r = roots[0];
-    let mut heap = BinaryHeap::new();
-    for &r in roots {
-        dist[r] = 0.0;
-        heap.push(Reverse((Ordered(0.0), r)));
-    }
-    while let Some(Reverse((Ordered(d), v))) = heap.pop() {
-        if d > dist[v] {
-            continue;
-        }
-        for &(w, l) in &edges[v] {
-            if d + l < dist[w] {
-                dist[w] = d + l;
-                heap.push(Reverse((Ordered(d + l), w)));
-            }
-        }
-    }
-    // Points no edge reaches (loose points of the piece) sit at the root.
-    let level: Vec<i64> = dist.iter().map(|&d| if d.is_finite() { (d / band) as i64 } else { 0 }).collect();
-    // Connected parts of each band: the nodes of the level-set tree.
-    let mut node: Vec<usize> = (0..n).collect();
-    fn find(node: &mut [usize], mut i: usize) -> usize {
-        while node[i] != i {
-            node[i] = node[node[i]];
-            i = node[i];
-        }
-        i
-    }
-    for v in 0..n {
-        for &(w, _) in &edges[v] {
-            if level[v] == level[w] {
-                let (a, b) = (find(&mut node, v), find(&mut node, w));
-                node[a.max(b)] = a.min(b);
-            }
-        }
-    }
-    let node_of: Vec<usize> = (0..n).map(|v| find(&mut node, v)).collect();
-    // Each node's parent: the node of the highest band below it that it shares an edge with
-    // (edges longer than a band skip bands).
-    let mut parent_node: Vec<Option<(i64, usize)>> = vec![None; n];
-    for v in 0..n {
-        for &(w, _) in &edges[v] {
-            if level[w] < level[v] {
-                let (a, b) = (node_of[v], node_of[w]);
-                if parent_node[a].is_none_or(|(l, p)| level[w] > l || (level[w] == l && b < p)) {
-                    parent_node[a] = Some((level[w], b));
-                }
-            }
-        }
-    }
-    let parent_node: Vec<Option<usize>> = parent_node.iter().map(|p| p.map(|(_, b)| b)).collect();
-    let root_node = node_of[r];
-    let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for v in (0..n).filter(|&v| node_of[v] == v) {
-        match parent_node[v] {
-            Some(p) => children[p].push(v),
-            // A band part reached from nowhere below (a second start) hangs from the root's.
-            None if v != root_node => children[root_node].push(v),
-            None => {}
-        }
-    }
-    // Each node's points and the size and depth of what grows from it.
-    let mut members: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for v in 0..n {
-        members[node_of[v]].push(v);
-    }
-    let mut order = vec![root_node];
-    let mut i = 0;
-    while i < order.len() {
-        let v = order[i];
-        order.extend(children[v].iter().copied());
-        i += 1;
-    }
-    let mut size = vec![0usize; n];
-    let mut depth = vec![0i64; n];
-    for &v in order.iter().rev() {
-        size[v] += members[v].len();
-        depth[v] = depth[v].max(1);
-        for &c in &children[v] {
-            size[v] += size[c];
-            depth[v] = depth[v].max(depth[c] + 1);
-        }
-    }
-    // Branches: the largest child continues its parent's branch; another starts a branch of its
-    // own when what grows from it spans two bands or more, else it stays with its parent.
-    let mut branch_of_node = vec![usize::MAX; n];
-    let mut chains: Vec<(Option<usize>, Vec<usize>)> = vec![(None, vec![root_node])];
-    branch_of_node[root_node] = 0;
-    for &v in &order {
-        let b = branch_of_node[v];
-        let mut kids = children[v].clone();
-        kids.sort_by_key(|&c| (Reverse(size[c]), c));
-        for (k, &c) in kids.iter().enumerate() {
-            if k > 0 && depth[c] >= 2 {
-                chains.push((Some(b), vec![c]));
-                branch_of_node[c] = chains.len() - 1;
-            } else {
-                branch_of_node[c] = b;
-                chains[b].1.push(c);
-            }
-        }
-    }
-    let mut branches = Vec::with_capacity(chains.len());
-    let mut owners = vec![PointOwner { branch: 0, to_parent: 0.0 }; n];
-    for (b, (parent, nodes)) in chains.iter().enumerate() {
-        let centroid =
-            |v: usize| members[v].iter().map(|&k| points[piece[k] as usize]).sum::<V3>() / members[v].len() as f64;
-        let base = centroid(nodes[0]);
-        // The end: the centroid of the branch's farthest band part from its base.
-        let far = *nodes.iter().max_by_key(|&&v| (level[v], Reverse(v))).expect("a node");
-        let end = centroid(far);
-        let all: Vec<usize> = nodes.iter().flat_map(|&v| members[v].iter().copied()).collect();
-        let thickness = all
-            .iter()
-            .map(|&k| crate::skin::weights::segment_distance(&points[piece[k] as usize], &base, &end))
-            .sum::<f64>()
-            / all.len() as f64;
-        let start = nodes[0];
-        let d0 = members[start].iter().map(|&k| dist[k]).filter(|d| d.is_finite()).fold(f64::INFINITY, f64::min);
-        // Blended across the joint at the base, over a share of the branch's length: the bend
-        // spread along it stretches it less.
-        let blend = band.max(BLEND_SHARE * (end - base).norm());
-        for &k in &all {
-            let t = if dist[k].is_finite() && d0.is_finite() { ((dist[k] - d0) / blend).clamp(0.0, 1.0) } else { 1.0 };
-            owners[k] = PointOwner { branch: b as u32, to_parent: (1.0 - t) as f32 };
-        }
-        branches.push(SubBranch {
-            parent: *parent,
-            branch: PlantBranch { parent: None, order: 0, base, end, thickness, leaves: 0 },
-        });
-    }
-    PieceBranches { branches, owners }
 }
 
 /// Hangs every leaf piece rigidly from the branch that carries the branch point nearest it:
