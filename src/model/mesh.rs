@@ -240,14 +240,16 @@ impl Mesh {
         Ok(())
     }
 
+    /// Every polygon's corners, in order.
+    pub fn polygons(&self) -> impl Iterator<Item = &[u32]> {
+        polygons(&self.face_vertex_counts, &self.face_vertex_indices)
+    }
+
     /// Every polygon fanned into triangles from its first corner, in order.
     pub fn triangles(&self) -> Vec<[u32; 3]> {
         let mut triangles = Vec::with_capacity(self.triangle_count());
-        let mut at = 0;
-        for &c in &self.face_vertex_counts {
-            let f = &self.face_vertex_indices[at..at + c as usize];
+        for f in self.polygons() {
             triangles.extend((1..f.len().saturating_sub(1)).map(|k| [f[0], f[k], f[k + 1]]));
-            at += c as usize;
         }
         triangles
     }
@@ -312,6 +314,20 @@ pub fn guarded<T>(file: &Path, parse: impl FnOnce() -> Result<T>) -> Result<T> {
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(parse));
     GUARDED.with(|g| g.set(was));
     result.unwrap_or_else(|_| Err(Error::invalid(file.display(), "the file is malformed (its parser gave up)")))
+}
+
+/// Every polygon's corners, polygon after polygon, from a mesh's face vertex counts and indices.
+pub fn polygons<'a>(counts: &'a [u32], indices: &'a [u32]) -> impl Iterator<Item = &'a [u32]> {
+    counts.iter().scan(0usize, move |at, &c| {
+        let f = &indices[*at..*at + c as usize];
+        *at += c as usize;
+        Some(f)
+    })
+}
+
+/// A polygon's sides: each corner and the next, the last and the first.
+pub fn sides(polygon: &[u32]) -> impl Iterator<Item = (u32, u32)> + '_ {
+    (0..polygon.len()).map(move |k| (polygon[k], polygon[(k + 1) % polygon.len()]))
 }
 
 /// The meshes as one: points and polygons concatenated, normals and UVs kept where every mesh

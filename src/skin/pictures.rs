@@ -12,10 +12,11 @@ use nalgebra::Vector3;
 
 use crate::error::Result;
 use crate::mesh::Model;
-use crate::model::{JointKind, Skeleton};
+use crate::model::Skeleton;
 use crate::palette::group_colour;
 use crate::skin::retarget::Drive;
 use crate::skin::structure::PlantGraph;
+use crate::skin::weights::Bone;
 
 /// Each panel's side, pixels.
 const PANEL: u32 = 512;
@@ -34,18 +35,9 @@ pub fn write_retarget_picture(
 ) -> Result<()> {
     let (lo, hi) = model.bounds();
     let (mut lo, mut hi) = (Vector3::from(lo.map(f64::from)), Vector3::from(hi.map(f64::from)));
-    let bones: Vec<(usize, Vector3<f64>, Vector3<f64>)> = captured
-        .joints
-        .iter()
-        .enumerate()
-        .filter(|(_, j)| j.kind == JointKind::Branch)
-        .map(|(k, j)| {
-            let t = &captured.bind_transforms[k];
-            (k, t.translation, t.translation + t.rotation * Vector3::new(0.0, j.length, 0.0))
-        })
-        .collect();
+    let bones = crate::skin::bind::bones(captured);
     let replica = captured.joints.iter().filter_map(|j| j.replica_points.as_ref()).flatten().map(|p| Vector3::from(*p));
-    for p in bones.iter().flat_map(|(_, a, b)| [*a, *b]).chain(replica) {
+    for p in bones.iter().flat_map(|b| [b.start, b.end]).chain(replica) {
         lo = lo.inf(&p);
         hi = hi.sup(&p);
     }
@@ -57,7 +49,7 @@ pub fn write_retarget_picture(
         ((x + (panel * PANEL) as f64) as f32, y as f32)
     };
     // A captured joint's colour: its place among the captured branches.
-    let colour = |joint: usize| Rgb(group_colour(bones.iter().position(|b| b.0 == joint).unwrap_or(joint)));
+    let colour = |joint: usize| Rgb(group_colour(bones.iter().position(|b| b.joint == joint).unwrap_or(joint)));
     let mut img = RgbImage::from_pixel(2 * PANEL, PANEL, Rgb([24, 24, 28]));
     // Left: the capture, its groups' points in their branch's colour.
     for j in &captured.joints {
@@ -67,7 +59,7 @@ pub fn write_retarget_picture(
             draw_filled_circle_mut(&mut img, (x.round() as i32, y.round() as i32), 2, colour(parent));
         }
     }
-    for &(k, a, b) in &bones {
+    for &Bone { joint: k, start: a, end: b } in &bones {
         for d in [-1.0f32, 0.0, 1.0] {
             let (p, q) = (at(0, &a), at(0, &b));
             draw_line_segment_mut(&mut img, (p.0 + d, p.1), (q.0 + d, q.1), colour(k));

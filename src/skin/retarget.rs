@@ -223,7 +223,7 @@ fn shifted(s: &Skeleton, t: f64) -> f64 {
     }
 }
 
-/// Every captured joint's world rotation from its bind pose, at every frame.
+/// Every joint's world rotation from its bind pose, at every frame.
 fn world_motions(s: &Skeleton) -> Vec<Vec<UnitQuaternion<f64>>> {
     (0..s.frames())
         .map(|f| {
@@ -358,9 +358,9 @@ pub fn compute_structure_weights(graph: &PlantGraph) -> Vec<Weights> {
 pub fn motion_kept(target: &Skeleton, s: &Skeleton, drives: &[Drive]) -> f64 {
     let rms = |sk: &Skeleton| -> Vec<f64> {
         let mut sum = vec![0.0; sk.joints.len()];
-        for f in 0..sk.frames() {
-            for (j, w) in sk.world_transforms(f).iter().enumerate() {
-                sum[j] += (w.rotation * sk.bind_transforms[j].rotation.inverse()).angle().powi(2);
+        for motions in world_motions(sk) {
+            for (j, m) in motions.iter().enumerate() {
+                sum[j] += m.angle().powi(2);
             }
         }
         sum.iter().map(|s| (s / sk.frames().max(1) as f64).sqrt()).collect()

@@ -11,6 +11,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::model::mesh::{polygons, sides};
 
 /// A bone: the segment from `start` to `end` at the bind pose, in skeleton space, and the joint
 /// whose motion it follows.
@@ -192,15 +193,9 @@ pub fn compute_weights(
 /// Each point's neighbours along polygon edges.
 fn neighbours(n: usize, counts: &[u32], indices: &[u32]) -> Vec<Vec<u32>> {
     let mut out = vec![Vec::new(); n];
-    let mut at = 0;
-    for &c in counts {
-        let face = &indices[at..at + c as usize];
-        for k in 0..face.len() {
-            let (a, b) = (face[k], face[(k + 1) % face.len()]);
-            out[a as usize].push(b);
-            out[b as usize].push(a);
-        }
-        at += c as usize;
+    for (a, b) in polygons(counts, indices).flat_map(sides) {
+        out[a as usize].push(b);
+        out[b as usize].push(a);
     }
     for v in &mut out {
         v.sort_unstable();
@@ -219,14 +214,11 @@ pub fn pieces(n: usize, counts: &[u32], indices: &[u32]) -> Vec<usize> {
         }
         i
     }
-    let mut at = 0;
-    for &c in counts {
-        let face = &indices[at..at + c as usize];
+    for face in polygons(counts, indices) {
         for w in face.windows(2) {
             let (a, b) = (root(&mut parent, w[0] as usize), root(&mut parent, w[1] as usize));
             parent[a.max(b)] = a.min(b);
         }
-        at += c as usize;
     }
     (0..n).map(|i| root(&mut parent, i)).collect()
 }

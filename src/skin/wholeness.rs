@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use crate::mesh::Model;
 use crate::model::Skeleton;
+use crate::model::mesh::sides;
 use crate::numeric::percentile;
 use crate::skin::structure::PlantGraph;
 use crate::skin::weights::Weights;
@@ -98,15 +99,9 @@ pub fn measure_wholeness(model: &Model, skeleton: &Skeleton, weights: &[Weights]
     let branches_moving =
         branch_moves.iter().filter(|&&d| d > MOVES * h).count() as f64 / graph.branches.len().max(1) as f64;
     // Edges: every polygon's sides, leaves' apart.
-    let mut edges: Vec<(usize, u32, u32)> = Vec::new();
-    for (m, mesh) in model.meshes.iter().enumerate() {
-        let mut at = 0;
-        for &c in &mesh.face_vertex_counts {
-            let f = &mesh.face_vertex_indices[at..at + c as usize];
-            at += c as usize;
-            edges.extend((0..f.len()).map(|k| (m, f[k], f[(k + 1) % f.len()])));
-        }
-    }
+    let edges: Vec<(usize, u32, u32)> = (model.meshes.iter().enumerate())
+        .flat_map(|(m, mesh)| mesh.polygons().flat_map(sides).map(move |(a, b)| (m, a, b)))
+        .collect();
     let edge_step = edges.len().div_ceil(SAMPLES).max(1);
     let stretch: Vec<(bool, f64)> = edges
         .par_iter()

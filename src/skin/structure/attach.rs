@@ -5,7 +5,6 @@ use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
-use nalgebra::Matrix3;
 use rayon::prelude::*;
 
 use super::{CONTACT_SAMPLES, CONTACT_SHARE, Piece, TRUNK_CANDIDATES, TRUNK_LOWER, V3};
@@ -175,10 +174,7 @@ impl Ord for Ordered {
 
 /// The direction along which points spread most.
 fn principal_axis(points: impl Iterator<Item = V3> + Clone) -> V3 {
-    let n = points.clone().count().max(1) as f64;
-    let mean = points.clone().sum::<V3>() / n;
-    let cov = points.fold(Matrix3::zeros(), |a, p| a + (p - mean) * (p - mean).transpose());
-    let e = cov.symmetric_eigen();
+    let e = super::scatter_eigen(points);
     let k = e.eigenvalues.imax();
     e.eigenvectors.column(k).into_owned()
 }

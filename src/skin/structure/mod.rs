@@ -23,6 +23,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::mesh::Model;
+use crate::model::mesh::sides;
 
 mod attach;
 mod level_sets;
@@ -202,16 +203,13 @@ fn piece_edges(
     let mut edges: Vec<Vec<Vec<(usize, f64)>>> =
         pieces.iter().map(|p| if p.leaf { Vec::new() } else { vec![Vec::new(); p.points.len()] }).collect();
     for (mi, m) in model.meshes.iter().enumerate() {
-        let mut at = 0;
-        for &c in &m.face_vertex_counts {
-            let f = &m.face_vertex_indices[at..at + c as usize];
-            at += c as usize;
+        for f in m.polygons() {
             let piece = pieces_of[mi][f[0] as usize] as usize;
             if pieces[piece].leaf {
                 continue;
             }
-            for k in 0..f.len() {
-                let (a, b) = (f[k] as usize, f[(k + 1) % f.len()] as usize);
+            for (a, b) in sides(f) {
+                let (a, b) = (a as usize, b as usize);
                 let d = (meshes[mi][a] - meshes[mi][b]).norm();
                 let (ia, ib) = (index_in_piece[mi][a] as usize, index_in_piece[mi][b] as usize);
                 edges[piece][ia].push((ib, d));
@@ -273,6 +271,14 @@ fn connected_pieces(model: &Model, height: f64) -> (Vec<Vec<u32>>, Vec<Piece>) {
     (pieces_of, pieces)
 }
 
+/// The eigen-decomposition of points' scatter about their mean: the directions they spread
+/// along and how much.
+fn scatter_eigen(points: impl Iterator<Item = V3> + Clone) -> nalgebra::SymmetricEigen<f64, nalgebra::U3> {
+    let n = points.clone().count().max(1) as f64;
+    let mean = points.clone().sum::<V3>() / n;
+    points.fold(Matrix3::zeros(), |a, p| a + (p - mean) * (p - mean).transpose()).symmetric_eigen()
+}
+
 /// A piece's thin axis when it is flat and not large against the plant, as a leaf is.
 fn flat_axis(points: &[V3], height: f64) -> Option<V3> {
     let lo = points.iter().fold(V3::repeat(f64::INFINITY), |a, p| a.inf(p));
@@ -280,9 +286,7 @@ fn flat_axis(points: &[V3], height: f64) -> Option<V3> {
     if (hi - lo).norm() > LEAF_EXTENT * height {
         return None;
     }
-    let mean = points.iter().sum::<V3>() / points.len() as f64;
-    let cov = points.iter().fold(Matrix3::zeros(), |a, p| a + (p - mean) * (p - mean).transpose());
-    let eigen = cov.symmetric_eigen();
+    let eigen = scatter_eigen(points.iter().copied());
     let mut order: Vec<usize> = (0..3).collect();
     order.sort_by(|&a, &b| eigen.eigenvalues[a].total_cmp(&eigen.eigenvalues[b]));
     let e: Vec<f64> = order.iter().map(|&k| eigen.eigenvalues[k].max(0.0)).collect();
