@@ -177,14 +177,11 @@ def test_a_plant_bound_by_its_own_structure_keeps_its_shape_and_moves(measured, 
     assert abs(w["motion_p95"] - ours["motion_p95"]) <= 0.02
 
 
-@pytest.mark.parametrize("name,skeleton", [("oak", "default"), ("oak", "tree.avi"), ("shrub", "default"),
-                                           ("shrub", "tree.avi")])
+@pytest.mark.parametrize("skeleton", ["default", "tree.avi"])
+@pytest.mark.parametrize("name", ["oak", "bush", "shrub"])
 def test_touching_pieces_stay_together(measured, name, skeleton):
-    """Against the generator's own hierarchy. ez-tree's bush is not here: windcap's plant graph
-    hangs a quarter of its stems from other pieces than the generator did, and they part from
-    their true parents (5.1% and 1.2% of the height), docs/BENCHMARKS.md."""
+    """Against the generator's own hierarchy: a stem windcap hangs from another piece than the
+    one it grew from parts from it."""
     (ours, _), (theirs, _) = measured(name, skeleton)["structure"], measured(name, skeleton)["capture"]
     assert ours["pairs"] > 0, "the plant has pieces touching at rest to judge"
-    # The target on the default shot's skeleton; on tree.avi's, less than the captured
-    # skeleton's binding parts them (ez-tree's oak: 0.74% against 0.99%).
-    assert ours["separation_p99"] <= (0.005 if skeleton == "default" else max(0.005, theirs["separation_p99"]))
+    assert ours["separation_p99"] <= 0.005

@@ -1,13 +1,14 @@
 //! How the branch pieces of a plant hang from one another: contacts between pieces, a tree
 //! over them grown from the trunk (Prim's), and the choice of trunk.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
+use super::arborescence::{Edge, min_arborescence};
 use super::{CONTACT_SAMPLES, CONTACT_SHARE, Piece, TRUNK_CANDIDATES, TRUNK_LOWER, V3};
+
+/// A piece's width about a point is read off this many points nearest it.
+const WIDTH_POINTS: std::num::NonZeroUsize = std::num::NonZeroUsize::new(8).expect("not zero");
 
 /// The branch pieces in the order they hang from one another, the trunk first: each piece,
 /// its root point (where its level sets start) and the parent piece's point it touches there.
@@ -16,6 +17,7 @@ pub(super) fn attach_pieces(
     pieces: &[Piece],
     branch_pieces: &[usize],
     meshes: &[Vec<V3>],
+    widths: &[Vec<f64>],
     height: f64,
 ) -> Vec<(usize, u32, Option<(usize, u32)>)> {
     let at = |piece: usize, k: u32| meshes[pieces[piece].mesh][k as usize];
@@ -52,11 +54,44 @@ pub(super) fn attach_pieces(
             let axis_hi = ahi + V3::repeat(reach);
             let step = pa.points.len().div_ceil(CONTACT_SAMPLES).max(1);
             let extent = (ahi - alo).norm().max(1e-12);
-            let along = principal_axis(pa.points.iter().map(|&k| at(branch_pieces[a], k)));
-            let (t_lo, t_hi) = pa.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &k| {
-                let t = at(branch_pieces[a], k).dot(&along);
-                (l.min(t), h.max(t))
-            });
+            // How far its points reach from a point: about its length from one of its ends,
+            // half that from its middle (however it curves).
+            let farthest =
+                |from: V3| pa.points.iter().map(|&k| (at(branch_pieces[a], k) - from).norm()).fold(0.0, f64::max);
+            let sweep = *pa
+                .points
+                .iter()
+                .max_by(|&&x, &&y| {
+                    let o = at(branch_pieces[a], pa.points[0]);
+                    (at(branch_pieces[a], x) - o)
+                        .norm()
+                        .total_cmp(&(at(branch_pieces[a], y) - o).norm())
+                        .then(y.cmp(&x))
+                })
+                .expect("a point");
+            let length = farthest(at(branch_pieces[a], sweep)).max(1e-12);
+            // How wide its mesh is about a point (its shortest edges there: a tube's rings narrow
+            // as it tapers from its base), and the point farthest from a point.
+            let width_at = |k: u32| {
+                let q: [f64; 3] = at(branch_pieces[a], k).into();
+                let near = trees[a].query(&q).nearest_n::<SquaredEuclidean<f64>>(WIDTH_POINTS).execute();
+                let mut w: Vec<f64> =
+                    near.iter().map(|n| widths[pa.mesh][pa.points[n.item as usize] as usize]).collect();
+                w.sort_by(f64::total_cmp);
+                w[w.len() / 2]
+            };
+            let opposite = |k: u32| {
+                let from = at(branch_pieces[a], k);
+                *pa.points
+                    .iter()
+                    .max_by(|&&x, &&y| {
+                        (at(branch_pieces[a], x) - from)
+                            .norm()
+                            .total_cmp(&(at(branch_pieces[a], y) - from).norm())
+                            .then(y.cmp(&x))
+                    })
+                    .expect("a point")
+            };
             let mut out = Vec::new();
             for b in 0..branch_pieces.len() {
                 let (blo, bhi) = bounds[b];
@@ -74,58 +109,52 @@ pub(super) fn attach_pieces(
                 let d = best.0.sqrt();
                 if d <= reach {
                     // A piece hangs from its parent at one of its ends: a contact halfway along
-                    // it costs a quarter of its extent more.
-                    let t = (at(branch_pieces[a], best.1).dot(&along) - t_lo) / (t_hi - t_lo).max(1e-12);
-                    let cost = d + 0.5 * t.min(1.0 - t).max(0.0) * extent;
+                    // it costs a quarter of its extent more,
+                    let t = (1.0 - farthest(at(branch_pieces[a], best.1)) / length).max(0.0);
+                    // and one at its narrower end up to half its extent more.
+                    let (here, there) = (width_at(best.1), width_at(opposite(best.1)));
+                    let narrow = match here.is_finite() && there.is_finite() && there > here {
+                        true => (there - here) / there * (1.0 - 2.0 * t).max(0.0),
+                        false => 0.0,
+                    };
+                    let cost = d + 0.5 * t * extent + 0.5 * narrow * extent;
                     out.push((cost, a, b, best.1, best.2));
                 }
             }
             out
         })
         .collect();
-    let mut into: Vec<Vec<(f64, usize, u32, u32)>> = vec![Vec::new(); branch_pieces.len()];
-    for c in contacts.iter().flatten() {
-        into[c.2].push((c.0, c.1, c.3, c.4));
-    }
-    // Prim's tree over the contacts from a trunk, and what its contacts cost in all.
+    let contacts: Vec<(f64, usize, usize, u32, u32)> = contacts.into_iter().flatten().collect();
     let extent = |i: usize| (bounds[i].1 - bounds[i].0).norm();
+    // The cheapest tree of contacts from a trunk (every piece chooses the parent it hangs from
+    // most cheaply, cycles broken where that costs least), and what its contacts cost in all.
     let grow = |trunk: usize| {
         let trunk_at = branch_pieces.iter().position(|&i| i == trunk).expect("the trunk is a branch piece");
-        let mut done = vec![false; branch_pieces.len()];
-        let mut out = vec![(trunk, lowest(trunk), None)];
-        let mut total = 0.0;
-        let mut heap = BinaryHeap::new();
-        // A piece hangs from its parent along the parent, not at the parent's own base, where the
-        // parent's siblings start too: a contact there costs up to half the child's extent more
-        // (the trunk aside, whose base is the ground: stems start from its foot).
-        let push_from = |heap: &mut BinaryHeap<_>, b: usize, root: u32| {
-            let base = at(branch_pieces[b], root);
-            for &(cost, a, ka, kb) in &into[b] {
-                let near = match branch_pieces[b] == trunk {
-                    true => 0.0,
-                    false => 1.0 - (at(branch_pieces[b], kb) - base).norm() / (0.25 * extent(b)).max(1e-12),
-                };
-                heap.push(Reverse((Ordered(cost + 0.5 * extent(a) * near.max(0.0)), a, b, ka, kb)));
+        let mut links = contacts.clone();
+        // A piece the trunk cannot reach through contacts hangs from the nearest piece it can.
+        let mut reached = vec![false; branch_pieces.len()];
+        let mut below: Vec<Vec<usize>> = vec![Vec::new(); branch_pieces.len()];
+        for c in &links {
+            below[c.2].push(c.1);
+        }
+        let reach_from = |reached: &mut Vec<bool>, below: &[Vec<usize>], from: usize| {
+            let mut stack = vec![from];
+            reached[from] = true;
+            while let Some(b) = stack.pop() {
+                for &a in &below[b] {
+                    if !reached[a] {
+                        reached[a] = true;
+                        stack.push(a);
+                    }
+                }
             }
         };
-        done[trunk_at] = true;
-        push_from(&mut heap, trunk_at, lowest(trunk));
-        loop {
-            while let Some(Reverse((Ordered(cost), a, b, ka, kb))) = heap.pop() {
-                if done[a] {
-                    continue;
-                }
-                done[a] = true;
-                total += cost;
-                out.push((branch_pieces[a], ka, Some((pieces[branch_pieces[b]].mesh, kb))));
-                push_from(&mut heap, a, ka);
-            }
-            // A piece that touches nothing hangs from the nearest piece already in the tree.
-            let Some(a) = (0..branch_pieces.len()).find(|&a| !done[a]) else { break };
+        reach_from(&mut reached, &below, trunk_at);
+        while let Some(a) = (0..branch_pieces.len()).find(|&a| !reached[a]) {
             let pa = &pieces[branch_pieces[a]];
             let step = pa.points.len().div_ceil(CONTACT_SAMPLES).max(1);
             let mut best = (f64::INFINITY, 0usize, 0u32, 0u32);
-            for b in (0..branch_pieces.len()).filter(|&b| done[b]) {
+            for b in (0..branch_pieces.len()).filter(|&b| reached[b]) {
                 for &k in pa.points.iter().step_by(step) {
                     let q: [f64; 3] = at(branch_pieces[a], k).into();
                     let n = trees[b].query(&q).nearest_one::<SquaredEuclidean<f64>>().execute();
@@ -134,7 +163,53 @@ pub(super) fn attach_pieces(
                     }
                 }
             }
-            heap.push(Reverse((Ordered(best.0), a, best.1, best.2, best.3)));
+            links.push((best.0.sqrt(), a, best.1, best.2, best.3));
+            below[best.1].push(a);
+            reach_from(&mut reached, &below, a);
+        }
+        let tree = |costs: &[f64]| {
+            let edges: Vec<Edge> =
+                links.iter().zip(costs).map(|(c, &cost)| Edge { from: c.2, to: c.1, cost }).collect();
+            min_arborescence(branch_pieces.len(), trunk_at, &edges).expect("every piece is reached")
+        };
+        let first: Vec<f64> = links.iter().map(|c| c.0).collect();
+        let into = tree(&first);
+        // A piece hangs from its parent along the parent, not at the parent's own base, where the
+        // parent's siblings start too: a contact there costs up to half the child's extent more
+        // (the trunk aside, whose base is the ground: stems start from its foot).
+        let base: Vec<V3> = (0..branch_pieces.len())
+            .map(|b| match into[b] {
+                Some(e) => at(branch_pieces[b], links[e].3),
+                None => at(trunk, lowest(trunk)),
+            })
+            .collect();
+        let second: Vec<f64> = links
+            .iter()
+            .map(|&(cost, a, b, _, kb)| {
+                let near = match b == trunk_at {
+                    true => 0.0,
+                    false => 1.0 - (at(branch_pieces[b], kb) - base[b]).norm() / (0.25 * extent(b)).max(1e-12),
+                };
+                cost + 0.5 * extent(a) * near.max(0.0)
+            })
+            .collect();
+        let into = tree(&second);
+        let total: f64 = into.iter().flatten().map(|&e| second[e]).sum();
+        // Parents before children, breadth first from the trunk.
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); branch_pieces.len()];
+        for (a, e) in into.iter().enumerate() {
+            if let Some(e) = *e {
+                children[links[e].2].push(a);
+            }
+        }
+        let mut out = vec![(trunk, lowest(trunk), None)];
+        let mut queue = std::collections::VecDeque::from([trunk_at]);
+        while let Some(b) = queue.pop_front() {
+            for &a in &children[b] {
+                let (_, _, _, ka, kb) = links[into[a].expect("a child has its edge")];
+                out.push((branch_pieces[a], ka, Some((pieces[branch_pieces[b]].mesh, kb))));
+                queue.push_back(a);
+            }
         }
         (out, total)
     };
@@ -170,11 +245,4 @@ impl Ord for Ordered {
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
         self.0.total_cmp(&other.0)
     }
-}
-
-/// The direction along which points spread most.
-fn principal_axis(points: impl Iterator<Item = V3> + Clone) -> V3 {
-    let e = super::scatter_eigen(points);
-    let k = e.eigenvalues.imax();
-    e.eigenvectors.column(k).into_owned()
 }

@@ -6,10 +6,10 @@
 //! The mesh's connected pieces come first ([`crate::skin::weights::pieces`], or a point
 //! instancer's instances): flat pieces facing across their thin axis, not large against the
 //! plant, are leaves, the others branch pieces. The branch pieces form a tree: each hangs from
-//! the piece it comes nearest at one of its ends (Prim's tree over the contacts, each weighed by
-//! how far along the piece it lies and whether it is at the parent's own base), grown from the
-//! trunk, which is the piece among those reaching lowest that the others hang from most cheaply
-//! (`attach.rs`). Within a piece, the branches are its curve skeleton (`level_sets.rs`):
+//! the piece it comes nearest at one of its ends, its wider one (the cheapest tree of contacts
+//! from the trunk, `arborescence.rs`, each contact weighed by how far along the piece it lies,
+//! whether at its narrow end, and whether at the parent's own base); the trunk is the piece
+//! among those reaching lowest that the others hang from most cheaply (`attach.rs`). Within a piece, the branches are its curve skeleton (`level_sets.rs`):
 //! geodesic level sets from the piece's base (its contact with its parent; the trunk's foot)
 //! split into connected bands, the bands form a tree, and a fork starts new branches (the
 //! largest continues its parent), so a mesh that is one piece still gets its branches. Each
@@ -25,6 +25,7 @@ use crate::error::{Error, Result};
 use crate::mesh::Model;
 use crate::model::mesh::sides;
 
+mod arborescence;
 mod attach;
 mod level_sets;
 
@@ -130,7 +131,7 @@ pub fn compute_plant_graph(model: &Model) -> Result<PlantGraph> {
     }
     let meshes: Vec<Vec<V3>> = model.meshes.iter().map(|m| m.points.iter().map(point).collect()).collect();
     let branch_pieces: Vec<usize> = (0..pieces.len()).filter(|&i| !pieces[i].leaf).collect();
-    let attach = attach_pieces(&pieces, &branch_pieces, &meshes, height);
+    let attach = attach_pieces(&pieces, &branch_pieces, &meshes, &edge_widths(model, &meshes, height), height);
     let mut owners: Vec<Vec<PointOwner>> =
         model.meshes.iter().map(|m| vec![PointOwner { branch: 0, to_parent: 0.0 }; m.points.len()]).collect();
     let edges = piece_edges(model, &pieces_of, &pieces, &meshes);
@@ -188,6 +189,25 @@ pub fn compute_plant_graph(model: &Model) -> Result<PlantGraph> {
 
 /// Every branch piece's edges (with their lengths), its points numbered by their place in the
 /// piece's list; leaf pieces get none.
+/// Each point's shortest edge that is not degenerate (infinite where it has none): how wide
+/// the mesh is there, on a tube its rings.
+fn edge_widths(model: &Model, meshes: &[Vec<V3>], height: f64) -> Vec<Vec<f64>> {
+    let mut widths: Vec<Vec<f64>> = meshes.iter().map(|m| vec![f64::INFINITY; m.len()]).collect();
+    for (mi, m) in model.meshes.iter().enumerate() {
+        for f in m.polygons() {
+            for (a, b) in sides(f) {
+                let (a, b) = (a as usize, b as usize);
+                let d = (meshes[mi][a] - meshes[mi][b]).norm();
+                if d > 1e-9 * height {
+                    widths[mi][a] = widths[mi][a].min(d);
+                    widths[mi][b] = widths[mi][b].min(d);
+                }
+            }
+        }
+    }
+    widths
+}
+
 fn piece_edges(
     model: &Model,
     pieces_of: &[Vec<u32>],
@@ -341,87 +361,4 @@ fn hang_leaves(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::mesh::Mesh;
-
-    /// An open tube of `sides` around the segment `a`-`b`, `rings` + 1 rings.
-    pub fn tube(a: V3, b: V3, r: f64, rings: usize, sides: usize) -> Mesh {
-        let axis = (b - a).normalize();
-        let side = if axis.x.abs() < 0.9 { V3::x() } else { V3::z() };
-        let u = axis.cross(&side).normalize();
-        let v = axis.cross(&u);
-        let mut m = Mesh { name: "tube".into(), ..Mesh::default() };
-        for ring in 0..=rings {
-            let c = a + (b - a) * (ring as f64 / rings as f64);
-            for s in 0..sides {
-                let t = std::f64::consts::TAU * s as f64 / sides as f64;
-                let p = c + (u * t.cos() + v * t.sin()) * r;
-                m.points.push([p.x as f32, p.y as f32, p.z as f32]);
-            }
-        }
-        for ring in 0..rings as u32 {
-            for s in 0..sides as u32 {
-                let n = sides as u32;
-                let (p, q) = (ring * n + s, ring * n + (s + 1) % n);
-                m.face_vertex_counts.push(4);
-                m.face_vertex_indices.extend([p, q, q + n, p + n]);
-            }
-        }
-        m
-    }
-
-    fn merged(meshes: &[Mesh]) -> Model {
-        Model { meshes: vec![crate::model::mesh::merge(meshes)] }
-    }
-
-    #[test]
-    fn separate_tubes_and_a_card_make_a_trunk_a_branch_and_a_leaf() {
-        let trunk = tube(V3::zeros(), V3::new(0.0, 1.0, 0.0), 0.05, 6, 8);
-        let branch = tube(V3::new(0.0, 0.6, 0.0), V3::new(0.5, 1.0, 0.0), 0.02, 4, 6);
-        let leaf = Mesh {
-            points: vec![[0.5, 1.0, 0.0], [0.55, 1.0, 0.0], [0.55, 1.08, 0.0], [0.5, 1.08, 0.0]],
-            face_vertex_counts: vec![4],
-            face_vertex_indices: vec![0, 1, 2, 3],
-            ..Mesh::default()
-        };
-        let g = compute_plant_graph(&merged(&[trunk, branch, leaf])).unwrap();
-        assert_eq!(g.branches.len(), 2, "{:?}", g.branches);
-        assert_eq!(g.branches[0].parent, None);
-        assert_eq!(g.branches[1].parent, Some(0));
-        assert_eq!(g.branches[1].order, 1);
-        assert!(g.branches[0].base.y < 0.1, "the trunk starts at its foot: {:?}", g.branches[0].base);
-        assert!((g.branches[1].base - V3::new(0.0, 0.6, 0.0)).norm() < 0.1, "{:?}", g.branches[1].base);
-        assert_eq!(g.branches[1].leaves, 1, "the leaf hangs from the branch it touches");
-        assert_eq!(g.leaf_pieces.iter().filter(|&&l| l).count(), 1);
-        let owners = &g.owners[0];
-        assert!(owners[owners.len() - 4..].iter().all(|o| o.branch == 1 && o.to_parent == 0.0), "a rigid leaf");
-    }
-
-    #[test]
-    fn a_forked_mesh_in_one_piece_gets_its_branches_from_level_sets() {
-        // A Y of three tubes sharing their rings' points is one piece: weld the forks onto the
-        // trunk's top ring by merging points that coincide.
-        let trunk = tube(V3::zeros(), V3::new(0.0, 1.0, 0.0), 0.05, 10, 8);
-        let left = tube(V3::new(0.0, 1.0, 0.0), V3::new(-0.6, 1.8, 0.0), 0.04, 10, 8);
-        let right = tube(V3::new(0.0, 1.0, 0.0), V3::new(0.6, 1.8, 0.0), 0.04, 10, 8);
-        let mut m = crate::model::mesh::merge(&[trunk, left, right]);
-        // Tie each fork's first ring to the trunk's last by a strip of faces.
-        let n = 8u32;
-        for fork in [1u32, 2] {
-            let base = fork * 11 * n;
-            for s in 0..n {
-                m.face_vertex_counts.push(4);
-                m.face_vertex_indices.extend([10 * n + s, 10 * n + (s + 1) % n, base + (s + 1) % n, base + s]);
-            }
-        }
-        let g = compute_plant_graph(&Model { meshes: vec![m] }).unwrap();
-        assert_eq!(g.pieces[0].iter().max(), Some(&0), "one piece");
-        assert!(g.branches.len() >= 2, "{:?}", g.branches);
-        let forks: Vec<&PlantBranch> = g.branches.iter().filter(|b| b.parent.is_some()).collect();
-        assert!(!forks.is_empty());
-        for f in forks {
-            assert!(f.base.y > 0.9 && f.end.y > 1.5, "a fork from the top of the trunk: {f:?}");
-        }
-    }
-}
+mod tests;

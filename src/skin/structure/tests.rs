@@ -1,0 +1,109 @@
+//! The plant graph on meshes whose structure is known.
+
+use super::*;
+use crate::mesh::Mesh;
+
+/// An open tube of `sides` around the segment `a`-`b`, `rings` + 1 rings.
+pub fn tube(a: V3, b: V3, r: f64, rings: usize, sides: usize) -> Mesh {
+    tapered(a, b, [r, r], rings, sides)
+}
+
+/// The same, its radius going from `r[0]` at `a` to `r[1]` at `b`.
+fn tapered(a: V3, b: V3, r: [f64; 2], rings: usize, sides: usize) -> Mesh {
+    let axis = (b - a).normalize();
+    let side = if axis.x.abs() < 0.9 { V3::x() } else { V3::z() };
+    let u = axis.cross(&side).normalize();
+    let v = axis.cross(&u);
+    let mut m = Mesh { name: "tube".into(), ..Mesh::default() };
+    for ring in 0..=rings {
+        let c = a + (b - a) * (ring as f64 / rings as f64);
+        let r = r[0] + (r[1] - r[0]) * ring as f64 / rings as f64;
+        for s in 0..sides {
+            let t = std::f64::consts::TAU * s as f64 / sides as f64;
+            let p = c + (u * t.cos() + v * t.sin()) * r;
+            m.points.push([p.x as f32, p.y as f32, p.z as f32]);
+        }
+    }
+    for ring in 0..rings as u32 {
+        for s in 0..sides as u32 {
+            let n = sides as u32;
+            let (p, q) = (ring * n + s, ring * n + (s + 1) % n);
+            m.face_vertex_counts.push(4);
+            m.face_vertex_indices.extend([p, q, q + n, p + n]);
+        }
+    }
+    m
+}
+
+fn merged(meshes: &[Mesh]) -> Model {
+    Model { meshes: vec![crate::model::mesh::merge(meshes)] }
+}
+
+#[test]
+fn separate_tubes_and_a_card_make_a_trunk_a_branch_and_a_leaf() {
+    let trunk = tube(V3::zeros(), V3::new(0.0, 1.0, 0.0), 0.05, 6, 8);
+    let branch = tube(V3::new(0.0, 0.6, 0.0), V3::new(0.5, 1.0, 0.0), 0.02, 4, 6);
+    let leaf = Mesh {
+        points: vec![[0.5, 1.0, 0.0], [0.55, 1.0, 0.0], [0.55, 1.08, 0.0], [0.5, 1.08, 0.0]],
+        face_vertex_counts: vec![4],
+        face_vertex_indices: vec![0, 1, 2, 3],
+        ..Mesh::default()
+    };
+    let g = compute_plant_graph(&merged(&[trunk, branch, leaf])).unwrap();
+    assert_eq!(g.branches.len(), 2, "{:?}", g.branches);
+    assert_eq!(g.branches[0].parent, None);
+    assert_eq!(g.branches[1].parent, Some(0));
+    assert_eq!(g.branches[1].order, 1);
+    assert!(g.branches[0].base.y < 0.1, "the trunk starts at its foot: {:?}", g.branches[0].base);
+    assert!((g.branches[1].base - V3::new(0.0, 0.6, 0.0)).norm() < 0.1, "{:?}", g.branches[1].base);
+    assert_eq!(g.branches[1].leaves, 1, "the leaf hangs from the branch it touches");
+    assert_eq!(g.leaf_pieces.iter().filter(|&&l| l).count(), 1);
+    let owners = &g.owners[0];
+    assert!(owners[owners.len() - 4..].iter().all(|o| o.branch == 1 && o.to_parent == 0.0), "a rigid leaf");
+}
+
+#[test]
+fn a_branch_hangs_by_its_wide_end() {
+    // A stem off the trunk with a gap at its base, a thinner piece continuing it from its
+    // tip, and another stem whose tip comes nearer the continuation's base than the first
+    // stem's base comes to the trunk. By distance alone the continuation would hang from the
+    // other stem and the first stem from the continuation's base, by its narrow tip.
+    let trunk = tapered(V3::zeros(), V3::new(0.0, 1.0, 0.0), [0.05, 0.02], 10, 8);
+    let stem = tapered(V3::new(0.08, 0.5, 0.0), V3::new(0.4, 0.9, 0.0), [0.02, 0.005], 10, 6);
+    let more = tapered(V3::new(0.4, 0.9, 0.0), V3::new(0.7, 1.2, 0.0), [0.005, 0.002], 10, 6);
+    let other = tapered(V3::new(0.0, 0.8, 0.0), V3::new(0.38, 0.905, 0.015), [0.02, 0.004], 10, 6);
+    let g = compute_plant_graph(&merged(&[trunk, stem, more, other])).unwrap();
+    // Each piece's branch, by the branch carrying its middle ring (11 rings of 8, then of 6).
+    let of = |piece: usize| g.owners[0][88 + 66 * piece + 33].branch as usize;
+    let (stem, more, other) = (of(0), of(1), of(2));
+    assert_eq!(g.branches[stem].parent, Some(0), "{:?}", g.branches);
+    assert_eq!(g.branches[more].parent, Some(stem), "{:?}", g.branches);
+    assert_eq!(g.branches[other].parent, Some(0), "{:?}", g.branches);
+}
+
+#[test]
+fn a_forked_mesh_in_one_piece_gets_its_branches_from_level_sets() {
+    // A Y of three tubes sharing their rings' points is one piece: weld the forks onto the
+    // trunk's top ring by merging points that coincide.
+    let trunk = tube(V3::zeros(), V3::new(0.0, 1.0, 0.0), 0.05, 10, 8);
+    let left = tube(V3::new(0.0, 1.0, 0.0), V3::new(-0.6, 1.8, 0.0), 0.04, 10, 8);
+    let right = tube(V3::new(0.0, 1.0, 0.0), V3::new(0.6, 1.8, 0.0), 0.04, 10, 8);
+    let mut m = crate::model::mesh::merge(&[trunk, left, right]);
+    // Tie each fork's first ring to the trunk's last by a strip of faces.
+    let n = 8u32;
+    for fork in [1u32, 2] {
+        let base = fork * 11 * n;
+        for s in 0..n {
+            m.face_vertex_counts.push(4);
+            m.face_vertex_indices.extend([10 * n + s, 10 * n + (s + 1) % n, base + (s + 1) % n, base + s]);
+        }
+    }
+    let g = compute_plant_graph(&Model { meshes: vec![m] }).unwrap();
+    assert_eq!(g.pieces[0].iter().max(), Some(&0), "one piece");
+    assert!(g.branches.len() >= 2, "{:?}", g.branches);
+    let forks: Vec<&PlantBranch> = g.branches.iter().filter(|b| b.parent.is_some()).collect();
+    assert!(!forks.is_empty());
+    for f in forks {
+        assert!(f.base.y > 0.9 && f.end.y > 1.5, "a fork from the top of the trunk: {f:?}");
+    }
+}
