@@ -54,24 +54,16 @@ pub(super) fn attach_pieces(
             let axis_hi = ahi + V3::repeat(reach);
             let step = pa.points.len().div_ceil(CONTACT_SAMPLES).max(1);
             let extent = (ahi - alo).norm().max(1e-12);
-            // How far its points reach from a point: about its length from one of its ends,
-            // half that from its middle (however it curves).
-            let farthest =
-                |from: V3| pa.points.iter().map(|&k| (at(branch_pieces[a], k) - from).norm()).fold(0.0, f64::max);
-            let sweep = *pa
-                .points
-                .iter()
-                .max_by(|&&x, &&y| {
-                    let o = at(branch_pieces[a], pa.points[0]);
-                    (at(branch_pieces[a], x) - o)
-                        .norm()
-                        .total_cmp(&(at(branch_pieces[a], y) - o).norm())
-                        .then(y.cmp(&x))
-                })
-                .expect("a point");
-            let length = farthest(at(branch_pieces[a], sweep)).max(1e-12);
-            // How wide its mesh is about a point (its shortest edges there: a tube's rings narrow
-            // as it tapers from its base), and the point farthest from a point.
+            // Its point farthest from a point, and how far: about its length from one of its
+            // ends, half that from its middle (however it curves).
+            let farthest = |from: V3| {
+                let far = pa.points.iter().map(|&k| (k, (at(branch_pieces[a], k) - from).norm()));
+                far.max_by(|x, y| x.1.total_cmp(&y.1).then(y.0.cmp(&x.0))).expect("a point")
+            };
+            let sweep = farthest(at(branch_pieces[a], pa.points[0])).0;
+            let length = farthest(at(branch_pieces[a], sweep)).1.max(1e-12);
+            // How wide its mesh is about a point: its shortest edges there (a tube's rings narrow
+            // as it tapers from its base).
             let width_at = |k: u32| {
                 let q: [f64; 3] = at(branch_pieces[a], k).into();
                 let near = trees[a].query(&q).nearest_n::<SquaredEuclidean<f64>>(WIDTH_POINTS).execute();
@@ -79,18 +71,6 @@ pub(super) fn attach_pieces(
                     near.iter().map(|n| widths[pa.mesh][pa.points[n.item as usize] as usize]).collect();
                 w.sort_by(f64::total_cmp);
                 w[w.len() / 2]
-            };
-            let opposite = |k: u32| {
-                let from = at(branch_pieces[a], k);
-                *pa.points
-                    .iter()
-                    .max_by(|&&x, &&y| {
-                        (at(branch_pieces[a], x) - from)
-                            .norm()
-                            .total_cmp(&(at(branch_pieces[a], y) - from).norm())
-                            .then(y.cmp(&x))
-                    })
-                    .expect("a point")
             };
             let mut out = Vec::new();
             for b in 0..branch_pieces.len() {
@@ -110,9 +90,10 @@ pub(super) fn attach_pieces(
                 if d <= reach {
                     // A piece hangs from its parent at one of its ends: a contact halfway along
                     // it costs a quarter of its extent more,
-                    let t = (1.0 - farthest(at(branch_pieces[a], best.1)) / length).max(0.0);
+                    let (far, reach_from) = farthest(at(branch_pieces[a], best.1));
+                    let t = (1.0 - reach_from / length).max(0.0);
                     // and one at its narrower end up to half its extent more.
-                    let (here, there) = (width_at(best.1), width_at(opposite(best.1)));
+                    let (here, there) = (width_at(best.1), width_at(far));
                     let narrow = match here.is_finite() && there.is_finite() && there > here {
                         true => (there - here) / there * (1.0 - 2.0 * t).max(0.0),
                         false => 0.0,
