@@ -33,6 +33,7 @@ fn known() -> Model {
             ..Material::default()
         }),
         rigid_pieces: None,
+        parent: None,
     };
     Model { meshes: vec![mesh] }
 }

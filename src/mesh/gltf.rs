@@ -166,20 +166,27 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
         .or_else(|| document.scenes().next())
         .ok_or_else(|| Error::invalid(path.display(), "the file has no scene"))?;
     let mut model = Model::default();
-    // Depth first in document order: children are pushed last first.
-    let mut stack: Vec<(gltf::Node, Matrix4<f32>)> = scene.nodes().map(|n| (n, Matrix4::identity())).collect();
+    // Depth first in document order: children are pushed last first, each with its parent's
+    // world transform and the first mesh of the nearest node above it that has one.
+    let mut stack: Vec<(gltf::Node, Matrix4<f32>, Option<usize>)> =
+        scene.nodes().map(|n| (n, Matrix4::identity(), None)).collect();
     stack.reverse();
     let mut visited = 0usize;
-    while let Some((node, parent)) = stack.pop() {
+    while let Some((node, parent, above)) = stack.pop() {
         visited += 1;
         if visited > 1_000_000 {
             return Err(Error::invalid(path.display(), "the node hierarchy does not end (a cycle?)"));
         }
         let local = Matrix4::from(node.transform().matrix());
         let world = parent * local;
+        let first = model.meshes.len();
+        let own = node.mesh().is_some_and(|m| {
+            m.primitives()
+                .any(|p| p.mode() == gltf::mesh::Mode::Triangles && p.get(&gltf::Semantic::Positions).is_some())
+        });
         let children: Vec<gltf::Node> = node.children().collect();
         for child in children.into_iter().rev() {
-            stack.push((child, world));
+            stack.push((child, world, if own { Some(first) } else { above }));
         }
         let Some(mesh) = node.mesh() else { continue };
         let normal_matrix: Matrix3<f32> =
@@ -239,6 +246,7 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
                 normals,
                 uvs,
                 rigid_pieces: None,
+                parent: above,
                 material: Some(Material {
                     name: material
                         .name()

@@ -70,6 +70,7 @@ pub fn read_obj(path: &Path) -> Result<Model> {
             uvs,
             material,
             rigid_pieces: None,
+            parent: None,
         };
         if n > 0 {
             model.meshes.push(mesh);

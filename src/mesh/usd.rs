@@ -356,11 +356,22 @@ fn read_usd_unguarded(path: &Path) -> Result<Model> {
         let targets = stage.prim(instancer.as_str()).relationship(PROTOTYPES).targets().unwrap_or_default();
         skipped.extend(targets.iter().map(|t| t.as_str().to_string()));
     }
+    let mut first_held: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+    let up = |p: &str| -> Option<usize> { p.rfind('/').map(|i| i.max(1)).filter(|_| p != "/") };
     for prim in &prims {
         if skipped.iter().any(|root| within(prim, root)) {
             continue;
         }
-        if let Some(mesh) = read_mesh_prim(&stage, prim, || world_transform(&stage, prim, path), path)? {
+        if let Some(mut mesh) = read_mesh_prim(&stage, prim, || world_transform(&stage, prim, path), path)? {
+            // The prim holding it; the mesh it hangs from is the first held by the nearest prim
+            // above that one holding any (prims come depth first, so that mesh came earlier).
+            let holder = up(prim).map_or("/", |i| &prim[..i]);
+            let mut above = up(holder).map(|i| &holder[..i]);
+            while let Some(a) = above.filter(|a| !first_held.contains_key(a)) {
+                above = up(a).map(|i| &a[..i]);
+            }
+            mesh.parent = above.and_then(|a| first_held.get(a).copied());
+            first_held.entry(holder).or_insert(model.meshes.len());
             model.meshes.push(mesh);
         }
     }

@@ -198,6 +198,11 @@ pub struct Mesh {
     /// Per point, the rigid piece it belongs to (each instance of a point instancer's
     /// prototype): every piece binds wholly to the bone nearest it, and moves rigidly.
     pub rigid_pieces: Option<Vec<u32>>,
+    /// The mesh (an index into the model's) this one hangs from in the file's own hierarchy:
+    /// the first mesh of the nearest glTF node above its node that has one, or of the nearest
+    /// USD prim above the prim holding it that holds one. A plant exported a mesh per branch
+    /// says so which branch grows from which.
+    pub parent: Option<usize>,
 }
 
 /// The meshes of one file.
@@ -272,7 +277,16 @@ impl Model {
                 "the file holds no faces, only points: windcap binds and renders surfaces",
             ));
         }
-        self.meshes.iter().try_for_each(|m| m.validate(file))
+        self.meshes.iter().try_for_each(|m| m.validate(file))?;
+        for (i, m) in self.meshes.iter().enumerate() {
+            if m.parent.is_some_and(|p| p >= i) {
+                return Err(Error::invalid(
+                    file.display(),
+                    format!("mesh '{}': its parent mesh {:?} does not come before it", m.name, m.parent),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The axis-aligned bounds of every point: (min, max).

@@ -106,6 +106,7 @@ pub fn make_target_instanced(o: &TargetOptions) -> Result<(Model, Vec<Mesh>, Vec
                 uvs: Some(corners.iter().map(|(_, uv)| *uv).collect()),
                 material: leaves.material.clone(),
                 rigid_pieces: None,
+                parent: None,
             }
         })
         .collect();

@@ -185,3 +185,149 @@ def test_touching_pieces_stay_together(measured, name, skeleton):
     (ours, _), (theirs, _) = measured(name, skeleton)["structure"], measured(name, skeleton)["capture"]
     assert ours["pairs"] > 0, "the plant has pieces touching at rest to judge"
     assert ours["separation_p99"] <= 0.005
+
+
+def nested_asset(obj, truth, out, kind):
+    """ez-tree's plant as a file that says which branch hangs from which: a mesh per branch, each
+    in its branch's Xform (USD) or node (glTF), nested as ez-tree grew them, the leaves one mesh
+    beside the trunk. Returns the file and the generator's record in the file's point order."""
+    points, faces = [], []
+    for line in open(obj):
+        if line.startswith("v "):
+            points.append([float(x) for x in line.split()[1:4]])
+        elif line.startswith("f "):
+            faces.append([int(c.split("/")[0]) - 1 for c in line.split()[1:]])
+    points, faces = np.array(points, dtype=np.float32), np.array(faces, dtype=np.uint32)
+    branches, leaves = truth["branches"], truth["leaves"]
+    children = [[] for _ in branches]
+    for k, b in enumerate(branches):
+        if b["parent"] >= 0:
+            children[b["parent"]].append(k)
+    order, stack = [], [0]
+    while stack:
+        k = stack.pop()
+        order.append(k)
+        stack.extend(reversed(children[k]))
+    leaf_base = min(lf["first"] for lf in leaves)
+    # Each part: its points and its triangles on them; the branches in order, then the leaves.
+    parts = []
+    for k in order:
+        lo, n = branches[k]["first"], branches[k]["count"]
+        mine = faces[(faces[:, 0] >= lo) & (faces[:, 0] < lo + n)]
+        parts.append((f"b{k}", points[lo:lo + n], mine - lo))
+    parts.append(("leaves", points[leaf_base:], faces[faces[:, 0] >= leaf_base] - leaf_base))
+    first, at = {}, 0
+    for k in order:
+        first[k], at = at, at + branches[k]["count"]
+    where = {k: i for i, k in enumerate(order)}
+    record = {
+        "branches": [{"first": first[k], "count": branches[k]["count"],
+                      "parent": where[branches[k]["parent"]] if branches[k]["parent"] >= 0 else -1} for k in order],
+        "leaves": [{"first": at + lf["first"] - leaf_base, "count": lf["count"], "branch": where[lf["branch"]]}
+                   for lf in leaves],
+    }
+    path = out / f"nested.{kind}"
+    if kind == "usda":
+        stage = Usd.Stage.CreateNew(str(path))
+        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+        stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/Plant").GetPrim())
+        holder = {}
+        for i, (name, p, f) in enumerate(parts):
+            if name == "leaves":
+                at_path = "/Plant"
+            else:
+                k = order[i]
+                up = branches[k]["parent"]
+                at_path = f"{holder[up] if up >= 0 else '/Plant'}/{name}"
+                UsdGeom.Xform.Define(stage, at_path)
+                holder[k] = at_path
+            mesh = UsdGeom.Mesh.Define(stage, f"{at_path}/{name}_mesh" if name != "leaves" else "/Plant/leaves")
+            mesh.CreatePointsAttr([tuple(map(float, q)) for q in p])
+            mesh.CreateFaceVertexCountsAttr([3] * len(f))
+            mesh.CreateFaceVertexIndicesAttr([int(v) for v in f.ravel()])
+        stage.GetRootLayer().Save()
+    else:
+        write_glb(path, parts, [[where[c] for c in children[k]] for k in order], [0, len(parts) - 1])
+    return path, record
+
+
+def write_glb(path, parts, children, roots):
+    """A binary glTF of `parts` (name, points, triangles), a node each, `children` of each branch
+    node by part index, `roots` the scene's nodes."""
+    import struct
+
+    blob, views, accessors, meshes = b"", [], [], []
+    for name, p, f in parts:
+        for data, target, kind, comp in [(p.astype("<f4"), 34962, "VEC3", 5126), (f.astype("<u4").ravel(), 34963, "SCALAR", 5125)]:
+            views.append({"buffer": 0, "byteOffset": len(blob), "byteLength": data.nbytes, "target": target})
+            accessor = {"bufferView": len(views) - 1, "componentType": comp, "count": len(data), "type": kind}
+            if kind == "VEC3":
+                accessor |= {"min": p.min(axis=0).tolist(), "max": p.max(axis=0).tolist()}
+            accessors.append(accessor)
+            blob += data.tobytes()
+        meshes.append({"name": name, "primitives": [{"attributes": {"POSITION": len(accessors) - 2},
+                                                     "indices": len(accessors) - 1}]})
+    nodes = [{"name": name, "mesh": i} | ({"children": children[i]} if i < len(children) and children[i] else {})
+             for i, (name, _, _) in enumerate(parts)]
+    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": roots}], "nodes": nodes, "meshes": meshes,
+           "accessors": accessors, "bufferViews": views, "buffers": [{"byteLength": len(blob)}]}
+    text = json.dumps(doc).encode()
+    text += b" " * (-len(text) % 4)
+    blob += b"\0" * (-len(blob) % 4)
+    body = struct.pack("<I4s", len(text), b"JSON") + text + struct.pack("<I4s", len(blob), b"BIN\0") + blob
+    path.write_bytes(struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body)
+
+
+def hung_wrongly(path, truth):
+    """The branches whose joint in the bound plant's skeleton (the one most of their points
+    follow, by UsdSkel's influences) is not a child of their generator's parent's joint (among
+    those whose parent has a joint of its own)."""
+    from pxr import UsdSkel
+
+    stage = Usd.Stage.Open(str(path))
+    root = UsdSkel.Root(stage.GetDefaultPrim())
+    cache = UsdSkel.Cache()
+    cache.Populate(root, Usd.TraverseInstanceProxies())
+    skel = UsdSkel.Skeleton(stage.GetPrimAtPath(f"{root.GetPath()}/Skeleton"))
+    joints = [str(j) for j in cache.GetSkelQuery(skel).GetJointOrder()]
+    follows = []
+    for prim in stage.GetPrimAtPath(f"{root.GetPath()}/Geom").GetChildren():
+        query = cache.GetSkinningQuery(prim)
+        n = query.GetNumInfluencesPerComponent()
+        idx, weight = query.ComputeJointInfluences()
+        idx, weight = np.array(idx).reshape(-1, n), np.array(weight).reshape(-1, n)
+        names = [str(j) for j in query.GetJointOrder()] if query.GetJointOrder() else joints
+        count = len(UsdGeom.Mesh(prim).GetPointsAttr().Get())
+        strongest = idx[np.arange(len(idx)), weight.argmax(axis=1)]
+        follows.extend(np.broadcast_to([names[j] for j in strongest], count) if len(idx) == 1 else
+                       [names[j] for j in strongest])
+    follows = np.array(follows, dtype=object)
+    joint_of = []
+    for b in truth["branches"]:
+        values, counts = np.unique(follows[b["first"]:b["first"] + b["count"]].astype(str), return_counts=True)
+        # The foot follows the still root joint; a trunk that is all foot (the bush's is a stub
+        # 0.3% of its height) has no joint of its own to judge its stems by.
+        moving = values != joints[0]
+        joint_of.append(values[moving][counts[moving].argmax()] if moving.any() else None)
+    judged = [k for k, b in enumerate(truth["branches"]) if b["parent"] >= 0 and joint_of[b["parent"]] is not None]
+    return [k for k in judged if joint_of[k].rsplit("/", 1)[0] != joint_of[truth["branches"][k]["parent"]]], len(judged)
+
+
+@pytest.mark.parametrize("kind", ["usda", "glb"])
+def test_a_file_that_says_which_branch_hangs_from_which_is_followed(windcap, plants, skeletons, tmp_path, kind):
+    """ez-tree's bush, whose stems start 2% of the height off their parents: from its geometry
+    alone windcap hangs some from other pieces; exported a mesh per branch, nested, every branch
+    hangs from the one it grew from."""
+    obj, truth = plants["bush"]
+    path, record = nested_asset(obj, truth, tmp_path, kind)
+    windcap("bind", "--skeleton", skeletons["default"], "--mesh", obj, "--out", tmp_path / "flat" / "plant.usda")
+    out = tmp_path / "nested" / "plant.usda"
+    windcap("bind", "--skeleton", skeletons["default"], "--mesh", path, "--out", out)
+    assert validate(out) == []
+    from_geometry, _ = hung_wrongly(tmp_path / "flat" / "plant.usda", truth)
+    from_file, judged = hung_wrongly(out, record)
+    ours = measure(out, "bush", record)
+    print(f"bush as {kind}, nested: {len(from_file)} of {judged} branches hung from another than their generator's "
+          f"parent ({len(from_geometry)} from the OBJ's geometry alone); {ours}")
+    assert from_file == []
+    assert ours["separation_p99"] <= 0.005 and ours["stretch_p99"] <= 0.05 and ours["foot"] <= 0.005

@@ -1,5 +1,5 @@
 //! How the branch pieces of a plant hang from one another: contacts between pieces, a tree
-//! over them grown from the trunk (Prim's), and the choice of trunk.
+//! over them from the trunk (the cheapest reaching every piece), and the choice of trunk.
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
@@ -18,6 +18,7 @@ pub(super) fn attach_pieces(
     branch_pieces: &[usize],
     meshes: &[Vec<V3>],
     widths: &[Vec<f64>],
+    mesh_parent: &[Option<usize>],
     height: f64,
 ) -> Vec<(usize, u32, Option<(usize, u32)>)> {
     let at = |piece: usize, k: u32| meshes[pieces[piece].mesh][k as usize];
@@ -44,6 +45,15 @@ pub(super) fn attach_pieces(
         })
         .collect();
     let reach = CONTACT_SHARE * height;
+    // Where the file says which mesh hangs from which, a piece hangs from a piece of its own mesh
+    // or of its mesh's parent (a mesh the file hangs from none, from another such).
+    let hierarchy = mesh_parent.iter().any(Option::is_some);
+    let may_hang = |child: usize, parent: usize| {
+        !hierarchy
+            || child == parent
+            || mesh_parent[child] == Some(parent)
+            || (mesh_parent[child].is_none() && mesh_parent[parent].is_none())
+    };
     // Every piece's contact with every piece near it: (cost, child, parent, child point, parent point).
     let contacts: Vec<Vec<(f64, usize, usize, u32, u32)>> = (0..branch_pieces.len())
         .into_par_iter()
@@ -72,12 +82,8 @@ pub(super) fn attach_pieces(
                 w.sort_by(f64::total_cmp);
                 w[w.len() / 2]
             };
-            let mut out = Vec::new();
-            for b in 0..branch_pieces.len() {
-                let (blo, bhi) = bounds[b];
-                if b == a || (0..3).any(|c| blo[c] > axis_hi[c] || bhi[c] < axis_lo[c]) {
-                    continue;
-                }
+            // Its contact with another piece: how near, its point and the other's.
+            let contact = |b: usize| {
                 let mut best = (f64::INFINITY, 0u32, 0u32);
                 for &k in pa.points.iter().step_by(step) {
                     let q: [f64; 3] = at(branch_pieces[a], k).into();
@@ -86,21 +92,44 @@ pub(super) fn attach_pieces(
                         best = (n.distance, k, pieces[branch_pieces[b]].points[n.item as usize]);
                     }
                 }
-                let d = best.0.sqrt();
-                if d <= reach {
-                    // A piece hangs from its parent at one of its ends: a contact halfway along
-                    // it costs a quarter of its extent more,
-                    let (far, reach_from) = farthest(at(branch_pieces[a], best.1));
-                    let t = (1.0 - reach_from / length).max(0.0);
-                    // and one at its narrower end up to half its extent more.
-                    let (here, there) = (width_at(best.1), width_at(far));
-                    let narrow = match here.is_finite() && there.is_finite() && there > here {
-                        true => (there - here) / there * (1.0 - 2.0 * t).max(0.0),
-                        false => 0.0,
-                    };
-                    let cost = d + 0.5 * t * extent + 0.5 * narrow * extent;
-                    out.push((cost, a, b, best.1, best.2));
+                (best.0.sqrt(), best.1, best.2)
+            };
+            let weigh = |(d, k, kb): (f64, u32, u32), b: usize| {
+                // A piece hangs from its parent at one of its ends: a contact halfway along it
+                // costs a quarter of its extent more,
+                let (far, reach_from) = farthest(at(branch_pieces[a], k));
+                let t = (1.0 - reach_from / length).max(0.0);
+                // and one at its narrower end up to half its extent more.
+                let (here, there) = (width_at(k), width_at(far));
+                let narrow = match here.is_finite() && there.is_finite() && there > here {
+                    true => (there - here) / there * (1.0 - 2.0 * t).max(0.0),
+                    false => 0.0,
+                };
+                (d + 0.5 * t * extent + 0.5 * narrow * extent, a, b, k, kb)
+            };
+            let own = pieces[branch_pieces[a]].mesh;
+            let mut out = Vec::new();
+            for b in 0..branch_pieces.len() {
+                let (blo, bhi) = bounds[b];
+                if b == a || !may_hang(own, pieces[branch_pieces[b]].mesh) {
+                    continue;
                 }
+                if (0..3).any(|c| blo[c] > axis_hi[c] || bhi[c] < axis_lo[c]) {
+                    continue;
+                }
+                let c = contact(b);
+                if c.0 <= reach {
+                    out.push(weigh(c, b));
+                }
+            }
+            // A mesh the file hangs from another reaches it, however far.
+            if let Some(up) = mesh_parent[own].filter(|&up| !out.iter().any(|o| pieces[branch_pieces[o.2]].mesh == up))
+            {
+                let nearest = (0..branch_pieces.len())
+                    .filter(|&b| pieces[branch_pieces[b]].mesh == up)
+                    .map(|b| (contact(b), b))
+                    .min_by(|x, y| x.0.0.total_cmp(&y.0.0));
+                out.extend(nearest.map(|(c, b)| weigh(c, b)));
             }
             out
         })
@@ -196,7 +225,8 @@ pub(super) fn attach_pieces(
     };
     // The trunk: of the pieces reaching lowest, the one the others hang from most cheaply (a
     // drooping branch made the trunk would have the trunk hang from it halfway along the trunk).
-    let mut candidates: Vec<usize> = branch_pieces.to_vec();
+    let mut candidates: Vec<usize> =
+        branch_pieces.iter().copied().filter(|&i| mesh_parent[pieces[i].mesh].is_none()).collect();
     candidates.sort_by(|&a, &b| at(a, lowest(a)).y.total_cmp(&at(b, lowest(b)).y).then(a.cmp(&b)));
     candidates.truncate(TRUNK_CANDIDATES);
     // Near ties (a piece and those starting where it ends hang as cheaply from one another) go

@@ -131,7 +131,22 @@ pub fn compute_plant_graph(model: &Model) -> Result<PlantGraph> {
     }
     let meshes: Vec<Vec<V3>> = model.meshes.iter().map(|m| m.points.iter().map(point).collect()).collect();
     let branch_pieces: Vec<usize> = (0..pieces.len()).filter(|&i| !pieces[i].leaf).collect();
-    let attach = attach_pieces(&pieces, &branch_pieces, &meshes, &edge_widths(model, &meshes, height), height);
+    // The file's own hierarchy, over the meshes holding branches.
+    let holds_branch: Vec<bool> =
+        (0..model.meshes.len()).map(|m| branch_pieces.iter().any(|&i| pieces[i].mesh == m)).collect();
+    let mesh_parent: Vec<Option<usize>> = model
+        .meshes
+        .iter()
+        .map(|m| {
+            let mut up = m.parent;
+            while let Some(p) = up.filter(|&p| !holds_branch[p]) {
+                up = model.meshes[p].parent;
+            }
+            up
+        })
+        .collect();
+    let widths = edge_widths(model, &meshes, height);
+    let attach = attach_pieces(&pieces, &branch_pieces, &meshes, &widths, &mesh_parent, height);
     let mut owners: Vec<Vec<PointOwner>> =
         model.meshes.iter().map(|m| vec![PointOwner { branch: 0, to_parent: 0.0 }; m.points.len()]).collect();
     let edges = piece_edges(model, &pieces_of, &pieces, &meshes);
