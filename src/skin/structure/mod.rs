@@ -106,6 +106,9 @@ const BLEND_SHARE: f64 = 0.3;
 const BAND_SHARE: f64 = 0.02;
 /// A contact is looked for this far from a piece, as a share of the height.
 const CONTACT_SHARE: f64 = 0.06;
+/// A mesh the file nests under another comes within this share of the height of it, for the
+/// nesting to be the plant's.
+const NESTED_SHARE: f64 = 0.25;
 /// Points of a piece tried for its contact, at most.
 const CONTACT_SAMPLES: usize = 256;
 
@@ -145,6 +148,12 @@ pub fn compute_plant_graph(model: &Model) -> Result<PlantGraph> {
             up
         })
         .collect();
+    // A nesting the geometry does not bear out (every branch a child of one container's mesh,
+    // twigs far from it) is not the plant's.
+    let mesh_parent = match nesting_holds(&meshes, &mesh_parent, height) {
+        true => mesh_parent,
+        false => vec![None; mesh_parent.len()],
+    };
     let widths = edge_widths(model, &meshes, height);
     let attach = attach_pieces(&pieces, &branch_pieces, &meshes, &widths, &mesh_parent, height);
     let mut owners: Vec<Vec<PointOwner>> =
@@ -204,6 +213,34 @@ pub fn compute_plant_graph(model: &Model) -> Result<PlantGraph> {
 
 /// Every branch piece's edges (with their lengths), its points numbered by their place in the
 /// piece's list; leaf pieces get none.
+/// Whether most meshes the file nests under another come within [`NESTED_SHARE`] of the height
+/// of it.
+fn nesting_holds(meshes: &[Vec<V3>], mesh_parent: &[Option<usize>], height: f64) -> bool {
+    let nested: Vec<(usize, usize)> = mesh_parent.iter().enumerate().filter_map(|(m, p)| p.map(|p| (m, p))).collect();
+    if nested.is_empty() {
+        return false;
+    }
+    let mut trees: std::collections::HashMap<usize, ImmutableKdTree<f64, 3>> = std::collections::HashMap::new();
+    for &(_, p) in &nested {
+        trees.entry(p).or_insert_with(|| {
+            let pts: Vec<[f64; 3]> = meshes[p].iter().map(|&q| q.into()).collect();
+            ImmutableKdTree::new_from_slice(&pts).expect("a mesh holding branches has points")
+        });
+    }
+    let reach2 = (NESTED_SHARE * height).powi(2);
+    let near = nested
+        .par_iter()
+        .filter(|&&(m, p)| {
+            let step = meshes[m].len().div_ceil(CONTACT_SAMPLES).max(1);
+            meshes[m].iter().step_by(step).any(|&q| {
+                let q: [f64; 3] = q.into();
+                trees[&p].query(&q).nearest_one::<SquaredEuclidean<f64>>().execute().distance <= reach2
+            })
+        })
+        .count();
+    2 * near >= nested.len()
+}
+
 /// Each point's shortest edge that is not degenerate (infinite where it has none): how wide
 /// the mesh is there, on a tube its rings.
 fn edge_widths(model: &Model, meshes: &[Vec<V3>], height: f64) -> Vec<Vec<f64>> {

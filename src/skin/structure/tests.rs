@@ -107,3 +107,28 @@ fn a_forked_mesh_in_one_piece_gets_its_branches_from_level_sets() {
         assert!(f.base.y > 0.9 && f.end.y > 1.5, "a fork from the top of the trunk: {f:?}");
     }
 }
+
+#[test]
+fn a_file_nesting_its_meshes_says_which_branch_hangs_from_which() {
+    // A stem starting on another stem: by contact it hangs from that stem; the file nests it
+    // under the trunk's mesh, which it does not touch.
+    let trunk = tube(V3::zeros(), V3::new(0.0, 1.0, 0.0), 0.08, 10, 8);
+    let stem = tube(V3::new(0.0, 0.5, 0.0), V3::new(0.5, 0.9, 0.0), 0.02, 10, 6);
+    let nested = tube(V3::new(0.3, 0.74, 0.0), V3::new(0.3, 0.9, 0.4), 0.02, 10, 6);
+    let twig = |x: f64| tube(V3::new(x, 0.2, 0.0), V3::new(x, 0.4, 0.1), 0.01, 4, 6);
+    let parent_of = |model: &Model, mesh: usize| {
+        let g = compute_plant_graph(model).unwrap();
+        let branch = g.owners[mesh][g.owners[mesh].len() / 2].branch as usize;
+        g.branches[branch].parent.map(|p| p == g.owners[0][0].branch as usize)
+    };
+    let mut model = Model { meshes: vec![trunk, stem, nested] };
+    assert_eq!(parent_of(&model, 2), Some(false), "by contact, from the other stem");
+    model.meshes[2].parent = Some(0);
+    assert_eq!(parent_of(&model, 2), Some(true), "as the file says, from the trunk");
+    // A nesting the geometry does not bear out (most nested meshes far from their parent's) is
+    // not followed.
+    model.meshes.extend([twig(-0.9), twig(0.9)]);
+    model.meshes[3].parent = Some(0);
+    model.meshes[4].parent = Some(0);
+    assert_eq!(parent_of(&model, 2), Some(false));
+}
