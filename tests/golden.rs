@@ -72,6 +72,8 @@ fn run_pipeline(dir: &Path) -> Vec<(String, PathBuf)> {
         "extract/skeleton.json",
         "extract/report.json",
         "plant.usda",
+        "plant_skeleton.usda",
+        "plant_skeleton.json",
         "plant.glb",
         "plant_flat.usda",
         "retime.usda",
@@ -79,6 +81,7 @@ fn run_pipeline(dir: &Path) -> Vec<(String, PathBuf)> {
         "loop.usda",
         "loop.json",
         "plant_loop.usda",
+        "plant_loop_skeleton.usda",
         "patch.usda",
         "patch.json",
     ];

@@ -234,18 +234,22 @@ fn world_motions(s: &Skeleton) -> Vec<Vec<UnitQuaternion<f64>>> {
 }
 
 /// The rotation drive `d` turns its branch by at `frame`, in the bind pose's world axes: in the
-/// world (`motions`, from [`world_motions`]), or on its parent for a sway.
+/// world (`motions`, from [`world_motions`]), or on its parent for a sway. Counted from the
+/// clip's first frame, as the capture's motion is: a phased branch starts where the plant was
+/// modelled too, so the first frame is the plant's own shape.
 fn driven_rotation(s: &Skeleton, motions: &[Vec<UnitQuaternion<f64>>], d: &Drive, frame: usize) -> UnitQuaternion<f64> {
-    let t = shifted(s, frame as f64 + d.phase);
     let n = s.frames();
-    let (a, f) = (t.floor() as usize, t.fract());
-    let (a, b) = (a.min(n - 1), (a + 1).min(n - 1));
     let at = |frame: usize| match d.sway {
         false => motions[frame][d.joint],
         true => relative_rotation(s, d.joint, frame),
     };
-    let q = at(a).slerp(&at(b), f);
-    UnitQuaternion::identity().slerp(&q, d.amplitude)
+    let turned = |frame: usize| {
+        let t = shifted(s, frame as f64 + d.phase);
+        let (a, f) = (t.floor() as usize, t.fract());
+        let q = at(a.min(n - 1)).slerp(&at((a + 1).min(n - 1)), f);
+        UnitQuaternion::identity().slerp(&q, d.amplitude)
+    };
+    turned(frame) * turned(0).inverse()
 }
 
 /// A rotation turning +Y onto `direction`.
