@@ -8,8 +8,11 @@
 //! plant, are leaves, the others branch pieces. The branch pieces form a tree: each hangs from
 //! the piece it comes nearest at one of its ends, its wider one (the cheapest tree of contacts
 //! from the trunk, `arborescence.rs`, each contact weighed by how far along the piece it lies,
-//! whether at its narrow end, and whether at the parent's own base); the trunk is the piece
-//! among those reaching lowest that the others hang from most cheaply (`attach.rs`). Within a piece, the branches are its curve skeleton (`level_sets.rs`):
+//! whether at its narrow end, and whether at the parent's own base), and where the file nests
+//! its meshes (a mesh per branch in its branch's glTF node or USD prim) and the geometry bears
+//! that out, from a piece of its own mesh or of the mesh it is nested under. The trunk is the
+//! piece among those reaching lowest that the others hang from most cheaply (`attach.rs`).
+//! Within a piece, the branches are its curve skeleton (`level_sets.rs`):
 //! geodesic level sets from the piece's base (its contact with its parent; the trunk's foot)
 //! split into connected bands, the bands form a tree, and a fork starts new branches (the
 //! largest continues its parent), so a mesh that is one piece still gets its branches. Each
@@ -211,8 +214,6 @@ pub fn compute_plant_graph(model: &Model) -> Result<PlantGraph> {
     Ok(PlantGraph { height, branches, owners, pieces: pieces_of, leaf_pieces, piece_parents })
 }
 
-/// Every branch piece's edges (with their lengths), its points numbered by their place in the
-/// piece's list; leaf pieces get none.
 /// Whether most meshes the file nests under another come within [`NESTED_SHARE`] of the height
 /// of it.
 fn nesting_holds(meshes: &[Vec<V3>], mesh_parent: &[Option<usize>], height: f64) -> bool {
@@ -260,6 +261,8 @@ fn edge_widths(model: &Model, meshes: &[Vec<V3>], height: f64) -> Vec<Vec<f64>> 
     widths
 }
 
+/// Every branch piece's edges (with their lengths), its points numbered by their place in the
+/// piece's list; leaf pieces get none.
 fn piece_edges(
     model: &Model,
     pieces_of: &[Vec<u32>],
