@@ -17,7 +17,7 @@ pub(super) fn attach_pieces(
     pieces: &[Piece],
     branch_pieces: &[usize],
     meshes: &[Vec<V3>],
-    widths: &[Vec<f64>],
+    edges: &[Vec<Vec<(usize, f64)>>],
     mesh_parent: &[Option<usize>],
     height: f64,
 ) -> Vec<(usize, u32, Option<(usize, u32)>)> {
@@ -44,6 +44,21 @@ pub(super) fn attach_pieces(
             ImmutableKdTree::new_from_slice(&pts).expect("a piece has points")
         })
         .collect();
+    // Where piece `a` comes nearest piece `b`, from a sample of its points: how near, its point
+    // and `b`'s.
+    let nearest = |a: usize, b: usize| {
+        let pa = &pieces[branch_pieces[a]];
+        let step = pa.points.len().div_ceil(CONTACT_SAMPLES).max(1);
+        let mut best = (f64::INFINITY, 0u32, 0u32);
+        for &k in pa.points.iter().step_by(step) {
+            let q: [f64; 3] = at(branch_pieces[a], k).into();
+            let n = trees[b].query(&q).nearest_one::<SquaredEuclidean<f64>>().execute();
+            if n.distance < best.0 {
+                best = (n.distance, k, pieces[branch_pieces[b]].points[n.item as usize]);
+            }
+        }
+        (best.0.sqrt(), best.1, best.2)
+    };
     let reach = CONTACT_SHARE * height;
     // Where the file says which mesh hangs from which, a piece hangs from a piece of its own mesh
     // or of its mesh's parent (a mesh the file hangs from none, from another such).
@@ -62,7 +77,6 @@ pub(super) fn attach_pieces(
             let (alo, ahi) = bounds[a];
             let axis_lo = alo - V3::repeat(reach);
             let axis_hi = ahi + V3::repeat(reach);
-            let step = pa.points.len().div_ceil(CONTACT_SAMPLES).max(1);
             let extent = (ahi - alo).norm().max(1e-12);
             // Its point farthest from a point, and how far: about its length from one of its
             // ends, half that from its middle (however it curves).
@@ -77,22 +91,13 @@ pub(super) fn attach_pieces(
             let width_at = |k: u32| {
                 let q: [f64; 3] = at(branch_pieces[a], k).into();
                 let near = trees[a].query(&q).nearest_n::<SquaredEuclidean<f64>>(WIDTH_POINTS).execute();
-                let mut w: Vec<f64> =
-                    near.iter().map(|n| widths[pa.mesh][pa.points[n.item as usize] as usize]).collect();
+                let shortest = |i: usize| {
+                    let lengths = edges[branch_pieces[a]][i].iter().map(|e| e.1);
+                    lengths.filter(|&d| d > 1e-9 * height).fold(f64::INFINITY, f64::min)
+                };
+                let mut w: Vec<f64> = near.iter().map(|n| shortest(n.item as usize)).collect();
                 w.sort_by(f64::total_cmp);
                 w[w.len() / 2]
-            };
-            // Its contact with another piece: how near, its point and the other's.
-            let contact = |b: usize| {
-                let mut best = (f64::INFINITY, 0u32, 0u32);
-                for &k in pa.points.iter().step_by(step) {
-                    let q: [f64; 3] = at(branch_pieces[a], k).into();
-                    let n = trees[b].query(&q).nearest_one::<SquaredEuclidean<f64>>().execute();
-                    if n.distance < best.0 {
-                        best = (n.distance, k, pieces[branch_pieces[b]].points[n.item as usize]);
-                    }
-                }
-                (best.0.sqrt(), best.1, best.2)
             };
             let weigh = |(d, k, kb): (f64, u32, u32), b: usize| {
                 // A piece hangs from its parent at one of its ends: a contact halfway along it
@@ -117,7 +122,7 @@ pub(super) fn attach_pieces(
                 if (0..3).any(|c| blo[c] > axis_hi[c] || bhi[c] < axis_lo[c]) {
                     continue;
                 }
-                let c = contact(b);
+                let c = nearest(a, b);
                 if c.0 <= reach {
                     out.push(weigh(c, b));
                 }
@@ -127,7 +132,7 @@ pub(super) fn attach_pieces(
             {
                 let nearest = (0..branch_pieces.len())
                     .filter(|&b| pieces[branch_pieces[b]].mesh == up)
-                    .map(|b| (contact(b), b))
+                    .map(|b| (nearest(a, b), b))
                     .min_by(|x, y| x.0.0.total_cmp(&y.0.0));
                 out.extend(nearest.map(|(c, b)| weigh(c, b)));
             }
@@ -161,20 +166,13 @@ pub(super) fn attach_pieces(
         };
         reach_from(&mut reached, &below, trunk_at);
         while let Some(a) = (0..branch_pieces.len()).find(|&a| !reached[a]) {
-            let pa = &pieces[branch_pieces[a]];
-            let step = pa.points.len().div_ceil(CONTACT_SAMPLES).max(1);
-            let mut best = (f64::INFINITY, 0usize, 0u32, 0u32);
-            for b in (0..branch_pieces.len()).filter(|&b| reached[b]) {
-                for &k in pa.points.iter().step_by(step) {
-                    let q: [f64; 3] = at(branch_pieces[a], k).into();
-                    let n = trees[b].query(&q).nearest_one::<SquaredEuclidean<f64>>().execute();
-                    if n.distance < best.0 {
-                        best = (n.distance, b, k, pieces[branch_pieces[b]].points[n.item as usize]);
-                    }
-                }
-            }
-            links.push((best.0.sqrt(), a, best.1, best.2, best.3));
-            below[best.1].push(a);
+            let ((d, k, kb), b) = (0..branch_pieces.len())
+                .filter(|&b| reached[b])
+                .map(|b| (nearest(a, b), b))
+                .min_by(|x, y| x.0.0.total_cmp(&y.0.0))
+                .expect("the trunk is reached");
+            links.push((d, a, b, k, kb));
+            below[b].push(a);
             reach_from(&mut reached, &below, a);
         }
         let tree = |costs: &[f64]| {

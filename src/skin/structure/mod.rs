@@ -157,11 +157,10 @@ pub fn compute_plant_graph(model: &Model) -> Result<PlantGraph> {
         true => mesh_parent,
         false => vec![None; mesh_parent.len()],
     };
-    let widths = edge_widths(model, &meshes, height);
-    let attach = attach_pieces(&pieces, &branch_pieces, &meshes, &widths, &mesh_parent, height);
+    let edges = piece_edges(model, &pieces_of, &pieces, &meshes);
+    let attach = attach_pieces(&pieces, &branch_pieces, &meshes, &edges, &mesh_parent, height);
     let mut owners: Vec<Vec<PointOwner>> =
         model.meshes.iter().map(|m| vec![PointOwner { branch: 0, to_parent: 0.0 }; m.points.len()]).collect();
-    let edges = piece_edges(model, &pieces_of, &pieces, &meshes);
     let mut branches: Vec<PlantBranch> = Vec::new();
     for &(piece, root, parent_point) in &attach {
         let parent_branch = parent_point.map(|(mesh, p)| owners[mesh][p as usize].branch as usize);
@@ -240,25 +239,6 @@ fn nesting_holds(meshes: &[Vec<V3>], mesh_parent: &[Option<usize>], height: f64)
         })
         .count();
     2 * near >= nested.len()
-}
-
-/// Each point's shortest edge that is not degenerate (infinite where it has none): how wide
-/// the mesh is there, on a tube its rings.
-fn edge_widths(model: &Model, meshes: &[Vec<V3>], height: f64) -> Vec<Vec<f64>> {
-    let mut widths: Vec<Vec<f64>> = meshes.iter().map(|m| vec![f64::INFINITY; m.len()]).collect();
-    for (mi, m) in model.meshes.iter().enumerate() {
-        for f in m.polygons() {
-            for (a, b) in sides(f) {
-                let (a, b) = (a as usize, b as usize);
-                let d = (meshes[mi][a] - meshes[mi][b]).norm();
-                if d > 1e-9 * height {
-                    widths[mi][a] = widths[mi][a].min(d);
-                    widths[mi][b] = widths[mi][b].min(d);
-                }
-            }
-        }
-    }
-    widths
 }
 
 /// Every branch piece's edges (with their lengths), its points numbered by their place in the
