@@ -320,3 +320,28 @@ fn regression_fuzz_exr_header_claiming_152_gb_is_refused_before_allocating() {
     let e = windcap::footage::read_rgba_exr(&path).unwrap_err().to_string();
     assert!(e.contains("more than windcap reads"), "{e}");
 }
+
+/// Found by the `usd` fuzz target: a damaged plant file whose shader connection swallowed
+/// lines of point data up to the next `>`, so the "path" it names ran on for 20 kB. Composing
+/// the prim of such a path took openusd minutes. windcap follows only paths in USD's own
+/// spelling: the file reads in a moment, the leaves keep no texture from the damaged line.
+#[test]
+fn regression_fuzz_usd_connection_swallowing_data_is_not_followed() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz/usd-connection-swallowing-data.usda");
+    // A watchdog, so a regression fails here instead of hanging the suite.
+    let (sent, received) = std::sync::mpsc::channel();
+    let reader = path.clone();
+    std::thread::spawn(move || sent.send(windcap::mesh::read_mesh(&reader)));
+    let model = received
+        .recv_timeout(std::time::Duration::from_secs(60))
+        .expect("reading the damaged USD file did not finish in a minute")
+        .unwrap();
+    let leaf = model
+        .meshes
+        .iter()
+        .find(|m| m.name.contains("leaf"))
+        .unwrap_or_else(|| panic!("no leaf among {:?}", model.meshes.iter().map(|m| &m.name).collect::<Vec<_>>()));
+    let material = leaf.material.as_ref().expect("leaf1 keeps its bound material");
+    assert_eq!(material.name, "leaf");
+    assert!(material.base_color_texture.is_none(), "{:?}", material.base_color_texture);
+}

@@ -14,7 +14,7 @@ use openusd::usd::{PrimPredicate, SchemaBase, Stage};
 
 use crate::error::Result;
 use crate::model::mesh::{AlphaMode, Image, Mesh, Model, OpacityTexture, guarded};
-use crate::usd::read::{AuthoredAsset, PreviewMaterial, bad, bound_material, open_stage, world_transform};
+use crate::usd::read::{AuthoredAsset, PreviewMaterial, bad, bound_material, open_stage, well_formed, world_transform};
 use crate::usd::tokens::{DOUBLE_SIDED, POINT_INSTANCER, PROTOTYPES, ST};
 
 /// The material `m` read from `prim`'s binding, its texture resolved against the USD file's
@@ -214,6 +214,10 @@ fn expand_instancer(stage: &Stage, instancer: &str, prims: &[String], path: &Pat
     let wrap = |e: anyhow::Error| bad(path, format!("{instancer}: {e}"));
     let Some(pi) = PointInstancer::get(stage, instancer).map_err(wrap)? else { return Ok(Vec::new()) };
     let prototypes = pi.prototypes_rel().targets().map_err(wrap)?;
+    if let Some(odd) = prototypes.iter().find(|p| !well_formed(p)) {
+        let shown: String = odd.as_str().chars().take(60).collect();
+        return Err(bad(path, format!("{instancer}: prototype \"{shown}\" is not a prim path")));
+    }
     let indices: Vec<i32> = match pi.proto_indices_attr().get::<Value>().map_err(wrap)? {
         Some(Value::IntVec(v)) => v,
         _ => Vec::new(),
@@ -354,7 +358,7 @@ fn read_usd_unguarded(path: &Path) -> Result<Model> {
     let mut skipped: Vec<String> = instancers.iter().map(|p| p.to_string()).collect();
     for instancer in &instancers {
         let targets = stage.prim(instancer.as_str()).relationship(PROTOTYPES).targets().unwrap_or_default();
-        skipped.extend(targets.iter().map(|t| t.as_str().to_string()));
+        skipped.extend(targets.iter().filter(|t| well_formed(t)).map(|t| t.as_str().to_string()));
     }
     let mut first_held: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
     let up = |p: &str| -> Option<usize> { p.rfind('/').map(|i| i.max(1)).filter(|_| p != "/") };

@@ -121,10 +121,29 @@ pub struct AuthoredAsset {
     pub layer_folder: Option<std::path::PathBuf>,
 }
 
+/// Whether an authored target or connection names a prim (and perhaps a property) in USD's
+/// own spelling: absolute, each name an identifier (namespaced by `:` for a property). A
+/// damaged file can hold "paths" that swallowed lines of data, and composing such a prim can
+/// take minutes; windcap follows only paths that could be a prim's.
+pub fn well_formed(path: &openusd::sdf::Path) -> bool {
+    let text = path.as_str();
+    let identifier = |name: &str| {
+        let mut chars = name.chars();
+        chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+    };
+    let Some(rest) = text.strip_prefix('/') else { return false };
+    let (prims, property) = match rest.split_once('.') {
+        Some((prims, property)) => (prims, Some(property)),
+        None => (rest, None),
+    };
+    text.len() <= 1024 && prims.split('/').all(identifier) && property.is_none_or(|p| p.split(':').all(identifier))
+}
+
 /// The UsdPreviewSurface material bound to `prim`, if any.
 pub fn bound_material(stage: &Stage, prim: &Prim) -> Option<PreviewMaterial> {
     let targets = prim.relationship(MATERIAL_BINDING).targets().ok()?;
-    let material = targets.first()?;
+    let material = targets.first().filter(|m| well_formed(m))?;
     let name = material.as_str().rsplit('/').next().unwrap_or("material").to_string();
     let token = |p: &Prim, attr: &str| match p.attribute(attr).get::<Value>() {
         Ok(Some(Value::Token(t))) => Some(t.as_str().to_string()),
@@ -148,11 +167,11 @@ pub fn bound_material(stage: &Stage, prim: &Prim) -> Option<PreviewMaterial> {
         if let Ok(Some(c)) = colour.get::<[f32; 3]>() {
             out.diffuse_color = Some(c);
         }
-        for source in colour.connections().unwrap_or_default() {
+        for source in colour.connections().unwrap_or_default().into_iter().filter(well_formed) {
             out.diffuse_texture = file_of(&source).or(out.diffuse_texture);
             // The texture's st from a primvar reader: the UV set it names.
             let st = stage.prim(source.prim_path()).attribute(INPUTS_ST);
-            for reader in st.connections().unwrap_or_default() {
+            for reader in st.connections().unwrap_or_default().into_iter().filter(well_formed) {
                 out.uv_set = match stage.prim(reader.prim_path()).attribute(INPUTS_VARNAME).get::<Value>() {
                     Ok(Some(Value::String(v))) => Some(v),
                     Ok(Some(Value::Token(t))) => Some(t.as_str().to_string()),
@@ -164,16 +183,34 @@ pub fn bound_material(stage: &Stage, prim: &Prim) -> Option<PreviewMaterial> {
         if let Ok(Some(v)) = opacity.get::<f32>() {
             out.opacity = Some(v);
         }
-        for source in opacity.connections().unwrap_or_default() {
+        for source in opacity.connections().unwrap_or_default().into_iter().filter(well_formed) {
             let through_alpha = source.as_str().ends_with(&format!(".{OUTPUTS_A}"));
             out.opacity_texture = file_of(&source).map(|f| (f, through_alpha)).or(out.opacity_texture);
         }
         if let Ok(Some(v)) = shader.attribute(OPACITY_THRESHOLD).get::<f32>() {
             out.opacity_threshold = Some(v);
         }
-        for source in shader.attribute(NORMAL_INPUT).connections().unwrap_or_default() {
+        for source in shader.attribute(NORMAL_INPUT).connections().unwrap_or_default().into_iter().filter(well_formed) {
             out.normal_texture = file_of(&source).or(out.normal_texture);
         }
     }
     Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::well_formed;
+    use openusd::sdf::Path;
+
+    #[test]
+    fn only_paths_in_usds_spelling_are_well_formed() {
+        for good in ["/Shrub", "/Shrub/Looks/leaf", "/Shrub/Looks/leaf/Surface.outputs:surface", "/_a1/b_2.x"] {
+            assert!(well_formed(&Path::from(good)), "{good}");
+        }
+        let swallowed = "/Shrub/Looks/l [(0, 0, -0.012), (-0.0084, 0, -0.0084)]\n        oks/bark/ST.outputs:result";
+        for bad in ["Shrub/Looks", "/", "/Shrub//Looks", "/1leaf", "/Shrub.outputs:", swallowed] {
+            assert!(!well_formed(&Path::from(bad)), "{bad}");
+        }
+        assert!(!well_formed(&Path::from(format!("/{}", "a".repeat(2000)).as_str())));
+    }
 }

@@ -14,7 +14,7 @@ use crate::error::{Error, Result};
 use crate::model::json::read_skeleton_json;
 use crate::model::parents_from_paths;
 use crate::model::{Joint, JointKind, Skeleton, Transform};
-use crate::usd::read::{frame_range, matrix, open_stage, value};
+use crate::usd::read::{frame_range, matrix, open_stage, value, well_formed};
 use crate::usd::tokens::{
     ANIMATION_PRIM, ANIMATION_SOURCE, BIND_TRANSFORMS, JOINTS, REST_TRANSFORMS, ROTATIONS, SKELETON_PRIM, TRANSLATIONS,
 };
@@ -75,6 +75,10 @@ pub fn read_skeleton_prim(
         .relationship(format!("{skeleton}.{ANIMATION_SOURCE}").as_str())
         .targets()
         .map_err(|e| bad(format!("{skeleton}.{ANIMATION_SOURCE}: {e}")))?;
+    if let Some(odd) = source.iter().find(|p| !well_formed(p)) {
+        let shown: String = odd.as_str().chars().take(60).collect();
+        return Err(bad(format!("{skeleton}.{ANIMATION_SOURCE}: \"{shown}\" is not a prim path")));
+    }
     let animation = source.first().map_or(format!("{skeleton}/{ANIMATION_PRIM}"), |p| p.as_str().to_string());
     let mut local: Vec<Vec<Transform>> = Vec::with_capacity(frames);
     for f in 0..frames {
