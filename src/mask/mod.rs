@@ -248,10 +248,43 @@ pub struct PlantExtent {
     pub top: f32,
 }
 
+/// Specks of plant smaller than this share of the mask's plant pixels, and at least
+/// [`SPECK_PIXELS`] (at most four times that), are left out of the plant's extent: a fleck of
+/// moving shadow at the frame's edge is not where the plant stands.
+pub const SPECK_SHARE: f64 = 0.002;
+pub const SPECK_PIXELS: usize = 16;
+
 /// The plant's extent in `mask` (`width` wide), or `None` where it holds no plant. The base is
 /// the mean column of the plant pixels in the lowest 2% of the plant's height (at least 2 rows),
-/// at its lowest row.
+/// at its lowest row; specks (8-connected pieces under [`SPECK_SHARE`] of the plant's pixels,
+/// that share taken between [`SPECK_PIXELS`] and four times as many; never the largest piece)
+/// are left out.
 pub fn plant_extent(mask: &[u8], width: usize) -> Option<PlantExtent> {
+    let rows = mask.len() / width.max(1);
+    let image = image::GrayImage::from_raw(width as u32, rows as u32, mask[..width * rows].to_vec())?;
+    let labels = imageproc::region_labelling::connected_components(
+        &image,
+        imageproc::region_labelling::Connectivity::Eight,
+        image::Luma([0u8]),
+    );
+    let mut sizes = vec![0usize; 1];
+    for l in labels.pixels() {
+        let l = l[0] as usize;
+        if l >= sizes.len() {
+            sizes.resize(l + 1, 0);
+        }
+        sizes[l] += 1;
+    }
+    let total: usize = sizes[1..].iter().sum();
+    // The largest piece is never a speck.
+    let largest = sizes[1..].iter().copied().max().unwrap_or(0);
+    let least = ((SPECK_SHARE * total as f64) as usize).clamp(SPECK_PIXELS, 4 * SPECK_PIXELS).min(largest);
+    let kept: Vec<u8> = mask[..width * rows]
+        .iter()
+        .zip(labels.pixels())
+        .map(|(&m, l)| if m == PLANT && sizes[l[0] as usize] >= least { PLANT } else { 0 })
+        .collect();
+    let mask = &kept[..];
     let row_has_plant = |y: usize| mask[y * width..(y + 1) * width].contains(&PLANT);
     let rows = mask.len() / width.max(1);
     let top = (0..rows).find(|&y| row_has_plant(y))?;
@@ -367,5 +400,25 @@ mod tests {
         let e = plant_extent(&m, 7).unwrap();
         assert_eq!(e, PlantExtent { base: [3.0, 5.0], top: 1.0 });
         assert_eq!(plant_extent(&[0u8; 49], 7), None);
+    }
+
+    #[test]
+    fn a_speck_below_the_plant_is_not_its_base() {
+        // A 40-wide plant of 30 rows, its trunk in column 20 down to row 33, and a 2-pixel fleck
+        // of moving shadow at the bottom edge, row 39.
+        let (w, h) = (40, 40);
+        let mut m = vec![0u8; w * h];
+        for y in 2..30 {
+            for x in 5..35 {
+                m[y * w + x] = PLANT;
+            }
+        }
+        for y in 30..=33 {
+            m[y * w + 20] = PLANT;
+        }
+        m[39 * w + 8] = PLANT;
+        m[39 * w + 9] = PLANT;
+        let e = plant_extent(&m, w).unwrap();
+        assert_eq!(e, PlantExtent { base: [20.0, 33.0], top: 2.0 });
     }
 }

@@ -15,6 +15,15 @@
 //!   background, at the plant's swaying edge), so the mask follows the plant frame by frame
 //!   rather than covering everywhere it has been.
 //!
+//! Two kinds of scenery look like plant to those tests, and are told apart:
+//! - **still vegetation** (a hedge, a tree line): vegetation colour counts only within
+//!   [`REACH`] of the plant's own motion (the moving pixels, each kept only with at least
+//!   [`SUPPORT`] moving neighbours, so that lone noisy pixels do not count); what never moves
+//!   beyond the noise is scenery, whatever its colour;
+//! - **a moving shadow**: the ground darkening while keeping its chromaticity (each channel
+//!   falling by about the same factor, within [`SHADOW_CHROMA`] of the pixel's own median
+//!   chromaticity) is not the plant passing over it.
+//!
 //! In: the clip. Out: a [`Segmentation`], whose [`Segmentation::classify`] makes each frame's
 //! mask.
 
@@ -30,6 +39,16 @@ pub const SAMPLES: usize = 31;
 pub const MIN_SEPARATION: f32 = 0.1;
 /// How many noise sigmas of temporal variation make a pixel moving.
 pub const MOTION_SIGMAS: f32 = 4.0;
+/// Of a moving pixel's 8 neighbours, at least this many move too for it to count as motion.
+pub const SUPPORT: usize = 3;
+/// How far from the plant's motion vegetation colour still counts as plant, as a share of the
+/// picture's diagonal.
+pub const REACH: f32 = 1.0 / 60.0;
+/// The most a darkening may change a pixel's chromaticity (`r / (r + g + b)`, `g / ...`, each)
+/// and still be a shadow.
+pub const SHADOW_CHROMA: f32 = 0.03;
+/// Frames whose chromaticity gives each pixel's median one, at most.
+const CHROMA_FRAMES: usize = 9;
 
 /// The segmentation fitted to one clip.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,6 +64,15 @@ pub struct Segmentation {
     pub moving: Vec<bool>,
     /// Per pixel, its luminance's temporal median over the frames read.
     pub median_luminance: Vec<f32>,
+    /// Per pixel, whether it lies within [`REACH`] of the plant's motion.
+    pub near_motion: Vec<bool>,
+    /// Per pixel, its median chromaticity (`r / (r + g + b)`, `g / (r + g + b)`).
+    pub median_chroma: Vec<[f32; 2]>,
+}
+
+fn chroma(p: &[f32]) -> [f32; 2] {
+    let sum = (p[0] + p[1] + p[2]).max(1e-4);
+    [p[0] / sum, p[1] / sum]
 }
 
 fn excess_green(p: &[f32]) -> f32 {
@@ -91,12 +119,18 @@ pub fn fit_segmentation(clip: &Clip) -> Result<Segmentation> {
     // Streamed: each frame read keeps only its luminance; the colour histogram takes every
     // pixel of up to 4 of them, spread over the clip.
     let colour_every = count.div_ceil(4);
+    let chroma_every = count.div_ceil(CHROMA_FRAMES);
     let mut green = Vec::with_capacity(pixels * count.min(4));
     let mut lum: Vec<Vec<f32>> = Vec::with_capacity(count);
+    let mut chromas: Vec<Vec<[u8; 2]>> = Vec::with_capacity(CHROMA_FRAMES);
     for (k, frame) in clip.frames()?.step_by(step).enumerate() {
         let frame = frame?;
         if k % colour_every == 0 {
             green.extend(frame.rgb.chunks_exact(3).map(excess_green));
+        }
+        if k % chroma_every == 0 {
+            let q = |v: f32| (v * 255.0).round().clamp(0.0, 255.0) as u8;
+            chromas.push(frame.rgb.chunks_exact(3).map(|p| chroma(p).map(q)).collect());
         }
         lum.push(frame.rgb.chunks_exact(3).map(luminance).collect());
     }
@@ -123,25 +157,82 @@ pub fn fit_segmentation(clip: &Clip) -> Result<Segmentation> {
     let mut sorted = step_mad.clone();
     sorted.sort_by(f32::total_cmp);
     let noise_sigma = (sorted[pixels / 5] / (0.6745 * std::f32::consts::SQRT_2)).max(1.0 / 1024.0);
-    let moving = deviation.iter().map(|&d| d > MOTION_SIGMAS * noise_sigma).collect();
-    Ok(Segmentation { width: info.width, height: info.height, green_threshold, noise_sigma, moving, median_luminance })
+    let (width, height) = (info.width, info.height);
+    let raw: Vec<bool> = deviation.iter().map(|&d| d > MOTION_SIGMAS * noise_sigma).collect();
+    let moving = supported(&raw, width, height);
+    let reach = ((REACH * (width as f32).hypot(height as f32)).round() as usize).max(2);
+    let motion: Vec<u8> = moving.iter().map(|&m| if m { PLANT } else { 0 }).collect();
+    let near_motion = crate::mask::dilate(&motion, width, height, reach).iter().map(|&m| m == PLANT).collect();
+    let mut median_chroma = vec![[0f32; 2]; pixels];
+    let mut values = Vec::with_capacity(chromas.len());
+    for (i, out) in median_chroma.iter_mut().enumerate() {
+        for c in 0..2 {
+            values.clear();
+            values.extend(chromas.iter().map(|f| f32::from(f[i][c]) / 255.0));
+            out[c] = median(&mut values);
+        }
+    }
+    Ok(Segmentation {
+        width,
+        height,
+        green_threshold,
+        noise_sigma,
+        moving,
+        median_luminance,
+        near_motion,
+        median_chroma,
+    })
+}
+
+/// `moving` keeping only pixels with at least [`SUPPORT`] moving neighbours.
+fn supported(moving: &[bool], width: usize, height: usize) -> Vec<bool> {
+    (0..moving.len())
+        .map(|i| {
+            if !moving[i] {
+                return false;
+            }
+            let (x, y) = ((i % width) as isize, (i / width) as isize);
+            let mut n = 0;
+            for dy in -1..=1isize {
+                for dx in -1..=1isize {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if (dx, dy) != (0, 0)
+                        && (0..width as isize).contains(&nx)
+                        && (0..height as isize).contains(&ny)
+                        && moving[ny as usize * width + nx as usize]
+                    {
+                        n += 1;
+                    }
+                }
+            }
+            n >= SUPPORT
+        })
+        .collect()
 }
 
 impl Segmentation {
-    /// The plant mask of `frame`: vegetation colour, or, where the plant moves, a colour apart
-    /// from what the pixel shows most of the time.
+    /// The plant mask of `frame`: vegetation colour near the plant's motion, or, where the
+    /// plant moves, a colour apart from what the pixel shows most of the time that is not a
+    /// shadow falling on it.
     pub fn classify(&self, frame: &Frame) -> Vec<u8> {
         let apart = MOTION_SIGMAS * self.noise_sigma;
         frame
             .rgb
             .chunks_exact(3)
-            .zip(self.moving.iter().zip(&self.median_luminance))
-            .map(|(p, (&moving, &median))| {
-                let green = self.green_threshold.is_some_and(|t| excess_green(p) > t);
-                let moved_in = moving && (luminance(p) - median).abs() > apart;
+            .enumerate()
+            .map(|(i, p)| {
+                let green = self.near_motion[i] && self.green_threshold.is_some_and(|t| excess_green(p) > t);
+                let change = luminance(p) - self.median_luminance[i];
+                let moved_in = self.moving[i] && change.abs() > apart && !(change < 0.0 && self.keeps_chroma(i, p));
                 if green || moved_in { PLANT } else { 0 }
             })
             .collect()
+    }
+
+    /// Whether `p` keeps pixel `i`'s median chromaticity, as a shadow falling on it does.
+    fn keeps_chroma(&self, i: usize, p: &[f32]) -> bool {
+        let (c, m) = (chroma(p), self.median_chroma[i]);
+        (c[0] - m[0]).abs() <= SHADOW_CHROMA && (c[1] - m[1]).abs() <= SHADOW_CHROMA
     }
 }
 
