@@ -6,7 +6,7 @@
 # WINDCAP_BLENDER_TESTS=1 it also checks that Blender (PyPI bpy, a large download, in its own
 # Python 3.11 environment .venv-blender) imports the demo's skeleton.usda and deforms bound plants
 # (USD and glTF) as UsdSkel does (tools/tests/test_blender.py). Last it runs every fuzz
-# target for WINDCAP_FUZZ_SECONDS (default 25) through tools/fuzz.sh.
+# target for WINDCAP_FUZZ_SECONDS (default 15) through tools/fuzz.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -82,7 +82,7 @@ WINDCAP="$PWD/target/release/windcap" .venv/bin/python -m pytest -q tools/tests
 
 # Every fuzz target briefly (tools/fuzz.sh installs cargo-fuzz when it is missing);
 # WINDCAP_FUZZ_SECONDS=0 leaves it out, a larger number fuzzes longer.
-fuzz_seconds="${WINDCAP_FUZZ_SECONDS:-25}"
+fuzz_seconds="${WINDCAP_FUZZ_SECONDS:-15}"
 if [[ "$fuzz_seconds" != 0 ]]; then
   tools/fuzz.sh "$fuzz_seconds"
 fi

@@ -1,0 +1,98 @@
+"""windcap's front end on a photoreal shot no one here drew: ez-tree's bush (npm
+@dgreenheck/ez-tree) in turbulent wind, rendered by Blender Cycles with sun, shadows, scenery
+(soil, stones, a wall, a static green tree line), depth of field, render noise and JPEG frames
+(tools/photoreal.py; the shot is kept in tests/data/photoreal/bush-small, made by the command
+in its truth.json). Scored against the shot's exact truth (tools/photoreal_truth.py: the
+pinhole ray through a feature's first pixel, carried by the object it hits), and OpenCV's
+plain pyramidal LK from the same start points.
+
+With WINDCAP_BLENDER_TESTS=1, Blender rebuilds the shot's scene and its truth must be the kept
+one's."""
+
+import json
+import os
+import pathlib
+import subprocess
+
+import cv2
+import numpy as np
+import pytest
+
+from bench_photoreal import score
+from photoreal_truth import SCENERY, Shot, check
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SHOT = ROOT / "tests" / "data" / "photoreal" / "bush-small"
+
+
+@pytest.fixture(scope="module")
+def extracted(windcap, tmp_path_factory):
+    work = tmp_path_factory.mktemp("photoreal") / "extract"
+    windcap("extract", SHOT / "frames", "--out", work)
+    windcap("mask", SHOT / "frames", "--out", work / "mask")
+    return work
+
+
+def test_the_shots_truth_agrees_with_its_own_id_pass():
+    # The ray cast (numpy, from the kept geometry) and Cycles' id pass are independent
+    # accounts of what each pixel shows; they differ only on a few pixels' sub-pixel edges.
+    c = check(SHOT)
+    assert c["agree_frame0"] >= 0.97, c
+    assert c["plant_points"] >= 20, c
+
+
+def test_the_mask_leaves_out_still_vegetation_and_moving_shadows(extracted):
+    shot = Shot(SHOT)
+    masks = sorted((extracted / "mask" / "masks").glob("*.png"))
+    assert len(masks) == shot.frames
+    # The static tree line: scenery objects far behind the wall.
+    far = np.nonzero((shot.role == SCENERY) & (shot.matrices[0, :, 1, 3] > 8.0))[0]
+    ground = np.nonzero((shot.role == SCENERY) & (shot.matrices[0, :, 2, 3] < 0.0))[0]
+    assert len(far) > 0 and len(ground) == 1
+    on_trees, on_ground, plant_kept = [], [], []
+    for f in range(0, shot.frames, 4):
+        m = cv2.imread(str(masks[f]), cv2.IMREAD_GRAYSCALE) > 127
+        ids = shot.ids(f)
+        trees, soil = np.isin(ids, far), np.isin(ids, ground)
+        plant = (shot.role[ids] > 0) & (shot.role[ids] < SCENERY)
+        on_trees.append(m[trees].mean())
+        on_ground.append(m[soil].mean())
+        plant_kept.append(m[plant].mean())
+    # Green, but never moving: scenery. Before, the whole tree line was plant.
+    assert max(on_trees) < 0.01, on_trees
+    # The ground under the plant's moving shadow is not plant either.
+    assert np.mean(on_ground) < 0.03, on_ground
+    assert np.mean(plant_kept) > 0.3, plant_kept
+
+
+def test_tracking_follows_the_exact_points_no_worse_than_plain_lk(extracted):
+    s = score(SHOT, extracted)
+    print(json.dumps(s))
+    assert s["features"] >= 30, s
+    # Four in five on the plant (the rest mostly wall and soil seen through the sparse bush,
+    # their windows full of moving leaves): issue 28's target of 98% is not met yet.
+    assert s["on_plant"] >= 0.75, s
+    # windcap's refined tracks against OpenCV's plain LK, each against the exact truth.
+    assert s["track_median"] <= 1.1 * s["lk_median"], s
+    assert s["track_p90"] <= 1.1 * s["lk_p90"], s
+    # Closer to the exact points than standing still would be.
+    assert s["track_median"] < s["motion_median"], s
+
+
+@pytest.mark.skipif(os.environ.get("WINDCAP_BLENDER_TESTS") != "1",
+                    reason="Blender is opt-in: WINDCAP_BLENDER_TESTS=1 tools/test.sh")
+def test_blender_rebuilds_the_kept_shots_truth(tmp_path):
+    meta = json.loads((SHOT / "truth.json").read_text())
+    p = meta["parameters"]
+    plant = tmp_path / "plant"
+    subprocess.run(["node", str(ROOT / "tools" / "plants" / "ez_tree.mjs"), *meta["ez_tree"], str(plant)], check=True,
+                   capture_output=True)
+    args = [str(ROOT / ".venv-blender" / "bin" / "python"), str(ROOT / "tools" / "photoreal.py"), str(plant),
+            str(tmp_path / "shot"), "--truth-only"]
+    for k in ("wind", "toward_camera", "frames", "fps", "width", "height", "samples", "distance", "height_m",
+              "sun_elevation", "sun_azimuth", "fstop", "seed", "leaf_share"):
+        args += [f"--{k.replace('_', '-')}", str(p[k])]
+    subprocess.run(args, check=True, capture_output=True)
+    kept, made = np.load(SHOT / "truth.npz"), np.load(tmp_path / "shot" / "truth.npz")
+    for name in ("tri_local", "tri_object", "matrices", "projection", "role", "branch", "parent"):
+        np.testing.assert_allclose(made[name], kept[name], atol=1e-5, err_msg=name)
