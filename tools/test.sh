@@ -5,7 +5,8 @@
 # once in release mode, then runs the Rust tests and the Python oracle tests. With
 # WINDCAP_BLENDER_TESTS=1 it also checks that Blender (PyPI bpy, a large download, in its own
 # Python 3.11 environment .venv-blender) imports the demo's skeleton.usda and deforms bound plants
-# (USD and glTF) as UsdSkel does (tools/tests/test_blender.py). Last it runs every fuzz
+# (USD and glTF) as UsdSkel does (tools/tests/test_blender.py), and rebuilds the kept photoreal
+# shot's truth (tools/tests/test_photoreal.py). Last it runs every fuzz
 # target for WINDCAP_FUZZ_SECONDS (default 15) through tools/fuzz.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
