@@ -286,7 +286,6 @@ pub fn plant_extent(mask: &[u8], width: usize) -> Option<PlantExtent> {
         .collect();
     let mask = &kept[..];
     let row_has_plant = |y: usize| mask[y * width..(y + 1) * width].contains(&PLANT);
-    let rows = mask.len() / width.max(1);
     let top = (0..rows).find(|&y| row_has_plant(y))?;
     let bottom = (0..rows).rev().find(|&y| row_has_plant(y))?;
     let band = ((bottom - top) / 50).max(1);
