@@ -5,7 +5,7 @@ module (PyPI bpy, in .venv-blender):
     .venv-blender/bin/python tools/photoreal.py PLANT_DIR OUT [--wind 1.0] [--frames 72]
         [--width 480] [--height 360] [--samples 12] [--distance 3.0] [--height-m 1.2]
         [--toward-camera 0.0] [--sun-elevation 40] [--sun-azimuth 150] [--fstop 2.8]
-        [--seed 1] [--fps 24]
+        [--seed 1] [--fps 24] [--format png|jpeg] [--leaf-share 1.0] [--truth-only]
 
 PLANT_DIR holds a plant as `tools/plants/ez_tree.mjs` writes it (tree.obj, its textures and
 truth.json: each branch's points and parent, each leaf quad's points and branch). The scene:
