@@ -15,14 +15,14 @@
 //!   background, at the plant's swaying edge), so the mask follows the plant frame by frame
 //!   rather than covering everywhere it has been.
 //!
-//! Two kinds of scenery look like plant to those tests, and are told apart:
-//! - **still vegetation** (a hedge, a tree line): vegetation colour counts only within
+//! Still vegetation (a hedge, a tree line) looks like plant to the colour test, and is told
+//! apart: vegetation colour counts only within
 //!   [`REACH`] of the plant's own motion (the moving pixels, each kept only with at least
-//!   [`SUPPORT`] moving neighbours, so that lone noisy pixels do not count); what never moves
-//!   beyond the noise is scenery, whatever its colour;
-//! - **a moving shadow**: the ground darkening while keeping its chromaticity (each channel
-//!   falling by about the same factor, within [`SHADOW_CHROMA`] of the pixel's own median
-//!   chromaticity) is not the plant passing over it.
+//!   [`SUPPORT`] moving neighbours, so that lone noisy pixels do not count), or within a
+//!   vegetation-coloured region at least [`MOVING_SHARE`] of which moves (a canopy swaying in
+//!   places); what never moves beyond the noise is scenery, whatever its colour. (A moving
+//!   shadow still passes the motion test: told apart by its kept chromaticity, it took pale
+//!   foliage moving over foliage in real footage, tree.avi, for shadow too.)
 //!
 //! In: the clip. Out: a [`Segmentation`], whose [`Segmentation::classify`] makes each frame's
 //! mask.
@@ -44,11 +44,6 @@ pub const SUPPORT: usize = 3;
 /// How far from the plant's motion vegetation colour still counts as plant, as a share of the
 /// picture's diagonal.
 pub const REACH: f32 = 1.0 / 60.0;
-/// The most a darkening may change a pixel's chromaticity (`r / (r + g + b)`, `g / ...`, each)
-/// and still be a shadow.
-pub const SHADOW_CHROMA: f32 = 0.03;
-/// Frames whose chromaticity gives each pixel's median one, at most.
-const CHROMA_FRAMES: usize = 9;
 
 /// The segmentation fitted to one clip.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,15 +59,9 @@ pub struct Segmentation {
     pub moving: Vec<bool>,
     /// Per pixel, its luminance's temporal median over the frames read.
     pub median_luminance: Vec<f32>,
-    /// Per pixel, whether it lies within [`REACH`] of the plant's motion.
+    /// Per pixel, whether it lies within [`REACH`] of the plant's motion or in a moving
+    /// vegetation-coloured region.
     pub near_motion: Vec<bool>,
-    /// Per pixel, its median chromaticity (`r / (r + g + b)`, `g / (r + g + b)`).
-    pub median_chroma: Vec<[f32; 2]>,
-}
-
-fn chroma(p: &[f32]) -> [f32; 2] {
-    let sum = (p[0] + p[1] + p[2]).max(1e-4);
-    [p[0] / sum, p[1] / sum]
 }
 
 fn excess_green(p: &[f32]) -> f32 {
@@ -119,24 +108,27 @@ pub fn fit_segmentation(clip: &Clip) -> Result<Segmentation> {
     // Streamed: each frame read keeps only its luminance; the colour histogram takes every
     // pixel of up to 4 of them, spread over the clip.
     let colour_every = count.div_ceil(4);
-    let chroma_every = count.div_ceil(CHROMA_FRAMES);
     let mut green = Vec::with_capacity(pixels * count.min(4));
     let mut lum: Vec<Vec<f32>> = Vec::with_capacity(count);
-    let mut chromas: Vec<Vec<[u8; 2]>> = Vec::with_capacity(CHROMA_FRAMES);
     for (k, frame) in clip.frames()?.step_by(step).enumerate() {
         let frame = frame?;
         if k % colour_every == 0 {
             green.extend(frame.rgb.chunks_exact(3).map(excess_green));
         }
-        if k % chroma_every == 0 {
-            let q = |v: f32| (v * 255.0).round().clamp(0.0, 255.0) as u8;
-            chromas.push(frame.rgb.chunks_exact(3).map(|p| chroma(p).map(q)).collect());
-        }
         lum.push(frame.rgb.chunks_exact(3).map(luminance).collect());
     }
     let (threshold, separation) = otsu(&green);
-    drop(green);
     let green_threshold = (separation >= MIN_SEPARATION).then_some(threshold);
+    // Where any of the colour frames shows vegetation colour.
+    let mut ever_green = vec![false; pixels];
+    if let Some(t) = green_threshold {
+        for frame in green.chunks_exact(pixels) {
+            for (g, &v) in ever_green.iter_mut().zip(frame) {
+                *g |= v > t;
+            }
+        }
+    }
+    drop(green);
     let mut deviation = vec![0f32; pixels];
     let mut step_mad = vec![0f32; pixels];
     let mut median_luminance = vec![0f32; pixels];
@@ -162,27 +154,40 @@ pub fn fit_segmentation(clip: &Clip) -> Result<Segmentation> {
     let moving = supported(&raw, width, height);
     let reach = ((REACH * (width as f32).hypot(height as f32)).round() as usize).max(2);
     let motion: Vec<u8> = moving.iter().map(|&m| if m { PLANT } else { 0 }).collect();
-    let near_motion = crate::mask::dilate(&motion, width, height, reach).iter().map(|&m| m == PLANT).collect();
-    let mut median_chroma = vec![[0f32; 2]; pixels];
-    let mut values = Vec::with_capacity(chromas.len());
-    for (i, out) in median_chroma.iter_mut().enumerate() {
-        for c in 0..2 {
-            values.clear();
-            values.extend(chromas.iter().map(|f| f32::from(f[i][c]) / 255.0));
-            out[c] = median(&mut values);
-        }
-    }
-    Ok(Segmentation {
-        width,
-        height,
-        green_threshold,
-        noise_sigma,
-        moving,
-        median_luminance,
-        near_motion,
-        median_chroma,
-    })
+    let dilated = crate::mask::dilate(&motion, width, height, reach);
+    let moving_regions = moving_green_regions(&ever_green, &moving, width, height);
+    let near_motion = dilated.iter().zip(&moving_regions).map(|(&m, &region)| m == PLANT || region).collect();
+    Ok(Segmentation { width, height, green_threshold, noise_sigma, moving, median_luminance, near_motion })
 }
+
+/// The pixels of the vegetation-coloured regions (8-connected in `green`) that move: at least
+/// [`MOVING_SHARE`] of their pixels, and [`SUPPORT`] or more, are `moving`. A canopy swaying in
+/// places is plant throughout; a hedge that never moves is not.
+fn moving_green_regions(green: &[bool], moving: &[bool], width: usize, height: usize) -> Vec<bool> {
+    let raw: Vec<u8> = green.iter().map(|&g| if g { PLANT } else { 0 }).collect();
+    let Some(image) = image::GrayImage::from_raw(width as u32, height as u32, raw) else {
+        return vec![false; green.len()];
+    };
+    let labels = imageproc::region_labelling::connected_components(
+        &image,
+        imageproc::region_labelling::Connectivity::Eight,
+        image::Luma([0u8]),
+    );
+    let mut counts: Vec<(usize, usize)> = vec![(0, 0)];
+    for (l, &m) in labels.pixels().zip(moving) {
+        let l = l[0] as usize;
+        if l >= counts.len() {
+            counts.resize(l + 1, (0, 0));
+        }
+        counts[l].0 += 1;
+        counts[l].1 += m as usize;
+    }
+    let moves = |(size, moving): (usize, usize)| moving >= SUPPORT && moving as f64 >= MOVING_SHARE * size as f64;
+    labels.pixels().map(|l| l[0] != 0 && moves(counts[l[0] as usize])).collect()
+}
+
+/// The least share of a vegetation-coloured region's pixels that move for it to be plant.
+pub const MOVING_SHARE: f64 = 0.01;
 
 /// `moving` keeping only pixels with at least [`SUPPORT`] moving neighbours.
 fn supported(moving: &[bool], width: usize, height: usize) -> Vec<bool> {
@@ -212,8 +217,7 @@ fn supported(moving: &[bool], width: usize, height: usize) -> Vec<bool> {
 
 impl Segmentation {
     /// The plant mask of `frame`: vegetation colour near the plant's motion, or, where the
-    /// plant moves, a colour apart from what the pixel shows most of the time that is not a
-    /// shadow falling on it.
+    /// plant moves, a colour apart from what the pixel shows most of the time.
     pub fn classify(&self, frame: &Frame) -> Vec<u8> {
         let apart = MOTION_SIGMAS * self.noise_sigma;
         frame
@@ -222,17 +226,10 @@ impl Segmentation {
             .enumerate()
             .map(|(i, p)| {
                 let green = self.near_motion[i] && self.green_threshold.is_some_and(|t| excess_green(p) > t);
-                let change = luminance(p) - self.median_luminance[i];
-                let moved_in = self.moving[i] && change.abs() > apart && !(change < 0.0 && self.keeps_chroma(i, p));
+                let moved_in = self.moving[i] && (luminance(p) - self.median_luminance[i]).abs() > apart;
                 if green || moved_in { PLANT } else { 0 }
             })
             .collect()
-    }
-
-    /// Whether `p` keeps pixel `i`'s median chromaticity, as a shadow falling on it does.
-    fn keeps_chroma(&self, i: usize, p: &[f32]) -> bool {
-        let (c, m) = (chroma(p), self.median_chroma[i]);
-        (c[0] - m[0]).abs() <= SHADOW_CHROMA && (c[1] - m[1]).abs() <= SHADOW_CHROMA
     }
 }
 

@@ -60,7 +60,7 @@ def test_the_mask_leaves_out_still_vegetation_and_moving_shadows(extracted):
         plant_kept.append(m[plant].mean())
     # Green, but never moving: scenery. Before, the whole tree line was plant.
     assert max(on_trees) < 0.01, on_trees
-    # The ground under the plant's moving shadow is not plant either.
+    # Nor, nearly all of it, the ground the plant casts its moving shadow on.
     assert np.mean(on_ground) < 0.03, on_ground
     assert np.mean(plant_kept) > 0.3, plant_kept
 
