@@ -28,7 +28,7 @@ use crate::footage::{self, Clip, Frame, SampleDepth};
 use crate::output::{create_dir, write_json};
 
 pub use model::{BackgroundModel, chi_square_quantile, fit_background, fit_median_background};
-pub use morphology::{clean_mask, dilate};
+pub use morphology::{clean_mask, dilate, pieces};
 
 /// The mask value of plant pixels.
 pub const PLANT: u8 = 255;
@@ -261,29 +261,12 @@ pub const SPECK_PIXELS: usize = 16;
 /// are left out.
 pub fn plant_extent(mask: &[u8], width: usize) -> Option<PlantExtent> {
     let rows = mask.len() / width.max(1);
-    let image = image::GrayImage::from_raw(width as u32, rows as u32, mask[..width * rows].to_vec())?;
-    let labels = imageproc::region_labelling::connected_components(
-        &image,
-        imageproc::region_labelling::Connectivity::Eight,
-        image::Luma([0u8]),
-    );
-    let mut sizes = vec![0usize; 1];
-    for l in labels.pixels() {
-        let l = l[0] as usize;
-        if l >= sizes.len() {
-            sizes.resize(l + 1, 0);
-        }
-        sizes[l] += 1;
-    }
+    let (labels, sizes) = pieces(mask, width, rows);
     let total: usize = sizes[1..].iter().sum();
     // The largest piece is never a speck.
     let largest = sizes[1..].iter().copied().max().unwrap_or(0);
     let least = ((SPECK_SHARE * total as f64) as usize).clamp(SPECK_PIXELS, 4 * SPECK_PIXELS).min(largest);
-    let kept: Vec<u8> = mask[..width * rows]
-        .iter()
-        .zip(labels.pixels())
-        .map(|(&m, l)| if m == PLANT && sizes[l[0] as usize] >= least { PLANT } else { 0 })
-        .collect();
+    let kept: Vec<u8> = labels.iter().map(|&l| if l != 0 && sizes[l as usize] >= least { PLANT } else { 0 }).collect();
     let mask = &kept[..];
     let row_has_plant = |y: usize| mask[y * width..(y + 1) * width].contains(&PLANT);
     let top = (0..rows).find(|&y| row_has_plant(y))?;

@@ -45,6 +45,25 @@ fn combine(dst: &mut [u8], src: &[u8], op: impl Fn(u8, u8) -> u8) {
     }
 }
 
+/// The 8-connected pieces of `mask`'s plant pixels (`width` x `height`): per pixel its piece's
+/// label (0 off the plant), and per label its size in pixels (`sizes[0]` counts the rest).
+pub fn pieces(mask: &[u8], width: usize, height: usize) -> (Vec<u32>, Vec<usize>) {
+    let Some(image) = image::GrayImage::from_raw(width as u32, height as u32, mask[..width * height].to_vec()) else {
+        return (vec![0; width * height], vec![width * height]);
+    };
+    let labels: Vec<u32> = imageproc::region_labelling::connected_components(
+        &image,
+        imageproc::region_labelling::Connectivity::Eight,
+        image::Luma([0u8]),
+    )
+    .into_raw();
+    let mut sizes = vec![0usize; labels.iter().copied().max().unwrap_or(0) as usize + 1];
+    for &l in &labels {
+        sizes[l as usize] += 1;
+    }
+    (labels, sizes)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

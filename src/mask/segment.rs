@@ -16,13 +16,13 @@
 //!   rather than covering everywhere it has been.
 //!
 //! Still vegetation (a hedge, a tree line) looks like plant to the colour test, and is told
-//! apart: vegetation colour counts only within
-//!   [`REACH`] of the plant's own motion (the moving pixels, each kept only with at least
-//!   [`SUPPORT`] moving neighbours, so that lone noisy pixels do not count), or within a
-//!   vegetation-coloured region at least [`MOVING_SHARE`] of which moves (a canopy swaying in
-//!   places); what never moves beyond the noise is scenery, whatever its colour. (A moving
-//!   shadow still passes the motion test: told apart by its kept chromaticity, it took pale
-//!   foliage moving over foliage in real footage, tree.avi, for shadow too.)
+//! apart: vegetation colour counts only within [`REACH`] of the plant's own motion (the moving
+//! pixels, each kept only with at least [`SUPPORT`] moving neighbours, so that lone noisy pixels
+//! do not count), or within a vegetation-coloured region at least [`MOVING_SHARE`] of which
+//! moves (a canopy swaying in places); what never moves beyond the noise is scenery, whatever
+//! its colour. A moving shadow still passes the motion test (told apart by its kept
+//! chromaticity, it took pale foliage moving over foliage in real footage, tree.avi, for shadow
+//! too).
 //!
 //! In: the clip. Out: a [`Segmentation`], whose [`Segmentation::classify`] makes each frame's
 //! mask.
@@ -44,6 +44,8 @@ pub const SUPPORT: usize = 3;
 /// How far from the plant's motion vegetation colour still counts as plant, as a share of the
 /// picture's diagonal.
 pub const REACH: f32 = 1.0 / 60.0;
+/// The least share of a vegetation-coloured region's pixels that move for it to be plant.
+pub const MOVING_SHARE: f64 = 0.01;
 
 /// The segmentation fitted to one clip.
 #[derive(Debug, Clone, PartialEq)]
@@ -165,29 +167,14 @@ pub fn fit_segmentation(clip: &Clip) -> Result<Segmentation> {
 /// places is plant throughout; a hedge that never moves is not.
 fn moving_green_regions(green: &[bool], moving: &[bool], width: usize, height: usize) -> Vec<bool> {
     let raw: Vec<u8> = green.iter().map(|&g| if g { PLANT } else { 0 }).collect();
-    let Some(image) = image::GrayImage::from_raw(width as u32, height as u32, raw) else {
-        return vec![false; green.len()];
-    };
-    let labels = imageproc::region_labelling::connected_components(
-        &image,
-        imageproc::region_labelling::Connectivity::Eight,
-        image::Luma([0u8]),
-    );
-    let mut counts: Vec<(usize, usize)> = vec![(0, 0)];
-    for (l, &m) in labels.pixels().zip(moving) {
-        let l = l[0] as usize;
-        if l >= counts.len() {
-            counts.resize(l + 1, (0, 0));
-        }
-        counts[l].0 += 1;
-        counts[l].1 += m as usize;
+    let (labels, sizes) = crate::mask::pieces(&raw, width, height);
+    let mut moved = vec![0usize; sizes.len()];
+    for (&l, &m) in labels.iter().zip(moving) {
+        moved[l as usize] += m as usize;
     }
-    let moves = |(size, moving): (usize, usize)| moving >= SUPPORT && moving as f64 >= MOVING_SHARE * size as f64;
-    labels.pixels().map(|l| l[0] != 0 && moves(counts[l[0] as usize])).collect()
+    let moves = |l: usize| moved[l] >= SUPPORT && moved[l] as f64 >= MOVING_SHARE * sizes[l] as f64;
+    labels.iter().map(|&l| l != 0 && moves(l as usize)).collect()
 }
-
-/// The least share of a vegetation-coloured region's pixels that move for it to be plant.
-pub const MOVING_SHARE: f64 = 0.01;
 
 /// `moving` keeping only pixels with at least [`SUPPORT`] moving neighbours.
 fn supported(moving: &[bool], width: usize, height: usize) -> Vec<bool> {
