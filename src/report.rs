@@ -268,17 +268,31 @@ fn shares(squared: &[Vec<f64>], motion: f64, sse_one: f64) -> Shares {
     }
 }
 
-/// The least features, and the least share of what one similarity leaves, for a good capture.
+/// The least features for a good capture; below [`POOR_FEATURES`] a capture is poor whatever
+/// its fit.
 pub const GOOD_FEATURES: usize = 50;
-pub const GOOD_BEYOND_ONE: f64 = 0.5;
-/// Below this many features a capture is poor whatever its fit.
 pub const POOR_FEATURES: usize = 20;
+/// The least share of what one rigid similarity leaves that the rig reproduces in a good
+/// capture, and below which it is poor.
+pub const GOOD_BEYOND_ONE: f64 = 0.7;
+pub const POOR_BEYOND_ONE: f64 = 0.6;
+/// Tracking noise, pixels per axis, above which a capture is at best fair.
+pub const NOISY_PX: f64 = 0.2;
 
-/// The grade of a capture: poor when the rig does worse than one rigid similarity or rests
-/// on fewer than [`POOR_FEATURES`] features; good when it explains at least
-/// [`GOOD_BEYOND_ONE`] of what one similarity leaves, on at least [`GOOD_FEATURES`] features;
-/// fair between. Returns it with the concerns behind it.
-pub fn grade(used: usize, rig: &Shares) -> (Grade, Vec<String>) {
+/// The grade of a capture, calibrated on shots with exact truth (`tools/bench_grade.py`:
+/// synthetic shots far from the default and as filmed, and photoreal renders of plants windcap
+/// did not model), where "good" means tracking within 0.5 px at the median and 1.5 px at p90,
+/// the features on the plant, the cut's groups the true branches (ARI 0.7 or more) and the
+/// replica reproducing 70% of the non-rigid motion.
+///
+/// Poor when the rig rests on fewer than [`POOR_FEATURES`] features or reproduces less than
+/// [`POOR_BEYOND_ONE`] of what one rigid similarity per frame leaves: on those shots the groups
+/// were not the plant's branches and the tracks did not follow single surfaces. Good when it
+/// reproduces [`GOOD_BEYOND_ONE`] or more, on [`GOOD_FEATURES`] features or more, with the
+/// tracks' noise within [`NOISY_PX`] (noisier tracks, as compressed or blurred footage gives,
+/// erred beyond 1.5 px at p90). Fair between. `noise_px` is the tracks' measured noise. Returns
+/// the grade with the concerns behind it.
+pub fn grade(used: usize, rig: &Shares, noise_px: f64) -> (Grade, Vec<String>) {
     let mut concerns = Vec::new();
     let beyond = rig.beyond_one_similarity.unwrap_or(1.0);
     if used < POOR_FEATURES {
@@ -286,10 +300,13 @@ pub fn grade(used: usize, rig: &Shares) -> (Grade, Vec<String>) {
     } else if used < GOOD_FEATURES {
         concerns.push(format!("{used} features carry the rig (a good capture has {GOOD_FEATURES} or more)"));
     }
-    if beyond < 0.0 {
+    if beyond < POOR_BEYOND_ONE {
         concerns.push(format!(
-            "the rig reproduces the motion worse than one rigid similarity per frame ({:.0}% of what it leaves)",
-            100.0 * beyond
+            "the rig reproduces only {:.0}% of the motion one rigid similarity per frame leaves (a good capture, {:.0}% or more): \
+             the groups are unlikely to be the plant's branches, or the tracks to follow single leaves; \
+             fewer, larger leaves in view, a higher resolution or a plate may help",
+            100.0 * beyond,
+            100.0 * GOOD_BEYOND_ONE
         ));
     } else if beyond < GOOD_BEYOND_ONE {
         concerns.push(format!(
@@ -298,7 +315,13 @@ pub fn grade(used: usize, rig: &Shares) -> (Grade, Vec<String>) {
             100.0 * GOOD_BEYOND_ONE
         ));
     }
-    let g = if used < POOR_FEATURES || beyond < 0.0 {
+    if noise_px > NOISY_PX {
+        concerns.push(format!(
+            "the tracks are noisy ({noise_px:.2} px per axis; a clean capture, {NOISY_PX} px or less): \
+             compression, blur or grain may put the tracking off by pixels"
+        ));
+    }
+    let g = if used < POOR_FEATURES || beyond < POOR_BEYOND_ONE {
         Grade::Poor
     } else if concerns.is_empty() {
         Grade::Good
@@ -369,7 +392,7 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
         })
         .collect();
     let used = hierarchy.features.len();
-    let (grade, concerns) = grade(used, &fidelity.rig);
+    let (grade, concerns) = grade(used, &fidelity.rig, tracks.noise_px);
     let complete = m.complete;
     let measured = m.ids.len();
     Report {

@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 import pytest
 
+from bench_grade import truth_grade
 from bench_photoreal import score
 from photoreal_truth import SCENERY, Shot, check
 
@@ -77,6 +78,17 @@ def test_tracking_follows_the_exact_points_no_worse_than_plain_lk(extracted):
     assert s["track_p90"] <= 1.1 * s["lk_p90"], s
     # Closer to the exact points than standing still would be.
     assert s["track_median"] < s["motion_median"], s
+
+
+def test_the_report_grades_the_shot_poor_as_its_truth_does_and_says_why(extracted):
+    # The truth: tracking 1.2 / 2.9 px, an automatic cut of ARI about 0.2 against the true
+    # branches. Before its calibration the report called this capture fair.
+    s = score(SHOT, extracted)
+    truth, missed = truth_grade(dict(s, ari=s["cut_ari"]))
+    assert truth == "poor" and "ARI" in missed, (truth, missed, s)
+    report = json.loads((extracted / "report.json").read_text())
+    assert report["grade"] == "poor", report["concerns"]
+    assert any("reproduces only" in c for c in report["concerns"]), report["concerns"]
 
 
 @pytest.mark.skipif(os.environ.get("WINDCAP_BLENDER_TESTS") != "1",

@@ -115,3 +115,14 @@ def check_fidelity(out):
     assert f["group_similarity"]["beyond_one_similarity"] == pytest.approx(1 - sse_groups / sse_one, abs=1e-6)
     # The best rig with these groups does at least as well as one similarity for all.
     assert f["group_similarity"]["beyond_one_similarity"] >= 0
+
+
+def test_the_grade_agrees_with_the_default_shots_truth(default_synth, default_extract):
+    # tools/bench_grade.py's truth grade: tracking against the shot's exact leaf motion, the
+    # features on the plant, the automatic cut's ARI against the true branches, the replica.
+    from bench_grade import synth_truth, truth_grade
+
+    truth = synth_truth(default_synth, default_extract)
+    assert truth_grade(truth) == ("good", []), truth
+    report = json.loads((default_extract / "report.json").read_text())
+    assert report["grade"] == "good", report["concerns"]
