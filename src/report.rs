@@ -275,7 +275,7 @@ pub const POOR_FEATURES: usize = 20;
 /// The least share of what one rigid similarity leaves that the rig reproduces in a good
 /// capture, and below which it is poor.
 pub const GOOD_BEYOND_ONE: f64 = 0.7;
-pub const POOR_BEYOND_ONE: f64 = 0.6;
+pub const POOR_BEYOND_ONE: f64 = 0.65;
 /// Tracking noise, pixels per axis, above which a capture is at best fair.
 pub const NOISY_PX: f64 = 0.2;
 

@@ -8,7 +8,7 @@ Shots: synthetic ones far from the default (`windcap synth`: tools/bench_rig.py'
 to 14 branches, sparse to dense leaves, light to strong wind, splits toward the camera; and as
 filmed: shake, flicker, scenery, H.264, motion blur), and the photoreal sweep
 (tools/bench_photoreal.py, Blender Cycles renders of ez-tree plants; rendered into its cache
-when missing, which takes a while). `windcap extract` runs on each with its defaults, no plate.
+when missing, which takes a while) with the tests' kept small shot. `windcap extract` runs on each with its defaults, no plate.
 
 The truth grade follows issue 28's targets: **good** when the tracking error against the exact
 point is at most 0.5 px at the median and 1.5 px at p90, at least 98% of the rigged features
@@ -146,6 +146,17 @@ def main():
         s["on_plant"] = photoreal_near_plant(shot, work, bench_photoreal.SWEEP[name].get("scale", 1.0))
         rows[name] = (s, json.loads((work / "report.json").read_text()))
         show(name, *rows[name])
+    # The tests' kept small shot (tests/data/photoreal/bush-small).
+    small = ROOT / "tests" / "data" / "photoreal" / "bush-small"
+    if "photoreal" in sets and wanted("bush-small"):
+        work = args.out / "bush-small-extract"
+        run(args.windcap, "extract", small / "frames", "--out", work)
+        s = bench_photoreal.score(small, work)
+        s["ari"] = s.pop("cut_ari")
+        s["on_plant_exact"] = s["on_plant"]
+        s["on_plant"] = photoreal_near_plant(small, work, 1.0)
+        rows["bush-small"] = (s, json.loads((work / "report.json").read_text()))
+        show("bush-small", *rows["bush-small"])
     agree = [truth_grade(t)[0] == r["grade"] for t, r in rows.values()]
     print(f"grade agrees with the truth on {sum(agree)} of {len(agree)} shots ({100 * np.mean(agree):.0f}%)")
     if args.json:
