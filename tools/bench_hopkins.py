@@ -1,0 +1,157 @@
+"""Benchmark: grouping tracks by their motion on the field's benchmark, Hopkins 155 (Tron and
+Vidal, CVPR 2007; `../shared/data/hopkins155.npz`, 156 sequences with `dancing`).
+
+    .venv/bin/python tools/bench_hopkins.py [--windcap PATH] [--data FILE] [--distance D ...]
+        [--linkage L] [--only NAME ...] [--out DIR] [--prototype]
+
+Each sequence is written as windcap's `tracks.json` (every point tracked in every frame, the
+image's size from the points' extent) and grouped by `windcap cluster --groups K` with the
+true number of motions, for each `--distance`. The benchmark's measure is the
+misclassification rate: the share of points in the wrong group under the best one-to-one
+matching of groups to motions (scipy's linear_sum_assignment). Printed per category
+(checkerboard, traffic, articulated and non-rigid, as the data's README sorts them), mean and
+median, beside the published figures of LSA (Yan and Pollefeys 2006) and SSC (Elhamifar and
+Vidal 2013).
+
+`--prototype` also groups each sequence by a numpy prototype of the subspace-aware affinity
+issue 29 asks for, to be built into windcap: least-squares self-expression (Lu et al. 2012,
+`C = (X^T X + lambda I)^-1 X^T X` over the unit-length trajectories, affinity `|C| + |C^T|`)
+times `exp(-d / (10 median d))` of windcap's own rigid distance `d` (`--save-distances`), its
+top K eigenvectors of the normalised affinity, row-normalised, grouped by Ward's linkage.
+"""
+
+import argparse
+import json
+import pathlib
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+ARTICULATED = ("arm", "articulated", "head", "people1", "people2", "two_cranes", "dancing", "kanatani")
+# Published mean misclassification over the 155 sequences (Tron and Vidal 2007; Elhamifar and
+# Vidal 2013), percent.
+PUBLISHED = {"LSA": 4.94, "SSC": 2.18}
+
+
+def category(name):
+    if name[0].isdigit():
+        return "checkerboard"
+    if name.startswith(ARTICULATED):
+        return "articulated"
+    return "traffic"
+
+
+def misclassification(truth, labels):
+    """The share of points in the wrong group under the best one-to-one matching."""
+    t = np.unique(truth, return_inverse=True)[1]
+    g = np.unique(labels, return_inverse=True)[1]
+    table = np.zeros((g.max() + 1, t.max() + 1))
+    np.add.at(table, (g, t), 1)
+    rows, cols = linear_sum_assignment(-table)
+    return 1.0 - table[rows, cols].sum() / len(truth)
+
+
+def tracks_json(xy):
+    """windcap's tracks.json of points x frames x 2 pixel positions, all tracked throughout."""
+    n, frames, _ = xy.shape
+    lo = xy.reshape(-1, 2).min(0)
+    pts = xy - np.minimum(lo, 0.0)
+    w, h = (int(np.ceil(v)) + 2 for v in pts.reshape(-1, 2).max(0))
+    return {
+        "format": "windcap-tracks", "version": 1, "width": w, "height": h, "fps": 25.0, "first_frame": 0,
+        "frames": frames, "requested": n, "candidates": n, "complete": n,
+        "losses": {"matching": 0, "forward_backward": 0, "residual": 0, "background": 0},
+        "plant_extent": [None] * frames,
+        "features": [{"id": i, "positions": pts[i].astype(float).tolist()} for i in range(n)],
+    }
+
+
+LAMBDA = 1e-5
+RIGID_SCALE = 10.0
+
+
+def prototype(xy, rigid, k):
+    """The prototype's K groups of the trajectories `xy` (points x frames x 2), `rigid` the
+    square matrix of windcap's rigid distances."""
+    from scipy.cluster.hierarchy import fcluster, linkage
+
+    n, frames, _ = xy.shape
+    x = xy.transpose(1, 2, 0).reshape(2 * frames, n)
+    x = x / (np.linalg.norm(x, axis=0, keepdims=True) + 1e-12)
+    g = x.T @ x
+    c = np.linalg.solve(g + LAMBDA * np.eye(n), g)
+    np.fill_diagonal(c, 0.0)
+    a = np.abs(c) + np.abs(c.T)
+    a = a / a.max() * np.exp(-rigid / (RIGID_SCALE * np.median(rigid[rigid > 0])))
+    np.fill_diagonal(a, 0.0)
+    degree = a.sum(1) + 1e-12
+    _, v = np.linalg.eigh(a / np.sqrt(degree[:, None] * degree[None]))
+    e = v[:, -k:]
+    e /= np.linalg.norm(e, axis=1, keepdims=True) + 1e-12
+    return fcluster(linkage(e, "ward"), k, "maxclust")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--windcap", default=str(ROOT / "target" / "release" / "windcap"))
+    ap.add_argument("--data", type=pathlib.Path, default=ROOT.parent / "shared" / "data" / "hopkins155.npz")
+    ap.add_argument("--distance", nargs="*", default=["rigid"])
+    ap.add_argument("--linkage", default="ward")
+    ap.add_argument("--only", nargs="*")
+    ap.add_argument("--out", type=pathlib.Path)
+    ap.add_argument("--prototype", action="store_true", help="also the numpy prototype of a subspace-aware affinity")
+    args = ap.parse_args()
+    d = np.load(args.data)
+    names = [str(n) for n in d["names"]]
+    if args.only:
+        names = [n for n in names if n in args.only]
+    out = args.out or pathlib.Path(tempfile.mkdtemp())
+    errors = {dist: {} for dist in args.distance}
+    if args.prototype:
+        errors["prototype"] = {}
+    for name in names:
+        xy, s = d["x_" + name].astype(np.float64), d["s_" + name]
+        k = len(np.unique(s))
+        work = out / name
+        work.mkdir(parents=True, exist_ok=True)
+        (work / "tracks.json").write_text(json.dumps(tracks_json(xy)))
+        row = []
+        for dist in args.distance:
+            run = subprocess.run([args.windcap, "cluster", str(work / "tracks.json"), "--out", str(work / dist),
+                                  "--groups", str(k), "--distance", dist, "--linkage", args.linkage,
+                                  "--min-groups", "2"], capture_output=True, text=True)
+            if run.returncode != 0:
+                sys.exit(f"{name}: windcap cluster --distance {dist} failed: {run.stderr.strip()}")
+            labels = np.array(json.loads((work / dist / "hierarchy.json").read_text())["terminal_labels"])
+            errors[dist][name] = misclassification(s, labels)
+            row.append(f"{dist} {100 * errors[dist][name]:5.1f}%")
+        if args.prototype:
+            from scipy.spatial.distance import squareform
+
+            saved = work / "rigid.f64"
+            subprocess.run([args.windcap, "cluster", str(work / "tracks.json"), "--out", str(work / "for-prototype"),
+                            "--groups", str(k), "--min-groups", "2", "--save-distances", str(saved)], check=True,
+                           capture_output=True)
+            labels = prototype(xy, squareform(np.fromfile(saved, "<f8")), k)
+            errors["prototype"][name] = misclassification(s, labels)
+            row.append(f"prototype {100 * errors['prototype'][name]:5.1f}%")
+        print(f"{name:>24} ({category(name)}, {k} motions, {len(s)} points): " + ", ".join(row), flush=True)
+    print()
+    print("| distance | all, mean | all, median | checkerboard | traffic | articulated |")
+    print("|---|---|---|---|---|---|")
+    for dist, e in errors.items():
+        cell = lambda c: np.mean([v for n, v in e.items() if c is None or category(n) == c])  # noqa: E731
+        counts = {c: sum(category(n) == c for n in e) for c in ("checkerboard", "traffic", "articulated")}
+        label = "numpy prototype (not in windcap yet)" if dist == "prototype" else f"windcap `{dist}`"
+        print(f"| {label} | {100 * cell(None):.2f}% | {100 * np.median(list(e.values())):.2f}% | "
+              + " | ".join(f"{100 * cell(c):.2f}% ({counts[c]})" for c in counts) + " |")
+    for method, v in PUBLISHED.items():
+        print(f"| {method}, as published | {v:.2f}% | | | | |")
+
+
+if __name__ == "__main__":
+    main()
