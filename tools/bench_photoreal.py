@@ -3,7 +3,7 @@ plants windcap did not model, rendered by Blender Cycles.
 
     .venv/bin/python tools/bench_photoreal.py [--windcap PATH] [--cache DIR] [--only NAME ...]
         [--render-only] [--extract "OPTIONS"] [--tag SUFFIX]
-    .venv/bin/python tools/bench_photoreal.py --small tests/data/photoreal/bush-small
+    .venv/bin/python tools/bench_photoreal.py --small tests/data/photoreal/bush-small (or oak-small)
 
 Each shot of SWEEP is rendered once into the cache (default target/photoreal/, keyed by its
 parameters and tools/photoreal.py's VERSION), H.264 and smaller shots are made from a
@@ -48,10 +48,16 @@ SWEEP = {
     "bush-moderate-320": {"from": "bush-moderate", "scale": 2 / 3},
 }
 FRAMES = 72
-# The shot the tests keep (tests/data/photoreal/bush-small): small and quick, JPEG frames, a
-# share of the leaves.
-SMALL = {"plant": ("Bush 1", 7), "args": {"wind": 3.0, "seed": 5, "frames": 24, "width": 240, "height": 180,
-                                          "samples": 8, "leaf-share": 0.4, "format": "jpeg"}}
+# The shots the tests keep (tests/data/photoreal/NAME): small and quick, JPEG frames, a share of
+# the leaves. The bush in strong wind; the oak, whose bare trunk shows, in a moderate one.
+SMALL = {
+    "bush-small": {"plant": ("Bush 1", 7), "args": {"wind": 3.0, "seed": 5, "frames": 24, "width": 240, "height": 180,
+                                                   "samples": 8, "leaf-share": 0.4, "format": "jpeg"}},
+    "oak-small": {"plant": ("Oak Medium", 7), "args": {"wind": 1.0, "seed": 6, "frames": 24, "width": 240,
+                                                      "height": 180, "samples": 8, "leaf-share": 0.3,
+                                                      "format": "jpeg", "height-m": 2.4, "distance": 5.5,
+                                                      "sun-elevation": 25}},
+}
 
 
 def plant_dir(cache, preset, seed):
@@ -71,17 +77,19 @@ def key(spec):
 
 
 def render_small(cache, out):
-    """Renders the tests' shot into `out`, recording the plant's ez-tree preset and seed."""
-    plant = plant_dir(cache, *SMALL["plant"])
+    """Renders the tests' shot named as `out`'s folder (a key of SMALL) into `out`, recording the
+    plant's ez-tree preset and seed."""
+    spec = SMALL[out.name]
+    plant = plant_dir(cache, *spec["plant"])
     cmd = [str(ROOT / ".venv-blender" / "bin" / "python"), str(HERE / "photoreal.py"), str(plant), str(out)]
-    for k, v in SMALL["args"].items():
+    for k, v in spec["args"].items():
         cmd += [f"--{k}", str(v)]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     meta = json.loads((out / "truth.json").read_text())
-    meta["ez_tree"] = [SMALL["plant"][0], str(SMALL["plant"][1])]
+    meta["ez_tree"] = [spec["plant"][0], str(spec["plant"][1])]
     meta["parameters"]["plant"] = "PLANT"
     meta["parameters"]["out"] = "OUT"
-    meta["command"] = "tools/bench_photoreal.py --small " + "tests/data/photoreal/bush-small"
+    meta["command"] = "tools/bench_photoreal.py --small " + "tests/data/photoreal/" + out.name
     (out / "truth.json").write_text(json.dumps(meta, indent=1) + "\n")
 
 

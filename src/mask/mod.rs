@@ -139,7 +139,16 @@ impl Masker {
             Masker::MatteSequence(matte) => matte_mask(&matte.read_frame(frame.index)?),
             Masker::MatteStill(mask) => mask.clone(),
         };
-        Ok(if clean_radius > 0 { clean_mask(&mask, frame.width, frame.height, clean_radius) } else { mask })
+        let mut mask = if clean_radius > 0 { clean_mask(&mask, frame.width, frame.height, clean_radius) } else { mask };
+        // The bare trunk is found as a thin bar: cleaning would open it away.
+        if let Masker::Segment(s) = self {
+            for (m, &t) in mask.iter_mut().zip(&s.trunk) {
+                if t {
+                    *m = PLANT;
+                }
+            }
+        }
+        Ok(mask)
     }
 
     /// Where `frame` may show the plant, for keeping camera references off it: the plant mask,

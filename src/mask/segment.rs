@@ -24,6 +24,16 @@
 //! chromaticity, it took pale foliage moving over foliage in real footage, tree.avi, for shadow
 //! too).
 //!
+//! The bare trunk neither moves nor need be green: it is found as the still, thin structure
+//! that carries the moving crown to the ground ([`find_trunk`]). From under the crown's lowest
+//! moving rows, a bar of the median image (two edges [`TRUNK_MIN_HALF`] to [`TRUNK_MAX_HALF`]
+//! pixels either side of its centre, apart from the bar's mean by the same sign, the weaker by
+//! twice the bar's own mean deviation and [`TRUNK_CONTRAST`] sigmas of the median's noise) is
+//! followed down row by row, its centre moving at most a pixel a row, across short stretches
+//! where it fades; where it ends is the trunk's foot. Found over at least [`TRUNK_MIN_ROWS`]
+//! rows, the bar is plant in every frame (added after the mask's cleaning, which would open a
+//! thin trunk away), and the plant's base, its lowest point, is the foot.
+//!
 //! In: the clip. Out: a [`Segmentation`], whose [`Segmentation::classify`] makes each frame's
 //! mask.
 
@@ -46,6 +56,13 @@ pub const SUPPORT: usize = 3;
 pub const REACH: f32 = 1.0 / 60.0;
 /// The least share of a vegetation-coloured region's pixels that move for it to be plant.
 pub const MOVING_SHARE: f64 = 0.01;
+/// The trunk's half-width range, pixels, from its centre to the edge pixels beside it.
+pub const TRUNK_MIN_HALF: usize = 1;
+pub const TRUNK_MAX_HALF: usize = 6;
+/// How many noise sigmas each of the trunk's edges stands out by.
+pub const TRUNK_CONTRAST: f32 = 6.0;
+/// The fewest rows a trunk is followed over to count.
+pub const TRUNK_MIN_ROWS: usize = 6;
 
 /// The segmentation fitted to one clip.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,6 +81,8 @@ pub struct Segmentation {
     /// Per pixel, whether it lies within [`REACH`] of the plant's motion or in a moving
     /// vegetation-coloured region.
     pub near_motion: Vec<bool>,
+    /// Per pixel, whether it is on the bare trunk under the crown ([`find_trunk`]).
+    pub trunk: Vec<bool>,
 }
 
 fn excess_green(p: &[f32]) -> f32 {
@@ -159,7 +178,110 @@ pub fn fit_segmentation(clip: &Clip) -> Result<Segmentation> {
     let dilated = crate::mask::dilate(&motion, width, height, reach);
     let moving_regions = moving_green_regions(&ever_green, &moving, width, height);
     let near_motion = dilated.iter().zip(&moving_regions).map(|(&m, &region)| m == PLANT || region).collect();
-    Ok(Segmentation { width, height, green_threshold, noise_sigma, moving, median_luminance, near_motion })
+    let trunk = find_trunk(&median_luminance, &moving, width, height, noise_sigma, lum.len());
+    Ok(Segmentation { width, height, green_threshold, noise_sigma, moving, median_luminance, near_motion, trunk })
+}
+
+/// The bare trunk's pixels in the clip's median luminance `median` (`width` x `height`, over
+/// `frames` frames whose noise is `noise_sigma`): the
+/// still bar followed down from under the lowest rows of the crown's motion (`moving`) to
+/// where it ends, as the module's doc says; none where no such bar is found.
+pub fn find_trunk(
+    median: &[f32],
+    moving: &[bool],
+    width: usize,
+    height: usize,
+    noise_sigma: f32,
+    frames: usize,
+) -> Vec<bool> {
+    let mut trunk = vec![false; width * height];
+    let at = |x: usize, y: usize| median[y * width + x];
+    // The crown: the largest piece of motion, its leaves joined across a few pixels (a moving
+    // shadow on the ground is a piece of its own).
+    let motion: Vec<u8> = moving.iter().map(|&m| if m { PLANT } else { 0 }).collect();
+    let joined = crate::mask::dilate(&motion, width, height, 2);
+    let (labels, sizes) = crate::mask::pieces(&joined, width, height);
+    let Some(largest) = (1..sizes.len()).max_by_key(|&l| sizes[l]) else { return trunk };
+    let crown: Vec<bool> = labels.iter().zip(moving).map(|(&l, &m)| m && l as usize == largest).collect();
+    let row_moving = |y: usize| crown[y * width..(y + 1) * width].iter().filter(|&&m| m).count();
+    let widest = (0..height).map(row_moving).max().unwrap_or(0);
+    if widest < 3 {
+        return trunk;
+    }
+    // The crown's bottom: the lowest row still holding a twentieth of its widest row's motion.
+    let least = (widest / 20).max(3);
+    let Some(bottom) = (0..height).rev().find(|&y| row_moving(y) >= least) else { return trunk };
+    // Where the crown's lowest rows move, the trunk may leave it.
+    let band = bottom.saturating_sub(height / 10)..=bottom;
+    let columns: Vec<usize> = band
+        .clone()
+        .flat_map(|y| (0..width).map(move |x| (x, y)))
+        .filter(|&(x, y)| crown[y * width + x])
+        .map(|(x, _)| x)
+        .collect();
+    let (Some(&left), Some(&right)) = (columns.iter().min(), columns.iter().max()) else { return trunk };
+    // A bar at centre x, row y, half-width h: both edge pixels apart from the bar's mean by the
+    // same sign, the weaker edge's contrast at least twice the bar's own mean deviation.
+    let bar = |x: usize, y: usize, h: usize| -> Option<f32> {
+        if x < h + 1 || x + h + 1 >= width {
+            return None;
+        }
+        let inside: Vec<f32> = (x + 1 - h..x + h).map(|u| at(u, y)).collect();
+        let mean = inside.iter().sum::<f32>() / inside.len() as f32;
+        let deviation = inside.iter().map(|v| (v - mean).abs()).sum::<f32>() / inside.len() as f32;
+        let (l, r) = (at(x - h - 1, y) - mean, at(x + h + 1, y) - mean);
+        let weaker = l.abs().min(r.abs());
+        (l.signum() == r.signum() && weaker >= 2.0 * deviation).then_some(weaker)
+    };
+    let strength = |x: usize, y: usize| -> (f32, usize) {
+        (TRUNK_MIN_HALF..=TRUNK_MAX_HALF)
+            .filter_map(|h| bar(x, y, h).map(|s| (s, h)))
+            .fold((f32::NEG_INFINITY, 0), |a, b| if b.0 > a.0 { b } else { a })
+    };
+    // The median of n frames' noise has about 1.25 sigma / sqrt(n).
+    let needed = TRUNK_CONTRAST * noise_sigma * 1.25 / (frames as f32).sqrt();
+    // The first row below the crown: the strongest bar among the crown's lowest columns.
+    let start = bottom + 1;
+    if start >= height {
+        return trunk;
+    }
+    let (mut x, mut best) = (0, f32::NEG_INFINITY);
+    for c in left..=right {
+        let (s, _) = strength(c, start);
+        if s > best {
+            (x, best) = (c, s);
+        }
+    }
+    if best < needed {
+        return trunk;
+    }
+    let mut rows: Vec<(usize, usize, usize)> = Vec::new();
+    let mut misses = 0;
+    for y in start..height {
+        let candidates = x.saturating_sub(1)..=(x + 1).min(width - 1);
+        let (c, (s, h)) = candidates
+            .map(|c| (c, strength(c, y)))
+            .fold((x, (f32::NEG_INFINITY, 0)), |a, b| if b.1.0 > a.1.0 { b } else { a });
+        if s >= needed {
+            rows.push((y, c, h));
+            x = c;
+            misses = 0;
+        } else {
+            misses += 1;
+            if misses > (height / 30).max(2) {
+                break;
+            }
+        }
+    }
+    if rows.len() < TRUNK_MIN_ROWS {
+        return trunk;
+    }
+    for &(y, c, h) in &rows {
+        for u in c + 1 - h..c + h {
+            trunk[y * width + u] = true;
+        }
+    }
+    trunk
 }
 
 /// The pixels of the vegetation-coloured regions (8-connected in `green`) that move: at least
@@ -243,5 +365,45 @@ mod tests {
         // One population: no split worth the name.
         let (_, flat) = otsu(&[0.2f32; 50]);
         assert!(flat < MIN_SEPARATION);
+    }
+
+    /// A 60 x 80 median image: grey ground, a dark bar 5 px wide at x = 30 from row 41 to
+    /// `foot`, and a crown of motion over rows 10 to 40, 20 to 40 wide.
+    fn scene(foot: usize, bar_x: usize) -> (Vec<f32>, Vec<bool>, usize, usize) {
+        let (w, h) = (60, 80);
+        let mut median = vec![0.5f32; w * h];
+        let mut moving = vec![false; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                // A little texture, as the ground has.
+                median[y * w + x] += 0.004 * (((x * 7 + y * 13) % 5) as f32 - 2.0);
+                if (10..=40).contains(&y) && (20..=40).contains(&x) {
+                    moving[y * w + x] = true;
+                }
+                if (41..=foot).contains(&y) && x.abs_diff(bar_x) <= 2 {
+                    median[y * w + x] = 0.3;
+                }
+            }
+        }
+        (median, moving, w, h)
+    }
+
+    #[test]
+    fn the_bare_trunk_under_the_crown_is_followed_to_its_foot() {
+        let (median, moving, w, h) = scene(70, 30);
+        let trunk = find_trunk(&median, &moving, w, h, 0.01, 31);
+        let rows: Vec<usize> = (0..h).filter(|&y| (0..w).any(|x| trunk[y * w + x])).collect();
+        assert_eq!((rows.first(), rows.last()), (Some(&41), Some(&70)), "{rows:?}");
+        // Only the bar's own pixels.
+        assert!((0..w * h).all(|i| !trunk[i] || ((i % w).abs_diff(30) <= 2 && (41..=70).contains(&(i / w)))));
+    }
+
+    #[test]
+    fn no_bar_or_one_away_from_the_crown_is_no_trunk() {
+        let (median, moving, w, h) = scene(40, 30);
+        assert!(find_trunk(&median, &moving, w, h, 0.01, 31).iter().all(|&t| !t));
+        // A post beside the plant, not under its crown.
+        let (median, moving, w, h) = scene(70, 52);
+        assert!(find_trunk(&median, &moving, w, h, 0.01, 31).iter().all(|&t| !t));
     }
 }

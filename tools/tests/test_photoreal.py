@@ -2,7 +2,7 @@
 @dgreenheck/ez-tree) in turbulent wind, rendered by Blender Cycles with sun, shadows, scenery
 (soil, stones, a wall, a static green tree line), depth of field, render noise and JPEG frames
 (tools/photoreal.py; the shot is kept in tests/data/photoreal/bush-small, made by the command
-in its truth.json). Scored against the shot's exact truth (tools/photoreal_truth.py: the
+in its truth.json), and an oak of the same kind whose bare trunk shows (oak-small). Scored against the shot's exact truth (tools/photoreal_truth.py: the
 pinhole ray through a feature's first pixel, carried by the object it hits), and OpenCV's
 plain pyramidal LK from the same start points.
 
@@ -24,6 +24,8 @@ from photoreal_truth import SCENERY, Shot, check
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SHOT = ROOT / "tests" / "data" / "photoreal" / "bush-small"
+# An oak whose bare trunk shows under its crown (the same kind of shot, moderate wind).
+OAK = ROOT / "tests" / "data" / "photoreal" / "oak-small"
 
 
 @pytest.fixture(scope="module")
@@ -89,6 +91,16 @@ def test_the_report_grades_the_shot_poor_as_its_truth_does_and_says_why(extracte
     report = json.loads((extracted / "report.json").read_text())
     assert report["grade"] == "poor", report["concerns"]
     assert any("reproduces only" in c for c in report["concerns"]), report["concerns"]
+
+
+def test_the_base_is_the_bare_trunks_foot(windcap, tmp_path):
+    # The trunk neither moves nor is green; the crown above it does both. Before the trunk was
+    # followed, the base sat on the crown's lowest leaves, 39 px above the foot.
+    shot = Shot(OAK)
+    windcap("extract", OAK / "frames", "--out", tmp_path / "extract")
+    base = np.array(json.loads((tmp_path / "extract" / "skeleton.json").read_text())["base_px"])
+    foot = shot.pixels(shot.base[None], 0)[0]
+    assert np.linalg.norm(base - foot) <= 5.0, (base, foot)
 
 
 @pytest.mark.skipif(os.environ.get("WINDCAP_BLENDER_TESTS") != "1",
