@@ -59,7 +59,7 @@ pub const MOVING_SHARE: f64 = 0.01;
 /// The trunk's half-width range, pixels, from its centre to the edge pixels beside it.
 pub const TRUNK_MIN_HALF: usize = 1;
 pub const TRUNK_MAX_HALF: usize = 6;
-/// How many noise sigmas each of the trunk's edges stands out by.
+/// How many sigmas of the median image's noise the trunk's weaker edge stands out by.
 pub const TRUNK_CONTRAST: f32 = 6.0;
 /// The fewest rows a trunk is followed over to count.
 pub const TRUNK_MIN_ROWS: usize = 6;
@@ -182,10 +182,10 @@ pub fn fit_segmentation(clip: &Clip) -> Result<Segmentation> {
     Ok(Segmentation { width, height, green_threshold, noise_sigma, moving, median_luminance, near_motion, trunk })
 }
 
-/// The bare trunk's pixels in the clip's median luminance `median` (`width` x `height`, over
-/// `frames` frames whose noise is `noise_sigma`): the
-/// still bar followed down from under the lowest rows of the crown's motion (`moving`) to
-/// where it ends, as the module's doc says; none where no such bar is found.
+/// The bare trunk's pixels in the clip's median luminance `median` (`width` x `height`, the
+/// median of `frames` frames whose noise is `noise_sigma`): the still bar followed down from
+/// under the lowest rows of the crown's motion (`moving`) to where it ends, as the module's doc
+/// says; none where no such bar is found.
 pub fn find_trunk(
     median: &[f32],
     moving: &[bool],
