@@ -55,7 +55,7 @@ pub const SUPPORT: usize = 3;
 /// picture's diagonal.
 pub const REACH: f32 = 1.0 / 60.0;
 /// The least share of a vegetation-coloured region's pixels that move for it to be plant.
-pub const MOVING_SHARE: f64 = 0.01;
+pub const MOVING_SHARE: f64 = 1.0 / 3.0;
 /// The trunk's half-width range, pixels, from its centre to the edge pixels beside it.
 pub const TRUNK_MIN_HALF: usize = 1;
 pub const TRUNK_MAX_HALF: usize = 6;
