@@ -226,10 +226,11 @@ fn a_matte_is_the_mask_and_a_matte_of_another_size_is_refused() {
     assert!(err.render(windcap::cli::flag).contains("--matte: the matte has 2 frames and the clip 4"), "{err}");
 }
 
-#[test]
-fn without_a_plate_still_vegetation_is_not_the_plant() {
-    // On grey-brown ground (noisy): a green square swaying left and right (the plant), and a
-    // static green band along the top (a hedge).
+/// Masks, without a plate, a 120x90 clip on grey-brown ground (noisy): a green square swaying
+/// left and right over rows `rows` (the plant) and a static green band along the top 12 rows
+/// (a hedge). Returns per frame the hedge pixels masked beyond `margin` columns of the square,
+/// and the share of the square's inner pixels masked.
+fn sway_beside_a_hedge(rows: std::ops::Range<usize>, margin: usize) -> (usize, f64) {
     let dir = tempfile::tempdir().unwrap();
     let (w, h, n) = (120usize, 90usize, 20usize);
     let mut seed = 777u64;
@@ -243,7 +244,7 @@ fn without_a_plate_still_vegetation_is_not_the_plant() {
         for y in 0..h {
             for x in 0..w {
                 let px = plant_x(f);
-                let colour = if (px..px + 16).contains(&x) && (30..50).contains(&y) {
+                let colour = if (px..px + 16).contains(&x) && rows.contains(&y) {
                     [0.15, 0.5, 0.12]
                 } else if y < 12 {
                     [0.1, 0.35, 0.08]
@@ -266,14 +267,30 @@ fn without_a_plate_still_vegetation_is_not_the_plant() {
         for (i, &m) in mask.iter().enumerate() {
             let (x, y) = (i % w, i / w);
             let on = m == 255;
-            if y < 12 {
+            let (left, right) = (plant_x(0).saturating_sub(margin), plant_x(3) + 16 + margin);
+            if y < 12 && !rows.contains(&y) && !(left..right).contains(&x) {
                 hedge += on as usize;
-            } else if (plant_x(f) + 2..plant_x(f) + 14).contains(&x) && (32..48).contains(&y) {
+            } else if (plant_x(f) + 2..plant_x(f) + 14).contains(&x) && (rows.start + 2..rows.end - 2).contains(&y) {
                 plant_px += 1;
                 plant += on as usize;
             }
         }
     }
+    (hedge, plant as f64 / plant_px as f64)
+}
+
+#[test]
+fn without_a_plate_still_vegetation_is_not_the_plant() {
+    let (hedge, plant) = sway_beside_a_hedge(30..50, 0);
     assert_eq!(hedge, 0, "the static hedge is scenery");
-    assert!(plant * 10 >= plant_px * 9, "{plant} of {plant_px} plant pixels found");
+    assert!(plant >= 0.9, "{plant} of the plant's pixels found");
+}
+
+#[test]
+fn without_a_plate_a_hedge_the_plant_sways_against_stays_scenery() {
+    // The square's green touches the hedge's: one vegetation-coloured region, a small share of
+    // which moves. Only the hedge near the plant's motion may come in.
+    let (hedge, plant) = sway_beside_a_hedge(12..32, 4);
+    assert_eq!(hedge, 0, "the static hedge away from the plant is scenery");
+    assert!(plant >= 0.9, "{plant} of the plant's pixels found");
 }
