@@ -2,7 +2,7 @@
 Vidal, CVPR 2007; `../shared/data/hopkins155.npz`, 156 sequences with `dancing`).
 
     .venv/bin/python tools/bench_hopkins.py [--windcap PATH] [--data FILE] [--distance D ...]
-        [--linkage L] [--only NAME ...] [--out DIR] [--prototype]
+        [--linkage L] [--only NAME ...] [--out DIR] [--prototype] [--own-count]
 
 Each sequence is written as windcap's `tracks.json` (every point tracked in every frame, the
 image's size from the points' extent) and grouped by `windcap cluster --groups K` with the
@@ -11,7 +11,8 @@ misclassification rate: the share of points in the wrong group under the best on
 matching of groups to motions (scipy's linear_sum_assignment). Printed per category
 (checkerboard, traffic, articulated and non-rigid, as the data's README sorts them), mean and
 median, beside the published figures of LSA (Yan and Pollefeys 2006) and SSC (Elhamifar and
-Vidal 2013).
+Vidal 2013). `--own-count` also lets windcap's automatic cut choose the number of groups
+(between 2 and 5) and prints the same figures and the share of sequences where it chose right.
 
 `--prototype` also groups each sequence by a numpy prototype of the subspace-aware affinity
 issue 29 asks for, to be built into windcap: least-squares self-expression (Lu et al. 2012,
@@ -104,6 +105,8 @@ def main():
     ap.add_argument("--only", nargs="*")
     ap.add_argument("--out", type=pathlib.Path)
     ap.add_argument("--prototype", action="store_true", help="also the numpy prototype of a subspace-aware affinity")
+    ap.add_argument("--own-count", action="store_true",
+                    help="also let windcap choose the number of groups (its automatic cut, 2 to 5 groups)")
     args = ap.parse_args()
     d = np.load(args.data)
     names = [str(n) for n in d["names"]]
@@ -113,6 +116,7 @@ def main():
     errors = {dist: {} for dist in args.distance}
     if args.prototype:
         errors["prototype"] = {}
+    chosen = {dist: {} for dist in args.distance} if args.own_count else {}
     for name in names:
         xy, s = d["x_" + name].astype(np.float64), d["s_" + name]
         k = len(np.unique(s))
@@ -129,6 +133,16 @@ def main():
             labels = np.array(json.loads((work / dist / "hierarchy.json").read_text())["terminal_labels"])
             errors[dist][name] = misclassification(s, labels)
             row.append(f"{dist} {100 * errors[dist][name]:5.1f}%")
+            if args.own_count:
+                run = subprocess.run([args.windcap, "cluster", str(work / "tracks.json"), "--out", str(work / "own"),
+                                      "--distance", dist, "--linkage", args.linkage, "--min-groups", "2",
+                                      "--max-groups", "5"], capture_output=True, text=True)
+                if run.returncode != 0:
+                    sys.exit(f"{name}: windcap cluster --distance {dist} failed: {run.stderr.strip()}")
+                h = json.loads((work / "own" / "hierarchy.json").read_text())
+                labels = np.array(h["terminal_labels"])
+                chosen[dist][name] = (misclassification(s, labels), h["cuts"][0]["groups"] == k)
+                row.append(f"own count {h['cuts'][0]['groups']} ({100 * chosen[dist][name][0]:.1f}%)")
         if args.prototype:
             from scipy.spatial.distance import squareform
 
@@ -149,6 +163,13 @@ def main():
         label = "numpy prototype (not in windcap yet)" if dist == "prototype" else f"windcap `{dist}`"
         print(f"| {label} | {100 * cell(None):.2f}% | {100 * np.median(list(e.values())):.2f}% | "
               + " | ".join(f"{100 * cell(c):.2f}% ({counts[c]})" for c in counts) + " |")
+    for dist, c in chosen.items():
+        e = {n: v[0] for n, v in c.items()}
+        cell = lambda cat: np.mean([v for n, v in e.items() if cat is None or category(n) == cat])  # noqa: E731
+        right = np.mean([v[1] for v in c.values()])
+        print(f"| windcap `{dist}`, its own count (right on {100 * right:.0f}%) | {100 * cell(None):.2f}% | "
+              f"{100 * np.median(list(e.values())):.2f}% | "
+              + " | ".join(f"{100 * cell(cat):.2f}%" for cat in ("checkerboard", "traffic", "articulated")) + " |")
     for method, v in PUBLISHED.items():
         print(f"| {method}, as published | {v:.2f}% | | | | |")
 
