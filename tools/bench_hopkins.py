@@ -160,7 +160,7 @@ def main():
     for dist, e in errors.items():
         cell = lambda c: np.mean([v for n, v in e.items() if c is None or category(n) == c])  # noqa: E731
         counts = {c: sum(category(n) == c for n in e) for c in ("checkerboard", "traffic", "articulated")}
-        label = "numpy prototype (not in windcap yet)" if dist == "prototype" else f"windcap `{dist}`"
+        label = "its numpy prototype (`--prototype`)" if dist == "prototype" else f"windcap `{dist}`"
         print(f"| {label} | {100 * cell(None):.2f}% | {100 * np.median(list(e.values())):.2f}% | "
               + " | ".join(f"{100 * cell(c):.2f}% ({counts[c]})" for c in counts) + " |")
     for dist, c in chosen.items():

@@ -49,6 +49,8 @@ choice! {
         Sum,
         /// Position alone.
         Position,
+        /// The rigid distance's affinity times the trajectories' self-expression, in a spectral embedding: rigid parts turning in depth.
+        Subspace,
     }
 }
 

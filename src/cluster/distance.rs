@@ -55,6 +55,10 @@ pub enum Composite {
     Sum,
     /// Position alone.
     Position,
+    /// The rigid distance's affinity times the trajectories' self-expression, in a spectral
+    /// embedding ([`crate::cluster::subspace`]): rigid parts turning in depth. Its distance
+    /// terms and outlier frames are the rigid variant's.
+    Subspace,
 }
 
 /// The features' tracks, frame-major: `x[t][i]`, `y[t][i]`; NaN where a partial track was not
@@ -232,6 +236,8 @@ fn sum(a: &[f32]) -> f32 {
 /// Computes the composite distances of the features in `paths`, rejecting outlier frames more
 /// than `rejection_sigmas` from the mean.
 pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: f64) -> Result<Distances> {
+    // The subspace distance's terms are the rigid variant's; its embedding is made after.
+    let composite = if composite == Composite::Subspace { Composite::Rigid } else { composite };
     let frames = paths.x.len();
     let n = paths.x.first().map_or(0, Vec::len);
     if n < 3 {
@@ -305,7 +311,7 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
         .iter()
         .map(|s| {
             let composite = match composite {
-                Composite::Rigid | Composite::Product => s[4] / (sigma_d * sigma_a),
+                Composite::Rigid | Composite::Subspace | Composite::Product => s[4] / (sigma_d * sigma_a),
                 Composite::Sum => s[0] / sigma_d + s[2] / sigma_a,
                 Composite::Position => s[0] / sigma_d,
             };
@@ -338,7 +344,9 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
                 r.terms(t, composite, mean, pos, ang, ok);
                 let terms = acc.iter_mut().zip(pos.iter()).zip(ang.iter().zip(ok.iter()));
                 match composite {
-                    Composite::Rigid | Composite::Product => terms.for_each(|((c, &p), (&a, _))| *c += p * a),
+                    Composite::Rigid | Composite::Subspace | Composite::Product => {
+                        terms.for_each(|((c, &p), (&a, _))| *c += p * a)
+                    }
                     Composite::Sum => terms.for_each(|((c, &p), (&a, &o))| *c += (p * wp + a * wa) * o),
                     Composite::Position => terms.for_each(|((c, &p), _)| *c += p),
                 }
@@ -347,7 +355,7 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
                 }
             }
             let k = match composite {
-                Composite::Rigid | Composite::Product => (wp * wa) as f64,
+                Composite::Rigid | Composite::Subspace | Composite::Product => (wp * wa) as f64,
                 Composite::Sum => 1.0,
                 Composite::Position => wp as f64,
             };

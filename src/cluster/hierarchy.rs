@@ -141,6 +141,14 @@ pub struct Features {
 pub fn cluster_features(features: &Features, o: &ClusterOptions) -> Result<Hierarchy> {
     let n = features.ids.len();
     let mut d = compute_distances(&features.paths, o.distance, o.reject_sigmas)?;
+    if o.distance == Composite::Subspace {
+        let k = match o.cut {
+            Cut::Groups(k) => k.min(n),
+            Cut::Height(_) => 2,
+            Cut::Auto { max, .. } => max.min(n - 1).max(2),
+        };
+        d.condensed = crate::cluster::subspace::embedding_distances(&features.paths, &d.condensed, k)?;
+    }
     if let Some(path) = &o.save_distances {
         write_condensed(path, &d.condensed)?;
     }

@@ -8,10 +8,12 @@
 //! (Ward's criterion or the paper's average distance, by the nearest-neighbour chain, in SciPy's
 //! conventions), and [`cut`] cuts that dendrogram into terminal groups (a number of groups, a
 //! height, or chosen by the motion each split explains) and nested levels of detail;
-//! [`pictures`] draws the dendrogram (SVG) and the groups over the first frame.
+//! [`pictures`] draws the dendrogram (SVG) and the groups over the first frame; [`subspace`]
+//! is the distance that sees rigid parts turning in depth.
 
 pub mod cut;
 pub mod distance;
 pub mod hierarchy;
 pub mod linkage;
 pub mod pictures;
+pub mod subspace;

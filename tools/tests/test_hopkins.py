@@ -1,0 +1,46 @@
+"""Grouping tracks by their motion on the field's benchmark, Hopkins 155 (Tron and Vidal 2007),
+on 18 of its sequences kept in tests/data/hopkins (10 checkerboard, 4 traffic, 4 articulated):
+each written as windcap's tracks.json and grouped by `windcap cluster --groups K` with the
+true number of motions, scored against the benchmark's true motion of every point (the share
+misclassified under the best matching of groups). tools/bench_hopkins.py runs all 156."""
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+
+from bench_hopkins import category, misclassification, tracks_json
+
+DATA = pathlib.Path(__file__).resolve().parents[2] / "tests" / "data" / "hopkins" / "subset.npz"
+
+
+@pytest.fixture(scope="module")
+def errors(windcap, tmp_path_factory):
+    d = np.load(DATA)
+    out = tmp_path_factory.mktemp("hopkins")
+    found = {"rigid": {}, "subspace": {}}
+    for name in (str(n) for n in d["names"]):
+        xy, truth = d["x_" + name].astype(np.float64), d["s_" + name]
+        k = len(np.unique(truth))
+        (out / f"{name}.json").write_text(json.dumps(tracks_json(xy)))
+        for distance in found:
+            work = out / name / distance
+            windcap("cluster", out / f"{name}.json", "--out", work, "--groups", k, "--distance", distance,
+                    "--min-groups", 2)
+            labels = np.array(json.loads((work / "hierarchy.json").read_text())["terminal_labels"])
+            found[distance][name] = misclassification(truth, labels)
+    return found
+
+
+def test_the_subspace_distance_groups_bodies_turning_in_depth(errors):
+    mean = lambda e, c=None: np.mean([v for n, v in e.items() if c is None or category(n) == c])  # noqa: E731
+    rigid, subspace = errors["rigid"], errors["subspace"]
+    print({c: (mean(rigid, c), mean(subspace, c)) for c in (None, "checkerboard", "traffic", "articulated")})
+    assert len(rigid) == 18
+    # The checkerboards turn in depth: the 2D rigid distance misplaces 11.6% of their points
+    # here, three sequences by 28-38%.
+    assert mean(rigid, "checkerboard") > 0.08
+    assert mean(subspace, "checkerboard") < 0.03
+    # Over the 18 (all 156: rigid 10.70%, subspace 2.76%; LSA, as published, 4.94%).
+    assert mean(subspace) < 0.5 * mean(rigid)
