@@ -63,8 +63,8 @@ pub fn embedding_distances(paths: &Paths, rigid: &[f64], k: usize) -> Result<Vec
         .ok_or_else(|| Error::invalid("tracks", "the trajectories' self-expression is singular"))?
         .solve(&x);
     let c = x.transpose() * solved;
-    // The self-expression affinity, its largest entry 1; pairs with a partial track take the
-    // median of the complete pairs'.
+    // The self-expression affinity of each pair of complete tracks (a < b), its largest entry
+    // 1; pairs with a partial track take the median of the complete pairs'.
     let mut expressed: Vec<f64> = Vec::with_capacity(m * m.saturating_sub(1) / 2);
     for a in 0..m {
         for b in a + 1..m {
@@ -72,17 +72,23 @@ pub fn embedding_distances(paths: &Paths, rigid: &[f64], k: usize) -> Result<Vec
         }
     }
     let largest = expressed.iter().copied().fold(0.0, f64::max);
-    let neutral = if expressed.is_empty() || largest <= 0.0 {
+    if largest > 0.0 {
+        expressed.iter_mut().for_each(|v| *v /= largest);
+    } else {
+        expressed.fill(1.0);
+    }
+    let neutral = if expressed.is_empty() {
         1.0
     } else {
-        let mut sorted: Vec<f64> = expressed.iter().map(|v| v / largest).collect();
+        let mut sorted = expressed.clone();
         sorted.sort_by(f64::total_cmp);
         sorted[sorted.len() / 2]
     };
     let mut affinity = DMatrix::<f64>::from_element(n, n, neutral);
+    let mut pairs = expressed.into_iter();
     for (a, &i) in complete.iter().enumerate() {
-        for (b, &j) in complete.iter().enumerate().skip(a + 1) {
-            let v = if largest > 0.0 { (c[(a, b)].abs() + c[(b, a)].abs()) / largest } else { 1.0 };
+        for &j in &complete[a + 1..] {
+            let v = pairs.next().expect("one value per pair of complete tracks");
             affinity[(i, j)] = v;
             affinity[(j, i)] = v;
         }
