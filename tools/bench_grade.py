@@ -134,29 +134,22 @@ def main():
         run(args.windcap, "extract", clip, "--out", work)
         rows[name] = (synth_truth(shot, work), json.loads((work / "report.json").read_text()))
         show(name, *rows[name])
-    for name in bench_photoreal.SWEEP if "photoreal" in sets else []:
+    # The sweep, then the tests' kept small shot (tests/data/photoreal/bush-small).
+    photoreal = [(name, None) for name in bench_photoreal.SWEEP]
+    photoreal.append(("bush-small", ROOT / "tests" / "data" / "photoreal" / "bush-small"))
+    for name, kept in photoreal if "photoreal" in sets else []:
         if not wanted(name):
             continue
-        shot = bench_photoreal.render(args.cache, name)
+        shot = kept or bench_photoreal.render(args.cache, name)
+        scale = bench_photoreal.SWEEP.get(name, {}).get("scale", 1.0)
         work = args.out / f"{name}-extract"
         run(args.windcap, "extract", bench_photoreal.footage(shot), "--out", work)
-        s = bench_photoreal.score(shot, work, bench_photoreal.SWEEP[name].get("scale", 1.0))
+        s = bench_photoreal.score(shot, work, scale)
         s["ari"] = s.pop("cut_ari")
         s["on_plant_exact"] = s["on_plant"]
-        s["on_plant"] = photoreal_near_plant(shot, work, bench_photoreal.SWEEP[name].get("scale", 1.0))
+        s["on_plant"] = photoreal_near_plant(shot, work, scale)
         rows[name] = (s, json.loads((work / "report.json").read_text()))
         show(name, *rows[name])
-    # The tests' kept small shot (tests/data/photoreal/bush-small).
-    small = ROOT / "tests" / "data" / "photoreal" / "bush-small"
-    if "photoreal" in sets and wanted("bush-small"):
-        work = args.out / "bush-small-extract"
-        run(args.windcap, "extract", small / "frames", "--out", work)
-        s = bench_photoreal.score(small, work)
-        s["ari"] = s.pop("cut_ari")
-        s["on_plant_exact"] = s["on_plant"]
-        s["on_plant"] = photoreal_near_plant(small, work, 1.0)
-        rows["bush-small"] = (s, json.loads((work / "report.json").read_text()))
-        show("bush-small", *rows["bush-small"])
     agree = [truth_grade(t)[0] == r["grade"] for t, r in rows.values()]
     print(f"grade agrees with the truth on {sum(agree)} of {len(agree)} shots ({100 * np.mean(agree):.0f}%)")
     if args.json:

@@ -71,6 +71,25 @@ def tracks_json(xy):
     }
 
 
+CATEGORIES = ("checkerboard", "traffic", "articulated")
+
+
+def mean_by_category(errors):
+    """The mean of `errors` (by sequence name) over all sequences (key None) and per category."""
+    return {c: float(np.mean([v for n, v in errors.items() if c is None or category(n) == c]))
+            for c in (None, *CATEGORIES)}
+
+
+def cluster(windcap, tracks, out, *options):
+    """`windcap cluster` of `tracks` into `out` with `options`; its hierarchy.json, or the exit
+    naming what failed."""
+    run = subprocess.run([windcap, "cluster", str(tracks), "--out", str(out), "--min-groups", "2",
+                          *map(str, options)], capture_output=True, text=True)
+    if run.returncode != 0:
+        sys.exit(f"{tracks}: windcap cluster {' '.join(map(str, options))} failed: {run.stderr.strip()}")
+    return json.loads((out / "hierarchy.json").read_text())
+
+
 LAMBDA = 1e-5
 RIGID_SCALE = 10.0
 
@@ -124,32 +143,21 @@ def main():
         work.mkdir(parents=True, exist_ok=True)
         (work / "tracks.json").write_text(json.dumps(tracks_json(xy)))
         row = []
+        tracks = work / "tracks.json"
         for dist in args.distance:
-            run = subprocess.run([args.windcap, "cluster", str(work / "tracks.json"), "--out", str(work / dist),
-                                  "--groups", str(k), "--distance", dist, "--linkage", args.linkage,
-                                  "--min-groups", "2"], capture_output=True, text=True)
-            if run.returncode != 0:
-                sys.exit(f"{name}: windcap cluster --distance {dist} failed: {run.stderr.strip()}")
-            labels = np.array(json.loads((work / dist / "hierarchy.json").read_text())["terminal_labels"])
-            errors[dist][name] = misclassification(s, labels)
+            h = cluster(args.windcap, tracks, work / dist, "--groups", k, "--distance", dist, "--linkage", args.linkage)
+            errors[dist][name] = misclassification(s, np.array(h["terminal_labels"]))
             row.append(f"{dist} {100 * errors[dist][name]:5.1f}%")
             if args.own_count:
-                run = subprocess.run([args.windcap, "cluster", str(work / "tracks.json"), "--out", str(work / "own"),
-                                      "--distance", dist, "--linkage", args.linkage, "--min-groups", "2",
-                                      "--max-groups", "5"], capture_output=True, text=True)
-                if run.returncode != 0:
-                    sys.exit(f"{name}: windcap cluster --distance {dist} failed: {run.stderr.strip()}")
-                h = json.loads((work / "own" / "hierarchy.json").read_text())
-                labels = np.array(h["terminal_labels"])
-                chosen[dist][name] = (misclassification(s, labels), h["cuts"][0]["groups"] == k)
+                h = cluster(args.windcap, tracks, work / "own", "--distance", dist, "--linkage", args.linkage,
+                            "--max-groups", 5)
+                chosen[dist][name] = (misclassification(s, np.array(h["terminal_labels"])), h["cuts"][0]["groups"] == k)
                 row.append(f"own count {h['cuts'][0]['groups']} ({100 * chosen[dist][name][0]:.1f}%)")
         if args.prototype:
             from scipy.spatial.distance import squareform
 
             saved = work / "rigid.f64"
-            subprocess.run([args.windcap, "cluster", str(work / "tracks.json"), "--out", str(work / "for-prototype"),
-                            "--groups", str(k), "--min-groups", "2", "--save-distances", str(saved)], check=True,
-                           capture_output=True)
+            cluster(args.windcap, tracks, work / "for-prototype", "--groups", k, "--save-distances", saved)
             labels = prototype(xy, squareform(np.fromfile(saved, "<f8")), k)
             errors["prototype"][name] = misclassification(s, labels)
             row.append(f"prototype {100 * errors['prototype'][name]:5.1f}%")
@@ -157,19 +165,19 @@ def main():
     print()
     print("| distance | all, mean | all, median | checkerboard | traffic | articulated |")
     print("|---|---|---|---|---|---|")
+    counts = {c: sum(category(n) == c for n in names) for c in CATEGORIES}
     for dist, e in errors.items():
-        cell = lambda c: np.mean([v for n, v in e.items() if c is None or category(n) == c])  # noqa: E731
-        counts = {c: sum(category(n) == c for n in e) for c in ("checkerboard", "traffic", "articulated")}
+        m = mean_by_category(e)
         label = "its numpy prototype (`--prototype`)" if dist == "prototype" else f"windcap `{dist}`"
-        print(f"| {label} | {100 * cell(None):.2f}% | {100 * np.median(list(e.values())):.2f}% | "
-              + " | ".join(f"{100 * cell(c):.2f}% ({counts[c]})" for c in counts) + " |")
+        print(f"| {label} | {100 * m[None]:.2f}% | {100 * np.median(list(e.values())):.2f}% | "
+              + " | ".join(f"{100 * m[c]:.2f}% ({counts[c]})" for c in CATEGORIES) + " |")
     for dist, c in chosen.items():
         e = {n: v[0] for n, v in c.items()}
-        cell = lambda cat: np.mean([v for n, v in e.items() if cat is None or category(n) == cat])  # noqa: E731
+        m = mean_by_category(e)
         right = np.mean([v[1] for v in c.values()])
-        print(f"| windcap `{dist}`, its own count (right on {100 * right:.0f}%) | {100 * cell(None):.2f}% | "
-              f"{100 * np.median(list(e.values())):.2f}% | "
-              + " | ".join(f"{100 * cell(cat):.2f}%" for cat in ("checkerboard", "traffic", "articulated")) + " |")
+        print(f"| windcap `{dist}`, its own count (right on {100 * right:.0f}%) | {100 * m[None]:.2f}% | "
+              f"{100 * np.median(list(e.values())):.2f}% | " + " | ".join(f"{100 * m[cat]:.2f}%" for cat in CATEGORIES)
+              + " |")
     for method, v in PUBLISHED.items():
         print(f"| {method}, as published | {v:.2f}% | | | | |")
 

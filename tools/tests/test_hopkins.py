@@ -10,7 +10,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from bench_hopkins import category, misclassification, tracks_json
+from bench_hopkins import mean_by_category, misclassification, tracks_json
 
 DATA = pathlib.Path(__file__).resolve().parents[2] / "tests" / "data" / "hopkins" / "subset.npz"
 
@@ -34,13 +34,12 @@ def errors(windcap, tmp_path_factory):
 
 
 def test_the_subspace_distance_groups_bodies_turning_in_depth(errors):
-    mean = lambda e, c=None: np.mean([v for n, v in e.items() if c is None or category(n) == c])  # noqa: E731
-    rigid, subspace = errors["rigid"], errors["subspace"]
-    print({c: (mean(rigid, c), mean(subspace, c)) for c in (None, "checkerboard", "traffic", "articulated")})
-    assert len(rigid) == 18
+    assert len(errors["rigid"]) == len(errors["subspace"]) == 18
+    rigid, subspace = mean_by_category(errors["rigid"]), mean_by_category(errors["subspace"])
+    print({"rigid": rigid, "subspace": subspace})
     # The checkerboards turn in depth: the 2D rigid distance misplaces 11.6% of their points
     # here, three sequences by 28-38%.
-    assert mean(rigid, "checkerboard") > 0.08
-    assert mean(subspace, "checkerboard") < 0.03
+    assert rigid["checkerboard"] > 0.08
+    assert subspace["checkerboard"] < 0.03
     # Over the 18 (all 156: rigid 10.70%, subspace 2.76%; LSA, as published, 4.94%).
-    assert mean(subspace) < 0.5 * mean(rigid)
+    assert subspace[None] < 0.5 * rigid[None]

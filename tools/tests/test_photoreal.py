@@ -2,9 +2,10 @@
 @dgreenheck/ez-tree) in turbulent wind, rendered by Blender Cycles with sun, shadows, scenery
 (soil, stones, a wall, a static green tree line), depth of field, render noise and JPEG frames
 (tools/photoreal.py; the shot is kept in tests/data/photoreal/bush-small, made by the command
-in its truth.json), and an oak of the same kind whose bare trunk shows (oak-small). Scored against the shot's exact truth (tools/photoreal_truth.py: the
-pinhole ray through a feature's first pixel, carried by the object it hits), and OpenCV's
-plain pyramidal LK from the same start points.
+in its truth.json), and an oak of the same kind whose bare trunk shows (oak-small). Scored
+against the shot's exact truth (tools/photoreal_truth.py: the pinhole ray through a feature's
+first pixel, carried by the object it hits), and OpenCV's plain pyramidal LK from the same
+start points.
 
 With WINDCAP_BLENDER_TESTS=1, Blender rebuilds the shot's scene and its truth must be the kept
 one's."""
