@@ -2,37 +2,55 @@
 //! what sees rigid parts turning in depth, which no 2D distance between tracks follows.
 //!
 //! Under an affine camera the trajectories of one rigid part's points (each a column of its
-//! 2F positions) span a linear subspace of dimension at most 4 (Tomasi and Kanade 1992), so
-//! each is a combination of the others of its part. The least-squares self-expression (Lu et
-//! al. 2012) finds those combinations for all tracks at once: over the unit-length
-//! trajectories `X`, `C = (X^T X + lambda I)^-1 X^T X`, computed as `X^T (X X^T + lambda I)^-1
-//! X` (a 2F x 2F solve). `|C| + |C^T|`, scaled to a largest entry of 1, is an affinity that is
-//! high within a part. It is multiplied by the rigid distance's own affinity, `exp(-d / (10
-//! median d))`, which separates parts that differ on screen; the product's normalised matrix
-//! `D^-1/2 A D^-1/2` gives each track its row of the top K eigenvectors, scaled to unit length
-//! (a spectral embedding), and the distance between two tracks is the Euclidean distance
-//! between their rows, which the hierarchy's Ward linkage then groups.
+//! 2F positions) span a linear subspace of dimension at most 4 (Tomasi and Kanade 1992). Three
+//! affinities between tracks are multiplied:
+//! - the least-squares self-expression (Lu et al. 2012): over the unit-length trajectories
+//!   `X`, `C = (X^T X + lambda I)^-1 X^T X`, computed as `X^T (X X^T + lambda I)^-1 X` (a 2F x
+//!   2F solve); `|C| + |C^T|`, scaled to a largest entry of 1, is high within a part;
+//! - the shape interaction of the trajectories' first `r` right singular vectors (Costeira and
+//!   Kanade 1998, robustified as Ji, Salzmann and Li 2015 do): each track's row of them at unit
+//!   length, the affinity the squared cosine between two rows;
+//! - the rigid distance's own, `exp(-d / (10 median d))`, which separates parts that differ on
+//!   screen.
+//!
+//! The product's normalised matrix `D^-1/2 A D^-1/2` gives each track its row of the top K
+//! eigenvectors, at unit length (a spectral embedding); Ward's linkage of those rows gives K
+//! groups. The rank `r` is chosen among K to 4K (at most [`RANKS`] of them, evenly spaced) as
+//! the one whose K groups have the smallest normalised cut of the affinity. The distance
+//! between two tracks is the Euclidean distance between their rows of the chosen embedding,
+//! which the hierarchy's Ward linkage then groups, so the levels of detail stay.
 //!
 //! A partial track has no whole trajectory: its pairs take the median of the complete pairs'
-//! self-expression affinity, so the rigid distance alone places it.
+//! self-expression and shape affinities, so the rigid distance alone places it.
 //!
-//! On Hopkins 155 (`tools/bench_hopkins.py`) this gives 2.76% mean misclassification at the
+//! On Hopkins 155 (`tools/bench_hopkins.py`) this gives 1.48% mean misclassification at the
 //! true number of motions, against the rigid distance's 10.70%; on plants, whose branches bend
-//! and whose leaves flutter, it does not yet beat the rigid distance, which stays the default.
+//! and whose leaves flutter, it does not beat the rigid distance, which stays the default.
 
-use nalgebra::{DMatrix, SymmetricEigen};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::matmul::matmul;
+use faer::matrix_free::eigen::{PartialEigenParams, partial_self_adjoint_eigen, partial_self_adjoint_eigen_scratch};
+use faer::linalg::solvers::Solve;
+use faer::{Accum, Col, Mat, MatRef, Par, Side};
+use rayon::prelude::*;
 
+use crate::cluster::cut::cut_into_groups;
 use crate::cluster::distance::Paths;
+use crate::cluster::linkage::{Linkage, compute_linkage};
 use crate::error::{Error, Result};
 
 /// The self-expression's ridge.
 pub const LAMBDA: f64 = 1e-5;
 /// The rigid distance's affinity falls by e over this many of its median distances.
 pub const RIGID_SCALE: f64 = 10.0;
+/// The most shape-interaction ranks tried.
+pub const RANKS: usize = 16;
+/// Above this many tracks the top eigenvectors come from a partial (Lanczos) decomposition.
+const DENSE_LIMIT: usize = 1000;
 
 /// The condensed (row-major upper triangle) embedding distances of the tracks `paths`, from
 /// `rigid` (the rigid distance's condensed matrix of the same tracks) and the trajectories'
-/// self-expression, in the top `k` eigenvectors.
+/// subspaces, in the top `k` eigenvectors.
 pub fn embedding_distances(paths: &Paths, rigid: &[f64], k: usize) -> Result<Vec<f64>> {
     let frames = paths.x.len();
     let n = paths.x.first().map_or(0, Vec::len);
@@ -41,97 +59,211 @@ pub fn embedding_distances(paths: &Paths, rigid: &[f64], k: usize) -> Result<Vec
     }
     let complete: Vec<usize> =
         (0..n).filter(|&i| (0..frames).all(|t| paths.x[t][i].is_finite() && paths.y[t][i].is_finite())).collect();
-    let m = complete.len();
-    // The complete trajectories, one unit-length column each.
-    let mut x = DMatrix::<f64>::zeros(2 * frames, m);
-    for (c, &i) in complete.iter().enumerate() {
-        for t in 0..frames {
-            x[(2 * t, c)] = paths.x[t][i] as f64;
-            x[(2 * t + 1, c)] = paths.y[t][i] as f64;
-        }
-        let norm = x.column(c).norm();
-        if norm > 0.0 {
-            x.column_mut(c).unscale_mut(norm);
-        }
-    }
-    let mut gram = &x * x.transpose();
-    for d in 0..2 * frames {
-        gram[(d, d)] += LAMBDA;
-    }
-    let solved = gram
-        .cholesky()
-        .ok_or_else(|| Error::invalid("tracks", "the trajectories' self-expression is singular"))?
-        .solve(&x);
-    let c = x.transpose() * solved;
-    // The self-expression affinity of each pair of complete tracks (a < b), its largest entry
-    // 1; pairs with a partial track take the median of the complete pairs'.
-    let mut expressed: Vec<f64> = Vec::with_capacity(m * m.saturating_sub(1) / 2);
-    for a in 0..m {
-        for b in a + 1..m {
-            expressed.push(c[(a, b)].abs() + c[(b, a)].abs());
-        }
-    }
-    let largest = expressed.iter().copied().fold(0.0, f64::max);
-    if largest > 0.0 {
-        expressed.iter_mut().for_each(|v| *v /= largest);
-    } else {
-        expressed.fill(1.0);
-    }
-    let neutral = if expressed.is_empty() {
-        1.0
-    } else {
-        let mut sorted = expressed.clone();
-        sorted.sort_by(f64::total_cmp);
-        sorted[sorted.len() / 2]
-    };
-    let mut affinity = DMatrix::<f64>::from_element(n, n, neutral);
-    let mut pairs = expressed.into_iter();
-    for (a, &i) in complete.iter().enumerate() {
-        for &j in &complete[a + 1..] {
-            let v = pairs.next().expect("one value per pair of complete tracks");
-            affinity[(i, j)] = v;
-            affinity[(j, i)] = v;
-        }
-    }
+    // The complete trajectories, one column each, in pixels.
+    let x = Mat::<f64>::from_fn(2 * frames, complete.len(), |d, c| {
+        let (t, i) = (d / 2, complete[c]);
+        f64::from(if d % 2 == 0 { paths.x[t][i] } else { paths.y[t][i] })
+    });
+    let mut base = self_expression(x.as_ref(), &complete, n)?;
     let mut positive: Vec<f64> = rigid.iter().copied().filter(|d| *d > 0.0).collect();
-    positive.sort_by(f64::total_cmp);
-    let scale = RIGID_SCALE * positive.get(positive.len() / 2).copied().unwrap_or(1.0);
+    let scale = RIGID_SCALE * median(&mut positive).unwrap_or(1.0);
     let mut at = 0;
     for i in 0..n {
-        affinity[(i, i)] = 0.0;
+        base[(i, i)] = 0.0;
         for j in i + 1..n {
             let r = (-rigid[at] / scale).exp();
-            affinity[(i, j)] *= r;
-            affinity[(j, i)] *= r;
+            base[(i, j)] *= r;
+            base[(j, i)] *= r;
             at += 1;
         }
     }
-    let degree: Vec<f64> = (0..n).map(|i| affinity.row(i).sum().max(1e-12).sqrt()).collect();
-    for i in 0..n {
-        for j in 0..n {
-            affinity[(i, j)] /= degree[i] * degree[j];
+    let shapes = if complete.is_empty() {
+        Mat::zeros(0, 0)
+    } else {
+        x.thin_svd().map_err(|_| Error::invalid("tracks", "the trajectories' singular vectors did not converge"))?.V().to_owned()
+    };
+    let most = (4 * k).min(shapes.ncols()).max(k.min(shapes.ncols()));
+    let mut ranks: Vec<usize> = if most <= k {
+        vec![most]
+    } else {
+        (0..RANKS).map(|s| k + (s * (most - k) + (RANKS - 1) / 2) / (RANKS - 1)).collect()
+    };
+    ranks.dedup();
+    let tried: Vec<(f64, Vec<f64>)> =
+        ranks.par_iter().map(|&r| embedding(base.as_ref(), shapes.as_ref(), &complete, r, k)).collect::<Result<_>>()?;
+    // The smallest normalised cut; of equal cuts, the lowest rank.
+    let best = tried.into_iter().reduce(|a, b| if b.0 < a.0 { b } else { a });
+    Ok(best.map(|(_, d)| d).unwrap_or_default())
+}
+
+/// The self-expression affinity of every pair of the `n` tracks (`complete` their complete
+/// ones, whose trajectories `x` holds in order), its largest entry 1; pairs with a partial
+/// track take the complete pairs' median.
+fn self_expression(x: MatRef<f64>, complete: &[usize], n: usize) -> Result<Mat<f64>> {
+    let (rows, m) = (x.nrows(), x.ncols());
+    let mut unit = x.to_owned();
+    for c in 0..m {
+        let norm = unit.col(c).norm_l2();
+        if norm > 0.0 {
+            unit.col_mut(c).iter_mut().for_each(|v| *v /= norm);
         }
     }
-    let eigen = SymmetricEigen::new(affinity);
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]).then(a.cmp(&b)));
-    let mut rows = vec![vec![0f64; k]; n];
-    for (i, row) in rows.iter_mut().enumerate() {
-        for (d, &e) in order[..k].iter().enumerate() {
-            row[d] = eigen.eigenvectors[(i, e)];
-        }
-        let norm = row.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if norm > 1e-12 {
-            row.iter_mut().for_each(|v| *v /= norm);
+    let mut gram = Mat::<f64>::zeros(rows, rows);
+    matmul(gram.as_mut(), Accum::Replace, unit.as_ref(), unit.transpose(), 1.0, Par::Seq);
+    for d in 0..rows {
+        gram[(d, d)] += LAMBDA;
+    }
+    let solved = gram
+        .llt(Side::Lower)
+        .map_err(|_| Error::invalid("tracks", "the trajectories' self-expression is singular"))?
+        .solve(unit.as_ref());
+    let mut c = Mat::<f64>::zeros(m, m);
+    matmul(c.as_mut(), Accum::Replace, unit.transpose(), solved.as_ref(), 1.0, Par::Seq);
+    let mut affinity = Mat::<f64>::zeros(n, n);
+    let mut largest = 0f64;
+    for a in 0..m {
+        for b in a + 1..m {
+            let v = c[(a, b)].abs() + c[(b, a)].abs();
+            largest = largest.max(v);
+            affinity[(complete[a], complete[b])] = v;
         }
     }
-    let mut condensed = Vec::with_capacity(rigid.len());
+    fill_partial(&mut affinity, complete, if largest > 0.0 { largest } else { f64::NAN });
+    Ok(affinity)
+}
+
+/// Completes an affinity whose upper triangle holds the complete pairs' values: scaled by
+/// `largest` (each 1 where it is NaN), the partial pairs set to the complete pairs' median,
+/// the lower triangle mirrored.
+fn fill_partial(affinity: &mut Mat<f64>, complete: &[usize], largest: f64) {
+    let n = affinity.nrows();
+    let mut values = Vec::with_capacity(complete.len() * complete.len().saturating_sub(1) / 2);
+    for (a, &i) in complete.iter().enumerate() {
+        for &j in &complete[a + 1..] {
+            let v = if largest.is_nan() { 1.0 } else { affinity[(i, j)] / largest };
+            affinity[(i, j)] = v;
+            values.push(v);
+        }
+    }
+    let neutral = median(&mut values).unwrap_or(1.0);
+    let mut whole = vec![false; n];
+    complete.iter().for_each(|&i| whole[i] = true);
     for i in 0..n {
         for j in i + 1..n {
-            condensed.push(rows[i].iter().zip(&rows[j]).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt());
+            if !(whole[i] && whole[j]) {
+                affinity[(i, j)] = neutral;
+            }
+            affinity[(j, i)] = affinity[(i, j)];
         }
     }
-    Ok(condensed)
+}
+
+/// The median of `values` (reordered), None if there are none.
+fn median(values: &mut [f64]) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    let half = values.len() / 2;
+    Some(*values.select_nth_unstable_by(half, f64::total_cmp).1)
+}
+
+/// The normalised cut of `k` groups of the shape interaction of rank `r` times `base`, and the
+/// condensed distances of its spectral embedding.
+fn embedding(base: MatRef<f64>, shapes: MatRef<f64>, complete: &[usize], r: usize, k: usize) -> Result<(f64, Vec<f64>)> {
+    let n = base.nrows();
+    let mut affinity = Mat::<f64>::zeros(n, n);
+    let m = complete.len();
+    if m > 0 {
+        let mut rows = shapes.get(.., ..r).to_owned();
+        for i in 0..m {
+            let norm = rows.row(i).norm_l2();
+            if norm > 1e-12 {
+                rows.row_mut(i).iter_mut().for_each(|v| *v /= norm);
+            }
+        }
+        let mut cosines = Mat::<f64>::zeros(m, m);
+        matmul(cosines.as_mut(), Accum::Replace, rows.as_ref(), rows.transpose(), 1.0, Par::Seq);
+        for a in 0..m {
+            for b in a + 1..m {
+                affinity[(complete[a], complete[b])] = cosines[(a, b)].powi(2);
+            }
+        }
+    }
+    fill_partial(&mut affinity, complete, 1.0);
+    for j in 0..n {
+        for i in 0..n {
+            affinity[(i, j)] = if i == j { 0.0 } else { affinity[(i, j)] * base[(i, j)] };
+        }
+    }
+    let degree: Vec<f64> = (0..n).map(|i| affinity.row(i).sum()).collect();
+    let scale: Vec<f64> = degree.iter().map(|d| 1.0 / d.max(1e-12).sqrt()).collect();
+    let normalised = Mat::<f64>::from_fn(n, n, |i, j| affinity[(i, j)] * scale[i] * scale[j]);
+    let mut rows = top_eigenvectors(normalised, k)?;
+    for i in 0..n {
+        let norm = rows.row(i).norm_l2();
+        if norm > 1e-12 {
+            rows.row_mut(i).iter_mut().for_each(|v| *v /= norm);
+        }
+    }
+    let mut condensed = Vec::with_capacity(n * n.saturating_sub(1) / 2);
+    for i in 0..n {
+        for j in i + 1..n {
+            condensed.push((0..k).map(|d| (rows[(i, d)] - rows[(j, d)]).powi(2)).sum::<f64>().sqrt());
+        }
+    }
+    let merges = compute_linkage(&mut condensed.clone(), n, Linkage::Ward)?;
+    let labels = cut_into_groups(&merges, n, k)?;
+    // Each group's cut over its association: the weight of its edges leaving it over that of
+    // all its edges.
+    let (mut within, mut total) = (vec![0f64; k], vec![0f64; k]);
+    for i in 0..n {
+        total[labels[i]] += degree[i];
+        for j in 0..n {
+            if labels[j] == labels[i] {
+                within[labels[i]] += affinity[(i, j)];
+            }
+        }
+    }
+    let cut = (0..k).map(|g| if total[g] > 0.0 { 1.0 - within[g] / total[g] } else { 0.0 }).sum();
+    Ok((cut, condensed))
+}
+
+/// The `k` eigenvectors of the symmetric `matrix` (a normalised affinity, whose eigenvalues lie
+/// in [-1, 1]) with the largest eigenvalues, one column each, in decreasing order.
+fn top_eigenvectors(mut matrix: Mat<f64>, k: usize) -> Result<Mat<f64>> {
+    let n = matrix.nrows();
+    let failed = || Error::invalid("tracks", "the affinity's eigenvectors did not converge");
+    if n <= DENSE_LIMIT {
+        let eigen = matrix.self_adjoint_eigen(Side::Lower).map_err(|_| failed())?;
+        // Eigenvalues come in increasing order.
+        return Ok(Mat::from_fn(n, k, |i, d| eigen.U()[(i, n - 1 - d)]));
+    }
+    // Shifted by the identity, the largest eigenvalues are the largest in magnitude, which
+    // the Lanczos iteration finds.
+    for i in 0..n {
+        matrix[(i, i)] += 1.0;
+    }
+    let params = PartialEigenParams::default();
+    let mut vectors = Mat::<f64>::zeros(n, k);
+    let mut values = vec![0f64; k];
+    let start = Col::<f64>::from_fn(n, |i| 1.0 + 0.01 * (i % 7) as f64);
+    let mut memory = MemBuffer::new(partial_self_adjoint_eigen_scratch(&matrix, k, Par::Seq, params));
+    let info = partial_self_adjoint_eigen(
+        vectors.as_mut(),
+        &mut values,
+        &matrix,
+        start.as_ref(),
+        1e-10,
+        Par::Seq,
+        MemStack::new(&mut memory),
+        params,
+    );
+    if info.n_converged_eigen < k {
+        return Err(failed());
+    }
+    let mut order: Vec<usize> = (0..k).collect();
+    order.sort_by(|&a, &b| values[b].total_cmp(&values[a]).then(a.cmp(&b)));
+    Ok(Mat::from_fn(n, k, |i, d| vectors[(i, order[d])]))
 }
 
 #[cfg(test)]
