@@ -14,11 +14,14 @@ median, beside the published figures of LSA (Yan and Pollefeys 2006) and SSC (El
 Vidal 2013). `--own-count` also lets windcap's automatic cut choose the number of groups
 (between 2 and 5) and prints the same figures and the share of sequences where it chose right.
 
-`--prototype` also groups each sequence by a numpy prototype of the subspace-aware affinity
-issue 29 asks for, to be built into windcap: least-squares self-expression (Lu et al. 2012,
-`C = (X^T X + lambda I)^-1 X^T X` over the unit-length trajectories, affinity `|C| + |C^T|`)
-times `exp(-d / (10 median d))` of windcap's own rigid distance `d` (`--save-distances`), its
-top K eigenvectors of the normalised affinity, row-normalised, grouped by Ward's linkage.
+`--prototype` also groups each sequence by a numpy prototype of windcap's `subspace` distance
+(an independent check of it): the least-squares self-expression (Lu et al. 2012, `C = (X^T X +
+lambda I)^-1 X^T X` over the unit-length trajectories, affinity `|C| + |C^T|`) times `exp(-d /
+(10 median d))` of windcap's own rigid distance `d` (`--save-distances`) times the squared
+cosines between the unit-length rows of the trajectories' first r right singular vectors; the
+top K eigenvectors of the normalised affinity, row-normalised, grouped by Ward's linkage, at
+the rank r (up to 16 evenly spaced from K to 4K) whose groups have the smallest normalised
+cut.
 """
 
 import argparse
@@ -94,25 +97,43 @@ LAMBDA = 1e-5
 RIGID_SCALE = 10.0
 
 
-def prototype(xy, rigid, k):
-    """The prototype's K groups of the trajectories `xy` (points x frames x 2), `rigid` the
-    square matrix of windcap's rigid distances."""
+def spectral_groups(a, k):
+    """Ward's K groups of the unit-length rows of the top K eigenvectors of the normalised
+    affinity `a`, and their normalised cut."""
     from scipy.cluster.hierarchy import fcluster, linkage
 
-    n, frames, _ = xy.shape
-    x = xy.transpose(1, 2, 0).reshape(2 * frames, n)
-    x = x / (np.linalg.norm(x, axis=0, keepdims=True) + 1e-12)
-    g = x.T @ x
-    c = np.linalg.solve(g + LAMBDA * np.eye(n), g)
-    np.fill_diagonal(c, 0.0)
-    a = np.abs(c) + np.abs(c.T)
-    a = a / a.max() * np.exp(-rigid / (RIGID_SCALE * np.median(rigid[rigid > 0])))
+    a = a.copy()
     np.fill_diagonal(a, 0.0)
     degree = a.sum(1) + 1e-12
     _, v = np.linalg.eigh(a / np.sqrt(degree[:, None] * degree[None]))
     e = v[:, -k:]
     e /= np.linalg.norm(e, axis=1, keepdims=True) + 1e-12
-    return fcluster(linkage(e, "ward"), k, "maxclust")
+    labels = fcluster(linkage(e, "ward"), k, "maxclust")
+    cut = sum(1.0 - a[labels == g][:, labels == g].sum() / degree[labels == g].sum() for g in np.unique(labels))
+    return labels, cut
+
+
+def prototype(xy, rigid, k):
+    """The prototype's K groups of the trajectories `xy` (points x frames x 2), `rigid` the
+    square matrix of windcap's rigid distances."""
+    n, frames, _ = xy.shape
+    x = xy.transpose(1, 2, 0).reshape(2 * frames, n)
+    unit = x / (np.linalg.norm(x, axis=0, keepdims=True) + 1e-12)
+    g = unit.T @ unit
+    c = np.linalg.solve(g + LAMBDA * np.eye(n), g)
+    np.fill_diagonal(c, 0.0)
+    expressed = np.abs(c) + np.abs(c.T)
+    base = expressed / expressed.max() * np.exp(-rigid / (RIGID_SCALE * np.median(rigid[rigid > 0])))
+    _, _, vt = np.linalg.svd(x, full_matrices=False)
+    most = min(4 * k, vt.shape[0])
+    ranks = sorted(set(k + (s * (most - k) + 7) // 15 for s in range(16))) if most > k else [most]
+    best = None
+    for r in ranks:
+        rows = vt[:r].T / (np.linalg.norm(vt[:r].T, axis=1, keepdims=True) + 1e-12)
+        labels, cut = spectral_groups((rows @ rows.T) ** 2 * base, k)
+        if best is None or cut < best[0]:
+            best = (cut, labels)
+    return best[1]
 
 
 def main():

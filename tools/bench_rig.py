@@ -1,13 +1,14 @@
 """Benchmark: the automatic cut and the rig over many synthetic shots, far from the default.
 
     .venv/bin/python tools/bench_rig.py [--windcap PATH] [--shots 20] [--out DIR] [--frames 100]
+        [--rigs fitted,paper] [--distance rigid]
 
 Makes `--shots` shots with `windcap synth`, each with its own seed (1 to 20) and its own
 settings: 4 to 14 terminal branches, 12 to 60 leaves a branch (sparse to dense), wind from 0.5
 to 2.5 times the default (light to strong), and every split or none turned to lean its children
 towards and away from the camera. On each it runs `windcap extract` (every cut from 2 to 16
 groups kept as a level of detail, for the last rig) with the default rig and with `--rig paper`,
-and prints:
+and prints (`--distance` chooses the cluster stage's distance, windcap's default if not given):
 
 - the automatic cut's number of groups against the true number of terminal branches, its
   adjusted Rand index against them, and the best any cut of the same dendrogram reaches;
@@ -52,6 +53,7 @@ def main():
     ap.add_argument("--frames", type=int, default=100)
     ap.add_argument("--out", type=pathlib.Path)
     ap.add_argument("--rigs", default="fitted,paper", help="rigs to compare, comma-separated")
+    ap.add_argument("--distance", help="the cluster stage's distance (windcap's default if not given)")
     args = ap.parse_args()
     out = args.out or pathlib.Path(tempfile.mkdtemp())
     run = lambda *a: subprocess.run([args.windcap, *map(str, a)], check=True, capture_output=True, text=True)
@@ -67,11 +69,12 @@ def main():
                 "--leaves", s["leaves"], "--wind", s["wind"], "--toward-camera", s["toward_camera"])
         row = dict(s)
         for rig in rigs:
-            work = out / f"extract{seed:02}-{rig}"
+            work = out / f"extract{seed:02}-{rig}{'-' + args.distance if args.distance else ''}"
             # Every cut of the dendrogram is kept as a level of detail for the last rig only (the
             # cuts do not depend on the rig; each level of detail costs a fit).
             lod = ["--lod", ",".join(map(str, range(2, 17)))] if rig == rigs[-1] else []
-            run("extract", shot / "frames", "--out", work, "--rig", rig, *lod)
+            distance = ["--distance", args.distance] if args.distance else []
+            run("extract", shot / "frames", "--out", work, "--rig", rig, *distance, *lod)
             load = lambda name: json.loads((work / name).read_text())
             report = load("report.json")
             row[rig] = report["fidelity"]["rig"]["beyond_one_similarity"]

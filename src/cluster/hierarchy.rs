@@ -141,13 +141,19 @@ pub struct Features {
 pub fn cluster_features(features: &Features, o: &ClusterOptions) -> Result<Hierarchy> {
     let n = features.ids.len();
     let mut d = compute_distances(&features.paths, o.distance, o.reject_sigmas)?;
+    // The subspace distance counts its own groups (with the automatic cut) as it embeds.
+    let mut counted = None;
     if o.distance == Composite::Subspace {
-        let k = match o.cut {
-            Cut::Groups(k) => k.min(n),
-            Cut::Height(_) => 2,
-            Cut::Auto { max, .. } => max.min(n - 1).max(2),
+        use crate::cluster::subspace::{count_and_embed, embedding_distances};
+        d.condensed = match o.cut {
+            Cut::Groups(k) => embedding_distances(&features.paths, &d.condensed, k.min(n))?,
+            Cut::Height(_) => embedding_distances(&features.paths, &d.condensed, 2)?,
+            Cut::Auto { min, max } => {
+                let (k, rise, condensed) = count_and_embed(&features.paths, &d.condensed, min, max.min(n - 1))?;
+                counted = Some((k, rise));
+                condensed
+            }
         };
-        d.condensed = crate::cluster::subspace::embedding_distances(&features.paths, &d.condensed, k)?;
     }
     if let Some(path) = &o.save_distances {
         write_condensed(path, &d.condensed)?;
@@ -165,6 +171,15 @@ pub fn cluster_features(features: &Features, o: &ClusterOptions) -> Result<Hiera
             let labels = cut_at_height(&merges, n, h)?;
             let k = labels.iter().max().map_or(0, |m| m + 1);
             (k, format!("cut at height {h} (--cut-height)"))
+        }
+        Cut::Auto { .. } if let Some((k, rise)) = counted => {
+            let split = crate::cluster::subspace::SPLIT_CUT;
+            let why = if rise.is_nan() {
+                format!("the most allowed (--max-groups); no split raised the normalised cut by more than {split}")
+            } else {
+                format!("one group more would raise the subspace affinity's normalised cut by {rise:.3} (over {split})")
+            };
+            (k, format!("{k} groups: {why}"))
         }
         Cut::Auto { min, max } => {
             // compute_distances has already refused fewer than 3 features.

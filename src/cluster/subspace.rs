@@ -15,7 +15,7 @@
 //!
 //! The product's normalised matrix `D^-1/2 A D^-1/2` gives each track its row of the top K
 //! eigenvectors, at unit length (a spectral embedding); Ward's linkage of those rows gives K
-//! groups. The rank `r` is chosen among K to 4K (at most [`RANKS`] of them, evenly spaced) as
+//! groups. The rank `r` is chosen among K to 4K (at most 16 of them, evenly spaced; 6 above 1,000 tracks) as
 //! the one whose K groups have the smallest normalised cut of the affinity. The distance
 //! between two tracks is the Euclidean distance between their rows of the chosen embedding,
 //! which the hierarchy's Ward linkage then groups, so the levels of detail stay.
@@ -43,57 +43,117 @@ use crate::error::{Error, Result};
 pub const LAMBDA: f64 = 1e-5;
 /// The rigid distance's affinity falls by e over this many of its median distances.
 pub const RIGID_SCALE: f64 = 10.0;
-/// The most shape-interaction ranks tried.
-pub const RANKS: usize = 16;
+/// The most shape-interaction ranks tried, with at most [`DENSE_LIMIT`] tracks and with more.
+pub const RANKS: (usize, usize) = (16, 6);
 /// Above this many tracks the top eigenvectors come from a partial (Lanczos) decomposition.
 const DENSE_LIMIT: usize = 1000;
+/// The Lanczos iteration's restarts before the dense decomposition is used instead.
+const LANCZOS_RESTARTS: usize = 40;
 
 /// The condensed (row-major upper triangle) embedding distances of the tracks `paths`, from
 /// `rigid` (the rigid distance's condensed matrix of the same tracks) and the trajectories'
 /// subspaces, in the top `k` eigenvectors.
 pub fn embedding_distances(paths: &Paths, rigid: &[f64], k: usize) -> Result<Vec<f64>> {
-    let frames = paths.x.len();
+    Ok(Affinities::new(paths, rigid, k)?.embed(k)?.1)
+}
+
+/// The number of groups between `min` and `max` (at most the tracks' count) that the subspace
+/// affinity holds, and the embedding distances in that many eigenvectors: the fewest groups
+/// past which one more would raise the normalised cut by more than [`SPLIT_CUT`] (a new
+/// boundary through a rigid part cuts many of its ties), `max` if none does. Also the rise
+/// the next group would make.
+pub fn count_and_embed(paths: &Paths, rigid: &[f64], min: usize, max: usize) -> Result<(usize, f64, Vec<f64>)> {
     let n = paths.x.first().map_or(0, Vec::len);
-    if rigid.len() != n * n.saturating_sub(1) / 2 || k == 0 || k > n {
-        return Err(Error::invalid("tracks", format!("{k} groups of {n} features cannot be embedded")));
+    let (min, max) = (min.max(1).min(n), max.min(n));
+    if min > max {
+        return Err(Error::option("max_groups", format!("{max} is fewer than --min-groups {min}")));
     }
-    let complete: Vec<usize> =
-        (0..n).filter(|&i| (0..frames).all(|t| paths.x[t][i].is_finite() && paths.y[t][i].is_finite())).collect();
-    // The complete trajectories, one column each, in pixels.
-    let x = Mat::<f64>::from_fn(2 * frames, complete.len(), |d, c| {
-        let (t, i) = (d / 2, complete[c]);
-        f64::from(if d % 2 == 0 { paths.x[t][i] } else { paths.y[t][i] })
-    });
-    let mut base = self_expression(x.as_ref(), &complete, n)?;
-    let mut positive: Vec<f64> = rigid.iter().copied().filter(|d| *d > 0.0).collect();
-    let scale = RIGID_SCALE * median(&mut positive).unwrap_or(1.0);
-    let mut at = 0;
-    for i in 0..n {
-        base[(i, i)] = 0.0;
-        for j in i + 1..n {
-            let r = (-rigid[at] / scale).exp();
-            base[(i, j)] *= r;
-            base[(j, i)] *= r;
-            at += 1;
+    let affinities = Affinities::new(paths, rigid, max)?;
+    let (mut cut, mut condensed) = affinities.embed(min)?;
+    for k in min..max {
+        let (next_cut, next) = affinities.embed(k + 1)?;
+        if next_cut - cut > SPLIT_CUT {
+            return Ok((k, next_cut - cut, condensed));
         }
+        (cut, condensed) = (next_cut, next);
     }
-    let shapes = if complete.is_empty() {
-        Mat::zeros(0, 0)
-    } else {
-        x.thin_svd().map_err(|_| Error::invalid("tracks", "the trajectories' singular vectors did not converge"))?.V().to_owned()
-    };
-    let most = (4 * k).min(shapes.ncols()).max(k.min(shapes.ncols()));
-    let mut ranks: Vec<usize> = if most <= k {
-        vec![most]
-    } else {
-        (0..RANKS).map(|s| k + (s * (most - k) + (RANKS - 1) / 2) / (RANKS - 1)).collect()
-    };
-    ranks.dedup();
-    let tried: Vec<(f64, Vec<f64>)> =
-        ranks.par_iter().map(|&r| embedding(base.as_ref(), shapes.as_ref(), &complete, r, k)).collect::<Result<_>>()?;
-    // The smallest normalised cut; of equal cuts, the lowest rank.
-    let best = tried.into_iter().reduce(|a, b| if b.0 < a.0 { b } else { a });
-    Ok(best.map(|(_, d)| d).unwrap_or_default())
+    Ok((max, f64::NAN, condensed))
+}
+
+/// A group more is made when it raises the normalised cut (the sum over groups of the share of
+/// their ties that leave them) by at most this much. On Hopkins 155 a split through one rigid
+/// body raises it by 0.11-0.35 and a split between bodies by 0.01-0.10.
+pub const SPLIT_CUT: f64 = 0.105;
+
+/// What every embedding is made from: the product of the self-expression and rigid
+/// affinities, and the complete trajectories' right singular vectors.
+struct Affinities {
+    complete: Vec<usize>,
+    base: Mat<f64>,
+    shapes: Mat<f64>,
+}
+
+impl Affinities {
+    /// Checks that `rigid` holds a distance per pair and that up to `k` groups can be made.
+    fn new(paths: &Paths, rigid: &[f64], k: usize) -> Result<Self> {
+        let frames = paths.x.len();
+        let n = paths.x.first().map_or(0, Vec::len);
+        if rigid.len() != n * n.saturating_sub(1) / 2 || k == 0 || k > n {
+            return Err(Error::invalid("tracks", format!("{k} groups of {n} features cannot be embedded")));
+        }
+        let complete: Vec<usize> =
+            (0..n).filter(|&i| (0..frames).all(|t| paths.x[t][i].is_finite() && paths.y[t][i].is_finite())).collect();
+        // The complete trajectories, one column each, in pixels.
+        let x = Mat::<f64>::from_fn(2 * frames, complete.len(), |d, c| {
+            let (t, i) = (d / 2, complete[c]);
+            f64::from(if d % 2 == 0 { paths.x[t][i] } else { paths.y[t][i] })
+        });
+        let mut base = self_expression(x.as_ref(), &complete, n)?;
+        let mut positive: Vec<f64> = rigid.iter().copied().filter(|d| *d > 0.0).collect();
+        let scale = RIGID_SCALE * median(&mut positive).unwrap_or(1.0);
+        let mut at = 0;
+        for i in 0..n {
+            base[(i, i)] = 0.0;
+            for j in i + 1..n {
+                let r = (-rigid[at] / scale).exp();
+                base[(i, j)] *= r;
+                base[(j, i)] *= r;
+                at += 1;
+            }
+        }
+        let shapes = if complete.is_empty() {
+            Mat::zeros(0, 0)
+        } else {
+            x.thin_svd()
+                .map_err(|_| Error::invalid("tracks", "the trajectories' singular vectors did not converge"))?
+                .V()
+                .to_owned()
+        };
+        Ok(Self { complete, base, shapes })
+    }
+
+    /// The normalised cut of the best rank's `k` groups and its embedding distances.
+    fn embed(&self, k: usize) -> Result<(f64, Vec<f64>)> {
+        let n = self.base.nrows();
+        let q = self.shapes.ncols();
+        let most = (4 * k).min(q).max(k.min(q));
+        let tries = if n <= DENSE_LIMIT { RANKS.0 } else { RANKS.1 };
+        let mut ranks: Vec<usize> = if most <= k {
+            vec![most]
+        } else {
+            (0..tries).map(|s| k + (s * (most - k) + (tries - 1) / 2) / (tries - 1)).collect()
+        };
+        ranks.dedup();
+        let tried: Vec<(f64, Vec<f64>)> = ranks
+            .par_iter()
+            .map(|&r| embedding(self.base.as_ref(), self.shapes.as_ref(), &self.complete, r, k))
+            .collect::<Result<_>>()?;
+        // The smallest normalised cut; of equal cuts, the lowest rank.
+        tried
+            .into_iter()
+            .reduce(|a, b| if b.0 < a.0 { b } else { a })
+            .ok_or_else(|| Error::invalid("tracks", "no rank to embed the tracks in"))
+    }
 }
 
 /// The self-expression affinity of every pair of the `n` tracks (`complete` their complete
@@ -121,8 +181,8 @@ fn self_expression(x: MatRef<f64>, complete: &[usize], n: usize) -> Result<Mat<f
     matmul(c.as_mut(), Accum::Replace, unit.transpose(), solved.as_ref(), 1.0, Par::Seq);
     let mut affinity = Mat::<f64>::zeros(n, n);
     let mut largest = 0f64;
-    for a in 0..m {
-        for b in a + 1..m {
+    for b in 0..m {
+        for a in 0..b {
             let v = c[(a, b)].abs() + c[(b, a)].abs();
             largest = largest.max(v);
             affinity[(complete[a], complete[b])] = v;
@@ -138,22 +198,30 @@ fn self_expression(x: MatRef<f64>, complete: &[usize], n: usize) -> Result<Mat<f
 fn fill_partial(affinity: &mut Mat<f64>, complete: &[usize], largest: f64) {
     let n = affinity.nrows();
     let mut values = Vec::with_capacity(complete.len() * complete.len().saturating_sub(1) / 2);
-    for (a, &i) in complete.iter().enumerate() {
-        for &j in &complete[a + 1..] {
+    for (b, &j) in complete.iter().enumerate() {
+        for &i in &complete[..b] {
             let v = if largest.is_nan() { 1.0 } else { affinity[(i, j)] / largest };
             affinity[(i, j)] = v;
-            values.push(v);
+            if complete.len() < n {
+                values.push(v);
+            }
         }
     }
-    let neutral = median(&mut values).unwrap_or(1.0);
-    let mut whole = vec![false; n];
-    complete.iter().for_each(|&i| whole[i] = true);
-    for i in 0..n {
-        for j in i + 1..n {
-            if !(whole[i] && whole[j]) {
-                affinity[(i, j)] = neutral;
+    if complete.len() < n {
+        let neutral = median(&mut values).unwrap_or(1.0);
+        let mut whole = vec![false; n];
+        complete.iter().for_each(|&i| whole[i] = true);
+        for j in 0..n {
+            for i in 0..j {
+                if !(whole[i] && whole[j]) {
+                    affinity[(i, j)] = neutral;
+                }
             }
-            affinity[(j, i)] = affinity[(i, j)];
+        }
+    }
+    for j in 0..n {
+        for i in j + 1..n {
+            affinity[(i, j)] = affinity[(j, i)];
         }
     }
 }
@@ -171,8 +239,8 @@ fn median(values: &mut [f64]) -> Option<f64> {
 /// condensed distances of its spectral embedding.
 fn embedding(base: MatRef<f64>, shapes: MatRef<f64>, complete: &[usize], r: usize, k: usize) -> Result<(f64, Vec<f64>)> {
     let n = base.nrows();
-    let mut affinity = Mat::<f64>::zeros(n, n);
     let m = complete.len();
+    let mut affinity = Mat::<f64>::zeros(n, n);
     if m > 0 {
         let mut rows = shapes.get(.., ..r).to_owned();
         for i in 0..m {
@@ -183,32 +251,40 @@ fn embedding(base: MatRef<f64>, shapes: MatRef<f64>, complete: &[usize], r: usiz
         }
         let mut cosines = Mat::<f64>::zeros(m, m);
         matmul(cosines.as_mut(), Accum::Replace, rows.as_ref(), rows.transpose(), 1.0, Par::Seq);
-        for a in 0..m {
-            for b in a + 1..m {
+        for b in 0..m {
+            for a in 0..b {
                 affinity[(complete[a], complete[b])] = cosines[(a, b)].powi(2);
             }
         }
     }
     fill_partial(&mut affinity, complete, 1.0);
     for j in 0..n {
-        for i in 0..n {
-            affinity[(i, j)] = if i == j { 0.0 } else { affinity[(i, j)] * base[(i, j)] };
+        let (a, b) = (affinity.col_mut(j).try_as_col_major_mut().unwrap().as_slice_mut(), base.col(j));
+        for (i, v) in a.iter_mut().enumerate() {
+            *v = if i == j { 0.0 } else { *v * b[i] };
         }
     }
-    let degree: Vec<f64> = (0..n).map(|i| affinity.row(i).sum()).collect();
+    // Symmetric: each column's sum is its row's.
+    let degree: Vec<f64> = (0..n).map(|j| affinity.col(j).sum()).collect();
     let scale: Vec<f64> = degree.iter().map(|d| 1.0 / d.max(1e-12).sqrt()).collect();
     let normalised = Mat::<f64>::from_fn(n, n, |i, j| affinity[(i, j)] * scale[i] * scale[j]);
-    let mut rows = top_eigenvectors(normalised, k)?;
-    for i in 0..n {
-        let norm = rows.row(i).norm_l2();
+    let vectors = top_eigenvectors(normalised, k)?;
+    // Each track's row of them at unit length, contiguous.
+    let mut rows = vec![0f64; n * k];
+    for (i, row) in rows.chunks_mut(k).enumerate() {
+        for (d, v) in row.iter_mut().enumerate() {
+            *v = vectors[(i, d)];
+        }
+        let norm = row.iter().map(|v| v * v).sum::<f64>().sqrt();
         if norm > 1e-12 {
-            rows.row_mut(i).iter_mut().for_each(|v| *v /= norm);
+            row.iter_mut().for_each(|v| *v /= norm);
         }
     }
     let mut condensed = Vec::with_capacity(n * n.saturating_sub(1) / 2);
     for i in 0..n {
-        for j in i + 1..n {
-            condensed.push((0..k).map(|d| (rows[(i, d)] - rows[(j, d)]).powi(2)).sum::<f64>().sqrt());
+        let a = &rows[i * k..(i + 1) * k];
+        for b in rows[(i + 1) * k..].chunks(k) {
+            condensed.push(a.iter().zip(b).map(|(p, q)| (p - q).powi(2)).sum::<f64>().sqrt());
         }
     }
     let merges = compute_linkage(&mut condensed.clone(), n, Linkage::Ward)?;
@@ -216,13 +292,11 @@ fn embedding(base: MatRef<f64>, shapes: MatRef<f64>, complete: &[usize], r: usiz
     // Each group's cut over its association: the weight of its edges leaving it over that of
     // all its edges.
     let (mut within, mut total) = (vec![0f64; k], vec![0f64; k]);
-    for i in 0..n {
-        total[labels[i]] += degree[i];
-        for j in 0..n {
-            if labels[j] == labels[i] {
-                within[labels[i]] += affinity[(i, j)];
-            }
-        }
+    for j in 0..n {
+        let g = labels[j];
+        total[g] += degree[j];
+        let column = affinity.col(j);
+        within[g] += (0..n).filter(|&i| labels[i] == g).map(|i| column[i]).sum::<f64>();
     }
     let cut = (0..k).map(|g| if total[g] > 0.0 { 1.0 - within[g] / total[g] } else { 0.0 }).sum();
     Ok((cut, condensed))
@@ -233,17 +307,22 @@ fn embedding(base: MatRef<f64>, shapes: MatRef<f64>, complete: &[usize], r: usiz
 fn top_eigenvectors(mut matrix: Mat<f64>, k: usize) -> Result<Mat<f64>> {
     let n = matrix.nrows();
     let failed = || Error::invalid("tracks", "the affinity's eigenvectors did not converge");
-    if n <= DENSE_LIMIT {
+    let dense = |matrix: Mat<f64>| -> Result<Mat<f64>> {
         let eigen = matrix.self_adjoint_eigen(Side::Lower).map_err(|_| failed())?;
         // Eigenvalues come in increasing order.
-        return Ok(Mat::from_fn(n, k, |i, d| eigen.U()[(i, n - 1 - d)]));
+        Ok(Mat::from_fn(n, k, |i, d| eigen.U()[(i, n - 1 - d)]))
+    };
+    // The Lanczos iteration keeps a basis of at least 64 and 2k vectors, which must be fewer
+    // than n.
+    if n <= DENSE_LIMIT || 2 * k.max(32) >= n {
+        return dense(matrix);
     }
     // Shifted by the identity, the largest eigenvalues are the largest in magnitude, which
     // the Lanczos iteration finds.
     for i in 0..n {
         matrix[(i, i)] += 1.0;
     }
-    let params = PartialEigenParams::default();
+    let params = PartialEigenParams { max_restarts: LANCZOS_RESTARTS, ..Default::default() };
     let mut vectors = Mat::<f64>::zeros(n, k);
     let mut values = vec![0f64; k];
     let start = Col::<f64>::from_fn(n, |i| 1.0 + 0.01 * (i % 7) as f64);
@@ -253,13 +332,17 @@ fn top_eigenvectors(mut matrix: Mat<f64>, k: usize) -> Result<Mat<f64>> {
         &mut values,
         &matrix,
         start.as_ref(),
-        1e-10,
+        1e-6,
         Par::Seq,
         MemStack::new(&mut memory),
         params,
     );
     if info.n_converged_eigen < k {
-        return Err(failed());
+        // Eigenvalues too close together to converge in time.
+        for i in 0..n {
+            matrix[(i, i)] -= 1.0;
+        }
+        return dense(matrix);
     }
     let mut order: Vec<usize> = (0..k).collect();
     order.sort_by(|&a, &b| values[b].total_cmp(&values[a]).then(a.cmp(&b)));
