@@ -29,8 +29,8 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
-use faer::matrix_free::eigen::{PartialEigenParams, partial_self_adjoint_eigen, partial_self_adjoint_eigen_scratch};
 use faer::linalg::solvers::Solve;
+use faer::matrix_free::eigen::{PartialEigenParams, partial_self_adjoint_eigen, partial_self_adjoint_eigen_scratch};
 use faer::{Accum, Col, Mat, MatRef, Par, Side};
 use rayon::prelude::*;
 
@@ -237,7 +237,13 @@ fn median(values: &mut [f64]) -> Option<f64> {
 
 /// The normalised cut of `k` groups of the shape interaction of rank `r` times `base`, and the
 /// condensed distances of its spectral embedding.
-fn embedding(base: MatRef<f64>, shapes: MatRef<f64>, complete: &[usize], r: usize, k: usize) -> Result<(f64, Vec<f64>)> {
+fn embedding(
+    base: MatRef<f64>,
+    shapes: MatRef<f64>,
+    complete: &[usize],
+    r: usize,
+    k: usize,
+) -> Result<(f64, Vec<f64>)> {
     let n = base.nrows();
     let m = complete.len();
     let mut affinity = Mat::<f64>::zeros(n, n);
@@ -353,55 +359,80 @@ fn top_eigenvectors(mut matrix: Mat<f64>, k: usize) -> Result<Mat<f64>> {
 mod tests {
     use super::*;
 
-    /// Two rigid bodies turning in depth about different axes at different rates while drifting
-    /// apart, seen by an affine camera: their points' trajectories span two rank-4 subspaces.
+    const FRAMES: usize = 30;
+
+    /// The trajectories of 12 points of a rigid body turning in depth about the unit `axis` at
+    /// `speed` radians a frame while drifting, seen by an affine camera: they span a rank-4
+    /// subspace.
+    fn body(seed: usize, axis: [f64; 3], speed: f64, centre: [f64; 2], drift: [f64; 2]) -> Vec<Vec<[f64; 2]>> {
+        (0..12)
+            .map(|p| {
+                let q = [
+                    ((p * 37 + seed * 11) % 17) as f64 / 8.0 - 1.0,
+                    ((p * 53 + seed * 7) % 19) as f64 / 9.0 - 1.0,
+                    ((p * 29 + seed * 5) % 13) as f64 / 6.0 - 1.0,
+                ];
+                (0..FRAMES)
+                    .map(|t| {
+                        let a = speed * t as f64;
+                        // Rodrigues' rotation of q about the axis by a.
+                        let (s, c) = a.sin_cos();
+                        let dot = axis[0] * q[0] + axis[1] * q[1] + axis[2] * q[2];
+                        let cross = [
+                            axis[1] * q[2] - axis[2] * q[1],
+                            axis[2] * q[0] - axis[0] * q[2],
+                            axis[0] * q[1] - axis[1] * q[0],
+                        ];
+                        let r: Vec<f64> = (0..3).map(|d| q[d] * c + cross[d] * s + axis[d] * dot * (1.0 - c)).collect();
+                        let t = t as f64;
+                        [centre[0] + drift[0] * t + 40.0 * r[0], centre[1] + drift[1] * t + 40.0 * r[1]]
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    fn paths(points: &[Vec<[f64; 2]>]) -> Paths {
+        Paths {
+            x: (0..FRAMES).map(|t| points.iter().map(|p| p[t][0] as f32).collect()).collect(),
+            y: (0..FRAMES).map(|t| points.iter().map(|p| p[t][1] as f32).collect()).collect(),
+        }
+    }
+
+    /// Two bodies alike to the rigid distance are apart in the embedding.
     #[test]
     fn two_bodies_turning_in_depth_are_told_apart() {
-        let frames = 30;
-        let body = |seed: usize, axis: [f64; 3], speed: f64, centre: [f64; 2], drift: [f64; 2]| -> Vec<Vec<[f64; 2]>> {
-            (0..12)
-                .map(|p| {
-                    let q = [
-                        ((p * 37 + seed * 11) % 17) as f64 / 8.0 - 1.0,
-                        ((p * 53 + seed * 7) % 19) as f64 / 9.0 - 1.0,
-                        ((p * 29 + seed * 5) % 13) as f64 / 6.0 - 1.0,
-                    ];
-                    (0..frames)
-                        .map(|t| {
-                            let a = speed * t as f64;
-                            // Rodrigues' rotation of q about the unit axis by a.
-                            let (s, c) = a.sin_cos();
-                            let dot = axis[0] * q[0] + axis[1] * q[1] + axis[2] * q[2];
-                            let cross = [
-                                axis[1] * q[2] - axis[2] * q[1],
-                                axis[2] * q[0] - axis[0] * q[2],
-                                axis[0] * q[1] - axis[1] * q[0],
-                            ];
-                            let r: Vec<f64> =
-                                (0..3).map(|d| q[d] * c + cross[d] * s + axis[d] * dot * (1.0 - c)).collect();
-                            let t = t as f64;
-                            [centre[0] + drift[0] * t + 40.0 * r[0], centre[1] + drift[1] * t + 40.0 * r[1]]
-                        })
-                        .collect()
-                })
-                .collect()
-        };
         let mut points = body(1, [0.0, 1.0, 0.0], 0.04, [100.0, 100.0], [1.0, 0.0]);
         points.extend(body(2, [0.8, 0.0, 0.6], 0.07, [130.0, 110.0], [0.0, 1.5]));
         let n = points.len();
-        let paths = Paths {
-            x: (0..frames).map(|t| points.iter().map(|p| p[t][0] as f32).collect()).collect(),
-            y: (0..frames).map(|t| points.iter().map(|p| p[t][1] as f32).collect()).collect(),
-        };
         // A rigid distance that cannot tell them apart: every pair alike.
         let rigid = vec![1.0; n * (n - 1) / 2];
-        let d = embedding_distances(&paths, &rigid, 2).unwrap();
+        let d = embedding_distances(&paths(&points), &rigid, 2).unwrap();
         let at = |i: usize, j: usize| d[i * n - i * (i + 1) / 2 + (j - i - 1)];
         let mean = |pairs: Vec<(usize, usize)>| pairs.iter().map(|&(i, j)| at(i, j)).sum::<f64>() / pairs.len() as f64;
         let within =
             mean((0..n).flat_map(|i| (i + 1..n).map(move |j| (i, j))).filter(|&(i, j)| (i < 12) == (j < 12)).collect());
         let across = mean((0..12).flat_map(|i| (12..n).map(move |j| (i, j))).collect());
         assert!(within < 0.25 * across, "within a body {within} on average, across {across}");
-        assert!(embedding_distances(&paths, &rigid[1..], 2).is_err());
+        assert!(embedding_distances(&paths(&points), &rigid[1..], 2).is_err());
+    }
+
+    /// Three bodies are counted as three, whatever the range allows above it.
+    #[test]
+    fn the_bodies_are_counted() {
+        let mut points = body(1, [0.0, 1.0, 0.0], 0.04, [100.0, 100.0], [1.0, 0.0]);
+        points.extend(body(2, [0.8, 0.0, 0.6], 0.07, [130.0, 110.0], [0.0, 1.5]));
+        points.extend(body(3, [0.0, 0.6, 0.8], 0.05, [90.0, 140.0], [-0.5, 0.5]));
+        let n = points.len();
+        let rigid = vec![1.0; n * (n - 1) / 2];
+        for max in [3, 4, 6] {
+            let (k, rise, d) = count_and_embed(&paths(&points), &rigid, 2, max).unwrap();
+            assert_eq!(k, 3, "with at most {max} groups");
+            assert!(max == 3 || rise > SPLIT_CUT, "a fourth group raises the cut by {rise}");
+            assert_eq!(d.len(), rigid.len());
+        }
+        // Told to stop at two, it does.
+        assert_eq!(count_and_embed(&paths(&points), &rigid, 2, 2).unwrap().0, 2);
+        assert!(count_and_embed(&paths(&points), &rigid, 5, 4).is_err());
     }
 }
