@@ -49,7 +49,7 @@ choice! {
         Sum,
         /// Position alone.
         Position,
-        /// The rigid distance's affinity times the trajectories' self-expression, in a spectral embedding: rigid parts turning in depth.
+        /// The rigid distance's affinity times the trajectories' self-expression and shape interaction, in a spectral embedding: rigid parts turning in depth; it counts its own groups.
         Subspace,
     }
 }

@@ -55,9 +55,9 @@ pub enum Composite {
     Sum,
     /// Position alone.
     Position,
-    /// The rigid distance's affinity times the trajectories' self-expression, in a spectral
-    /// embedding ([`crate::cluster::subspace`]): rigid parts turning in depth. Its distance
-    /// terms and outlier frames are the rigid variant's.
+    /// The rigid distance's affinity times the trajectories' self-expression and shape
+    /// interaction, in a spectral embedding ([`crate::cluster::subspace`]): rigid parts turning
+    /// in depth. Its distance terms and outlier frames are the rigid variant's.
     Subspace,
 }
 
