@@ -49,7 +49,7 @@ def test_the_subspace_distance_groups_bodies_turning_in_depth(errors):
 def test_the_subspace_affinity_counts_the_motions(errors):
     """windcap chooses the number of motions (2 to 5): the subspace affinity's normalised cut
     counts them so that fewer points are misgrouped than by the rigid distance's own count
-    (all 156: 4.82% against 17.22%), the checkerboards above all."""
+    (all 156: 3.87% against 17.22%), the checkerboards above all."""
     rigid, subspace = mean_by_category(errors["rigid, own count"]), mean_by_category(errors["subspace, own count"])
     print({"rigid, own count": rigid, "subspace, own count": subspace})
     assert subspace["checkerboard"] < 0.05 < rigid["checkerboard"]
