@@ -307,3 +307,29 @@ fn mask_needs_no_background_and_refuses_a_matte_beside_one() {
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("--matte") && stderr(&out).contains("--background"), "{}", stderr(&out));
 }
+
+/// `--distance subspace` repeats itself byte for byte, counts its own groups with the automatic
+/// cut and says so, and labels every feature.
+#[test]
+fn the_subspace_distance_repeats_itself_and_counts_its_groups() {
+    let dir = tempfile::tempdir().unwrap();
+    let tracks = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/input/tracks.json");
+    let out = dir.path().join("c");
+    let run = || {
+        let done =
+            windcap(&["cluster", tracks.to_str().unwrap(), "--out", out.to_str().unwrap(), "--distance", "subspace"]);
+        assert!(done.status.success(), "{}", stderr(&done));
+        std::fs::read(out.join("hierarchy.json")).unwrap()
+    };
+    let first = run();
+    std::fs::remove_dir_all(&out).unwrap();
+    assert!(first == run(), "a second run wrote other bytes");
+    let h: serde_json::Value = serde_json::from_slice(&first).unwrap();
+    assert_eq!(h["distance"], "subspace");
+    assert!(h["cut_reason"].as_str().unwrap().contains("normalised cut"), "{}", h["cut_reason"]);
+    let labels: Vec<u64> = h["terminal_labels"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    let groups = h["cuts"][0]["groups"].as_u64().unwrap();
+    assert_eq!(labels.len(), h["features"].as_array().unwrap().len());
+    assert!((3..=16).contains(&groups), "{groups} groups");
+    assert!((0..groups).all(|g| labels.contains(&g)), "a group is empty: {labels:?}");
+}

@@ -3,8 +3,10 @@
 //! - The end-to-end run: one small synthetic shot through extract, bind (referenced, flattened,
 //!   and as glTF), retime, loop, bind again and scatter, each output in `tests/golden/`.
 //! - Per stage, from small fixed inputs in `tests/golden/input/` (not from the stage before, so a
-//!   change shows where it is made): cluster (with the default distance and with `subspace`),
-//!   skeleton, bind, retime, loop and scatter, each output in `tests/golden/stages/STAGE/`.
+//!   change shows where it is made): cluster, skeleton, bind, retime, loop and scatter, each
+//!   output in `tests/golden/stages/STAGE/`. (`--distance subspace` has no golden file: its
+//!   decompositions (faer) choose their SIMD kernels by the processor, AVX-512 or AVX2, so its
+//!   last bits may differ between machines; tests/cli.rs checks that it repeats itself.)
 //!
 //! windcap's version, which every output records, is written `VERSION` in the golden files. A
 //! text file that differs shows its first differing line, a binary one its first differing byte.
@@ -103,12 +105,6 @@ const STAGES: &[StageRun] = &[
         name: "cluster",
         inputs: &["tracks.json"],
         args: &["cluster", "tracks.json", "--out", "out", "--lod", "2"],
-        outputs: &["out/hierarchy.json"],
-    },
-    StageRun {
-        name: "cluster-subspace",
-        inputs: &["tracks.json"],
-        args: &["cluster", "tracks.json", "--out", "out", "--distance", "subspace"],
         outputs: &["out/hierarchy.json"],
     },
     StageRun {
