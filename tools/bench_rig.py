@@ -58,6 +58,7 @@ def main():
     out = args.out or pathlib.Path(tempfile.mkdtemp())
     run = lambda *a: subprocess.run([args.windcap, *map(str, a)], check=True, capture_output=True, text=True)
     rigs = args.rigs.split(",")
+    distance = ["--distance", args.distance] if args.distance else []
     rows = []
     print(f"{'shot':>4} {'term':>4} {'leaves':>6} {'wind':>4} {'toward':>6} | {'groups':>6} {'ARI':>5} {'best':>5} "
           + " ".join(f"{r + ' beyond':>13}" for r in rigs) + f" {'group sim':>9}")
@@ -73,7 +74,6 @@ def main():
             # Every cut of the dendrogram is kept as a level of detail for the last rig only (the
             # cuts do not depend on the rig; each level of detail costs a fit).
             lod = ["--lod", ",".join(map(str, range(2, 17)))] if rig == rigs[-1] else []
-            distance = ["--distance", args.distance] if args.distance else []
             run("extract", shot / "frames", "--out", work, "--rig", rig, *distance, *lod)
             load = lambda name: json.loads((work / name).read_text())
             report = load("report.json")

@@ -180,35 +180,27 @@ fn self_expression(x: MatRef<f64>, complete: &[usize], n: usize) -> Result<Mat<f
         .solve(unit.as_ref());
     let mut c = Mat::<f64>::zeros(m, m);
     matmul(c.as_mut(), Accum::Replace, unit.transpose(), solved.as_ref(), 1.0, Par::Seq);
+    let expressed = |a: usize, b: usize| c[(a, b)].abs() + c[(b, a)].abs();
+    let largest = (0..m).flat_map(|b| (0..b).map(move |a| (a, b))).map(|(a, b)| expressed(a, b)).fold(0f64, f64::max);
     let mut affinity = Mat::<f64>::zeros(n, n);
-    let mut largest = 0f64;
     for b in 0..m {
         for a in 0..b {
-            let v = c[(a, b)].abs() + c[(b, a)].abs();
-            largest = largest.max(v);
-            affinity[(complete[a], complete[b])] = v;
+            affinity[(complete[a], complete[b])] = if largest > 0.0 { expressed(a, b) / largest } else { 1.0 };
         }
     }
-    fill_partial(&mut affinity, complete, if largest > 0.0 { largest } else { f64::NAN });
+    fill_partial(&mut affinity, complete);
     Ok(affinity)
 }
 
-/// Completes an affinity whose upper triangle holds the complete pairs' values: scaled by
-/// `largest` (each 1 where it is NaN), the partial pairs set to the complete pairs' median,
-/// the lower triangle mirrored.
-fn fill_partial(affinity: &mut Mat<f64>, complete: &[usize], largest: f64) {
+/// Completes an affinity whose upper triangle holds the complete pairs' values: the partial
+/// pairs set to the complete pairs' median, the lower triangle mirrored.
+fn fill_partial(affinity: &mut Mat<f64>, complete: &[usize]) {
     let n = affinity.nrows();
-    let mut values = Vec::with_capacity(complete.len() * complete.len().saturating_sub(1) / 2);
-    for (b, &j) in complete.iter().enumerate() {
-        for &i in &complete[..b] {
-            let v = if largest.is_nan() { 1.0 } else { affinity[(i, j)] / largest };
-            affinity[(i, j)] = v;
-            if complete.len() < n {
-                values.push(v);
-            }
-        }
-    }
     if complete.len() < n {
+        let mut values = Vec::with_capacity(complete.len() * complete.len().saturating_sub(1) / 2);
+        for (b, &j) in complete.iter().enumerate() {
+            values.extend(complete[..b].iter().map(|&i| affinity[(i, j)]));
+        }
         let neutral = median(&mut values).unwrap_or(1.0);
         let mut whole = vec![false; n];
         complete.iter().for_each(|&i| whole[i] = true);
@@ -264,7 +256,7 @@ fn embedding(
             }
         }
     }
-    fill_partial(&mut affinity, complete, 1.0);
+    fill_partial(&mut affinity, complete);
     for j in 0..n {
         let (a, b) = (affinity.col_mut(j).try_as_col_major_mut().unwrap().as_slice_mut(), base.col(j));
         for (i, v) in a.iter_mut().enumerate() {
