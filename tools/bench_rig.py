@@ -13,7 +13,10 @@ and prints (`--distance` chooses the cluster stage's distance, windcap's default
 - the automatic cut's number of groups against the true number of terminal branches, its
   adjusted Rand index against them, and the best any cut of the same dendrogram reaches;
 - the capture report's fidelity for both rigs: the share of the motion one rigid plant leaves
-  that the replica explains (`beyond_one_similarity`), beside a free similarity per group.
+  that the replica explains (`beyond_one_similarity`), beside a free similarity per group;
+- the first rig's motion in depth against the truth's (`tools/rig_truth.py`): the share of the
+  tips' true motion towards and away from the camera it explains, their correlation, the root
+  mean square of both (pixels), and how far any joint tilts out of the image plane.
 
 Then the summary lines the targets are read from. Shots are kept in `--out` and reused.
 """
@@ -29,6 +32,7 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from cluster_truth import agreement  # noqa: E402
+from rig_truth import depth_agreement  # noqa: E402
 
 LEAVES = [12, 24, 36, 60]
 WIND = [0.5, 1.0, 1.6, 2.5]
@@ -61,7 +65,7 @@ def main():
     distance = ["--distance", args.distance] if args.distance else []
     rows = []
     print(f"{'shot':>4} {'term':>4} {'leaves':>6} {'wind':>4} {'toward':>6} | {'groups':>6} {'ARI':>5} {'best':>5} "
-          + " ".join(f"{r + ' beyond':>13}" for r in rigs) + f" {'group sim':>9}")
+          + " ".join(f"{r + ' beyond':>13}" for r in rigs) + f" {'group sim':>9} {'depth':>6} {'corr':>5} {'dz px':>11} {'tilt':>4}")
     for seed in range(1, args.shots + 1):
         s = settings(seed)
         shot = out / f"shot{seed:02}"
@@ -80,6 +84,7 @@ def main():
             row[rig] = report["fidelity"]["rig"]["beyond_one_similarity"]
             if rig == rigs[0]:
                 row["group_similarity"] = report["fidelity"]["group_similarity"]["beyond_one_similarity"]
+                row["depth"] = depth_agreement(shot, work)
             if rig == rigs[-1]:
                 tracks, hierarchy = load("tracks.json"), load("hierarchy.json")
                 agree = agreement(shot, tracks, hierarchy)
@@ -90,7 +95,9 @@ def main():
         rows.append(row)
         print(f"{seed:>4} {row['true']:>4} {s['leaves']:>6} {s['wind']:>4} {s['toward_camera']:>6} | "
               f"{row['groups']:>6} {row['ari']:5.3f} {row['best']:5.3f} "
-              + " ".join(f"{row[r]:13.3f}" for r in rigs) + f" {row['group_similarity']:9.3f}", flush=True)
+              + " ".join(f"{row[r]:13.3f}" for r in rigs) + f" {row['group_similarity']:9.3f} "
+              f"{row['depth']['explained']:6.2f} {row['depth']['correlation']:5.2f} "
+              f"{row['depth']['rig_px']:5.1f}/{row['depth']['true_px']:<5.1f} {row['depth']['largest_tilt']:4.0f}", flush=True)
     ari = np.array([r["ari"] for r in rows])
     gap = np.array([r["best"] - r["ari"] for r in rows])
     within_one = np.mean([abs(r["groups"] - r["true"]) <= 1 for r in rows])
@@ -99,6 +106,12 @@ def main():
     for rig in rigs:
         b = np.array([r[rig] for r in rows])
         print(f"rig {rig}: beyond one similarity mean {b.mean():.3f}, worst {b.min():.3f}")
+    depth = {k: np.array([r["depth"][k] for r in rows]) for k in rows[0]["depth"]}
+    print(f"rig {rigs[0]} in depth (tips against their true branch ends): explained mean "
+          f"{depth['explained'].mean():.2f}, worst {depth['explained'].min():.2f}; correlation mean "
+          f"{depth['correlation'].mean():.2f}; motion {depth['rig_px'].mean():.1f} px RMS against the truth's "
+          f"{depth['true_px'].mean():.1f}; a joint's largest tilt out of the image plane "
+          f"{depth['largest_tilt'].mean():.0f} degrees mean, {depth['largest_tilt'].max():.0f} at most")
     if len(rigs) > 1:
         wins = np.mean([r[rigs[0]] > r[rigs[1]] for r in rows])
         print(f"rig {rigs[0]} above {rigs[1]} on {100 * wins:.0f}% of shots")

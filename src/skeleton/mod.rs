@@ -237,7 +237,7 @@ pub fn build_skeleton(
         Vector3::new((p.x - base_px[0]) * units_per_pixel, (base_px[1] - p.y) * units_per_pixel, p.z * units_per_pixel)
     };
     let named = name_joints(&nodes);
-    let (animation, image, replica_shift) = match o.rig {
+    let (animation, image, replica_shift, relief) = match o.rig {
         Rig::Paper => {
             let world: Vec<Vec<Vector3<f64>>> = image.iter().map(|path| path.iter().map(to_scene).collect()).collect();
             let animation = animate(&nodes, named, &world, &o.plane_edits)?;
@@ -252,7 +252,7 @@ pub fn build_skeleton(
                     }
                 })
                 .collect();
-            (animation, image, shift)
+            (animation, image, shift, vec![0.0; paths.len()])
         }
         Rig::Fitted => {
             let scene = |p: Vector2<f64>| to_scene(&Vector3::new(p.x, p.y, 0.0)).xy();
@@ -263,6 +263,7 @@ pub fn build_skeleton(
             let depth: Vec<f64> = image.iter().map(|p| p[0].z * units_per_pixel).collect();
             let depth = (o.depth == Depth::Auto).then_some(depth.as_slice());
             let fitted = rig::fit_rig(&nodes, &seen, &rest, Vector2::zeros(), &guess, depth, o.plant_height);
+            let relief: Vec<f64> = fitted.relief.iter().map(|z| z / units_per_pixel).collect();
             let (animation, image) = rig::animate_fitted(&nodes, named, fitted, &o.plane_edits)?;
             let to_pixels = |p: &Vector3<f64>| {
                 Vector3::new(
@@ -272,7 +273,7 @@ pub fn build_skeleton(
                 )
             };
             let image = image.iter().map(|path| path.iter().map(to_pixels).collect()).collect();
-            (animation, image, vec![Vector3::zeros(); nodes.len()])
+            (animation, image, vec![Vector3::zeros(); nodes.len()], relief)
         }
     };
     let replica = nodes
@@ -285,7 +286,9 @@ pub fn build_skeleton(
                     i,
                     features
                         .iter()
-                        .map(|&f| to_scene(&Vector3::new(paths[f][0].x, paths[f][0].y, z)) + replica_shift[i])
+                        .map(|&f| {
+                            to_scene(&Vector3::new(paths[f][0].x, paths[f][0].y, z + relief[f])) + replica_shift[i]
+                        })
                         .collect(),
                 ))
             }

@@ -20,26 +20,30 @@
 //! x_f(t) = P_parent(g)(t) + Q_g(t) (X_f - P_parent(g))   for a feature f of group g,
 //! ```
 //!
-//! `X_f` being the feature's first-frame point at its group's depth. The swings come first:
-//! each frame from closed-form swings about each joint, root first, refined by
-//! Levenberg-Marquardt with the points at the paper's construction; then the points and all
-//! swings together: given the turns, the features' positions are linear in the points (the
-//! joint-centre estimation of motion capture: the point about which a group turns relative to
-//! its parent), so every step eliminates each frame's turns and solves the points first. Then,
-//! with depth, the tilts: frame by frame, each from the previous frame's lean and priced for
-//! leaving it (a branch in the image plane leans either way alike), then points and turns
-//! together once more, then frame by frame again. The turns are 0 at the first frame, which is
-//! the bind pose; a terminal group's own point (its tip) is its features' centroid there.
+//! `X_f` being the feature's first-frame point at its group's depth plus its relief (its depth
+//! within the group, from the group's affine factorisation: `factorised_relief`, with depth
+//! only). The swings come first: each frame from closed-form swings about each joint, root
+//! first, refined by Levenberg-Marquardt with the points at the paper's construction; then the
+//! points and all swings together: given the turns, the features' positions are linear in the
+//! points (the joint-centre estimation of motion capture: the point about which a group turns
+//! relative to its parent), so every step eliminates each frame's turns and solves the points
+//! first. Then, with depth, the tilts: frame by frame, each from the previous frame's lean and
+//! priced for leaving it (a branch in the image plane leans either way alike), then points and
+//! turns together once more, then frame by frame again; then the relief is read, and the
+//! frames, the relief's scale, and the points and turns together are solved once more. The
+//! turns are 0 at the first frame, which is the bind pose; a terminal group's own point (its
+//! tip) is its features' centroid there.
 //! Branch lengths are fixed by construction: a point never moves in its parent's frame.
 //!
 //! The least-squares solvers are in `solve`.
 //!
 //! In: the group tree, the features' paths in scene units (`None` where not tracked), the base,
-//! the depths. Out: a [`FittedRig`]: the points, the turns and every group's point at every frame.
+//! the depths. Out: a [`FittedRig`]: the points, the turns, every group's point at every frame
+//! and every feature's relief.
 
 mod solve;
 
-use nalgebra::{Matrix3, Rotation3, Unit, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{DMatrix, Matrix3, Rotation3, Unit, UnitQuaternion, Vector2, Vector3};
 
 use crate::error::Result;
 use crate::model::JointKind;
@@ -53,6 +57,13 @@ use solve::{Carried, solve_jointly, solve_turns};
 const TILT_PRICE: f64 = 1e-4;
 /// The shortest branch, as a share of the plant's height: a joint needs a direction.
 pub const MIN_BRANCH: f64 = 0.01;
+/// How many times the next pattern of motion a group's relief must stand above, beyond its
+/// image rows, to be read as depth.
+const RELIEF_RANK: f64 = 2.0;
+/// The least and most a group's relief is rescaled by its tilts.
+const RELIEF_SCALES: (f64, f64) = (0.25, 4.0);
+/// The fewest features tracked at every frame a group's relief is read from.
+const RELIEF_FEATURES: usize = 6;
 
 /// One joint's turn at one frame, from the first frame's pose, radians.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -74,6 +85,9 @@ pub struct FittedRig {
     pub turns: Vec<Vec<Turn>>,
     /// `[node][frame]` every node's point.
     pub positions: Vec<Vec<Vector3<f64>>>,
+    /// `[feature]` each feature's depth from its group's point, from the group's affine
+    /// factorisation (0 where the group shows no rigid turn in depth, and without depth).
+    pub relief: Vec<f64>,
 }
 
 impl FittedRig {
@@ -149,6 +163,7 @@ pub fn fit_rig(
     };
     let guess3 = points.clone();
     let mut turns = vec![vec![Turn::default(); nodes.len()]; frames];
+    let mut relief = vec![0.0; rest.len()];
     // Swings first: from the swings' best, the tilts can only improve the fit (started with
     // them, the solver settles in worse minima).
     solve_turns(&carried, &points, &mut turns, false);
@@ -161,6 +176,16 @@ pub fn fit_rig(
         solve_turns(&carried, &points, &mut turns, true);
         solve_jointly(&carried, &mut points, &mut turns, &guess3);
         solve_turns(&carried, &points, &mut turns, true);
+        relief = factorised_relief(&carried, &points, &turns);
+        if relief.iter().any(|&z| z != 0.0) {
+            for (f, z) in relief.iter().enumerate() {
+                carried.rest[f].z += z;
+            }
+            solve_turns(&carried, &points, &mut turns, true);
+            scale_relief(&mut carried, &points, &turns, &mut relief);
+            solve_jointly(&carried, &mut points, &mut turns, &guess3);
+            solve_turns(&carried, &points, &mut turns, true);
+        }
     }
     if keep_branches_long(nodes, &mut points, &guess3, MIN_BRANCH * plant_height) {
         solve_turns(&carried, &points, &mut turns, true);
@@ -171,7 +196,114 @@ pub fn fit_rig(
             positions[i].push(p);
         }
     }
-    FittedRig { points, axes, turns, positions }
+    FittedRig { points, axes, turns, positions, relief }
+}
+
+/// Each feature's depth from its group's point (`[feature]`, scene units), from the group's
+/// affine factorisation (Tomasi and Kanade 1992): the centred tracks of a rigid group are of
+/// rank 3, its first-frame image points two of the rows of its shape; what the tracks keep
+/// beyond those two rows, where it is one pattern of motion (the largest singular value at
+/// least [`RELIEF_RANK`] times the next), is the third row, the depth, up to scale and sign.
+/// Under an orthographic camera a small turn shows only the product of the depths and the
+/// turn, so the scale is the paper's ellipsoid's: the relief is as deep as the group's shorter
+/// image axis. The sign (the Necker reversal) is the one that the rig's tilts, as fitted so
+/// far, move the features by. 0 for the features of a group that shows no such pattern.
+fn factorised_relief(c: &Carried, points: &[Vector3<f64>], turns: &[Vec<Turn>]) -> Vec<f64> {
+    let frames = turns.len();
+    let mut relief = vec![0.0; c.rest.len()];
+    let rotations: Vec<Vec<Matrix3<f64>>> = turns.iter().map(|u| c.place(points, u).0).collect();
+    for (g, node) in c.nodes.iter().enumerate() {
+        let NodeKind::Terminal { features, .. } = &node.kind else { continue };
+        let complete: Vec<usize> =
+            features.iter().copied().filter(|&f| c.paths[f].iter().all(Option::is_some)).collect();
+        if complete.len() < RELIEF_FEATURES || frames < 3 {
+            continue;
+        }
+        // Rows: x at every frame, then y; each row centred on the complete features' centroid.
+        let n = complete.len();
+        let seen = |f: usize, t: usize| c.paths[f][t].expect("complete");
+        let centroid: Vec<Vector2<f64>> =
+            (0..frames).map(|t| complete.iter().map(|&f| seen(f, t)).sum::<Vector2<f64>>() / n as f64).collect();
+        let w = DMatrix::from_fn(2 * frames, n, |r, k| {
+            let (t, axis) = (r % frames, r / frames);
+            (seen(complete[k], t) - centroid[t])[axis]
+        });
+        let shape = DMatrix::from_fn(2, n, |a, k| w[(a * frames, k)]);
+        let gram = &shape * shape.transpose();
+        let Some(inverse) = gram.clone().try_inverse() else { continue };
+        let motion = &w * shape.transpose() * inverse;
+        let beyond = &w - &motion * &shape;
+        let svd = beyond.svd(true, false);
+        let (Some(u), sigma) = (svd.u.as_ref(), &svd.singular_values) else { continue };
+        let top = sigma.argmax().0;
+        let next = (0..sigma.len()).filter(|&k| k != top).map(|k| sigma[k]).fold(0.0, f64::max);
+        // A flat group's tracks keep nothing beyond its image rows but rounding.
+        if sigma[top] < RELIEF_RANK * next || sigma[top] <= 1e-9 * w.norm() {
+            continue;
+        }
+        let pattern: Vec<f64> = u.column(top).iter().map(|v| v * sigma[top]).collect();
+        // The sign the fitted tilts move a feature lifted towards the camera by.
+        let along: f64 = (0..frames)
+            .map(|t| {
+                let d = rotations[t][g] * Vector3::z();
+                d.x * pattern[t] + d.y * pattern[frames + t]
+            })
+            .sum();
+        let depth = gram.symmetric_eigenvalues().min().max(0.0).sqrt() * if along < 0.0 { -1.0 } else { 1.0 };
+        for &f in features {
+            let offset = c.rest[f].xy() - centroid[0];
+            let (mut across, mut norm, mut seen_frames) = (0.0, 0.0, 0);
+            for (t, p) in c.paths[f].iter().enumerate() {
+                let Some(p) = p else { continue };
+                let m = Vector2::new(
+                    motion[(t, 0)] * offset.x + motion[(t, 1)] * offset.y,
+                    motion[(frames + t, 0)] * offset.x + motion[(frames + t, 1)] * offset.y,
+                );
+                let r = p - centroid[t] - m;
+                across += r.x * pattern[t] + r.y * pattern[frames + t];
+                norm += pattern[t] * pattern[t] + pattern[frames + t] * pattern[frames + t];
+                seen_frames += 1;
+            }
+            if seen_frames >= 3 && norm > 0.0 {
+                relief[f] = depth * across / norm;
+            }
+        }
+    }
+    relief
+}
+
+/// Rescales each group's relief to the depth its tilts, as fitted, see: given the turns, the
+/// features' image positions are linear in the scale. Where a group hardly tilts, the tracks
+/// cannot tell its depth, so the scale is drawn towards 1 (the ellipsoid's) with the weight of
+/// tracks that tilt by a radian in all, and kept within [`RELIEF_SCALES`].
+fn scale_relief(c: &mut Carried, points: &[Vector3<f64>], turns: &[Vec<Turn>], relief: &mut [f64]) {
+    let placed: Vec<_> = turns.iter().map(|u| c.place(points, u)).collect();
+    let mut sums = vec![(0.0, 0.0, 0.0); c.nodes.len()];
+    for &(g, f) in &c.members {
+        if relief[f] == 0.0 {
+            continue;
+        }
+        let parent = c.nodes[g].parent.expect("a terminal has a parent");
+        let flat = c.rest[f] - Vector3::z() * relief[f];
+        let (along, data, prior) = &mut sums[g];
+        *prior += relief[f] * relief[f];
+        for (t, (q, at)) in placed.iter().enumerate() {
+            let Some(seen) = c.paths[f][t] else { continue };
+            let lifted = xy(q[g] * Vector3::z() * relief[f]);
+            let residual = seen - xy(at[parent] + q[g] * (flat - points[parent]));
+            *along += lifted.dot(&residual);
+            *data += lifted.norm_squared();
+        }
+    }
+    for &(g, f) in &c.members {
+        let (along, data, prior) = sums[g];
+        if relief[f] == 0.0 || prior == 0.0 {
+            continue;
+        }
+        let scale = ((along + prior) / (data + prior)).clamp(RELIEF_SCALES.0, RELIEF_SCALES.1);
+        c.rest[f].z += (scale - 1.0) * relief[f];
+        relief[f] *= scale;
+    }
 }
 
 /// Each joint's tilt axis: in the image plane, across its branch as the guess has it.
@@ -346,6 +478,106 @@ mod tests {
                 assert!((numeric - b.column(0)).norm() < 1e-5, "point of feature {f}: {numeric:?} against {b:?}");
             }
         }
+    }
+
+    #[test]
+    #[allow(clippy::needless_range_loop)] // frames index the paths and the rig at once
+    fn a_group_turning_in_depth_shows_its_relief() {
+        // Two groups of eight features on one fork. One is a cloud whose features lie at
+        // different depths, tilting towards the camera and back: its features shift on screen
+        // by their depth times the tilt, which its image rows do not explain. The other swings
+        // in the image plane and is flat. The relief is recovered up to scale and sign, and
+        // with it the rig reproduces the tracks; the flat group gets none.
+        let per = 8;
+        let mut merges = Vec::new();
+        for g in 0..2 {
+            let first = g * per;
+            let mut id = first;
+            for k in 1..per {
+                merges.push((id, first + k, 1.0, k + 1));
+                id = 2 * per + merges.len() - 1;
+            }
+        }
+        merges.push((2 * per + per - 2, 2 * per + 2 * per - 3, 5.0, 2 * per));
+        let labels: Vec<usize> = (0..2 * per).map(|f| f / per).collect();
+        let nodes = build_tree(&merges, 2 * per, 2, &labels).unwrap();
+        let fork = Vector3::new(0.0, 1.0, 0.0);
+        // The cloud's image points, and depths with no part along them or their mean (what an
+        // orthographic camera cannot tell from a shear of the turn).
+        let ring = |k: usize| {
+            let (a, r) = (k as f64 * 0.8, 0.06 + 0.01 * k as f64);
+            Vector2::new(-0.35 + r * a.cos(), 0.4 + r * a.sin())
+        };
+        let design = DMatrix::from_fn(per, 3, |k, c| [1.0, ring(k).x, ring(k).y][c]);
+        let raw = nalgebra::DVector::from_fn(per, |k, _| 0.08 * (1.9 * k as f64 + 0.4).sin());
+        let offsets = &raw - &design * design.clone().svd(true, true).solve(&raw, 1e-12).unwrap();
+        let (mut rest, mut owner) = (vec![Vector3::zeros(); 2 * per], vec![0; 2 * per]);
+        let mut depth = vec![0.0; nodes.len()];
+        for (i, node) in nodes.iter().enumerate() {
+            if let NodeKind::Terminal { features, .. } = &node.kind {
+                let cloud = features[0] < per;
+                depth[i] = if cloud { 0.3 } else { 0.0 };
+                for (k, &f) in features.iter().enumerate() {
+                    let p = ring(k);
+                    rest[f] = if cloud {
+                        fork + Vector3::new(p.x, p.y, depth[i] + offsets[k])
+                    } else {
+                        fork + Vector3::new(-p.x, p.y, 0.0)
+                    };
+                    owner[f] = i;
+                }
+            }
+        }
+        let cloud = owner[0];
+        let centroid = (0..per).map(|f| rest[f]).sum::<Vector3<f64>>() / per as f64;
+        let axis = tilt_axes(&nodes, &[Vector3::zeros(), fork, centroid, centroid])[cloud];
+        let frames = 40;
+        let true_tilt = |t: usize| 0.3 * (0.25 * t as f64).sin();
+        let paths: Vec<Vec<Option<Vector2<f64>>>> = (0..2 * per)
+            .map(|f| {
+                (0..frames)
+                    .map(|t| {
+                        let turn = if owner[f] == cloud {
+                            Turn { swing: 0.05 * (0.2 * t as f64).sin(), tilt: true_tilt(t) }
+                        } else {
+                            Turn { swing: 0.2 * (0.4 * t as f64).sin(), tilt: 0.0 }
+                        };
+                        Some(xy(fork + turn_matrix(turn, &axis) * (rest[f] - fork)))
+                    })
+                    .collect()
+            })
+            .collect();
+        let rest2: Vec<Vector2<f64>> = rest.iter().map(|p| xy(*p)).collect();
+        let mut guess = vec![Vector2::zeros(); nodes.len()];
+        guess[1] = xy(fork);
+        let rig = fit_rig(&nodes, &paths, &rest2, Vector2::zeros(), &guess, Some(&depth), 1.0);
+        let truth = offsets;
+        let found = nalgebra::DVector::from_fn(per, |k, _| rig.relief[k]);
+        let agree = truth.dot(&found) / (truth.norm() * found.norm());
+        assert!(agree.abs() > 0.99, "relief {found} against {truth}: cosine {agree}");
+        assert!(rig.relief[per..].iter().all(|&r| r == 0.0), "{:?}", &rig.relief[per..]);
+        // The reversal: a mirrored relief turns the other way.
+        let tilts: f64 = (0..frames).map(|t| rig.turns[t][cloud].tilt * true_tilt(t)).sum();
+        assert_eq!(tilts.signum(), agree.signum(), "tilts {tilts}, relief {agree}");
+        let worst = |relief: &[f64]| {
+            let mut worst: f64 = 0.0;
+            for t in 0..frames {
+                for f in 0..2 * per {
+                    let z = rig.points[owner[f]].z + relief[f];
+                    let arm = Vector3::new(rest[f].x, rest[f].y, z) - rig.points[1];
+                    let carried = xy(rig.positions[1][t] + rig.rotation(t, owner[f]) * arm);
+                    worst = worst.max((carried - paths[f][t].unwrap()).norm());
+                }
+            }
+            worst
+        };
+        let (with, without) = (worst(&rig.relief), worst(&vec![0.0; 2 * per]));
+        let tilt_max = (0..frames).map(|t| rig.turns[t][cloud].tilt.abs()).fold(0.0, f64::max);
+        println!(
+            "worst error: {with} with the relief, {without} without; scale {}, tilt {tilt_max}",
+            found.norm() / truth.norm()
+        );
+        assert!(with < 5e-3 && without > 5.0 * with, "{with} against {without}");
     }
 
     #[test]

@@ -1,0 +1,100 @@
+"""How well a rig's motion in depth matches a synthetic shot's true branches.
+
+Under windcap's orthographic camera, depth is seen only through foreshortening and parallax, so
+the rig's motion towards and away from the camera is the part of it worth checking against the
+truth. Each tip joint of `skeleton.json` stands for its group, which stands for the true
+terminal branch most of its features lie on (`cluster_truth.true_branches`); its depth at every
+frame, less its depth at the first, is compared with that branch end's (`truth.json`,
+`positions_3d` along the camera's axis), both in pixels. The camera cannot tell a motion in
+depth from its mirror image, so the comparison takes the sign, over the whole shot, that agrees
+better. Used by tools/bench_rig.py; also a command:
+
+    python tools/rig_truth.py SHOT_DIR EXTRACT_DIR
+"""
+
+import json
+import pathlib
+import sys
+
+import numpy as np
+
+from cluster_truth import true_branches
+
+
+def rotation_matrix(q):
+    """The rotation of the unit quaternion `q` = [w, x, y, z]."""
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def world_transforms(skeleton):
+    """Every joint's rotation and position at every frame (frames x joints x 3 x 3, and frames x
+    joints x 3, scene units), composed from the local transforms of `skeleton.json`'s
+    animation, parents first."""
+    joints, frames = skeleton["joints"], len(skeleton["animation"])
+    rotations, positions = np.zeros((frames, len(joints), 3, 3)), np.zeros((frames, len(joints), 3))
+    for t, frame in enumerate(skeleton["animation"]):
+        for j, (joint, local) in enumerate(zip(joints, frame["local"])):
+            r, p = rotation_matrix(local["rotation"]), np.array(local["translation"])
+            k = joint["parent"]
+            if k < 0:
+                rotations[t, j], positions[t, j] = r, p
+            else:
+                rotations[t, j] = rotations[t, k] @ r
+                positions[t, j] = rotations[t, k] @ p + positions[t, k]
+    return rotations, positions
+
+
+def largest_tilt(skeleton):
+    """How far any joint turns out of the image plane from its first frame's orientation (the
+    angle its turn takes the view axis through), degrees, at most."""
+    rotations, _ = world_transforms(skeleton)
+    relative = np.einsum("tjab,jcb->tjac", rotations, rotations[0])
+    return float(np.degrees(np.arccos(np.clip(relative[:, :, 2, 2], -1, 1))).max())
+
+
+def depth_agreement(shot, extract):
+    """The tips' motion in depth against their true branches': `explained`, the share of the
+    true motion's sum of squares that the rig's explains (1 - residual / truth, under the better
+    sign; 0 for a rig that stays in the plane, below 0 where it moves in depth where the plant
+    does not), `correlation` (Pearson, under the same sign), and the root mean square of both
+    (`rig_px`, `true_px`); and the rig's `largest_tilt` (degrees)."""
+    shot, extract = pathlib.Path(shot), pathlib.Path(extract)
+    load = lambda p: json.loads(p.read_text())  # noqa: E731
+    skeleton, truth = load(extract / "skeleton.json"), load(shot / "truth.json")
+    tracks, hierarchy = load(extract / "tracks.json"), load(extract / "hierarchy.json")
+    branch = true_branches(shot, tracks, hierarchy)
+    labels = np.array(hierarchy["terminal_labels"])
+    camera = np.array(truth["camera"]["image_from_world"])
+    toward = -np.cross(camera[0, :3], camera[1, :3])
+    toward /= np.linalg.norm(toward)
+    world = world_transforms(skeleton)[1] / skeleton["scene_units_per_pixel"]
+    rig, true = [], []
+    for j, joint in enumerate(skeleton["joints"]):
+        if joint["kind"] != "tip":
+            continue
+        on = branch[(labels == joint["terminal_label"]) & (branch >= 0)]
+        if len(on) == 0:
+            continue
+        end = np.array(truth["joints"][np.bincount(on).argmax()]["positions_3d"]) @ toward
+        end *= truth["camera"]["pixels_per_meter"]
+        rig.append(world[:, j, 2] - world[0, j, 2])
+        true.append(end - end[0])
+    rig, true = np.array(rig).ravel(), np.array(true).ravel()
+    sign = 1.0 if ((rig - true) ** 2).sum() <= ((rig + true) ** 2).sum() else -1.0
+    moved = rig.std() > 0 and true.std() > 0
+    return {
+        "explained": float(1 - ((sign * rig - true) ** 2).sum() / (true ** 2).sum()),
+        "correlation": float(np.corrcoef(sign * rig, true)[0, 1]) if moved else 0.0,
+        "rig_px": float(np.sqrt((rig ** 2).mean())),
+        "true_px": float(np.sqrt((true ** 2).mean())),
+        "largest_tilt": largest_tilt(skeleton),
+    }
+
+
+if __name__ == "__main__":
+    print(json.dumps(depth_agreement(*sys.argv[1:3]), indent=2))
