@@ -1,6 +1,6 @@
 //! Numeric kernels shared by stages that do not otherwise depend on each other (the tracker's
 //! Lucas-Kanade sums, the cluster stage's distances; the quantiles of the still test and the
-//! capture report).
+//! capture report; the medians of the background model and the subspace affinity).
 
 /// The dot product of two equal-length slices, summed in eight independent lanes so the
 /// compiler can keep them in vector registers (a single running sum is a dependency chain it
@@ -16,6 +16,33 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
         }
     }
     lanes.iter().sum::<f32>() + tail
+}
+
+/// The upper median of `values` (the middle one, or the larger of the two middle ones), by
+/// selection, which reorders `values`; `None` for none. Ordered by `total_cmp`.
+pub fn median<T: Copy + TotalOrder>(values: &mut [T]) -> Option<T> {
+    if values.is_empty() {
+        return None;
+    }
+    let half = values.len() / 2;
+    Some(*values.select_nth_unstable_by(half, T::total_cmp).1)
+}
+
+/// Floats ordered by their `total_cmp`.
+pub trait TotalOrder {
+    fn total_cmp(&self, other: &Self) -> std::cmp::Ordering;
+}
+
+impl TotalOrder for f32 {
+    fn total_cmp(&self, other: &Self) -> std::cmp::Ordering {
+        f32::total_cmp(self, other)
+    }
+}
+
+impl TotalOrder for f64 {
+    fn total_cmp(&self, other: &Self) -> std::cmp::Ordering {
+        f64::total_cmp(self, other)
+    }
 }
 
 /// The `q` quantile of `values` (sorted in place), the nearest rank; 0 for none.
@@ -64,4 +91,20 @@ pub fn zeroed_matrix(len: usize) -> Vec<f64> {
         }
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_median_is_the_upper_middle_value() {
+        assert_eq!(median(&mut [3.0f32, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(&mut [4.0f32, 1.0, 3.0, 2.0]), Some(3.0));
+        assert_eq!(median(&mut [0.5f64, -1.0, f64::INFINITY, 7.0, 2.0]), Some(2.0));
+        assert_eq!(median::<f64>(&mut []), None);
+        // The same value as the quantile's nearest rank at one half, without the sort.
+        let mut v: Vec<f64> = (0..101).map(|i| ((i * 37) % 101) as f64).collect();
+        assert_eq!(median(&mut v.clone()), Some(percentile(&mut v, 0.5)));
+    }
 }

@@ -33,19 +33,10 @@ def rotation_matrix(q):
 
 def world_transforms(skeleton):
     """Every joint's rotation and position at every frame (frames x joints x 3 x 3, and frames x
-    joints x 3, scene units), composed from the local transforms of `skeleton.json`'s
-    animation, parents first."""
-    joints, frames = skeleton["joints"], len(skeleton["animation"])
-    rotations, positions = np.zeros((frames, len(joints), 3, 3)), np.zeros((frames, len(joints), 3))
-    for t, frame in enumerate(skeleton["animation"]):
-        for j, (joint, local) in enumerate(zip(joints, frame["local"])):
-            r, p = rotation_matrix(local["rotation"]), np.array(local["translation"])
-            k = joint["parent"]
-            if k < 0:
-                rotations[t, j], positions[t, j] = r, p
-            else:
-                rotations[t, j] = rotations[t, k] @ r
-                positions[t, j] = rotations[t, k] @ p + positions[t, k]
+    joints x 3, scene units), from `skeleton.json`'s animation."""
+    frames = skeleton["animation"]
+    rotations = np.array([[rotation_matrix(w["rotation"]) for w in f["world"]] for f in frames])
+    positions = np.array([[w["translation"] for w in f["world"]] for f in frames])
     return rotations, positions
 
 

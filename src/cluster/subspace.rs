@@ -38,6 +38,7 @@ use crate::cluster::cut::cut_into_groups;
 use crate::cluster::distance::Paths;
 use crate::cluster::linkage::{Linkage, compute_linkage};
 use crate::error::{Error, Result};
+use crate::numeric::median;
 
 /// The self-expression's ridge.
 pub const LAMBDA: f64 = 1e-5;
@@ -217,15 +218,6 @@ fn fill_partial(affinity: &mut Mat<f64>, complete: &[usize]) {
             affinity[(i, j)] = affinity[(j, i)];
         }
     }
-}
-
-/// The median of `values` (reordered), None if there are none.
-fn median(values: &mut [f64]) -> Option<f64> {
-    if values.is_empty() {
-        return None;
-    }
-    let half = values.len() / 2;
-    Some(*values.select_nth_unstable_by(half, f64::total_cmp).1)
 }
 
 /// The normalised cut of `k` groups of the shape interaction of rank `r` times `base`, and the

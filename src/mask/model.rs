@@ -2,6 +2,7 @@
 
 use crate::error::{Error, Result};
 use crate::footage::Clip;
+use crate::numeric;
 
 /// An independent Gaussian per pixel and channel, as mean and reciprocal deviation.
 #[derive(Debug, Clone, PartialEq)]
@@ -89,10 +90,10 @@ pub fn fit_median_background(clip: &Clip, min_sigma: f32) -> Result<BackgroundMo
     Ok(BackgroundModel { width: info.width, height: info.height, mean, inv_sigma })
 }
 
+/// The upper median of a column the caller has filled (at least 3 samples, or one value per
+/// pixel).
 pub(super) fn median(values: &mut [f32]) -> f32 {
-    let mid = values.len() / 2;
-    let (_, m, _) = values.select_nth_unstable_by(mid, f32::total_cmp);
-    *m
+    numeric::median(values).expect("a column of samples is never empty")
 }
 
 /// The chi-square distribution function with 1 or 3 degrees of freedom.
@@ -127,11 +128,5 @@ mod tests {
         assert!((chi_square_quantile(1, 0.95) - 3.841459).abs() < 1e-5);
         assert!((chi_square_quantile(3, 0.95) - 7.814728).abs() < 1e-5);
         assert!((chi_square_quantile(3, 0.99) - 11.344867).abs() < 1e-5);
-    }
-
-    #[test]
-    fn median_of_odd_and_even() {
-        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), 3.0);
     }
 }
