@@ -1,7 +1,7 @@
 //! POV-Ray 3.7 (Debian `povray`): `mesh2` includes and a scene from `scenes/povray.pov` or the
-//! user's template; run headless (`-D -V`) with `+FE +UA` for an EXR with alpha. POV-Ray is
-//! left-handed: every Z (points, camera, sun) is negated on the way in, which mirrors nothing
-//! in the image.
+//! user's template; run headless (`-D -V`) on one work thread (`+WT1`) with `+FE +UA` for an
+//! EXR with alpha. POV-Ray is left-handed: every Z (points, camera, sun) is negated on the way
+//! in, which mirrors nothing in the image.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -41,9 +41,14 @@ pub fn prepare(program: &Path, template: Option<&SceneTemplate>, scene: &Scene, 
     // POV-Ray's anti-aliasing stands in for samples per pixel: depth sqrt(spp).
     let depth = (scene.spp as f64).sqrt().ceil().clamp(1.0, 9.0) as usize;
     let mut cmd = Command::new(program);
+    // One work thread: with several, a shadow ray that grazes an edge can land either side of
+    // it depending on which thread's shadow cache saw what (one pixel of a 96x72 frame differed
+    // between two runs of the same scene), and the same inputs must give the same bytes.
+    // `--jobs N` renders N frames at once instead.
     cmd.current_dir(dir).args([
         "-D".to_string(),
         "-V".to_string(),
+        "+WT1".to_string(),
         "+Iscene.pov".to_string(),
         "+Orender.exr".to_string(),
         "+FE".to_string(),
