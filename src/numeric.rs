@@ -18,31 +18,15 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     lanes.iter().sum::<f32>() + tail
 }
 
-/// The upper median of `values` (the middle one, or the larger of the two middle ones), by
-/// selection, which reorders `values`; `None` for none. Ordered by `total_cmp`.
-pub fn median<T: Copy + TotalOrder>(values: &mut [T]) -> Option<T> {
+/// The upper median of `values` (the middle one, or the larger of the two middle ones) under
+/// `order` (`f32::total_cmp`, `f64::total_cmp`), by selection, which reorders `values`; `None`
+/// for none.
+pub fn median<T: Copy>(values: &mut [T], order: fn(&T, &T) -> std::cmp::Ordering) -> Option<T> {
     if values.is_empty() {
         return None;
     }
     let half = values.len() / 2;
-    Some(*values.select_nth_unstable_by(half, T::total_cmp).1)
-}
-
-/// Floats ordered by their `total_cmp`.
-pub trait TotalOrder {
-    fn total_cmp(&self, other: &Self) -> std::cmp::Ordering;
-}
-
-impl TotalOrder for f32 {
-    fn total_cmp(&self, other: &Self) -> std::cmp::Ordering {
-        f32::total_cmp(self, other)
-    }
-}
-
-impl TotalOrder for f64 {
-    fn total_cmp(&self, other: &Self) -> std::cmp::Ordering {
-        f64::total_cmp(self, other)
-    }
+    Some(*values.select_nth_unstable_by(half, order).1)
 }
 
 /// The `q` quantile of `values` (sorted in place), the nearest rank; 0 for none.
@@ -99,12 +83,12 @@ mod tests {
 
     #[test]
     fn the_median_is_the_upper_middle_value() {
-        assert_eq!(median(&mut [3.0f32, 1.0, 2.0]), Some(2.0));
-        assert_eq!(median(&mut [4.0f32, 1.0, 3.0, 2.0]), Some(3.0));
-        assert_eq!(median(&mut [0.5f64, -1.0, f64::INFINITY, 7.0, 2.0]), Some(2.0));
-        assert_eq!(median::<f64>(&mut []), None);
+        assert_eq!(median(&mut [3.0f32, 1.0, 2.0], f32::total_cmp), Some(2.0));
+        assert_eq!(median(&mut [4.0f32, 1.0, 3.0, 2.0], f32::total_cmp), Some(3.0));
+        assert_eq!(median(&mut [0.5f64, -1.0, f64::INFINITY, 7.0, 2.0], f64::total_cmp), Some(2.0));
+        assert_eq!(median(&mut [], f64::total_cmp), None);
         // The same value as the quantile's nearest rank at one half, without the sort.
         let mut v: Vec<f64> = (0..101).map(|i| ((i * 37) % 101) as f64).collect();
-        assert_eq!(median(&mut v.clone()), Some(percentile(&mut v, 0.5)));
+        assert_eq!(median(&mut v.clone(), f64::total_cmp), Some(percentile(&mut v, 0.5)));
     }
 }

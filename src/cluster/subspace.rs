@@ -112,7 +112,7 @@ impl Affinities {
         });
         let mut base = self_expression(x.as_ref(), &complete, n)?;
         let mut positive: Vec<f64> = rigid.iter().copied().filter(|d| *d > 0.0).collect();
-        let scale = RIGID_SCALE * median(&mut positive).unwrap_or(1.0);
+        let scale = RIGID_SCALE * median(&mut positive, f64::total_cmp).unwrap_or(1.0);
         let mut at = 0;
         for i in 0..n {
             base[(i, i)] = 0.0;
@@ -202,7 +202,7 @@ fn fill_partial(affinity: &mut Mat<f64>, complete: &[usize]) {
         for (b, &j) in complete.iter().enumerate() {
             values.extend(complete[..b].iter().map(|&i| affinity[(i, j)]));
         }
-        let neutral = median(&mut values).unwrap_or(1.0);
+        let neutral = median(&mut values, f64::total_cmp).unwrap_or(1.0);
         let mut whole = vec![false; n];
         complete.iter().for_each(|&i| whole[i] = true);
         for j in 0..n {

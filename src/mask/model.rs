@@ -93,7 +93,7 @@ pub fn fit_median_background(clip: &Clip, min_sigma: f32) -> Result<BackgroundMo
 /// The upper median of a column the caller has filled (at least 3 samples, or one value per
 /// pixel).
 pub(super) fn median(values: &mut [f32]) -> f32 {
-    numeric::median(values).expect("a column of samples is never empty")
+    numeric::median(values, f32::total_cmp).expect("a column of samples is never empty")
 }
 
 /// The chi-square distribution function with 1 or 3 degrees of freedom.

@@ -297,7 +297,8 @@ fn scale_relief(c: &mut Carried, points: &[Vector3<f64>], turns: &[Vec<Turn>], r
     }
     for &(g, f) in &c.members {
         let (along, data, prior) = sums[g];
-        if relief[f] == 0.0 || prior == 0.0 {
+        // A feature with a relief gave its group's prior a positive share.
+        if relief[f] == 0.0 {
             continue;
         }
         let scale = ((along + prior) / (data + prior)).clamp(RELIEF_SCALES.0, RELIEF_SCALES.1);
