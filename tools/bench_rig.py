@@ -65,7 +65,8 @@ def main():
     distance = ["--distance", args.distance] if args.distance else []
     rows = []
     print(f"{'shot':>4} {'term':>4} {'leaves':>6} {'wind':>4} {'toward':>6} | {'groups':>6} {'ARI':>5} {'best':>5} "
-          + " ".join(f"{r + ' beyond':>13}" for r in rigs) + f" {'group sim':>9} {'depth':>6} {'corr':>5} {'dz px':>11} {'tilt':>4}")
+          + " ".join(f"{r + ' beyond':>13}" for r in rigs)
+          + f" {'group sim':>9} {'depth':>6} {'corr':>5} {'dz px':>11} {'tilt':>4}")
     for seed in range(1, args.shots + 1):
         s = settings(seed)
         shot = out / f"shot{seed:02}"
@@ -97,7 +98,8 @@ def main():
               f"{row['groups']:>6} {row['ari']:5.3f} {row['best']:5.3f} "
               + " ".join(f"{row[r]:13.3f}" for r in rigs) + f" {row['group_similarity']:9.3f} "
               f"{row['depth']['explained']:6.2f} {row['depth']['correlation']:5.2f} "
-              f"{row['depth']['rig_px']:5.1f}/{row['depth']['true_px']:<5.1f} {row['depth']['largest_tilt']:4.0f}", flush=True)
+              f"{row['depth']['rig_px']:5.1f}/{row['depth']['true_px']:<5.1f} "
+              f"{row['depth']['largest_tilt']:4.0f}", flush=True)
     ari = np.array([r["ari"] for r in rows])
     gap = np.array([r["best"] - r["ari"] for r in rows])
     within_one = np.mean([abs(r["groups"] - r["true"]) <= 1 for r in rows])

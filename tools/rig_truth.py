@@ -17,35 +17,32 @@ import pathlib
 import sys
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from cluster_truth import true_branches
-
-
-def rotation_matrix(q):
-    """The rotation of the unit quaternion `q` = [w, x, y, z]."""
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
 
 
 def world_transforms(skeleton):
     """Every joint's rotation and position at every frame (frames x joints x 3 x 3, and frames x
     joints x 3, scene units), from `skeleton.json`'s animation."""
     frames = skeleton["animation"]
-    rotations = np.array([[rotation_matrix(w["rotation"]) for w in f["world"]] for f in frames])
+    # skeleton.json writes [w, x, y, z]; scipy reads [x, y, z, w].
+    quaternions = np.array([[w["rotation"] for w in f["world"]] for f in frames])
+    rotations = Rotation.from_quat(np.roll(quaternions, -1, axis=-1).reshape(-1, 4)).as_matrix()
+    rotations = rotations.reshape(*quaternions.shape[:2], 3, 3)
     positions = np.array([[w["translation"] for w in f["world"]] for f in frames])
     return rotations, positions
 
 
-def largest_tilt(skeleton):
+def largest_tilt(rotations):
     """How far any joint turns out of the image plane from its first frame's orientation (the
-    angle its turn takes the view axis through), degrees, at most."""
-    rotations, _ = world_transforms(skeleton)
+    angle its turn takes the view axis through), degrees, at most; `rotations` as
+    `world_transforms` gives them."""
     relative = np.einsum("tjab,jcb->tjac", rotations, rotations[0])
-    return float(np.degrees(np.arccos(np.clip(relative[:, :, 2, 2], -1, 1))).max())
+    # The view axis turned: the third column. Its angle from the axis by arctan2, which stays
+    # exact near 0 where arccos of its third entry would not.
+    view = relative[:, :, :, 2]
+    return float(np.degrees(np.arctan2(np.hypot(view[..., 0], view[..., 1]), view[..., 2])).max())
 
 
 def depth_agreement(shot, extract):
@@ -63,7 +60,8 @@ def depth_agreement(shot, extract):
     camera = np.array(truth["camera"]["image_from_world"])
     toward = -np.cross(camera[0, :3], camera[1, :3])
     toward /= np.linalg.norm(toward)
-    world = world_transforms(skeleton)[1] / skeleton["scene_units_per_pixel"]
+    rotations, positions = world_transforms(skeleton)
+    world = positions / skeleton["scene_units_per_pixel"]
     rig, true = [], []
     for j, joint in enumerate(skeleton["joints"]):
         if joint["kind"] != "tip":
@@ -83,7 +81,7 @@ def depth_agreement(shot, extract):
         "correlation": float(np.corrcoef(sign * rig, true)[0, 1]) if moved else 0.0,
         "rig_px": float(np.sqrt((rig ** 2).mean())),
         "true_px": float(np.sqrt((true ** 2).mean())),
-        "largest_tilt": largest_tilt(skeleton),
+        "largest_tilt": largest_tilt(rotations),
     }
 
 
