@@ -5,7 +5,7 @@
 /// The dot product of two equal-length slices, summed in eight independent lanes so the
 /// compiler can keep them in vector registers (a single running sum is a dependency chain it
 /// may not reorder).
-#[inline]
+#[inline(always)]
 pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     let mut lanes = [0f32; 8];
     let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));

@@ -83,10 +83,12 @@ pub struct Distances {
     pub sigma_angle_rad: f64,
 }
 
-/// Per velocity frame and feature: whether the feature is tracked at both ends.
-fn tracked(paths: &Paths) -> Vec<Vec<bool>> {
+/// Per velocity frame and feature: 1 where the feature is tracked at both ends, 0 where not.
+fn tracked(paths: &Paths) -> Vec<Vec<f32>> {
     let here = |t: usize, i: usize| !paths.x[t][i].is_nan() && !paths.y[t][i].is_nan();
-    (0..paths.x.len() - 1).map(|t| (0..paths.x[t].len()).map(|i| here(t, i) && here(t + 1, i)).collect()).collect()
+    (0..paths.x.len() - 1)
+        .map(|t| (0..paths.x[t].len()).map(|i| if here(t, i) && here(t + 1, i) { 1.0 } else { 0.0 }).collect())
+        .collect()
 }
 
 /// Per velocity frame and feature: the direction of motion, or NaN where the feature is still
@@ -105,89 +107,61 @@ fn directions(paths: &Paths) -> Vec<Vec<f32>> {
 }
 
 /// The angle between two directions, `[0, pi]`; pi/2 where either is still (NaN).
-#[inline]
+#[inline(always)]
 fn angle_between(a: f32, b: f32) -> f32 {
     let d = (a - b).abs();
     let d = d.min(std::f32::consts::TAU - d);
     if d.is_nan() { std::f32::consts::FRAC_PI_2 } else { d }
 }
 
-/// One row of the condensed matrix: feature `i` against features `i + 1..`.
-struct Row<'a> {
+/// The features' paths, directions and tracking, which both passes read a row at a time.
+struct Rows<'a> {
     paths: &'a Paths,
     dirs: &'a [Vec<f32>],
-    tracked: &'a [Vec<bool>],
-    i: usize,
+    tracked: &'a [Vec<f32>],
 }
 
-impl Row<'_> {
-    fn len(&self) -> usize {
-        self.paths.x[0].len() - 1 - self.i
+impl Rows<'_> {
+    /// The entries of row `i` (feature `i` against features `i + 1..`).
+    fn len(&self, i: usize) -> usize {
+        self.paths.x[0].len() - 1 - i
     }
 
-    /// Fills `pos` with the pair distances at frame `t`.
-    fn distances(&self, t: usize, pos: &mut [f32]) {
-        let (i, x, y) = (self.i, &self.paths.x[t], &self.paths.y[t]);
-        let (xi, yi) = (x[i], y[i]);
-        for ((p, &xj), &yj) in pos.iter_mut().zip(&x[i + 1..]).zip(&y[i + 1..]) {
-            *p = ((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)).sqrt();
-        }
-    }
-
-    /// Fills `ok` with 1 for the pairs tracked at both ends of velocity frame `t`, 0 for the
-    /// others.
-    fn counted(&self, t: usize, ok: &mut [f32]) {
-        let (i, tracked) = (self.i, &self.tracked[t]);
-        let ti = tracked[i];
-        for (o, &tj) in ok.iter_mut().zip(&tracked[i + 1..]) {
-            *o = if ti && tj { 1.0 } else { 0.0 };
+    /// Adds row `i`'s pair distances at frame `t` to `sum` and 1 to `count` where both
+    /// features are tracked there.
+    #[inline(always)]
+    fn add_distances(&self, i: usize, t: usize, sum: &mut [f32], count: &mut [f32]) {
+        let m = sum.len();
+        let (x, y) = (&self.paths.x[t], &self.paths.y[t]);
+        let (xi, yi, xs, ys, count) = (x[i], y[i], &x[i + 1..][..m], &y[i + 1..][..m], &mut count[..m]);
+        for j in 0..m {
+            let d = ((xi - xs[j]) * (xi - xs[j]) + (yi - ys[j]) * (yi - ys[j])).sqrt();
+            // NaN where either is not tracked; otherwise not negative.
+            sum[j] += d.max(0.0);
+            count[j] += f32::from(u8::from(!d.is_nan()));
         }
     }
 
-    /// Fills `pos` and `ang` with the two terms at velocity frame `t`, before scaling, and `ok`
-    /// with which pairs count there (the terms of the others are 0); `mean` holds the rigid
-    /// variant's mean distances.
-    fn terms(&self, t: usize, composite: Composite, mean: &[f32], pos: &mut [f32], ang: &mut [f32], ok: &mut [f32]) {
-        self.distances(t, pos);
-        if composite == Composite::Rigid {
-            deviate(pos, mean);
+    /// Fills `pos` and `ang` with row `i`'s two terms at velocity frame `t`, before scaling,
+    /// and `ok` with 1 for the pairs that count there, 0 for the others (whose terms are 0).
+    /// The position term is how far the pair's distance strays from `mean` (the rigid
+    /// variant's mean distances; zeros for the distance itself).
+    #[inline(always)]
+    fn terms(&self, i: usize, t: usize, mean: &[f32], pos: &mut [f32], ang: &mut [f32], ok: &mut [f32]) {
+        let m = pos.len();
+        let (x, y, dir, tracked) = (&self.paths.x[t], &self.paths.y[t], &self.dirs[t], &self.tracked[t]);
+        let (xi, yi, di, ti) = (x[i], y[i], dir[i], tracked[i]);
+        let (xs, ys) = (&x[i + 1..][..m], &y[i + 1..][..m]);
+        let (ds, ts, mean) = (&dir[i + 1..][..m], &tracked[i + 1..][..m], &mean[..m]);
+        let (ang, ok) = (&mut ang[..m], &mut ok[..m]);
+        for j in 0..m {
+            let d = ((xi - xs[j]) * (xi - xs[j]) + (yi - ys[j]) * (yi - ys[j])).sqrt();
+            // Every term is computed and then chosen, so that no load is conditional.
+            let (p, a, counts) = ((d - mean[j]).abs(), angle_between(di, ds[j]), ti * ts[j]);
+            ok[j] = counts;
+            pos[j] = if counts == 0.0 { 0.0 } else { p };
+            ang[j] = if counts == 0.0 { 0.0 } else { a };
         }
-        let (i, dir) = (self.i, &self.dirs[t]);
-        let di = dir[i];
-        for (a, &dj) in ang.iter_mut().zip(&dir[i + 1..]) {
-            *a = angle_between(di, dj);
-        }
-        self.counted(t, ok);
-        for ((p, a), &o) in pos.iter_mut().zip(ang.iter_mut()).zip(ok.iter()) {
-            if o == 0.0 {
-                (*p, *a) = (0.0, 0.0);
-            }
-        }
-    }
-
-    /// The row's mean distances over the frames both features are tracked in, into `mean`.
-    fn mean_distances(&self, pos: &mut [f32], mean: &mut [f32], count: &mut [f32]) {
-        mean.fill(0.0);
-        count.fill(0.0);
-        for t in 0..self.paths.x.len() {
-            self.distances(t, pos);
-            for ((m, c), &p) in mean.iter_mut().zip(count.iter_mut()).zip(pos.iter()) {
-                if !p.is_nan() {
-                    *m += p;
-                    *c += 1.0;
-                }
-            }
-        }
-        for (m, &c) in mean.iter_mut().zip(count.iter()) {
-            *m = if c > 0.0 { *m * (1.0 / c) } else { 0.0 };
-        }
-    }
-}
-
-/// Turns distances into the rigid variant's position term: their deviation from `mean`.
-fn deviate(pos: &mut [f32], mean: &[f32]) {
-    for (p, &m) in pos.iter_mut().zip(mean) {
-        *p = (*p - m).abs();
     }
 }
 
@@ -208,19 +182,23 @@ impl Scratch {
     }
 }
 
-/// Splits the condensed matrix of `n` features into its rows.
-fn rows_of(condensed: &mut [f64], n: usize) -> Vec<(usize, &mut [f64])> {
+/// Splits the condensed matrix of `n` features into blocks of [`SUM_BLOCK`] rows: each block's
+/// rows and their entries, one after another.
+fn blocks_of(condensed: &mut [f64], n: usize) -> Vec<(std::ops::Range<usize>, &mut [f64])> {
     let mut rest = condensed;
-    let mut rows = Vec::with_capacity(n.saturating_sub(1));
-    for i in 0..n.saturating_sub(1) {
-        let (row, tail) = rest.split_at_mut(n - 1 - i);
-        rows.push((i, row));
+    let mut blocks = Vec::with_capacity(n.div_ceil(SUM_BLOCK));
+    for start in (0..n.saturating_sub(1)).step_by(SUM_BLOCK) {
+        let rows = start..(start + SUM_BLOCK).min(n - 1);
+        let len = rows.clone().map(|i| n - 1 - i).sum();
+        let (block, tail) = rest.split_at_mut(len);
+        blocks.push((rows, block));
         rest = tail;
     }
-    rows
+    blocks
 }
 
 /// Sums of a slice in eight independent lanes (see [`dot`]).
+#[inline(always)]
 fn sum(a: &[f32]) -> f32 {
     let mut lanes = [0f32; 8];
     let chunks = a.chunks_exact(8);
@@ -233,11 +211,39 @@ fn sum(a: &[f32]) -> f32 {
     lanes.iter().sum::<f32>() + tail
 }
 
+/// Per velocity frame, the sums over all pairs ([`PAIRS`]), added block by block in order.
+fn add_blocks(blocks: Vec<Vec<[f64; 8]>>, velocity_frames: usize) -> Vec<[f64; 8]> {
+    let mut total = vec![[0f64; 8]; velocity_frames];
+    for block in blocks {
+        for (x, y) in total.iter_mut().zip(block) {
+            for k in 0..8 {
+                x[k] += y[k];
+            }
+        }
+    }
+    total
+}
+
+/// Each velocity frame's sums over all pairs are an `[f64; 8]`, all unscaled: the distance, its
+/// square, the angle, its square, their product; at `DEVIATION` and after it, the rigid
+/// variant's deviation from the pair's mean distance and its square; at `PAIRS`, the pairs
+/// counted.
+const DEVIATION: usize = 5;
+const PAIRS: usize = 7;
+
 /// Computes the composite distances of the features in `paths`, rejecting outlier frames more
 /// than `rejection_sigmas` from the mean.
+///
+/// Two passes over the pairs and frames, each block of rows a task, its work compiled for the
+/// widest vector instructions the processor has (which change no result: each sum keeps its
+/// order): the first gathers each frame's sums (and, for the rigid variant, each pair's mean
+/// distance), from which the scales and the outlier frames follow; the second accumulates each
+/// pair's composite over the inlier frames (and the rigid variant's deviations, which need the
+/// mean distances, for its scale).
 pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: f64) -> Result<Distances> {
     // The subspace distance's terms are the rigid variant's; its embedding is made after.
     let composite = if composite == Composite::Subspace { Composite::Rigid } else { composite };
+    let rigid = composite == Composite::Rigid;
     let frames = paths.x.len();
     let n = paths.x.first().map_or(0, Vec::len);
     if n < 3 {
@@ -261,37 +267,23 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
             ),
         ));
     }
+    let velocity_frames = frames - 1;
+    let arch = pulp::Arch::new();
     let mut condensed = crate::numeric::zeroed_matrix(n * (n - 1) / 2);
-    let row = |i: usize| Row { paths, dirs: &dirs, tracked: &tracked, i };
-    if composite == Composite::Rigid {
-        rows_of(&mut condensed, n).into_par_iter().for_each_init(
-            || Scratch::new(n),
-            |s, (i, out)| {
-                let m = out.len();
-                row(i).mean_distances(&mut s.pos[..m], &mut s.mean[..m], &mut s.count[..m]);
-                for (o, &v) in out.iter_mut().zip(&s.mean[..m]) {
-                    *o = v as f64;
-                }
-            },
-        );
-    }
-    let sums = frame_sums(&condensed, n, &row, composite);
-    let total = sums.iter().map(|s| s[7]).sum::<f64>().max(1.0);
-    let moment = |k: usize| sums.iter().map(|s| s[k]).sum::<f64>() / total;
-    let sigma_d = (moment(1) - moment(0).powi(2)).max(0.0).sqrt();
-    let sigma_a = (moment(3) - moment(2).powi(2)).max(0.0).sqrt();
-    let sigma_p = if composite == Composite::Rigid { (moment(6) - moment(5).powi(2)).max(0.0).sqrt() } else { sigma_d };
-    if sigma_d <= 0.0 || sigma_p <= 0.0 {
-        return Err(Error::invalid(
-            "tracks",
-            match composite {
-                _ if sigma_d <= 0.0 => "all features are at one place: there is nothing to cluster".to_string(),
-                _ => format!(
-                    "every pair of features keeps its distance (the plant moves as one rigid body): try {} product",
-                    option_ref("distance")
-                ),
-            },
-        ));
+    let rows = Rows { paths, dirs: &dirs, tracked: &tracked };
+    // The first pass: each frame's sums and, for the rigid variant, each pair's mean distance
+    // over the frames both features are tracked in, into the matrix.
+    let blocks: Vec<Vec<[f64; 8]>> = blocks_of(&mut condensed, n)
+        .into_par_iter()
+        .map(|(block, out)| arch.dispatch(|| first_pass(&rows, block, out, rigid)))
+        .collect();
+    let mut sums = add_blocks(blocks, velocity_frames);
+    let total = sums.iter().map(|s| s[PAIRS]).sum::<f64>().max(1.0);
+    let moment = |sums: &[[f64; 8]], k: usize| sums.iter().map(|s| s[k]).sum::<f64>() / total;
+    let sigma_d = (moment(&sums, 1) - moment(&sums, 0).powi(2)).max(0.0).sqrt();
+    let sigma_a = (moment(&sums, 3) - moment(&sums, 2).powi(2)).max(0.0).sqrt();
+    if sigma_d <= 0.0 {
+        return Err(Error::invalid("tracks", "all features are at one place: there is nothing to cluster"));
     }
     if composite != Composite::Position && sigma_a <= 1e-9 {
         return Err(Error::invalid(
@@ -315,7 +307,7 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
                 Composite::Sum => s[0] / sigma_d + s[2] / sigma_a,
                 Composite::Position => s[0] / sigma_d,
             };
-            if s[7] > 0.0 { composite / s[7] } else { f64::NAN }
+            if s[PAIRS] > 0.0 { composite / s[PAIRS] } else { f64::NAN }
         })
         .collect();
     let counted: Vec<f64> = frame_means.iter().copied().filter(|m| !m.is_nan()).collect();
@@ -327,43 +319,45 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
     if inlier_frames.is_empty() {
         return Err(Error::option("reject_sigmas", format!("{rejection_sigmas} rejects every frame")));
     }
-    let (wp, wa) = ((1.0 / sigma_p) as f32, (1.0 / sigma_a) as f32);
-    rows_of(&mut condensed, n).into_par_iter().for_each_init(
-        || Scratch::new(n),
-        |s, (i, out)| {
-            let m = out.len();
-            let r = row(i);
-            let (pos, ang, mean, acc) = (&mut s.pos[..m], &mut s.ang[..m], &mut s.mean[..m], &mut s.acc[..m]);
-            let (ok, count) = (&mut s.ok[..m], &mut s.count[..m]);
-            for (v, &o) in mean.iter_mut().zip(out.iter()) {
-                *v = o as f32;
-            }
-            acc.fill(0.0);
-            count.fill(0.0);
-            for &t in &inlier_frames {
-                r.terms(t, composite, mean, pos, ang, ok);
-                let terms = acc.iter_mut().zip(pos.iter()).zip(ang.iter().zip(ok.iter()));
-                match composite {
-                    Composite::Rigid | Composite::Subspace | Composite::Product => {
-                        terms.for_each(|((c, &p), (&a, _))| *c += p * a)
-                    }
-                    Composite::Sum => terms.for_each(|((c, &p), (&a, &o))| *c += (p * wp + a * wa) * o),
-                    Composite::Position => terms.for_each(|((c, &p), _)| *c += p),
-                }
-                for (c, &o) in count.iter_mut().zip(ok.iter()) {
-                    *c += o;
-                }
-            }
-            let k = match composite {
-                Composite::Rigid | Composite::Subspace | Composite::Product => (wp * wa) as f64,
-                Composite::Sum => 1.0,
-                Composite::Position => wp as f64,
-            };
-            for ((o, &c), &n) in out.iter_mut().zip(acc.iter()).zip(count.iter()) {
-                *o = if n > 0.0 { c as f64 * (k * (1.0 / n as f64)) } else { f64::NAN };
-            }
-        },
-    );
+    let mut inlier = vec![false; velocity_frames];
+    inlier_frames.iter().for_each(|&t| inlier[t] = true);
+    // The second pass: each pair's composite over the inlier frames; the rigid variant's
+    // position scale is only known after it, so its sum and count are kept, bit for bit, in
+    // the pair's entry until then.
+    let (wp, wa) = ((1.0 / sigma_d) as f32, (1.0 / sigma_a) as f32);
+    let k_plain = match composite {
+        Composite::Product => (wp * wa) as f64,
+        Composite::Sum => 1.0,
+        _ => wp as f64,
+    };
+    let second = Second { composite, inlier: &inlier, wp, wa, k: k_plain };
+    let blocks: Vec<Vec<[f64; 8]>> = blocks_of(&mut condensed, n)
+        .into_par_iter()
+        .map(|(block, out)| arch.dispatch(|| second.pass(&rows, block, out)))
+        .collect();
+    let sigma_p = if rigid {
+        for (x, y) in sums.iter_mut().zip(add_blocks(blocks, velocity_frames)) {
+            x[DEVIATION] = y[DEVIATION];
+            x[DEVIATION + 1] = y[DEVIATION + 1];
+        }
+        let sigma_p = (moment(&sums, DEVIATION + 1) - moment(&sums, DEVIATION).powi(2)).max(0.0).sqrt();
+        if sigma_p <= 0.0 {
+            return Err(Error::invalid(
+                "tracks",
+                format!(
+                    "every pair of features keeps its distance (the plant moves as one rigid body): try {} product",
+                    option_ref("distance")
+                ),
+            ));
+        }
+        let k = ((1.0 / sigma_p) as f32 * wa) as f64;
+        condensed.par_chunks_mut(1 << 16).for_each(|chunk| {
+            chunk.iter_mut().for_each(|o| *o = unpack(*o, k));
+        });
+        sigma_p
+    } else {
+        sigma_d
+    };
     // Two partial tracks never tracked together are as far apart as any pair.
     let farthest = condensed.iter().copied().filter(|d| !d.is_nan()).fold(0.0, f64::max);
     condensed.iter_mut().filter(|d| d.is_nan()).for_each(|d| *d = farthest);
@@ -377,72 +371,128 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
     })
 }
 
-/// Per velocity frame, sums over all pairs of distance, distance^2, angle, angle^2, distance x
-/// angle and, for the rigid variant (whose mean distances `condensed` holds), the deviation
-/// from the mean distance and its square; all unscaled.
-fn frame_sums<'a>(
-    condensed: &[f64],
-    n: usize,
-    row: &(impl Fn(usize) -> Row<'a> + Sync),
-    composite: Composite,
-) -> Vec<[f64; 8]> {
-    let velocity_frames = row(0).dirs.len();
-    let starts: Vec<usize> = (0..n - 1)
-        .scan(0, |at, i| {
-            let s = *at;
-            *at += n - 1 - i;
-            Some(s)
-        })
-        .collect();
-    // Rows are summed in fixed blocks, each block in row order and the blocks in order, so the
-    // sums (and every figure from them) do not depend on how the threads shared the work.
-    let blocks: Vec<std::ops::Range<usize>> =
-        (0..n - 1).step_by(SUM_BLOCK).map(|start| start..(start + SUM_BLOCK).min(n - 1)).collect();
-    let partial: Vec<Vec<[f64; 8]>> = blocks
-        .into_par_iter()
-        .map(|rows| {
-            let (mut sums, mut s) = (vec![[0f64; 8]; velocity_frames], Scratch::new(n));
-            for i in rows {
-                let r = row(i);
-                let m = r.len();
-                let (pos, ang, mean, ok) = (&mut s.pos[..m], &mut s.ang[..m], &mut s.mean[..m], &mut s.ok[..m]);
-                if composite == Composite::Rigid {
-                    for (v, &o) in mean.iter_mut().zip(&condensed[starts[i]..starts[i] + m]) {
-                        *v = o as f32;
-                    }
-                }
-                for (t, acc) in sums.iter_mut().enumerate() {
-                    r.terms(t, Composite::Product, mean, pos, ang, ok);
-                    let v = [sum(pos), dot(pos, pos), sum(ang), dot(ang, ang), dot(pos, ang)];
-                    for (a, v) in acc.iter_mut().zip(v) {
-                        *a += v as f64;
-                    }
-                    if composite == Composite::Rigid {
-                        deviate(pos, mean);
-                        for (p, &o) in pos.iter_mut().zip(ok.iter()) {
-                            *p *= o;
-                        }
-                        acc[5] += sum(pos) as f64;
-                        acc[6] += dot(pos, pos) as f64;
-                    }
-                    acc[7] += sum(ok) as f64;
-                }
+/// The first pass over the rows `block` of the condensed matrix (their entries `out`): each
+/// velocity frame's sums over their pairs and, for the `rigid` variant, each pair's mean
+/// distance over the frames both features are tracked in, into `out`.
+#[inline(always)]
+fn first_pass(rows: &Rows, block: std::ops::Range<usize>, out: &mut [f64], rigid: bool) -> Vec<[f64; 8]> {
+    let n = rows.paths.x[0].len();
+    let velocity_frames = rows.dirs.len();
+    let (mut sums, mut s) = (vec![[0f64; 8]; velocity_frames], Scratch::new(n));
+    let mut at = 0;
+    for i in block {
+        let m = rows.len(i);
+        let (pos, ang, ok, zeros) = (&mut s.pos[..m], &mut s.ang[..m], &mut s.ok[..m], &s.acc[..m]);
+        let (total, count) = (&mut s.mean[..m], &mut s.count[..m]);
+        total.fill(0.0);
+        count.fill(0.0);
+        for (t, acc) in sums.iter_mut().enumerate() {
+            if rigid {
+                rows.add_distances(i, t, total, count);
             }
-            sums
-        })
-        .collect();
-    let mut total = vec![[0f64; 8]; velocity_frames];
-    for block in partial {
-        for (x, y) in total.iter_mut().zip(block) {
-            for k in 0..8 {
-                x[k] += y[k];
+            rows.terms(i, t, zeros, pos, ang, ok);
+            let v = [sum(pos), dot(pos, pos), sum(ang), dot(ang, ang), dot(pos, ang)];
+            for (a, v) in acc.iter_mut().zip(v) {
+                *a += v as f64;
+            }
+            acc[PAIRS] += sum(ok) as f64;
+        }
+        if rigid {
+            rows.add_distances(i, velocity_frames, total, count);
+            for ((o, &d), &c) in out[at..at + m].iter_mut().zip(total.iter()).zip(count.iter()) {
+                *o = if c > 0.0 { (d * (1.0 / c)) as f64 } else { 0.0 };
             }
         }
+        at += m;
     }
-    total
+    sums
 }
 
-/// Rows of the condensed matrix summed together before their sums are added up.
+/// The second pass's choices: the composite, the inlier frames, the terms' scales (`wp` the
+/// position's, `wa` the angle's) and the factor `k` its mean is scaled by.
+struct Second<'a> {
+    composite: Composite,
+    inlier: &'a [bool],
+    wp: f32,
+    wa: f32,
+    k: f64,
+}
+
+impl Second<'_> {
+    /// The second pass over the rows `block` (their entries `out`, which hold the rigid
+    /// variant's mean distances): each pair's composite over the inlier frames into `out`; for
+    /// the rigid variant, whose position scale is known only after this pass, its sum and
+    /// count bit for bit (see [`unpack`]), and each velocity frame's sums of its position
+    /// term.
+    #[inline(always)]
+    fn pass(&self, rows: &Rows, block: std::ops::Range<usize>, out: &mut [f64]) -> Vec<[f64; 8]> {
+        let rigid = self.composite == Composite::Rigid;
+        let n = rows.paths.x[0].len();
+        let velocity_frames = rows.dirs.len();
+        let (mut sums, mut s) = (vec![[0f64; 8]; if rigid { velocity_frames } else { 0 }], Scratch::new(n));
+        let mut at = 0;
+        for i in block {
+            let m = rows.len(i);
+            let out = &mut out[at..at + m];
+            at += m;
+            let (pos, ang, mean, acc) = (&mut s.pos[..m], &mut s.ang[..m], &mut s.mean[..m], &mut s.acc[..m]);
+            let (ok, count) = (&mut s.ok[..m], &mut s.count[..m]);
+            for (v, &o) in mean.iter_mut().zip(out.iter()) {
+                *v = if rigid { o as f32 } else { 0.0 };
+            }
+            acc.fill(0.0);
+            count.fill(0.0);
+            for (t, &inlier) in self.inlier.iter().enumerate() {
+                if !(rigid || inlier) {
+                    continue;
+                }
+                rows.terms(i, t, mean, pos, ang, ok);
+                if rigid {
+                    sums[t][DEVIATION] += sum(pos) as f64;
+                    sums[t][DEVIATION + 1] += dot(pos, pos) as f64;
+                }
+                if !inlier {
+                    continue;
+                }
+                let (pos, ang, ok) = (&pos[..m], &ang[..m], &ok[..m]);
+                let (acc, count) = (&mut acc[..m], &mut count[..m]);
+                let (wp, wa) = (self.wp, self.wa);
+                match self.composite {
+                    Composite::Rigid | Composite::Subspace | Composite::Product => {
+                        (0..m).for_each(|j| acc[j] += pos[j] * ang[j])
+                    }
+                    Composite::Sum => (0..m).for_each(|j| acc[j] += (pos[j] * wp + ang[j] * wa) * ok[j]),
+                    Composite::Position => (0..m).for_each(|j| acc[j] += pos[j]),
+                }
+                (0..m).for_each(|j| count[j] += ok[j]);
+            }
+            for ((o, &c), &count) in out.iter_mut().zip(acc.iter()).zip(count.iter()) {
+                *o = if rigid {
+                    f64::from_bits((u64::from(c.to_bits()) << 32) | u64::from(count.to_bits()))
+                } else {
+                    finish(c, count, self.k)
+                };
+            }
+        }
+        sums
+    }
+}
+
+/// The rigid variant's entry after the second pass, kept as its sum and count: its distance,
+/// the mean scaled by `k`.
+fn unpack(entry: f64, k: f64) -> f64 {
+    let bits = entry.to_bits();
+    finish(f32::from_bits((bits >> 32) as u32), f32::from_bits(bits as u32), k)
+}
+
+/// The distance of a pair from its composite's sum `c` over `count` frames, scaled by `k`; NaN
+/// for a pair never tracked together.
+fn finish(c: f32, count: f32, k: f64) -> f64 {
+    if count > 0.0 { c as f64 * (k * (1.0 / count as f64)) } else { f64::NAN }
+}
+
+/// Rows of the condensed matrix summed together before their sums are added up, and a task of
+/// each pass.
 const SUM_BLOCK: usize = 32;
 
 #[cfg(test)]

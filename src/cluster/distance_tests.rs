@@ -105,10 +105,20 @@ fn no_motion_and_too_few_features_are_errors() {
     let mut infinite = paths();
     infinite.y[3][1] = f32::INFINITY;
     assert!(compute_distances(&infinite, Composite::Rigid, 2.0).unwrap_err().to_string().contains("finite"));
-    // Everything sliding together keeps every distance: nothing for the rigid variant.
+    // Everything sliding together: no motion differs.
     let slide = Paths {
         x: (0..4).map(|t| vec![t as f32, 1.0 + t as f32, 5.0 + t as f32]).collect(),
         y: vec![vec![0.0, 2.0, 1.0]; 4],
     };
-    assert!(compute_distances(&slide, Composite::Rigid, 2.0).unwrap_err().to_string().contains("keeps its distance"));
+    assert!(compute_distances(&slide, Composite::Rigid, 2.0).unwrap_err().to_string().contains("move alike"));
+    // Everything turning together, a quarter turn a frame (exact in floating point), keeps
+    // every distance: nothing for the rigid variant.
+    let points = [(0.0f32, 0.0f32), (3.0, 1.0), (1.0, 4.0)];
+    let turned = |t: usize| points.map(|p| (0..t).fold(p, |q, _| (-q.1, q.0)));
+    let spin = Paths {
+        x: (0..4).map(|t| turned(t).iter().map(|p| p.0).collect()).collect(),
+        y: (0..4).map(|t| turned(t).iter().map(|p| p.1).collect()).collect(),
+    };
+    assert!(compute_distances(&spin, Composite::Rigid, 2.0).unwrap_err().to_string().contains("keeps its distance"));
+    assert!(compute_distances(&spin, Composite::Product, 2.0).is_ok());
 }
