@@ -143,22 +143,29 @@ pub fn cluster_features(features: &Features, o: &ClusterOptions) -> Result<Hiera
     let mut d = compute_distances(&features.paths, o.distance, o.reject_sigmas)?;
     // The subspace distance counts its own groups (with the automatic cut) as it embeds.
     let mut counted = None;
+    // Its groups came from Ward's linkage of its distances, which is the hierarchy's.
+    let mut linked = None;
     if o.distance == Composite::Subspace {
         use crate::cluster::subspace::{count_and_embed, embedding_distances};
-        d.condensed = match o.cut {
+        let embedding = match o.cut {
             Cut::Groups(k) => embedding_distances(&features.paths, &d.condensed, k.min(n))?,
             Cut::Height(_) => embedding_distances(&features.paths, &d.condensed, 2)?,
             Cut::Auto { min, max } => {
-                let (k, rise, condensed) = count_and_embed(&features.paths, &d.condensed, min, max.min(n - 1))?;
+                let (k, rise, embedding) = count_and_embed(&features.paths, &d.condensed, min, max.min(n - 1))?;
                 counted = Some((k, rise));
-                condensed
+                embedding
             }
         };
+        d.condensed = embedding.distances;
+        linked = (o.linkage == Linkage::Ward).then_some(embedding.merges);
     }
     if let Some(path) = &o.save_distances {
         write_condensed(path, &d.condensed)?;
     }
-    let merges = compute_linkage(&mut d.condensed, n, o.linkage)?;
+    let merges = match linked {
+        Some(merges) => merges,
+        None => compute_linkage(&mut d.condensed, n, o.linkage)?,
+    };
     let height_between = |k: usize| {
         // The line between the last merge made with k groups left and the next one.
         let below = if k < n { merges[n - k - 1].height } else { 0.0 };

@@ -36,7 +36,7 @@ use rayon::prelude::*;
 
 use crate::cluster::cut::cut_into_groups;
 use crate::cluster::distance::Paths;
-use crate::cluster::linkage::{Linkage, compute_linkage};
+use crate::cluster::linkage::{Linkage, Merge, compute_linkage};
 use crate::error::{Error, Result};
 use crate::numeric::median;
 
@@ -51,11 +51,20 @@ const DENSE_LIMIT: usize = 1000;
 /// The Lanczos iteration's restarts before the dense decomposition is used instead.
 const LANCZOS_RESTARTS: usize = 40;
 
-/// The condensed (row-major upper triangle) embedding distances of the tracks `paths`, from
-/// `rigid` (the rigid distance's condensed matrix of the same tracks) and the trajectories'
-/// subspaces, in the top `k` eigenvectors.
-pub fn embedding_distances(paths: &Paths, rigid: &[f64], k: usize) -> Result<Vec<f64>> {
-    Ok(Affinities::new(paths, rigid, k)?.embed(k)?.1)
+/// A spectral embedding of the tracks and its `k` groups.
+pub struct Embedding {
+    /// The normalised cut of the affinity by the groups.
+    pub cut: f64,
+    /// The condensed (row-major upper triangle) distances between the tracks' rows.
+    pub distances: Vec<f64>,
+    /// Ward's linkage of `distances`, whose cut into `k` gave the groups.
+    pub merges: Vec<Merge>,
+}
+
+/// The embedding of the tracks `paths`, from `rigid` (the rigid distance's condensed matrix of
+/// the same tracks) and the trajectories' subspaces, in the top `k` eigenvectors.
+pub fn embedding_distances(paths: &Paths, rigid: &[f64], k: usize) -> Result<Embedding> {
+    Affinities::new(paths, rigid, k)?.embed(k)
 }
 
 /// The number of groups between `min` and `max` (at most the tracks' count) that the subspace
@@ -63,22 +72,23 @@ pub fn embedding_distances(paths: &Paths, rigid: &[f64], k: usize) -> Result<Vec
 /// past which one more would raise the normalised cut by more than [`SPLIT_CUT`] (a new
 /// boundary through a rigid part cuts many of its ties), `max` if none does. Also the rise
 /// the next group would make.
-pub fn count_and_embed(paths: &Paths, rigid: &[f64], min: usize, max: usize) -> Result<(usize, f64, Vec<f64>)> {
+pub fn count_and_embed(paths: &Paths, rigid: &[f64], min: usize, max: usize) -> Result<(usize, f64, Embedding)> {
     let n = paths.x.first().map_or(0, Vec::len);
     let (min, max) = (min.max(1).min(n), max.min(n));
     if min > max {
         return Err(Error::option("max_groups", format!("{max} is fewer than --min-groups {min}")));
     }
     let affinities = Affinities::new(paths, rigid, max)?;
-    let (mut cut, mut condensed) = affinities.embed(min)?;
+    let mut embedded = affinities.embed(min)?;
     for k in min..max {
-        let (next_cut, next) = affinities.embed(k + 1)?;
-        if next_cut - cut > SPLIT_CUT {
-            return Ok((k, next_cut - cut, condensed));
+        let next = affinities.embed(k + 1)?;
+        let rise = next.cut - embedded.cut;
+        if rise > SPLIT_CUT {
+            return Ok((k, rise, embedded));
         }
-        (cut, condensed) = (next_cut, next);
+        embedded = next;
     }
-    Ok((max, f64::NAN, condensed))
+    Ok((max, f64::NAN, embedded))
 }
 
 /// A group more is made when it raises the normalised cut (the sum over groups of the share of
@@ -110,32 +120,33 @@ impl Affinities {
             let (t, i) = (d / 2, complete[c]);
             f64::from(if d % 2 == 0 { paths.x[t][i] } else { paths.y[t][i] })
         });
-        let mut base = self_expression(x.as_ref(), &complete, n)?;
+        // The two decompositions of the trajectories at once.
+        let (base, shapes) = rayon::join(
+            || self_expression(x.as_ref(), &complete, n),
+            || {
+                if complete.is_empty() {
+                    return Ok(Mat::zeros(0, 0));
+                }
+                let svd = x.thin_svd();
+                Ok(svd
+                    .map_err(|_| Error::invalid("tracks", "the trajectories' singular vectors did not converge"))?
+                    .V()
+                    .to_owned())
+            },
+        );
+        let (mut base, shapes) = (base?, shapes?);
         let mut positive: Vec<f64> = rigid.iter().copied().filter(|d| *d > 0.0).collect();
         let scale = RIGID_SCALE * median(&mut positive, f64::total_cmp).unwrap_or(1.0);
-        let mut at = 0;
-        for i in 0..n {
-            base[(i, i)] = 0.0;
-            for j in i + 1..n {
-                let r = (-rigid[at] / scale).exp();
-                base[(i, j)] *= r;
-                base[(j, i)] *= r;
-                at += 1;
-            }
-        }
-        let shapes = if complete.is_empty() {
-            Mat::zeros(0, 0)
-        } else {
-            x.thin_svd()
-                .map_err(|_| Error::invalid("tracks", "the trajectories' singular vectors did not converge"))?
-                .V()
-                .to_owned()
-        };
+        // The upper triangle times the rigid affinity, then mirrored.
+        let row = |i: usize| (n * i).wrapping_sub(i * (i + 1) / 2).wrapping_sub(i + 1);
+        for_pairs(n, |i, j| base[(i, j)] *= (-rigid[row(i).wrapping_add(j)] / scale).exp());
+        for_pairs(n, |i, j| base[(j, i)] = base[(i, j)]);
+        (0..n).for_each(|i| base[(i, i)] = 0.0);
         Ok(Self { complete, base, shapes })
     }
 
-    /// The normalised cut of the best rank's `k` groups and its embedding distances.
-    fn embed(&self, k: usize) -> Result<(f64, Vec<f64>)> {
+    /// The embedding of the rank whose `k` groups have the smallest normalised cut.
+    fn embed(&self, k: usize) -> Result<Embedding> {
         let n = self.base.nrows();
         let q = self.shapes.ncols();
         let most = (4 * k).min(q).max(k.min(q));
@@ -146,14 +157,14 @@ impl Affinities {
             (0..tries).map(|s| k + (s * (most - k) + (tries - 1) / 2) / (tries - 1)).collect()
         };
         ranks.dedup();
-        let tried: Vec<(f64, Vec<f64>)> = ranks
+        let tried: Vec<Embedding> = ranks
             .par_iter()
             .map(|&r| embedding(self.base.as_ref(), self.shapes.as_ref(), &self.complete, r, k))
             .collect::<Result<_>>()?;
         // The smallest normalised cut; of equal cuts, the lowest rank.
         tried
             .into_iter()
-            .reduce(|a, b| if b.0 < a.0 { b } else { a })
+            .reduce(|a, b| if b.cut < a.cut { b } else { a })
             .ok_or_else(|| Error::invalid("tracks", "no rank to embed the tracks in"))
     }
 }
@@ -179,14 +190,29 @@ fn self_expression(x: MatRef<f64>, complete: &[usize], n: usize) -> Result<Mat<f
         .llt(Side::Lower)
         .map_err(|_| Error::invalid("tracks", "the trajectories' self-expression is singular"))?
         .solve(unit.as_ref());
+    // The m x m product, the costliest step, in two halves of its columns at once.
     let mut c = Mat::<f64>::zeros(m, m);
-    matmul(c.as_mut(), Accum::Replace, unit.transpose(), solved.as_ref(), 1.0, Par::Seq);
-    let expressed = |a: usize, b: usize| c[(a, b)].abs() + c[(b, a)].abs();
-    let largest = (0..m).flat_map(|b| (0..b).map(move |a| (a, b))).map(|(a, b)| expressed(a, b)).fold(0f64, f64::max);
+    let (left, right) = c.as_mut().split_at_col_mut(m / 2);
+    let (first, second) = solved.as_ref().split_at_col(m / 2);
+    rayon::join(
+        || matmul(left, Accum::Replace, unit.transpose(), first, 1.0, Par::Seq),
+        || matmul(right, Accum::Replace, unit.transpose(), second, 1.0, Par::Seq),
+    );
+    // |C| + |C^T| into C's upper triangle.
+    for_pairs(m, |a, b| c[(a, b)] = c[(a, b)].abs() + c[(b, a)].abs());
+    let largest = (0..m).flat_map(|b| (0..b).map(move |a| (a, b))).map(|(a, b)| c[(a, b)]).fold(0f64, f64::max);
+    let scaled = |v: f64| if largest > 0.0 { v / largest } else { 1.0 };
+    if m == n {
+        // Every track complete: C becomes the affinity.
+        for_pairs(m, |a, b| c[(a, b)] = scaled(c[(a, b)]));
+        (0..m).for_each(|a| c[(a, a)] = 0.0);
+        fill_partial(&mut c, complete);
+        return Ok(c);
+    }
     let mut affinity = Mat::<f64>::zeros(n, n);
     for b in 0..m {
         for a in 0..b {
-            affinity[(complete[a], complete[b])] = if largest > 0.0 { expressed(a, b) / largest } else { 1.0 };
+            affinity[(complete[a], complete[b])] = scaled(c[(a, b)]);
         }
     }
     fill_partial(&mut affinity, complete);
@@ -213,41 +239,54 @@ fn fill_partial(affinity: &mut Mat<f64>, complete: &[usize]) {
             }
         }
     }
-    for j in 0..n {
-        for i in j + 1..n {
-            affinity[(i, j)] = affinity[(j, i)];
+    for_pairs(n, |i, j| affinity[(j, i)] = affinity[(i, j)]);
+}
+
+/// Calls `f(a, b)` for every pair `a < b` of an `m x m` matrix's indices, a square tile of
+/// them at a time: (a, b) and (b, a) then lie in the cache together, where walking one
+/// triangle by rows and the other by columns would miss it at every step.
+fn for_pairs(m: usize, mut f: impl FnMut(usize, usize)) {
+    const TILE: usize = 32;
+    for b0 in (0..m).step_by(TILE) {
+        for a0 in (0..=b0).step_by(TILE) {
+            for b in b0..(b0 + TILE).min(m) {
+                for a in a0..(a0 + TILE).min(b) {
+                    f(a, b);
+                }
+            }
         }
     }
 }
 
-/// The normalised cut of `k` groups of the shape interaction of rank `r` times `base`, and the
-/// condensed distances of its spectral embedding.
-fn embedding(
-    base: MatRef<f64>,
-    shapes: MatRef<f64>,
-    complete: &[usize],
-    r: usize,
-    k: usize,
-) -> Result<(f64, Vec<f64>)> {
+/// The spectral embedding of the shape interaction of rank `r` times `base`, and its `k`
+/// groups.
+fn embedding(base: MatRef<f64>, shapes: MatRef<f64>, complete: &[usize], r: usize, k: usize) -> Result<Embedding> {
     let n = base.nrows();
     let m = complete.len();
-    let mut affinity = Mat::<f64>::zeros(n, n);
-    if m > 0 {
-        let mut rows = shapes.get(.., ..r).to_owned();
-        for i in 0..m {
-            let norm = rows.row(i).norm_l2();
-            if norm > 1e-12 {
-                rows.row_mut(i).iter_mut().for_each(|v| *v /= norm);
-            }
+    let mut rows = shapes.get(.., ..r).to_owned();
+    for i in 0..m {
+        let norm = rows.row(i).norm_l2();
+        if norm > 1e-12 {
+            rows.row_mut(i).iter_mut().for_each(|v| *v /= norm);
         }
-        let mut cosines = Mat::<f64>::zeros(m, m);
-        matmul(cosines.as_mut(), Accum::Replace, rows.as_ref(), rows.transpose(), 1.0, Par::Seq);
+    }
+    let mut cosines = Mat::<f64>::zeros(m, m);
+    matmul(cosines.as_mut(), Accum::Replace, rows.as_ref(), rows.transpose(), 1.0, Par::Seq);
+    let mut affinity = if m == n {
+        // Every track complete: the cosines become the affinity.
+        for b in 0..m {
+            cosines.col_mut(b).subrows_mut(0, b).iter_mut().for_each(|v| *v = v.powi(2));
+        }
+        cosines
+    } else {
+        let mut affinity = Mat::<f64>::zeros(n, n);
         for b in 0..m {
             for a in 0..b {
                 affinity[(complete[a], complete[b])] = cosines[(a, b)].powi(2);
             }
         }
-    }
+        affinity
+    };
     fill_partial(&mut affinity, complete);
     for j in 0..n {
         let (a, b) = (affinity.col_mut(j).try_as_col_major_mut().unwrap().as_slice_mut(), base.col(j));
@@ -258,7 +297,11 @@ fn embedding(
     // Symmetric: each column's sum is its row's.
     let degree: Vec<f64> = (0..n).map(|j| affinity.col(j).sum()).collect();
     let scale: Vec<f64> = degree.iter().map(|d| 1.0 / d.max(1e-12).sqrt()).collect();
-    let normalised = Mat::<f64>::from_fn(n, n, |i, j| affinity[(i, j)] * scale[i] * scale[j]);
+    let mut normalised = affinity.clone();
+    for j in 0..n {
+        let column = normalised.col_mut(j).try_as_col_major_mut().unwrap().as_slice_mut();
+        column.iter_mut().zip(&scale).for_each(|(v, s)| *v = *v * s * scale[j]);
+    }
     let vectors = top_eigenvectors(normalised, k)?;
     // Each track's row of them at unit length, contiguous.
     let mut rows = vec![0f64; n * k];
@@ -290,7 +333,7 @@ fn embedding(
         within[g] += (0..n).filter(|&i| labels[i] == g).map(|i| column[i]).sum::<f64>();
     }
     let cut = (0..k).map(|g| if total[g] > 0.0 { 1.0 - within[g] / total[g] } else { 0.0 }).sum();
-    Ok((cut, condensed))
+    Ok(Embedding { cut, distances: condensed, merges })
 }
 
 /// The `k` eigenvectors of the symmetric `matrix` (a normalised affinity, whose eigenvalues lie
@@ -392,7 +435,7 @@ mod tests {
         let n = points.len();
         // A rigid distance that cannot tell them apart: every pair alike.
         let rigid = vec![1.0; n * (n - 1) / 2];
-        let d = embedding_distances(&paths(&points), &rigid, 2).unwrap();
+        let d = embedding_distances(&paths(&points), &rigid, 2).unwrap().distances;
         let at = |i: usize, j: usize| d[i * n - i * (i + 1) / 2 + (j - i - 1)];
         let mean = |pairs: Vec<(usize, usize)>| pairs.iter().map(|&(i, j)| at(i, j)).sum::<f64>() / pairs.len() as f64;
         let within =
@@ -414,7 +457,7 @@ mod tests {
             let (k, rise, d) = count_and_embed(&paths(&points), &rigid, 2, max).unwrap();
             assert_eq!(k, 3, "with at most {max} groups");
             assert!(max == 3 || rise > SPLIT_CUT, "a fourth group raises the cut by {rise}");
-            assert_eq!(d.len(), rigid.len());
+            assert_eq!(d.distances.len(), rigid.len());
         }
         // Told to stop at two, it does.
         assert_eq!(count_and_embed(&paths(&points), &rigid, 2, 2).unwrap().0, 2);
