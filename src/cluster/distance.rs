@@ -241,6 +241,11 @@ const PAIRS: usize = 7;
 /// pair's composite over the inlier frames (and the rigid variant's deviations, which need the
 /// mean distances, for its scale).
 pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: f64) -> Result<Distances> {
+    distances_on(pulp::Arch::new(), paths, composite, rejection_sigmas)
+}
+
+/// [`compute_distances`] with its passes compiled for `arch`.
+fn distances_on(arch: pulp::Arch, paths: &Paths, composite: Composite, rejection_sigmas: f64) -> Result<Distances> {
     // The subspace distance's terms are the rigid variant's; its embedding is made after.
     let composite = if composite == Composite::Subspace { Composite::Rigid } else { composite };
     let rigid = composite == Composite::Rigid;
@@ -268,7 +273,6 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
         ));
     }
     let velocity_frames = frames - 1;
-    let arch = pulp::Arch::new();
     let mut condensed = crate::numeric::zeroed_matrix(n * (n - 1) / 2);
     let rows = Rows { paths, dirs: &dirs, tracked: &tracked };
     // The first pass: each frame's sums and, for the rigid variant, each pair's mean distance

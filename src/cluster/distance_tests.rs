@@ -122,3 +122,29 @@ fn no_motion_and_too_few_features_are_errors() {
     assert!(compute_distances(&spin, Composite::Rigid, 2.0).unwrap_err().to_string().contains("keeps its distance"));
     assert!(compute_distances(&spin, Composite::Product, 2.0).is_ok());
 }
+
+/// The vector instructions change no bit of the result: each sum keeps its order.
+#[test]
+fn every_instruction_set_gives_the_same_bits() {
+    let mut p = Paths { x: Vec::new(), y: Vec::new() };
+    // 37 features (rows of every length modulo 8), partial and still ones among them.
+    for t in 0..12 {
+        let s = t as f32;
+        p.x.push((0..37).map(|i| i as f32 * 1.7 + (s * (0.3 + 0.05 * i as f32)).sin() * 4.0).collect());
+        p.y.push(
+            (0..37).map(|i| (i % 5) as f32 * 3.1 + if i % 7 == 0 { 0.0 } else { s * 0.2 * (i % 3) as f32 }).collect(),
+        );
+    }
+    for t in 7..12 {
+        (p.x[t][4], p.y[t][4]) = (f32::NAN, f32::NAN);
+    }
+    (p.x[0][9], p.y[0][9]) = (f32::NAN, f32::NAN);
+    for composite in [Composite::Rigid, Composite::Product, Composite::Sum, Composite::Position] {
+        let vector = distances_on(pulp::Arch::new(), &p, composite, 1.5).unwrap();
+        let scalar = distances_on(pulp::Arch::Scalar, &p, composite, 1.5).unwrap();
+        let bits = |d: &Distances| d.condensed.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&vector), bits(&scalar), "{composite:?}");
+        assert_eq!(vector.sigma_position_px.to_bits(), scalar.sigma_position_px.to_bits());
+        assert_eq!(vector.inlier_frames, scalar.inlier_frames);
+    }
+}
