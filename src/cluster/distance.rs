@@ -30,10 +30,12 @@
 //! (the rigid variant's clip mean, the frame means, the pair's distance) is over the pairs and
 //! frames that count.
 //!
-//! Every pass goes row by row over the condensed matrix (feature i against features i + 1..),
-//! one row to a task: the rigid variant's mean distances are first written into the matrix
-//! itself, a first pass gathers each frame's sums, a second accumulates the inlier frames and
-//! overwrites each row in place, so the matrix is the only O(n^2) memory.
+//! Both passes go over the condensed matrix row by row (feature i against features i + 1..), a
+//! block of rows to a task, each compiled for the widest vector instructions the processor has:
+//! the first gathers each frame's sums (and writes the rigid variant's mean distances into the
+//! matrix itself), the second accumulates the inlier frames and overwrites each row in place
+//! (the rigid variant's sums and counts kept bit for bit until its position scale is known), so
+//! the matrix is the only O(n^2) memory.
 
 use rayon::prelude::*;
 
@@ -148,7 +150,25 @@ impl Rows<'_> {
     /// variant's mean distances; zeros for the distance itself).
     #[inline(always)]
     fn terms(&self, i: usize, t: usize, mean: &[f32], pos: &mut [f32], ang: &mut [f32], ok: &mut [f32]) {
+        self.terms_adding::<false>(i, t, mean, pos, ang, ok, &mut [], &mut []);
+    }
+
+    /// [`Self::terms`], and with `ADD` as [`Self::add_distances`] does, the distances computed once.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn terms_adding<const ADD: bool>(
+        &self,
+        i: usize,
+        t: usize,
+        mean: &[f32],
+        pos: &mut [f32],
+        ang: &mut [f32],
+        ok: &mut [f32],
+        sum: &mut [f32],
+        count: &mut [f32],
+    ) {
         let m = pos.len();
+        let (sum, count) = if ADD { (&mut sum[..m], &mut count[..m]) } else { (sum, count) };
         let (x, y, dir, tracked) = (&self.paths.x[t], &self.paths.y[t], &self.dirs[t], &self.tracked[t]);
         let (xi, yi, di, ti) = (x[i], y[i], dir[i], tracked[i]);
         let (xs, ys) = (&x[i + 1..][..m], &y[i + 1..][..m]);
@@ -156,6 +176,10 @@ impl Rows<'_> {
         let (ang, ok) = (&mut ang[..m], &mut ok[..m]);
         for j in 0..m {
             let d = ((xi - xs[j]) * (xi - xs[j]) + (yi - ys[j]) * (yi - ys[j])).sqrt();
+            if ADD {
+                sum[j] += d.max(0.0);
+                count[j] += f32::from(u8::from(!d.is_nan()));
+            }
             // Every term is computed and then chosen, so that no load is conditional.
             let (p, a, counts) = ((d - mean[j]).abs(), angle_between(di, ds[j]), ti * ts[j]);
             ok[j] = counts;
@@ -392,9 +416,10 @@ fn first_pass(rows: &Rows, block: std::ops::Range<usize>, out: &mut [f64], rigid
         count.fill(0.0);
         for (t, acc) in sums.iter_mut().enumerate() {
             if rigid {
-                rows.add_distances(i, t, total, count);
+                rows.terms_adding::<true>(i, t, zeros, pos, ang, ok, total, count);
+            } else {
+                rows.terms(i, t, zeros, pos, ang, ok);
             }
-            rows.terms(i, t, zeros, pos, ang, ok);
             let v = [sum(pos), dot(pos, pos), sum(ang), dot(ang, ang), dot(pos, ang)];
             for (a, v) in acc.iter_mut().zip(v) {
                 *a += v as f64;
