@@ -21,7 +21,8 @@ lambda I)^-1 X^T X` over the unit-length trajectories, affinity `|C| + |C^T|`) t
 cosines between the unit-length rows of the trajectories' first r right singular vectors; the
 top K eigenvectors of the normalised affinity, row-normalised, grouped by Ward's linkage, at
 the rank r (up to 16 evenly spaced from K to 4K) whose groups have the smallest normalised
-cut.
+cut. It also prints the prototype at the rank whose groups the truth scores best: a bound on
+any rule that chooses the rank.
 """
 
 import argparse
@@ -97,9 +98,15 @@ LAMBDA = 1e-5
 RIGID_SCALE = 10.0
 
 
+def normalised_cut(a, labels):
+    """The normalised cut of the affinity `a` (zero on its diagonal) by the groups `labels`."""
+    degree = a.sum(1) + 1e-12
+    return sum(1.0 - a[labels == g][:, labels == g].sum() / degree[labels == g].sum() for g in np.unique(labels))
+
+
 def spectral_groups(a, k):
     """Ward's K groups of the unit-length rows of the top K eigenvectors of the normalised
-    affinity `a`, and their normalised cut."""
+    affinity `a`."""
     from scipy.cluster.hierarchy import fcluster, linkage
 
     a = a.copy()
@@ -108,14 +115,14 @@ def spectral_groups(a, k):
     _, v = np.linalg.eigh(a / np.sqrt(degree[:, None] * degree[None]))
     e = v[:, -k:]
     e /= np.linalg.norm(e, axis=1, keepdims=True) + 1e-12
-    labels = fcluster(linkage(e, "ward"), k, "maxclust")
-    cut = sum(1.0 - a[labels == g][:, labels == g].sum() / degree[labels == g].sum() for g in np.unique(labels))
-    return labels, cut
+    return fcluster(linkage(e, "ward"), k, "maxclust")
 
 
-def prototype(xy, rigid, k):
+def prototype(xy, rigid, k, truth):
     """The prototype's K groups of the trajectories `xy` (points x frames x 2), `rigid` the
-    square matrix of windcap's rigid distances."""
+    square matrix of windcap's rigid distances, and the misclassification of the rank that
+    `truth` (each point's motion) would choose: a bound on what any rule choosing the rank
+    could reach."""
     n, frames, _ = xy.shape
     x = xy.transpose(1, 2, 0).reshape(2 * frames, n)
     unit = x / (np.linalg.norm(x, axis=0, keepdims=True) + 1e-12)
@@ -124,16 +131,20 @@ def prototype(xy, rigid, k):
     np.fill_diagonal(c, 0.0)
     expressed = np.abs(c) + np.abs(c.T)
     base = expressed / expressed.max() * np.exp(-rigid / (RIGID_SCALE * np.median(rigid[rigid > 0])))
+    np.fill_diagonal(base, 0.0)
     _, _, vt = np.linalg.svd(x, full_matrices=False)
     most = min(4 * k, vt.shape[0])
     ranks = sorted(set(k + (s * (most - k) + 7) // 15 for s in range(16))) if most > k else [most]
-    best = None
+    best, bound = None, 1.0
     for r in ranks:
         rows = vt[:r].T / (np.linalg.norm(vt[:r].T, axis=1, keepdims=True) + 1e-12)
-        labels, cut = spectral_groups((rows @ rows.T) ** 2 * base, k)
+        a = (rows @ rows.T) ** 2 * base
+        labels = spectral_groups(a, k)
+        cut = normalised_cut(a, labels)
         if best is None or cut < best[0]:
             best = (cut, labels)
-    return best[1]
+        bound = min(bound, misclassification(truth, labels))
+    return best[1], bound
 
 
 def main():
@@ -156,6 +167,7 @@ def main():
     errors = {dist: {} for dist in args.distance}
     if args.prototype:
         errors["prototype"] = {}
+        errors["prototype, rank by the truth"] = {}
     chosen = {dist: {} for dist in args.distance} if args.own_count else {}
     for name in names:
         xy, s = d["x_" + name].astype(np.float64), d["s_" + name]
@@ -179,8 +191,9 @@ def main():
 
             saved = work / "rigid.f64"
             cluster(args.windcap, tracks, work / "for-prototype", "--groups", k, "--save-distances", saved)
-            labels = prototype(xy, squareform(np.fromfile(saved, "<f8")), k)
+            labels, bound = prototype(xy, squareform(np.fromfile(saved, "<f8")), k, s)
             errors["prototype"][name] = misclassification(s, labels)
+            errors["prototype, rank by the truth"][name] = bound
             row.append(f"prototype {100 * errors['prototype'][name]:5.1f}%")
         print(f"{name:>24} ({category(name)}, {k} motions, {len(s)} points): " + ", ".join(row), flush=True)
     print()
@@ -189,7 +202,9 @@ def main():
     counts = {c: sum(category(n) == c for n in names) for c in CATEGORIES}
     for dist, e in errors.items():
         m = mean_by_category(e)
-        label = "its numpy prototype (`--prototype`)" if dist == "prototype" else f"windcap `{dist}`"
+        label = {"prototype": "its numpy prototype (`--prototype`)",
+                 "prototype, rank by the truth": "the prototype at the rank the truth chooses (a bound)"}.get(
+            dist, f"windcap `{dist}`")
         print(f"| {label} | {100 * m[None]:.2f}% | {100 * np.median(list(e.values())):.2f}% | "
               + " | ".join(f"{100 * m[c]:.2f}% ({counts[c]})" for c in CATEGORIES) + " |")
     for dist, c in chosen.items():
