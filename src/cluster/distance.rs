@@ -137,10 +137,7 @@ impl Rows<'_> {
         let (x, y) = (&self.paths.x[t], &self.paths.y[t]);
         let (xi, yi, xs, ys, count) = (x[i], y[i], &x[i + 1..][..m], &y[i + 1..][..m], &mut count[..m]);
         for j in 0..m {
-            let d = ((xi - xs[j]) * (xi - xs[j]) + (yi - ys[j]) * (yi - ys[j])).sqrt();
-            // NaN where either is not tracked; otherwise not negative.
-            sum[j] += d.max(0.0);
-            count[j] += f32::from(u8::from(!d.is_nan()));
+            add_tracked(distance(xi, yi, xs[j], ys[j]), &mut sum[j], &mut count[j]);
         }
     }
 
@@ -175,10 +172,9 @@ impl Rows<'_> {
         let (ds, ts, mean) = (&dir[i + 1..][..m], &tracked[i + 1..][..m], &mean[..m]);
         let (ang, ok) = (&mut ang[..m], &mut ok[..m]);
         for j in 0..m {
-            let d = ((xi - xs[j]) * (xi - xs[j]) + (yi - ys[j]) * (yi - ys[j])).sqrt();
+            let d = distance(xi, yi, xs[j], ys[j]);
             if ADD {
-                sum[j] += d.max(0.0);
-                count[j] += f32::from(u8::from(!d.is_nan()));
+                add_tracked(d, &mut sum[j], &mut count[j]);
             }
             // Every term is computed and then chosen, so that no load is conditional.
             let (p, a, counts) = ((d - mean[j]).abs(), angle_between(di, ds[j]), ti * ts[j]);
@@ -187,6 +183,21 @@ impl Rows<'_> {
             ang[j] = if counts == 0.0 { 0.0 } else { a };
         }
     }
+}
+
+/// The distance between two image points; NaN where either is not tracked.
+#[inline(always)]
+fn distance(xi: f32, yi: f32, xj: f32, yj: f32) -> f32 {
+    ((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)).sqrt()
+}
+
+/// Adds the distance `d` to `sum` and 1 to `count` where it was tracked (not NaN), without
+/// a branch.
+#[inline(always)]
+fn add_tracked(d: f32, sum: &mut f32, count: &mut f32) {
+    // NaN where either is not tracked; otherwise not negative.
+    *sum += d.max(0.0);
+    *count += f32::from(u8::from(!d.is_nan()));
 }
 
 /// Per-task buffers, one feature count long.

@@ -201,22 +201,32 @@ fn self_expression(x: MatRef<f64>, complete: &[usize], n: usize) -> Result<Mat<f
     // |C| + |C^T| into C's upper triangle.
     for_pairs(m, |a, b| c[(a, b)] = c[(a, b)].abs() + c[(b, a)].abs());
     let largest = (0..m).flat_map(|b| (0..b).map(move |a| (a, b))).map(|(a, b)| c[(a, b)]).fold(0f64, f64::max);
-    let scaled = |v: f64| if largest > 0.0 { v / largest } else { 1.0 };
-    if m == n {
-        // Every track complete: C becomes the affinity.
-        for_pairs(m, |a, b| c[(a, b)] = scaled(c[(a, b)]));
-        (0..m).for_each(|a| c[(a, a)] = 0.0);
-        fill_partial(&mut c, complete);
-        return Ok(c);
-    }
-    let mut affinity = Mat::<f64>::zeros(n, n);
-    for b in 0..m {
-        for a in 0..b {
-            affinity[(complete[a], complete[b])] = scaled(c[(a, b)]);
+    Ok(over_all_tracks(c, complete, n, |v| if largest > 0.0 { v / largest } else { 1.0 }))
+}
+
+/// The affinity of all `n` tracks from `c`, the matrix over the complete ones (`complete`)
+/// whose upper triangle holds their pairs' values: each mapped by `value`, the diagonal 0, the
+/// partial pairs and the lower triangle filled by [`fill_partial`]. With every track complete,
+/// `c` itself becomes it.
+fn over_all_tracks(mut c: Mat<f64>, complete: &[usize], n: usize, value: impl Fn(f64) -> f64) -> Mat<f64> {
+    let m = complete.len();
+    let mut affinity = if m == n {
+        for b in 0..m {
+            c.col_mut(b).subrows_mut(0, b).iter_mut().for_each(|v| *v = value(*v));
+            c[(b, b)] = 0.0;
         }
-    }
+        c
+    } else {
+        let mut affinity = Mat::<f64>::zeros(n, n);
+        for b in 0..m {
+            for a in 0..b {
+                affinity[(complete[a], complete[b])] = value(c[(a, b)]);
+            }
+        }
+        affinity
+    };
     fill_partial(&mut affinity, complete);
-    Ok(affinity)
+    affinity
 }
 
 /// Completes an affinity whose upper triangle holds the complete pairs' values: the partial
@@ -272,22 +282,7 @@ fn embedding(base: MatRef<f64>, shapes: MatRef<f64>, complete: &[usize], r: usiz
     }
     let mut cosines = Mat::<f64>::zeros(m, m);
     matmul(cosines.as_mut(), Accum::Replace, rows.as_ref(), rows.transpose(), 1.0, Par::Seq);
-    let mut affinity = if m == n {
-        // Every track complete: the cosines become the affinity.
-        for b in 0..m {
-            cosines.col_mut(b).subrows_mut(0, b).iter_mut().for_each(|v| *v = v.powi(2));
-        }
-        cosines
-    } else {
-        let mut affinity = Mat::<f64>::zeros(n, n);
-        for b in 0..m {
-            for a in 0..b {
-                affinity[(complete[a], complete[b])] = cosines[(a, b)].powi(2);
-            }
-        }
-        affinity
-    };
-    fill_partial(&mut affinity, complete);
+    let mut affinity = over_all_tracks(cosines, complete, n, |v| v.powi(2));
     for j in 0..n {
         let (a, b) = (affinity.col_mut(j).try_as_col_major_mut().unwrap().as_slice_mut(), base.col(j));
         for (i, v) in a.iter_mut().enumerate() {
