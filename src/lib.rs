@@ -30,12 +30,14 @@
 //!
 //! [`pipeline`] runs the stages for each command, [`cli`] turns a command line into a call of it;
 //! [`error`] is the one error type; [`output`] writes every file atomically; [`numeric`],
-//! [`similarity`] and [`palette`] are small kernels shared by stages that do not depend on each
-//! other; [`report`] is the capture report of a whole extract; [`farm`] writes every Slurm script.
+//! [`similarity`], [`bounds`], [`unionfind`], [`colour`] and [`palette`] are small kernels
+//! shared by stages that do not depend on each other; [`report`] is the capture report of a whole extract; [`farm`] writes every Slurm script.
 
 pub mod author;
+pub mod bounds;
 pub mod cli;
 pub mod cluster;
+pub mod colour;
 pub mod error;
 pub mod farm;
 pub mod ffmpeg;
@@ -47,6 +49,7 @@ pub mod numeric;
 pub mod output;
 pub mod palette;
 pub mod pipeline;
+pub mod plant;
 pub mod progress;
 pub mod provenance;
 pub mod render;
@@ -56,6 +59,7 @@ pub mod skeleton;
 pub mod skin;
 pub mod synth;
 pub mod track;
+pub mod unionfind;
 pub mod usd;
 
 pub use error::{Error, ErrorKind, Result};

@@ -80,3 +80,87 @@ impl Similarity {
         (q[0] - p[0]).hypot(q[1] - p[1])
     }
 }
+
+/// The squared errors left when one least-squares similarity per frame carries `count` points
+/// from the first frame, `at(t, k)` giving point `k` at frame `t` where it is tracked: for each
+/// frame `t` below `frames`, `each(t, points, errors)` with the points tracked at both frames
+/// and each one's squared error. The one rule the automatic cut and the capture report share:
+/// at the first frame, and at a frame with fewer than two such points, every error is 0 (the
+/// identity, or a translation, carries them exactly).
+pub fn residuals_from_first(
+    frames: usize,
+    count: usize,
+    at: impl Fn(usize, usize) -> Option<[f64; 2]>,
+    mut each: impl FnMut(usize, &[usize], &[f64]),
+) {
+    let start: Vec<usize> = (0..count).filter(|&k| at(0, k).is_some()).collect();
+    let (mut here, mut from, mut to, mut errors) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for t in 0..frames {
+        here.clear();
+        from.clear();
+        to.clear();
+        errors.clear();
+        for &k in &start {
+            if let (Some(p), Some(q)) = (at(0, k), at(t, k)) {
+                here.push(k);
+                from.push(p);
+                to.push(q);
+            }
+        }
+        match t > 0 && here.len() >= 2 {
+            true => {
+                let s = Similarity::fit(&from, &to).unwrap_or(Similarity::IDENTITY);
+                errors.extend(from.iter().zip(&to).map(|(p, q)| s.squared_error(*p, *q)));
+            }
+            false => errors.resize(here.len(), 0.0),
+        }
+        each(t, &here, &errors);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fitted_similarity_carries_its_points_and_inverts() {
+        let s = Similarity { a: 0.8, b: 0.6, tx: 2.0, ty: -1.0 };
+        let from = [[0.0, 0.0], [1.0, 0.0], [0.0, 2.0], [3.0, 1.0]];
+        let to: Vec<[f64; 2]> = from.iter().map(|&p| s.apply(p)).collect();
+        let fitted = Similarity::fit(&from, &to).unwrap();
+        for (p, q) in from.iter().zip(&to) {
+            assert!(fitted.squared_error(*p, *q) < 1e-24);
+        }
+        let back = fitted.inverse().apply(s.apply([5.0, 7.0]));
+        assert!((back[0] - 5.0).abs() < 1e-12 && (back[1] - 7.0).abs() < 1e-12);
+        assert_eq!(Similarity::fit(&[], &[]), None);
+    }
+
+    #[test]
+    fn residuals_follow_one_rule_for_first_frames_and_lone_points() {
+        // At frame 1 three points shear (no similarity carries them) and a fourth, not tracked
+        // at frame 0, is left out; at frame 2 only point 0 is tracked.
+        let track: [[Option<[f64; 2]>; 4]; 3] = [
+            [Some([0.0, 0.0]), Some([2.0, 0.0]), Some([0.0, 2.0]), None],
+            [Some([0.0, 0.0]), Some([2.0, 0.0]), Some([1.0, 2.0]), Some([5.0, 5.0])],
+            [Some([2.0, 0.0]), None, None, None],
+        ];
+        let mut seen = Vec::new();
+        residuals_from_first(
+            3,
+            4,
+            |t, k| track[t][k],
+            |t, points, errors| {
+                seen.push((t, points.to_vec(), errors.to_vec()));
+            },
+        );
+        assert_eq!(seen[0], (0, vec![0, 1, 2], vec![0.0; 3]));
+        let from = [[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]];
+        let to = [[0.0, 0.0], [2.0, 0.0], [1.0, 2.0]];
+        let s = Similarity::fit(&from, &to).unwrap();
+        let expected: Vec<f64> = from.iter().zip(&to).map(|(p, q)| s.squared_error(*p, *q)).collect();
+        assert_eq!(seen[1], (1, vec![0, 1, 2], expected.clone()));
+        assert!(expected.iter().sum::<f64>() > 0.1, "{expected:?}");
+        assert_eq!(seen[2], (2, vec![0], vec![0.0]));
+    }
+}

@@ -477,7 +477,9 @@ fn kept(u: f64, v: f64) -> bool {
 #[test]
 fn both_renderers_cut_leaf_cards_out_where_the_texture_says_and_light_passes_the_cut_out() {
     use windcap::mesh::{AlphaMode, Material, OpacityTexture};
-    use windcap::render::renderer::Renderer;
+    use windcap::render::mitsuba::Mitsuba;
+    use windcap::render::povray::PovRay;
+    use windcap::render::renderer::{Renderer, render_scene};
     use windcap::render::scene::{Camera, Scene};
     let dir = tempfile::tempdir().unwrap();
     // The card's RGBA texture: green where kept, alpha 0 elsewhere; row 0 is the image's top.
@@ -536,16 +538,15 @@ fn both_renderers_cut_leaf_cards_out_where_the_texture_says_and_light_passes_the
         spp: 16,
         meshes,
     };
-    let renderers = [
-        Renderer::PovRay { program: "povray".into(), template: None },
-        Renderer::Mitsuba { program: mitsuba(), variant: "scalar_rgb".into(), template: None },
-    ];
+    let renderers: [Box<dyn Renderer>; 2] =
+        [Box::new(PovRay::default()), Box::new(Mitsuba { program: mitsuba(), ..Mitsuba::default() })];
     let mut silhouettes = Vec::new();
     for renderer in &renderers {
+        let renderer = renderer.as_ref();
         let run = |meshes, name: &str| {
             let frame = dir.path().join(format!("{}_{name}", renderer.name()));
             std::fs::create_dir_all(&frame).unwrap();
-            let (exr, _) = renderer.render(&scene(meshes), &frame, &frame.join("log.txt")).unwrap();
+            let (exr, _) = render_scene(renderer, &scene(meshes), &frame, &frame.join("log.txt")).unwrap();
             read_rgba_exr(&exr).unwrap().2
         };
         // The card alone: its silhouette against the truth.

@@ -86,7 +86,7 @@ choice! {
 
 choice! {
     /// Which renderer draws the frames.
-    RendererArg => crate::render::renderer::RendererKind {
+    RendererArg => crate::render::backend::RendererKind {
         /// Mitsuba 3, a physically based path tracer.
         Mitsuba,
         /// POV-Ray 3.7, a ray tracer.

@@ -14,8 +14,11 @@ use crate::pipeline::batch::{BatchRun, Stage};
 use crate::pipeline::bind::BindOptions;
 use crate::pipeline::extract::{ClipInput, SkeletonStageOptions};
 use crate::pipeline::render::RenderJob;
+use crate::render::backend::{Backend, RendererKind};
 use crate::render::frames::RenderOptions;
-use crate::render::renderer::{Renderer, RendererKind, SceneTemplate};
+use crate::render::mitsuba::Mitsuba;
+use crate::render::povray::PovRay;
+use crate::render::template::SceneTemplate;
 use crate::skeleton::SkeletonOptions;
 use crate::skin::bind::Placement;
 use crate::track::TrackOptions;
@@ -137,12 +140,12 @@ pub(super) fn render_options(a: &RenderArgs) -> Result<RenderOptions> {
         _ => std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()),
     };
     let kind = RendererKind::from(a.renderer);
-    let template = a.scene_template.as_deref().map(|p| SceneTemplate::read(p, kind)).transpose()?;
+    let template = a.scene_template.as_deref().map(|p| SceneTemplate::read(p, kind.placeholders())).transpose()?;
     let renderer = match kind {
         RendererKind::Mitsuba => {
-            Renderer::Mitsuba { program: program(&a.mitsuba), variant: a.mitsuba_variant.clone(), template }
+            Backend::Mitsuba(Mitsuba { program: program(&a.mitsuba), variant: a.mitsuba_variant.clone(), template })
         }
-        RendererKind::PovRay => Renderer::PovRay { program: program(&a.povray), template },
+        RendererKind::PovRay => Backend::PovRay(PovRay { program: program(&a.povray), template }),
     };
     Ok(RenderOptions {
         renderer,

@@ -6,7 +6,8 @@
 use crate::cluster::distance::Paths;
 use crate::cluster::linkage::Merge;
 use crate::error::{Error, Result};
-use crate::similarity::Similarity;
+use crate::similarity::residuals_from_first;
+use crate::unionfind::UnionFind;
 
 /// Group labels for `n` observations after the first `n - k` merges: `k` groups, labelled
 /// 0 to k - 1 in order of their first observation.
@@ -33,23 +34,14 @@ pub fn cut_at_height(merges: &[Merge], n: usize, height: f64) -> Result<Vec<usiz
 
 /// The labels once the first `applied` merges are made, by union-find over the merges.
 fn labels_after(merges: &[Merge], n: usize, applied: usize) -> Vec<usize> {
-    let mut parent: Vec<usize> = (0..n + merges.len()).collect();
-    fn root(parent: &mut [usize], mut i: usize) -> usize {
-        while parent[i] != i {
-            parent[i] = parent[parent[i]];
-            i = parent[i];
-        }
-        i
-    }
+    let mut sets = UnionFind::new(n + merges.len());
     for (i, m) in merges.iter().take(applied).enumerate() {
-        let (ra, rb) = (root(&mut parent, m.a), root(&mut parent, m.b));
-        parent[ra] = n + i;
-        parent[rb] = n + i;
+        sets.join_under(m.a, m.b, n + i);
     }
     let mut label_of_root = std::collections::HashMap::new();
     (0..n)
         .map(|i| {
-            let r = root(&mut parent, i);
+            let r = sets.find(i);
             let next = label_of_root.len();
             *label_of_root.entry(r).or_insert(next)
         })
@@ -76,27 +68,17 @@ pub const SPLIT_SHARE: f64 = 0.03;
 /// The squared error left when one least-squares 2D similarity per frame carries the features
 /// `members` from the first frame (only the features tracked at both frames count).
 pub fn similarity_sse(paths: &Paths, members: &[usize]) -> f64 {
-    let frames = paths.x.len();
+    let at = |t: usize, k: usize| {
+        let i = members[k];
+        let p = [paths.x[t][i] as f64, paths.y[t][i] as f64];
+        (!p[0].is_nan()).then_some(p)
+    };
     let mut sum = 0.0;
-    let at = |t: usize, i: usize| [paths.x[t][i] as f64, paths.y[t][i] as f64];
-    let here: Vec<usize> = members.iter().copied().filter(|&i| !at(0, i)[0].is_nan()).collect();
-    let (mut from, mut to) = (Vec::with_capacity(here.len()), Vec::with_capacity(here.len()));
-    for t in 1..frames {
-        from.clear();
-        to.clear();
-        for &i in &here {
-            let q = at(t, i);
-            if !q[0].is_nan() {
-                from.push(at(0, i));
-                to.push(q);
-            }
+    residuals_from_first(paths.x.len(), members.len(), at, |t, _, errors| {
+        if t > 0 {
+            sum += errors.iter().sum::<f64>();
         }
-        if from.len() < 2 {
-            continue;
-        }
-        let s = Similarity::fit(&from, &to).unwrap_or(Similarity::IDENTITY);
-        sum += from.iter().zip(&to).map(|(p, q)| s.squared_error(*p, *q)).sum::<f64>();
-    }
+    });
     sum
 }
 

@@ -12,6 +12,7 @@
 //! that update's values, not variances of points in some space.
 
 use crate::error::{Error, Result};
+use crate::unionfind::UnionFind;
 
 /// The merge criterion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -201,22 +202,14 @@ fn prefetch(d: &[f64], index: usize) {
 /// `i` makes cluster `n + i`, the smaller label first.
 fn label(mut raw: Vec<(usize, usize, f64)>, n: usize) -> Vec<Merge> {
     raw.sort_by(|a, b| a.2.total_cmp(&b.2));
-    let mut parent: Vec<usize> = (0..2 * n - 1).collect();
+    let mut sets = UnionFind::new(2 * n - 1);
     let mut size = vec![1usize; 2 * n - 1];
-    fn root(parent: &mut [usize], mut i: usize) -> usize {
-        while parent[i] != i {
-            parent[i] = parent[parent[i]];
-            i = parent[i];
-        }
-        i
-    }
     raw.into_iter()
         .enumerate()
         .map(|(k, (x, y, height))| {
-            let (rx, ry) = (root(&mut parent, x), root(&mut parent, y));
+            let (rx, ry) = (sets.find(x), sets.find(y));
             let new = n + k;
-            parent[rx] = new;
-            parent[ry] = new;
+            sets.join_under(rx, ry, new);
             size[new] = size[rx] + size[ry];
             Merge { a: rx.min(ry), b: rx.max(ry), height, count: size[new] }
         })

@@ -67,7 +67,7 @@ impl Frame {
 
     /// The luminance plane (Rec. 709 weights) of this frame.
     pub fn luma(&self) -> Vec<f32> {
-        self.rgb.chunks_exact(3).map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]).collect()
+        self.rgb.chunks_exact(3).map(crate::colour::luma).collect()
     }
 }
 

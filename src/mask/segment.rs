@@ -37,6 +37,7 @@
 //! In: the clip. Out: a [`Segmentation`], whose [`Segmentation::classify`] makes each frame's
 //! mask.
 
+use crate::colour::luma;
 use crate::error::{Error, Result};
 use crate::footage::{Clip, Frame};
 use crate::mask::PLANT;
@@ -89,10 +90,6 @@ fn excess_green(p: &[f32]) -> f32 {
     2.0 * p[1] - p[0] - p[2]
 }
 
-fn luminance(p: &[f32]) -> f32 {
-    0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
-}
-
 /// Otsu's threshold of `values` (in [-2, 2]) and the distance between its two class means.
 fn otsu(values: &[f32]) -> (f32, f32) {
     let to_level = |v: f32| (((v + 2.0) / 4.0).clamp(0.0, 1.0) * 255.0).round() as u8;
@@ -136,7 +133,7 @@ pub fn fit_segmentation(clip: &Clip) -> Result<Segmentation> {
         if k % colour_every == 0 {
             green.extend(frame.rgb.chunks_exact(3).map(excess_green));
         }
-        lum.push(frame.rgb.chunks_exact(3).map(luminance).collect());
+        lum.push(frame.rgb.chunks_exact(3).map(luma).collect());
     }
     let (threshold, separation) = otsu(&green);
     let green_threshold = (separation >= MIN_SEPARATION).then_some(threshold);
@@ -335,7 +332,7 @@ impl Segmentation {
             .enumerate()
             .map(|(i, p)| {
                 let green = self.near_motion[i] && self.green_threshold.is_some_and(|t| excess_green(p) > t);
-                let moved_in = self.moving[i] && (luminance(p) - self.median_luminance[i]).abs() > apart;
+                let moved_in = self.moving[i] && (luma(p) - self.median_luminance[i]).abs() > apart;
                 if green || moved_in { PLANT } else { 0 }
             })
             .collect()

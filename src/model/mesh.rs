@@ -344,6 +344,24 @@ pub fn sides(polygon: &[u32]) -> impl Iterator<Item = (u32, u32)> + '_ {
     (0..polygon.len()).map(move |k| (polygon[k], polygon[(k + 1) % polygon.len()]))
 }
 
+/// The distance from `p` to the segment `a`-`b`.
+pub fn segment_distance(p: &nalgebra::Vector3<f64>, a: &nalgebra::Vector3<f64>, b: &nalgebra::Vector3<f64>) -> f64 {
+    let ab = b - a;
+    let t = if ab.norm_squared() > 0.0 { ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + ab * t)).norm()
+}
+
+/// Each point's connected piece (the smallest point index in it), by union-find over polygons.
+pub fn pieces(n: usize, counts: &[u32], indices: &[u32]) -> Vec<usize> {
+    let mut sets = crate::unionfind::UnionFind::new(n);
+    for face in polygons(counts, indices) {
+        for w in face.windows(2) {
+            sets.union(w[0] as usize, w[1] as usize);
+        }
+    }
+    sets.roots()
+}
+
 /// The meshes as one: points and polygons concatenated, normals and UVs kept where every mesh
 /// has them, the first material.
 pub fn merge(meshes: &[Mesh]) -> Mesh {

@@ -14,8 +14,10 @@ use crate::pipeline::authoring::{SkeletonInOut, make_loop_asset, scatter_plant};
 use crate::pipeline::bind::{BindOptions, bind_loaded, synth_mesh};
 use crate::pipeline::extract::{SkeletonStageOptions, cluster, mask, skeleton, track};
 use crate::pipeline::outcome::{Outcome, Summary, files_in, outcome};
+use crate::render::backend::Backend;
 use crate::render::frames::{FrameSpec, RenderOptions, render_batch};
-use crate::render::renderer::Renderer;
+use crate::render::povray::PovRay;
+use crate::render::renderer::check_renderer;
 use crate::render::scene::CameraMove;
 use crate::skeleton::SkeletonOptions;
 use crate::synth::{SynthOptions, write_synth};
@@ -131,8 +133,8 @@ impl Summary for DemoSummary {
 /// Renders every tenth frame of the USD asset at `path` through POV-Ray into `out`, with a
 /// contact sheet; says so and returns false where POV-Ray is missing.
 fn demo_render(path: &Path, camera: CameraMove, out: &Path, step: &str, say: &mut dyn FnMut(String)) -> Result<bool> {
-    let renderer = Renderer::PovRay { program: "povray".into(), template: None };
-    if let Err(e) = renderer.check() {
+    let renderer = Backend::PovRay(PovRay::default());
+    if let Err(e) = check_renderer(renderer.renderer()) {
         say(format!("demo {step}: rendering skipped, {e} (tools/demo.sh installs it)"));
         return Ok(false);
     }

@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 use crate::error::Result;
 use crate::farm::{After, Invocation, SlurmJob, write_job, write_submit};
 use crate::render::asset::RenderAsset;
+use crate::render::backend::Backend;
 use crate::render::frames::{RenderOptions, chunks, frame_codes};
-use crate::render::renderer::Renderer;
 use crate::render::scene::CameraMove;
 
 /// The frames per task when the options name no chunk size.
@@ -40,7 +40,7 @@ fn task_command(asset_path: &Path, o: &RenderOptions, size: usize, spec: (i64, i
     let step = o.frames.map_or(1, |f| f.step);
     let mut c = Invocation::windcap("render")?
         .path(asset_path)
-        .flag("--renderer", o.renderer.name())
+        .flag("--renderer", o.renderer.renderer().name())
         .flag("--camera", camera)
         .flag("--frames", format!("{}-{}x{step}", spec.0, spec.1))
         .flag("--resolution", format!("{}x{}", o.width, o.height))
@@ -49,17 +49,11 @@ fn task_command(asset_path: &Path, o: &RenderOptions, size: usize, spec: (i64, i
         .flag("--chunk", size)
         .arg("--out")
         .path(out);
-    let template = match &o.renderer {
-        Renderer::Mitsuba { program, variant, template } => {
-            c = c.arg("--mitsuba").program(program).flag("--mitsuba-variant", variant);
-            template
-        }
-        Renderer::PovRay { program, template } => {
-            c = c.arg("--povray").program(program);
-            template
-        }
+    c = match &o.renderer {
+        Backend::Mitsuba(m) => c.arg("--mitsuba").program(&m.program).flag("--mitsuba-variant", &m.variant),
+        Backend::PovRay(p) => c.arg("--povray").program(&p.program),
     };
-    if let Some(t) = template {
+    if let Some(t) = o.renderer.template() {
         c = c.arg("--scene-template").path(&t.path);
     }
     if o.force {

@@ -8,9 +8,11 @@ use std::path::{Path, PathBuf};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
+use crate::colour::to_srgb;
 use crate::error::{Error, Result};
 use crate::render::asset::RenderAsset;
-use crate::render::renderer::Renderer;
+use crate::render::backend::Backend;
+use crate::render::renderer::{check_renderer, render_scene};
 use crate::render::scene::{CameraMove, Scene, SceneMesh, camera_for};
 
 /// The frames to render: `A-B` or `A-BxN` (every Nth), in time codes.
@@ -41,7 +43,7 @@ impl std::str::FromStr for FrameSpec {
 /// The batch's choices.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RenderOptions {
-    pub renderer: Renderer,
+    pub renderer: Backend,
     pub camera: CameraMove,
     pub frames: Option<FrameSpec>,
     pub width: usize,
@@ -59,7 +61,7 @@ pub struct RenderOptions {
 impl Default for RenderOptions {
     fn default() -> Self {
         Self {
-            renderer: Renderer::default(),
+            renderer: Backend::default(),
             camera: CameraMove::default(),
             frames: None,
             width: 640,
@@ -113,13 +115,6 @@ pub fn frame_files(out: &Path, code: i64) -> (PathBuf, PathBuf) {
     (out.join(format!("frame.{code:04}.exr")), out.join(format!("frame.{code:04}.png")))
 }
 
-/// A linear value as an 8-bit sRGB one.
-pub fn to_srgb(v: f32) -> u8 {
-    let v = v.clamp(0.0, 1.0);
-    let s = if v <= 0.0031308 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
-    (s * 255.0).round() as u8
-}
-
 /// The preview of an EXR: sRGB over a mid-grey background.
 fn preview_of(w: usize, h: usize, px: &[[f32; 4]]) -> image::RgbImage {
     let grey = 0.2f32;
@@ -132,7 +127,7 @@ fn preview_of(w: usize, h: usize, px: &[[f32; 4]]) -> image::RgbImage {
 
 /// Renders `asset` into `out`.
 pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Result<RenderReport> {
-    o.renderer.check()?;
+    check_renderer(o.renderer.renderer())?;
     if o.width == 0 || o.height == 0 || o.width > 16384 || o.height > 16384 {
         return Err(Error::option("resolution", format!("{}x{} is not a size to render", o.width, o.height)));
     }
@@ -163,7 +158,7 @@ pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Resul
     let looks = crate::render::looks::prepare_looks(&materials, &out.join("textures"))?;
     let exr_of = |c: i64| frame_files(out, c).0;
     let png_of = |c: i64| frame_files(out, c).1;
-    let bar = crate::progress::bar(todo.len(), &format!("render ({})", o.renderer.name()));
+    let bar = crate::progress::bar(todo.len(), &format!("render ({})", o.renderer.renderer().name()));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(o.jobs.max(1))
         .build()
@@ -201,8 +196,12 @@ pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Resul
                     };
                     let dir: PathBuf = out.join("scenes").join(format!("{code:04}"));
                     crate::output::create_dir(&dir)?;
-                    let (exr, renderer_s) =
-                        o.renderer.render(&scene, &dir, &out.join("logs").join(format!("{code:04}.log")))?;
+                    let (exr, renderer_s) = render_scene(
+                        o.renderer.renderer(),
+                        &scene,
+                        &dir,
+                        &out.join("logs").join(format!("{code:04}.log")),
+                    )?;
                     // The renderer's image is written again by windcap: one plain layout for
                     // both renderers, without their time stamps, so the same scene gives the
                     // same bytes. The EXR last: a frame counts as done only once it is there.

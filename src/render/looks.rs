@@ -87,7 +87,7 @@ fn prepare(m: &Material, has_uvs: bool, dir: &Path, k: usize) -> Result<Look> {
         let rgb = match &colour {
             Some(c) => image::imageops::resize(c, alpha.width(), alpha.height(), image::imageops::FilterType::Nearest),
             None => {
-                let s = m.base_color.map(crate::render::frames::to_srgb);
+                let s = m.base_color.map(crate::colour::to_srgb);
                 image::RgbImage::from_pixel(alpha.width(), alpha.height(), image::Rgb(s))
             }
         };

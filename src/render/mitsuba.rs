@@ -4,22 +4,66 @@
 //! float32 RGBA film.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use crate::error::Result;
 use crate::mesh::{Mesh, Model};
-use crate::render::renderer::{SceneTemplate, fill, scene_path, write_text};
+use crate::render::renderer::Renderer;
 use crate::render::scene::{Look, Scene};
+use crate::render::template::{SceneTemplate, fill, scene_path, write_text};
 
 const MITSUBA_TEMPLATE: &str = include_str!("../../scenes/mitsuba.xml");
+
+/// The Mitsuba 3 program, looked up on PATH.
+pub const DEFAULT_PROGRAM: &str = "mitsuba";
+/// Mitsuba's variant: one every build of Mitsuba 3 has.
+pub const DEFAULT_VARIANT: &str = "scalar_rgb";
+/// What a scene template for Mitsuba must hold.
+pub const PLACEHOLDERS: &[&str] = &["{{origin}}", "{{shapes}}"];
+
+/// Mitsuba 3: its program, its variant, and the user's template in place of windcap's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mitsuba {
+    pub program: PathBuf,
+    pub variant: String,
+    pub template: Option<SceneTemplate>,
+}
+
+impl Default for Mitsuba {
+    fn default() -> Self {
+        Mitsuba { program: DEFAULT_PROGRAM.into(), variant: DEFAULT_VARIANT.into(), template: None }
+    }
+}
+
+impl Renderer for Mitsuba {
+    fn name(&self) -> &'static str {
+        "mitsuba"
+    }
+
+    fn placeholders(&self) -> &'static [&'static str] {
+        PLACEHOLDERS
+    }
+
+    fn program(&self) -> &Path {
+        &self.program
+    }
+
+    fn install_hint(&self) -> &'static str {
+        "Mitsuba 3 is not installed: `pip install mitsuba` (PyPI) into a virtual environment and give its bin/mitsuba as the Mitsuba program, or put it on PATH"
+    }
+
+    fn prepare(&self, scene: &Scene, dir: &Path) -> Result<Command> {
+        prepare(&self.program, &self.variant, self.template.as_ref(), scene, dir)
+    }
+}
 
 fn v3(v: nalgebra::Vector3<f64>) -> String {
     format!("{},{},{}", v.x, v.y, v.z)
 }
 
 /// Writes the scene's files into `dir`: the command that renders `dir/render.exr`.
-pub fn prepare(
+fn prepare(
     program: &Path,
     variant: &str,
     template: Option<&SceneTemplate>,

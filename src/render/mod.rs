@@ -6,12 +6,13 @@
 //! LBS, [`scene`] is the neutral scene of one frame (camera, lights, meshes) with the fixed,
 //! turntable and overview cameras, [`looks`] prepares each material's images once for both
 //! renderers, [`renderer`] is the one interface over them ([`mitsuba`], [`povray`]: each turns
-//! the scene into its files, from templates in `scenes/` or the user's, checked for their
-//! placeholders) and runs them, [`frames`] drives the frames (jobs at a time, chunks for a farm,
+//! the scene into its files, from templates in `scenes/` or the user's, [`template`], checked
+//! for their placeholders) and runs them, [`backend`] the choice of one that options hold, [`frames`] drives the frames (jobs at a time, chunks for a farm,
 //! skipping finished frames, EXR and PNG previews, a contact sheet, a movie), and [`farm`]
 //! describes the same render as Slurm jobs. Start with [`frames::render_batch`].
 
 pub mod asset;
+pub mod backend;
 pub mod farm;
 pub mod frames;
 pub mod looks;
@@ -19,3 +20,4 @@ pub mod mitsuba;
 pub mod povray;
 pub mod renderer;
 pub mod scene;
+pub mod template;

@@ -4,17 +4,58 @@
 //! in, which mirrors nothing in the image.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use crate::error::Result;
-use crate::render::renderer::{SceneTemplate, fill, scene_path, write_text};
+use crate::render::renderer::Renderer;
 use crate::render::scene::Scene;
+use crate::render::template::{SceneTemplate, fill, scene_path, write_text};
 
 const POVRAY_TEMPLATE: &str = include_str!("../../scenes/povray.pov");
 
+/// The POV-Ray program, looked up on PATH.
+pub const DEFAULT_PROGRAM: &str = "povray";
+/// What a scene template for POV-Ray must hold.
+pub const PLACEHOLDERS: &[&str] = &["{{origin}}", "{{meshes}}"];
+
+/// POV-Ray: its program, and the user's template in place of windcap's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PovRay {
+    pub program: PathBuf,
+    pub template: Option<SceneTemplate>,
+}
+
+impl Default for PovRay {
+    fn default() -> Self {
+        PovRay { program: DEFAULT_PROGRAM.into(), template: None }
+    }
+}
+
+impl Renderer for PovRay {
+    fn name(&self) -> &'static str {
+        "povray"
+    }
+
+    fn placeholders(&self) -> &'static [&'static str] {
+        PLACEHOLDERS
+    }
+
+    fn program(&self) -> &Path {
+        &self.program
+    }
+
+    fn install_hint(&self) -> &'static str {
+        "POV-Ray is not installed: `apt-get install povray` (Debian), or give the POV-Ray program"
+    }
+
+    fn prepare(&self, scene: &Scene, dir: &Path) -> Result<Command> {
+        prepare(&self.program, self.template.as_ref(), scene, dir)
+    }
+}
+
 /// Writes the scene's files into `dir`: the command that renders `dir/render.exr`.
-pub fn prepare(program: &Path, template: Option<&SceneTemplate>, scene: &Scene, dir: &Path) -> Result<Command> {
+fn prepare(program: &Path, template: Option<&SceneTemplate>, scene: &Scene, dir: &Path) -> Result<Command> {
     let c = &scene.camera;
     let flip = |v: nalgebra::Vector3<f64>| format!("<{},{},{}>", v.x, v.y, -v.z);
     let mut includes = String::new();

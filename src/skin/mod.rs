@@ -1,7 +1,7 @@
 //! Stage 6, skinning: plant meshes bound to the skeleton model and deformed by it.
 //!
-//! By default (`--retarget structure`) [`structure`] reads the plant's own branches off the mesh
-//! and [`retarget`] drives each by a captured joint, building the plant's own skeleton and its
+//! By default (`--retarget structure`) [`crate::plant`] reads the plant's own branches off the
+//! mesh and [`retarget`] drives each by a captured joint, building the plant's own skeleton and its
 //! weights; [`pictures`] draws that mapping and [`wholeness`] measures how whole the plant stays
 //! as it moves. With `--retarget capture`, [`bind`] places the captured skeleton on the mesh
 //! ([`bind::Placement`], which the structure binding uses too, to match joints) and binds every
@@ -16,6 +16,5 @@ pub mod gltf_out;
 pub mod lbs;
 pub mod pictures;
 pub mod retarget;
-pub mod structure;
 pub mod weights;
 pub mod wholeness;

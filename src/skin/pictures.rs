@@ -14,8 +14,8 @@ use crate::error::Result;
 use crate::mesh::Model;
 use crate::model::Skeleton;
 use crate::palette::group_colour;
+use crate::plant::PlantGraph;
 use crate::skin::retarget::Drive;
-use crate::skin::structure::PlantGraph;
 use crate::skin::weights::Bone;
 
 /// Each panel's side, pixels.

@@ -1,5 +1,5 @@
 //! Hierarchical retargeting: the captured skeleton's motion put onto the target plant's own
-//! branches ([`crate::skin::structure::PlantGraph`]), as production plant rigs move a plant:
+//! branches ([`crate::plant::PlantGraph`]), as production plant rigs move a plant:
 //! each branch turns about its own pivot on its parent, children inherit their parents' motion,
 //! so nothing tears and nothing stretches.
 //!
@@ -17,7 +17,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::model::{Joint, JointKind, Skeleton, Transform};
-use crate::skin::structure::PlantGraph;
+use crate::plant::PlantGraph;
 use crate::skin::weights::Weights;
 
 /// Which skeleton a plant is bound to.
@@ -382,7 +382,7 @@ pub fn motion_kept(target: &Skeleton, s: &Skeleton, drives: &[Drive]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::skin::structure::{PlantBranch, PlantGraph, PointOwner};
+    use crate::plant::{PlantBranch, PlantGraph, PointOwner};
 
     #[test]
     fn a_trunk_as_long_as_the_captured_one_turns_as_it_does_about_its_foot() {

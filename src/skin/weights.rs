@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::model::mesh::{polygons, sides};
+use crate::model::mesh::{pieces, polygons, sides};
 
 /// A bone: the segment from `start` to `end` at the bind pose, in skeleton space, and the joint
 /// whose motion it follows.
@@ -41,13 +41,6 @@ impl Default for WeightOptions {
 }
 
 pub use crate::model::weights::Weights;
-
-/// The distance from `p` to the segment `a`-`b`.
-pub fn segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    let ab = b - a;
-    let t = if ab.norm_squared() > 0.0 { ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0) } else { 0.0 };
-    (p - (a + ab * t)).norm()
-}
 
 /// Keeps the `k` largest of `w` (indexed by bone) and normalises them.
 fn strongest(w: &mut Vec<(u32, f64)>, k: usize) {
@@ -204,28 +197,10 @@ fn neighbours(n: usize, counts: &[u32], indices: &[u32]) -> Vec<Vec<u32>> {
     out
 }
 
-/// Each point's connected piece (the smallest point index in it), by union-find over polygons.
-pub fn pieces(n: usize, counts: &[u32], indices: &[u32]) -> Vec<usize> {
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn root(parent: &mut [usize], mut i: usize) -> usize {
-        while parent[i] != i {
-            parent[i] = parent[parent[i]];
-            i = parent[i];
-        }
-        i
-    }
-    for face in polygons(counts, indices) {
-        for w in face.windows(2) {
-            let (a, b) = (root(&mut parent, w[0] as usize), root(&mut parent, w[1] as usize));
-            parent[a.max(b)] = a.min(b);
-        }
-    }
-    (0..n).map(|i| root(&mut parent, i)).collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::mesh::segment_distance;
 
     #[test]
     fn nearer_bones_weigh_more_and_weights_sum_to_one() {

@@ -15,15 +15,14 @@ use crate::mesh::Model;
 use crate::model::Skeleton;
 use crate::model::mesh::sides;
 use crate::numeric::percentile;
-use crate::skin::structure::PlantGraph;
+use crate::plant::FOOT;
+use crate::plant::PlantGraph;
 use crate::skin::weights::Weights;
 
 /// Frames measured, spread evenly from the first to the last.
 pub const FRAMES: usize = 12;
 /// Points of two pieces nearer than this share of the height at rest touch.
 pub const TOUCHING: f64 = 0.005;
-/// The foot: the points within this share of the height of the lowest.
-pub const FOOT: f64 = 0.02;
 /// A branch moves when some point of it moves by more than this share of the height.
 pub const MOVES: f64 = 0.005;
 /// Points and edges looked at, at most (evenly spaced through the meshes).

@@ -10,7 +10,7 @@ use crate::author::retime::RetimeOptions;
 use crate::author::scatter::ScatterOptions;
 use crate::pipeline::authoring::{DEFAULT_NAME, PATCH_NAME};
 use crate::render::frames::RenderOptions;
-use crate::render::renderer::{MITSUBA_PROGRAM, MITSUBA_VARIANT, POVRAY_PROGRAM};
+use crate::render::{mitsuba, povray};
 use crate::skin::weights::WeightOptions;
 use crate::synth::target::TargetOptions;
 
@@ -153,13 +153,13 @@ pub struct RenderArgs {
     #[arg(long, num_args = 2, value_names = ["KIND", "SCRIPT"])]
     pub emit_jobs: Option<Vec<String>>,
     /// The Mitsuba 3 program (default: mitsuba on PATH).
-    #[arg(long, default_value = MITSUBA_PROGRAM)]
+    #[arg(long, default_value = mitsuba::DEFAULT_PROGRAM)]
     pub mitsuba: PathBuf,
     /// Mitsuba's variant: scalar_rgb, or llvm_ad_rgb where an LLVM Mitsuba accepts is installed.
-    #[arg(long, default_value = MITSUBA_VARIANT)]
+    #[arg(long, default_value = mitsuba::DEFAULT_VARIANT)]
     pub mitsuba_variant: String,
     /// The POV-Ray program.
-    #[arg(long, default_value = POVRAY_PROGRAM)]
+    #[arg(long, default_value = povray::DEFAULT_PROGRAM)]
     pub povray: PathBuf,
     /// A scene template instead of windcap's (a copy of scenes/mitsuba.xml or scenes/povray.pov).
     #[arg(long)]

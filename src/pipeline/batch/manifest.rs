@@ -8,8 +8,8 @@ use serde::Deserialize;
 
 use crate::error::{Error, Result};
 use crate::footage::FrameRange;
+use crate::render::backend::RendererKind;
 use crate::render::frames::FrameSpec;
-use crate::render::renderer::RendererKind;
 use crate::render::scene::CameraMove;
 
 /// The manifest (`schemas/batch.schema.json`), JSON, or TOML (`.toml`: the same fields, the

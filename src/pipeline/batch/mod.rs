@@ -26,8 +26,8 @@ use crate::pipeline::authoring::{SkeletonInOut, make_loop_asset};
 use crate::pipeline::bind::{BindOptions, bind};
 use crate::pipeline::extract::{ClipInput, ExtractOptions, extract, open_clip_and_background};
 use crate::pipeline::render::{RenderJob, render};
+use crate::render::backend::Backend;
 use crate::render::frames::RenderOptions;
-use crate::render::renderer::Renderer;
 use manifest::{ClipEntry, read_manifest};
 pub use run::{BatchRun, BatchSummary, ClipFailure, run_batch};
 
@@ -231,7 +231,7 @@ fn plan_clip(c: &ClipEntry, base: &Path, out: &Path) -> ClipPlan {
         let d = RenderOptions::default();
         let [width, height] = r.resolution.map_or([d.width, d.height], |s| s.0);
         RenderOptions {
-            renderer: r.renderer.map_or(d.renderer.clone(), Renderer::default_for),
+            renderer: r.renderer.map_or(d.renderer.clone(), Backend::default_for),
             camera: r.camera.unwrap_or(d.camera),
             frames: r.frames,
             width,

@@ -308,7 +308,7 @@ pub fn skeleton(
     crate::output::write_json(&out.join("report.json"), &report)?;
     let by_id: std::collections::HashMap<usize, [f32; 2]> =
         tracks.features.iter().filter_map(|t| Some((t.id, t.positions[0]?))).collect();
-    crate::skeleton::picture::write_report_png(&out.join("report.png"), first, &report, &|id| by_id.get(&id).copied())?;
+    crate::report::picture::write_report_png(&out.join("report.png"), first, &report, &|id| by_id.get(&id).copied())?;
     let mut warnings = Vec::new();
     if o.build.base_px.is_none() && runs_off_the_bottom(tracks) {
         warnings.push(format!(

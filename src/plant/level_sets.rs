@@ -6,6 +6,7 @@ use std::collections::BinaryHeap;
 
 use super::attach::Ordered;
 use super::{BAND_SHARE, BLEND_SHARE, PlantBranch, PointOwner, V3};
+use crate::unionfind::UnionFind;
 
 /// The branches of one piece and which carries each of its points.
 pub(super) struct PieceBranches {
@@ -52,23 +53,15 @@ pub(super) fn level_set_branches(
     // Points no edge reaches (loose points of the piece) sit at the root.
     let level: Vec<i64> = dist.iter().map(|&d| if d.is_finite() { (d / band) as i64 } else { 0 }).collect();
     // Connected parts of each band: the nodes of the level-set tree.
-    let mut node: Vec<usize> = (0..n).collect();
-    fn find(node: &mut [usize], mut i: usize) -> usize {
-        while node[i] != i {
-            node[i] = node[node[i]];
-            i = node[i];
-        }
-        i
-    }
+    let mut bands = UnionFind::new(n);
     for v in 0..n {
         for &(w, _) in &edges[v] {
             if level[v] == level[w] {
-                let (a, b) = (find(&mut node, v), find(&mut node, w));
-                node[a.max(b)] = a.min(b);
+                bands.union(v, w);
             }
         }
     }
-    let node_of: Vec<usize> = (0..n).map(|v| find(&mut node, v)).collect();
+    let node_of: Vec<usize> = bands.roots();
     // Each node's parent: the node of the highest band below it that it shares an edge with
     // (edges longer than a band skip bands).
     let mut parent_node: Vec<Option<(i64, usize)>> = vec![None; n];
@@ -146,7 +139,7 @@ pub(super) fn level_set_branches(
         let all: Vec<usize> = nodes.iter().flat_map(|&v| members[v].iter().copied()).collect();
         let thickness = all
             .iter()
-            .map(|&k| crate::skin::weights::segment_distance(&points[piece[k] as usize], &base, &end))
+            .map(|&k| crate::model::mesh::segment_distance(&points[piece[k] as usize], &base, &end))
             .sum::<f64>()
             / all.len() as f64;
         let start = nodes[0];

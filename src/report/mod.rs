@@ -21,9 +21,11 @@
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
+pub mod picture;
+
 use crate::cluster::hierarchy::Hierarchy;
 use crate::numeric::percentile;
-use crate::similarity::Similarity;
+use crate::similarity::residuals_from_first;
 use crate::skeleton::topology::NodeKind;
 use crate::skeleton::{JointKind, Skeleton, SkeletonFit};
 use crate::track::Tracks;
@@ -229,17 +231,12 @@ fn measure(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit, skeleton: 
 /// fitted to the features `members` (indices into `m`) tracked there, from frame 0.
 fn similarity_errors(m: &Measured, members: &[usize], frames: usize) -> Vec<Vec<f64>> {
     let mut out = vec![Vec::with_capacity(frames); members.len()];
-    for t in 0..frames {
-        let here: Vec<usize> = (0..members.len()).filter(|&k| m.tracks[members[k]][t].is_some()).collect();
-        let start = |k: usize| m.tracks[members[k]][0].expect("measured features are tracked at frame 0");
-        let now = |k: usize| m.tracks[members[k]][t].expect("tracked here");
-        let from: Vec<[f64; 2]> = here.iter().map(|&k| start(k)).collect();
-        let to: Vec<[f64; 2]> = here.iter().map(|&k| now(k)).collect();
-        let s = Similarity::fit(&from, &to).unwrap_or(Similarity::IDENTITY);
-        for (&k, (f, g)) in here.iter().zip(from.iter().zip(&to)) {
-            out[k].push(s.squared_error(*f, *g));
+    let at = |t: usize, k: usize| m.tracks[members[k]][t];
+    residuals_from_first(frames, members.len(), at, |_, points, errors| {
+        for (&k, &e) in points.iter().zip(errors) {
+            out[k].push(e);
         }
-    }
+    });
     out
 }
 

@@ -1,9 +1,11 @@
-//! The target plant's own structure, read off its mesh: a plant graph of branches, each with its
+//! Stage 6a, the plant's structure: the target plant's own branches, read off its mesh (between
+//! `mesh`, which imports it, and `skin`, which binds it): a plant graph of branches, each with its
 //! base (the pivot it turns about, on its parent), its end, its thickness, its parent and its
 //! order (the trunk 0, its children 1, ...), and for every point of the mesh the branch that
-//! carries it. [`crate::skin::retarget`] drives the graph's branches by the captured joints.
+//! carries it. [`crate::skin::retarget`] drives the graph's branches by the captured joints, and
+//! [`crate::skin::wholeness`] measures how whole the bound plant stays.
 //!
-//! The mesh's connected pieces come first ([`crate::skin::weights::pieces`], or a point
+//! The mesh's connected pieces come first ([`crate::model::mesh::pieces`], or a point
 //! instancer's instances): flat pieces facing across their thin axis, not large against the
 //! plant, are leaves, the others branch pieces. The branch pieces form a tree: each hangs from
 //! the piece it comes nearest at one of its ends, its wider one (the cheapest tree of contacts
@@ -98,7 +100,7 @@ const LEAF_FLATNESS: f64 = 0.08;
 /// A leaf's faces face along its thin axis: the area-weighted mean of how much, at least.
 const LEAF_FACING: f64 = 0.5;
 /// The trunk's foot: its points within this share of the height of its lowest.
-const FOOT: f64 = crate::skin::wholeness::FOOT;
+pub const FOOT: f64 = 0.02;
 /// So many of the branch pieces reaching lowest are tried as the trunk.
 const TRUNK_CANDIDATES: usize = 64;
 /// What reaching higher than the lowest costs a trunk, per unit of height.
@@ -283,7 +285,7 @@ fn connected_pieces(model: &Model, height: f64) -> (Vec<Vec<u32>>, Vec<Piece>) {
     for (mi, m) in model.meshes.iter().enumerate() {
         let local: Vec<usize> = match &m.rigid_pieces {
             Some(given) => given.iter().map(|&p| p as usize).collect(),
-            None => crate::skin::weights::pieces(m.points.len(), &m.face_vertex_counts, &m.face_vertex_indices),
+            None => crate::model::mesh::pieces(m.points.len(), &m.face_vertex_counts, &m.face_vertex_indices),
         };
         let mut number = std::collections::HashMap::new();
         let of: Vec<u32> = local
