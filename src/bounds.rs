@@ -53,9 +53,9 @@ impl<const N: usize> Bounds<N> {
         (self.lo.map(|v| v as f32), self.hi.map(|v| v as f32))
     }
 
-    /// The length of the box's diagonal.
-    pub fn diagonal(&self) -> f64 {
-        (0..N).map(|c| (self.hi[c] - self.lo[c]).powi(2)).sum::<f64>().sqrt()
+    /// `lo` and `hi`, `None` while the box holds no point.
+    pub fn corners(&self) -> Option<([f64; N], [f64; N])> {
+        (!self.is_empty()).then_some((self.lo, self.hi))
     }
 }
 
@@ -70,7 +70,8 @@ mod tests {
         let b = Bounds::of([[1.0, -2.0, 3.0], [-1.0, 5.0, 0.5], [0.0, 0.0, 0.0]]);
         assert_eq!(b, Bounds { lo: [-1.0, -2.0, 0.0], hi: [1.0, 5.0, 3.0] });
         assert!(!b.is_empty());
-        assert_eq!(b.diagonal(), (4.0f64 + 49.0 + 9.0).sqrt());
+        assert_eq!(b.corners(), Some(([-1.0, -2.0, 0.0], [1.0, 5.0, 3.0])));
+        assert_eq!(empty.corners(), None);
         let mut u = Bounds::of([[9.0, 9.0, 9.0]]);
         u.union(&b);
         u.union(&empty);
@@ -84,6 +85,6 @@ mod tests {
         assert_eq!(lo, [0.1, -2.5e7, -3.3]);
         assert_eq!(hi, [0.7, 1e-8, 1.0 / 3.0]);
         let flat = Bounds::<2>::of([[3.0, 4.0]]);
-        assert_eq!(flat.diagonal(), 0.0);
+        assert_eq!(flat.corners(), Some(([3.0, 4.0], [3.0, 4.0])));
     }
 }

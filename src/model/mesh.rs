@@ -291,15 +291,7 @@ impl Model {
 
     /// The axis-aligned bounds of every point: (min, max).
     pub fn bounds(&self) -> ([f32; 3], [f32; 3]) {
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for p in self.meshes.iter().flat_map(|m| &m.points) {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
-        (lo, hi)
+        crate::bounds::Bounds::of_f32(self.meshes.iter().flat_map(|m| &m.points)).to_f32()
     }
 
     pub fn point_count(&self) -> usize {

@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use super::arborescence::{Edge, min_arborescence};
 use super::{CONTACT_SAMPLES, CONTACT_SHARE, Piece, TRUNK_CANDIDATES, TRUNK_LOWER, V3};
+use crate::bounds::Bounds;
 
 /// A piece's width about a point is read off this many points nearest it.
 const WIDTH_POINTS: std::num::NonZeroUsize = std::num::NonZeroUsize::new(8).expect("not zero");
@@ -33,8 +34,8 @@ pub(super) fn attach_pieces(
     let bounds: Vec<(V3, V3)> = branch_pieces
         .iter()
         .map(|&i| {
-            let pts = pieces[i].points.iter().map(|&k| at(i, k));
-            pts.fold((V3::repeat(f64::INFINITY), V3::repeat(f64::NEG_INFINITY)), |(l, h), p| (l.inf(&p), h.sup(&p)))
+            let b = Bounds::of(pieces[i].points.iter().map(|&k| at(i, k).into()));
+            (V3::from(b.lo), V3::from(b.hi))
         })
         .collect();
     let trees: Vec<ImmutableKdTree<f64, 3>> = branch_pieces

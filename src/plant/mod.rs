@@ -338,9 +338,8 @@ fn scatter_eigen(points: impl Iterator<Item = V3> + Clone) -> nalgebra::Symmetri
 
 /// A piece's thin axis when it is flat and not large against the plant, as a leaf is.
 fn flat_axis(points: &[V3], height: f64) -> Option<V3> {
-    let lo = points.iter().fold(V3::repeat(f64::INFINITY), |a, p| a.inf(p));
-    let hi = points.iter().fold(V3::repeat(f64::NEG_INFINITY), |a, p| a.sup(p));
-    if (hi - lo).norm() > LEAF_EXTENT * height {
+    let b = crate::bounds::Bounds::of(points.iter().map(|&p| p.into()));
+    if (V3::from(b.hi) - V3::from(b.lo)).norm() > LEAF_EXTENT * height {
         return None;
     }
     let eigen = scatter_eigen(points.iter().copied());

@@ -164,15 +164,14 @@ fn read_plant(
 impl RenderAsset {
     /// The box every plant fills over the whole clip, world space.
     pub fn clip_bounds(&self) -> (Vector3<f64>, Vector3<f64>) {
-        let mut lo = Vector3::repeat(f64::INFINITY);
-        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+        let mut all = crate::bounds::Bounds::default();
         for p in &self.plants {
             if let Some((a, b)) = clip_bounds(&p.skeleton, &p.world_from_skel, p.skinning_inputs()) {
-                lo = lo.inf(&Vector3::from(a));
-                hi = hi.sup(&Vector3::from(b));
+                all.add(a);
+                all.add(b);
             }
         }
-        (lo, hi)
+        (Vector3::from(all.lo), Vector3::from(all.hi))
     }
 
     /// Every plant's meshes, in plant order.

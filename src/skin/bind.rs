@@ -45,15 +45,8 @@ pub fn bones(s: &Skeleton) -> Vec<Bone> {
 
 /// The skeleton's extent at the bind pose: every joint and every branch's end.
 fn skeleton_bounds(s: &Skeleton) -> (Vector3<f64>, Vector3<f64>) {
-    let mut lo = Vector3::repeat(f64::INFINITY);
-    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
-    for b in bones(s) {
-        for p in [b.start, b.end] {
-            lo = lo.inf(&p);
-            hi = hi.sup(&p);
-        }
-    }
-    (lo, hi)
+    let b = crate::bounds::Bounds::of(bones(s).iter().flat_map(|b| [b.start.into(), b.end.into()]));
+    (Vector3::from(b.lo), Vector3::from(b.hi))
 }
 
 /// The `world_from_skel` transform that `placement` asks for.

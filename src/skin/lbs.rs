@@ -6,6 +6,7 @@
 use nalgebra::Matrix4;
 use rayon::prelude::*;
 
+use crate::bounds::Bounds;
 use crate::model::Skeleton;
 use crate::skin::weights::Weights;
 
@@ -56,7 +57,7 @@ fn clip_bounds_within<'a>(
                 moved.iter().for_each(|q| bounds.add(q.map(f64::from)));
             }
         }
-        return bounds.get();
+        return bounds.corners();
     }
     let mut boxes = vec![Bounds::default(); skeleton.joints.len()];
     for (points, w, geom_bind) in meshes {
@@ -72,7 +73,7 @@ fn clip_bounds_within<'a>(
     }
     for frame in 0..skeleton.frames() {
         for (m, b) in skeleton.skinning_transforms(frame).iter().map(|m| world_from_skel * m).zip(&boxes) {
-            let Some((lo, hi)) = b.get() else { continue };
+            let Some((lo, hi)) = b.corners() else { continue };
             for corner in 0..8 {
                 let c =
                     nalgebra::Point3::from(std::array::from_fn(|a| if corner >> a & 1 == 0 { lo[a] } else { hi[a] }));
@@ -80,31 +81,7 @@ fn clip_bounds_within<'a>(
             }
         }
     }
-    bounds.get()
-}
-
-/// An axis-aligned box grown point by point.
-#[derive(Debug, Clone, Copy)]
-struct Bounds {
-    lo: [f64; 3],
-    hi: [f64; 3],
-}
-
-impl Default for Bounds {
-    fn default() -> Self {
-        Bounds { lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3] }
-    }
-}
-
-impl Bounds {
-    fn add(&mut self, p: [f64; 3]) {
-        self.lo = std::array::from_fn(|c| self.lo[c].min(p[c]));
-        self.hi = std::array::from_fn(|c| self.hi[c].max(p[c]));
-    }
-
-    fn get(&self) -> Option<([f64; 3], [f64; 3])> {
-        (self.lo[0] <= self.hi[0]).then_some((self.lo, self.hi))
-    }
+    bounds.corners()
 }
 
 /// The top three rows of an affine matrix, row-major.
@@ -190,7 +167,7 @@ mod tests {
                 .iter()
                 .for_each(|q| reach.add(q.map(f64::from)));
         }
-        let (rlo, rhi) = reach.get().unwrap();
+        let (rlo, rhi) = reach.corners().unwrap();
         for c in 0..3 {
             // Exact: the skinned points' own box (to f32 rounding); bounded: holds it.
             assert!((lo[c] - rlo[c]).abs() < 1e-6 && (hi[c] - rhi[c]).abs() < 1e-6);

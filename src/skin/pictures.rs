@@ -34,13 +34,11 @@ pub fn write_retarget_picture(
     drives: &[Drive],
 ) -> Result<()> {
     let (lo, hi) = model.bounds();
-    let (mut lo, mut hi) = (Vector3::from(lo.map(f64::from)), Vector3::from(hi.map(f64::from)));
+    let mut all = crate::bounds::Bounds { lo: lo.map(f64::from), hi: hi.map(f64::from) };
     let bones = crate::skin::bind::bones(captured);
-    let replica = captured.joints.iter().filter_map(|j| j.replica_points.as_ref()).flatten().map(|p| Vector3::from(*p));
-    for p in bones.iter().flat_map(|b| [b.start, b.end]).chain(replica) {
-        lo = lo.inf(&p);
-        hi = hi.sup(&p);
-    }
+    let replica = captured.joints.iter().filter_map(|j| j.replica_points.as_ref()).flatten().copied();
+    bones.iter().flat_map(|b| [b.start.into(), b.end.into()]).chain(replica).for_each(|p| all.add(p));
+    let (lo, hi) = (Vector3::from(all.lo), Vector3::from(all.hi));
     let side = PANEL as f64 - 2.0 * MARGIN;
     let scale = side / (hi.x - lo.x).max(hi.y - lo.y).max(1e-12);
     let at = |panel: u32, p: &Vector3<f64>| -> (f32, f32) {

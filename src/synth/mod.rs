@@ -327,18 +327,16 @@ fn check(o: &SynthOptions) -> Result<()> {
 /// Frames the whole clip: the scale that fits the plant's extent over every frame into the
 /// picture with a margin, the trunk base centred horizontally.
 fn frame_camera(plant: &Plant, poses: &[Pose], width: usize, height: usize) -> OrthoCamera {
-    let (mut lo, mut hi) = (Vector3::repeat(f64::MAX), Vector3::repeat(f64::MIN));
+    let mut all = crate::bounds::Bounds::default();
     for pose in poses {
         let reach = plant.leaves.iter().map(|l| l.length_m).fold(0.0, f64::max);
-        for p in &pose.joint_positions {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
+        pose.joint_positions.iter().for_each(|&p| all.add(p.into()));
         for p in &pose.leaf_positions {
-            lo = lo.inf(&(p - Vector3::repeat(reach)));
-            hi = hi.sup(&(p + Vector3::repeat(reach)));
+            all.add((p - Vector3::repeat(reach)).into());
+            all.add((p + Vector3::repeat(reach)).into());
         }
     }
+    let (lo, hi) = (Vector3::from(all.lo), Vector3::from(all.hi));
     let half_width = lo.x.abs().max(hi.x.abs());
     let scale = (0.92 * height as f64 / (hi.y - lo.y)).min(0.94 * width as f64 / (2.0 * half_width));
     let mid_y = 0.5 * (lo.y + hi.y);

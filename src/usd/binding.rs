@@ -152,13 +152,7 @@ fn write_mesh_prim(
         id = format!("{stem}_{k}");
         k += 1;
     }
-    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    for p in &m.points {
-        for c in 0..3 {
-            lo[c] = lo[c].min(p[c]);
-            hi[c] = hi[c].max(p[c]);
-        }
-    }
+    let (lo, hi) = crate::bounds::Bounds::of_f32(&m.points).to_f32();
     let mut schemas = Vec::new();
     if skin.is_some() {
         schemas.push(SKEL_BINDING_API);

@@ -139,11 +139,8 @@ fn write_replica(l: &mut Lines, root: &str, s: &Skeleton) {
             }
             let points: Vec<Vector3<f64>> = points.iter().map(|p| Vector3::from(*p)).collect();
             let colour = crate::palette::group_colour(label).map(|c| f64::from(c) / 255.0);
-            let (mut lo, mut hi) = (points[0], points[0]);
-            for p in &points {
-                lo = lo.inf(p);
-                hi = hi.sup(p);
-            }
+            let b = crate::bounds::Bounds::of(points.iter().map(|&p| p.into()));
+            let (lo, hi) = (Vector3::from(b.lo), Vector3::from(b.hi));
             let half = Vector3::repeat(0.5 * point_width);
             let name = format!("g{label}");
             l.prim(Specifier::Def, Some(POINTS), &name, &[api_schemas(&[SKEL_BINDING_API])], |l| {
