@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use rand::{RngExt, SeedableRng};
+use windcap::mesh::gltf_out::write_glb;
 use windcap::mesh::{AlphaMode, Material, Mesh, Model, OpacityTexture, obj::write_obj, ply::write_ply, read_mesh};
-use windcap::skin::gltf_out::write_glb;
 
 /// Two quads and a triangle, with normals and UVs.
 fn known() -> Model {

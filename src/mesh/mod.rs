@@ -6,6 +6,7 @@
 //! problem as an error naming the file.
 
 pub mod gltf;
+pub mod gltf_out;
 pub mod images;
 pub mod obj;
 pub mod ply;

@@ -9,13 +9,13 @@ use serde_json::json;
 
 use crate::error::{Error, Result};
 use crate::mesh::Model;
+use crate::mesh::gltf_out::{GltfSkin, write_glb};
 use crate::output::relative_path;
 use crate::pipeline::outcome::{Outcome, Summary, files_in, outcome};
 use crate::pipeline::{folder_of, usda_output};
 use crate::plant::{PlantGraph, compute_plant_graph};
 use crate::skeleton::Skeleton;
 use crate::skin::bind::{Placement, bind_model, compute_placement};
-use crate::skin::gltf_out::{GltfSkin, write_glb};
 use crate::skin::retarget::{Drive, Retarget, compute_structure_weights, match_branches, motion_kept, retarget};
 use crate::skin::weights::{WeightOptions, Weights};
 use crate::skin::wholeness::{Wholeness, measure_wholeness};

@@ -7,12 +7,11 @@
 //! ([`bind::Placement`], which the structure binding uses too, to match joints) and binds every
 //! point to its branch bones by distance through [`weights`]. [`lbs`] deforms points by linear
 //! blend skinning as UsdSkel defines it (bind's baked frames and every rendered frame); [`bake`]
-//! writes skinned frames as PLY; [`gltf_out`] writes a model, skinned and animated or not, as one `.glb`. The
-//! bound plant's USD is written by [`crate::usd::binding`].
+//! writes skinned frames as PLY. The bound plant's USD is written by [`crate::usd::binding`], its
+//! glTF by [`crate::mesh::gltf_out`].
 
 pub mod bake;
 pub mod bind;
-pub mod gltf_out;
 pub mod lbs;
 pub mod pictures;
 pub mod retarget;

@@ -41,20 +41,7 @@ impl Default for WeightOptions {
 }
 
 pub use crate::model::weights::Weights;
-
-/// Keeps the `k` largest of `w` (indexed by bone) and normalises them.
-fn strongest(w: &mut Vec<(u32, f64)>, k: usize) {
-    w.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-    w.truncate(k);
-    let total: f64 = w.iter().map(|x| x.1).sum();
-    if total > 0.0 && total.is_finite() {
-        w.iter_mut().for_each(|x| x.1 /= total);
-    } else if let Some(first) = w.first_mut() {
-        // Every influence underflowed: the nearest bone takes it all.
-        first.1 = 1.0;
-        w.truncate(1);
-    }
-}
+use crate::model::weights::keep_strongest;
 
 /// The `k` nearest bones of `p` and their weights, strongest first, normalised; and the
 /// nearest distance. Distances are kept in a small sorted array: no allocation per bone.
@@ -81,7 +68,7 @@ fn raw_weights(p: &Vector3<f64>, bones: &[Prepared], o: &WeightOptions, floor: f
     let power = |x: f64| whole.map_or_else(|| x.powf(o.dropoff), |n| x.powi(n));
     let mut w: Vec<(u32, f64)> =
         best[..k].iter().map(|&(d2, joint)| (joint, power(nearest / d2.sqrt().max(floor)))).collect();
-    strongest(&mut w, k);
+    keep_strongest(&mut w, k);
     (w, nearest)
 }
 
@@ -145,7 +132,7 @@ pub fn compute_weights(
                             }
                         }
                     }
-                    strongest(&mut acc, o.max_influences);
+                    keep_strongest(&mut acc, o.max_influences);
                     acc
                 })
                 .collect();

@@ -3,7 +3,8 @@
 //
 //     node tools/gltf/validate.mjs FILE.glb [FILE ...]
 //
-// Prints each file's error and warning counts and its errors; exits 1 if any file has an error.
+// Prints each file's error and warning counts, then its errors and warnings; exits 1 if any file
+// has an error.
 import { readFile } from "node:fs/promises";
 import validator from "gltf-validator";
 
@@ -14,7 +15,10 @@ for (const path of process.argv.slice(2)) {
   const { numErrors, numWarnings } = report.issues;
   console.log(JSON.stringify({ path, errors: numErrors, warnings: numWarnings }));
   for (const m of report.issues.messages) {
-    if (m.severity === 0) console.log(`  error ${m.code}: ${m.message} (${m.pointer ?? ""})`);
+    if (m.severity <= 1) {
+      const kind = m.severity === 0 ? "error" : "warning";
+      console.log(`  ${kind} ${m.code}: ${m.message} (${m.pointer ?? ""})`);
+    }
   }
   failed ||= numErrors > 0;
 }

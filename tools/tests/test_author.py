@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from pxr import Gf, Usd, UsdGeom, UsdSkel
 
+import gltfcheck
 from usdcheck import validate, validate_stage
 
 START = 1001
@@ -231,16 +232,12 @@ def test_the_same_seed_gives_the_same_patch(windcap, planted):
 
 
 def test_a_looped_gltf_is_valid_and_closes_on_its_first_pose(windcap, looped, planted):
-    import subprocess
-
-    from test_bind import ROOT, read_glb
+    from test_bind import read_glb
 
     glb = planted / "loop.glb"
     windcap("bind", "--skeleton", looped / "loop.usda", "--mesh", planted / "m" / "shrub.glb",
             "--out", planted / "loop_bound.usda", "--gltf", glb)
-    result = subprocess.run(["node", str(ROOT / "tools" / "gltf" / "validate.mjs"), str(glb)],
-                            capture_output=True, text=True)
-    assert result.returncode == 0 and json.loads(result.stdout.splitlines()[0])["errors"] == 0, result.stdout
+    assert gltfcheck.issues(glb) == []
     doc, accessor = read_glb(glb)
     length = json.loads((looped / "loop.json").read_text())["frames"]
     fps = json.loads((looped / "loop.json").read_text())["fps"]

@@ -5,12 +5,12 @@ animation, evaluated here by glTF's own rules, equals the USD result."""
 import json
 import pathlib
 import struct
-import subprocess
 
 import numpy as np
 import pytest
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdSkel, UsdUtils
 
+import gltfcheck
 from usdcheck import validate
 
 
@@ -282,11 +282,7 @@ def quat(q):
 
 def test_gltf_is_valid_and_animates_like_usd(bound):
     glb = bound / "glb" / "plant_anim.glb"
-    result = subprocess.run(["node", str(ROOT / "tools" / "gltf" / "validate.mjs"), str(glb)],
-                            capture_output=True, text=True)
-    print(result.stdout.strip())
-    assert result.returncode == 0, result.stdout
-    assert json.loads(result.stdout.splitlines()[0])["errors"] == 0
+    assert gltfcheck.issues(glb, bound / "structure" / "plant_anim.glb") == []
     doc, accessor = read_glb(glb)
     nodes = doc["nodes"]
     anim = doc["animations"][0]

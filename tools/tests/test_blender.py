@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from pxr import Usd
 
+import gltfcheck
 from test_bind import usd_skinned_world
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -39,6 +40,8 @@ def plants(windcap, default_extract, tmp_path_factory):
         folder = out / f"plant{k}"
         windcap("bind", "--skeleton", default_extract / "skeleton.usda", "--mesh", mesh,
                 "--out", folder / "plant.usda", "--gltf", folder / "plant.glb")
+        # The Khronos validator: no error and no warning, Blender's own plant too.
+        assert gltfcheck.issues(folder / "plant.glb") == []
         bound[name] = folder
     return bound
 

@@ -15,6 +15,7 @@ import pytest
 from pxr import Usd, UsdGeom
 from scipy.spatial import cKDTree
 
+import gltfcheck
 from test_bind import usd_skinned_world
 from usdcheck import validate
 
@@ -150,8 +151,10 @@ def measured(windcap, plants, skeletons, tmp_path_factory):
             for retarget in ["structure", "capture"]:
                 path = out / retarget / "plant.usda"
                 run = windcap("bind", "--skeleton", skeletons[skeleton], "--mesh", mesh, "--out", path,
-                              "--retarget", retarget, "--json")
+                              "--retarget", retarget, "--json", "--gltf", out / retarget / "plant.glb")
                 assert validate(path) == []
+                # The Khronos validator: no error and no warning on any plant's GLB.
+                assert gltfcheck.issues(out / retarget / "plant.glb") == []
                 results[retarget] = (measure(path, name, truth), json.loads(run.stdout)["counts"])
             assert (out / "structure" / "plant_retarget.png").is_file()
             print(f"{name} on {skeleton}: structure {results['structure'][0]}; capture {results['capture'][0]}; "
