@@ -8,7 +8,8 @@
 use std::time::Instant;
 
 use windcap::plant::compute_plant_graph;
-use windcap::skin::bind::{Placement, bind_model, bones, compute_placement, skinned_frame};
+use windcap::skin::bind::{Placement, bind_model, bones, compute_placement};
+use windcap::skin::lbs::skinned_frame;
 use windcap::skin::retarget::{compute_structure_weights, match_branches, retarget};
 use windcap::skin::weights::WeightOptions;
 use windcap::usd::skel_read::read_skeleton_asset;

@@ -40,7 +40,7 @@ choice! {
 
 choice! {
     /// How position and velocity-angle distances combine.
-    CompositeArg => crate::cluster::distance::Composite {
+    CompositeArg => crate::cluster::hierarchy::Distance {
         /// The change of the pair's distance from its clip mean times the velocity angle.
         Rigid,
         /// Position times velocity angle (the paper's).

@@ -45,9 +45,9 @@ use crate::numeric::dot;
 /// Below this motion in a frame, pixels, a feature has no direction.
 pub const STILL_PX: f32 = 0.05;
 
-/// How the terms combine.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
+/// How the pass's terms combine (the user's choice is [`crate::cluster::hierarchy::Distance`],
+/// whose subspace distance starts from the rigid terms).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Composite {
     /// The change of the pair's distance from its clip mean times the velocity angle.
     Rigid,
@@ -57,10 +57,6 @@ pub enum Composite {
     Sum,
     /// Position alone.
     Position,
-    /// The rigid distance's affinity times the trajectories' self-expression and shape
-    /// interaction, in a spectral embedding ([`crate::cluster::subspace`]): rigid parts turning
-    /// in depth. Its distance terms and outlier frames are the rigid variant's.
-    Subspace,
 }
 
 /// The features' tracks, frame-major: `x[t][i]`, `y[t][i]`; NaN where a partial track was not
@@ -282,7 +278,6 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
 /// [`compute_distances`] with its passes compiled for `arch`.
 fn distances_on(arch: pulp::Arch, paths: &Paths, composite: Composite, rejection_sigmas: f64) -> Result<Distances> {
     // The subspace distance's terms are the rigid variant's; its embedding is made after.
-    let composite = if composite == Composite::Subspace { Composite::Rigid } else { composite };
     let rigid = composite == Composite::Rigid;
     let frames = paths.x.len();
     let n = paths.x.first().map_or(0, Vec::len);
@@ -342,7 +337,7 @@ fn distances_on(arch: pulp::Arch, paths: &Paths, composite: Composite, rejection
         .iter()
         .map(|s| {
             let composite = match composite {
-                Composite::Rigid | Composite::Subspace | Composite::Product => s[4] / (sigma_d * sigma_a),
+                Composite::Rigid | Composite::Product => s[4] / (sigma_d * sigma_a),
                 Composite::Sum => s[0] / sigma_d + s[2] / sigma_a,
                 Composite::Position => s[0] / sigma_d,
             };
@@ -498,9 +493,7 @@ impl Second<'_> {
                 let (acc, count) = (&mut acc[..m], &mut count[..m]);
                 let (wp, wa) = (self.wp, self.wa);
                 match self.composite {
-                    Composite::Rigid | Composite::Subspace | Composite::Product => {
-                        (0..m).for_each(|j| acc[j] += pos[j] * ang[j])
-                    }
+                    Composite::Rigid | Composite::Product => (0..m).for_each(|j| acc[j] += pos[j] * ang[j]),
                     Composite::Sum => (0..m).for_each(|j| acc[j] += (pos[j] * wp + ang[j] * wa) * ok[j]),
                     Composite::Position => (0..m).for_each(|j| acc[j] += pos[j]),
                 }

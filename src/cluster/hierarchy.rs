@@ -22,10 +22,40 @@ pub enum Cut {
     Auto { min: usize, max: usize },
 }
 
+/// The distance between two features' tracks, as the user chooses it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Distance {
+    /// The change of the pair's distance from its clip mean times the velocity angle.
+    Rigid,
+    /// Position times velocity angle (the paper's).
+    Product,
+    /// Position plus velocity angle.
+    Sum,
+    /// Position alone.
+    Position,
+    /// The rigid distance's affinity times the trajectories' self-expression and shape
+    /// interaction, in a spectral embedding ([`crate::cluster::subspace`]): rigid parts turning
+    /// in depth. Its distance terms and outlier frames are the rigid variant's.
+    Subspace,
+}
+
+impl Distance {
+    /// The composite distance pass this distance starts from.
+    pub fn terms(self) -> Composite {
+        match self {
+            Distance::Rigid | Distance::Subspace => Composite::Rigid,
+            Distance::Product => Composite::Product,
+            Distance::Sum => Composite::Sum,
+            Distance::Position => Composite::Position,
+        }
+    }
+}
+
 /// The choices of the cluster stage.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClusterOptions {
-    pub distance: Composite,
+    pub distance: Distance,
     pub linkage: Linkage,
     /// Frames further than this many standard deviations from the mean are rejected.
     pub reject_sigmas: f64,
@@ -42,7 +72,7 @@ pub const AUTO_GROUPS: (usize, usize) = (3, 16);
 impl Default for ClusterOptions {
     fn default() -> Self {
         Self {
-            distance: Composite::Rigid,
+            distance: Distance::Rigid,
             linkage: Linkage::Ward,
             reject_sigmas: 2.0,
             cut: Cut::Auto { min: AUTO_GROUPS.0, max: AUTO_GROUPS.1 },
@@ -68,7 +98,7 @@ pub struct Hierarchy {
     pub width: usize,
     pub height: usize,
     pub frames: usize,
-    pub distance: Composite,
+    pub distance: Distance,
     pub linkage_method: Linkage,
     /// The feature ids clustered (the complete tracks of `tracks.json`), in order.
     pub features: Vec<usize>,
@@ -140,12 +170,12 @@ pub struct Features {
 /// Clusters `features`.
 pub fn cluster_features(features: &Features, o: &ClusterOptions) -> Result<Hierarchy> {
     let n = features.ids.len();
-    let mut d = compute_distances(&features.paths, o.distance, o.reject_sigmas)?;
+    let mut d = compute_distances(&features.paths, o.distance.terms(), o.reject_sigmas)?;
     // The subspace distance counts its own groups (with the automatic cut) as it embeds.
     let mut counted = None;
     // Its groups came from Ward's linkage of its distances, which is the hierarchy's.
     let mut linked = None;
-    if o.distance == Composite::Subspace {
+    if o.distance == Distance::Subspace {
         use crate::cluster::subspace::{count_and_embed, embedding_distances};
         let embedding = match o.cut {
             Cut::Groups(k) => embedding_distances(&features.paths, &d.condensed, k.min(n))?,

@@ -1,4 +1,4 @@
-//! The subspace-aware distance ([`Composite::Subspace`](crate::cluster::distance::Composite)):
+//! The subspace-aware distance ([`Distance::Subspace`](crate::cluster::hierarchy::Distance)):
 //! what sees rigid parts turning in depth, which no 2D distance between tracks follows.
 //!
 //! Under an affine camera the trajectories of one rigid part's points (each a column of its

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, Result};
 use crate::mesh::Model;
 use crate::model::Skeleton;
-use crate::skin::bind::skinned_frame;
+use crate::skin::lbs::skinned_frame;
 use crate::skin::weights::Weights;
 
 /// Checks that every one of `frames` is a frame of `skeleton`'s clip.

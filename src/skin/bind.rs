@@ -11,7 +11,6 @@ use nalgebra::{Matrix4, Vector3};
 use crate::error::{Error, Result};
 use crate::mesh::Model;
 use crate::model::{JointKind, Skeleton};
-use crate::skin::lbs::skin_meshes_at;
 use crate::skin::weights::{Bone, WeightOptions, Weights, compute_weights};
 
 /// How the skeleton is placed on the mesh.
@@ -96,12 +95,4 @@ pub fn bind_model(s: &Skeleton, model: &Model, o: &WeightOptions) -> Result<Vec<
         .collect::<Result<Vec<_>>>();
     bar.finish_and_clear();
     out
-}
-
-/// The skinned points of every mesh of `model` at clip frame `frame`, skinned by the placed
-/// skeleton `s` (in the mesh's space).
-pub fn skinned_frame(s: &Skeleton, model: &Model, weights: &[Weights], frame: usize) -> Vec<Vec<[f32; 3]>> {
-    let identity = Matrix4::identity();
-    let meshes = model.meshes.iter().zip(weights).map(|(m, w)| (m.points.as_slice(), w, &identity));
-    skin_meshes_at(s, frame, &identity, meshes)
 }

@@ -25,6 +25,20 @@ pub fn skin_meshes_at<'a>(
     meshes.into_iter().map(|(points, w, geom_bind)| skin_points_lbs(points, w, &transforms, geom_bind)).collect()
 }
 
+/// The points of every mesh of `model`, bound by `weights` to `skeleton` in the mesh's own space
+/// (a placed skeleton, every `geomBindTransform` the identity), skinned at clip frame `frame`:
+/// bind's baked frames and its wholeness measure.
+pub fn skinned_frame(
+    skeleton: &Skeleton,
+    model: &crate::mesh::Model,
+    weights: &[Weights],
+    frame: usize,
+) -> Vec<Vec<[f32; 3]>> {
+    let identity = Matrix4::identity();
+    let meshes = model.meshes.iter().zip(weights).map(|(m, w)| (m.points.as_slice(), w, &identity));
+    skin_meshes_at(skeleton, frame, &identity, meshes)
+}
+
 /// Point-frames (points x frames) up to which [`clip_bounds`] skins every point at every frame.
 const EXACT_BOUNDS_BUDGET: usize = 20_000_000;
 

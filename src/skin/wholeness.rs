@@ -7,7 +7,7 @@
 //! measures the same with usd-core's own skinning.
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
-use nalgebra::{Matrix4, Vector3};
+use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -17,6 +17,7 @@ use crate::model::mesh::sides;
 use crate::numeric::percentile;
 use crate::plant::FOOT;
 use crate::plant::PlantGraph;
+use crate::skin::lbs::skinned_frame;
 use crate::skin::weights::Weights;
 
 /// Frames measured, spread evenly from the first to the last.
@@ -57,14 +58,8 @@ pub fn measured_frames(frames: usize) -> Vec<usize> {
 /// points are one piece, which pieces are leaves and which branch carries each point.
 pub fn measure_wholeness(model: &Model, skeleton: &Skeleton, weights: &[Weights], graph: &PlantGraph) -> Wholeness {
     let h = graph.height;
-    let identity = Matrix4::identity();
-    let frames: Vec<Vec<Vec<[f32; 3]>>> = measured_frames(skeleton.frames())
-        .iter()
-        .map(|&f| {
-            let meshes = model.meshes.iter().zip(weights).map(|(m, w)| (m.points.as_slice(), w, &identity));
-            crate::skin::lbs::skin_meshes_at(skeleton, f, &identity, meshes)
-        })
-        .collect();
+    let frames: Vec<Vec<Vec<[f32; 3]>>> =
+        measured_frames(skeleton.frames()).iter().map(|&f| skinned_frame(skeleton, model, weights, f)).collect();
     let v = |p: &[f32; 3]| Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
     let refs: Vec<(usize, usize)> =
         model.meshes.iter().enumerate().flat_map(|(m, mesh)| (0..mesh.points.len()).map(move |i| (m, i))).collect();
