@@ -303,7 +303,7 @@ fn distances_on(arch: pulp::Arch, paths: &Paths, composite: Composite, rejection
         ));
     }
     let velocity_frames = frames - 1;
-    let mut condensed = crate::numeric::zeroed_matrix(n * (n - 1) / 2);
+    let mut condensed = crate::numeric::zeroed_matrix(crate::cluster::linkage::condensed_len(n));
     let rows = Rows { paths, dirs: &dirs, tracked: &tracked };
     // The first pass: each frame's sums and, for the rigid variant, each pair's mean distance
     // over the frames both features are tracked in, into the matrix.

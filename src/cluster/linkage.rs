@@ -42,6 +42,12 @@ pub fn condensed_len(n: usize) -> usize {
     n * n.saturating_sub(1) / 2
 }
 
+/// Where row `i` of the condensed matrix of `n` observations starts, less `i + 1`: the pair
+/// `i < j` is at `condensed_row(n, i) + j` (wrapping, as row 0 starts below 1).
+pub fn condensed_row(n: usize, i: usize) -> usize {
+    (n * i).wrapping_sub(i * (i + 1) / 2).wrapping_sub(i + 1)
+}
+
 /// Clusters `n` observations from their condensed dissimilarities (row-major upper triangle,
 /// as SciPy's `squareform`), which must be finite and non-negative. The matrix is the working
 /// memory of the algorithm and is overwritten, so no second O(n^2) copy is made.
@@ -74,7 +80,7 @@ pub fn compute_linkage(condensed: &mut [f64], n: usize, linkage: Linkage) -> Res
 fn nn_chain(d: &mut [f64], n: usize, linkage: Linkage) -> Vec<Merge> {
     let ward = linkage == Linkage::Ward;
     // d[row[i] + j] is the dissimilarity of i < j.
-    let row: Vec<usize> = (0..n).map(|i| (n * i).wrapping_sub(i * (i + 1) / 2).wrapping_sub(i + 1)).collect();
+    let row: Vec<usize> = (0..n).map(|i| condensed_row(n, i)).collect();
     let at = |i: usize, j: usize| if i < j { row[i].wrapping_add(j) } else { row[j].wrapping_add(i) };
     let mut size = vec![1usize; n];
     let mut active: Vec<usize> = (0..n).collect();
@@ -230,6 +236,15 @@ mod tests {
             }
         }
         d
+    }
+
+    #[test]
+    fn condensed_rows_index_pairs_in_scipys_order() {
+        let n = 4;
+        let pairs: Vec<usize> =
+            (0..n).flat_map(|i| (i + 1..n).map(move |j| condensed_row(n, i).wrapping_add(j))).collect();
+        assert_eq!(pairs, (0..condensed_len(n)).collect::<Vec<_>>());
+        assert_eq!(condensed_len(1), 0);
     }
 
     #[test]

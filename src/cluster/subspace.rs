@@ -37,6 +37,7 @@ use rayon::prelude::*;
 use crate::cluster::cut::cut_into_groups;
 use crate::cluster::distance::Paths;
 use crate::cluster::linkage::{Linkage, Merge, compute_linkage};
+use crate::cluster::linkage::{condensed_len, condensed_row};
 use crate::error::{Error, Result};
 use crate::numeric::median;
 
@@ -110,7 +111,7 @@ impl Affinities {
     fn new(paths: &Paths, rigid: &[f64], k: usize) -> Result<Self> {
         let frames = paths.x.len();
         let n = paths.x.first().map_or(0, Vec::len);
-        if rigid.len() != n * n.saturating_sub(1) / 2 || k == 0 || k > n {
+        if rigid.len() != condensed_len(n) || k == 0 || k > n {
             return Err(Error::invalid("tracks", format!("{k} groups of {n} features cannot be embedded")));
         }
         let complete: Vec<usize> =
@@ -138,7 +139,7 @@ impl Affinities {
         let mut positive: Vec<f64> = rigid.iter().copied().filter(|d| *d > 0.0).collect();
         let scale = RIGID_SCALE * median(&mut positive, f64::total_cmp).unwrap_or(1.0);
         // The upper triangle times the rigid affinity, then mirrored.
-        let row = |i: usize| (n * i).wrapping_sub(i * (i + 1) / 2).wrapping_sub(i + 1);
+        let row = |i: usize| condensed_row(n, i);
         for_pairs(n, |i, j| base[(i, j)] *= (-rigid[row(i).wrapping_add(j)] / scale).exp());
         for_pairs(n, |i, j| base[(j, i)] = base[(i, j)]);
         (0..n).for_each(|i| base[(i, i)] = 0.0);
@@ -309,7 +310,7 @@ fn embedding(base: MatRef<f64>, shapes: MatRef<f64>, complete: &[usize], r: usiz
             row.iter_mut().for_each(|v| *v /= norm);
         }
     }
-    let mut condensed = Vec::with_capacity(n * n.saturating_sub(1) / 2);
+    let mut condensed = Vec::with_capacity(condensed_len(n));
     for i in 0..n {
         let a = &rows[i * k..(i + 1) * k];
         for b in rows[(i + 1) * k..].chunks(k) {
@@ -431,7 +432,7 @@ mod tests {
         // A rigid distance that cannot tell them apart: every pair alike.
         let rigid = vec![1.0; n * (n - 1) / 2];
         let d = embedding_distances(&paths(&points), &rigid, 2).unwrap().distances;
-        let at = |i: usize, j: usize| d[i * n - i * (i + 1) / 2 + (j - i - 1)];
+        let at = |i: usize, j: usize| d[condensed_row(n, i) + j];
         let mean = |pairs: Vec<(usize, usize)>| pairs.iter().map(|&(i, j)| at(i, j)).sum::<f64>() / pairs.len() as f64;
         let within =
             mean((0..n).flat_map(|i| (i + 1..n).map(move |j| (i, j))).filter(|&(i, j)| (i < 12) == (j < 12)).collect());

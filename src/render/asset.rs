@@ -15,7 +15,7 @@ use crate::model::Skeleton;
 use crate::model::mesh::{Material, Mesh};
 use crate::skin::lbs::{clip_bounds, skin_meshes_at};
 use crate::skin::weights::Weights;
-use crate::usd::read::{matrix, open_stage, value, world_transform};
+use crate::usd::read::{frame_range, matrix, open_stage, value, world_transform};
 use crate::usd::skel_read::skeleton_from_prim;
 use crate::usd::tokens::{
     GEOM_BIND_TRANSFORM, GEOM_PRIM, JOINT_INDICES, JOINT_WEIGHTS, SKEL_ROOT, SKELETON_PRIM, XFORM_OP_TRANSFORM,
@@ -77,11 +77,8 @@ pub fn read_asset(path: &Path) -> Result<RenderAsset> {
             .cloned()
             .ok_or_else(|| bad("the stage has no root prim".into()))?,
     };
-    let (start, end, fps) = (stage.start_time_code(), stage.end_time_code(), stage.time_codes_per_second());
-    if !(end >= start && end - start < 1e7) {
-        return Err(bad(format!("the stage's time codes run from {start} to {end}")));
-    }
-    let frames = (end - start).round() as usize + 1;
+    let (start, frames) = frame_range(&stage, path)?;
+    let fps = stage.time_codes_per_second();
     let is_plant = |p: &str| -> Result<bool> {
         let t = stage.prim(p).type_name().map_err(|e| bad(format!("{p}: {e}")))?;
         Ok(t.is_some_and(|t| t.as_str() == SKEL_ROOT))
@@ -98,9 +95,9 @@ pub fn read_asset(path: &Path) -> Result<RenderAsset> {
     }
     let plants = roots
         .iter()
-        .map(|r| read_plant(&stage, r, &prims, (start, frames, fps), path, roots.len() > 1))
+        .map(|r| read_plant(&stage, r, &prims, (start as f64, frames, fps), path, roots.len() > 1))
         .collect::<Result<Vec<_>>>()?;
-    Ok(RenderAsset { start_time_code: start.round() as i64, frames, fps, plants })
+    Ok(RenderAsset { start_time_code: start, frames, fps, plants })
 }
 
 /// Reads the plant at the prim `root` of `stage` over `frames` frames from `start`; in a patch

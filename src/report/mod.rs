@@ -186,8 +186,7 @@ struct Measured {
 }
 
 fn measure(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit, skeleton: &Skeleton) -> Measured {
-    let by_id: std::collections::HashMap<usize, &crate::track::Track> =
-        tracks.features.iter().map(|t| (t.id, t)).collect();
+    let by_id = Tracks::by_id(&tracks.features);
     let frames = skeleton.frames();
     let skinning: Vec<_> = (0..frames).map(|t| skeleton.skinning_transforms(t)).collect();
     let upp = skeleton.scene_units_per_pixel;

@@ -144,8 +144,7 @@ fn clustered_paths(tracks: &Tracks, hierarchy: &Hierarchy) -> Result<Vec<Vec<Opt
             hierarchy.width, hierarchy.height, hierarchy.frames, tracks.width, tracks.height, tracks.frames
         )));
     }
-    let by_id: std::collections::HashMap<usize, &crate::track::Track> =
-        tracks.usable_tracks().map(|t| (t.id, t)).collect();
+    let by_id = Tracks::by_id(tracks.usable_tracks());
     hierarchy
         .features
         .iter()

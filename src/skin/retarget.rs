@@ -255,8 +255,7 @@ fn driven_rotation(s: &Skeleton, motions: &[Vec<UnitQuaternion<f64>>], d: &Drive
 /// A rotation turning +Y onto `direction`.
 fn frame_along(direction: &Vector3<f64>) -> UnitQuaternion<f64> {
     let d = direction.try_normalize(1e-12).unwrap_or_else(Vector3::y);
-    UnitQuaternion::rotation_between(&Vector3::y(), &d)
-        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI))
+    crate::skeleton::animation::arc(&Vector3::y(), &d)
 }
 
 /// The joint of branch `k`; joint 0 is the anchor at the foot.

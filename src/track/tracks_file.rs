@@ -117,6 +117,11 @@ impl Tracks {
         self.features.iter().filter(move |t| t.positions.iter().flatten().count() >= least)
     }
 
+    /// `tracks` by their feature id.
+    pub fn by_id<'a>(tracks: impl IntoIterator<Item = &'a Track>) -> std::collections::HashMap<usize, &'a Track> {
+        tracks.into_iter().map(|t| (t.id, t)).collect()
+    }
+
     /// Usable tracks that move: what the clustering and the rig use.
     pub fn moving_tracks(&self) -> impl Iterator<Item = &Track> {
         self.usable_tracks().filter(|t| !t.still)
