@@ -1,5 +1,6 @@
-//! How the branch pieces of a plant hang from one another: contacts between pieces, a tree
-//! over them from the trunk (the cheapest reaching every piece), and the choice of trunk.
+//! How the branch pieces of a plant hang from one another: contacts between pieces
+//! ([`find_contacts`]), a tree over them from the trunk, the cheapest reaching every piece
+//! ([`grow_from`]), and the choice of trunk ([`attach_pieces`]).
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
@@ -11,56 +12,168 @@ use crate::bounds::Bounds;
 /// A piece's width about a point is read off this many points nearest it.
 const WIDTH_POINTS: std::num::NonZeroUsize = std::num::NonZeroUsize::new(8).expect("not zero");
 
-/// The branch pieces in the order they hang from one another, the trunk first: each piece,
-/// its root point (where its level sets start) and the parent piece's point it touches there.
-#[allow(clippy::type_complexity)]
-pub(super) fn attach_pieces(
-    pieces: &[Piece],
-    branch_pieces: &[usize],
-    meshes: &[Vec<V3>],
-    edges: &[Vec<Vec<(usize, f64)>>],
-    mesh_parent: &[Option<usize>],
+/// A point of the model: its mesh and its index there.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PointRef {
+    pub mesh: usize,
+    pub point: u32,
+}
+
+/// Where one branch piece hangs: the piece, its root point (where its level sets start) and the
+/// parent piece's point it touches there (`None` for the trunk).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Attachment {
+    pub piece: usize,
+    pub root: u32,
+    pub parent: Option<PointRef>,
+}
+
+/// Where piece `child` may hang from piece `parent` (both indices into the branch pieces), at
+/// what cost: its point and the parent's there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contact {
+    pub cost: f64,
+    pub child: usize,
+    pub parent: usize,
+    pub child_point: u32,
+    pub parent_point: u32,
+}
+
+/// Where one piece comes nearest another: how near, its point and the other's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Touch {
+    distance: f64,
+    point: u32,
+    other: u32,
+}
+
+/// The branch pieces with what the contacts between them are read from: each one's bounds and a
+/// tree of its points.
+pub(super) struct BranchPieces<'a> {
+    pieces: &'a [Piece],
+    /// The branch pieces' indices among `pieces`.
+    branch: &'a [usize],
+    meshes: &'a [Vec<V3>],
+    edges: &'a [Vec<Vec<(usize, f64)>>],
     height: f64,
-) -> Vec<(usize, u32, Option<(usize, u32)>)> {
-    let at = |piece: usize, k: u32| meshes[pieces[piece].mesh][k as usize];
-    let lowest = |piece: usize| {
-        let p = &pieces[piece];
-        *p.points.iter().min_by(|&&a, &&b| at(piece, a).y.total_cmp(&at(piece, b).y).then(a.cmp(&b))).expect("a point")
-    };
-    if branch_pieces.len() == 1 {
-        return vec![(branch_pieces[0], lowest(branch_pieces[0]), None)];
+    bounds: Vec<(V3, V3)>,
+    trees: Vec<ImmutableKdTree<f64, 3>>,
+}
+
+impl<'a> BranchPieces<'a> {
+    pub(super) fn new(
+        pieces: &'a [Piece],
+        branch: &'a [usize],
+        meshes: &'a [Vec<V3>],
+        edges: &'a [Vec<Vec<(usize, f64)>>],
+        height: f64,
+    ) -> Self {
+        let at = |i: usize, k: u32| meshes[pieces[i].mesh][k as usize];
+        let bounds = branch
+            .iter()
+            .map(|&i| {
+                let b = Bounds::of(pieces[i].points.iter().map(|&k| at(i, k).into()));
+                (V3::from(b.lo), V3::from(b.hi))
+            })
+            .collect();
+        let trees = branch
+            .par_iter()
+            .map(|&i| {
+                let pts: Vec<[f64; 3]> = pieces[i].points.iter().map(|&k| at(i, k).into()).collect();
+                ImmutableKdTree::new_from_slice(&pts).expect("a piece has points")
+            })
+            .collect();
+        BranchPieces { pieces, branch, meshes, edges, height, bounds, trees }
     }
-    // Each branch piece's bounds and a tree of its points, for contacts between pieces.
-    let bounds: Vec<(V3, V3)> = branch_pieces
-        .iter()
-        .map(|&i| {
-            let b = Bounds::of(pieces[i].points.iter().map(|&k| at(i, k).into()));
-            (V3::from(b.lo), V3::from(b.hi))
-        })
-        .collect();
-    let trees: Vec<ImmutableKdTree<f64, 3>> = branch_pieces
-        .par_iter()
-        .map(|&i| {
-            let pts: Vec<[f64; 3]> = pieces[i].points.iter().map(|&k| at(i, k).into()).collect();
-            ImmutableKdTree::new_from_slice(&pts).expect("a piece has points")
-        })
-        .collect();
-    // Where piece `a` comes nearest piece `b`, from a sample of its points: how near, its point
-    // and `b`'s.
-    let nearest = |a: usize, b: usize| {
-        let pa = &pieces[branch_pieces[a]];
+
+    fn len(&self) -> usize {
+        self.branch.len()
+    }
+
+    /// The piece of branch piece `a`.
+    fn piece(&self, a: usize) -> &Piece {
+        &self.pieces[self.branch[a]]
+    }
+
+    /// Point `k` of (model) piece `piece`.
+    fn at(&self, piece: usize, k: u32) -> V3 {
+        self.meshes[self.pieces[piece].mesh][k as usize]
+    }
+
+    /// Point `k` of branch piece `a`.
+    fn at_branch(&self, a: usize, k: u32) -> V3 {
+        self.at(self.branch[a], k)
+    }
+
+    /// The lowest point of (model) piece `piece`, ties to the earlier.
+    fn lowest(&self, piece: usize) -> u32 {
+        let p = &self.pieces[piece];
+        let y = |k: u32| self.at(piece, k).y;
+        *p.points.iter().min_by(|&&a, &&b| y(a).total_cmp(&y(b)).then(a.cmp(&b))).expect("a point")
+    }
+
+    /// Where branch piece `a` comes nearest branch piece `b`, from a sample of its points.
+    fn nearest(&self, a: usize, b: usize) -> Touch {
+        let pa = self.piece(a);
         let step = pa.points.len().div_ceil(CONTACT_SAMPLES).max(1);
         let mut best = (f64::INFINITY, 0u32, 0u32);
         for &k in pa.points.iter().step_by(step) {
-            let q: [f64; 3] = at(branch_pieces[a], k).into();
-            let n = trees[b].query(&q).nearest_one::<SquaredEuclidean<f64>>().execute();
+            let q: [f64; 3] = self.at_branch(a, k).into();
+            let n = self.trees[b].query(&q).nearest_one::<SquaredEuclidean<f64>>().execute();
             if n.distance < best.0 {
-                best = (n.distance, k, pieces[branch_pieces[b]].points[n.item as usize]);
+                best = (n.distance, k, self.piece(b).points[n.item as usize]);
             }
         }
-        (best.0.sqrt(), best.1, best.2)
+        Touch { distance: best.0.sqrt(), point: best.1, other: best.2 }
+    }
+
+    /// The point of branch piece `a` farthest from `from`, and how far: about its length from
+    /// one of its ends, half that from its middle (however it curves).
+    fn farthest(&self, a: usize, from: V3) -> (u32, f64) {
+        let far = self.piece(a).points.iter().map(|&k| (k, (self.at_branch(a, k) - from).norm()));
+        far.max_by(|x, y| x.1.total_cmp(&y.1).then(y.0.cmp(&x.0))).expect("a point")
+    }
+
+    /// How wide branch piece `a`'s mesh is about its point `k`: its shortest edges there (a
+    /// tube's rings narrow as it tapers from its base).
+    fn width_at(&self, a: usize, k: u32) -> f64 {
+        let q: [f64; 3] = self.at_branch(a, k).into();
+        let near = self.trees[a].query(&q).nearest_n::<SquaredEuclidean<f64>>(WIDTH_POINTS).execute();
+        let shortest = |i: usize| {
+            let lengths = self.edges[self.branch[a]][i].iter().map(|e| e.1);
+            lengths.filter(|&d| d > 1e-9 * self.height).fold(f64::INFINITY, f64::min)
+        };
+        let mut w: Vec<f64> = near.iter().map(|n| shortest(n.item as usize)).collect();
+        w.sort_by(f64::total_cmp);
+        w[w.len() / 2]
+    }
+
+    /// The extent of branch piece `a`: its bounds' diagonal.
+    fn extent(&self, a: usize) -> f64 {
+        (self.bounds[a].1 - self.bounds[a].0).norm()
+    }
+}
+
+/// The cost of hanging branch piece `a` from `b` where they touch at `t`: how near, and more
+/// for a contact away from `a`'s ends (up to a quarter of its extent halfway along it) and at
+/// its narrower end (up to half its extent), since a piece hangs from its parent at its base.
+fn weigh(g: &BranchPieces, a: usize, b: usize, t: Touch, length: f64) -> Contact {
+    let extent = g.extent(a).max(1e-12);
+    let (far, reach_from) = g.farthest(a, g.at_branch(a, t.point));
+    let along = (1.0 - reach_from / length).max(0.0);
+    let (here, there) = (g.width_at(a, t.point), g.width_at(a, far));
+    let narrow = match here.is_finite() && there.is_finite() && there > here {
+        true => (there - here) / there * (1.0 - 2.0 * along).max(0.0),
+        false => 0.0,
     };
-    let reach = CONTACT_SHARE * height;
+    let cost = t.distance + 0.5 * along * extent + 0.5 * narrow * extent;
+    Contact { cost, child: a, parent: b, child_point: t.point, parent_point: t.other }
+}
+
+/// Branch piece `a`'s contacts with every piece near it that it may hang from; where the file
+/// hangs its mesh from another (`mesh_parent`), with the nearest piece of that mesh however far.
+fn piece_contacts(g: &BranchPieces, a: usize, mesh_parent: &[Option<usize>]) -> Vec<Contact> {
+    let reach = CONTACT_SHARE * g.height;
     // Where the file says which mesh hangs from which, a piece hangs from a piece of its own mesh
     // or of its mesh's parent (a mesh the file hangs from none, from another such).
     let hierarchy = mesh_parent.iter().any(Option::is_some);
@@ -70,172 +183,160 @@ pub(super) fn attach_pieces(
             || mesh_parent[child] == Some(parent)
             || (mesh_parent[child].is_none() && mesh_parent[parent].is_none())
     };
-    // Every piece's contact with every piece near it: (cost, child, parent, child point, parent point).
-    let contacts: Vec<Vec<(f64, usize, usize, u32, u32)>> = (0..branch_pieces.len())
-        .into_par_iter()
-        .map(|a| {
-            let pa = &pieces[branch_pieces[a]];
-            let (alo, ahi) = bounds[a];
-            let axis_lo = alo - V3::repeat(reach);
-            let axis_hi = ahi + V3::repeat(reach);
-            let extent = (ahi - alo).norm().max(1e-12);
-            // Its point farthest from a point, and how far: about its length from one of its
-            // ends, half that from its middle (however it curves).
-            let farthest = |from: V3| {
-                let far = pa.points.iter().map(|&k| (k, (at(branch_pieces[a], k) - from).norm()));
-                far.max_by(|x, y| x.1.total_cmp(&y.1).then(y.0.cmp(&x.0))).expect("a point")
-            };
-            let sweep = farthest(at(branch_pieces[a], pa.points[0])).0;
-            let length = farthest(at(branch_pieces[a], sweep)).1.max(1e-12);
-            // How wide its mesh is about a point: its shortest edges there (a tube's rings narrow
-            // as it tapers from its base).
-            let width_at = |k: u32| {
-                let q: [f64; 3] = at(branch_pieces[a], k).into();
-                let near = trees[a].query(&q).nearest_n::<SquaredEuclidean<f64>>(WIDTH_POINTS).execute();
-                let shortest = |i: usize| {
-                    let lengths = edges[branch_pieces[a]][i].iter().map(|e| e.1);
-                    lengths.filter(|&d| d > 1e-9 * height).fold(f64::INFINITY, f64::min)
-                };
-                let mut w: Vec<f64> = near.iter().map(|n| shortest(n.item as usize)).collect();
-                w.sort_by(f64::total_cmp);
-                w[w.len() / 2]
-            };
-            let weigh = |(d, k, kb): (f64, u32, u32), b: usize| {
-                // A piece hangs from its parent at one of its ends: a contact halfway along it
-                // costs a quarter of its extent more,
-                let (far, reach_from) = farthest(at(branch_pieces[a], k));
-                let t = (1.0 - reach_from / length).max(0.0);
-                // and one at its narrower end up to half its extent more.
-                let (here, there) = (width_at(k), width_at(far));
-                let narrow = match here.is_finite() && there.is_finite() && there > here {
-                    true => (there - here) / there * (1.0 - 2.0 * t).max(0.0),
-                    false => 0.0,
-                };
-                (d + 0.5 * t * extent + 0.5 * narrow * extent, a, b, k, kb)
-            };
-            let own = pieces[branch_pieces[a]].mesh;
-            let mut out = Vec::new();
-            for b in 0..branch_pieces.len() {
-                let (blo, bhi) = bounds[b];
-                if b == a || !may_hang(own, pieces[branch_pieces[b]].mesh) {
-                    continue;
-                }
-                if (0..3).any(|c| blo[c] > axis_hi[c] || bhi[c] < axis_lo[c]) {
-                    continue;
-                }
-                let c = nearest(a, b);
-                if c.0 <= reach {
-                    out.push(weigh(c, b));
+    let (alo, ahi) = g.bounds[a];
+    let (lo, hi) = (alo - V3::repeat(reach), ahi + V3::repeat(reach));
+    let pa = g.piece(a);
+    let sweep = g.farthest(a, g.at_branch(a, pa.points[0])).0;
+    let length = g.farthest(a, g.at_branch(a, sweep)).1.max(1e-12);
+    let own = pa.mesh;
+    let mut out = Vec::new();
+    for b in 0..g.len() {
+        let (blo, bhi) = g.bounds[b];
+        if b == a || !may_hang(own, g.piece(b).mesh) || (0..3).any(|c| blo[c] > hi[c] || bhi[c] < lo[c]) {
+            continue;
+        }
+        let t = g.nearest(a, b);
+        if t.distance <= reach {
+            out.push(weigh(g, a, b, t, length));
+        }
+    }
+    if let Some(up) = mesh_parent[own].filter(|&up| !out.iter().any(|o| g.piece(o.parent).mesh == up)) {
+        let nearest = (0..g.len())
+            .filter(|&b| g.piece(b).mesh == up)
+            .map(|b| (g.nearest(a, b), b))
+            .min_by(|x, y| x.0.distance.total_cmp(&y.0.distance));
+        out.extend(nearest.map(|(t, b)| weigh(g, a, b, t, length)));
+    }
+    out
+}
+
+/// Every branch piece's contacts with the pieces it may hang from, piece by piece.
+pub(super) fn find_contacts(g: &BranchPieces, mesh_parent: &[Option<usize>]) -> Vec<Contact> {
+    let per_piece: Vec<Vec<Contact>> =
+        (0..g.len()).into_par_iter().map(|a| piece_contacts(g, a, mesh_parent)).collect();
+    per_piece.into_iter().flatten().collect()
+}
+
+/// `contacts` and, for every piece the trunk (branch piece `trunk`) cannot reach through them,
+/// a link from the nearest piece it can (pieces reached one by one, in order).
+fn link_unreached(g: &BranchPieces, contacts: &[Contact], trunk: usize) -> Vec<Contact> {
+    let mut links = contacts.to_vec();
+    let mut reached = vec![false; g.len()];
+    let mut below: Vec<Vec<usize>> = vec![Vec::new(); g.len()];
+    for c in &links {
+        below[c.parent].push(c.child);
+    }
+    let reach_from = |reached: &mut Vec<bool>, below: &[Vec<usize>], from: usize| {
+        let mut stack = vec![from];
+        reached[from] = true;
+        while let Some(b) = stack.pop() {
+            for &a in &below[b] {
+                if !reached[a] {
+                    reached[a] = true;
+                    stack.push(a);
                 }
             }
-            // A mesh the file hangs from another reaches it, however far.
-            if let Some(up) = mesh_parent[own].filter(|&up| !out.iter().any(|o| pieces[branch_pieces[o.2]].mesh == up))
-            {
-                let nearest = (0..branch_pieces.len())
-                    .filter(|&b| pieces[branch_pieces[b]].mesh == up)
-                    .map(|b| (nearest(a, b), b))
-                    .min_by(|x, y| x.0.0.total_cmp(&y.0.0));
-                out.extend(nearest.map(|(c, b)| weigh(c, b)));
-            }
-            out
+        }
+    };
+    reach_from(&mut reached, &below, trunk);
+    while let Some(a) = (0..g.len()).find(|&a| !reached[a]) {
+        let (t, b) = (0..g.len())
+            .filter(|&b| reached[b])
+            .map(|b| (g.nearest(a, b), b))
+            .min_by(|x, y| x.0.distance.total_cmp(&y.0.distance))
+            .expect("the trunk is reached");
+        links.push(Contact { cost: t.distance, child: a, parent: b, child_point: t.point, parent_point: t.other });
+        below[b].push(a);
+        reach_from(&mut reached, &below, a);
+    }
+    links
+}
+
+/// The cheapest tree of `links` (at `costs`) from branch piece `trunk`: each piece's entering
+/// link.
+fn cheapest_tree(g: &BranchPieces, links: &[Contact], costs: &[f64], trunk: usize) -> Vec<Option<usize>> {
+    let edges: Vec<Edge> =
+        links.iter().zip(costs).map(|(c, &cost)| Edge { from: c.parent, to: c.child, cost }).collect();
+    min_arborescence(g.len(), trunk, &edges).expect("every piece is reached")
+}
+
+/// The links' costs once a piece hanging at its parent's own base pays for it: a piece hangs
+/// from its parent along the parent, not at the parent's base, where the parent's siblings
+/// start too, so a contact there costs up to half the child's extent more (the trunk aside,
+/// whose base is the ground: stems start from its foot). `into` is the tree of the first costs.
+fn base_costs(g: &BranchPieces, links: &[Contact], into: &[Option<usize>], trunk: usize) -> Vec<f64> {
+    let trunk_piece = g.branch[trunk];
+    let base: Vec<V3> = (0..g.len())
+        .map(|b| match into[b] {
+            Some(e) => g.at_branch(b, links[e].child_point),
+            None => g.at(trunk_piece, g.lowest(trunk_piece)),
         })
         .collect();
-    let contacts: Vec<(f64, usize, usize, u32, u32)> = contacts.into_iter().flatten().collect();
-    let extent = |i: usize| (bounds[i].1 - bounds[i].0).norm();
-    // The cheapest tree of contacts from a trunk (every piece chooses the parent it hangs from
-    // most cheaply, cycles broken where that costs least), and what its contacts cost in all.
-    let grow = |trunk: usize| {
-        let trunk_at = branch_pieces.iter().position(|&i| i == trunk).expect("the trunk is a branch piece");
-        let mut links = contacts.clone();
-        // A piece the trunk cannot reach through contacts hangs from the nearest piece it can.
-        let mut reached = vec![false; branch_pieces.len()];
-        let mut below: Vec<Vec<usize>> = vec![Vec::new(); branch_pieces.len()];
-        for c in &links {
-            below[c.2].push(c.1);
-        }
-        let reach_from = |reached: &mut Vec<bool>, below: &[Vec<usize>], from: usize| {
-            let mut stack = vec![from];
-            reached[from] = true;
-            while let Some(b) = stack.pop() {
-                for &a in &below[b] {
-                    if !reached[a] {
-                        reached[a] = true;
-                        stack.push(a);
-                    }
+    links
+        .iter()
+        .map(|c| {
+            let near = match c.parent == trunk {
+                true => 0.0,
+                false => {
+                    let from_base = (g.at_branch(c.parent, c.parent_point) - base[c.parent]).norm();
+                    1.0 - from_base / (0.25 * g.extent(c.parent)).max(1e-12)
                 }
-            }
-        };
-        reach_from(&mut reached, &below, trunk_at);
-        while let Some(a) = (0..branch_pieces.len()).find(|&a| !reached[a]) {
-            let ((d, k, kb), b) = (0..branch_pieces.len())
-                .filter(|&b| reached[b])
-                .map(|b| (nearest(a, b), b))
-                .min_by(|x, y| x.0.0.total_cmp(&y.0.0))
-                .expect("the trunk is reached");
-            links.push((d, a, b, k, kb));
-            below[b].push(a);
-            reach_from(&mut reached, &below, a);
+            };
+            c.cost + 0.5 * g.extent(c.child) * near.max(0.0)
+        })
+        .collect()
+}
+
+/// The pieces hanging from branch piece `trunk` as the tree of contacts from it says, the
+/// trunk first and parents before children (breadth first), and what the tree's contacts cost
+/// in all.
+pub(super) fn grow_from(g: &BranchPieces, contacts: &[Contact], trunk: usize) -> (Vec<Attachment>, f64) {
+    let links = link_unreached(g, contacts, trunk);
+    let first: Vec<f64> = links.iter().map(|c| c.cost).collect();
+    let into = cheapest_tree(g, &links, &first, trunk);
+    let second = base_costs(g, &links, &into, trunk);
+    let into = cheapest_tree(g, &links, &second, trunk);
+    let total: f64 = into.iter().flatten().map(|&e| second[e]).sum();
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); g.len()];
+    for (a, e) in into.iter().enumerate() {
+        if let Some(e) = *e {
+            children[links[e].parent].push(a);
         }
-        let tree = |costs: &[f64]| {
-            let edges: Vec<Edge> =
-                links.iter().zip(costs).map(|(c, &cost)| Edge { from: c.2, to: c.1, cost }).collect();
-            min_arborescence(branch_pieces.len(), trunk_at, &edges).expect("every piece is reached")
-        };
-        let first: Vec<f64> = links.iter().map(|c| c.0).collect();
-        let into = tree(&first);
-        // A piece hangs from its parent along the parent, not at the parent's own base, where the
-        // parent's siblings start too: a contact there costs up to half the child's extent more
-        // (the trunk aside, whose base is the ground: stems start from its foot).
-        let base: Vec<V3> = (0..branch_pieces.len())
-            .map(|b| match into[b] {
-                Some(e) => at(branch_pieces[b], links[e].3),
-                None => at(trunk, lowest(trunk)),
-            })
-            .collect();
-        let second: Vec<f64> = links
-            .iter()
-            .map(|&(cost, a, b, _, kb)| {
-                let near = match b == trunk_at {
-                    true => 0.0,
-                    false => 1.0 - (at(branch_pieces[b], kb) - base[b]).norm() / (0.25 * extent(b)).max(1e-12),
-                };
-                cost + 0.5 * extent(a) * near.max(0.0)
-            })
-            .collect();
-        let into = tree(&second);
-        let total: f64 = into.iter().flatten().map(|&e| second[e]).sum();
-        // Parents before children, breadth first from the trunk.
-        let mut children: Vec<Vec<usize>> = vec![Vec::new(); branch_pieces.len()];
-        for (a, e) in into.iter().enumerate() {
-            if let Some(e) = *e {
-                children[links[e].2].push(a);
-            }
+    }
+    let trunk_piece = g.branch[trunk];
+    let mut out = vec![Attachment { piece: trunk_piece, root: g.lowest(trunk_piece), parent: None }];
+    let mut queue = std::collections::VecDeque::from([trunk]);
+    while let Some(b) = queue.pop_front() {
+        for &a in &children[b] {
+            let c = links[into[a].expect("a child has its edge")];
+            let parent = PointRef { mesh: g.piece(b).mesh, point: c.parent_point };
+            out.push(Attachment { piece: g.branch[a], root: c.child_point, parent: Some(parent) });
+            queue.push_back(a);
         }
-        let mut out = vec![(trunk, lowest(trunk), None)];
-        let mut queue = std::collections::VecDeque::from([trunk_at]);
-        while let Some(b) = queue.pop_front() {
-            for &a in &children[b] {
-                let (_, _, _, ka, kb) = links[into[a].expect("a child has its edge")];
-                out.push((branch_pieces[a], ka, Some((pieces[branch_pieces[b]].mesh, kb))));
-                queue.push_back(a);
-            }
-        }
-        (out, total)
-    };
-    // The trunk: of the pieces reaching lowest, the one the others hang from most cheaply (a
-    // drooping branch made the trunk would have the trunk hang from it halfway along the trunk).
-    let mut candidates: Vec<usize> =
-        branch_pieces.iter().copied().filter(|&i| mesh_parent[pieces[i].mesh].is_none()).collect();
-    candidates.sort_by(|&a, &b| at(a, lowest(a)).y.total_cmp(&at(b, lowest(b)).y).then(a.cmp(&b)));
+    }
+    (out, total)
+}
+
+/// The branch pieces in the order they hang from one another, the trunk first. The trunk: of
+/// the pieces reaching lowest (and not nested under another mesh), the one the others hang from
+/// most cheaply (a drooping branch made the trunk would have the trunk hang from it halfway along
+/// the trunk); near ties (a piece and those starting where it ends hang as cheaply from one
+/// another) go to the piece reaching lower.
+pub(super) fn attach_pieces(g: &BranchPieces, mesh_parent: &[Option<usize>]) -> Vec<Attachment> {
+    let lowest_y = |i: usize| g.at(i, g.lowest(i)).y;
+    if g.len() == 1 {
+        return vec![Attachment { piece: g.branch[0], root: g.lowest(g.branch[0]), parent: None }];
+    }
+    let contacts = find_contacts(g, mesh_parent);
+    let mut candidates: Vec<usize> = (0..g.len()).filter(|&a| mesh_parent[g.piece(a).mesh].is_none()).collect();
+    candidates.sort_by(|&a, &b| lowest_y(g.branch[a]).total_cmp(&lowest_y(g.branch[b])).then(a.cmp(&b)));
     candidates.truncate(TRUNK_CANDIDATES);
-    // Near ties (a piece and those starting where it ends hang as cheaply from one another) go
-    // to the piece reaching lower.
-    let bottom = at(candidates[0], lowest(candidates[0])).y;
+    let bottom = lowest_y(g.branch[candidates[0]]);
     candidates
         .into_iter()
-        .map(|i| {
-            let (tree, cost) = grow(i);
-            (tree, cost + TRUNK_LOWER * (at(i, lowest(i)).y - bottom))
+        .map(|a| {
+            let (tree, cost) = grow_from(g, &contacts, a);
+            (tree, cost + TRUNK_LOWER * (lowest_y(g.branch[a]) - bottom))
         })
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .expect("a branch piece")

@@ -32,9 +32,9 @@ use crate::model::mesh::sides;
 
 mod arborescence;
 mod attach;
-mod level_sets;
+pub(crate) mod level_sets;
 
-use attach::attach_pieces;
+use attach::{Attachment, BranchPieces, PointRef, attach_pieces};
 use level_sets::level_set_branches;
 
 type V3 = Vector3<f64>;
@@ -160,19 +160,19 @@ pub fn compute_plant_graph(model: &Model) -> Result<PlantGraph> {
         false => vec![None; mesh_parent.len()],
     };
     let edges = piece_edges(model, &pieces_of, &pieces, &meshes);
-    let attach = attach_pieces(&pieces, &branch_pieces, &meshes, &edges, &mesh_parent, height);
+    let attach = attach_pieces(&BranchPieces::new(&pieces, &branch_pieces, &meshes, &edges, height), &mesh_parent);
     let mut owners: Vec<Vec<PointOwner>> =
         model.meshes.iter().map(|m| vec![PointOwner { branch: 0, to_parent: 0.0 }; m.points.len()]).collect();
     let mut branches: Vec<PlantBranch> = Vec::new();
-    for &(piece, root, parent_point) in &attach {
-        let parent_branch = parent_point.map(|(mesh, p)| owners[mesh][p as usize].branch as usize);
+    for &Attachment { piece, root, parent: parent_point } in &attach {
+        let parent_branch = parent_point.map(|q| owners[q.mesh][q.point as usize].branch as usize);
         let p = &pieces[piece];
         // The trunk grows from its whole foot; another piece from where it touches its parent.
         let roots: Vec<usize> = match parent_point {
-            Some((mesh, q)) => {
+            Some(q) => {
                 // Its base: its points about as near its parent as the nearest.
                 let contact = meshes[p.mesh][root as usize];
-                let gap = (contact - meshes[mesh][q as usize]).norm();
+                let gap = (contact - meshes[q.mesh][q.point as usize]).norm();
                 let reach = 2.0 * gap + BAND_SHARE * height;
                 let base =
                     (0..p.points.len()).filter(|&i| (meshes[p.mesh][p.points[i] as usize] - contact).norm() <= reach);
@@ -205,11 +205,11 @@ pub fn compute_plant_graph(model: &Model) -> Result<PlantGraph> {
         }
     }
     let mut piece_parents: Vec<Option<u32>> = vec![None; pieces.len()];
-    for &(piece, _, parent_point) in &attach {
-        piece_parents[piece] = parent_point.map(|(mesh, q)| pieces_of[mesh][q as usize]);
+    for a in &attach {
+        piece_parents[a.piece] = a.parent.map(|q| pieces_of[q.mesh][q.point as usize]);
     }
-    for (leaf, (mesh, q)) in hang_leaves(&pieces, &branch_pieces, &meshes, &mut owners, &mut branches) {
-        piece_parents[leaf] = Some(pieces_of[mesh][q as usize]);
+    for (leaf, q) in hang_leaves(&pieces, &branch_pieces, &meshes, &mut owners, &mut branches) {
+        piece_parents[leaf] = Some(pieces_of[q.mesh][q.point as usize]);
     }
     let leaf_pieces = pieces.iter().map(|p| p.leaf).collect();
     Ok(PlantGraph { height, branches, owners, pieces: pieces_of, leaf_pieces, piece_parents })
@@ -359,7 +359,7 @@ fn hang_leaves(
     meshes: &[Vec<V3>],
     owners: &mut [Vec<PointOwner>],
     branches: &mut [PlantBranch],
-) -> Vec<(usize, (usize, u32))> {
+) -> Vec<(usize, PointRef)> {
     let carriers: Vec<(usize, u32)> =
         branch_pieces.iter().flat_map(|&i| pieces[i].points.iter().map(move |&k| (pieces[i].mesh, k))).collect();
     let coords: Vec<[f64; 3]> = carriers.iter().map(|&(m, k)| meshes[m][k as usize].into()).collect();
@@ -393,7 +393,9 @@ fn hang_leaves(
         }
         branches[branch as usize].leaves += 1;
     }
-    hung.into_iter().map(|(i, c)| (i, carriers[c as usize])).collect()
+    hung.into_iter()
+        .map(|(i, c)| (i, PointRef { mesh: carriers[c as usize].0, point: carriers[c as usize].1 }))
+        .collect()
 }
 
 #[cfg(test)]

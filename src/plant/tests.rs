@@ -100,9 +100,14 @@ fn a_forked_mesh_in_one_piece_gets_its_branches_from_level_sets() {
     }
     let g = compute_plant_graph(&Model { meshes: vec![m] }).unwrap();
     assert_eq!(g.pieces[0].iter().max(), Some(&0), "one piece");
-    assert!(g.branches.len() >= 2, "{:?}", g.branches);
+    // The largest fork (the first, on a tie) continues the trunk; the other is a branch of its
+    // own from the trunk's top.
+    assert_eq!(g.branches.len(), 2, "{:?}", g.branches);
+    let (trunk, fork) = (&g.branches[0], &g.branches[1]);
+    assert!(trunk.base.norm() < 1e-6 && (trunk.end - V3::new(-0.6, 1.8, 0.0)).norm() < 1e-6, "{trunk:?}");
+    assert_eq!((fork.parent, fork.order), (Some(0), 1));
+    assert!((fork.end - V3::new(0.6, 1.8, 0.0)).norm() < 1e-6, "{fork:?}");
     let forks: Vec<&PlantBranch> = g.branches.iter().filter(|b| b.parent.is_some()).collect();
-    assert!(!forks.is_empty());
     for f in forks {
         assert!(f.base.y > 0.9 && f.end.y > 1.5, "a fork from the top of the trunk: {f:?}");
     }
@@ -131,4 +136,51 @@ fn a_file_nesting_its_meshes_says_which_branch_hangs_from_which() {
     model.meshes[3].parent = Some(0);
     model.meshes[4].parent = Some(0);
     assert_eq!(parent_of(&model, 2), Some(false));
+}
+
+/// A graph of unit edges between the pairs `pairs` over `n` points.
+fn unit_edges(n: usize, pairs: &[(usize, usize)]) -> Vec<Vec<(usize, f64)>> {
+    let mut edges = vec![Vec::new(); n];
+    for &(a, b) in pairs {
+        edges[a].push((b, 1.0));
+        edges[b].push((a, 1.0));
+    }
+    edges
+}
+
+#[test]
+fn geodesic_distances_follow_the_edges_from_the_nearest_root() {
+    let mut edges = vec![Vec::new(); 5];
+    for (a, b, d) in [(0, 1, 1.0), (1, 2, 2.0), (2, 3, 0.5)] {
+        edges[a].push((b, d));
+        edges[b].push((a, d));
+    }
+    assert_eq!(level_sets::geodesic_distances(&edges, &[0]), [0.0, 1.0, 3.0, 3.5, f64::INFINITY]);
+    assert_eq!(level_sets::geodesic_distances(&edges, &[0, 3]), [0.0, 1.0, 0.5, 0.0, f64::INFINITY]);
+}
+
+#[test]
+fn a_fork_spanning_two_bands_starts_a_branch_and_a_stub_stays_with_its_parent() {
+    // A stem 0-1-2-3 forking at 3 into 4-5 and the longer 6-7-8; a stub 9 off point 2.
+    let edges = unit_edges(10, &[(0, 1), (1, 2), (2, 3), (3, 4), (4, 5), (3, 6), (6, 7), (7, 8), (2, 9)]);
+    let level: Vec<i64> = level_sets::geodesic_distances(&edges, &[0]).iter().map(|&d| d as i64).collect();
+    assert_eq!(level, [0, 1, 2, 3, 4, 5, 4, 5, 6, 3]);
+    let tree = level_sets::band_tree(&edges, &level, 0);
+    assert_eq!(tree.root, 0);
+    assert_eq!(tree.children[2], [3, 9], "the stub's band part is its own node, on the band below");
+    assert_eq!(tree.children[3], [4, 6]);
+    assert_eq!(tree.order, [0, 1, 2, 3, 9, 4, 6, 5, 7, 8]);
+    let chains = level_sets::branch_chains(&tree, &level);
+    assert_eq!(chains, [(None, vec![0, 1, 2, 3, 9, 6, 7, 8]), (Some(0), vec![4, 5])]);
+}
+
+#[test]
+fn points_in_one_band_joined_by_an_edge_are_one_node() {
+    // A ring 1-2 at one level above 0: one node, named by its smaller point.
+    let edges = unit_edges(4, &[(0, 1), (0, 2), (1, 2), (1, 3)]);
+    let tree = level_sets::band_tree(&edges, &[0, 1, 1, 2], 0);
+    assert_eq!(tree.members[1], [1, 2]);
+    assert!(tree.members[2].is_empty());
+    assert_eq!(tree.children[0], [1]);
+    assert_eq!(tree.children[1], [3]);
 }

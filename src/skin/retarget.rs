@@ -420,4 +420,82 @@ mod tests {
             ([1, 0].as_slice(), [0.75, 0.25].as_slice())
         );
     }
+
+    /// The captured trunk's world motion at `f` from frame 0.
+    fn captured_motion(s: &Skeleton, f: usize) -> UnitQuaternion<f64> {
+        let motions = world_motions(s);
+        motions[f][0] * motions[0][0].inverse()
+    }
+
+    #[test]
+    fn an_amplitude_scales_the_turn_and_a_phase_shifts_it_in_time() {
+        let s = crate::model::skeleton::tests::swinging_file(8, |t| 0.1 * t.sin());
+        let motions = world_motions(&s);
+        let drive = |phase: f64, amplitude: f64| Drive { joint: 0, sway: false, exact: false, phase, amplitude };
+        for f in 0..8 {
+            // Half the amplitude: the same turn, half its angle (one axis: slerp from identity).
+            let half = driven_rotation(&s, &motions, &drive(0.0, 0.5), f);
+            let whole = captured_motion(&s, f);
+            assert!((half.angle() - 0.5 * whole.angle()).abs() < 1e-12, "frame {f}");
+            assert!(half.angle_to(&UnitQuaternion::identity().slerp(&whole, 0.5)) < 1e-12);
+        }
+        // Two frames late: frame f turns as the capture did from frame 2 to frame f + 2.
+        for f in 0..6 {
+            let late = driven_rotation(&s, &motions, &drive(2.0, 1.0), f);
+            let expected = motions[f + 2][0] * motions[2][0].inverse();
+            assert!(late.angle_to(&expected) < 1e-12, "frame {f}");
+        }
+    }
+
+    #[test]
+    fn a_shifted_time_runs_back_and_forth_in_a_clip_and_around_a_loop() {
+        let mut s = crate::model::skeleton::tests::swinging_file(8, |t| 0.1 * t.sin());
+        assert_eq!([shifted(&s, 3.5), shifted(&s, 9.0), shifted(&s, -1.0), shifted(&s, 15.0)], [3.5, 5.0, 1.0, 1.0]);
+        s.cycle = Some(crate::model::Cycle {
+            repeats: 1,
+            source_first_frame: 0,
+            blend_frames: 0,
+            cut_jump: 0.0,
+            residual_jump: 0.0,
+        });
+        assert_eq!([shifted(&s, 3.5), shifted(&s, 9.0), shifted(&s, -1.0)], [3.5, 1.0, 7.0]);
+    }
+
+    #[test]
+    fn a_swaying_branch_adds_its_joints_turn_on_its_parent_to_its_parents_motion() {
+        let s = crate::model::skeleton::tests::swinging_file(8, |t| 0.1 * t.sin());
+        let branch = |parent: Option<usize>, base: Vector3<f64>, end: Vector3<f64>| PlantBranch {
+            parent,
+            order: usize::from(parent.is_some()),
+            base,
+            end,
+            thickness: 0.02,
+            leaves: 0,
+        };
+        let graph = PlantGraph {
+            height: 1.5,
+            branches: vec![
+                branch(None, Vector3::zeros(), Vector3::new(0.0, 1.0, 0.0)),
+                branch(Some(0), Vector3::new(0.0, 1.0, 0.0), Vector3::new(0.5, 1.5, 0.0)),
+            ],
+            owners: vec![Vec::new()],
+            pieces: vec![Vec::new()],
+            leaf_pieces: Vec::new(),
+            piece_parents: Vec::new(),
+        };
+        let still = Drive { joint: 0, sway: false, exact: true, phase: 0.0, amplitude: 1.0 };
+        let sway = Drive { joint: 0, sway: true, exact: false, phase: 0.0, amplitude: 1.0 };
+        let t = retarget(&graph, &s, &[still, sway]);
+        for f in 0..8 {
+            let world = t.world_transforms(f);
+            let moved = |j: usize| world[j].rotation * t.bind_transforms[j].rotation.inverse();
+            let m = captured_motion(&s, f);
+            assert!(moved(1).angle_to(&m) < 1e-9, "the trunk turns as the capture, frame {f}");
+            // The child sways on the trunk as the captured trunk on the ground: twice the turn.
+            assert!(moved(2).angle_to(&(m * m)) < 1e-9, "frame {f}");
+            // It turns about its own pivot, where it meets the trunk's end.
+            let trunk_end = world[1].translation + world[1].rotation * Vector3::new(0.0, 1.0, 0.0);
+            assert!((world[2].translation - trunk_end).norm() < 1e-9, "frame {f}");
+        }
+    }
 }
