@@ -108,6 +108,7 @@ fn max_joints_coarsens_the_cut_until_the_skeleton_fits() {
     ok(&args(joints - 1, "b"));
     let b = json(&dir.path().join("b/skeleton.json"));
     assert_eq!(b["groups"], 2);
-    assert!(b["joints"].as_array().unwrap().len() < joints);
+    // Two groups: a trunk, two branches and their tips (5 joints, of the three groups' 8).
+    assert_eq!((b["joints"].as_array().unwrap().len(), joints), (5, 8));
     refused(&args(4, "c"), 3, "--max-joints");
 }

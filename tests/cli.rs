@@ -1,6 +1,6 @@
 //! The command line: subcommands run end to end, exit codes tell failures apart.
 
-use crate::common::{small_skeleton, small_tracked_shot, stderr, windcap};
+use crate::common::{small_skeleton, stderr, windcap};
 
 #[test]
 fn synth_then_mask_through_the_binary() {
@@ -137,45 +137,6 @@ fn bad_input_exits_3_with_the_file_named_and_usage_errors_exit_2() {
 }
 
 #[test]
-fn cluster_refuses_more_groups_than_features_and_broken_tracks() {
-    let dir = tempfile::tempdir().unwrap();
-    let tracks = small_tracked_shot(dir.path(), 20);
-    let out = windcap(&[
-        "cluster",
-        tracks.to_str().unwrap(),
-        "--out",
-        dir.path().join("c").to_str().unwrap(),
-        "--groups",
-        "500",
-    ]);
-    assert_eq!(out.status.code(), Some(3));
-    assert!(stderr(&out).contains("500 groups"), "{}", stderr(&out));
-    // A NaN in a track is refused when the file is read.
-    let text = std::fs::read_to_string(&tracks).unwrap();
-    let broken = dir.path().join("broken.json");
-    let at = text.find("\"positions\": [\n        [\n          ").map(|i| i + 35).unwrap();
-    let mut bad = text.clone();
-    bad.replace_range(at..at + 1, "NaN, ");
-    std::fs::write(&broken, bad).unwrap();
-    let out = windcap(&["cluster", broken.to_str().unwrap(), "--out", dir.path().join("c2").to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
-    assert!(stderr(&out).contains("broken.json"), "{}", stderr(&out));
-    // A camera motion of the wrong length, or one that cannot be inverted, is refused too.
-    let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let frames = value["frames"].as_u64().unwrap() as usize;
-    for (camera, why) in [
-        (vec![[1.0, 0.0, 0.0, 0.0]; frames - 1], "camera has"),
-        (vec![[0.0, 0.0, 1.0, 2.0]; frames], "not an invertible similarity"),
-    ] {
-        value["camera"] = serde_json::json!(camera);
-        std::fs::write(&broken, serde_json::to_string(&value).unwrap()).unwrap();
-        let out = windcap(&["cluster", broken.to_str().unwrap(), "--out", dir.path().join("c3").to_str().unwrap()]);
-        assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
-        assert!(stderr(&out).contains("broken.json") && stderr(&out).contains(why), "{}", stderr(&out));
-    }
-}
-
-#[test]
 fn skeleton_refuses_mismatched_and_single_group_hierarchies_and_unwritable_folders() {
     let dir = tempfile::tempdir().unwrap();
     let d = |p: &str| dir.path().join(p).to_str().unwrap().to_string();
@@ -306,30 +267,4 @@ fn mask_needs_no_background_and_refuses_a_matte_beside_one() {
     let out = windcap(&both);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("--matte") && stderr(&out).contains("--background"), "{}", stderr(&out));
-}
-
-/// `--distance subspace` repeats itself byte for byte, counts its own groups with the automatic
-/// cut and says so, and labels every feature.
-#[test]
-fn the_subspace_distance_repeats_itself_and_counts_its_groups() {
-    let dir = tempfile::tempdir().unwrap();
-    let tracks = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/input/tracks.json");
-    let out = dir.path().join("c");
-    let run = || {
-        let done =
-            windcap(&["cluster", tracks.to_str().unwrap(), "--out", out.to_str().unwrap(), "--distance", "subspace"]);
-        assert!(done.status.success(), "{}", stderr(&done));
-        std::fs::read(out.join("hierarchy.json")).unwrap()
-    };
-    let first = run();
-    std::fs::remove_dir_all(&out).unwrap();
-    assert!(first == run(), "a second run wrote other bytes");
-    let h: serde_json::Value = serde_json::from_slice(&first).unwrap();
-    assert_eq!(h["distance"], "subspace");
-    assert!(h["cut_reason"].as_str().unwrap().contains("normalised cut"), "{}", h["cut_reason"]);
-    let labels: Vec<u64> = h["terminal_labels"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
-    let groups = h["cuts"][0]["groups"].as_u64().unwrap();
-    assert_eq!(labels.len(), h["features"].as_array().unwrap().len());
-    assert!((3..=16).contains(&groups), "{groups} groups");
-    assert!((0..groups).all(|g| labels.contains(&g)), "a group is empty: {labels:?}");
 }

@@ -110,7 +110,8 @@ fn points_followed_through_leaf_affines_keep_their_leaf_and_colour() {
             }
         }
     }
-    assert!(points.len() > 300, "{} sample points", points.len());
+    // The default first frame's solid leaf pixels on a 7-pixel grid (the shot is deterministic).
+    assert_eq!(points.len(), 918, "sample points");
     let mut followed = 0usize;
     let mut same_leaf = 0usize;
     let mut colour_error = Vec::new();

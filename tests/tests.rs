@@ -1,7 +1,9 @@
 //! windcap's integration tests, one binary, one module per stage.
 
 mod author;
+mod bind;
 mod cli;
+mod cluster;
 mod common;
 mod footage;
 mod golden;

@@ -118,7 +118,8 @@ fn known_subpixel_shift_is_recovered_within_two_hundredths_of_a_pixel() {
     }
     let bg = Background::Clip(Clip::open(&bg_dir, &OpenOptions::default()).unwrap());
     let tracks = track_clip(&clip, &bg, &o).unwrap();
-    assert!(tracks.complete_tracks().count() >= 20);
+    // A uniform shift of a textured frame: every feature asked for is found and followed.
+    assert_eq!((tracks.features.len(), tracks.complete_tracks().count()), (30, 30));
     // Each feature's error in the recovered shift, and the shift all features agree on.
     let mut errors = Vec::new();
     for (f, (dx, dy)) in shift.iter().enumerate().skip(1) {
@@ -229,7 +230,8 @@ fn a_video_tracks_like_its_frames() {
     let video_bg = Background::Clip(Clip::open(&dir.path().join("background.mp4"), &OpenOptions::default()).unwrap());
     let from_video = track_clip(&video, &video_bg, &options).unwrap();
     assert_eq!(from_video.fps, 25.0);
-    assert!(from_video.complete_tracks().count() >= 20);
+    assert_eq!(from_video.complete_tracks().count(), 40, "every feature asked for, as from the frames");
+    assert_eq!(from_frames.complete_tracks().count(), 40);
     // The same features (by their start) follow the same paths, to the codec's precision.
     let mut errors = Vec::new();
     for a in from_video.complete_tracks() {
@@ -285,7 +287,7 @@ fn static_structure_is_kept_out_of_the_tracks() {
     );
     assert!(tracks.still >= 10, "the post's corners are found still: {}", tracks.still);
     assert_eq!(kept_on_post, 0, "no kept track lies on the static post");
-    assert!(tracks.moving_tracks().count() >= 20);
+    assert_eq!(tracks.moving_tracks().count(), 60, "every feature asked for moves: the still ones are extra");
     // With every track kept, the still ones are marked, and the clustering leaves them out.
     let all = TrackOptions { features: 60, keep_partial: true, ..TrackOptions::default() };
     let tracks = track_clip(&clip, &matte, &all).unwrap();

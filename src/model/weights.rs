@@ -1,7 +1,8 @@
 //! A skin binding as UsdSkel holds it: per point, its joints and their weights.
 
-/// Per point, `element_size` (joint index, weight) pairs, the strongest first; unused slots
-/// have weight 0 and joint 0, as UsdSkel pads them.
+/// Per point, `element_size` (joint index, weight) pairs: the distance binding's the strongest
+/// first, its unused slots weight 0 and joint 0, as UsdSkel pads them; the structure binding's a
+/// point's branch, then that branch's parent (either at weight 0 where the other carries it).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Weights {
     pub element_size: usize,

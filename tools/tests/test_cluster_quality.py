@@ -62,7 +62,13 @@ def test_rejected_frames_are_gusts_and_calm_above_chance(default_shot):
     o = gust_and_calm_overlap(shot, h)
     print(f"rejected {o['rejected']} of {len(h['frame_means'])} velocity frames: precision {o['precision']:.2f} "
           f"(chance {o['chance_precision']:.2f}), recall {o['recall']:.2f} of {o['gust_or_calm']} gust or calm frames")
-    assert o["rejected"] > 0
+    # The rule, recomputed: a frame whose mean lies beyond 2 standard deviations of the frame
+    # means (windcap's default --reject-sigmas) is rejected, every other kept.
+    means = np.array(h["frame_means"])
+    beyond = np.abs(means - means.mean()) - 2.0 * means.std()
+    clear = np.abs(beyond) > 1e-9 * means.std()
+    assert [t for t in np.flatnonzero(clear) if beyond[t] > 0] == [t for t in h["rejected_frames"] if clear[t]]
+    assert o["rejected"] == len(h["rejected_frames"])
     assert o["precision"] >= 1.4 * o["chance_precision"]
     assert sorted(h["inlier_frames"] + h["rejected_frames"]) == list(range(len(h["frame_means"])))
 

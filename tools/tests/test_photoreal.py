@@ -52,7 +52,8 @@ def test_the_mask_leaves_out_still_vegetation_and_moving_shadows(extracted):
     # The static tree line: scenery objects far behind the wall.
     far = np.nonzero((shot.role == SCENERY) & (shot.matrices[0, :, 1, 3] > 8.0))[0]
     ground = np.nonzero((shot.role == SCENERY) & (shot.matrices[0, :, 2, 3] < 0.0))[0]
-    assert len(far) > 0 and len(ground) == 1
+    # The kept shot's tree line is 9 objects, its ground one.
+    assert len(far) == 9 and len(ground) == 1
     on_trees, on_ground, plant_kept = [], [], []
     for f in range(0, shot.frames, 4):
         m = cv2.imread(str(masks[f]), cv2.IMREAD_GRAYSCALE) > 127

@@ -113,6 +113,11 @@ def test_twice_as_many_usable_features_on_the_tree_as_opencvs_plain_pipeline(win
 def test_the_capture_report_of_partial_tracks_agrees_with_usdskel(extracted):
     from test_report import check_fidelity
 
-    out, _, _, _, _, report = extracted
-    assert report["features"]["partial"] > 0
+    out, _, tracks, hierarchy, _, report = extracted
+    # Partial: the clustered features with a frame they were not tracked in (real footage has
+    # them: leaves turn away and back).
+    by_id = {t["id"]: t for t in tracks["features"]}
+    gaps = sum(any(p is None for p in by_id[i]["positions"]) for i in hierarchy["features"])
+    assert report["features"]["used"] == len(hierarchy["features"])
+    assert report["features"]["partial"] == gaps and gaps >= 0.2 * len(hierarchy["features"])
     check_fidelity(out)

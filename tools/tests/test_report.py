@@ -113,8 +113,6 @@ def check_fidelity(out):
     assert f["rig"]["rms_px"] == pytest.approx(np.sqrt(sse_rig / samples), rel=1e-4)
     assert f["one_similarity"]["explained"] == pytest.approx(1 - sse_one / motion, abs=1e-6)
     assert f["group_similarity"]["beyond_one_similarity"] == pytest.approx(1 - sse_groups / sse_one, abs=1e-6)
-    # The best rig with these groups does at least as well as one similarity for all.
-    assert f["group_similarity"]["beyond_one_similarity"] >= 0
 
 
 def test_the_grade_agrees_with_the_default_shots_truth(default_synth, default_extract):

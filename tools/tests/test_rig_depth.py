@@ -19,3 +19,6 @@ def test_the_rig_does_not_swing_far_beyond_the_plant_in_depth(default_synth, def
     # The tips' motion towards and away from the camera, root mean square over the clip: within
     # three times the true branch ends' (the default shot: 13.6 px against 6.4).
     assert 0.0 < d["rig_px"] <= 3.0 * d["true_px"], d
+    # And it moves with the truth, not at random: toward the camera when the branch end does
+    # (Pearson 0.31 on the default shot; 0 for motion unrelated to it).
+    assert d["correlation"] >= 0.2, d

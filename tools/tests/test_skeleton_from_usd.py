@@ -73,7 +73,8 @@ def test_bind_loop_and_scatter_work_from_a_skeleton_usda_alone(windcap, assets):
     # The fit scales translations; the rotations are the skeleton's.
     np.testing.assert_allclose(bound[:, 1:, :3, :3], source[:, 1:, :3, :3], atol=1e-6)
     windcap("loop", assets["alone"], "--length", 40, "--out", out / "l" / "loop.usda")
-    assert json.loads((out / "l" / "loop.json").read_text())["cycle"]["repeats"] >= 1
+    # windcap loop's default: the cycle twice, back to back.
+    assert json.loads((out / "l" / "loop.json").read_text())["cycle"]["repeats"] == 2
     (out / "l" / "loop.json").unlink()
     windcap("bind", "--skeleton", out / "l" / "loop.usda", "--mesh", assets["mesh"], "--out", out / "l" / "plant.usda")
     windcap("scatter", out / "l" / "plant.usda", "--count", 3, "--area", "2x2", "--out", out / "p" / "patch.usda")

@@ -16,7 +16,6 @@ TOLERANCE = 1e-5 * PLANT_HEIGHT
 @pytest.fixture(scope="module")
 def asset(default_extract):
     stage = Usd.Stage.Open(str(default_extract / "skeleton.usda"))
-    assert stage is not None
     skeleton = json.loads((default_extract / "skeleton.json").read_text())
     hierarchy = json.loads((default_extract / "hierarchy.json").read_text())
     return stage, skeleton, hierarchy

@@ -185,8 +185,10 @@ def test_a_plant_bound_by_its_own_structure_keeps_its_shape_and_moves(measured, 
 def test_touching_pieces_stay_together(measured, name, skeleton):
     """Against the generator's own hierarchy: a stem windcap hangs from another piece than the
     one it grew from parts from it."""
-    (ours, _), (theirs, _) = measured(name, skeleton)["structure"], measured(name, skeleton)["capture"]
-    assert ours["pairs"] > 0, "the plant has pieces touching at rest to judge"
+    ours, _ = measured(name, skeleton)["structure"]
+    # The point pairs touching at rest, one piece hanging from the other: the plant's own, by
+    # its generator's record (the synth shrub's by its cards' nearest bark).
+    assert ours["pairs"] == {"oak": 1293, "bush": 1619, "shrub": 12}[name]
     assert ours["separation_p99"] <= 0.005
 
 
