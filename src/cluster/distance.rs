@@ -39,33 +39,12 @@
 
 use rayon::prelude::*;
 
+pub use crate::cluster::passes::{Composite, Paths};
+use crate::cluster::passes::{DEVIATION, PAIRS, Rows, Second, add_blocks, blocks_of, first_pass, unpack};
 use crate::error::{Error, Result, option_ref};
-use crate::numeric::dot;
 
 /// Below this motion in a frame, pixels, a feature has no direction.
 pub const STILL_PX: f32 = 0.05;
-
-/// How the pass's terms combine (the user's choice is [`crate::cluster::hierarchy::Distance`],
-/// whose subspace distance starts from the rigid terms).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Composite {
-    /// The change of the pair's distance from its clip mean times the velocity angle.
-    Rigid,
-    /// Position times velocity angle (the paper's).
-    Product,
-    /// Position plus velocity angle.
-    Sum,
-    /// Position alone.
-    Position,
-}
-
-/// The features' tracks, frame-major: `x[t][i]`, `y[t][i]`; NaN where a partial track was not
-/// tracked.
-#[derive(Debug, Clone)]
-pub struct Paths {
-    pub x: Vec<Vec<f32>>,
-    pub y: Vec<Vec<f32>>,
-}
 
 /// The distance stage's result.
 #[derive(Debug, Clone)]
@@ -104,163 +83,65 @@ fn directions(paths: &Paths) -> Vec<Vec<f32>> {
         .collect()
 }
 
-/// The angle between two directions, `[0, pi]`; pi/2 where either is still (NaN).
-#[inline(always)]
-fn angle_between(a: f32, b: f32) -> f32 {
-    let d = (a - b).abs();
-    let d = d.min(std::f32::consts::TAU - d);
-    if d.is_nan() { std::f32::consts::FRAC_PI_2 } else { d }
-}
-
-/// The features' paths, directions and tracking, which both passes read a row at a time.
-struct Rows<'a> {
-    paths: &'a Paths,
-    dirs: &'a [Vec<f32>],
-    tracked: &'a [Vec<f32>],
-}
-
-impl Rows<'_> {
-    /// The entries of row `i` (feature `i` against features `i + 1..`).
-    fn len(&self, i: usize) -> usize {
-        self.paths.x[0].len() - 1 - i
+/// Checks `paths` can be clustered by `composite`: at least 3 features over 2 frames, finite,
+/// moving where the composite needs motion. Their directions of motion.
+fn check_paths(paths: &Paths, composite: Composite) -> Result<Vec<Vec<f32>>> {
+    let (frames, n) = (paths.x.len(), paths.x.first().map_or(0, Vec::len));
+    if n < 3 {
+        return Err(Error::invalid("tracks", format!("{n} complete feature(s); clustering needs at least 3")));
     }
-
-    /// Adds row `i`'s pair distances at frame `t` to `sum` and 1 to `count` where both
-    /// features are tracked there.
-    #[inline(always)]
-    fn add_distances(&self, i: usize, t: usize, sum: &mut [f32], count: &mut [f32]) {
-        let m = sum.len();
-        let (x, y) = (&self.paths.x[t], &self.paths.y[t]);
-        let (xi, yi, xs, ys, count) = (x[i], y[i], &x[i + 1..][..m], &y[i + 1..][..m], &mut count[..m]);
-        for j in 0..m {
-            add_tracked(distance(xi, yi, xs[j], ys[j]), &mut sum[j], &mut count[j]);
-        }
+    if frames < 2 {
+        return Err(Error::invalid("tracks", format!("{frames} frame(s); motion needs at least 2")));
     }
-
-    /// Fills `pos` and `ang` with row `i`'s two terms at velocity frame `t`, before scaling,
-    /// and `ok` with 1 for the pairs that count there, 0 for the others (whose terms are 0).
-    /// The position term is how far the pair's distance strays from `mean` (the rigid
-    /// variant's mean distances; zeros for the distance itself).
-    #[inline(always)]
-    fn terms(&self, i: usize, t: usize, mean: &[f32], pos: &mut [f32], ang: &mut [f32], ok: &mut [f32]) {
-        self.terms_adding::<false>(i, t, mean, pos, ang, ok, &mut [], &mut []);
+    if paths.x.iter().chain(&paths.y).flatten().any(|v| v.is_infinite()) {
+        return Err(Error::invalid("tracks", "a track position is not a finite number"));
     }
-
-    /// [`Self::terms`], and with `ADD` as [`Self::add_distances`] does, the distances computed once.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn terms_adding<const ADD: bool>(
-        &self,
-        i: usize,
-        t: usize,
-        mean: &[f32],
-        pos: &mut [f32],
-        ang: &mut [f32],
-        ok: &mut [f32],
-        sum: &mut [f32],
-        count: &mut [f32],
-    ) {
-        let m = pos.len();
-        let (sum, count) = if ADD { (&mut sum[..m], &mut count[..m]) } else { (sum, count) };
-        let (x, y, dir, tracked) = (&self.paths.x[t], &self.paths.y[t], &self.dirs[t], &self.tracked[t]);
-        let (xi, yi, di, ti) = (x[i], y[i], dir[i], tracked[i]);
-        let (xs, ys) = (&x[i + 1..][..m], &y[i + 1..][..m]);
-        let (ds, ts, mean) = (&dir[i + 1..][..m], &tracked[i + 1..][..m], &mean[..m]);
-        let (ang, ok) = (&mut ang[..m], &mut ok[..m]);
-        for j in 0..m {
-            let d = distance(xi, yi, xs[j], ys[j]);
-            if ADD {
-                add_tracked(d, &mut sum[j], &mut count[j]);
-            }
-            // Every term is computed and then chosen, so that no load is conditional.
-            let (p, a, counts) = ((d - mean[j]).abs(), angle_between(di, ds[j]), ti * ts[j]);
-            ok[j] = counts;
-            pos[j] = if counts == 0.0 { 0.0 } else { p };
-            ang[j] = if counts == 0.0 { 0.0 } else { a };
-        }
+    let dirs = directions(paths);
+    let moving = dirs.iter().flatten().any(|d| !d.is_nan());
+    if composite != Composite::Position && !moving {
+        return Err(Error::invalid(
+            "tracks",
+            format!(
+                "the features do not move: the motion distance needs motion; try {} position",
+                option_ref("distance")
+            ),
+        ));
     }
+    Ok(dirs)
 }
 
-/// The distance between two image points; NaN where either is not tracked.
-#[inline(always)]
-fn distance(xi: f32, yi: f32, xj: f32, yj: f32) -> f32 {
-    ((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)).sqrt()
-}
-
-/// Adds the distance `d` to `sum` and 1 to `count` where it was tracked (not NaN), without
-/// a branch.
-#[inline(always)]
-fn add_tracked(d: f32, sum: &mut f32, count: &mut f32) {
-    // NaN where either is not tracked; otherwise not negative.
-    *sum += d.max(0.0);
-    *count += f32::from(u8::from(!d.is_nan()));
-}
-
-/// Per-task buffers, one feature count long.
-struct Scratch {
-    pos: Vec<f32>,
-    ang: Vec<f32>,
-    mean: Vec<f32>,
-    acc: Vec<f32>,
-    ok: Vec<f32>,
-    count: Vec<f32>,
-}
-
-impl Scratch {
-    fn new(n: usize) -> Self {
-        let zeros = || vec![0.0; n];
-        Self { pos: zeros(), ang: zeros(), mean: zeros(), acc: zeros(), ok: zeros(), count: zeros() }
+/// Each velocity frame's mean composite over its pairs (from the first pass's `sums`, scaled by
+/// `(sigma_d, sigma_a)`; 0 for a frame no pair is tracked over), and the frames kept and
+/// rejected: a frame further than `rejection_sigmas` standard deviations from the mean of the
+/// frames' means is rejected, as is a frame with no mean.
+fn reject_frames(
+    sums: &[[f64; 8]],
+    composite: Composite,
+    (sigma_d, sigma_a): (f64, f64),
+    rejection_sigmas: f64,
+) -> Result<(Vec<f64>, Vec<usize>, Vec<usize>)> {
+    let frame_means: Vec<f64> = sums
+        .iter()
+        .map(|s| {
+            let composite = match composite {
+                Composite::Rigid | Composite::Product => s[4] / (sigma_d * sigma_a),
+                Composite::Sum => s[0] / sigma_d + s[2] / sigma_a,
+                Composite::Position => s[0] / sigma_d,
+            };
+            if s[PAIRS] > 0.0 { composite / s[PAIRS] } else { f64::NAN }
+        })
+        .collect();
+    let counted: Vec<f64> = frame_means.iter().copied().filter(|m| !m.is_nan()).collect();
+    let mean = counted.iter().sum::<f64>() / counted.len().max(1) as f64;
+    let spread = (counted.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / counted.len().max(1) as f64).sqrt();
+    let (inlier_frames, rejected_frames): (Vec<usize>, Vec<usize>) =
+        (0..frame_means.len()).partition(|&t| (frame_means[t] - mean).abs() <= rejection_sigmas * spread);
+    let frame_means: Vec<f64> = frame_means.iter().map(|m| if m.is_nan() { 0.0 } else { *m }).collect();
+    if inlier_frames.is_empty() {
+        return Err(Error::option("reject_sigmas", format!("{rejection_sigmas} rejects every frame")));
     }
+    Ok((frame_means, inlier_frames, rejected_frames))
 }
-
-/// Splits the condensed matrix of `n` features into blocks of [`SUM_BLOCK`] rows: each block's
-/// rows and their entries, one after another.
-fn blocks_of(condensed: &mut [f64], n: usize) -> Vec<(std::ops::Range<usize>, &mut [f64])> {
-    let mut rest = condensed;
-    let mut blocks = Vec::with_capacity(n.div_ceil(SUM_BLOCK));
-    for start in (0..n.saturating_sub(1)).step_by(SUM_BLOCK) {
-        let rows = start..(start + SUM_BLOCK).min(n - 1);
-        let len = rows.clone().map(|i| n - 1 - i).sum();
-        let (block, tail) = rest.split_at_mut(len);
-        blocks.push((rows, block));
-        rest = tail;
-    }
-    blocks
-}
-
-/// Sums of a slice in eight independent lanes (see [`dot`]).
-#[inline(always)]
-fn sum(a: &[f32]) -> f32 {
-    let mut lanes = [0f32; 8];
-    let chunks = a.chunks_exact(8);
-    let tail: f32 = chunks.remainder().iter().sum();
-    for c in chunks {
-        for k in 0..8 {
-            lanes[k] += c[k];
-        }
-    }
-    lanes.iter().sum::<f32>() + tail
-}
-
-/// Per velocity frame, the sums over all pairs ([`PAIRS`]), added block by block in order.
-fn add_blocks(blocks: Vec<Vec<[f64; 8]>>, velocity_frames: usize) -> Vec<[f64; 8]> {
-    let mut total = vec![[0f64; 8]; velocity_frames];
-    for block in blocks {
-        for (x, y) in total.iter_mut().zip(block) {
-            for k in 0..8 {
-                x[k] += y[k];
-            }
-        }
-    }
-    total
-}
-
-/// Each velocity frame's sums over all pairs are an `[f64; 8]`, all unscaled: the distance, its
-/// square, the angle, its square, their product; at `DEVIATION` and after it, the rigid
-/// variant's deviation from the pair's mean distance and its square; at `PAIRS`, the pairs
-/// counted.
-const DEVIATION: usize = 5;
-const PAIRS: usize = 7;
 
 /// Computes the composite distances of the features in `paths`, rejecting outlier frames more
 /// than `rejection_sigmas` from the mean.
@@ -279,29 +160,9 @@ pub fn compute_distances(paths: &Paths, composite: Composite, rejection_sigmas: 
 fn distances_on(arch: pulp::Arch, paths: &Paths, composite: Composite, rejection_sigmas: f64) -> Result<Distances> {
     // The subspace distance's terms are the rigid variant's; its embedding is made after.
     let rigid = composite == Composite::Rigid;
-    let frames = paths.x.len();
-    let n = paths.x.first().map_or(0, Vec::len);
-    if n < 3 {
-        return Err(Error::invalid("tracks", format!("{n} complete feature(s); clustering needs at least 3")));
-    }
-    if frames < 2 {
-        return Err(Error::invalid("tracks", format!("{frames} frame(s); motion needs at least 2")));
-    }
-    if paths.x.iter().chain(&paths.y).flatten().any(|v| v.is_infinite()) {
-        return Err(Error::invalid("tracks", "a track position is not a finite number"));
-    }
-    let dirs = directions(paths);
+    let (frames, n) = (paths.x.len(), paths.x.first().map_or(0, Vec::len));
+    let dirs = check_paths(paths, composite)?;
     let tracked = tracked(paths);
-    let moving = dirs.iter().flatten().any(|d| !d.is_nan());
-    if composite != Composite::Position && !moving {
-        return Err(Error::invalid(
-            "tracks",
-            format!(
-                "the features do not move: the motion distance needs motion; try {} position",
-                option_ref("distance")
-            ),
-        ));
-    }
     let velocity_frames = frames - 1;
     let mut condensed = crate::numeric::zeroed_matrix(crate::cluster::linkage::condensed_len(n));
     let rows = Rows { paths, dirs: &dirs, tracked: &tracked };
@@ -333,26 +194,8 @@ fn distances_on(arch: pulp::Arch, paths: &Paths, composite: Composite, rejection
     // alike the features move.
     // A frame no pair is tracked over has no mean; it is left out of the statistics and
     // rejected.
-    let frame_means: Vec<f64> = sums
-        .iter()
-        .map(|s| {
-            let composite = match composite {
-                Composite::Rigid | Composite::Product => s[4] / (sigma_d * sigma_a),
-                Composite::Sum => s[0] / sigma_d + s[2] / sigma_a,
-                Composite::Position => s[0] / sigma_d,
-            };
-            if s[PAIRS] > 0.0 { composite / s[PAIRS] } else { f64::NAN }
-        })
-        .collect();
-    let counted: Vec<f64> = frame_means.iter().copied().filter(|m| !m.is_nan()).collect();
-    let mean = counted.iter().sum::<f64>() / counted.len().max(1) as f64;
-    let spread = (counted.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / counted.len().max(1) as f64).sqrt();
-    let (inlier_frames, rejected_frames): (Vec<usize>, Vec<usize>) =
-        (0..frame_means.len()).partition(|&t| (frame_means[t] - mean).abs() <= rejection_sigmas * spread);
-    let frame_means: Vec<f64> = frame_means.iter().map(|m| if m.is_nan() { 0.0 } else { *m }).collect();
-    if inlier_frames.is_empty() {
-        return Err(Error::option("reject_sigmas", format!("{rejection_sigmas} rejects every frame")));
-    }
+    let (frame_means, inlier_frames, rejected_frames) =
+        reject_frames(&sums, composite, (sigma_d, sigma_a), rejection_sigmas)?;
     let mut inlier = vec![false; velocity_frames];
     inlier_frames.iter().for_each(|&t| inlier[t] = true);
     // The second pass: each pair's composite over the inlier frames; the rigid variant's
@@ -404,129 +247,6 @@ fn distances_on(arch: pulp::Arch, paths: &Paths, composite: Composite, rejection
         sigma_angle_rad: sigma_a,
     })
 }
-
-/// The first pass over the rows `block` of the condensed matrix (their entries `out`): each
-/// velocity frame's sums over their pairs and, for the `rigid` variant, each pair's mean
-/// distance over the frames both features are tracked in, into `out`.
-#[inline(always)]
-fn first_pass(rows: &Rows, block: std::ops::Range<usize>, out: &mut [f64], rigid: bool) -> Vec<[f64; 8]> {
-    let n = rows.paths.x[0].len();
-    let velocity_frames = rows.dirs.len();
-    let (mut sums, mut s) = (vec![[0f64; 8]; velocity_frames], Scratch::new(n));
-    let mut at = 0;
-    for i in block {
-        let m = rows.len(i);
-        let (pos, ang, ok, zeros) = (&mut s.pos[..m], &mut s.ang[..m], &mut s.ok[..m], &s.acc[..m]);
-        let (total, count) = (&mut s.mean[..m], &mut s.count[..m]);
-        total.fill(0.0);
-        count.fill(0.0);
-        for (t, acc) in sums.iter_mut().enumerate() {
-            if rigid {
-                rows.terms_adding::<true>(i, t, zeros, pos, ang, ok, total, count);
-            } else {
-                rows.terms(i, t, zeros, pos, ang, ok);
-            }
-            let v = [sum(pos), dot(pos, pos), sum(ang), dot(ang, ang), dot(pos, ang)];
-            for (a, v) in acc.iter_mut().zip(v) {
-                *a += v as f64;
-            }
-            acc[PAIRS] += sum(ok) as f64;
-        }
-        if rigid {
-            rows.add_distances(i, velocity_frames, total, count);
-            for ((o, &d), &c) in out[at..at + m].iter_mut().zip(total.iter()).zip(count.iter()) {
-                *o = if c > 0.0 { (d * (1.0 / c)) as f64 } else { 0.0 };
-            }
-        }
-        at += m;
-    }
-    sums
-}
-
-/// The second pass's choices: the composite, the inlier frames, the terms' scales (`wp` the
-/// position's, `wa` the angle's) and the factor `k` its mean is scaled by.
-struct Second<'a> {
-    composite: Composite,
-    inlier: &'a [bool],
-    wp: f32,
-    wa: f32,
-    k: f64,
-}
-
-impl Second<'_> {
-    /// The second pass over the rows `block` (their entries `out`, which hold the rigid
-    /// variant's mean distances): each pair's composite over the inlier frames into `out`; for
-    /// the rigid variant, whose position scale is known only after this pass, its sum and
-    /// count bit for bit (see [`unpack`]), and each velocity frame's sums of its position
-    /// term.
-    #[inline(always)]
-    fn pass(&self, rows: &Rows, block: std::ops::Range<usize>, out: &mut [f64]) -> Vec<[f64; 8]> {
-        let rigid = self.composite == Composite::Rigid;
-        let n = rows.paths.x[0].len();
-        let velocity_frames = rows.dirs.len();
-        let (mut sums, mut s) = (vec![[0f64; 8]; if rigid { velocity_frames } else { 0 }], Scratch::new(n));
-        let mut at = 0;
-        for i in block {
-            let m = rows.len(i);
-            let out = &mut out[at..at + m];
-            at += m;
-            let (pos, ang, mean, acc) = (&mut s.pos[..m], &mut s.ang[..m], &mut s.mean[..m], &mut s.acc[..m]);
-            let (ok, count) = (&mut s.ok[..m], &mut s.count[..m]);
-            for (v, &o) in mean.iter_mut().zip(out.iter()) {
-                *v = if rigid { o as f32 } else { 0.0 };
-            }
-            acc.fill(0.0);
-            count.fill(0.0);
-            for (t, &inlier) in self.inlier.iter().enumerate() {
-                if !(rigid || inlier) {
-                    continue;
-                }
-                rows.terms(i, t, mean, pos, ang, ok);
-                if rigid {
-                    sums[t][DEVIATION] += sum(pos) as f64;
-                    sums[t][DEVIATION + 1] += dot(pos, pos) as f64;
-                }
-                if !inlier {
-                    continue;
-                }
-                let (pos, ang, ok) = (&pos[..m], &ang[..m], &ok[..m]);
-                let (acc, count) = (&mut acc[..m], &mut count[..m]);
-                let (wp, wa) = (self.wp, self.wa);
-                match self.composite {
-                    Composite::Rigid | Composite::Product => (0..m).for_each(|j| acc[j] += pos[j] * ang[j]),
-                    Composite::Sum => (0..m).for_each(|j| acc[j] += (pos[j] * wp + ang[j] * wa) * ok[j]),
-                    Composite::Position => (0..m).for_each(|j| acc[j] += pos[j]),
-                }
-                (0..m).for_each(|j| count[j] += ok[j]);
-            }
-            for ((o, &c), &count) in out.iter_mut().zip(acc.iter()).zip(count.iter()) {
-                *o = if rigid {
-                    f64::from_bits((u64::from(c.to_bits()) << 32) | u64::from(count.to_bits()))
-                } else {
-                    finish(c, count, self.k)
-                };
-            }
-        }
-        sums
-    }
-}
-
-/// The rigid variant's entry after the second pass, kept as its sum and count: its distance,
-/// the mean scaled by `k`.
-fn unpack(entry: f64, k: f64) -> f64 {
-    let bits = entry.to_bits();
-    finish(f32::from_bits((bits >> 32) as u32), f32::from_bits(bits as u32), k)
-}
-
-/// The distance of a pair from its composite's sum `c` over `count` frames, scaled by `k`; NaN
-/// for a pair never tracked together.
-fn finish(c: f32, count: f32, k: f64) -> f64 {
-    if count > 0.0 { c as f64 * (k * (1.0 / count as f64)) } else { f64::NAN }
-}
-
-/// Rows of the condensed matrix summed together before their sums are added up, and a task of
-/// each pass.
-const SUM_BLOCK: usize = 32;
 
 #[cfg(test)]
 #[path = "distance_tests.rs"]

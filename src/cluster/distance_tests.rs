@@ -1,6 +1,7 @@
 //! The distance against literal cases and its own definition, term by term.
 
 use super::*;
+use crate::cluster::passes::angle_between;
 
 /// Three features: 0 and 1 side by side moving right, 2 beside them moving up.
 fn paths() -> Paths {

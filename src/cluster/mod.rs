@@ -15,5 +15,6 @@ pub mod cut;
 pub mod distance;
 pub mod hierarchy;
 pub mod linkage;
+mod passes;
 pub mod pictures;
 pub mod subspace;
