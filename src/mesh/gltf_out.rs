@@ -27,11 +27,9 @@ use nalgebra::Matrix4;
 
 use crate::error::{Error, Result};
 use crate::mesh::{AlphaMode, Model, OpacityTexture};
-use crate::model::weights::{Weights, keep_strongest};
+use crate::mesh::gltf_attributes::{float_bounds, influences, trs, vertex_tangents};
+use crate::model::weights::Weights;
 use crate::model::{Skeleton, Transform};
-
-/// The influences a glTF vertex holds (`JOINTS_0`, `WEIGHTS_0`).
-const GLTF_INFLUENCES: usize = 4;
 
 /// What makes a glTF export skinned: the skeleton, in the meshes' space, and each mesh's
 /// weights.
@@ -178,88 +176,6 @@ impl Builder {
         let name = format!("{}_opacity", crate::mesh::images::file_stem(&mt.name));
         self.texture(key, &name, || combined(mt.base_color_texture.as_ref(), opacity)).map(Some)
     }
-}
-
-/// The per-component bounds of `values`, `width` floats an element.
-fn float_bounds(values: &[f32], width: usize) -> (Vec<f32>, Vec<f32>) {
-    let (mut lo, mut hi) = (vec![f32::INFINITY; width], vec![f32::NEG_INFINITY; width]);
-    for c in values.chunks_exact(width) {
-        for k in 0..width {
-            lo[k] = lo[k].min(c[k]);
-            hi[k] = hi[k].max(c[k]);
-        }
-    }
-    (lo, hi)
-}
-
-/// Per vertex, the tangent of the UV map's u direction in glTF's texture space (`(u, 1 - t)`),
-/// made orthogonal to the vertex's normal and of unit length, and the handedness of the
-/// bitangent in `w` (+1 or -1): summed over the triangles around the vertex, weighted by their
-/// area in space. Where the UVs do not span the vertex's triangles, any unit vector across the
-/// normal.
-fn vertex_tangents(points: &[[f32; 3]], normals: &[[f32; 3]], uvs: &[[f32; 2]], triangles: &[u32]) -> Vec<[f32; 4]> {
-    use nalgebra::Vector3;
-    let v3 = |p: &[f32; 3]| Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-    let uv = |k: usize| [uvs[k][0] as f64, 1.0 - uvs[k][1] as f64];
-    let (mut tangent, mut bitangent) = (vec![Vector3::zeros(); points.len()], vec![Vector3::zeros(); points.len()]);
-    for t in triangles.chunks_exact(3) {
-        let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
-        let (e1, e2) = (v3(&points[b]) - v3(&points[a]), v3(&points[c]) - v3(&points[a]));
-        let (ua, ub, uc) = (uv(a), uv(b), uv(c));
-        let (du1, dv1, du2, dv2) = (ub[0] - ua[0], ub[1] - ua[1], uc[0] - ua[0], uc[1] - ua[1]);
-        let det = du1 * dv2 - du2 * dv1;
-        if det.abs() < 1e-20 {
-            continue;
-        }
-        // Weighted by the triangle's area: (e1 dv2 - e2 dv1) / det is per unit of u.
-        let area = e1.cross(&e2).norm();
-        let (tu, tv) = ((e1 * dv2 - e2 * dv1) / det, (e2 * du1 - e1 * du2) / det);
-        let (tu, tv) = (tu.try_normalize(1e-30).unwrap_or_default(), tv.try_normalize(1e-30).unwrap_or_default());
-        for k in [a, b, c] {
-            tangent[k] += tu * area;
-            bitangent[k] += tv * area;
-        }
-    }
-    (0..points.len())
-        .map(|k| {
-            let n = v3(&normals[k]).try_normalize(1e-30).unwrap_or_else(Vector3::y);
-            let across = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
-            let t = tangent[k] - n * n.dot(&tangent[k]);
-            let t = t.try_normalize(1e-12).unwrap_or_else(|| (across - n * n.dot(&across)).normalize());
-            let w = if n.cross(&t).dot(&bitangent[k]) < 0.0 { -1.0 } else { 1.0 };
-            [t.x as f32, t.y as f32, t.z as f32, w]
-        })
-        .collect()
-}
-
-/// A transform's translation and rotation as glTF holds them: the rotation a unit quaternion
-/// `[x, y, z, w]` to `f32` precision, each component within [-1, 1].
-fn trs(t: &Transform) -> ([f32; 3], [f32; 4]) {
-    let q = t.rotation.quaternion();
-    let n = q.norm();
-    let unit = [q.i, q.j, q.k, q.w].map(|c| ((c / n) as f32).clamp(-1.0, 1.0));
-    (t.translation.map(|v| v as f32).into(), unit)
-}
-
-/// Per vertex, the `GLTF_INFLUENCES` strongest of `w`'s influences, renormalised by the USD's
-/// rule: their joints (an unused slot joint 0) and weights, as `JOINTS_0` and `WEIGHTS_0` bytes.
-fn influences(w: &Weights, points: usize) -> (Vec<u8>, Vec<u8>) {
-    let k = w.element_size;
-    let (mut joints, mut weights) = (Vec::with_capacity(8 * points), Vec::with_capacity(16 * points));
-    let mut pairs = Vec::with_capacity(k);
-    for v in 0..points {
-        pairs.clear();
-        pairs.extend((0..k).map(|s| (w.joint_indices[v * k + s], f64::from(w.joint_weights[v * k + s]))));
-        pairs.retain(|p| p.1 > 0.0);
-        keep_strongest(&mut pairs, GLTF_INFLUENCES);
-        for slot in 0..GLTF_INFLUENCES {
-            let (j, wt) = pairs.get(slot).map_or((0, 0.0), |&(j, wt)| (j, wt as f32));
-            let j = if wt > 0.0 { j } else { 0 };
-            joints.extend((j as u16).to_le_bytes());
-            weights.extend(wt.to_le_bytes());
-        }
-    }
-    (joints, weights)
 }
 
 /// The colour image `colour` (white where there is none) with the opacity map `opacity` as its

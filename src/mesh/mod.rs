@@ -6,6 +6,7 @@
 //! problem as an error naming the file.
 
 pub mod gltf;
+mod gltf_attributes;
 pub mod gltf_out;
 pub mod images;
 pub mod obj;
