@@ -11,7 +11,6 @@ pub mod values;
 
 use crate::author::cycle::LoopOptions;
 use crate::author::retime::RetimeOptions;
-use crate::author::scatter::ScatterOptions;
 use crate::cluster::hierarchy::ClusterOptions;
 use crate::error::{Error, Result};
 use crate::footage::{Clip, OpenOptions};
@@ -22,8 +21,8 @@ use crate::pipeline::extract::ExtractOptions;
 use crate::pipeline::outcome::Summary;
 use args::Command;
 use resolve::{
-    batch_run, bind_options, cluster_options, mask_options, open_clip_and_background, render, skeleton_options,
-    track_options,
+    batch_run, bind_options, cluster_options, mask_options, open_clip_and_background, render, scatter_options,
+    skeleton_options, synth_options, track_options,
 };
 
 /// Runs one parsed command line. Its words go to standard output, or with `json` to standard
@@ -95,24 +94,7 @@ fn done_or_failed(summary: &impl Summary, failure: Option<Error>) -> Result<Done
 fn execute(command: Command, json: bool) -> Result<Done> {
     use crate::pipeline::extract as x;
     match command {
-        Command::Synth(a) => {
-            let o = crate::synth::SynthOptions {
-                width: a.width,
-                height: a.height,
-                frames: a.frames,
-                background_frames: a.background_frames,
-                fps: a.fps,
-                seed: a.seed,
-                terminals: a.terminals,
-                leaves_per_terminal: a.leaves,
-                wind: a.wind,
-                toward_camera: a.toward_camera,
-                noise_sigma: a.noise,
-                filming: crate::synth::Filming::chosen(a.as_filmed, a.shake, a.flicker, a.scenery),
-                video: a.video || a.as_filmed,
-            };
-            done(&crate::pipeline::synth(&o, &a.out)?)
-        }
+        Command::Synth(a) => done(&crate::pipeline::synth(&synth_options(&a), &a.out)?),
         Command::Mask(a) => {
             let (clip, background) = open_clip_and_background(&a.input)?;
             let options = MaskOptions { start_time_code: a.start_frame, ..mask_options(&a.mask) };
@@ -178,22 +160,7 @@ fn execute(command: Command, json: bool) -> Result<Done> {
             let o = RetimeOptions { strength: a.strength, mirror: a.mirror, speed: a.speed };
             done(&retime_asset(&io, &o)?)
         }
-        Command::Scatter(a) => {
-            let area = a.area.0;
-            let camera = a.camera.map_or(ScatterOptions::camera_for_area(area), |c| c.0);
-            let o = ScatterOptions {
-                count: a.count,
-                area,
-                seed: a.seed,
-                spacing: a.spacing,
-                scale_jitter: a.scale_jitter,
-                strength_jitter: a.strength_jitter,
-                camera,
-                lod_distances: a.lod_distances.clone(),
-                frames: a.frames,
-            };
-            done(&scatter_plant(&a.plant, &o, &a.out, &a.name)?)
-        }
+        Command::Scatter(a) => done(&scatter_plant(&a.plant, &scatter_options(&a), &a.out, &a.name)?),
         Command::Demo(a) => {
             // Each stage's line as it finishes: the demo is long.
             let say = |line: String| if json { eprintln!("{line}") } else { println!("{line}") };

@@ -3,8 +3,10 @@
 
 use std::path::Path;
 
+use crate::author::scatter::ScatterOptions;
 use crate::cli::args::{
-    BatchArgs, BindArgs, ClipAndBackground, ClusterFlags, MaskFlags, Refine, RenderArgs, SkeletonFlags, TrackFlags,
+    BatchArgs, BindArgs, ClipAndBackground, ClusterFlags, MaskFlags, Refine, RenderArgs, ScatterArgs, SkeletonFlags,
+    SynthArgs, TrackFlags,
 };
 use crate::cluster::hierarchy::{ClusterOptions, Cut};
 use crate::error::{Error, Result};
@@ -37,6 +39,39 @@ pub(super) fn clip_input(input: &ClipAndBackground) -> ClipInput {
 /// Opens the plant clip and its background.
 pub(super) fn open_clip_and_background(input: &ClipAndBackground) -> Result<(Clip, Background)> {
     crate::pipeline::extract::open_clip_and_background(&clip_input(input))
+}
+
+pub(super) fn synth_options(a: &SynthArgs) -> crate::synth::SynthOptions {
+    crate::synth::SynthOptions {
+        width: a.width,
+        height: a.height,
+        frames: a.frames,
+        background_frames: a.background_frames,
+        fps: a.fps,
+        seed: a.seed,
+        terminals: a.terminals,
+        leaves_per_terminal: a.leaves,
+        wind: a.wind,
+        toward_camera: a.toward_camera,
+        noise_sigma: a.noise,
+        filming: crate::synth::Filming::chosen(a.as_filmed, a.shake, a.flicker, a.scenery),
+        video: a.video || a.as_filmed,
+    }
+}
+
+pub(super) fn scatter_options(a: &ScatterArgs) -> ScatterOptions {
+    let area = a.area.0;
+    ScatterOptions {
+        count: a.count,
+        area,
+        seed: a.seed,
+        spacing: a.spacing,
+        scale_jitter: a.scale_jitter,
+        strength_jitter: a.strength_jitter,
+        camera: a.camera.map_or(ScatterOptions::camera_for_area(area), |c| c.0),
+        lod_distances: a.lod_distances.clone(),
+        frames: a.frames,
+    }
 }
 
 pub(super) fn mask_options(a: &MaskFlags) -> MaskOptions {

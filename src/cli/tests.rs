@@ -5,6 +5,7 @@ use clap::{CommandFactory as _, Parser as _};
 
 use super::resolve::*;
 use super::*;
+use crate::author::scatter::ScatterOptions;
 use crate::footage::OpenOptions;
 use crate::pipeline::bind::BindOptions;
 use crate::render::frames::RenderOptions;

@@ -25,7 +25,12 @@ pub(super) fn float_bounds(values: &[f32], width: usize) -> (Vec<f32>, Vec<f32>)
 /// bitangent in `w` (+1 or -1): summed over the triangles around the vertex, weighted by their
 /// area in space. Where the UVs do not span the vertex's triangles, any unit vector across the
 /// normal.
-pub(super) fn vertex_tangents(points: &[[f32; 3]], normals: &[[f32; 3]], uvs: &[[f32; 2]], triangles: &[u32]) -> Vec<[f32; 4]> {
+pub(super) fn vertex_tangents(
+    points: &[[f32; 3]],
+    normals: &[[f32; 3]],
+    uvs: &[[f32; 2]],
+    triangles: &[u32],
+) -> Vec<[f32; 4]> {
     use nalgebra::Vector3;
     let v3 = |p: &[f32; 3]| Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
     let uv = |k: usize| [uvs[k][0] as f64, 1.0 - uvs[k][1] as f64];
@@ -89,7 +94,6 @@ pub(super) fn influences(w: &Weights, points: usize) -> (Vec<u8>, Vec<u8>) {
     }
     (joints, weights)
 }
-
 
 #[cfg(test)]
 mod tests {

@@ -26,8 +26,8 @@ use gltf::json::{Accessor, Animation, Buffer, Index, Node, Root, Scene, Skin};
 use nalgebra::Matrix4;
 
 use crate::error::{Error, Result};
-use crate::mesh::{AlphaMode, Model, OpacityTexture};
 use crate::mesh::gltf_attributes::{float_bounds, influences, trs, vertex_tangents};
+use crate::mesh::{AlphaMode, Model, OpacityTexture};
 use crate::model::weights::Weights;
 use crate::model::{Skeleton, Transform};
 

@@ -135,7 +135,14 @@ pub fn grow_plant(params: &PlantParams, rng: &mut impl Rng) -> Plant {
             ends.push_back(joints.len() - 1);
         }
     }
-    let rest = rest_world_from_joint(&joints);
+    let leaves = grow_leaves(&joints, params, rng);
+    Plant { joints, leaves }
+}
+
+/// The leaves of `joints`' terminal branches, `params.leaves_per_terminal` each: a cluster
+/// around each branch's outer end, each blade facing the camera within 35 degrees.
+fn grow_leaves(joints: &[PlantJoint], params: &PlantParams, rng: &mut impl Rng) -> Vec<Leaf> {
+    let rest = rest_world_from_joint(joints);
     let mut leaves = Vec::new();
     for (t, joint) in joints.iter().enumerate().filter(|(_, j)| j.terminal) {
         let world_from_branch = rest[t];
@@ -176,7 +183,7 @@ pub fn grow_plant(params: &PlantParams, rng: &mut impl Rng) -> Plant {
             });
         }
     }
-    Plant { joints, leaves }
+    leaves
 }
 
 /// Each joint's branch frame in world space at rest (no wind). Joints are stored parents first.
