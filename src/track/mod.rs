@@ -166,12 +166,7 @@ fn prepare(frame: &crate::footage::Frame, masker: &Masker, o: &TrackOptions) -> 
 pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Result<Tracks> {
     check(o)?;
     let info = clip.info().clone();
-    if info.frame_count < 2 {
-        return Err(Error::invalid(
-            "footage",
-            format!("the clip has {} frame; tracking needs at least 2", info.frame_count),
-        ));
-    }
+    check_frames(info.frame_count)?;
     let masker = Masker::fit(clip, background, &o.mask)?;
     let (w, h) = (info.width, info.height);
     let bar = crate::progress::bar(info.frame_count, "track");
@@ -182,52 +177,19 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     // Complete tracks, and partial ones tracked in at least this many frames, carry motion.
     let least = min_tracked_frames(info.frame_count);
     let followed = std::thread::scope(|scope| -> Result<Followed> {
-        scope.spawn(|| {
-            use rayon::prelude::*;
-            let mut frames = frames;
-            let batch = rayon::current_num_threads();
-            loop {
-                let chunk: Vec<Result<crate::footage::Frame>> = frames.by_ref().take(batch).collect();
-                if chunk.is_empty() {
-                    break;
-                }
-                let prepared: Vec<Result<Prepared>> =
-                    chunk.into_par_iter().map(|f| f.and_then(|f| prepare(&f, &masker, o))).collect();
-                for p in prepared {
-                    if sender.send(p).is_err() {
-                        return;
-                    }
-                }
-            }
-        });
+        scope.spawn(|| decode_ahead(frames, &sender, &masker, o));
         let mut prev = receiver.recv().map_err(|_| Error::invalid("footage", "the clip has no frames"))??;
         let foreground = prev.mask.iter().filter(|&&m| m != 0).count();
         plant_pixels += foreground;
         plant_extent.push(prev.extent);
-        let level = &prev.pyramid.levels[0];
         let spacing = DetectOptions {
             min_distance: CANDIDATE_SPACING * o.detect.min_distance,
             max_features: o.candidates_factor.max(1) * o.features,
             ..o.detect.clone()
         };
-        let prev_mask = &prev.mask;
-        let corners = good_features(&level.dx, &level.dy, &|x, y| prev_mask[y * w + x] != 0, &spacing);
-        let mut features = start_features(&corners, &prev.pyramid, info.frame_count, &o.step);
+        let mut features = plant_features(&prev, &spacing, w, info.frame_count, o);
         // Background corners, well clear of the plant, for the camera's motion.
-        let mut references = if let Some(may_be_plant) = &prev.may_be_plant {
-            // Where no plant pixel lies within the window and a margin: the background alone.
-            let near_plant = mask::dilate(may_be_plant, w, h, o.step.lk.half_window + 2);
-            let clear: Vec<bool> = near_plant.iter().map(|&m| m == 0).collect();
-            let spread = DetectOptions {
-                max_features: REFERENCES,
-                min_distance: 0.5 * o.detect.min_distance,
-                ..o.detect.clone()
-            };
-            let corners = good_features(&level.dx, &level.dy, &|x, y| clear[y * w + x], &spread);
-            start_features(&corners, &prev.pyramid, info.frame_count, &o.step)
-        } else {
-            Vec::new()
-        };
+        let mut references = background_references(&prev, (w, h), info.frame_count, o);
         bar.inc(1);
         let redetect_every = (info.frame_count / REDETECTIONS).max(1);
         let mut redetected = 0;
@@ -244,26 +206,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
             // Where features were lost, new ones, early enough to be followed over enough of
             // the clip to be used.
             if o.redetect && frame % redetect_every == 0 && frame + least <= info.frame_count {
-                let live: Vec<[f32; 2]> =
-                    features.iter().filter(|f| f.lost.is_none()).filter_map(|f| *f.positions.last()?).collect();
-                // Only while the features run short, as for re-anchoring: up to twice those asked.
-                let room = (2 * o.features).min(spacing.max_features).saturating_sub(live.len());
-                if room > 0 {
-                    let taken = occupied(&live, w, h, spacing.min_distance);
-                    let allowed = |x: usize, y: usize| next.mask[y * w + x] != 0 && !taken[y * w + x];
-                    let level = &next.pyramid.levels[0];
-                    let found = good_features(
-                        &level.dx,
-                        &level.dy,
-                        &allowed,
-                        &DetectOptions { max_features: room, ..spacing.clone() },
-                    );
-                    let first_id = features.iter().map(|f| f.id + 1).max().unwrap_or(0);
-                    let new =
-                        tracks::start_features_at(&found, &next.pyramid, info.frame_count, frame, first_id, &o.step);
-                    redetected += new.len();
-                    features.extend(new);
-                }
+                redetected += redetect(&mut features, &next, &spacing, (w, h), (frame, info.frame_count), o);
             }
             plant_pixels += next.mask.iter().filter(|&&m| m != 0).count();
             plant_extent.push(next.extent);
@@ -275,15 +218,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     })?;
     let Followed { features, references, foreground, redetected } = followed;
     let candidates = features.len() - redetected;
-    // The camera's motion, from the background corners, where it is measurable.
-    let reference_paths: Vec<Vec<Option<[f32; 2]>>> = references.into_iter().map(|f| f.positions).collect();
-    let estimate = camera::estimate(&reference_paths, info.frame_count, &camera::RansacOptions::default());
-    let plant_at_0: Vec<[f64; 2]> =
-        features.iter().filter(|f| f.is_complete()).map(|f| f.corner).map(|c| [c.x as f64, c.y as f64]).collect();
-    let camera_rms_px = estimate.as_ref().map_or(0.0, |e| camera::rms_motion(&e.motion, &plant_at_0));
-    let camera_references = estimate.as_ref().map_or(0, |e| e.median_inliers);
-    let camera =
-        estimate.filter(|e| camera_rms_px > CAMERA_FLOOR_PX.max(CAMERA_COHERENCE * e.residual_px)).map(|e| e.motion);
+    let (camera, camera_rms_px, camera_references) = camera_motion(references, &features, info.frame_count);
     let usable: Vec<&tracks::Feature> = features.iter().filter(|f| f.tracked_frames() >= least).collect();
     let paths: Vec<Vec<Option<[f32; 2]>>> =
         usable.iter().map(|f| stabilize_path(camera.as_deref(), &f.positions)).collect();
@@ -295,27 +230,12 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     if chosen.len() < 10 {
         return Err(too_few(chosen.len(), foreground, candidates, w * h));
     }
-    let mut losses = LossCounts::default();
-    for f in &features {
-        match f.lost {
-            Some((_, Loss::Match)) => losses.matching += 1,
-            Some((_, Loss::ForwardBackward)) => losses.forward_backward += 1,
-            Some((_, Loss::Residual)) => losses.residual += 1,
-            Some((_, Loss::Background)) => losses.background += 1,
-            None => {}
-        }
-    }
+    let losses = count_losses(&features);
     let complete = features.iter().filter(|f| f.is_complete()).count();
     let kept: Vec<Track> = features
         .into_iter()
         .filter(|f| o.keep_partial || chosen.binary_search(&f.id).is_ok())
-        .map(|f| Track {
-            id: f.id,
-            positions: f.positions,
-            lost: f.lost.map(|(frame, cause)| Lost { frame, cause }),
-            still: still_ids.binary_search(&f.id).is_ok(),
-            reanchored: f.reanchored,
-        })
+        .map(|f| to_track(f, &still_ids))
         .collect();
     Ok(Tracks {
         format: FORMAT.into(),
@@ -340,6 +260,139 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
         camera,
         features: kept,
     })
+}
+
+/// Decodes and prepares `frames` (grey pyramid, mask) a batch at a time, in parallel, ahead of
+/// the tracking loop, which takes them in order from `sender`'s channel.
+fn decode_ahead(
+    mut frames: impl Iterator<Item = Result<crate::footage::Frame>>,
+    sender: &std::sync::mpsc::SyncSender<Result<Prepared>>,
+    masker: &Masker,
+    o: &TrackOptions,
+) {
+    use rayon::prelude::*;
+    let batch = rayon::current_num_threads();
+    loop {
+        let chunk: Vec<Result<crate::footage::Frame>> = frames.by_ref().take(batch).collect();
+        if chunk.is_empty() {
+            break;
+        }
+        let prepared: Vec<Result<Prepared>> =
+            chunk.into_par_iter().map(|f| f.and_then(|f| prepare(&f, masker, o))).collect();
+        for p in prepared {
+            if sender.send(p).is_err() {
+                return;
+            }
+        }
+    }
+}
+
+/// Background corners of the first frame `first`, well clear of the plant, to measure the
+/// camera's motion by; none where the camera is not stabilised.
+fn background_references(first: &Prepared, (w, h): (usize, usize), frames: usize, o: &TrackOptions) -> Vec<Feature> {
+    let Some(may_be_plant) = &first.may_be_plant else { return Vec::new() };
+    let level = &first.pyramid.levels[0];
+    // Where no plant pixel lies within the window and a margin: the background alone.
+    let near_plant = mask::dilate(may_be_plant, w, h, o.step.lk.half_window + 2);
+    let clear: Vec<bool> = near_plant.iter().map(|&m| m == 0).collect();
+    let spread =
+        DetectOptions { max_features: REFERENCES, min_distance: 0.5 * o.detect.min_distance, ..o.detect.clone() };
+    let corners = good_features(&level.dx, &level.dy, &|x, y| clear[y * w + x], &spread);
+    start_features(&corners, &first.pyramid, frames, &o.step)
+}
+
+/// New features on the plant of `next` (at `frame` of `frames`) where features were lost, while
+/// they run short (as for re-anchoring: up to twice those asked for), spaced by `spacing` from
+/// the live ones: how many were added to `features`.
+fn redetect(
+    features: &mut Vec<Feature>,
+    next: &Prepared,
+    spacing: &DetectOptions,
+    (w, h): (usize, usize),
+    (frame, frames): (usize, usize),
+    o: &TrackOptions,
+) -> usize {
+    let live: Vec<[f32; 2]> =
+        features.iter().filter(|f| f.lost.is_none()).filter_map(|f| *f.positions.last()?).collect();
+    let room = (2 * o.features).min(spacing.max_features).saturating_sub(live.len());
+    if room == 0 {
+        return 0;
+    }
+    let taken = occupied(&live, w, h, spacing.min_distance);
+    let allowed = |x: usize, y: usize| next.mask[y * w + x] != 0 && !taken[y * w + x];
+    let level = &next.pyramid.levels[0];
+    let found = good_features(&level.dx, &level.dy, &allowed, &DetectOptions { max_features: room, ..spacing.clone() });
+    let first_id = features.iter().map(|f| f.id + 1).max().unwrap_or(0);
+    let new = tracks::start_features_at(&found, &next.pyramid, frames, frame, first_id, &o.step);
+    let added = new.len();
+    features.extend(new);
+    added
+}
+
+/// The camera's motion per frame from the background corners `references`, where it is
+/// measurable and moves the plant's complete `features` more than its own noise; how far it
+/// moves them (RMS pixels); how many corners carried it (the median of RANSAC's inliers).
+fn camera_motion(
+    references: Vec<Feature>,
+    features: &[Feature],
+    frames: usize,
+) -> (Option<Vec<crate::similarity::Similarity>>, f64, usize) {
+    let reference_paths: Vec<Vec<Option<[f32; 2]>>> = references.into_iter().map(|f| f.positions).collect();
+    let estimate = camera::estimate(&reference_paths, frames, &camera::RansacOptions::default());
+    let plant_at_0: Vec<[f64; 2]> =
+        features.iter().filter(|f| f.is_complete()).map(|f| f.corner).map(|c| [c.x as f64, c.y as f64]).collect();
+    let rms_px = estimate.as_ref().map_or(0.0, |e| camera::rms_motion(&e.motion, &plant_at_0));
+    let references = estimate.as_ref().map_or(0, |e| e.median_inliers);
+    let motion = estimate.filter(|e| rms_px > CAMERA_FLOOR_PX.max(CAMERA_COHERENCE * e.residual_px)).map(|e| e.motion);
+    (motion, rms_px, references)
+}
+
+/// The corners of the first frame `first`'s plant, `spacing` apart, as features to follow.
+fn plant_features(
+    first: &Prepared,
+    spacing: &DetectOptions,
+    w: usize,
+    frames: usize,
+    o: &TrackOptions,
+) -> Vec<Feature> {
+    let level = &first.pyramid.levels[0];
+    let corners = good_features(&level.dx, &level.dy, &|x, y| first.mask[y * w + x] != 0, spacing);
+    start_features(&corners, &first.pyramid, frames, &o.step)
+}
+
+/// Refuses a clip of fewer than 2 frames.
+fn check_frames(frames: usize) -> Result<()> {
+    match frames {
+        0 | 1 => Err(Error::invalid("footage", format!("the clip has {frames} frame; tracking needs at least 2"))),
+        _ => Ok(()),
+    }
+}
+
+/// A followed feature as `tracks.json` holds it (`still_ids`, sorted: the still features).
+fn to_track(f: Feature, still_ids: &[usize]) -> Track {
+    let still = still_ids.binary_search(&f.id).is_ok();
+    Track {
+        id: f.id,
+        positions: f.positions,
+        lost: f.lost.map(|(frame, cause)| Lost { frame, cause }),
+        still,
+        reanchored: f.reanchored,
+    }
+}
+
+/// How many of `features` were lost, by cause.
+fn count_losses(features: &[Feature]) -> LossCounts {
+    let mut losses = LossCounts::default();
+    for f in features {
+        match f.lost {
+            Some((_, Loss::Match)) => losses.matching += 1,
+            Some((_, Loss::ForwardBackward)) => losses.forward_backward += 1,
+            Some((_, Loss::Residual)) => losses.residual += 1,
+            Some((_, Loss::Background)) => losses.background += 1,
+            None => {}
+        }
+    }
+    losses
 }
 
 /// What the frame-by-frame loop followed: the plant's candidates and the background's.
