@@ -156,6 +156,31 @@ pub fn read_gltf(path: &Path) -> Result<Model> {
     guarded(path, || read_gltf_bytes(&bytes, path))
 }
 
+/// A primitive's material as the model holds it, its images read from `buffers` or beside the
+/// file.
+fn read_material(material: &gltf::Material, buffers: &[Vec<u8>], folder: &Path, path: &Path) -> Result<Material> {
+    let pbr = material.pbr_metallic_roughness();
+    let [r, g, b, a] = pbr.base_color_factor();
+    let texture = pbr.base_color_texture().map(|t| image_of(&t.texture(), buffers, folder, path)).transpose()?;
+    let normal_texture =
+        material.normal_texture().map(|t| image_of(&t.texture(), buffers, folder, path)).transpose()?;
+    Ok(Material {
+        name: material.name().map_or_else(|| format!("material{}", material.index().unwrap_or(0)), str::to_string),
+        // glTF's opacity is the base-colour factor's alpha times its texture's.
+        opacity_texture: texture.as_ref().map(|_| OpacityTexture::BaseColorAlpha),
+        base_color: [r, g, b],
+        base_color_texture: texture,
+        opacity: a,
+        alpha_mode: match material.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+            gltf::material::AlphaMode::Mask => AlphaMode::Mask { cutoff: material.alpha_cutoff().unwrap_or(0.5) },
+            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+        },
+        double_sided: material.double_sided(),
+        normal_texture,
+    })
+}
+
 fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
     let document = gltf::Gltf::from_slice(bytes)
         .map_err(|e| Error::invalid(path.display(), format!("not a valid glTF file: {e}")))?;
@@ -227,11 +252,7 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
                 Some(i) => i.into_u32().collect(),
                 None => (0..points.len() as u32).collect(),
             };
-            let [r, g, b, a] = pbr.base_color_factor();
-            let texture =
-                pbr.base_color_texture().map(|t| image_of(&t.texture(), &buffers, folder, path)).transpose()?;
-            let normal_texture =
-                material.normal_texture().map(|t| image_of(&t.texture(), &buffers, folder, path)).transpose()?;
+            let material = read_material(&material, &buffers, folder, path)?;
             let name = match (node.name(), mesh.name()) {
                 (_, Some(m)) if mesh.primitives().len() == 1 => m.to_string(),
                 (_, Some(m)) => format!("{m}_{k}"),
@@ -247,25 +268,7 @@ fn read_gltf_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
                 uvs,
                 rigid_pieces: None,
                 parent: above,
-                material: Some(Material {
-                    name: material
-                        .name()
-                        .map_or_else(|| format!("material{}", material.index().unwrap_or(0)), str::to_string),
-                    // glTF's opacity is the base-colour factor's alpha times its texture's.
-                    opacity_texture: texture.as_ref().map(|_| OpacityTexture::BaseColorAlpha),
-                    base_color: [r, g, b],
-                    base_color_texture: texture,
-                    opacity: a,
-                    alpha_mode: match material.alpha_mode() {
-                        gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
-                        gltf::material::AlphaMode::Mask => {
-                            AlphaMode::Mask { cutoff: material.alpha_cutoff().unwrap_or(0.5) }
-                        }
-                        gltf::material::AlphaMode::Blend => AlphaMode::Blend,
-                    },
-                    double_sided: material.double_sided(),
-                    normal_texture,
-                }),
+                material: Some(material),
             });
         }
     }

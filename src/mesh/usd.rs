@@ -95,16 +95,16 @@ pub(crate) struct MeshPoints {
 
 /// [`read_mesh_prim`], keeping each point's authored point: what reads a bound plant's
 /// meshes with their weights.
-pub(crate) fn read_mesh_points(
-    stage: &Stage,
-    prim: &str,
-    space: impl FnOnce() -> Result<Matrix4<f64>>,
-    path: &Path,
-) -> Result<Option<MeshPoints>> {
-    let Some(mesh) = UsdMesh::get(stage, prim).map_err(|e| bad(path, format!("{prim}: {e}")))? else {
-        return Ok(None);
-    };
-    let m = &space()?;
+/// A mesh prim's points and polygons, as authored.
+struct Topology {
+    points: Vec<[f32; 3]>,
+    counts: Vec<i32>,
+    indices: Vec<i32>,
+}
+
+/// A mesh prim's points, face vertex counts and indices, checked: every polygon of 3 corners or
+/// more, every index a point, as many indices as corners.
+fn read_topology(mesh: &UsdMesh, prim: &str, path: &Path) -> Result<Topology> {
     let wrap = |e: anyhow::Error| bad(path, format!("{prim}: {e}"));
     let points: Vec<[f32; 3]> = mesh.points_attr().get().map_err(wrap)?.unwrap_or_default();
     let ints = |attr: openusd::usd::Attribute| -> Result<Vec<i32>> {
@@ -123,6 +123,20 @@ pub(crate) fn read_mesh_points(
     if corners != indices.len() {
         return Err(bad(path, format!("{prim}: {corners} corners but {} indices", indices.len())));
     }
+    Ok(Topology { points, counts, indices })
+}
+
+pub(crate) fn read_mesh_points(
+    stage: &Stage,
+    prim: &str,
+    space: impl FnOnce() -> Result<Matrix4<f64>>,
+    path: &Path,
+) -> Result<Option<MeshPoints>> {
+    let Some(mesh) = UsdMesh::get(stage, prim).map_err(|e| bad(path, format!("{prim}: {e}")))? else {
+        return Ok(None);
+    };
+    let m = &space()?;
+    let Topology { points, counts, indices } = read_topology(&mesh, prim, path)?;
     let normal_m = normal_matrix(m);
     let interpolation = |attr: &openusd::usd::Attribute| -> Option<String> {
         attr.get_metadata::<openusd::tf::Token>("interpolation").ok().flatten().map(|t| t.as_str().to_string())
@@ -210,6 +224,30 @@ pub(crate) fn read_mesh_points(
 /// every instance of it, each instance a rigid piece of its own. An instance's transform is
 /// USD's: the instancer's own, then the instance's translation, orientation and scale, then the
 /// prototype root's own transform.
+/// Appends `shape` moved by `t` to `mesh` as instance `instance`: a rigid piece of its own.
+fn add_instance(mesh: &mut Mesh, shape: &Mesh, t: &Matrix4<f64>, instance: u32) {
+    let normal_t = normal_matrix(t);
+    let base = mesh.points.len() as u32;
+    for p in &shape.points {
+        let q = t * Vector4::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]), 1.0);
+        mesh.points.push([q.x as f32, q.y as f32, q.z as f32]);
+    }
+    if let (Some(out), Some(ns)) = (mesh.normals.as_mut(), &shape.normals) {
+        for v in ns {
+            let w = normal_t * Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
+            let w = w.try_normalize(0.0).unwrap_or(w);
+            out.push([w.x as f32, w.y as f32, w.z as f32]);
+        }
+    }
+    if let (Some(out), Some(uvs)) = (mesh.uvs.as_mut(), &shape.uvs) {
+        out.extend(uvs);
+    }
+    mesh.face_vertex_counts.extend(&shape.face_vertex_counts);
+    mesh.face_vertex_indices.extend(shape.face_vertex_indices.iter().map(|v| v + base));
+    let piece = mesh.rigid_pieces.as_mut().expect("an instanced mesh has its pieces");
+    piece.extend(std::iter::repeat_n(instance, shape.points.len()));
+}
+
 fn expand_instancer(stage: &Stage, instancer: &str, prims: &[String], path: &Path) -> Result<Vec<Mesh>> {
     let wrap = |e: anyhow::Error| bad(path, format!("{instancer}: {e}"));
     let Some(pi) = PointInstancer::get(stage, instancer).map_err(wrap)? else { return Ok(Vec::new()) };
@@ -292,26 +330,7 @@ fn expand_instancer(stage: &Stage, instancer: &str, prims: &[String], path: &Pat
                     * Matrix4::new_translation(&Vector3::new(px, py, pz))
                     * orientations[i].to_homogeneous()
                     * Matrix4::new_nonuniform_scaling(&Vector3::new(sx, sy, sz));
-                let normal_t = normal_matrix(&t);
-                let base = mesh.points.len() as u32;
-                for p in &shape.points {
-                    let q = t * Vector4::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]), 1.0);
-                    mesh.points.push([q.x as f32, q.y as f32, q.z as f32]);
-                }
-                if let (Some(out), Some(ns)) = (mesh.normals.as_mut(), &shape.normals) {
-                    for v in ns {
-                        let w = normal_t * Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
-                        let w = w.try_normalize(0.0).unwrap_or(w);
-                        out.push([w.x as f32, w.y as f32, w.z as f32]);
-                    }
-                }
-                if let (Some(out), Some(uvs)) = (mesh.uvs.as_mut(), &shape.uvs) {
-                    out.extend(uvs);
-                }
-                mesh.face_vertex_counts.extend(&shape.face_vertex_counts);
-                mesh.face_vertex_indices.extend(shape.face_vertex_indices.iter().map(|v| v + base));
-                let piece = mesh.rigid_pieces.as_mut().expect("set");
-                piece.extend(std::iter::repeat_n(i as u32, shape.points.len()));
+                add_instance(&mut mesh, &shape, &t, i as u32);
             }
             if !mesh.points.is_empty() {
                 out.push(mesh);

@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::render::asset::RenderAsset;
 use crate::render::backend::Backend;
 use crate::render::renderer::{check_renderer, render_scene};
-use crate::render::scene::{CameraMove, Scene, SceneMesh, camera_for};
+use crate::render::scene::{Camera, CameraMove, Look, Scene, SceneMesh, camera_for};
 
 /// The frames to render: `A-B` or `A-BxN` (every Nth), in time codes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -125,6 +125,31 @@ fn preview_of(w: usize, h: usize, px: &[[f32; 4]]) -> image::RgbImage {
     })
 }
 
+/// The neutral scene of clip frame `frame` of `asset`: its meshes deformed there, each with its
+/// look, seen by `camera`, under windcap's sun and sky, at `spp` samples per pixel.
+fn frame_scene(asset: &RenderAsset, frame: usize, camera: Camera, looks: &[Look], spp: usize) -> Scene {
+    let meshes = asset
+        .meshes()
+        .zip(asset.deform(frame))
+        .zip(looks)
+        .map(|((m, p), look)| SceneMesh {
+            name: m.mesh.name.clone(),
+            points: p,
+            triangles: m.triangles.clone(),
+            uvs: m.mesh.uvs.clone(),
+            look: look.clone(),
+        })
+        .collect();
+    Scene {
+        camera,
+        sun_direction: Vector3::new(0.4, 1.0, 0.6).normalize(),
+        sun_irradiance: 2.5,
+        sky_radiance: 0.6,
+        spp: spp.max(1),
+        meshes,
+    }
+}
+
 /// Renders `asset` into `out`.
 pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Result<RenderReport> {
     check_renderer(o.renderer.renderer())?;
@@ -174,26 +199,8 @@ pub fn render_batch(asset: &RenderAsset, o: &RenderOptions, out: &Path) -> Resul
                     }
                     let started = std::time::Instant::now();
                     let frame = (code - start) as usize;
-                    let points = asset.deform(frame);
-                    let scene = Scene {
-                        camera: camera_for(o.camera, lo, hi, k, codes.len(), o.width, o.height),
-                        sun_direction: Vector3::new(0.4, 1.0, 0.6).normalize(),
-                        sun_irradiance: 2.5,
-                        sky_radiance: 0.6,
-                        spp: o.spp.max(1),
-                        meshes: asset
-                            .meshes()
-                            .zip(points)
-                            .zip(&looks)
-                            .map(|((m, p), look)| SceneMesh {
-                                name: m.mesh.name.clone(),
-                                points: p,
-                                triangles: m.triangles.clone(),
-                                uvs: m.mesh.uvs.clone(),
-                                look: look.clone(),
-                            })
-                            .collect(),
-                    };
+                    let camera = camera_for(o.camera, lo, hi, k, codes.len(), o.width, o.height);
+                    let scene = frame_scene(asset, frame, camera, &looks, o.spp);
                     let dir: PathBuf = out.join("scenes").join(format!("{code:04}"));
                     crate::output::create_dir(&dir)?;
                     let (exr, renderer_s) = render_scene(

@@ -202,27 +202,10 @@ pub fn build_skeleton(
     let paths: Vec<Vec<Vector2<f64>>> =
         tracked.iter().map(|p| p.iter().map(|q| q.unwrap_or_else(Vector2::zeros)).collect()).collect();
     let (base_px, units_per_pixel) = base_and_units_per_pixel(tracks, o)?;
-    let mut ellipses = vec![vec![None; frames]; nodes.len()];
-    for (i, node) in nodes.iter().enumerate() {
-        if let NodeKind::Terminal { features, .. } = &node.kind {
-            for (t, e) in ellipses[i].iter_mut().enumerate() {
-                *e = Some(ellipse(features.iter().map(|&f| paths[f][t])));
-            }
-        }
-    }
+    let ellipses = terminal_ellipses(&nodes, &paths, frames);
     let depth = match o.depth {
         Depth::Plane => None,
-        Depth::Auto => {
-            let mut d = vec![0.0; nodes.len() * frames];
-            let global: Vec<Ellipse> = (0..frames).map(|t| ellipse(paths.iter().map(|p| p[t]))).collect();
-            for (node, side) in sides(&terminals(&nodes)) {
-                for t in 0..frames {
-                    let c = ellipses[node][t].expect("terminal").centre;
-                    d[node * frames + t] = side * ellipsoid_depth(&global[t], &c);
-                }
-            }
-            Some(d)
-        }
+        Depth::Auto => Some(ellipse_depths(&nodes, &ellipses, &paths, frames)),
     };
     let base = Vector3::new(base_px[0], base_px[1], 0.0);
     let mut image = initial_positions(&nodes, &ellipses, depth.as_deref(), base, frames);
@@ -240,17 +223,7 @@ pub fn build_skeleton(
         Rig::Paper => {
             let world: Vec<Vec<Vector3<f64>>> = image.iter().map(|path| path.iter().map(to_scene).collect()).collect();
             let animation = animate(&nodes, named, &world, &o.plane_edits)?;
-            // The replica's points move with their group onto its tip joint.
-            let shift: Vec<Vector3<f64>> = (0..nodes.len())
-                .map(|i| {
-                    match (0..animation.joints.len())
-                        .position(|k| animation.joints[k].kind == JointKind::Tip && animation.nodes[k] == i)
-                    {
-                        Some(tip) => animation.world[0][tip].translation - world[i][0],
-                        None => Vector3::zeros(),
-                    }
-                })
-                .collect();
+            let shift = tip_shifts(&animation, &world, nodes.len());
             (animation, image, shift, vec![0.0; paths.len()])
         }
         Rig::Fitted => {
@@ -305,6 +278,53 @@ pub fn build_skeleton(
         animation,
         replica,
     })
+}
+
+/// Each terminal node's 95% ellipse of its features at every frame (`None` for other nodes).
+fn terminal_ellipses(nodes: &[Node], paths: &[Vec<Vector2<f64>>], frames: usize) -> Vec<Vec<Option<Ellipse>>> {
+    let mut ellipses = vec![vec![None; frames]; nodes.len()];
+    for (i, node) in nodes.iter().enumerate() {
+        if let NodeKind::Terminal { features, .. } = &node.kind {
+            for (t, e) in ellipses[i].iter_mut().enumerate() {
+                *e = Some(ellipse(features.iter().map(|&f| paths[f][t])));
+            }
+        }
+    }
+    ellipses
+}
+
+/// Each terminal node's depth at every frame (`node * frames + t`), from where its ellipse's
+/// centre lies on the ellipsoid of all the features, on its side of the plant (0 for others).
+fn ellipse_depths(
+    nodes: &[Node],
+    ellipses: &[Vec<Option<Ellipse>>],
+    paths: &[Vec<Vector2<f64>>],
+    frames: usize,
+) -> Vec<f64> {
+    let mut d = vec![0.0; nodes.len() * frames];
+    let global: Vec<Ellipse> = (0..frames).map(|t| ellipse(paths.iter().map(|p| p[t]))).collect();
+    for (node, side) in sides(&terminals(nodes)) {
+        for t in 0..frames {
+            let c = ellipses[node][t].expect("terminal").centre;
+            d[node * frames + t] = side * ellipsoid_depth(&global[t], &c);
+        }
+    }
+    d
+}
+
+/// How far each node's replica points move onto its tip joint at the first frame (the paper's
+/// rig: the points move with their group), from the node's position `world[node][0]`.
+fn tip_shifts(animation: &Animation, world: &[Vec<Vector3<f64>>], nodes: usize) -> Vec<Vector3<f64>> {
+    (0..nodes)
+        .map(|i| {
+            match (0..animation.joints.len())
+                .position(|k| animation.joints[k].kind == JointKind::Tip && animation.nodes[k] == i)
+            {
+                Some(tip) => animation.world[0][tip].translation - world[i][0],
+                None => Vector3::zeros(),
+            }
+        })
+        .collect()
 }
 
 /// The summed standard deviation over the clip of the branch lengths of the fit (before the

@@ -22,3 +22,13 @@ def test_tests_are_left_out_of_the_code():
 def test_no_module_cycle_and_no_stage_imports_a_later_one():
     found = [p for p in check_layers.problems() if p.startswith(("cycle", "layer"))]
     assert found == []
+
+
+def test_no_file_over_450_lines_and_no_function_over_100():
+    found = [p for p in check_layers.problems() if p.startswith("size")]
+    assert found == []
+
+
+def test_the_checker_measures_a_function_by_its_braces():
+    code = ["fn short() {", "    let a = 1;", "}", "pub(crate) fn long() {"] + ["    x();"] * 100 + ["}"]
+    assert check_layers.long_functions(code) == [("long", 4, 102)]
