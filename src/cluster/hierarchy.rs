@@ -203,16 +203,16 @@ pub fn cluster_features(features: &Features, o: &ClusterOptions) -> Result<Hiera
         0.5 * (below + above)
     };
     let (groups, reason) = match o.cut {
-        Cut::Groups(k) => (k, format!("{k} groups asked for (--groups)")),
+        Cut::Groups(k) => (k, format!("{k} groups, as asked")),
         Cut::Height(h) => {
             let labels = cut_at_height(&merges, n, h)?;
             let k = labels.iter().max().map_or(0, |m| m + 1);
-            (k, format!("cut at height {h} (--cut-height)"))
+            (k, format!("cut at height {h}, as asked"))
         }
         Cut::Auto { .. } if let Some((k, rise)) = counted => {
             let split = crate::cluster::subspace::SPLIT_CUT;
             let why = if rise.is_nan() {
-                format!("the most allowed (--max-groups); no split raised the normalised cut by more than {split}")
+                format!("the most allowed; no split raised the normalised cut by more than {split}")
             } else {
                 format!("one group more would raise the subspace affinity's normalised cut by {rise:.3} (over {split})")
             };

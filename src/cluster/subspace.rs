@@ -38,7 +38,7 @@ use crate::cluster::cut::cut_into_groups;
 use crate::cluster::distance::Paths;
 use crate::cluster::linkage::{Linkage, Merge, compute_linkage};
 use crate::cluster::linkage::{condensed_len, condensed_row};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, option_ref};
 use crate::numeric::median;
 
 /// The self-expression's ridge.
@@ -77,7 +77,7 @@ pub fn count_and_embed(paths: &Paths, rigid: &[f64], min: usize, max: usize) -> 
     let n = paths.x.first().map_or(0, Vec::len);
     let (min, max) = (min.max(1).min(n), max.min(n));
     if min > max {
-        return Err(Error::option("max_groups", format!("{max} is fewer than --min-groups {min}")));
+        return Err(Error::option("max_groups", format!("{max} is fewer than {} {min}", option_ref("min_groups"))));
     }
     let affinities = Affinities::new(paths, rigid, max)?;
     let mut embedded = affinities.embed(min)?;

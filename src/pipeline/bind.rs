@@ -136,10 +136,7 @@ impl Summary for BindSummary {
             "influences": self.influences,
             "joints": self.joints,
             "levels_of_detail": self.levels,
-            "retarget": match self.retarget {
-                Retarget::Structure => "structure",
-                Retarget::Capture => "capture",
-            },
+            "retarget": self.retarget,
             "branches": self.branches,
             "leaves": self.leaves,
             "wholeness": self.wholeness,

@@ -20,8 +20,9 @@ use crate::model::{Joint, JointKind, Skeleton, Transform};
 use crate::plant::PlantGraph;
 use crate::skin::weights::Weights;
 
-/// Which skeleton a plant is bound to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Which skeleton a plant is bound to (as `bind --json` names it: `structure`, `capture`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Retarget {
     /// The plant's own branches, each driven by a captured joint (this module).
     Structure,
