@@ -35,14 +35,6 @@ impl<const N: usize> Bounds<N> {
         self.hi = std::array::from_fn(|c| self.hi[c].max(p[c]));
     }
 
-    /// Grows the box to hold `other`.
-    pub fn union(&mut self, other: &Self) {
-        if !other.is_empty() {
-            self.add(other.lo);
-            self.add(other.hi);
-        }
-    }
-
     /// Whether no point was added.
     pub fn is_empty(&self) -> bool {
         N == 0 || self.lo[0] > self.hi[0]
@@ -73,8 +65,7 @@ mod tests {
         assert_eq!(b.corners(), Some(([-1.0, -2.0, 0.0], [1.0, 5.0, 3.0])));
         assert_eq!(empty.corners(), None);
         let mut u = Bounds::of([[9.0, 9.0, 9.0]]);
-        u.union(&b);
-        u.union(&empty);
+        u.add([-1.0, -2.0, 0.0]);
         assert_eq!(u, Bounds { lo: [-1.0, -2.0, 0.0], hi: [9.0, 9.0, 9.0] });
     }
 

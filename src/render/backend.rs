@@ -72,3 +72,22 @@ impl Backend {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn windcaps_own_templates_hold_every_placeholder_their_renderer_fills() {
+        let scenes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        for (kind, file) in [(RendererKind::Mitsuba, "mitsuba.xml"), (RendererKind::PovRay, "povray.pov")] {
+            let backend = Backend::default_for(kind);
+            assert_eq!(backend.kind(), kind);
+            assert_eq!(backend.renderer().placeholders(), kind.placeholders());
+            let template = SceneTemplate::read(&scenes.join(file), kind.placeholders()).unwrap();
+            assert!(template.text.contains("{{origin}}"), "{file}");
+        }
+        assert_eq!(Backend::default().renderer().name(), "povray");
+        assert_eq!(Backend::default_for(RendererKind::Mitsuba).renderer().name(), "mitsuba");
+    }
+}
