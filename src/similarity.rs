@@ -93,15 +93,15 @@ pub fn residuals_from_first(
     at: impl Fn(usize, usize) -> Option<[f64; 2]>,
     mut each: impl FnMut(usize, &[usize], &[f64]),
 ) {
-    let start: Vec<usize> = (0..count).filter(|&k| at(0, k).is_some()).collect();
+    let start: Vec<(usize, [f64; 2])> = (0..count).filter_map(|k| at(0, k).map(|p| (k, p))).collect();
     let (mut here, mut from, mut to, mut errors) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for t in 0..frames {
         here.clear();
         from.clear();
         to.clear();
         errors.clear();
-        for &k in &start {
-            if let (Some(p), Some(q)) = (at(0, k), at(t, k)) {
+        for &(k, p) in &start {
+            if let Some(q) = at(t, k) {
                 here.push(k);
                 from.push(p);
                 to.push(q);
