@@ -1,7 +1,8 @@
 //! Farm jobs: every Slurm script windcap writes, from typed job descriptions.
 //!
 //! A farm task is a windcap command: an [`Invocation`] is its program and words (paths kept as
-//! paths until the script is written, the array task's index as its own word), a [`SlurmJob`]
+//! paths until the script is written, options named by the library's field and spelled as flags
+//! by the command line's own table, [`Flags`], the array task's index as its own word), a [`SlurmJob`]
 //! one script (`#SBATCH` header, the folder its log goes to, the command), and [`write_submit`]
 //! the script that submits a chain of jobs, each after the one before. The render's chunks
 //! (`render::farm`) and the batch's stages (`pipeline::batch`) both describe their jobs here;
@@ -18,13 +19,21 @@ enum Word {
     Text(String),
     /// Made absolute when the script is written: a task runs in whatever folder Slurm gives it.
     Path(PathBuf),
+    /// The flag of a library option, by its field's name.
+    Option(String),
     /// The array task's index, `$SLURM_ARRAY_TASK_ID`.
     TaskIndex,
 }
 
-/// A command line of a farm task: the program and its words.
+/// How the command line spells the library's options: the flag of the option `field` of the
+/// subcommand `subcommand`. The command line owns this table (`cli::flag_in`); the library names
+/// options by their field alone.
+pub type Flags = fn(subcommand: &str, field: &str) -> String;
+
+/// A command line of a farm task: the program, its subcommand and its words.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Invocation {
+    subcommand: String,
     words: Vec<Word>,
 }
 
@@ -33,7 +42,7 @@ impl Invocation {
     pub fn windcap(subcommand: &str) -> Result<Self> {
         let exe =
             std::env::current_exe().map_err(|e| Error::io(Path::new("windcap"), "find the running program", e))?;
-        Ok(Self { words: vec![Word::Path(exe), Word::Text(subcommand.into())] })
+        Ok(Self { subcommand: subcommand.into(), words: vec![Word::Path(exe), Word::Text(subcommand.into())] })
     }
 
     /// A word as it is (a flag, a number, a name).
@@ -56,30 +65,55 @@ impl Invocation {
         }
     }
 
-    /// `flag value`.
-    pub fn flag(self, flag: &str, value: impl std::fmt::Display) -> Self {
-        self.arg(flag).arg(value.to_string())
+    /// The flag of the library option `field` (a switch, or a flag whose value follows).
+    pub fn option(mut self, field: &str) -> Self {
+        self.words.push(Word::Option(field.into()));
+        self
     }
 
-    /// `flag` followed by the array task's index.
-    pub fn task_index(mut self, flag: &str) -> Self {
-        self.words.push(Word::Text(flag.into()));
+    /// The option `field` and its value.
+    pub fn flag(self, field: &str, value: impl std::fmt::Display) -> Self {
+        self.option(field).arg(value.to_string())
+    }
+
+    /// The option `field` and its path.
+    pub fn flag_path(self, field: &str, path: &Path) -> Self {
+        self.option(field).path(path)
+    }
+
+    /// The option `field` followed by the array task's index.
+    pub fn task_index(mut self, field: &str) -> Self {
+        self.words.push(Word::Option(field.into()));
         self.words.push(Word::TaskIndex);
         self
     }
 
-    /// The command as one line of a bash script.
-    fn shell(&self) -> Result<String> {
-        let words: Vec<String> = self
-            .words
+    /// The words as a program receives them, the array task's index as `index`, paths made
+    /// absolute and options spelled by `flags`.
+    pub fn words(&self, flags: Flags, index: &str) -> Result<Vec<String>> {
+        self.words
             .iter()
-            .map(|w| match w {
-                Word::Text(t) => quote(t, Path::new(t)),
-                Word::Path(p) => {
-                    let p = absolute(p)?;
-                    quote(utf8(&p)?, &p)
-                }
-                Word::TaskIndex => Ok("\"${SLURM_ARRAY_TASK_ID:?run as a Slurm array task}\"".into()),
+            .map(|w| {
+                Ok(match w {
+                    Word::Text(t) => t.clone(),
+                    Word::Path(p) => utf8(&absolute(p)?)?.to_string(),
+                    Word::Option(field) => flags(&self.subcommand, field),
+                    Word::TaskIndex => index.to_string(),
+                })
+            })
+            .collect()
+    }
+
+    /// The command as one line of a bash script.
+    fn shell(&self, flags: Flags) -> Result<String> {
+        let index = "${SLURM_ARRAY_TASK_ID:?run as a Slurm array task}";
+        let words: Vec<String> = self
+            .words(flags, index)?
+            .iter()
+            .zip(&self.words)
+            .map(|(text, w)| match w {
+                Word::TaskIndex => Ok(format!("\"{text}\"")),
+                _ => quote(text, Path::new(text)),
             })
             .collect::<Result<_>>()?;
         Ok(words.join(" "))
@@ -117,8 +151,8 @@ pub struct SlurmJob {
     pub command: Invocation,
 }
 
-/// Writes `job` as the executable script `path`.
-pub fn write_job(path: &Path, job: &SlurmJob) -> Result<()> {
+/// Writes `job` as the executable script `path`, its options spelled by `flags`.
+pub fn write_job(path: &Path, job: &SlurmJob, flags: Flags) -> Result<()> {
     let log = absolute(&job.log)?;
     if let Some(dir) = log.parent() {
         crate::output::create_dir(dir)?;
@@ -129,7 +163,7 @@ pub fn write_job(path: &Path, job: &SlurmJob) -> Result<()> {
         let _ = writeln!(text, "#SBATCH --array=0-{}", n.saturating_sub(1));
     }
     let _ = writeln!(text, "#SBATCH --output={}", utf8(&log)?);
-    let _ = writeln!(text, "set -euo pipefail\nexec {}", job.command.shell()?);
+    let _ = writeln!(text, "set -euo pipefail\nexec {}", job.command.shell(flags)?);
     write_executable(path, &text)
 }
 
@@ -191,29 +225,41 @@ fn write_executable(path: &Path, text: &str) -> Result<()> {
 mod tests {
     use super::*;
 
+    fn invocation(words: Vec<Word>) -> Invocation {
+        Invocation { subcommand: "render".into(), words }
+    }
+
+    fn dashed(subcommand: &str, field: &str) -> String {
+        format!("--{subcommand}-{}", field.replace('_', "-"))
+    }
+
     #[test]
     fn words_are_quoted_only_where_a_shell_needs_it() {
-        let i = Invocation { words: vec![Word::Text("render".into())] }
+        let i = invocation(vec![Word::Text("render".into())])
             .path(Path::new("/a b/it's.usda"))
-            .flag("--frames", "1001-1010x2")
-            .task_index("--chunk-index");
+            .flag("frames", "1001-1010x2")
+            .task_index("chunk_index");
         assert_eq!(
-            i.shell().unwrap(),
-            "render \"/a b/it's.usda\" --frames 1001-1010x2 --chunk-index \"${SLURM_ARRAY_TASK_ID:?run as a Slurm array task}\""
+            i.shell(dashed).unwrap(),
+            "render \"/a b/it's.usda\" --render-frames 1001-1010x2 --render-chunk-index \"${SLURM_ARRAY_TASK_ID:?run as a Slurm array task}\""
+        );
+        assert_eq!(
+            i.words(dashed, "7").unwrap(),
+            ["render", "/a b/it's.usda", "--render-frames", "1001-1010x2", "--render-chunk-index", "7"]
         );
         // What a shell would expand stays as it is.
-        let dollar = Invocation { words: vec![Word::Text("$HOME`x`".into())] };
-        let line = dollar.shell().unwrap();
+        let dollar = invocation(vec![Word::Text("$HOME`x`".into())]);
+        let line = dollar.shell(dashed).unwrap();
         let echoed = std::process::Command::new("bash").arg("-c").arg(format!("printf %s {line}")).output().unwrap();
         assert_eq!(String::from_utf8_lossy(&echoed.stdout), "$HOME`x`");
-        let nul = Invocation { words: vec![Word::Text("a\0b".into())] };
-        assert!(nul.shell().unwrap_err().to_string().contains("NUL"));
+        let nul = invocation(vec![Word::Text("a\0b".into())]);
+        assert!(nul.shell(dashed).unwrap_err().to_string().contains("NUL"));
     }
 
     #[test]
     fn a_program_by_name_stays_a_name_and_by_path_becomes_absolute() {
-        let i = Invocation { words: Vec::new() }.program(Path::new("povray")).program(Path::new("bin/povray"));
-        let line = i.shell().unwrap();
+        let i = invocation(Vec::new()).program(Path::new("povray")).program(Path::new("bin/povray"));
+        let line = i.shell(dashed).unwrap();
         assert!(line.starts_with("povray /") && line.ends_with("/bin/povray"), "{line}");
     }
 }

@@ -176,8 +176,19 @@ fn execute(command: Command, json: bool) -> Result<Done> {
 pub fn flag(field: &str) -> String {
     use clap::CommandFactory as _;
     let cli = args::Cli::command();
-    let long = std::iter::once(&cli)
-        .chain(cli.get_subcommands())
+    long_flag(std::iter::once(&cli).chain(cli.get_subcommands()), field)
+}
+
+/// The flag of the option `field` of `subcommand`, as [`flag`] finds it but in that subcommand
+/// (and the options every subcommand takes): the table farm scripts spell their tasks with.
+pub fn flag_in(subcommand: &str, field: &str) -> String {
+    use clap::CommandFactory as _;
+    let cli = args::Cli::command();
+    long_flag(std::iter::once(&cli).chain(cli.find_subcommand(subcommand)), field)
+}
+
+fn long_flag<'a>(commands: impl Iterator<Item = &'a clap::Command>, field: &str) -> String {
+    let long = commands
         .flat_map(|c| c.get_arguments())
         .find(|a| a.get_id() == field)
         .and_then(|a| a.get_long().map(str::to_string));

@@ -15,7 +15,7 @@ use crate::mask::{Background, MaskOptions};
 use crate::pipeline::batch::{BatchRun, Stage};
 use crate::pipeline::bind::BindOptions;
 use crate::pipeline::extract::{ClipInput, SkeletonStageOptions};
-use crate::pipeline::render::RenderJob;
+use crate::pipeline::render::{RenderJob, SlurmScript};
 use crate::render::backend::{Backend, RendererKind};
 use crate::render::frames::RenderOptions;
 use crate::render::mitsuba::Mitsuba;
@@ -198,21 +198,15 @@ pub(super) fn render_options(a: &RenderArgs) -> Result<RenderOptions> {
 
 pub(super) fn render(a: &RenderArgs) -> Result<crate::pipeline::render::RenderSummary> {
     let options = render_options(a)?;
-    let slurm_script = match &a.emit_jobs {
+    let slurm = match &a.emit_jobs {
         Some(e) => {
             check_farm_kind(&e[0])?;
-            Some(Path::new(&e[1]))
+            Some(SlurmScript { path: Path::new(&e[1]), flags: super::flag_in })
         }
         None => None,
     };
-    let job = RenderJob {
-        asset: &a.asset,
-        options: &options,
-        out: &a.out,
-        slurm_script,
-        movie: a.movie,
-        assemble: a.assemble,
-    };
+    let job =
+        RenderJob { asset: &a.asset, options: &options, out: &a.out, slurm, movie: a.movie, assemble: a.assemble };
     crate::pipeline::render::render(&job)
 }
 
@@ -228,7 +222,7 @@ fn check_farm_kind(kind: &str) -> Result<()> {
 pub(super) fn batch_run(a: &BatchArgs) -> Result<BatchRun> {
     if let Some(kind) = &a.emit_jobs {
         check_farm_kind(kind)?;
-        return Ok(BatchRun::EmitSlurm);
+        return Ok(BatchRun::EmitSlurm(super::flag_in));
     }
     Ok(match a.stage.as_deref() {
         Some("summary") => BatchRun::Summary,

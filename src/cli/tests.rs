@@ -72,3 +72,61 @@ fn library_options_show_as_the_flags_clap_knows() {
         assert_eq!(flag(field), shown, "{field}");
     }
 }
+
+/// The words of a farm task, as the shell hands them to windcap, parsed again.
+fn parse_task(task: &crate::farm::Invocation, index: &str) -> Command {
+    let words = task.words(flag_in, index).unwrap();
+    args::Cli::try_parse_from(&words).unwrap_or_else(|e| panic!("{words:?}: {e}")).command
+}
+
+#[test]
+fn a_render_farm_task_resolves_to_the_options_it_was_written_from() {
+    let template = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/mitsuba.xml");
+    for words in [
+        vec![
+            "render",
+            "p.usda",
+            "--renderer",
+            "mitsuba",
+            "--mitsuba-variant",
+            "scalar_spectral",
+            "--scene-template",
+            template,
+        ],
+        vec!["render", "p.usda", "--renderer", "povray", "--povray", "tools/test.sh", "--camera", "turntable"],
+        vec!["render", "p.usda", "--camera", "overview", "--frames", "1001-1010x3", "--resolution", "320x240"],
+        vec!["render", "p.usda", "--spp", "4", "--jobs", "3", "--force", "--discard-scenes"],
+    ] {
+        let words = [words, vec!["--out", "r"]].concat();
+        let Command::Render(a) = parse(&words) else { panic!() };
+        let o = render_options(&a).unwrap();
+        let step = o.frames.map_or(1, |f| f.step);
+        let frames = Some(crate::render::frames::FrameSpec { first: 1001, last: 1010, step });
+        let task = crate::render::farm::chunk_task(&a.asset, &o, 4, (1001, 1010), &a.out).unwrap();
+        let Command::Render(b) = parse_task(&task, "2") else { panic!() };
+        let expected = RenderOptions { frames, chunk: Some((4, Some(2))), ..o.clone() };
+        assert_eq!(render_options(&b).unwrap(), expected, "{words:?}");
+        assert_eq!((b.asset, b.out), (std::path::absolute("p.usda").unwrap(), std::path::absolute("r").unwrap()));
+        assert!(!b.assemble && !b.movie && b.emit_jobs.is_none());
+        let task = crate::render::farm::finish_task(&a.asset, &o, 4, (1001, 1010), &a.out, true).unwrap();
+        let Command::Render(b) = parse_task(&task, "2") else { panic!() };
+        let expected = RenderOptions { frames, chunk: Some((4, None)), force: false, ..o };
+        assert_eq!(render_options(&b).unwrap(), expected, "{words:?}");
+        assert!(b.assemble && b.movie);
+    }
+}
+
+#[test]
+fn a_batch_farm_task_resolves_to_its_stage_and_clip() {
+    use crate::pipeline::batch::{Batch, BatchRun, Stage};
+    let batch = Batch { manifest: "clips.json".into(), out: "out".into(), plans: Vec::new() };
+    for stage in Stage::ALL {
+        let task = crate::pipeline::batch::run::task_command(&batch, Some(stage)).unwrap();
+        let Command::Batch(a) = parse_task(&task, "5") else { panic!() };
+        assert!(matches!(batch_run(&a).unwrap(), BatchRun::Stage { stage: s, clip: 5 } if s == stage));
+        assert_eq!(a.out, std::path::absolute("out").unwrap());
+    }
+    let task = crate::pipeline::batch::run::task_command(&batch, None).unwrap();
+    let Command::Batch(a) = parse_task(&task, "0") else { panic!() };
+    assert!(matches!(batch_run(&a).unwrap(), BatchRun::Summary));
+}

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use serde_json::json;
 
 use crate::error::{Error, Result};
+use crate::farm::Flags;
 use crate::pipeline::outcome::{Outcome, Summary, outcome};
 use crate::render::frames::{RenderOptions, RenderReport, render_batch, write_movie};
 
@@ -60,20 +61,34 @@ pub struct RenderJob<'a> {
     pub asset: &'a Path,
     pub options: &'a RenderOptions,
     pub out: &'a Path,
-    /// Write a Slurm job array with this script path instead of rendering here.
-    pub slurm_script: Option<&'a Path>,
+    /// Write a Slurm job array instead of rendering here.
+    pub slurm: Option<SlurmScript<'a>>,
     pub movie: bool,
     /// Render nothing: assemble the contact sheet (and the movie) of the frames rendered.
     pub assemble: bool,
+}
+
+/// Where a render's Slurm job array goes, and how its tasks' command lines spell options.
+#[derive(Clone, Copy)]
+pub struct SlurmScript<'a> {
+    pub path: &'a Path,
+    pub flags: Flags,
 }
 
 /// Renders `job.asset` into `job.out` (or writes its farm script). Frames that fail do not stop
 /// the others: they are in the summary, whose [`RenderSummary::failure`] is the error to exit with.
 pub fn render(job: &RenderJob) -> Result<RenderSummary> {
     let asset = crate::render::asset::read_asset(job.asset)?;
-    if let Some(script) = job.slurm_script {
-        let written =
-            crate::render::farm::write_slurm_script(job.asset, &asset, job.options, job.out, script, job.movie)?;
+    if let Some(script) = job.slurm {
+        let written = crate::render::farm::write_slurm_script(
+            job.asset,
+            &asset,
+            job.options,
+            job.out,
+            script.path,
+            job.movie,
+            script.flags,
+        )?;
         return Ok(RenderSummary::Farm {
             tasks: written.tasks,
             script: written.path,

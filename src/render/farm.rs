@@ -8,11 +8,10 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::Result;
-use crate::farm::{After, Invocation, SlurmJob, write_job, write_submit};
+use crate::farm::{After, Flags, Invocation, SlurmJob, write_job, write_submit};
 use crate::render::asset::RenderAsset;
 use crate::render::backend::Backend;
 use crate::render::frames::{RenderOptions, chunks, frame_codes};
-use crate::render::scene::CameraMove;
 
 /// The frames per task when the options name no chunk size.
 pub const DEFAULT_CHUNK: usize = 10;
@@ -29,38 +28,58 @@ pub struct FarmScript {
     pub submit: PathBuf,
 }
 
-/// The `windcap render` command of a task of `o` over the time codes `spec` in chunks of
-/// `size`, its chunk left to the task.
+/// The `windcap render` command of the array's tasks: the frames `o` asks over the time codes
+/// `spec` in chunks of `size`, the chunk the array task's index. Every option is named by its
+/// field, so that the command line's resolution of it gives `o` back.
+pub fn chunk_task(
+    asset_path: &Path,
+    o: &RenderOptions,
+    size: usize,
+    spec: (i64, i64),
+    out: &Path,
+) -> Result<Invocation> {
+    Ok(task_command(asset_path, o, size, spec, out)?.task_index("chunk_index"))
+}
+
+/// The `windcap render` command of the job after the array: the contact sheet (and with
+/// `movie` the movie) of the frames [`chunk_task`]'s tasks rendered.
+pub fn finish_task(
+    asset_path: &Path,
+    o: &RenderOptions,
+    size: usize,
+    spec: (i64, i64),
+    out: &Path,
+    movie: bool,
+) -> Result<Invocation> {
+    // The last job renders nothing: nothing to force.
+    let c = task_command(asset_path, &RenderOptions { force: false, ..o.clone() }, size, spec, out)?;
+    Ok(if movie { c.option("movie") } else { c }.option("assemble"))
+}
+
 fn task_command(asset_path: &Path, o: &RenderOptions, size: usize, spec: (i64, i64), out: &Path) -> Result<Invocation> {
-    let camera = match o.camera {
-        CameraMove::Fixed => "fixed",
-        CameraMove::Turntable => "turntable",
-        CameraMove::Overview => "overview",
-    };
     let step = o.frames.map_or(1, |f| f.step);
     let mut c = Invocation::windcap("render")?
         .path(asset_path)
-        .flag("--renderer", o.renderer.renderer().name())
-        .flag("--camera", camera)
-        .flag("--frames", format!("{}-{}x{step}", spec.0, spec.1))
-        .flag("--resolution", format!("{}x{}", o.width, o.height))
-        .flag("--spp", o.spp)
-        .flag("--jobs", o.jobs)
-        .flag("--chunk", size)
-        .arg("--out")
-        .path(out);
+        .flag("renderer", o.renderer.renderer().name())
+        .flag("camera", o.camera.name())
+        .flag("frames", format!("{}-{}x{step}", spec.0, spec.1))
+        .flag("resolution", format!("{}x{}", o.width, o.height))
+        .flag("spp", o.spp)
+        .flag("jobs", o.jobs)
+        .flag("chunk", size)
+        .flag_path("out", out);
     c = match &o.renderer {
-        Backend::Mitsuba(m) => c.arg("--mitsuba").program(&m.program).flag("--mitsuba-variant", &m.variant),
-        Backend::PovRay(p) => c.arg("--povray").program(&p.program),
+        Backend::Mitsuba(m) => c.option("mitsuba").program(&m.program).flag("mitsuba_variant", &m.variant),
+        Backend::PovRay(p) => c.option("povray").program(&p.program),
     };
     if let Some(t) = o.renderer.template() {
-        c = c.arg("--scene-template").path(&t.path);
+        c = c.flag_path("scene_template", &t.path);
     }
     if o.force {
-        c = c.arg("--force");
+        c = c.option("force");
     }
     if !o.keep_scenes {
-        c = c.arg("--discard-scenes");
+        c = c.option("discard_scenes");
     }
     Ok(c)
 }
@@ -69,7 +88,7 @@ fn task_command(asset_path: &Path, o: &RenderOptions, size: usize, spec: (i64, i
 /// `asset_path` into `out`, one task per chunk of `o.chunk`'s size (or [`DEFAULT_CHUNK`]);
 /// beside it `NAME.finish.sh`, the job that assembles the contact sheet (and, with `movie`,
 /// the movie) once every task has succeeded, and `NAME.submit.sh`, which submits the array and
-/// then the finish job depending on it.
+/// then the finish job depending on it. `flags` spells the options.
 pub fn write_slurm_script(
     asset_path: &Path,
     asset: &RenderAsset,
@@ -77,6 +96,7 @@ pub fn write_slurm_script(
     out: &Path,
     script: &Path,
     movie: bool,
+    flags: Flags,
 ) -> Result<FarmScript> {
     let size = o.chunk.map_or(DEFAULT_CHUNK, |(size, _)| size).max(1);
     let codes = frame_codes(asset, o);
@@ -93,19 +113,14 @@ pub fn write_slurm_script(
         ),
         tasks: Some(tasks),
         log: out.join("logs/slurm-%A_%a.log"),
-        command: task_command(asset_path, o, size, spec, out)?.task_index("--chunk-index"),
+        command: chunk_task(asset_path, o, size, spec, out)?,
     };
-    write_job(script, &array)?;
+    write_job(script, &array, flags)?;
     let sibling = |kind: &str| {
         let stem = script.file_stem().map_or_else(|| "render".into(), |s| s.to_string_lossy().into_owned());
         script.with_file_name(format!("{stem}.{kind}.sh"))
     };
     let (finish, submit) = (sibling("finish"), sibling("submit"));
-    // The last job renders nothing: nothing to force.
-    let mut assemble = task_command(asset_path, &RenderOptions { force: false, ..o.clone() }, size, spec, out)?;
-    if movie {
-        assemble = assemble.arg("--movie");
-    }
     let last = SlurmJob {
         name: "windcap-render-finish".into(),
         about: format!(
@@ -115,9 +130,9 @@ pub fn write_slurm_script(
         ),
         tasks: None,
         log: out.join("logs/slurm-finish-%j.log"),
-        command: assemble.arg("--assemble"),
+        command: finish_task(asset_path, o, size, spec, out, movie)?,
     };
-    write_job(&finish, &last)?;
+    write_job(&finish, &last, flags)?;
     write_submit(
         &submit,
         "Submits windcap's render: the job array, then its last job once every task has\n\

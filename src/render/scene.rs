@@ -6,7 +6,7 @@
 use nalgebra::{Rotation3, Vector3};
 
 /// How the camera moves over the frames.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum CameraMove {
     #[default]
@@ -16,6 +16,13 @@ pub enum CameraMove {
     Turntable,
     /// From the front and 35 degrees above, the whole box in view: for a patch of plants.
     Overview,
+}
+
+impl CameraMove {
+    /// Its name, as a manifest names it (serde's).
+    pub fn name(self) -> String {
+        serde_json::to_value(self).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
+    }
 }
 
 /// How far above the horizontal the overview camera looks down, degrees.

@@ -127,8 +127,7 @@ impl Stage {
             Stage::Render => match (&plan.render, Stage::Bind.outputs(plan).first()) {
                 (Some(options), Some(asset)) => {
                     let out = plan.out.join("render");
-                    let job =
-                        RenderJob { asset, options, out: &out, slurm_script: None, movie: false, assemble: false };
+                    let job = RenderJob { asset, options, out: &out, slurm: None, movie: false, assemble: false };
                     let summary = render(&job)?;
                     if let Some(e) = summary.failure() {
                         return Err(e);

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::error::{Error, Result};
-use crate::farm::{After, Invocation, SlurmJob, write_job, write_submit};
+use crate::farm::{After, Flags, Invocation, SlurmJob, write_job, write_submit};
 use crate::pipeline::batch::{Batch, ClipPlan, Stage};
 
 /// A clip that failed: its name and why.
@@ -25,7 +25,7 @@ pub struct BatchSummary {
 }
 
 /// What to do with a batch.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy)]
 pub enum BatchRun {
     /// Every clip here, this many at a time.
     Here { jobs: usize },
@@ -33,8 +33,8 @@ pub enum BatchRun {
     Stage { stage: Stage, clip: usize },
     /// The summary alone, of the tree as it is.
     Summary,
-    /// The Slurm scripts, into `OUT/slurm/`.
-    EmitSlurm,
+    /// The Slurm scripts, into `OUT/slurm/`, their tasks' options spelled by the flags given.
+    EmitSlurm(Flags),
 }
 
 /// Runs `batch` as `how` says.
@@ -42,7 +42,9 @@ pub fn run_batch(batch: &Batch, how: BatchRun) -> Result<BatchSummary> {
     crate::output::create_dir(&batch.out)?;
     let summary = |failed| BatchSummary { clips: batch.plans.len(), failed, out: batch.out.clone(), emitted: None };
     match how {
-        BatchRun::EmitSlurm => Ok(BatchSummary { emitted: Some(write_slurm(batch)?), ..summary(Vec::new()) }),
+        BatchRun::EmitSlurm(flags) => {
+            Ok(BatchSummary { emitted: Some(write_slurm(batch, flags)?), ..summary(Vec::new()) })
+        }
         BatchRun::Summary => Ok(summary(super::summary::write_summary(batch)?)),
         BatchRun::Stage { stage, clip } => {
             let plan = batch.plans.get(clip).ok_or_else(|| {
@@ -118,13 +120,22 @@ fn record_failure(plan: &ClipPlan, e: &Error) -> Result<ClipFailure> {
     Ok(ClipFailure { name: plan.name.clone(), error: text })
 }
 
+/// The command of a farm task of `batch`: `stage` of the clip the array task's index names, or
+/// the summary with no stage.
+pub fn task_command(batch: &Batch, stage: Option<Stage>) -> Result<Invocation> {
+    let task = Invocation::windcap("batch")?.path(&batch.manifest).flag_path("out", &batch.out);
+    Ok(match stage {
+        Some(stage) => task.flag("stage", stage.name()).task_index("clip_index"),
+        None => task.flag("stage", "summary"),
+    })
+}
+
 /// The Slurm scripts of the batch in `OUT/slurm/`: one array per stage (a task a clip), each
 /// after the one before (`afterany`: one clip's failure does not hold back the others, whose
 /// tasks find their own inputs), and the summary job last; `submit.sh` submits them in order.
-fn write_slurm(batch: &Batch) -> Result<PathBuf> {
+fn write_slurm(batch: &Batch, flags: Flags) -> Result<PathBuf> {
     let dir = batch.out.join("slurm");
     let n = batch.plans.len();
-    let task = || Ok::<_, Error>(Invocation::windcap("batch")?.path(&batch.manifest).arg("--out").path(&batch.out));
     let mut scripts = Vec::new();
     for stage in Stage::ALL {
         let script = dir.join(format!("{}.sh", stage.name()));
@@ -133,9 +144,9 @@ fn write_slurm(batch: &Batch) -> Result<PathBuf> {
             about: format!("windcap batch, stage {}: one task a clip.", stage.name()),
             tasks: Some(n),
             log: dir.join(format!("logs/{}-%A_%a.log", stage.name())),
-            command: task()?.flag("--stage", stage.name()).task_index("--clip-index"),
+            command: task_command(batch, Some(stage))?,
         };
-        write_job(&script, &job)?;
+        write_job(&script, &job, flags)?;
         scripts.push((stage.name(), script));
     }
     let script = dir.join("summary.sh");
@@ -144,9 +155,9 @@ fn write_slurm(batch: &Batch) -> Result<PathBuf> {
         about: "windcap batch, stage summary.".into(),
         tasks: None,
         log: dir.join("logs/summary-%j.log"),
-        command: task()?.flag("--stage", "summary"),
+        command: task_command(batch, None)?,
     };
-    write_job(&script, &job)?;
+    write_job(&script, &job, flags)?;
     scripts.push(("summary", script));
     let path = dir.join("submit.sh");
     let jobs: Vec<(&str, &Path)> = scripts.iter().map(|(l, p)| (*l, p.as_path())).collect();
