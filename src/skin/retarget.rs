@@ -60,21 +60,18 @@ struct Captured {
 
 fn captured_branches(s: &Skeleton) -> Vec<Captured> {
     let mut order = vec![0usize; s.joints.len()];
-    let mut out = Vec::new();
     for (k, j) in s.joints.iter().enumerate() {
         order[k] = j.parent.map_or(0, |p| order[p] + usize::from(s.joints[p].kind == JointKind::Branch));
-        if j.kind == JointKind::Branch {
-            let t = &s.bind_transforms[k];
-            let direction = t.rotation * Vector3::y();
-            out.push(Captured {
-                joint: k,
-                order: order[k],
-                mid: t.translation + direction * (0.5 * j.length),
-                direction,
-            });
-        }
     }
-    out
+    crate::skin::bind::bones(s)
+        .into_iter()
+        .map(|b| Captured {
+            joint: b.joint,
+            order: order[b.joint],
+            mid: 0.5 * (b.start + b.end),
+            direction: (b.end - b.start) / s.joints[b.joint].length,
+        })
+        .collect()
 }
 
 /// Whether captured joint `a` lies under `b`.
