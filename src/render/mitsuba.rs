@@ -142,3 +142,71 @@ fn write_mesh_ply(path: &Path, m: &crate::render::scene::SceneMesh) -> Result<()
     };
     crate::mesh::ply::write_ply(path, &Model { meshes: vec![mesh] }, true)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(cmd: &Command) -> Vec<String> {
+        cmd.get_args().map(|a| a.to_string_lossy().into_owned()).collect()
+    }
+
+    #[test]
+    fn the_scene_names_each_mesh_its_look_and_the_camera_and_the_plys_hold_the_points() {
+        let dir = tempfile::tempdir().unwrap();
+        let frame = dir.path().join("frame_0001");
+        std::fs::create_dir(&frame).unwrap();
+        let scene = crate::render::scene::two_triangles(dir.path());
+        let m = Mitsuba { variant: "scalar_spectral".into(), ..Mitsuba::default() };
+        let cmd = m.prepare(&scene, &frame).unwrap();
+        assert_eq!(args(&cmd), ["-m", "scalar_spectral", "-o", "render.exr", "scene.xml"]);
+        assert_eq!(cmd.get_current_dir(), Some(frame.as_path()));
+        let xml = std::fs::read_to_string(frame.join("scene.xml")).unwrap();
+        assert_eq!(xml.matches("{{").count(), 1, "only the comment's {{name}} is left");
+        for filled in [
+            r#"<lookat origin="0,1,5" target="0,1,0" up="0,1,0"/>"#,
+            r#"<float name="fov" value="30"/>"#,
+            r#"<integer name="width" value="64"/>"#,
+            r#"<integer name="sample_count" value="16"/>"#,
+            // The sun's light travels away from it.
+            r#"<vector name="direction" value="-0,-0.6,-0.8"/>"#,
+        ] {
+            assert!(xml.contains(filled), "{filled}");
+        }
+        let card = concat!(
+            r#"<shape type="ply"><string name="filename" value="mesh0.ply"/><boolean name="face_normals" value="true"/>"#,
+            r#"<bsdf type="mask"><texture type="bitmap" name="opacity"><string name="filename" value="../looks/leaf_alpha.png"/>"#,
+            r#"<string name="filter_type" value="nearest"/><boolean name="raw" value="true"/></texture>"#,
+            r#"<bsdf type="twosided"><bsdf type="diffuse"><texture type="bitmap" name="reflectance">"#,
+            r#"<string name="filename" value="../looks/leaf.png"/></texture></bsdf></bsdf></bsdf></shape>"#
+        );
+        let plain = concat!(
+            r#"<shape type="ply"><string name="filename" value="mesh1.ply"/><boolean name="face_normals" value="true"/>"#,
+            r#"<bsdf type="mask"><float name="opacity" value="0.25"/><bsdf type="twosided"><bsdf type="diffuse">"#,
+            r#"<rgb name="reflectance" value="0.1,0.5,0.2"/></bsdf></bsdf></bsdf></shape>"#
+        );
+        assert!(xml.contains(card), "{xml}");
+        assert!(xml.contains(plain), "{xml}");
+        let card = crate::mesh::ply::read_ply(&frame.join("mesh0.ply")).unwrap();
+        let mesh = &card.meshes[0];
+        assert_eq!(mesh.points, scene.meshes[0].points);
+        assert_eq!(mesh.face_vertex_indices, [0, 1, 2]);
+        // Mitsuba's images run down, USD's t up.
+        assert_eq!(mesh.uvs.as_deref(), Some(&[[0.0, 1.0], [1.0, 1.0], [0.0, 0.25]][..]));
+        let plain = crate::mesh::ply::read_ply(&frame.join("mesh1.ply")).unwrap();
+        assert_eq!(plain.meshes[0].uvs, None);
+    }
+
+    #[test]
+    fn a_users_template_is_filled_in_place_of_windcaps() {
+        let dir = tempfile::tempdir().unwrap();
+        let scene = crate::render::scene::two_triangles(dir.path());
+        let template =
+            SceneTemplate { path: "mine.xml".into(), text: "<scene>{{origin}}|{{spp}}</scene>\n{{shapes}}".into() };
+        let m = Mitsuba { template: Some(template), ..Mitsuba::default() };
+        m.prepare(&scene, dir.path()).unwrap();
+        let xml = std::fs::read_to_string(dir.path().join("scene.xml")).unwrap();
+        assert!(xml.starts_with("<scene>0,1,5|16</scene>\n    <shape type=\"ply\">"), "{xml}");
+        assert_eq!(xml.matches("<shape").count(), 2);
+    }
+}

@@ -140,3 +140,41 @@ fn mesh2(m: &crate::render::scene::SceneMesh, dir: &Path) -> String {
     let _ = write!(s, "\n  }}\n  texture {{ pigment {{ {pigment} }} finish {{ windcap_finish }} }}{sides}\n}}\n");
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scene_includes_each_mesh_in_povrays_left_handed_space_with_its_look() {
+        let dir = tempfile::tempdir().unwrap();
+        let frame = dir.path().join("frame_0001");
+        std::fs::create_dir(&frame).unwrap();
+        let scene = crate::render::scene::two_triangles(dir.path());
+        let cmd = PovRay::default().prepare(&scene, &frame).unwrap();
+        let args: Vec<String> = cmd.get_args().map(|a| a.to_string_lossy().into_owned()).collect();
+        // 16 samples a pixel: anti-aliasing depth 4.
+        assert_eq!(
+            args,
+            ["-D", "-V", "+WT1", "+Iscene.pov", "+Orender.exr", "+FE", "+UA", "+W64", "+H48", "+A0.0 +R4"]
+        );
+        let pov = std::fs::read_to_string(frame.join("scene.pov")).unwrap();
+        assert_eq!(pov.matches("{{").count(), 1, "only the comment's {{name}} is left");
+        for filled in ["<0,1,-5>", "#include \"mesh0.inc\"\n#include \"mesh1.inc\"", "30", "1.3333333333333333"] {
+            assert!(pov.contains(filled), "{filled}");
+        }
+        assert_eq!(
+            std::fs::read_to_string(frame.join("mesh0.inc")).unwrap(),
+            "mesh2 {\n  vertex_vectors {\n    3,\n    <0,0,-1>,\n    <1,0,-1>,\n    <0,2,0.5>\n  }\n  \
+             uv_vectors {\n    3,\n    <0,0>,\n    <1,0>,\n    <0,0.75>\n  }\n  face_indices {\n    1,\n    <0,1,2>\n  }\n  \
+             texture { pigment { uv_mapping image_map { png \"../looks/leaf_rgba.png\" gamma srgb } } finish { windcap_finish } }\n  \
+             double_illuminate\n}\n"
+        );
+        let plain = std::fs::read_to_string(frame.join("mesh1.inc")).unwrap();
+        assert!(
+            plain.ends_with("texture { pigment { rgbt <0.1,0.5,0.2,0.75> } finish { windcap_finish } }\n}\n"),
+            "{plain}"
+        );
+        assert!(!plain.contains("uv_vectors"));
+    }
+}

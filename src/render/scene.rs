@@ -153,3 +153,45 @@ impl Camera {
         Some((0.5 * w * (1.0 + x) - 0.5, 0.5 * self.height as f64 - 0.5 * w * y - 0.5))
     }
 }
+
+/// A scene of one leaf card for the renderers' unit tests: a textured, cut-out, two-sided
+/// triangle with the images in `dir/looks/`, and a plain one without UVs, half transparent.
+#[cfg(test)]
+pub(crate) fn two_triangles(dir: &std::path::Path) -> Scene {
+    std::fs::create_dir_all(dir.join("looks")).unwrap();
+    for image in ["leaf", "leaf_alpha", "leaf_rgba"] {
+        std::fs::write(dir.join(format!("looks/{image}.png")), b"").unwrap();
+    }
+    let card = Look {
+        colour: [0.1, 0.5, 0.2],
+        texture: Some(dir.join("looks/leaf.png")),
+        opacity: Some(dir.join("looks/leaf_alpha.png")),
+        rgba: Some(dir.join("looks/leaf_rgba.png")),
+        constant_opacity: 1.0,
+        double_sided: true,
+    };
+    let plain =
+        Look { texture: None, opacity: None, rgba: None, constant_opacity: 0.25, double_sided: false, ..card.clone() };
+    let mesh = |name: &str, uvs, look| SceneMesh {
+        name: name.into(),
+        points: vec![[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 2.0, -0.5]],
+        triangles: vec![[0, 1, 2]],
+        uvs,
+        look,
+    };
+    Scene {
+        camera: Camera {
+            origin: Vector3::new(0.0, 1.0, 5.0),
+            target: Vector3::new(0.0, 1.0, 0.0),
+            up: Vector3::y(),
+            fov_x_deg: FOV_X_DEG,
+            width: 64,
+            height: 48,
+        },
+        sun_direction: Vector3::new(0.0, 0.6, 0.8),
+        sun_irradiance: 3.0,
+        sky_radiance: 0.5,
+        spp: 16,
+        meshes: vec![mesh("card", Some(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 0.75]]), card), mesh("plain", None, plain)],
+    }
+}

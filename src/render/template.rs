@@ -39,10 +39,15 @@ pub fn write_text(path: &Path, text: &str) -> Result<()> {
     crate::output::write_atomic(path, |w| w.write_all(text.as_bytes()))
 }
 
-/// `path` as the renderer's scene in `dir` names it: relative, with `/` between folders.
+/// `path` as the renderer's scene in `dir` names it: relative, with `/` between folders (as it
+/// is where either cannot be resolved).
 pub fn scene_path(dir: &Path, path: &Path) -> String {
     let rel = crate::output::relative_path(dir, path);
-    rel.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/").replace('"', "")
+    let text = match rel.is_absolute() {
+        true => rel.to_string_lossy().into_owned(),
+        false => rel.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/"),
+    };
+    text.replace('"', "")
 }
 
 #[cfg(test)]
@@ -77,5 +82,6 @@ mod tests {
         }
         assert_eq!(scene_path(&dir, &dir.join("tex/bark.png")), "tex/bark.png");
         assert_eq!(scene_path(&dir, &root.path().join("looks/leaf.png")), "../../looks/leaf.png");
+        assert_eq!(scene_path(&dir, Path::new("/no/such/leaf.png")), "/no/such/leaf.png");
     }
 }

@@ -423,3 +423,6 @@ pub fn capture_report(tracks: &Tracks, hierarchy: &Hierarchy, fit: &SkeletonFit,
         per_feature,
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -54,45 +54,76 @@ pub fn measured_frames(frames: usize) -> Vec<usize> {
     f
 }
 
+/// A point of the model: its mesh and its index there.
+type PointRef = (usize, usize);
+/// Per measured frame, per mesh, the skinned points.
+type Frames = [Vec<Vec<[f32; 3]>>];
+
+fn v(p: &[f32; 3]) -> Vector3<f64> {
+    Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+}
+
 /// Measures `model` bound by `weights` to `skeleton` (in the mesh's space); `graph` says which
 /// points are one piece, which pieces are leaves and which branch carries each point.
 pub fn measure_wholeness(model: &Model, skeleton: &Skeleton, weights: &[Weights], graph: &PlantGraph) -> Wholeness {
     let h = graph.height;
     let frames: Vec<Vec<Vec<[f32; 3]>>> =
         measured_frames(skeleton.frames()).iter().map(|&f| skinned_frame(skeleton, model, weights, f)).collect();
-    let v = |p: &[f32; 3]| Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-    let refs: Vec<(usize, usize)> =
+    let refs: Vec<PointRef> =
         model.meshes.iter().enumerate().flat_map(|(m, mesh)| (0..mesh.points.len()).map(move |i| (m, i))).collect();
-    // How far each point moves from the first frame, at most.
-    let moved: Vec<f64> = refs
-        .par_iter()
+    let moved = point_motion(&refs, &frames);
+    let step = refs.len().div_ceil(SAMPLES).max(1);
+    let mut sampled: Vec<f64> = moved.iter().step_by(step).copied().collect();
+    let (mut all, mut leaves) = edge_stretch(model, graph, &frames);
+    let mut separation = separations(model, graph, &refs, &frames, step);
+    Wholeness {
+        separation_p99: percentile(&mut separation, 0.99) / h,
+        stretch_p99: percentile(&mut all, 0.99),
+        leaf_stretch_p99: percentile(&mut leaves, 0.99),
+        foot: foot_motion(model, graph, &refs, &moved) / h,
+        motion_p95: percentile(&mut sampled, 0.95) / h,
+        branches_moving: branches_moving(graph, &refs, &moved),
+    }
+}
+
+/// How far each point moves from the first frame, at most.
+fn point_motion(refs: &[PointRef], frames: &Frames) -> Vec<f64> {
+    refs.par_iter()
         .map(|&(m, i)| {
             let first = v(&frames[0][m][i]);
             frames.iter().map(|f| (v(&f[m][i]) - first).norm()).fold(0.0, f64::max)
         })
-        .collect();
-    let step = refs.len().div_ceil(SAMPLES).max(1);
-    // The trunk's foot: its points near its lowest (a branch may droop lower).
-    let y = |&(m, i): &(usize, usize)| model.meshes[m].points[i][1] as f64;
-    let trunk =
-        |&(m, i): &(usize, usize)| graph.owners[m][i].branch == 0 && !graph.leaf_pieces[graph.pieces[m][i] as usize];
+        .collect()
+}
+
+/// How far the trunk's foot moves, at most: its points near its lowest (a branch may droop
+/// lower).
+fn foot_motion(model: &Model, graph: &PlantGraph, refs: &[PointRef], moved: &[f64]) -> f64 {
+    let y = |&(m, i): &PointRef| model.meshes[m].points[i][1] as f64;
+    let trunk = |&(m, i): &PointRef| graph.owners[m][i].branch == 0 && !graph.leaf_pieces[graph.pieces[m][i] as usize];
     let lowest = refs.iter().filter(|r| trunk(r)).map(y).fold(f64::INFINITY, f64::min);
-    let foot = refs
-        .iter()
-        .zip(&moved)
-        .filter(|(r, _)| trunk(r) && y(r) < lowest + FOOT * h)
+    refs.iter()
+        .zip(moved)
+        .filter(|(r, _)| trunk(r) && y(r) < lowest + FOOT * graph.height)
         .map(|(_, &d)| d)
-        .fold(0.0, f64::max);
-    let mut sampled: Vec<f64> = moved.iter().step_by(step).copied().collect();
-    let motion_p95 = percentile(&mut sampled, 0.95);
+        .fold(0.0, f64::max)
+}
+
+/// The share of the graph's branches some point of which moves by more than [`MOVES`].
+fn branches_moving(graph: &PlantGraph, refs: &[PointRef], moved: &[f64]) -> f64 {
     let mut branch_moves = vec![0.0f64; graph.branches.len()];
-    for (&(m, i), &d) in refs.iter().zip(&moved) {
+    for (&(m, i), &d) in refs.iter().zip(moved) {
         let b = graph.owners[m][i].branch as usize;
         branch_moves[b] = branch_moves[b].max(d);
     }
-    let branches_moving =
-        branch_moves.iter().filter(|&&d| d > MOVES * h).count() as f64 / graph.branches.len().max(1) as f64;
-    // Edges: every polygon's sides, leaves' apart.
+    let moving = branch_moves.iter().filter(|&&d| d > MOVES * graph.height).count();
+    moving as f64 / graph.branches.len().max(1) as f64
+}
+
+/// How much each (sampled) polygon side's length changes at most, as a share of its length at
+/// the first frame: every side's, and the leaves' apart.
+fn edge_stretch(model: &Model, graph: &PlantGraph, frames: &Frames) -> (Vec<f64>, Vec<f64>) {
+    let h = graph.height;
     let edges: Vec<(usize, u32, u32)> = (model.meshes.iter().enumerate())
         .flat_map(|(m, mesh)| mesh.polygons().flat_map(sides).map(move |(a, b)| (m, a, b)))
         .collect();
@@ -101,35 +132,37 @@ pub fn measure_wholeness(model: &Model, skeleton: &Skeleton, weights: &[Weights]
         .par_iter()
         .step_by(edge_step)
         .filter_map(|&(m, a, b)| {
-            let rest = (v(&frames[0][m][a as usize]) - v(&frames[0][m][b as usize])).norm();
+            let length = |f: &Vec<Vec<[f32; 3]>>| (v(&f[m][a as usize]) - v(&f[m][b as usize])).norm();
+            let rest = length(&frames[0]);
             (rest > 1e-9 * h).then(|| {
-                let change = frames
-                    .iter()
-                    .map(|f| ((v(&f[m][a as usize]) - v(&f[m][b as usize])).norm() / rest - 1.0).abs())
-                    .fold(0.0, f64::max);
+                let change = frames.iter().map(|f| (length(f) / rest - 1.0).abs()).fold(0.0, f64::max);
                 (graph.leaf_pieces[graph.pieces[m][a as usize] as usize], change)
             })
         })
         .collect();
-    let mut all: Vec<f64> = stretch.iter().map(|s| s.1).collect();
-    let mut leaves: Vec<f64> = stretch.iter().filter(|s| s.0).map(|s| s.1).collect();
-    // Touching pieces: each sampled point and the nearest point within reach at rest of the
-    // piece it hangs from or of a piece hanging from it (a branch and its parent, a leaf and its
-    // twig); pieces that merely cross part as their branches sway.
-    // Only branch pieces carry others, so the points looked among are theirs.
-    let piece = |r: (usize, usize)| graph.pieces[r.0][r.1] as usize;
-    let carriers: Vec<(usize, usize)> = refs.iter().copied().filter(|&r| !graph.leaf_pieces[piece(r)]).collect();
+    let all = stretch.iter().map(|s| s.1).collect();
+    let leaves = stretch.iter().filter(|s| s.0).map(|s| s.1).collect();
+    (all, leaves)
+}
+
+/// How far touching pieces part, at most, per sampled point (every `step`-th): each point and
+/// the nearest point within reach at rest of the piece it hangs from or of a piece hanging from
+/// it (a branch and its parent, a leaf and its twig); pieces that merely cross part as their
+/// branches sway. Only branch pieces carry others, so the points looked among are theirs.
+fn separations(model: &Model, graph: &PlantGraph, refs: &[PointRef], frames: &Frames, step: usize) -> Vec<f64> {
+    let piece = |r: PointRef| graph.pieces[r.0][r.1] as usize;
+    let carriers: Vec<PointRef> = refs.iter().copied().filter(|&r| !graph.leaf_pieces[piece(r)]).collect();
     let coords: Vec<[f64; 3]> = carriers.iter().map(|&(m, i)| v(&model.meshes[m].points[i]).into()).collect();
     let tree = ImmutableKdTree::<f64, 3>::new_from_slice(&coords).expect("the plant graph has branch points");
-    let reach2 = (TOUCHING * h).powi(2);
-    let mut separation: Vec<f64> = (0..refs.len())
+    let reach2 = (TOUCHING * graph.height).powi(2);
+    let hangs = |a: usize, b: usize| graph.piece_parents[a] == Some(b as u32);
+    (0..refs.len())
         .into_par_iter()
         .step_by(step)
         .filter_map(|k| {
             let own = piece(refs[k]);
             let at: [f64; 3] = v(&model.meshes[refs[k].0].points[refs[k].1]).into();
             let near = tree.query(&at).within::<SquaredEuclidean<f64>>(reach2).unsorted().execute();
-            let hangs = |a: usize, b: usize| graph.piece_parents[a] == Some(b as u32);
             let other = near
                 .iter()
                 .filter(|n| {
@@ -142,13 +175,95 @@ pub fn measure_wholeness(model: &Model, skeleton: &Skeleton, weights: &[Weights]
             let first = apart(&frames[0]);
             Some(frames.iter().map(|f| (apart(f) - first).max(0.0)).fold(0.0, f64::max))
         })
-        .collect();
-    Wholeness {
-        separation_p99: percentile(&mut separation, 0.99) / h,
-        stretch_p99: percentile(&mut all, 0.99),
-        leaf_stretch_p99: percentile(&mut leaves, 0.99),
-        foot: foot / h,
-        motion_p95: motion_p95 / h,
-        branches_moving,
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::UnitQuaternion;
+
+    use super::*;
+    use crate::mesh::Mesh;
+    use crate::model::transform::Transform;
+    use crate::plant::{PlantBranch, PointOwner};
+
+    /// A two-joint skeleton (a root, a child 1 up) whose child slides along +X by `slide[t]`.
+    fn sliding(slide: &[f64]) -> Skeleton {
+        let mut s = crate::model::skeleton::tests::swinging_file(slide.len(), |_| 0.0);
+        let pose = |d: f64| {
+            let still = UnitQuaternion::identity();
+            vec![
+                Transform { translation: Vector3::zeros(), rotation: still },
+                Transform { translation: Vector3::new(d, 1.0, 0.0), rotation: still },
+            ]
+        };
+        s.set_local_poses(slide.iter().map(|&d| pose(d)).collect());
+        s.bind_transforms = s.world_transforms(0);
+        s
+    }
+
+    fn mesh(points: Vec<[f32; 3]>) -> Mesh {
+        let n = points.len() as u32;
+        Mesh { face_vertex_counts: vec![n], face_vertex_indices: (0..n).collect(), points, ..Mesh::default() }
+    }
+
+    /// A trunk card 1 tall, a leaf card touching it at the trunk's top right corner, and a
+    /// triangle reaching out from the trunk: 1.1 tall.
+    fn plant() -> (Model, PlantGraph) {
+        let trunk = mesh(vec![[-0.05, 0.0, 0.0], [0.05, 0.0, 0.0], [0.05, 1.0, 0.0], [-0.05, 1.0, 0.0]]);
+        let leaf = mesh(vec![[0.05, 1.0, 0.0], [0.15, 1.0, 0.0], [0.15, 1.1, 0.0], [0.05, 1.1, 0.0]]);
+        let bridge = mesh(vec![[0.0, 0.5, 0.0], [0.2, 0.5, 0.0], [0.0, 0.7, 0.0]]);
+        let branch = |parent, base: Vector3<f64>| PlantBranch {
+            parent,
+            order: parent.map_or(0, |_| 1),
+            base,
+            end: base + Vector3::y(),
+            thickness: 0.01,
+            leaves: 0,
+        };
+        let owned = |branch: u32, n: usize| vec![PointOwner { branch, to_parent: 0.0 }; n];
+        let graph = PlantGraph {
+            height: 1.1,
+            branches: vec![branch(None, Vector3::zeros()), branch(Some(0), Vector3::new(0.05, 1.0, 0.0))],
+            owners: vec![owned(0, 4), owned(1, 4), owned(0, 3)],
+            pieces: vec![vec![0; 4], vec![1; 4], vec![2; 3]],
+            leaf_pieces: vec![false, true, false],
+            piece_parents: vec![None, Some(0), Some(0)],
+        };
+        (Model { meshes: vec![trunk, leaf, bridge] }, graph)
+    }
+
+    fn on(joints: &[u32]) -> Weights {
+        Weights { element_size: 1, joint_indices: joints.to_vec(), joint_weights: vec![1.0; joints.len()] }
+    }
+
+    #[test]
+    fn a_leaf_sliding_off_its_trunk_parts_by_its_slide_and_an_edge_across_them_stretches() {
+        let (model, graph) = plant();
+        // The trunk on the root, the leaf on the child, the triangle's second corner too.
+        let weights = [on(&[0; 4]), on(&[1; 4]), on(&[0, 1, 0])];
+        let w = measure_wholeness(&model, &sliding(&[0.0, 0.05, 0.1]), &weights, &graph);
+        let h = 1.1;
+        // Only the leaf's corner touches the trunk: it parts by the whole slide.
+        assert!((w.separation_p99 - 0.1 / h).abs() < 1e-7, "{w:?}");
+        // The triangle's sides from 0.2 to 0.3 long (+50%) and from 0.283 to 0.361; no other
+        // side changes.
+        assert!((w.stretch_p99 - 0.5).abs() < 1e-6, "{w:?}");
+        // The leaf moves rigidly (to f32 rounding), the trunk's foot not at all.
+        assert!(w.leaf_stretch_p99 < 1e-6 && w.foot == 0.0, "{w:?}");
+        // 5 of 11 points move by 0.1: the 95th percentile is one of them.
+        assert!((w.motion_p95 - 0.1 / h).abs() < 1e-7, "{w:?}");
+        assert_eq!(w.branches_moving, 1.0);
+    }
+
+    #[test]
+    fn a_plant_moving_as_one_keeps_whole_and_its_foot_is_measured() {
+        let (model, graph) = plant();
+        let weights = [on(&[1; 4]), on(&[1; 4]), on(&[1; 3])];
+        let w = measure_wholeness(&model, &sliding(&[0.0, 0.02, -0.03]), &weights, &graph);
+        assert!(w.separation_p99 < 1e-7 && w.stretch_p99 < 1e-6 && w.leaf_stretch_p99 < 1e-6, "{w:?}");
+        assert!((w.foot - 0.03 / 1.1).abs() < 1e-7, "{w:?}");
+        let still = measure_wholeness(&model, &sliding(&[0.0, 0.0]), &weights, &graph);
+        assert_eq!((still.motion_p95, still.branches_moving), (0.0, 0.0));
     }
 }
