@@ -130,3 +130,98 @@ fn a_batch_farm_task_resolves_to_its_stage_and_clip() {
     let Command::Batch(a) = parse_task(&task, "0") else { panic!() };
     assert!(matches!(batch_run(&a).unwrap(), BatchRun::Summary));
 }
+
+/// The flags each `### \`windcap NAME\`` section of the README names in its table's first
+/// column, with the sections a "Takes every flag of" line includes and the flags it leaves out.
+fn readme_flags() -> std::collections::BTreeMap<String, std::collections::BTreeSet<String>> {
+    use std::collections::{BTreeMap, BTreeSet};
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let flags_in = |text: &str| -> BTreeSet<String> {
+        text.split('`')
+            .filter_map(|w| w.strip_prefix("--"))
+            .map(|w| w.split(|c: char| !(c.is_ascii_alphanumeric() || c == '-')).next().unwrap().to_string())
+            .map(|w| format!("--{w}"))
+            .collect()
+    };
+    let mut tables = BTreeMap::new();
+    let mut takes = Vec::new();
+    for section in readme.split("\n### ").skip(1) {
+        let title = section.lines().next().unwrap();
+        let name = match title.strip_prefix("`windcap ").and_then(|t| t.strip_suffix('`')) {
+            Some(name) => name.to_string(),
+            None if title == "Footage options" => "footage".to_string(),
+            None => continue,
+        };
+        let rows = section.lines().filter(|l| l.starts_with("| `--"));
+        let own: BTreeSet<String> = rows.flat_map(|l| flags_in(l.split(" | ").next().unwrap())).collect();
+        let body = section.replace('\n', " ");
+        if let Some(at) = body.find("Takes every flag of ") {
+            let line = &body[at..at + body[at..].find(").").unwrap()];
+            let (of, but) = line.split_once("(but ").unwrap();
+            let of: Vec<String> =
+                of.split("`windcap ").skip(1).map(|w| w[..w.find('`').unwrap()].to_string()).collect();
+            takes.push((name.clone(), of, flags_in(but)));
+        }
+        tables.insert(name, own);
+    }
+    for (name, of, but) in takes {
+        let mut all: BTreeSet<String> = of.iter().flat_map(|o| tables[o].clone()).collect();
+        all.retain(|f| !but.contains(f));
+        tables.get_mut(&name).unwrap().extend(all);
+    }
+    tables
+}
+
+#[test]
+fn the_readme_tables_every_flag_of_every_subcommand_and_no_other() {
+    let tables = readme_flags();
+    let cli = args::Cli::command();
+    for sub in cli.get_subcommands() {
+        let name = sub.get_name();
+        let flags: std::collections::BTreeSet<String> = sub
+            .get_arguments()
+            .filter_map(|a| a.get_long())
+            .filter(|l| !["help", "json"].contains(l))
+            .map(|l| format!("--{l}"))
+            .collect();
+        let mut documented = tables.get(name).cloned().unwrap_or_else(|| panic!("no README section for {name}"));
+        // The footage options belong to every subcommand that reads a clip.
+        if flags.contains("--deinterlace") {
+            documented.extend(tables["footage"].clone());
+        }
+        let missing: Vec<_> = flags.difference(&documented).collect();
+        let extra: Vec<_> = documented.difference(&flags).collect();
+        assert!(missing.is_empty() && extra.is_empty(), "{name}: not in the README {missing:?}; not a flag {extra:?}");
+    }
+}
+
+#[test]
+fn the_readme_tables_give_the_defaults_clap_has() {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let cli = args::Cli::command();
+    let mut checked = 0;
+    for section in readme.split("\n### `windcap ").skip(1) {
+        let name = &section[..section.find('`').unwrap()];
+        let sub = cli.find_subcommand(name).unwrap();
+        for row in section.lines().filter(|l| l.starts_with("| `--")) {
+            let row = row.replace("\\|", "/");
+            let cells: Vec<&str> = row.split('|').map(str::trim).skip(1).collect();
+            let ticked =
+                |cell: &str| -> Vec<String> { cell.split('`').skip(1).step_by(2).map(str::to_string).collect() };
+            let (flags, defaults) = (ticked(cells[0]), ticked(cells[1]));
+            let values_only = cells[1].split(", ").all(|v| v.len() > 1 && v.starts_with('`') && v.ends_with('`'));
+            if !values_only || defaults.len() != flags.len() {
+                continue;
+            }
+            for (flag, default) in flags.iter().zip(&defaults) {
+                let long = flag.trim_start_matches("--").split(' ').next().unwrap();
+                let arg = sub.get_arguments().find(|a| a.get_long() == Some(long)).unwrap();
+                let clap: Vec<String> =
+                    arg.get_default_values().iter().map(|v| v.to_string_lossy().into_owned()).collect();
+                assert_eq!(clap, [default.clone()], "{name} {flag}");
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 60, "{checked} defaults checked");
+}
