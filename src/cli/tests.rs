@@ -218,7 +218,7 @@ fn the_readme_tables_give_the_defaults_clap_has() {
                 let arg = sub.get_arguments().find(|a| a.get_long() == Some(long)).unwrap();
                 let clap: Vec<String> =
                     arg.get_default_values().iter().map(|v| v.to_string_lossy().into_owned()).collect();
-                assert_eq!(clap, [default.clone()], "{name} {flag}");
+                assert_eq!(clap, std::slice::from_ref(default), "{name} {flag}");
                 checked += 1;
             }
         }
