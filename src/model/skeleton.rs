@@ -294,6 +294,27 @@ pub(crate) mod tests {
 
     use super::*;
 
+    /// A one-group skeleton of `joints` at 24 fps from time code 1001, its rest pose `rest` (the
+    /// bind pose too) and its animation `local`.
+    pub fn skeleton_of(joints: Vec<Joint>, rest: Vec<Transform>, local: Vec<Vec<Transform>>) -> Skeleton {
+        let parents: Vec<Option<usize>> = joints.iter().map(|j| j.parent).collect();
+        Skeleton {
+            fps: 24.0,
+            start_time_code: 1001,
+            scene_units_per_pixel: 0.01,
+            base_px: [0.0, 0.0],
+            depth: Depth::Plane,
+            groups: 1,
+            variant: "groups1".into(),
+            bind_transforms: compute_world_transforms(&parents, &rest),
+            rest_transforms: rest,
+            local,
+            joints,
+            cycle: None,
+            levels_of_detail: Vec::new(),
+        }
+    }
+
     /// A two-joint skeleton (a 1-unit branch under a root and its tip) whose branch rotation
     /// about Z is `angle(t)` radians, with a small out-of-plane tilt, for `frames`.
     pub fn swinging_file(frames: usize, angle: impl Fn(f64) -> f64) -> Skeleton {
@@ -308,24 +329,10 @@ pub(crate) mod tests {
                 Transform { translation: Vector3::new(0.0, 1.0, 0.0), rotation: UnitQuaternion::identity() },
             ]
         };
-        let mut file = Skeleton {
-            fps: 25.0,
-            start_time_code: 1001,
-            scene_units_per_pixel: 0.01,
-            base_px: [0.0, 0.0],
-            depth: Depth::Plane,
-            groups: 1,
-            variant: "groups1".into(),
-            joints: vec![
-                joint("trunk", None, JointKind::Branch, 1.0),
-                joint("trunk/tip", Some(0), JointKind::Tip, 0.0),
-            ],
-            rest_transforms: pose(0.0),
-            bind_transforms: Vec::new(),
-            local: Vec::new(),
-            cycle: None,
-            levels_of_detail: Vec::new(),
-        };
+        let joints =
+            vec![joint("trunk", None, JointKind::Branch, 1.0), joint("trunk/tip", Some(0), JointKind::Tip, 0.0)];
+        let mut file = skeleton_of(joints, pose(0.0), Vec::new());
+        file.fps = 25.0;
         file.set_local_poses((0..frames).map(|t| pose(t as f64)).collect());
         file.bind_transforms = file.world_transforms(0);
         file
@@ -356,21 +363,8 @@ pub(crate) mod tests {
         let joint = |name: &str, parent| Joint { length: 0.3, ..Joint::new(name.into(), parent, JointKind::Branch) };
         let joints = vec![joint("trunk", None), joint("trunk/b", Some(0))];
         let bind_local = [at(0.1, 0.0, 0.0), at(0.0, 0.3, 0.4)];
-        let s = Skeleton {
-            fps: 24.0,
-            start_time_code: 1001,
-            scene_units_per_pixel: 0.01,
-            base_px: [0.0, 0.0],
-            depth: Depth::Plane,
-            groups: 1,
-            variant: "groups1".into(),
-            rest_transforms: bind_local.to_vec(),
-            bind_transforms: compute_world_transforms(&[None, Some(0)], &bind_local),
-            local: vec![bind_local.to_vec(), vec![at(0.1, 0.0, 0.2), at(0.0, 0.3, -0.3)]],
-            joints,
-            cycle: None,
-            levels_of_detail: Vec::new(),
-        };
+        let local = vec![bind_local.to_vec(), vec![at(0.1, 0.0, 0.2), at(0.0, 0.3, -0.3)]];
+        let s = skeleton_of(joints, bind_local.to_vec(), local);
         let yaw = nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), 0.7).to_homogeneous();
         let place = Matrix4::new_translation(&Vector3::new(1.0, -2.0, 0.5)) * yaw * Matrix4::new_scaling(2.5);
         let p = s.placed(&place).unwrap();
