@@ -4,6 +4,7 @@ plants windcap did not model, rendered by Blender Cycles.
     .venv/bin/python tools/bench_photoreal.py [--windcap PATH] [--cache DIR] [--only NAME ...]
         [--render-only] [--extract "OPTIONS"] [--tag SUFFIX]
     .venv/bin/python tools/bench_photoreal.py --small tests/data/photoreal/bush-small (or oak-small)
+    .venv/bin/python tools/bench_photoreal.py --ladder [--only NAME ...] [--kept-only]
 
 Each shot of SWEEP is rendered once into the cache (default target/photoreal/, keyed by its
 parameters and tools/photoreal.py's VERSION), H.264 and smaller shots are made from a
@@ -17,6 +18,10 @@ figures are printed per shot and over the sweep (see `score`):
 - the skeleton's base against the trunk's foot (pixels);
 - the automatic cut's ARI against the true branches (the trunk's children's subtrees) and
   the best cut's; the replica's share of the non-rigid motion; the capture report's grade.
+
+With `--ladder`, each shot's ladder instead (tools/ladder.py: the rig with one more stage's
+input replaced by the truth at each rung), on the sweep's shots and on the kept ones
+(tests/data/photoreal/*; `--kept-only` for those alone, which need no Blender).
 
 Blender (PyPI bpy 5.0) runs from .venv-blender; ez-tree (tools/plants) makes the plants.
 """
@@ -271,9 +276,14 @@ def main():
     ap.add_argument("--small", type=pathlib.Path, help="render the tests' small shot into this folder, and stop")
     ap.add_argument("--extract", default="", help="more options for windcap extract, one string")
     ap.add_argument("--tag", default="", help="a suffix for the runs' folders")
+    ap.add_argument("--ladder", action="store_true", help="each shot's ladder (tools/ladder.py)")
+    ap.add_argument("--kept-only", action="store_true", help="with --ladder: the kept shots alone")
     args = ap.parse_args()
     if args.small:
         render_small(args.cache, args.small)
+        return
+    if args.ladder:
+        run_ladder(args)
         return
     names = args.only or list(SWEEP)
     shots = {n: render(args.cache, n) for n in names}
@@ -292,6 +302,27 @@ def main():
                 rows[name][f"floor_{2 * half + 1}"] = window_floor(shot, work, half)
         print(name, json.dumps(rows[name]), flush=True)
     print(table(rows))
+
+
+def run_ladder(args):
+    """Prints the ladder of every shot asked for, the kept shots after the sweep's."""
+    import shutil
+
+    from ladder import ladder, table as ladder_table
+    shots = {}
+    names = [] if args.kept_only else (args.only or list(SWEEP))
+    kept = sorted((ROOT / "tests" / "data" / "photoreal").iterdir())
+    jobs = [(n, render(args.cache, n), SWEEP[n].get("scale", 1.0)) for n in names]
+    jobs += [(p.name, p, 1.0) for p in kept if not args.only or p.name in args.only]
+    for name, shot, scale in jobs:
+        work = args.cache / "ladder" / (name + args.tag)
+        # Every rung runs again but windcap's extract, kept when it ran with this build.
+        done = work / "windcap" / "report.json"
+        if work.exists() and (not done.is_file() or done.stat().st_mtime < pathlib.Path(args.windcap).stat().st_mtime):
+            shutil.rmtree(work)
+        shots[name] = ladder(args.windcap, shot, footage(shot), work, scale)
+        print(name, json.dumps(shots[name]), flush=True)
+    print(ladder_table(shots))
 
 
 def table(rows):
