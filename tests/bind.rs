@@ -83,7 +83,7 @@ fn a_plant_of_known_structure_is_read_driven_and_stays_whole() {
 }
 
 #[test]
-fn the_glb_holds_the_usds_strongest_four_influences_in_order_and_unit_rotations() {
+fn the_glb_holds_the_usds_influences_in_its_order_and_unit_rotations() {
     let model = plant();
     let graph = compute_plant_graph(&model).unwrap();
     let s = golden_skeleton();
@@ -102,19 +102,16 @@ fn the_glb_holds_the_usds_strongest_four_influences_in_order_and_unit_rotations(
         let joints: Vec<[u16; 4]> = reader.read_joints(0).unwrap().into_u16().collect();
         let glb_weights: Vec<[f32; 4]> = reader.read_weights(0).unwrap().into_f32().collect();
         for (v, (j, gw)) in joints.iter().zip(&glb_weights).enumerate() {
-            // The USD's influences of the vertex, ranked and renormalised by the one rule.
+            // The USD's influences of the vertex, in its order (it holds at most four).
             let k = w.element_size;
-            let mut usd: Vec<(u32, f64)> = (0..k)
-                .map(|s| (w.joint_indices[v * k + s], f64::from(w.joint_weights[v * k + s])))
+            let usd: Vec<(u32, f32)> = (0..k)
+                .map(|s| (w.joint_indices[v * k + s], w.joint_weights[v * k + s]))
                 .filter(|p| p.1 > 0.0)
                 .collect();
-            windcap::model::weights::keep_strongest(&mut usd, 4);
-            assert!(usd.windows(2).all(|p| p[0].1 >= p[1].1));
+            assert!(k <= 4);
             for slot in 0..4 {
                 match usd.get(slot) {
-                    Some(&(joint, weight)) => {
-                        assert_eq!((j[slot] as u32, gw[slot]), (joint, weight as f32), "vertex {v}")
-                    }
+                    Some(&(joint, weight)) => assert_eq!((j[slot] as u32, gw[slot]), (joint, weight), "vertex {v}"),
                     None => assert_eq!((j[slot], gw[slot]), (0, 0.0), "an unused slot: joint 0, vertex {v}"),
                 }
             }

@@ -74,8 +74,10 @@ pub(super) fn trs(t: &Transform) -> ([f32; 3], [f32; 4]) {
     (t.translation.map(|v| v as f32).into(), unit)
 }
 
-/// Per vertex, the `GLTF_INFLUENCES` strongest of `w`'s influences, renormalised by the USD's
-/// rule: their joints (an unused slot joint 0) and weights, as `JOINTS_0` and `WEIGHTS_0` bytes.
+/// Per vertex, `w`'s influences as the USD holds them, in its order, where they fit in
+/// `GLTF_INFLUENCES` slots; where they do not, the strongest, renormalised by the USD's own rule
+/// for its `--max-influences`: their joints (an unused slot joint 0) and weights, as `JOINTS_0`
+/// and `WEIGHTS_0` bytes.
 pub(super) fn influences(w: &Weights, points: usize) -> (Vec<u8>, Vec<u8>) {
     let k = w.element_size;
     let (mut joints, mut weights) = (Vec::with_capacity(8 * points), Vec::with_capacity(16 * points));
@@ -84,7 +86,9 @@ pub(super) fn influences(w: &Weights, points: usize) -> (Vec<u8>, Vec<u8>) {
         pairs.clear();
         pairs.extend((0..k).map(|s| (w.joint_indices[v * k + s], f64::from(w.joint_weights[v * k + s]))));
         pairs.retain(|p| p.1 > 0.0);
-        keep_strongest(&mut pairs, GLTF_INFLUENCES);
+        if pairs.len() > GLTF_INFLUENCES {
+            keep_strongest(&mut pairs, GLTF_INFLUENCES);
+        }
         for slot in 0..GLTF_INFLUENCES {
             let (j, wt) = pairs.get(slot).map_or((0, 0.0), |&(j, wt)| (j, wt as f32));
             let j = if wt > 0.0 { j } else { 0 };
@@ -111,20 +115,30 @@ mod tests {
 
     #[test]
     fn influences_keep_the_strongest_four_and_pad_with_joint_0() {
-        // Two points of five influences: one with a zero weight among them, one all on joint 3.
+        // Two points of five influences: one with five, one all on joint 3.
         let w = Weights {
             element_size: 5,
             joint_indices: vec![4, 1, 7, 2, 9, 3, 5, 6, 8, 2],
-            joint_weights: vec![0.1, 0.4, 0.0, 0.3, 0.2, 1.0, 0.0, 0.0, 0.0, 0.0],
+            joint_weights: vec![0.1, 0.4, 0.05, 0.25, 0.2, 1.0, 0.0, 0.0, 0.0, 0.0],
         };
         let (joints, weights) = influences(&w, 2);
         let joints: Vec<u16> = joints.chunks(2).map(|b| u16::from_le_bytes([b[0], b[1]])).collect();
         let weights: Vec<f32> = weights.chunks(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
         assert_eq!(joints, [1, 2, 9, 4, 3, 0, 0, 0]);
-        let kept = 0.4f64 + 0.3 + 0.2 + 0.1;
-        let expected: Vec<f32> = [0.4, 0.3, 0.2, 0.1].iter().map(|&v: &f64| (v / kept) as f32).collect();
+        let kept = 0.4f32 as f64 + 0.25f32 as f64 + 0.2f32 as f64 + 0.1f32 as f64;
+        let expected: Vec<f32> =
+            [0.4f32, 0.25, 0.2, 0.1].iter().map(|&v| (f64::from(v) / kept) as f32).collect();
         assert_eq!(&weights[..4], expected.as_slice());
         assert_eq!(&weights[4..], [1.0, 0.0, 0.0, 0.0]);
+        // The structure binding's two, a point's branch then its parent, stay in that order
+        // whichever is stronger.
+        let w = Weights { element_size: 2, joint_indices: vec![5, 2], joint_weights: vec![0.25, 0.75] };
+        let (joints, weights) = influences(&w, 1);
+        assert_eq!(joints, [5, 0, 2, 0, 0, 0, 0, 0]);
+        assert_eq!(
+            weights.chunks(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect::<Vec<_>>(),
+            [0.25, 0.75, 0.0, 0.0]
+        );
     }
 
     #[test]

@@ -2,9 +2,9 @@
 //! triangles, UVs as `(u, 1 - t)`, glTF's v running down the image), their materials as
 //! metallic-roughness (textures, normal maps, alpha mode and sides; images embedded in the
 //! binary chunk), and, when given a skin, the skeleton as a node hierarchy with its inverse bind
-//! matrices, `JOINTS_0` and `WEIGHTS_0` on every vertex (the strongest four influences, by the
-//! USD's own rule, [`crate::model::weights::keep_strongest`]; an unused slot joint 0 at weight
-//! 0), and the clip as an animation of every joint's rotation and translation. The document is
+//! matrices, `JOINTS_0` and `WEIGHTS_0` on every vertex (the USD's influences in its order, or where
+//! it has more than four the strongest four by its own rule,
+//! [`crate::model::weights::keep_strongest`]; an unused slot joint 0 at weight 0), and the clip as an animation of every joint's rotation and translation. The document is
 //! `gltf::json`'s typed [`Root`], the container `gltf::binary::Glb`; rotations are unit
 //! quaternions to `f32` precision, every component within [-1, 1].
 
