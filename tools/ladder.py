@@ -19,7 +19,7 @@ Per rung: the features used, the automatic cut's groups (and the true count), it
 the true groups and the best ARI of any cut of its dendrogram, and the share of the motion one
 rigid similarity per frame leaves that the rig reproduces: of the features' *true* motion (their
 points followed exactly from where each track starts), and as the capture report says (against
-the tracks themselves; the same on the exact rungs). The rig's predictions are the report's own
+the tracks themselves; the same on the exact rungs, whose tracks are the truth). The rig's predictions are the report's own
 (each feature's replica point skinned by its tip joint and projected), recomputed here and
 checked against `report.json`.
 
@@ -126,11 +126,11 @@ def true_hierarchy(template, ids, positions, labels):
     return h
 
 
-def figures(shot, work, truth_labels):
+def figures(shot, work, truth_labels, exact=True):
     """The rung's figures from its `hierarchy.json`, `report.json` and rig, `truth_labels` the
     true group of each of the hierarchy's features."""
     h, r = load(work / "hierarchy.json"), load(work / "report.json")
-    truth, recomputed = rig_against_truth(shot, work, load(work / "tracks.json"))
+    truth, recomputed = rig_against_truth(shot, work, load(work / "tracks.json"), exact)
     assert abs(recomputed - r["fidelity"]["rig"]["beyond_one_similarity"]) < 1e-5, (work, recomputed)
     labels = np.array(h["terminal_labels"])
     on = truth_labels >= 0
@@ -195,16 +195,20 @@ def beyond_one_similarity(predicted, actual):
     return 1.0 - rig / one if one > 1e-12 else float("nan")
 
 
-def rig_against_truth(shot, work, tracks):
+def rig_against_truth(shot, work, tracks, exact=False):
     """The rig's share of what one similarity per frame leaves of the *true* motion of the
-    features it measures (their points followed exactly from where each starts in `tracks`),
-    and the same against the tracks themselves (the capture report's figure, recomputed)."""
+    features it measures (their points followed exactly from where each starts in `tracks`;
+    the tracks themselves where they are `exact`), and the same against the tracks (the capture
+    report's figure, recomputed)."""
     predicted = rig_predictions(work)
     by_id = {f["id"]: f for f in tracks["features"]}
     ids = [i for i in predicted if i in by_id]
     n = min(len(next(iter(predicted.values()))), shot.frames)
     seen = np.array([[p if p is not None else [np.nan, np.nan] for p in by_id[i]["positions"][:n]] for i in ids])
     seen = np.transpose(seen, (1, 0, 2)).astype(np.float64)
+    rig = np.transpose(np.array([predicted[i][:n] for i in ids]), (1, 0, 2))
+    if exact:
+        return beyond_one_similarity(rig, seen), beyond_one_similarity(rig, seen)
     objects, local = [], []
     for i in ids:
         first = next(t for t, p in enumerate(by_id[i]["positions"]) if p is not None)
@@ -213,7 +217,6 @@ def rig_against_truth(shot, work, tracks):
         local.append(loc[0])
     truth = shot.follow(np.array(objects), np.array(local))[:n]
     truth[np.isnan(seen)] = np.nan
-    rig = np.transpose(np.array([predicted[i][:n] for i in ids]), (1, 0, 2))
     return beyond_one_similarity(rig, truth), beyond_one_similarity(rig, seen)
 
 
@@ -237,7 +240,7 @@ def ladder(windcap, shot_dir, footage, work, scale=1.0):
     tracks, hierarchy = load(base / "tracks.json"), load(base / "hierarchy.json")
     by_id = {f["id"]: f for f in tracks["features"]}
     used = [by_id[i] for i in hierarchy["features"]]
-    rows = {"windcap": figures(shot, base, label_of(shot, used))}
+    rows = {"windcap": figures(shot, base, label_of(shot, used), exact=False)}
 
     ids, positions, objects = exact_features(shot, tracks)
     rig_from(windcap, tracks_file(tracks, ids, positions), work / "exact-features")
