@@ -122,3 +122,18 @@ def test_blender_rebuilds_the_kept_shots_truth(tmp_path):
     kept, made = np.load(SHOT / "truth.npz"), np.load(tmp_path / "shot" / "truth.npz")
     for name in ("tri_local", "tri_object", "matrices", "projection", "role", "branch", "parent"):
         np.testing.assert_allclose(made[name], kept[name], atol=1e-5, err_msg=name)
+
+
+def test_on_the_true_groups_the_rig_reproduces_what_a_similarity_per_group_does(tmp_path):
+    """The ladder's last rungs on the kept bush: exact dense tracks cut into the true groups
+    (two levels of the plant's own branching), the rig built by `windcap skeleton` reproduces
+    what one free similarity per true group and frame explains, or more (its joints chain the
+    groups' motion); and its report's figure is the ladder's recomputation from skeleton.json."""
+    from ladder import ladder
+
+    exe = os.environ.get("WINDCAP", str(ROOT / "target" / "release" / "windcap"))
+    rows = ladder(exe, SHOT, SHOT / "frames", tmp_path)
+    for level in ["", ", a level finer"]:
+        rig, ceiling = rows["true groups" + level], rows["a similarity per true group" + level]
+        assert rig["cut_ari"] == 1.0 and rig["groups"] == rig["true_groups"] > 1
+        assert rig["rig"] >= 0.9 * ceiling["rig"] > 0, (level, rig, ceiling)
