@@ -3,7 +3,9 @@
 Each rung replaces one more stage's input with the shot's exact truth (tools/photoreal_truth.py)
 and runs the rest of windcap on it with its defaults:
 
-- `windcap`: `windcap extract` on the footage, as a user would;
+- `windcap`: `windcap extract` on the footage, as a user would; `its features on the plant`,
+  the same rig measured on the features whose point is on the plant alone (what features on
+  scenery cost);
 - `exact features`: the same features (those on the plant), each followed exactly from where it
   starts (the true projection of its point at every frame, hidden or not), then `windcap
   cluster` and `windcap skeleton`;
@@ -42,7 +44,7 @@ from cluster_truth import adjusted_rand_index  # noqa: E402
 from photoreal_truth import SCENERY, Shot  # noqa: E402
 
 DENSE = 750
-RUNGS = ["windcap", "exact features", "exact dense", "true groups", "a similarity per true group",
+RUNGS = ["windcap", "windcap, its features on the plant", "exact features", "exact dense", "true groups", "a similarity per true group",
          "true groups, a level finer", "a similarity per true group, a level finer"]
 
 
@@ -130,7 +132,7 @@ def figures(shot, work, truth_labels, exact=True):
     """The rung's figures from its `hierarchy.json`, `report.json` and rig, `truth_labels` the
     true group of each of the hierarchy's features."""
     h, r = load(work / "hierarchy.json"), load(work / "report.json")
-    truth, recomputed = rig_against_truth(shot, work, load(work / "tracks.json"), exact)
+    truth, recomputed, _ = rig_against_truth(shot, work, load(work / "tracks.json"), exact)
     assert abs(recomputed - r["fidelity"]["rig"]["beyond_one_similarity"]) < 1e-5, (work, recomputed)
     labels = np.array(h["terminal_labels"])
     on = truth_labels >= 0
@@ -195,11 +197,11 @@ def beyond_one_similarity(predicted, actual):
     return 1.0 - rig / one if one > 1e-12 else float("nan")
 
 
-def rig_against_truth(shot, work, tracks, exact=False):
+def rig_against_truth(shot, work, tracks, exact=False, on_plant=False):
     """The rig's share of what one similarity per frame leaves of the *true* motion of the
     features it measures (their points followed exactly from where each starts in `tracks`;
-    the tracks themselves where they are `exact`), and the same against the tracks (the capture
-    report's figure, recomputed)."""
+    the tracks themselves where they are `exact`; with `on_plant`, only those whose point is on
+    the plant), and the same against the tracks (the capture report's figure, recomputed), and how many features they are measured on."""
     predicted = rig_predictions(work)
     by_id = {f["id"]: f for f in tracks["features"]}
     ids = [i for i in predicted if i in by_id]
@@ -208,16 +210,21 @@ def rig_against_truth(shot, work, tracks, exact=False):
     seen = np.transpose(seen, (1, 0, 2)).astype(np.float64)
     rig = np.transpose(np.array([predicted[i][:n] for i in ids]), (1, 0, 2))
     if exact:
-        return beyond_one_similarity(rig, seen), beyond_one_similarity(rig, seen)
+        return beyond_one_similarity(rig, seen), beyond_one_similarity(rig, seen), len(ids)
     objects, local = [], []
     for i in ids:
         first = next(t for t, p in enumerate(by_id[i]["positions"]) if p is not None)
         o, loc = shot.cast(first, np.array([by_id[i]["positions"][first]]))
         objects.append(o[0])
         local.append(loc[0])
-    truth = shot.follow(np.array(objects), np.array(local))[:n]
+    objects = np.array(objects)
+    truth = shot.follow(objects, np.array(local))[:n]
     truth[np.isnan(seen)] = np.nan
-    return beyond_one_similarity(rig, truth), beyond_one_similarity(rig, seen)
+    if on_plant:
+        role = shot.role[np.maximum(objects, 0)]
+        keep = (objects > 0) & (role > 0) & (role < SCENERY)
+        rig, truth, seen = rig[:, keep], truth[:, keep], seen[:, keep]
+    return beyond_one_similarity(rig, truth), beyond_one_similarity(rig, seen), rig.shape[1]
 
 
 def rig_from(windcap, tracks, work, hierarchy=None):
@@ -241,6 +248,8 @@ def ladder(windcap, shot_dir, footage, work, scale=1.0):
     by_id = {f["id"]: f for f in tracks["features"]}
     used = [by_id[i] for i in hierarchy["features"]]
     rows = {"windcap": figures(shot, base, label_of(shot, used), exact=False)}
+    plant, report, count = rig_against_truth(shot, base, tracks, on_plant=True)
+    rows["windcap, its features on the plant"] = dict(rows["windcap"], rig=plant, report=report, features=count)
 
     ids, positions, objects = exact_features(shot, tracks)
     rig_from(windcap, tracks_file(tracks, ids, positions), work / "exact-features")
