@@ -71,22 +71,27 @@ def tracks_file(template, ids, positions):
     return t
 
 
+def cast_features(shot, features, frames=None):
+    """Per feature of a `tracks.json`, the object (0: the sky, or never tracked within the first
+    `frames`) and the point in its own space that its position hits at its first tracked frame."""
+    firsts = [next((t for t, p in enumerate(f["positions"][:frames]) if p is not None), -1) for f in features]
+    objects, local = np.zeros(len(features), np.int64), np.zeros((len(features), 3))
+    for f0 in sorted(set(firsts) - {-1}):
+        sel = np.array(firsts) == f0
+        starts = np.array([f["positions"][f0] for f, s in zip(features, sel) if s], np.float64)
+        objects[sel], local[sel] = shot.cast(f0, starts)
+    return objects, local
+
+
 def exact_features(shot, tracks):
     """Tracks' features on the plant, each followed exactly from its first frame: their ids, the
     exact positions (frames x n x 2) and the objects they lie on."""
     n_frames = min(tracks["frames"], shot.frames)
-    ids, objects, local = [], [], []
-    for f in tracks["features"]:
-        first = next((t for t, p in enumerate(f["positions"][:n_frames]) if p is not None), None)
-        if first is None:
-            continue
-        o, loc = shot.cast(first, np.array([f["positions"][first]]))
-        if o[0] > 0 and 0 < shot.role[o[0]] < SCENERY:
-            ids.append(f["id"])
-            objects.append(o[0])
-            local.append(loc[0])
-    objects, local = np.array(objects), np.array(local)
-    return ids, shot.follow(objects, local)[:n_frames], objects
+    objects, local = cast_features(shot, tracks["features"], n_frames)
+    role = shot.role[objects]
+    on = (objects > 0) & (role > 0) & (role < SCENERY)
+    ids = [f["id"] for f, keep in zip(tracks["features"], on) if keep]
+    return ids, shot.follow(objects[on], local[on])[:n_frames], objects[on]
 
 
 def dense_points(shot, count=DENSE):
@@ -211,14 +216,8 @@ def rig_against_truth(shot, work, tracks, exact=False, on_plant=False):
     rig = np.transpose(np.array([predicted[i][:n] for i in ids]), (1, 0, 2))
     if exact:
         return beyond_one_similarity(rig, seen), beyond_one_similarity(rig, seen), len(ids)
-    objects, local = [], []
-    for i in ids:
-        first = next(t for t, p in enumerate(by_id[i]["positions"]) if p is not None)
-        o, loc = shot.cast(first, np.array([by_id[i]["positions"][first]]))
-        objects.append(o[0])
-        local.append(loc[0])
-    objects = np.array(objects)
-    truth = shot.follow(objects, np.array(local))[:n]
+    objects, local = cast_features(shot, [by_id[i] for i in ids])
+    truth = shot.follow(objects, local)[:n]
     truth[np.isnan(seen)] = np.nan
     if on_plant:
         role = shot.role[np.maximum(objects, 0)]
@@ -297,11 +296,7 @@ def true_groups(shot, objects, depth):
 def label_of(shot, features):
     """The true group of each of `features` (tracks.json's), from the object its first position
     lies on (-1 off the plant)."""
-    objects = []
-    for f in features:
-        first = next(t for t, p in enumerate(f["positions"]) if p is not None)
-        objects.append(shot.cast(first, np.array([f["positions"][first]]))[0][0])
-    return shot.top_branch(np.array(objects))
+    return shot.top_branch(cast_features(shot, features)[0])
 
 
 def labels_for(work, ids, truth):
