@@ -126,8 +126,7 @@ mod tests {
         let weights: Vec<f32> = weights.chunks(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
         assert_eq!(joints, [1, 2, 9, 4, 3, 0, 0, 0]);
         let kept = 0.4f32 as f64 + 0.25f32 as f64 + 0.2f32 as f64 + 0.1f32 as f64;
-        let expected: Vec<f32> =
-            [0.4f32, 0.25, 0.2, 0.1].iter().map(|&v| (f64::from(v) / kept) as f32).collect();
+        let expected: Vec<f32> = [0.4f32, 0.25, 0.2, 0.1].iter().map(|&v| (f64::from(v) / kept) as f32).collect();
         assert_eq!(&weights[..4], expected.as_slice());
         assert_eq!(&weights[4..], [1.0, 0.0, 0.0, 0.0]);
         // The structure binding's two, a point's branch then its parent, stay in that order

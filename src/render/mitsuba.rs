@@ -146,20 +146,14 @@ fn write_mesh_ply(path: &Path, m: &crate::render::scene::SceneMesh) -> Result<()
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn args(cmd: &Command) -> Vec<String> {
-        cmd.get_args().map(|a| a.to_string_lossy().into_owned()).collect()
-    }
+    use crate::render::scene::{command_args, test_frame};
 
     #[test]
     fn the_scene_names_each_mesh_its_look_and_the_camera_and_the_plys_hold_the_points() {
-        let dir = tempfile::tempdir().unwrap();
-        let frame = dir.path().join("frame_0001");
-        std::fs::create_dir(&frame).unwrap();
-        let scene = crate::render::scene::two_triangles(dir.path());
-        let m = Mitsuba { variant: "scalar_spectral".into(), ..Mitsuba::default() };
-        let cmd = m.prepare(&scene, &frame).unwrap();
-        assert_eq!(args(&cmd), ["-m", "scalar_spectral", "-o", "render.exr", "scene.xml"]);
+        let (t, m) = (test_frame(), Mitsuba { variant: "scalar_spectral".into(), ..Mitsuba::default() });
+        let (frame, scene) = (&t.frame, &t.scene);
+        let cmd = m.prepare(scene, frame).unwrap();
+        assert_eq!(command_args(&cmd), ["-m", "scalar_spectral", "-o", "render.exr", "scene.xml"]);
         assert_eq!(cmd.get_current_dir(), Some(frame.as_path()));
         let xml = std::fs::read_to_string(frame.join("scene.xml")).unwrap();
         assert_eq!(xml.matches("{{").count(), 1, "only the comment's {{name}} is left");
@@ -199,13 +193,12 @@ mod tests {
 
     #[test]
     fn a_users_template_is_filled_in_place_of_windcaps() {
-        let dir = tempfile::tempdir().unwrap();
-        let scene = crate::render::scene::two_triangles(dir.path());
+        let t = test_frame();
         let template =
             SceneTemplate { path: "mine.xml".into(), text: "<scene>{{origin}}|{{spp}}</scene>\n{{shapes}}".into() };
         let m = Mitsuba { template: Some(template), ..Mitsuba::default() };
-        m.prepare(&scene, dir.path()).unwrap();
-        let xml = std::fs::read_to_string(dir.path().join("scene.xml")).unwrap();
+        m.prepare(&t.scene, &t.frame).unwrap();
+        let xml = std::fs::read_to_string(t.frame.join("scene.xml")).unwrap();
         assert!(xml.starts_with("<scene>0,1,5|16</scene>\n    <shape type=\"ply\">"), "{xml}");
         assert_eq!(xml.matches("<shape").count(), 2);
     }

@@ -144,15 +144,14 @@ fn mesh2(m: &crate::render::scene::SceneMesh, dir: &Path) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::scene::{command_args, test_frame};
 
     #[test]
     fn the_scene_includes_each_mesh_in_povrays_left_handed_space_with_its_look() {
-        let dir = tempfile::tempdir().unwrap();
-        let frame = dir.path().join("frame_0001");
-        std::fs::create_dir(&frame).unwrap();
-        let scene = crate::render::scene::two_triangles(dir.path());
-        let cmd = PovRay::default().prepare(&scene, &frame).unwrap();
-        let args: Vec<String> = cmd.get_args().map(|a| a.to_string_lossy().into_owned()).collect();
+        let t = test_frame();
+        let frame = &t.frame;
+        let cmd = PovRay::default().prepare(&t.scene, frame).unwrap();
+        let args = command_args(&cmd);
         // 16 samples a pixel: anti-aliasing depth 4.
         assert_eq!(
             args,

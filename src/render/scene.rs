@@ -154,10 +154,34 @@ impl Camera {
     }
 }
 
-/// A scene of one leaf card for the renderers' unit tests: a textured, cut-out, two-sided
-/// triangle with the images in `dir/looks/`, and a plain one without UVs, half transparent.
+/// The renderers' unit tests' fixture: a batch folder holding a frame's folder (`frame_0001/`)
+/// and the images of its looks (`looks/`), and a scene of two meshes, a textured, cut-out,
+/// two-sided triangle and a plain one without UVs, half transparent.
 #[cfg(test)]
-pub(crate) fn two_triangles(dir: &std::path::Path) -> Scene {
+pub(crate) struct TestFrame {
+    /// Kept for its lifetime: the folder goes with it.
+    _batch: tempfile::TempDir,
+    pub frame: std::path::PathBuf,
+    pub scene: Scene,
+}
+
+#[cfg(test)]
+pub(crate) fn test_frame() -> TestFrame {
+    let batch = tempfile::tempdir().unwrap();
+    let frame = batch.path().join("frame_0001");
+    std::fs::create_dir(&frame).unwrap();
+    let scene = two_triangles(batch.path());
+    TestFrame { _batch: batch, frame, scene }
+}
+
+/// The words a renderer's command passes its program.
+#[cfg(test)]
+pub(crate) fn command_args(cmd: &std::process::Command) -> Vec<String> {
+    cmd.get_args().map(|a| a.to_string_lossy().into_owned()).collect()
+}
+
+#[cfg(test)]
+fn two_triangles(dir: &std::path::Path) -> Scene {
     std::fs::create_dir_all(dir.join("looks")).unwrap();
     for image in ["leaf", "leaf_alpha", "leaf_rgba"] {
         std::fs::write(dir.join(format!("looks/{image}.png")), b"").unwrap();
