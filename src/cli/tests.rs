@@ -131,11 +131,36 @@ fn a_batch_farm_task_resolves_to_its_stage_and_clip() {
     assert!(matches!(batch_run(&a).unwrap(), BatchRun::Summary));
 }
 
-/// The flags each `### \`windcap NAME\`` section of the README names in its table's first
-/// column, with the sections a "Takes every flag of" line includes and the flags it leaves out.
+/// A `### \`windcap NAME\`` section of the README (or the footage options', named `footage`):
+/// its flag table's rows, each split into its cells (an escaped `\|` read as `/`), and its text.
+struct ReadmeSection {
+    name: String,
+    rows: Vec<Vec<String>>,
+    text: String,
+}
+
+fn readme_sections() -> Vec<ReadmeSection> {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let mut out = Vec::new();
+    for section in readme.split("\n### ").skip(1) {
+        let title = section.lines().next().unwrap();
+        let name = match title.strip_prefix("`windcap ").and_then(|t| t.strip_suffix('`')) {
+            Some(name) => name.to_string(),
+            None if title == "Footage options" => "footage".to_string(),
+            None => continue,
+        };
+        let rows = (section.lines().filter(|l| l.starts_with("| `--")))
+            .map(|l| l.replace("\\|", "/").split('|').map(str::trim).skip(1).map(str::to_string).collect())
+            .collect();
+        out.push(ReadmeSection { name, rows, text: section.replace('\n', " ") });
+    }
+    out
+}
+
+/// The flags each section of the README names in its table's first column, with the sections
+/// a "Takes every flag of" line includes and the flags it leaves out.
 fn readme_flags() -> std::collections::BTreeMap<String, std::collections::BTreeSet<String>> {
     use std::collections::{BTreeMap, BTreeSet};
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
     let flags_in = |text: &str| -> BTreeSet<String> {
         text.split('`')
             .filter_map(|w| w.strip_prefix("--"))
@@ -145,24 +170,17 @@ fn readme_flags() -> std::collections::BTreeMap<String, std::collections::BTreeS
     };
     let mut tables = BTreeMap::new();
     let mut takes = Vec::new();
-    for section in readme.split("\n### ").skip(1) {
-        let title = section.lines().next().unwrap();
-        let name = match title.strip_prefix("`windcap ").and_then(|t| t.strip_suffix('`')) {
-            Some(name) => name.to_string(),
-            None if title == "Footage options" => "footage".to_string(),
-            None => continue,
-        };
-        let rows = section.lines().filter(|l| l.starts_with("| `--"));
-        let own: BTreeSet<String> = rows.flat_map(|l| flags_in(l.split(" | ").next().unwrap())).collect();
-        let body = section.replace('\n', " ");
+    for section in readme_sections() {
+        let own: BTreeSet<String> = section.rows.iter().flat_map(|cells| flags_in(&cells[0])).collect();
+        let body = &section.text;
         if let Some(at) = body.find("Takes every flag of ") {
             let line = &body[at..at + body[at..].find(").").unwrap()];
             let (of, but) = line.split_once("(but ").unwrap();
             let of: Vec<String> =
                 of.split("`windcap ").skip(1).map(|w| w[..w.find('`').unwrap()].to_string()).collect();
-            takes.push((name.clone(), of, flags_in(but)));
+            takes.push((section.name.clone(), of, flags_in(but)));
         }
-        tables.insert(name, own);
+        tables.insert(section.name, own);
     }
     for (name, of, but) in takes {
         let mut all: BTreeSet<String> = of.iter().flat_map(|o| tables[o].clone()).collect();
@@ -197,18 +215,15 @@ fn the_readme_tables_every_flag_of_every_subcommand_and_no_other() {
 
 #[test]
 fn the_readme_tables_give_the_defaults_clap_has() {
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
     let cli = args::Cli::command();
     let mut checked = 0;
-    for section in readme.split("\n### `windcap ").skip(1) {
-        let name = &section[..section.find('`').unwrap()];
+    for section in readme_sections().into_iter().filter(|s| s.name != "footage") {
+        let name = &section.name;
         let sub = cli.find_subcommand(name).unwrap();
-        for row in section.lines().filter(|l| l.starts_with("| `--")) {
-            let row = row.replace("\\|", "/");
-            let cells: Vec<&str> = row.split('|').map(str::trim).skip(1).collect();
+        for cells in &section.rows {
             let ticked =
                 |cell: &str| -> Vec<String> { cell.split('`').skip(1).step_by(2).map(str::to_string).collect() };
-            let (flags, defaults) = (ticked(cells[0]), ticked(cells[1]));
+            let (flags, defaults) = (ticked(&cells[0]), ticked(&cells[1]));
             let values_only = cells[1].split(", ").all(|v| v.len() > 1 && v.starts_with('`') && v.ends_with('`'));
             if !values_only || defaults.len() != flags.len() {
                 continue;
