@@ -39,7 +39,7 @@ import numpy as np
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
-from cluster_truth import adjusted_rand_index  # noqa: E402
+from cluster_truth import cut_agreement  # noqa: E402
 from photoreal_truth import SCENERY, Shot  # noqa: E402
 
 # The sweep: plants, wind, light, distance, resolution, codec. `from` shots are made from a
@@ -208,12 +208,7 @@ def score(shot_dir, work, scale=1.0):
     motion = np.linalg.norm(truth - truth[np.array(first), np.arange(len(used))][None], axis=2)[mask]
     labels = shot.top_branch(objects)
     on = labels >= 0
-    cut_ari = adjusted_rand_index(labels[on], np.array(hierarchy["terminal_labels"])[on]) if on.sum() > 1 else float("nan")
-    best = float("nan")
-    if on.sum() > 1 and hierarchy["linkage"]:
-        from scipy.cluster.hierarchy import fcluster
-        z = np.array(hierarchy["linkage"], np.float64)[:, :4]
-        best = max(adjusted_rand_index(labels[on], fcluster(z, k, "maxclust")[on]) for k in range(2, 31))
+    cut_ari, best = cut_agreement(labels, hierarchy)
     base_true = shot.pixels(shot.base[None], 0)[0]
     base_px = np.array(skeleton["base_px"], np.float64)
     # The mask against the id pass's plant pixels, every sixth frame.

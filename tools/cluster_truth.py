@@ -31,6 +31,21 @@ def adjusted_rand_index(a, b):
     return 1.0 if top == expected else float((both - expected) / (top - expected))
 
 
+def cut_agreement(truth, hierarchy):
+    """The ARI against `truth` (a label per hierarchy feature, -1 for none) of the hierarchy's
+    chosen cut, and the best ARI of any cut of its dendrogram into 2 to 30 groups (NaN where
+    fewer than two features have a label)."""
+    on = truth >= 0
+    if on.sum() < 2:
+        return float("nan"), float("nan")
+    from scipy.cluster.hierarchy import fcluster
+    cut = adjusted_rand_index(truth[on], np.array(hierarchy["terminal_labels"])[on])
+    if not hierarchy["linkage"]:
+        return cut, float("nan")
+    z = np.array(hierarchy["linkage"], np.float64)[:, :4]
+    return cut, max(adjusted_rand_index(truth[on], fcluster(z, k, "maxclust")[on]) for k in range(2, 31))
+
+
 def true_branches(shot, tracks, hierarchy):
     """The true terminal joint of each clustered feature (-1 where it is on no leaf, or was
     found after the first frame)."""

@@ -40,7 +40,7 @@ import numpy as np
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
-from cluster_truth import adjusted_rand_index  # noqa: E402
+from cluster_truth import cut_agreement  # noqa: E402
 from photoreal_truth import SCENERY, Shot  # noqa: E402
 
 DENSE = 750
@@ -139,18 +139,13 @@ def figures(shot, work, truth_labels, exact=True):
     h, r = load(work / "hierarchy.json"), load(work / "report.json")
     truth, recomputed, _ = rig_against_truth(shot, work, load(work / "tracks.json"), exact)
     assert abs(recomputed - r["fidelity"]["rig"]["beyond_one_similarity"]) < 1e-5, (work, recomputed)
-    labels = np.array(h["terminal_labels"])
     on = truth_labels >= 0
-    best = float("nan")
-    if on.sum() > 1:
-        from scipy.cluster.hierarchy import fcluster
-        z = np.array(h["linkage"], np.float64)[:, :4]
-        best = max(adjusted_rand_index(truth_labels[on], fcluster(z, k, "maxclust")[on]) for k in range(2, 31))
+    cut, best = cut_agreement(truth_labels, h)
     return {
         "features": len(h["features"]),
         "groups": int(h["cuts"][0]["groups"]),
         "true_groups": int(len(set(truth_labels[on]))),
-        "cut_ari": adjusted_rand_index(truth_labels[on], labels[on]) if on.sum() > 1 else float("nan"),
+        "cut_ari": cut,
         "best_ari": best,
         "rig": truth,
         "report": r["fidelity"]["rig"]["beyond_one_similarity"],
