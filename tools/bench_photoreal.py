@@ -238,26 +238,17 @@ def score(shot_dir, work, scale=1.0):
     }
 
 
-def window_floor(shot_dir, work, half, samples=5, features=120):
-    """What a perfect window tracker would err by: the Gaussian-weighted (sigma half the
-    half-window, as windcap's refinement weighs) mean true motion of a `samples` x `samples`
-    grid over each rigged feature's window, against its centre point's own, in frames 1 on
-    (median, p90, pixels)."""
+def window_floor(shot_dir, work, half, features=120):
+    """What a perfect window tracker would err by (`ladder.window_motion`) against each rigged
+    feature's centre point's own motion, in frames 1 on (median, p90, pixels)."""
+    from ladder import window_motion
     shot = Shot(shot_dir)
     tracks = json.loads((work / "tracks.json").read_text())
     by_id = {f["id"]: f for f in tracks["features"]}
     used = [by_id[i] for i in json.loads((work / "hierarchy.json").read_text())["features"]]
     p0 = np.array([f["positions"][0] for f in used if f["positions"][0] is not None][:features])
-    oc, lc = shot.cast(0, p0)
-    centre = shot.follow(oc, lc)
-    g = np.linspace(-half, half, samples)
-    offsets = np.array([(x, y) for y in g for x in g])
-    o, loc = shot.cast(0, (p0[:, None, :] + offsets[None]).reshape(-1, 2))
-    t = shot.follow(o, loc).reshape(shot.frames, len(p0), len(offsets), 2)
-    w = np.exp(-(offsets**2).sum(1) / (2 * (0.5 * half) ** 2))[None, :] * (o.reshape(len(p0), -1) > 0)
-    moved = t - t[:1]
-    mean = (moved * w[None, :, :, None]).sum(2) / w.sum(1)[None, :, None]
-    e = np.linalg.norm(mean - (centre - centre[:1]), axis=2)[1:]
+    centre = shot.follow(*shot.cast(0, p0))
+    e = np.linalg.norm(window_motion(shot, 0, p0, half) - centre, axis=2)[1:]
     return float(np.nanmedian(e)), float(np.nanpercentile(e, 90))
 
 

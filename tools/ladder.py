@@ -6,6 +6,9 @@ and runs the rest of windcap on it with its defaults:
 - `windcap`: `windcap extract` on the footage, as a user would; `its features on the plant`,
   the same rig measured on the features whose point is on the plant alone (what features on
   scenery cost);
+- `a perfect 21 px window tracker` (7 px): the same features on the plant, each moved by the
+  mean true motion of its window (`window_motion`): what any tracker that follows a window's
+  motion, without drift or loss, gives the rest of windcap;
 - `exact features`: the same features (those on the plant), each followed exactly from where it
   starts (the true projection of its point at every frame, hidden or not), then `windcap
   cluster` and `windcap skeleton`;
@@ -44,7 +47,8 @@ from cluster_truth import cut_agreement  # noqa: E402
 from photoreal_truth import SCENERY, Shot  # noqa: E402
 
 DENSE = 750
-RUNGS = ["windcap", "windcap, its features on the plant", "exact features", "exact dense", "true groups", "a similarity per true group",
+WINDOWS = [("a perfect 21 px window tracker", 10), ("a perfect 7 px window tracker", 3)]
+RUNGS = ["windcap", "windcap, its features on the plant", *[r for r, _ in WINDOWS], "exact features", "exact dense", "true groups", "a similarity per true group",
          "true groups, a level finer", "a similarity per true group, a level finer"]
 
 
@@ -83,15 +87,53 @@ def cast_features(shot, features, frames=None):
     return objects, local
 
 
-def exact_features(shot, tracks):
-    """Tracks' features on the plant, each followed exactly from its first frame: their ids, the
-    exact positions (frames x n x 2) and the objects they lie on."""
+def plant_features(shot, tracks):
+    """The features of a `tracks.json` whose point is on the plant: the features, their first
+    tracked frames, and the objects and points (in the objects' own space) they start on."""
     n_frames = min(tracks["frames"], shot.frames)
     objects, local = cast_features(shot, tracks["features"], n_frames)
     role = shot.role[objects]
     on = (objects > 0) & (role > 0) & (role < SCENERY)
-    ids = [f["id"] for f, keep in zip(tracks["features"], on) if keep]
-    return ids, shot.follow(objects[on], local[on])[:n_frames], objects[on]
+    features = [f for f, keep in zip(tracks["features"], on) if keep]
+    firsts = [next(t for t, p in enumerate(f["positions"][:n_frames]) if p is not None) for f in features]
+    return features, np.array(firsts), objects[on], local[on]
+
+
+def exact_features(shot, tracks):
+    """Tracks' features on the plant, each followed exactly from its first frame: their ids, the
+    exact positions (frames x n x 2) and the objects they lie on."""
+    features, _, objects, local = plant_features(shot, tracks)
+    n_frames = min(tracks["frames"], shot.frames)
+    return [f["id"] for f in features], shot.follow(objects, local)[:n_frames], objects
+
+
+def window_motion(shot, frame, starts, half, samples=5):
+    """Where a perfect window tracker takes windows centred on `starts` (n x 2) at `frame`, at
+    every frame (frames x n x 2): each start moved by the Gaussian-weighted (sigma half the
+    half-window, as windcap's refinement weighs) mean true motion of a `samples` x `samples`
+    grid over its window, the sky weighing nothing. No drift, no loss: the best any tracker
+    that follows a window's motion can do."""
+    g = np.linspace(-half, half, samples)
+    offsets = np.array([(x, y) for y in g for x in g])
+    objects, local = shot.cast(frame, (starts[:, None, :] + offsets[None]).reshape(-1, 2))
+    at = shot.follow(objects, local).reshape(shot.frames, len(starts), len(offsets), 2)
+    weight = np.exp(-(offsets**2).sum(1) / (2 * (0.5 * half) ** 2))[None, :] * (objects.reshape(len(starts), -1) > 0)
+    moved = np.nan_to_num(at - at[frame:frame + 1])
+    return starts[None] + (moved * weight[None, :, :, None]).sum(2) / weight.sum(1)[None, :, None]
+
+
+def window_features(shot, tracks, half):
+    """Tracks' features on the plant followed by a perfect window tracker of side 2 half + 1
+    from where each starts (`window_motion`): their ids, positions (frames x n x 2) and the
+    objects they start on."""
+    features, firsts, objects, _ = plant_features(shot, tracks)
+    n_frames = min(tracks["frames"], shot.frames)
+    out = np.zeros((n_frames, len(features), 2))
+    for f0 in sorted(set(firsts.tolist())):
+        sel = np.nonzero(firsts == f0)[0]
+        starts = np.array([features[j]["positions"][f0] for j in sel], np.float64)
+        out[:, sel] = window_motion(shot, f0, starts, half)[:n_frames]
+    return [f["id"] for f in features], out, objects
 
 
 def dense_points(shot, count=DENSE):
@@ -244,6 +286,12 @@ def ladder(windcap, shot_dir, footage, work, scale=1.0):
     rows = {"windcap": figures(shot, base, label_of(shot, used), exact=False)}
     plant, report, count = rig_against_truth(shot, base, tracks, on_plant=True)
     rows["windcap, its features on the plant"] = dict(rows["windcap"], rig=plant, report=report, features=count)
+
+    for rung, half in WINDOWS:
+        ids, positions, objects = window_features(shot, tracks, half)
+        folder = work / rung.replace(" ", "-")
+        rig_from(windcap, tracks_file(tracks, ids, positions), folder)
+        rows[rung] = figures(shot, folder, labels_for(folder, ids, shot.top_branch(objects)), exact=False)
 
     ids, positions, objects = exact_features(shot, tracks)
     rig_from(windcap, tracks_file(tracks, ids, positions), work / "exact-features")

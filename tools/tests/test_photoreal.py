@@ -137,3 +137,20 @@ def test_on_the_true_groups_the_rig_reproduces_what_a_similarity_per_group_does(
         rig, ceiling = rows["true groups" + level], rows["a similarity per true group" + level]
         assert rig["cut_ari"] == 1.0 and rig["groups"] == rig["true_groups"] > 1
         assert rig["rig"] >= 0.9 * ceiling["rig"] > 0, (level, rig, ceiling)
+    # A window tracker follows its window's mean motion, not its centre's: on this bush even a
+    # perfect one gives the rig less than the same features followed exactly.
+    assert rows["a perfect 21 px window tracker"]["rig"] < rows["exact features"]["rig"]
+
+
+def test_a_window_of_one_point_moves_as_its_point():
+    """The perfect window tracker's motion, shrunk to its centre, is the centre point's own."""
+    from ladder import window_motion
+    from photoreal_truth import SCENERY, Shot
+
+    shot = Shot(SHOT)
+    role = shot.role[shot.ids(0)]
+    ys, xs = np.nonzero((role > 0) & (role < SCENERY))
+    starts = np.c_[xs, ys][:: max(1, len(xs) // 5)][:5].astype(np.float64)
+    centre = shot.follow(*shot.cast(0, starts))
+    assert np.isfinite(centre).all() and np.ptp(centre[:, :, 0], axis=0).max() > 0.1
+    np.testing.assert_allclose(window_motion(shot, 0, starts, 1e-6), centre, atol=1e-4)
