@@ -9,6 +9,9 @@ use super::arborescence::{Edge, min_arborescence};
 use super::{CONTACT_SAMPLES, CONTACT_SHARE, Piece, TRUNK_CANDIDATES, TRUNK_LOWER, V3};
 use crate::bounds::Bounds;
 
+/// The most a contact at its parent's base costs more, as a share of the plant's height.
+const BASE_PENALTY_SHARE: f64 = 0.005;
+
 /// A piece's width about a point is read off this many points nearest it.
 const WIDTH_POINTS: std::num::NonZeroUsize = std::num::NonZeroUsize::new(8).expect("not zero");
 
@@ -262,8 +265,12 @@ fn cheapest_tree(g: &BranchPieces, links: &[Contact], costs: &[f64], trunk: usiz
 
 /// The links' costs once a piece hanging at its parent's own base pays for it: a piece hangs
 /// from its parent along the parent, not at the parent's base, where the parent's siblings
-/// start too, so a contact there costs up to half the child's extent more (the trunk aside,
-/// whose base is the ground: stems start from its foot). `into` is the tree of the first costs.
+/// start too, so a contact there costs more, up to half the child's extent (the trunk aside,
+/// whose base is the ground: stems start from its foot), but never more than
+/// [`BASE_PENALTY_SHARE`] of the height: enough to choose between pieces it touches about as
+/// near, never enough to hang it from a piece it does not touch (children do grow from their
+/// parent's very base, and one hung from a piece well apart tears away from it as they move).
+/// `into` is the tree of the first costs.
 fn base_costs(g: &BranchPieces, links: &[Contact], into: &[Option<usize>], trunk: usize) -> Vec<f64> {
     let trunk_piece = g.branch[trunk];
     let base: Vec<V3> = (0..g.len())
@@ -282,7 +289,7 @@ fn base_costs(g: &BranchPieces, links: &[Contact], into: &[Option<usize>], trunk
                     1.0 - from_base / (0.25 * g.extent(c.parent)).max(1e-12)
                 }
             };
-            c.cost + 0.5 * g.extent(c.child) * near.max(0.0)
+            c.cost + (0.5 * g.extent(c.child) * near.max(0.0)).min(BASE_PENALTY_SHARE * g.height)
         })
         .collect()
 }

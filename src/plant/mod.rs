@@ -97,8 +97,10 @@ pub(super) struct Piece {
 /// thickness under this share of its extent.
 const LEAF_EXTENT: f64 = 0.5;
 const LEAF_FLATNESS: f64 = 0.08;
-/// A leaf's faces face along its thin axis: the area-weighted mean of how much, at least.
-const LEAF_FACING: f64 = 0.5;
+/// A leaf's faces face along its thin axis: the area-weighted mean of how much, at least. A card's
+/// faces all do (1); a thin stem bowed in one plane is as flat, but its faces look out all round
+/// it, 2/pi along any axis across it on average.
+const LEAF_FACING: f64 = 0.8;
 /// The trunk's foot: its points within this share of the height of its lowest.
 pub const FOOT: f64 = 0.02;
 /// So many of the branch pieces reaching lowest are tried as the trunk.

@@ -184,3 +184,57 @@ fn points_in_one_band_joined_by_an_edge_are_one_node() {
     assert_eq!(tree.children[0], [1]);
     assert_eq!(tree.children[1], [3]);
 }
+
+/// An open tube of `sides` along the arc of radius `radius` about `centre` in the XY plane,
+/// from angle `from` to `to` (radians), `rings` + 1 rings of radius `r`.
+fn arc(centre: V3, radius: f64, [from, to]: [f64; 2], r: f64, rings: usize, sides: usize) -> Mesh {
+    let mut m = Mesh { name: "arc".into(), ..Mesh::default() };
+    for ring in 0..=rings {
+        let a = from + (to - from) * ring as f64 / rings as f64;
+        let out = V3::new(a.cos(), a.sin(), 0.0);
+        for s in 0..sides {
+            let t = std::f64::consts::TAU * s as f64 / sides as f64;
+            let p = centre + out * radius + (out * t.cos() + V3::z() * t.sin()) * r;
+            m.points.push([p.x as f32, p.y as f32, p.z as f32]);
+        }
+    }
+    for ring in 0..rings as u32 {
+        for s in 0..sides as u32 {
+            let n = sides as u32;
+            let (p, q) = (ring * n + s, ring * n + (s + 1) % n);
+            m.face_vertex_counts.push(4);
+            m.face_vertex_indices.extend([p, q, q + n, p + n]);
+        }
+    }
+    m
+}
+
+#[test]
+fn a_stem_curving_in_one_plane_is_a_branch_not_a_leaf() {
+    // A thin stem bowed into a half circle is as flat as a card, and its faces, looking out all
+    // round it, face along its thin axis by 2/pi on average: a card's face all along it.
+    let trunk = tube(V3::zeros(), V3::new(0.0, 1.0, 0.0), 0.05, 10, 8);
+    let bow = arc(V3::new(0.2, 0.5, 0.0), 0.15, [std::f64::consts::PI, 0.0], 0.004, 60, 8);
+    let g = compute_plant_graph(&merged(&[trunk, bow])).unwrap();
+    assert_eq!(g.leaf_pieces, [false, false]);
+    assert_eq!(g.branches.len(), 2, "{:?}", g.branches);
+    assert_eq!(g.branches[1].parent, Some(0));
+    assert!((g.branches[1].base - V3::new(0.05, 0.5, 0.0)).norm() < 0.03, "{:?}", g.branches[1].base);
+}
+
+#[test]
+fn a_stem_growing_from_its_parents_very_base_hangs_from_it() {
+    // A twig starting where its parent stem leaves the trunk, touching nothing else as near:
+    // another stem passes 0.02 from it and the trunk is 0.04 away. Hung from either it would
+    // tear away from the stem it grows on.
+    let trunk = tube(V3::zeros(), V3::new(0.0, 1.0, 0.0), 0.05, 10, 8);
+    let stem = tapered(V3::new(0.06, 0.5, 0.0), V3::new(0.4, 0.8, 0.0), [0.015, 0.005], 10, 6);
+    let twig = tapered(V3::new(0.09, 0.53, 0.012), V3::new(0.2, 0.6, 0.3), [0.006, 0.002], 10, 6);
+    let other = tapered(V3::new(0.0, 0.62, 0.1), V3::new(0.3, 0.62, 0.1), [0.01, 0.004], 10, 6);
+    let g = compute_plant_graph(&merged(&[trunk, stem, twig, other])).unwrap();
+    // Each piece's branch, by the branch carrying its middle ring (11 rings of 8, then of 6).
+    let of = |piece: usize| g.owners[0][88 + 66 * piece + 33].branch as usize;
+    assert_eq!(g.branches[of(0)].parent, Some(0), "{:?}", g.branches);
+    assert_eq!(g.branches[of(1)].parent, Some(of(0)), "{:?}", g.branches);
+    assert_eq!(g.branches[of(2)].parent, Some(0), "{:?}", g.branches);
+}

@@ -12,6 +12,7 @@ from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdSkel, UsdUtils
 
 import gltfcheck
 from usdcheck import validate
+from wholeness_truth import usd_skinned_world
 
 
 def test_the_target_mesh_validates(bound):
@@ -175,27 +176,6 @@ def read_ply_points(path):
     n = int(next(line for line in header if line.startswith("element vertex")).split()[2])
     width = sum(1 for line in header if line.startswith("property float"))
     return np.frombuffer(data[end:end + 4 * n * width], dtype="<f4").reshape(n, width)[:, :3].astype(np.float64)
-
-
-def usd_skinned_world(stage, t):
-    """Every mesh's points skinned by UsdSkel at clip frame t, taken to world space, in the
-    order windcap writes them; and the meshes."""
-    root = UsdSkel.Root(stage.GetDefaultPrim())
-    cache = UsdSkel.Cache()
-    cache.Populate(root, Usd.TraverseInstanceProxies())
-    skel = UsdSkel.Skeleton(stage.GetPrimAtPath(f"{root.GetPath()}/Skeleton"))
-    query = cache.GetSkelQuery(skel)
-    time = Usd.TimeCode(stage.GetStartTimeCode() + t)
-    xforms = query.ComputeSkinningTransforms(time)
-    world_from_skel = np.array(UsdGeom.Xformable(skel.GetPrim()).ComputeLocalToWorldTransform(time))
-    meshes = [p for p in stage.GetPrimAtPath(f"{root.GetPath()}/Geom").GetChildren()]
-    out = []
-    for prim in meshes:
-        points = UsdGeom.Mesh(prim).GetPointsAttr().Get()
-        assert cache.GetSkinningQuery(prim).ComputeSkinnedPoints(xforms, points, time)
-        p = np.c_[np.array(points, dtype=np.float64), np.ones(len(points))] @ world_from_skel
-        out.append(p[:, :3])
-    return out, meshes
 
 
 @pytest.mark.parametrize("name", ["glb", "structure", "obj", "ply", "usda", "usdc", "usdz"])

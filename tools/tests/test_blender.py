@@ -13,7 +13,7 @@ import pytest
 from pxr import Usd
 
 import gltfcheck
-from test_bind import usd_skinned_world
+from wholeness_truth import usd_skinned_world
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 BLENDER = ROOT / ".venv-blender" / "bin" / "python"

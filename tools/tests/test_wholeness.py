@@ -1,5 +1,5 @@
 """Plants that stay whole, judged as Pixar's UsdSkel skins them: plants windcap did not model
-(ez-tree's oak and bush, from its npm package, with the generator's own hierarchy as the truth
+(ez-tree's oak and bush, and an ash and an oak that once parted, from its npm package, with the generator's own hierarchy as the truth
 of which piece hangs from which) and windcap's own synth-mesh shrub, bound with default options
 to skeletons from the default shot and from real footage (tree.avi). At 12 frames over the clip,
 against the first, as shares of the plant's height: pieces touching at rest (a branch and its
@@ -13,14 +13,18 @@ import subprocess
 import numpy as np
 import pytest
 from pxr import Usd, UsdGeom
-from scipy.spatial import cKDTree
 
 import gltfcheck
-from test_bind import usd_skinned_world
 from usdcheck import validate
+from wholeness_truth import measure
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-FRAMES = 12
+# ez-tree's plants: the two the tests began with, and two that once parted (tools/bench_wholeness.py):
+# Ash Small 99, whose second limb, bowed in one plane, was taken for a leaf (3.2%), and Oak
+# Medium 314, whose stems growing from their parents' very base hung from pieces they did not
+# touch (1.5%).
+EZ_TREE = {"oak": ("Oak Medium", 7), "bush": ("Bush 1", 7), "ash-99": ("Ash Small", 99), "oak-314": ("Oak Medium", 314)}
+PLANTS = [*EZ_TREE, "shrub"]
 
 
 @pytest.fixture(scope="module")
@@ -30,8 +34,8 @@ def plants(windcap, tmp_path_factory):
     the trunk's."""
     out = tmp_path_factory.mktemp("plants")
     found = {}
-    for name, preset in [("oak", "Oak Medium"), ("bush", "Bush 1")]:
-        subprocess.run(["node", ROOT / "tools" / "plants" / "ez_tree.mjs", preset, "7", out / name], check=True)
+    for name, (preset, seed) in EZ_TREE.items():
+        subprocess.run(["node", ROOT / "tools" / "plants" / "ez_tree.mjs", preset, str(seed), out / name], check=True)
         truth = json.loads((out / name / "truth.json").read_text())
         found[name] = (out / name / "tree.obj", truth)
     windcap("synth-mesh", "--out", out / "shrub")
@@ -45,97 +49,6 @@ def skeletons(windcap, default_extract, tmp_path_factory):
     out = tmp_path_factory.mktemp("tree")
     windcap("extract", folder / "tree.avi", "--out", out)
     return {"default": default_extract / "skeleton.usda", "tree.avi": out / "skeleton.usda"}
-
-
-def pieces_of(stage):
-    """Each mesh's connected pieces (scipy's connected components over its faces), numbered
-    over the plant, and which meshes are leaves."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    labels, leaf, base = [], [], 0
-    for prim in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren():
-        mesh = UsdGeom.Mesh(prim)
-        n = len(mesh.GetPointsAttr().Get())
-        counts = np.array(mesh.GetFaceVertexCountsAttr().Get())
-        idx = np.array(mesh.GetFaceVertexIndicesAttr().Get())
-        starts = np.r_[0, np.cumsum(counts)[:-1]]
-        a = np.concatenate([idx[s:s + c] for s, c in zip(starts, counts)])
-        b = np.concatenate([np.roll(idx[s:s + c], -1) for s, c in zip(starts, counts)])
-        _, lab = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)), directed=False)
-        labels.append(lab + base)
-        base += lab.max() + 1
-        leaf.append(np.full(n, prim.GetName() == "leaves"))
-    return np.concatenate(labels), np.concatenate(leaf)
-
-
-def hanging(name, truth, piece, leaf, rest):
-    """Per piece, the piece it hangs from: ez-tree's own record; for the synth shrub, a leaf
-    card hangs from the bark piece nearest it (its generator puts each card's stalk on a twig)."""
-    parent = {}
-    if truth is not None:
-        branch_of = np.full(len(piece), -1)
-        for k, b in enumerate(truth["branches"]):
-            branch_of[b["first"]:b["first"] + b["count"]] = k
-        piece_of_branch = {k: piece[b["first"]] for k, b in enumerate(truth["branches"])}
-        for k, b in enumerate(truth["branches"]):
-            if b["parent"] >= 0:
-                parent[piece_of_branch[k]] = piece_of_branch[b["parent"]]
-        for lf in truth["leaves"]:
-            parent[piece[lf["first"]]] = piece_of_branch[lf["branch"]]
-        return parent, branch_of == 0
-    bark = ~leaf
-    tree = cKDTree(rest[bark])
-    for p in np.unique(piece[leaf]):
-        _, i = tree.query(rest[piece == p])
-        parent[p] = piece[np.flatnonzero(bark)[i[0]]]
-    lowest = piece[bark][np.argmin(rest[bark][:, 1])]
-    return parent, piece == lowest
-
-
-def measure(path, name, truth):
-    stage = Usd.Stage.Open(str(path))
-    span = int(stage.GetEndTimeCode() - stage.GetStartTimeCode())
-    frames = [np.vstack(usd_skinned_world(stage, t)[0]) for t in np.linspace(0, span, FRAMES).round().astype(int)]
-    rest = np.vstack([np.array(UsdGeom.Mesh(p).GetPointsAttr().Get(), dtype=np.float64)
-                      for p in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren()])
-    piece, leaf = pieces_of(stage)
-    parent, trunk = hanging(name, truth, piece, leaf, rest)
-    height = np.ptp(rest[:, 1])
-    moved = np.max([np.linalg.norm(f - frames[0], axis=1) for f in frames], axis=0)
-    # Touching at rest: pairs of points within 0.5% of the height, one piece hanging from the other.
-    pairs = cKDTree(rest).query_pairs(0.005 * height, output_type="ndarray")
-    pa, pb = piece[pairs[:, 0]], piece[pairs[:, 1]]
-    related = np.array([parent.get(a) == b or parent.get(b) == a for a, b in zip(pa, pb)], dtype=bool)
-    pairs = pairs[related]
-    gap = lambda f: np.linalg.norm(f[pairs[:, 0]] - f[pairs[:, 1]], axis=1)  # noqa: E731
-    separation = np.max([gap(f) - gap(frames[0]) for f in frames], axis=0).clip(0)
-    # Edges of every polygon.
-    edges, base = [], 0
-    for prim in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren():
-        mesh = UsdGeom.Mesh(prim)
-        counts = np.array(mesh.GetFaceVertexCountsAttr().Get())
-        idx = np.array(mesh.GetFaceVertexIndicesAttr().Get())
-        starts = np.r_[0, np.cumsum(counts)[:-1]]
-        for s, c in zip(starts, counts):
-            f = idx[s:s + c] + base
-            edges.append(np.c_[f, np.roll(f, -1)])
-        base += len(mesh.GetPointsAttr().Get())
-    edges = np.vstack(edges)
-    length = lambda f: np.linalg.norm(f[edges[:, 0]] - f[edges[:, 1]], axis=1)  # noqa: E731
-    first = length(frames[0])
-    keep = first > 1e-9 * height
-    stretch = np.max([np.abs(length(f)[keep] / first[keep] - 1) for f in frames], axis=0)
-    leaf_edges = leaf[edges[keep, 0]]
-    foot = trunk & (rest[:, 1] < rest[trunk, 1].min() + 0.02 * height)
-    return {
-        "separation_p99": np.percentile(separation, 99) / height,
-        "stretch_p99": np.percentile(stretch, 99),
-        "leaf_stretch_p99": np.percentile(stretch[leaf_edges], 99),
-        "foot": moved[foot].max() / height,
-        "motion_p95": np.percentile(moved, 95) / height,
-        "pairs": len(pairs),
-    }
 
 
 @pytest.fixture(scope="module")
@@ -166,7 +79,7 @@ def measured(windcap, plants, skeletons, tmp_path_factory):
 
 
 @pytest.mark.parametrize("skeleton", ["default", "tree.avi"])
-@pytest.mark.parametrize("name", ["oak", "bush", "shrub"])
+@pytest.mark.parametrize("name", PLANTS)
 def test_a_plant_bound_by_its_own_structure_keeps_its_shape_and_moves(measured, name, skeleton):
     results = measured(name, skeleton)
     (ours, counts), (theirs, _) = results["structure"], results["capture"]
@@ -181,14 +94,14 @@ def test_a_plant_bound_by_its_own_structure_keeps_its_shape_and_moves(measured, 
 
 
 @pytest.mark.parametrize("skeleton", ["default", "tree.avi"])
-@pytest.mark.parametrize("name", ["oak", "bush", "shrub"])
+@pytest.mark.parametrize("name", PLANTS)
 def test_touching_pieces_stay_together(measured, name, skeleton):
     """Against the generator's own hierarchy: a stem windcap hangs from another piece than the
     one it grew from parts from it."""
     ours, _ = measured(name, skeleton)["structure"]
     # The point pairs touching at rest, one piece hanging from the other: the plant's own, by
     # its generator's record (the synth shrub's by its cards' nearest bark).
-    assert ours["pairs"] == {"oak": 1293, "bush": 1619, "shrub": 12}[name]
+    assert ours["pairs"] == {"oak": 1293, "bush": 1619, "ash-99": 1654, "oak-314": 1429, "shrub": 12}[name]
     assert ours["separation_p99"] <= 0.005
 
 

@@ -1,0 +1,113 @@
+"""Benchmark: plants windcap did not model, bound by their own structure, at many presets and
+seeds of their generator, judged against its record as tools/tests/test_wholeness.py judges.
+
+    .venv/bin/python tools/bench_wholeness.py [--windcap PATH] [--out DIR] [--seeds 1 2]
+        [--presets 'Oak Medium' ...] [--skeletons default tree.avi]
+
+Every ez-tree preset (tools/plants/ez_tree.mjs) at each of `--seeds` (1 and 2, chosen before any
+result was seen), and the four plants the issue that asked for this measured (Oak Medium 314, Ash
+Small 99, Pine Medium 2024, Bush 1 5) and the two tools/tests/test_wholeness.py binds (Oak
+Medium 7, Bush 1 7), each bound with `windcap bind` (default options) to the
+default shot's skeleton and to real footage's (OpenCV's `tree.avi`, where it is on this machine),
+skinned by UsdSkel at 12 frames (tools/wholeness_truth.py). Per plant: its points and branches,
+how far pieces touching at rest part (p99, a share of the height; the generator's record says
+which piece hangs from which), edges' stretch (p99), the foot's motion, the points' motion (p95),
+the share of windcap's branches that move, and windcap's own parting figure (its summary's, by
+the pieces it hangs from which). Then how many plants part by 0.5% or less. Plants, skeletons and
+binds are kept in `--out`, binds until windcap is rebuilt.
+"""
+
+import argparse
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+from wholeness_truth import measure  # noqa: E402
+
+PRESETS = ["Ash Small", "Ash Medium", "Ash Large", "Aspen Small", "Aspen Medium", "Aspen Large", "Bush 1",
+           "Bush 2", "Bush 3", "Oak Small", "Oak Medium", "Oak Large", "Pine Small", "Pine Medium", "Pine Large",
+           "Trellis"]
+ISSUE = [("Oak Medium", 314), ("Ash Small", 99), ("Pine Medium", 2024), ("Bush 1", 5)]
+TESTS = [("Oak Medium", 7), ("Bush 1", 7)]
+PARTING = 0.005
+
+
+def run(*args):
+    return subprocess.run([str(a) for a in args], check=True, capture_output=True, text=True)
+
+
+def skeletons(windcap, out, names):
+    """The skeletons to bind to, made in `out` when missing: the default shot's (extracted as the
+    oracle tests do) and tree.avi's."""
+    found = {}
+    if "default" in names:
+        sk = out / "skeletons" / "default"
+        if not (sk / "skeleton.usda").is_file():
+            run(windcap, "synth", "--out", out / "skeletons" / "synth")
+            run(windcap, "extract", out / "skeletons" / "synth" / "frames", "--background",
+                out / "skeletons" / "synth" / "background", "--out", sk, "--lod", "3,6", "--start-frame", 1001)
+        found["default"] = sk / "skeleton.usda"
+    clip = pathlib.Path(os.environ.get("WINDCAP_REAL_FOOTAGE", ROOT / "target" / "real-footage")) / "tree.avi"
+    if "tree.avi" in names and clip.is_file():
+        sk = out / "skeletons" / "tree.avi"
+        if not (sk / "skeleton.usda").is_file():
+            run(windcap, "extract", clip, "--out", sk)
+        found["tree.avi"] = sk / "skeleton.usda"
+    return found
+
+
+def plant(out, preset, seed):
+    folder = out / "plants" / f"{preset.replace(' ', '-')}-{seed}"
+    if not (folder / "truth.json").is_file():
+        run("node", ROOT / "tools" / "plants" / "ez_tree.mjs", preset, seed, folder)
+    return folder
+
+
+def bind(windcap, folder, skeleton_name, skeleton):
+    """The plant bound to `skeleton`: UsdSkel's figures and windcap's own summary."""
+    path = folder / f"bind-{skeleton_name}" / "plant.usda"
+    done = path.with_name("counts.json")
+    # A bind is kept when it was made with this build.
+    if not done.is_file() or done.stat().st_mtime < pathlib.Path(windcap).stat().st_mtime:
+        counts = json.loads(run(windcap, "bind", "--skeleton", skeleton, "--mesh", folder / "tree.obj", "--out",
+                                path, "--json").stdout)["counts"]
+        done.write_text(json.dumps(counts))
+    counts = json.loads(done.read_text())
+    truth = json.loads((folder / "truth.json").read_text())
+    return measure(path, "ez-tree", truth), counts
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--windcap", default=ROOT / "target" / "release" / "windcap", type=pathlib.Path)
+    ap.add_argument("--out", default=ROOT / "target" / "wholeness", type=pathlib.Path)
+    ap.add_argument("--seeds", nargs="*", type=int, default=[1, 2])
+    ap.add_argument("--presets", nargs="*", default=PRESETS)
+    ap.add_argument("--skeletons", nargs="*", default=["default", "tree.avi"])
+    args = ap.parse_args()
+    sks = skeletons(args.windcap, args.out, args.skeletons)
+    plants = [(p, s) for p in args.presets for s in args.seeds] + [c for c in ISSUE + TESTS if c[0] in args.presets]
+    print("| plant | skeleton | points | branches | parting p99 (record) | windcap's parting | stretch p99 | foot "
+          "| motion p95 | branches moving |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    whole = {name: 0 for name in sks}
+    for preset, seed in plants:
+        folder = plant(args.out, preset, seed)
+        for name, sk in sks.items():
+            ours, counts = bind(args.windcap, folder, name, sk)
+            w = counts["wholeness"]
+            whole[name] += ours["separation_p99"] <= PARTING
+            print(f"| {preset} {seed} | {name} | {counts['points']} | {counts['branches']} | "
+                  f"{100 * ours['separation_p99']:.2f}% | {100 * w['separation_p99']:.2f}% | "
+                  f"{100 * ours['stretch_p99']:.2f}% | {100 * ours['foot']:.2f}% | {100 * ours['motion_p95']:.1f}% | "
+                  f"{100 * w['branches_moving']:.0f}% |", flush=True)
+    for name, n in whole.items():
+        print(f"{name}: {n} of {len(plants)} plants part by {100 * PARTING:.1f}% of the height or less (p99)")
+
+
+if __name__ == "__main__":
+    main()
