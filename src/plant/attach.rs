@@ -138,13 +138,15 @@ impl<'a> BranchPieces<'a> {
     }
 
     /// How wide branch piece `a`'s mesh is about its point `k`: its shortest edges there (a
-    /// tube's rings narrow as it tapers from its base).
+    /// tube's rings narrow as it tapers from its base). A ring closed to a point, as a tip may
+    /// be, is no width at all: skipping its edges of no length would leave the tube's long edges
+    /// and make the tip look wider than the base.
     fn width_at(&self, a: usize, k: u32) -> f64 {
         let q: [f64; 3] = self.at_branch(a, k).into();
         let near = self.trees[a].query(&q).nearest_n::<SquaredEuclidean<f64>>(WIDTH_POINTS).execute();
         let shortest = |i: usize| {
             let lengths = self.edges[self.branch[a]][i].iter().map(|e| e.1);
-            lengths.filter(|&d| d > 1e-9 * self.height).fold(f64::INFINITY, f64::min)
+            lengths.fold(f64::INFINITY, f64::min)
         };
         let mut w: Vec<f64> = near.iter().map(|n| shortest(n.item as usize)).collect();
         w.sort_by(f64::total_cmp);

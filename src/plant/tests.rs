@@ -238,3 +238,18 @@ fn a_stem_growing_from_its_parents_very_base_hangs_from_it() {
     assert_eq!(g.branches[of(1)].parent, Some(of(0)), "{:?}", g.branches);
     assert_eq!(g.branches[of(2)].parent, Some(0), "{:?}", g.branches);
 }
+
+#[test]
+fn a_stem_closing_to_a_point_hangs_by_its_base_and_the_trunk_stays_the_trunk() {
+    // The stem's last ring is one point over: its edges there have no length. Were they skipped,
+    // its tip would look as wide as its long edges, its base the narrow end, and the cheapest
+    // tree would hang the trunk from it, its foot swinging with the stem.
+    let trunk = tapered(V3::zeros(), V3::new(0.0, 1.0, 0.0), [0.05, 0.03], 4, 4);
+    let stem = tapered(V3::new(0.05, 0.3, 0.0), V3::new(0.5, 0.55, 0.0), [0.02, 0.0], 3, 4);
+    let g = compute_plant_graph(&merged(&[trunk, stem])).unwrap();
+    assert_eq!(g.branches.len(), 2, "{:?}", g.branches);
+    assert!(g.branches[0].base.y < 0.05, "the trunk starts at its foot: {:?}", g.branches[0]);
+    assert_eq!(g.branches[1].parent, Some(0));
+    assert!((g.branches[1].base - V3::new(0.05, 0.3, 0.0)).norm() < 0.05, "{:?}", g.branches[1]);
+    assert_eq!(g.owners[0][..20].iter().map(|o| o.branch).max(), Some(0), "the trunk's points are its own");
+}
