@@ -24,15 +24,20 @@ fn tapered(a: V3, b: V3, r: [f64; 2], rings: usize, sides: usize) -> Mesh {
             m.points.push([p.x as f32, p.y as f32, p.z as f32]);
         }
     }
+    join_rings(&mut m, rings, sides);
+    m
+}
+
+/// Quads joining each of `rings` + 1 rings of `sides` points in `m` to the next.
+fn join_rings(m: &mut Mesh, rings: usize, sides: usize) {
+    let n = sides as u32;
     for ring in 0..rings as u32 {
-        for s in 0..sides as u32 {
-            let n = sides as u32;
+        for s in 0..n {
             let (p, q) = (ring * n + s, ring * n + (s + 1) % n);
             m.face_vertex_counts.push(4);
             m.face_vertex_indices.extend([p, q, q + n, p + n]);
         }
     }
-    m
 }
 
 fn merged(meshes: &[Mesh]) -> Model {
@@ -198,14 +203,7 @@ fn arc(centre: V3, radius: f64, [from, to]: [f64; 2], r: f64, rings: usize, side
             m.points.push([p.x as f32, p.y as f32, p.z as f32]);
         }
     }
-    for ring in 0..rings as u32 {
-        for s in 0..sides as u32 {
-            let n = sides as u32;
-            let (p, q) = (ring * n + s, ring * n + (s + 1) % n);
-            m.face_vertex_counts.push(4);
-            m.face_vertex_indices.extend([p, q, q + n, p + n]);
-        }
-    }
+    join_rings(&mut m, rings, sides);
     m
 }
 
