@@ -78,7 +78,7 @@ def bind(windcap, folder, skeleton_name, skeleton):
         done.write_text(json.dumps(counts))
     counts = json.loads(done.read_text())
     truth = json.loads((folder / "truth.json").read_text())
-    return measure(path, "ez-tree", truth), counts
+    return measure(path, truth), counts
 
 
 def main():

@@ -55,7 +55,7 @@ def pieces_of(stage):
     return np.concatenate(labels), np.concatenate(leaf)
 
 
-def hanging(name, truth, piece, leaf, rest):
+def hanging(truth, piece, leaf, rest):
     """Per piece, the piece it hangs from: ez-tree's own record; for the synth shrub, a leaf
     card hangs from the bark piece nearest it (its generator puts each card's stalk on a twig)."""
     parent = {}
@@ -79,14 +79,16 @@ def hanging(name, truth, piece, leaf, rest):
     return parent, piece == lowest
 
 
-def measure(path, name, truth):
+def measure(path, truth):
+    """The figures of the bound plant at `path` (a `plant.usda`), `truth` its generator's record
+    (ez-tree's `truth.json`; None for windcap's shrub)."""
     stage = Usd.Stage.Open(str(path))
     span = int(stage.GetEndTimeCode() - stage.GetStartTimeCode())
     frames = [np.vstack(usd_skinned_world(stage, t)[0]) for t in np.linspace(0, span, FRAMES).round().astype(int)]
     rest = np.vstack([np.array(UsdGeom.Mesh(p).GetPointsAttr().Get(), dtype=np.float64)
                       for p in stage.GetPrimAtPath("/PlantAnim/Geom").GetChildren()])
     piece, leaf = pieces_of(stage)
-    parent, trunk = hanging(name, truth, piece, leaf, rest)
+    parent, trunk = hanging(truth, piece, leaf, rest)
     height = np.ptp(rest[:, 1])
     moved = np.max([np.linalg.norm(f - frames[0], axis=1) for f in frames], axis=0)
     # Touching at rest: pairs of points within 0.5% of the height, one piece hanging from the other.

@@ -1,10 +1,11 @@
 """Plants that stay whole, judged as Pixar's UsdSkel skins them: plants windcap did not model
-(ez-tree's oak and bush, and an ash and an oak that once parted, from its npm package, with the generator's own hierarchy as the truth
-of which piece hangs from which) and windcap's own synth-mesh shrub, bound with default options
-to skeletons from the default shot and from real footage (tree.avi). At 12 frames over the clip,
-against the first, as shares of the plant's height: pieces touching at rest (a branch and its
-parent branch, a leaf and its branch) stay together, edges keep their length (leaves rigid), the
-trunk's foot stays put, and the crown moves at least as much as with --retarget capture."""
+(ez-tree's oak and bush, and an ash and an oak that once parted, from its npm package, with the
+generator's own hierarchy as the truth of which piece hangs from which) and windcap's own
+synth-mesh shrub, bound with default options to skeletons from the default shot and from real
+footage (tree.avi). At 12 frames over the clip, against the first, as shares of the plant's
+height: pieces touching at rest (a branch and its parent branch, a leaf and its branch) stay
+together, edges keep their length (leaves rigid), the trunk's foot stays put, and the crown
+moves at least as much as with --retarget capture."""
 
 import json
 import pathlib
@@ -68,7 +69,7 @@ def measured(windcap, plants, skeletons, tmp_path_factory):
                 assert validate(path) == []
                 # The Khronos validator: no error and no warning on any plant's GLB.
                 assert gltfcheck.issues(out / retarget / "plant.glb") == []
-                results[retarget] = (measure(path, name, truth), json.loads(run.stdout)["counts"])
+                results[retarget] = (measure(path, truth), json.loads(run.stdout)["counts"])
             assert (out / "structure" / "plant_retarget.png").is_file()
             print(f"{name} on {skeleton}: structure {results['structure'][0]}; capture {results['capture'][0]}; "
                   f"windcap says {results['structure'][1]['wholeness']}")
@@ -244,7 +245,7 @@ def test_a_file_that_says_which_branch_hangs_from_which_is_followed(windcap, pla
     assert validate(out) == []
     from_geometry, _ = hung_wrongly(tmp_path / "flat" / "plant.usda", truth)
     from_file, judged = hung_wrongly(out, record)
-    ours = measure(out, "bush", record)
+    ours = measure(out, record)
     print(f"bush as {kind}, nested: {len(from_file)} of {judged} branches hung from another than their generator's "
           f"parent ({len(from_geometry)} from the OBJ's geometry alone); {ours}")
     assert from_file == []
