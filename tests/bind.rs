@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use windcap::mesh::{Mesh, Model};
 use windcap::plant::compute_plant_graph;
 use windcap::skin::bind::{Placement, compute_placement};
-use windcap::skin::retarget::{branch_joint, compute_structure_weights, match_branches, retarget};
+use windcap::skin::retarget::{compute_structure_weights, first_joints, match_branches, retarget};
 use windcap::skin::wholeness::measure_wholeness;
 
 /// An open tube of 8 sides around `a`-`b`, radius `r`, 11 rings.
@@ -75,7 +75,9 @@ fn a_plant_of_known_structure_is_read_driven_and_stays_whole() {
         }
     }
     let leaf = &weights[2];
-    assert!(leaf.joint_indices.chunks(leaf.element_size).all(|j| j[0] as usize == branch_joint(1)));
+    let first = first_joints(&graph);
+    let on_branch = |j: u32| (first[1]..first[1] + graph.branches[1].segments()).contains(&(j as usize));
+    assert!(leaf.joint_indices.chunks(leaf.element_size).all(|j| on_branch(j[0])));
     let w = measure_wholeness(&model, &rig, &weights, &graph);
     assert_eq!(w.foot, 0.0, "the trunk's foot stays put");
     assert!(w.separation_p99 < 1e-3 && w.leaf_stretch_p99 < 1e-5, "{w:?}");

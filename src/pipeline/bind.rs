@@ -224,7 +224,7 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
     let graph = compute_plant_graph(model)?;
     let (levels, weights, drives) = bind_levels(&placed, model, &graph, o)?;
     let wholeness = measure_wholeness(model, &levels[0], &weights[0], &graph);
-    let motion_kept = drives.as_ref().map(|d| motion_kept(&levels[0], &placed, &d[0]));
+    let motion_kept = drives.as_ref().map(|d| motion_kept(&graph, &levels[0], &placed, &d[0]));
     let (out_dir, folder) = texture_folder(o);
     crate::output::create_dir(&out_dir)?;
     let model = &*crate::mesh::images::place_images(model, &out_dir, &folder)?;

@@ -115,7 +115,17 @@ fn a_forked_mesh_in_one_piece_gets_its_branches_from_level_sets() {
     let forks: Vec<&PlantBranch> = g.branches.iter().filter(|b| b.parent.is_some()).collect();
     for f in forks {
         assert!(f.base.y > 0.9 && f.end.y > 1.5, "a fork from the top of the trunk: {f:?}");
+        // Its pivot on the axis it grows from, where the stems join (the trunk's top, 1.0).
+        let axis = trunk.axis();
+        let on_axis = axis.windows(2).map(|w| crate::model::mesh::segment_distance(&f.base, &w[0], &w[1]));
+        assert!(on_axis.fold(f64::INFINITY, f64::min) < 0.01 && (f.base.y - 1.0).abs() < 0.05, "{f:?}");
+        // The trunk has a joint there, the fork hangs from the segment after it.
+        let first = g.branches[0].axis();
+        assert!(first[f.parent_segment].y <= f.base.y + 1e-9, "{:?} {f:?}", g.branches[0]);
     }
+    // The trunk bends where it turns into its larger fork: each bone lies on the axis.
+    let trunk_axis = g.branches[0].axis();
+    assert!(trunk_axis.iter().any(|p| (p - V3::new(0.0, 1.0, 0.0)).norm() < 0.05), "{trunk_axis:?}");
 }
 
 #[test]
@@ -175,8 +185,13 @@ fn a_fork_spanning_two_bands_starts_a_branch_and_a_stub_stays_with_its_parent() 
     assert_eq!(tree.children[2], [3, 9], "the stub's band part is its own node, on the band below");
     assert_eq!(tree.children[3], [4, 6]);
     assert_eq!(tree.order, [0, 1, 2, 3, 9, 4, 6, 5, 7, 8]);
-    let chains = level_sets::branch_chains(&tree, &level);
-    assert_eq!(chains, [(None, vec![0, 1, 2, 3, 9, 6, 7, 8]), (Some(0), vec![4, 5])]);
+    let chains = level_sets::branch_chains(&tree, &level, 2);
+    let found: Vec<_> = chains.iter().map(|c| (c.parent, c.spine.clone(), c.carried.clone())).collect();
+    assert_eq!(
+        found,
+        [(None, vec![0, 1, 2, 3, 6, 7, 8], vec![9]), (Some(0), vec![4, 5], vec![])],
+        "the stub is carried off the trunk's axis"
+    );
 }
 
 #[test]
@@ -250,4 +265,46 @@ fn a_stem_closing_to_a_point_hangs_by_its_base_and_the_trunk_stays_the_trunk() {
     assert_eq!(g.branches[1].parent, Some(0));
     assert!((g.branches[1].base - V3::new(0.05, 0.3, 0.0)).norm() < 0.05, "{:?}", g.branches[1]);
     assert_eq!(g.owners[0][..20].iter().map(|o| o.branch).max(), Some(0), "the trunk's points are its own");
+}
+
+#[test]
+fn a_piece_that_is_one_stem_stays_one_straight_bone_however_it_bends() {
+    // An L of one piece (up 1, then out 0.6) and no fork: one stem, modelled to move as one, so
+    // its leaves lying along it stay on it.
+    let up = tube(V3::zeros(), V3::new(0.0, 1.0, 0.0), 0.04, 10, 8);
+    let out = tube(V3::new(0.0, 1.0, 0.0), V3::new(0.6, 1.0, 0.0), 0.04, 6, 8);
+    let mut m = crate::model::mesh::merge(&[up, out]);
+    let n = 8u32;
+    for s in 0..n {
+        m.face_vertex_counts.push(4);
+        m.face_vertex_indices.extend([10 * n + s, 10 * n + (s + 1) % n, 11 * n + (s + 1) % n, 11 * n + s]);
+    }
+    let g = compute_plant_graph(&Model { meshes: vec![m] }).unwrap();
+    assert_eq!(g.branches.len(), 1, "one stem: {:?}", g.branches);
+    assert!(g.branches[0].bends.is_empty(), "one stem of one piece moves as one: {:?}", g.branches[0]);
+}
+
+#[test]
+fn a_branch_grown_from_welded_wood_gets_a_joint_on_its_parent_where_it_grows() {
+    let stem = |parent: Option<usize>, base: V3, end: V3| PlantBranch {
+        parent,
+        order: usize::from(parent.is_some()),
+        base,
+        bends: Vec::new(),
+        end,
+        parent_segment: 0,
+        thickness: 0.01,
+        leaves: 0,
+    };
+    let mut branches = vec![
+        stem(None, V3::zeros(), V3::new(0.0, 1.0, 0.0)),
+        stem(Some(0), V3::new(0.0, 0.6, 0.0), V3::new(0.4, 0.9, 0.0)),
+        // Within the gap of the first's joint: no second joint.
+        stem(Some(0), V3::new(0.0, 0.61, 0.0), V3::new(-0.4, 0.9, 0.0)),
+        stem(Some(1), V3::new(0.2, 0.75, 0.0), V3::new(0.3, 1.0, 0.0)),
+    ];
+    super::add_junction_joints(&mut branches, &[true, false, false, false], 1.0);
+    assert_eq!(branches[0].bends, [V3::new(0.0, 0.6, 0.0)]);
+    assert!(branches[1].bends.is_empty(), "a stem of its own moves as one");
+    assert_eq!(branches.iter().map(|b| b.parent_segment).collect::<Vec<_>>(), [0, 0, 1, 0]);
 }

@@ -256,35 +256,80 @@ fn frame_along(direction: &Vector3<f64>) -> UnitQuaternion<f64> {
     crate::skeleton::animation::arc(&Vector3::y(), &d)
 }
 
-/// The joint of branch `k`; joint 0 is the anchor at the foot.
-pub fn branch_joint(k: usize) -> usize {
-    k + 1
+/// The joint of each branch's first segment (a branch's segments' joints follow it); joint 0 is
+/// the anchor at the foot.
+pub fn first_joints(graph: &PlantGraph) -> Vec<usize> {
+    let mut first = Vec::with_capacity(graph.branches.len());
+    let mut next = 1;
+    for b in &graph.branches {
+        first.push(next);
+        next += b.segments();
+    }
+    first
 }
 
-/// The target plant's skeleton, animated by the captured skeleton `s` through `drives`.
+/// The joint a branch's first segment hangs from: its parent's segment where it grows (the
+/// anchor, for the trunk).
+fn joint_before(graph: &PlantGraph, first: &[usize], k: usize) -> usize {
+    let b = &graph.branches[k];
+    b.parent.map_or(0, |p| first[p] + b.parent_segment)
+}
+
+/// The share of its branch's turn on its parent each segment turns by, from the base out: a
+/// bend spread evenly along the stem (the turn growing with the distance from the pivot) that
+/// turns its chord, base to end, as the branch's drive turns it.
+fn bend_shares(axis: &[Vector3<f64>]) -> Vec<f64> {
+    let lengths: Vec<f64> = axis.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
+    let total: f64 = lengths.iter().sum();
+    let mut arc = 0.0;
+    let mids: Vec<f64> = lengths
+        .iter()
+        .map(|&l| {
+            arc += l;
+            arc - 0.5 * l
+        })
+        .collect();
+    let moment: f64 = lengths.iter().zip(&mids).map(|(l, m)| l * m).sum();
+    if moment <= 0.0 {
+        return vec![1.0; lengths.len()];
+    }
+    mids.iter().map(|m| m * total / moment).collect()
+}
+
+/// The target plant's skeleton, animated by the captured skeleton `s` through `drives`: a
+/// joint at the start of every segment of every branch's axis.
 pub fn retarget(graph: &PlantGraph, s: &Skeleton, drives: &[Drive]) -> Skeleton {
     let branches = &graph.branches;
+    let first = first_joints(graph);
     let foot = branches[0].base;
     let mut joints = vec![Joint::new("root".into(), None, JointKind::Branch)];
     let mut world = vec![Transform { translation: foot, rotation: UnitQuaternion::identity() }];
+    let mut carries = vec![vec![false; 0]; branches.len()];
     for (k, b) in branches.iter().enumerate() {
-        let parent = b.parent.map_or(0, branch_joint);
-        let name = format!("{}/b{k}", joints[parent].name);
-        joints.push(Joint { length: b.length(), ..Joint::new(name, Some(parent), JointKind::Branch) });
-        world.push(Transform { translation: b.base, rotation: frame_along(&(b.end - b.base)) });
-    }
-    let mut carries = vec![false; branches.len()];
-    for b in branches {
+        carries[k] = vec![false; b.segments()];
         if let Some(p) = b.parent {
-            carries[p] = true;
+            carries[p][b.parent_segment] = true;
         }
     }
-    for (k, b) in branches.iter().enumerate().filter(|(k, _)| !carries[*k]) {
-        let parent = branch_joint(k);
+    for (k, b) in branches.iter().enumerate() {
+        let axis = b.axis();
+        for (i, w) in axis.windows(2).enumerate() {
+            let parent = if i == 0 { joint_before(graph, &first, k) } else { first[k] + i - 1 };
+            let name = match i {
+                0 => format!("{}/b{k}", joints[parent].name),
+                _ => format!("{}/s{i}", joints[parent].name),
+            };
+            joints.push(Joint { length: (w[1] - w[0]).norm(), ..Joint::new(name, Some(parent), JointKind::Branch) });
+            world.push(Transform { translation: w[0], rotation: frame_along(&(w[1] - w[0])) });
+        }
+    }
+    for (k, b) in branches.iter().enumerate().filter(|(k, b)| !carries[*k][b.segments() - 1]) {
+        let parent = first[k] + b.segments() - 1;
         let name = format!("{}/b{k}_tip", joints[parent].name);
         joints.push(Joint::new(name, Some(parent), JointKind::Tip));
+        let length = joints[parent].length;
         world.push(world[parent].then_local(&Transform {
-            translation: Vector3::new(0.0, b.length(), 0.0),
+            translation: Vector3::new(0.0, length, 0.0),
             rotation: UnitQuaternion::identity(),
         }));
     }
@@ -299,21 +344,30 @@ pub fn retarget(graph: &PlantGraph, s: &Skeleton, drives: &[Drive]) -> Skeleton 
             },
         })
         .collect();
+    let shares: Vec<Vec<f64>> = branches.iter().map(|b| bend_shares(&b.axis())).collect();
     let motions = world_motions(s);
     let local: Vec<Vec<Transform>> = (0..s.frames())
         .map(|f| {
-            // Each branch's world rotation from its bind pose, parents first.
-            let mut moved: Vec<UnitQuaternion<f64>> = Vec::with_capacity(branches.len());
+            // Each joint's world rotation from its bind pose, and each branch's chord's, parents
+            // first. A sway adds to its parent's chord's motion, not to the bend where it grows.
+            let mut moved = vec![UnitQuaternion::identity(); joints.len()];
+            let mut chords: Vec<UnitQuaternion<f64>> = Vec::with_capacity(branches.len());
             let mut pose = rest.clone();
             for (k, d) in drives.iter().enumerate() {
                 let turn = driven_rotation(s, &motions, d, f);
-                let parent_moved = branches[k].parent.map_or_else(UnitQuaternion::identity, |p| moved[p]);
-                moved.push(if d.sway { parent_moved * turn } else { turn });
-                let j = branch_joint(k);
-                let parent = joints[j].parent.expect("a branch has a parent");
-                // W_j = W_parent * L_j, each W the moved bind pose: L_j = B_p^-1 M_p^-1 M_j B_j.
-                let rotation = world[parent].rotation.inverse() * parent_moved.inverse() * moved[k] * world[j].rotation;
-                pose[j].rotation = rotation;
+                let before = moved[joint_before(graph, &first, k)];
+                let parent_chord = branches[k].parent.map_or_else(UnitQuaternion::identity, |p| chords[p]);
+                let chord = if d.sway { parent_chord * turn } else { turn };
+                chords.push(chord);
+                let on_parent = before.inverse() * chord;
+                for (i, &share) in shares[k].iter().enumerate() {
+                    let j = first[k] + i;
+                    let parent = joints[j].parent.expect("a branch has a parent");
+                    moved[j] = if share == 1.0 { chord } else { before * on_parent.powf(share) };
+                    // W_j = W_parent * L_j, each W the moved bind pose: L_j = B_p^-1 M_p^-1 M_j B_j.
+                    pose[j].rotation =
+                        world[parent].rotation.inverse() * moved[parent].inverse() * moved[j] * world[j].rotation;
+                }
             }
             pose
         })
@@ -330,9 +384,10 @@ pub fn retarget(graph: &PlantGraph, s: &Skeleton, drives: &[Drive]) -> Skeleton 
     }
 }
 
-/// Every mesh's weights to the retargeted skeleton: two influences a point, its branch's joint
-/// and its branch's parent's (the anchor's, for the trunk).
+/// Every mesh's weights to the retargeted skeleton: two influences a point, its segment's joint
+/// and the joint before it.
 pub fn compute_structure_weights(graph: &PlantGraph) -> Vec<Weights> {
+    let first = first_joints(graph);
     graph
         .owners
         .iter()
@@ -343,9 +398,9 @@ pub fn compute_structure_weights(graph: &PlantGraph) -> Vec<Weights> {
                 joint_weights: Vec::with_capacity(2 * owners.len()),
             };
             for o in owners {
-                let b = o.branch as usize;
-                let parent = graph.branches[b].parent.map_or(0, branch_joint);
-                w.joint_indices.extend([branch_joint(b) as u32, parent as u32]);
+                let (b, i) = (o.branch as usize, o.segment as usize);
+                let before = if i == 0 { joint_before(graph, &first, b) } else { first[b] + i - 1 };
+                w.joint_indices.extend([(first[b] + i) as u32, before as u32]);
                 w.joint_weights.extend([1.0 - o.to_parent, o.to_parent]);
             }
             w
@@ -353,10 +408,19 @@ pub fn compute_structure_weights(graph: &PlantGraph) -> Vec<Weights> {
         .collect()
 }
 
+/// The joint of branch `k` that turns as its chord does: the segment whose share of the bend is
+/// nearest the whole.
+fn kept_joint(graph: &PlantGraph, first: &[usize], k: usize) -> usize {
+    let shares = bend_shares(&graph.branches[k].axis());
+    let nearest = (0..shares.len()).min_by(|&a, &b| (shares[a] - 1.0).abs().total_cmp(&(shares[b] - 1.0).abs()));
+    first[k] + nearest.unwrap_or(0)
+}
+
 /// How much of its captured joint's motion each target branch keeps: the median, over the
-/// branches, of the root-mean-square angle its joint turns by in the world against its
-/// captured joint's.
-pub fn motion_kept(target: &Skeleton, s: &Skeleton, drives: &[Drive]) -> f64 {
+/// branches, of the root-mean-square angle its chord's joint ([`kept_joint`]) turns by in the
+/// world against its captured joint's.
+pub fn motion_kept(graph: &PlantGraph, target: &Skeleton, s: &Skeleton, drives: &[Drive]) -> f64 {
+    let first = first_joints(graph);
     let rms = |sk: &Skeleton| -> Vec<f64> {
         let mut sum = vec![0.0; sk.joints.len()];
         for motions in world_motions(sk) {
@@ -371,7 +435,7 @@ pub fn motion_kept(target: &Skeleton, s: &Skeleton, drives: &[Drive]) -> f64 {
         .iter()
         .enumerate()
         .filter(|(_, d)| captured[d.joint] > 1e-9)
-        .map(|(k, d)| moved[branch_joint(k)] / captured[d.joint])
+        .map(|(k, d)| moved[kept_joint(graph, &first, k)] / captured[d.joint])
         .collect();
     crate::numeric::percentile(&mut ratios, 0.5)
 }
@@ -391,11 +455,13 @@ mod tests {
             end: Vector3::new(0.5, 1.0, 0.0),
             thickness: 0.05,
             leaves: 0,
+            bends: Vec::new(),
+            parent_segment: 0,
         };
         let graph = PlantGraph {
             height: 1.0,
             branches: vec![trunk],
-            owners: vec![vec![PointOwner { branch: 0, to_parent: 0.25 }]],
+            owners: vec![vec![PointOwner { branch: 0, segment: 0, to_parent: 0.25 }]],
             pieces: vec![vec![0]],
             leaf_pieces: vec![false],
             piece_parents: vec![None],
@@ -460,6 +526,50 @@ mod tests {
     }
 
     #[test]
+    fn a_bend_spreads_along_a_stem_so_that_its_chord_turns_as_its_drive() {
+        // Two segments of 1: the turn grows along the stem, a half at the first, one and a half
+        // at the second; one segment turns whole.
+        let axis = |n: usize| (0..=n).map(|i| Vector3::new(0.0, i as f64, 0.0)).collect::<Vec<_>>();
+        assert_eq!(bend_shares(&axis(1)), [1.0]);
+        assert_eq!(bend_shares(&axis(2)), [0.5, 1.5]);
+        let shares = bend_shares(&axis(4));
+        // Length-weighted, the shares average to the whole: the chord turns as the drive.
+        assert!((shares.iter().sum::<f64>() / 4.0 - 1.0).abs() < 1e-12, "{shares:?}");
+        let s = crate::model::skeleton::tests::swinging_file(8, |t| 0.1 * t.sin());
+        let trunk = PlantBranch {
+            parent: None,
+            order: 0,
+            base: Vector3::zeros(),
+            bends: vec![Vector3::new(0.0, 1.0, 0.0)],
+            end: Vector3::new(0.0, 2.0, 0.0),
+            parent_segment: 0,
+            thickness: 0.05,
+            leaves: 0,
+        };
+        let graph = PlantGraph {
+            height: 2.0,
+            branches: vec![trunk],
+            owners: vec![Vec::new()],
+            pieces: vec![Vec::new()],
+            leaf_pieces: Vec::new(),
+            piece_parents: Vec::new(),
+        };
+        let drive = Drive { joint: 0, sway: false, exact: true, phase: 0.0, amplitude: 1.0 };
+        let t = retarget(&graph, &s, &[drive]);
+        assert_eq!(t.parents(), [None, Some(0), Some(1), Some(2)], "the anchor, two segments, the tip");
+        for f in 0..8 {
+            let world = t.world_transforms(f);
+            let moved = |j: usize| world[j].rotation * t.bind_transforms[j].rotation.inverse();
+            let m = captured_motion(&s, f);
+            assert!(moved(1).angle_to(&m.powf(0.5)) < 1e-9, "frame {f}");
+            assert!(moved(2).angle_to(&m.powf(1.5)) < 1e-9, "frame {f}");
+            // The second joint turns with the first segment's end.
+            let end = world[1].translation + world[1].rotation * Vector3::new(0.0, 1.0, 0.0);
+            assert!((world[2].translation - end).norm() < 1e-9, "frame {f}");
+        }
+    }
+
+    #[test]
     fn a_swaying_branch_adds_its_joints_turn_on_its_parent_to_its_parents_motion() {
         let s = crate::model::skeleton::tests::swinging_file(8, |t| 0.1 * t.sin());
         let branch = |parent: Option<usize>, base: Vector3<f64>, end: Vector3<f64>| PlantBranch {
@@ -469,6 +579,8 @@ mod tests {
             end,
             thickness: 0.02,
             leaves: 0,
+            bends: Vec::new(),
+            parent_segment: 0,
         };
         let graph = PlantGraph {
             height: 1.5,

@@ -26,6 +26,9 @@ pub const FRAMES: usize = 12;
 pub const TOUCHING: f64 = 0.005;
 /// A branch moves when some point of it moves by more than this share of the height.
 pub const MOVES: f64 = 0.005;
+/// Edges shorter than this share of the height are left out of the stretch: a remeshed plant's
+/// slivers change length by large shares of almost nothing.
+pub const SHORTEST: f64 = 0.0005;
 /// Points and edges looked at, at most (evenly spaced through the meshes).
 const SAMPLES: usize = 400_000;
 
@@ -121,7 +124,7 @@ fn branches_moving(graph: &PlantGraph, refs: &[PointRef], moved: &[f64]) -> f64 
 }
 
 /// How much each (sampled) polygon side's length changes at most, as a share of its length at
-/// the first frame: every side's, and the leaves' apart.
+/// the first frame: every side's of [`SHORTEST`] or more, and the leaves' apart.
 fn edge_stretch(model: &Model, graph: &PlantGraph, frames: &Frames) -> (Vec<f64>, Vec<f64>) {
     let h = graph.height;
     let edges: Vec<(usize, u32, u32)> = (model.meshes.iter().enumerate())
@@ -134,7 +137,7 @@ fn edge_stretch(model: &Model, graph: &PlantGraph, frames: &Frames) -> (Vec<f64>
         .filter_map(|&(m, a, b)| {
             let length = |f: &Vec<Vec<[f32; 3]>>| (v(&f[m][a as usize]) - v(&f[m][b as usize])).norm();
             let rest = length(&frames[0]);
-            (rest > 1e-9 * h).then(|| {
+            (rest > SHORTEST * h).then(|| {
                 let change = frames.iter().map(|f| (length(f) / rest - 1.0).abs()).fold(0.0, f64::max);
                 (graph.leaf_pieces[graph.pieces[m][a as usize] as usize], change)
             })
@@ -147,8 +150,8 @@ fn edge_stretch(model: &Model, graph: &PlantGraph, frames: &Frames) -> (Vec<f64>
 
 /// How far touching pieces part, at most, per sampled point (every `step`-th): each point and
 /// the nearest point within reach at rest of the piece it hangs from or of a piece hanging from
-/// it (a branch and its parent, a leaf and its twig); pieces that merely cross part as their
-/// branches sway. Only branch pieces carry others, so the points looked among are theirs.
+/// it (a branch and its parent, a leaf and its twig: the wood of the branch carrying it, where
+/// the wood is one piece); pieces that merely cross part as their branches sway. Only branch pieces carry others, so the points looked among are theirs.
 fn separations(model: &Model, graph: &PlantGraph, refs: &[PointRef], frames: &Frames, step: usize) -> Vec<f64> {
     let piece = |r: PointRef| graph.pieces[r.0][r.1] as usize;
     let carriers: Vec<PointRef> = refs.iter().copied().filter(|&r| !graph.leaf_pieces[piece(r)]).collect();
@@ -156,18 +159,22 @@ fn separations(model: &Model, graph: &PlantGraph, refs: &[PointRef], frames: &Fr
     let tree = ImmutableKdTree::<f64, 3>::new_from_slice(&coords).expect("the plant graph has branch points");
     let reach2 = (TOUCHING * graph.height).powi(2);
     let hangs = |a: usize, b: usize| graph.piece_parents[a] == Some(b as u32);
+    let branch = |r: PointRef| graph.owners[r.0][r.1].branch;
     (0..refs.len())
         .into_par_iter()
         .step_by(step)
         .filter_map(|k| {
             let own = piece(refs[k]);
+            let leaf = graph.leaf_pieces[own];
             let at: [f64; 3] = v(&model.meshes[refs[k].0].points[refs[k].1]).into();
             let near = tree.query(&at).within::<SquaredEuclidean<f64>>(reach2).unsorted().execute();
             let other = near
                 .iter()
                 .filter(|n| {
-                    let p = piece(carriers[n.item as usize]);
-                    hangs(own, p) || hangs(p, own)
+                    let c = carriers[n.item as usize];
+                    let p = piece(c);
+                    // A leaf touches its own twig, not the wood of another it brushes.
+                    (hangs(own, p) || hangs(p, own)) && (!leaf || branch(c) == branch(refs[k]))
                 })
                 .min_by(|a, b| a.distance.total_cmp(&b.distance).then(a.item.cmp(&b.item)))?;
             let (a, b) = (refs[k], carriers[other.item as usize]);
@@ -207,8 +214,9 @@ mod tests {
         Mesh { face_vertex_counts: vec![n], face_vertex_indices: (0..n).collect(), points, ..Mesh::default() }
     }
 
-    /// A trunk card 1 tall, a leaf card touching it at the trunk's top right corner, and a
-    /// triangle reaching out from the trunk: 1.1 tall.
+    /// A trunk card 1 tall, a leaf card touching it at the trunk's top right corner (carried by
+    /// the trunk's branch), and a triangle reaching out from the trunk (a branch of its own):
+    /// 1.1 tall.
     fn plant() -> (Model, PlantGraph) {
         let trunk = mesh(vec![[-0.05, 0.0, 0.0], [0.05, 0.0, 0.0], [0.05, 1.0, 0.0], [-0.05, 1.0, 0.0]]);
         let leaf = mesh(vec![[0.05, 1.0, 0.0], [0.15, 1.0, 0.0], [0.15, 1.1, 0.0], [0.05, 1.1, 0.0]]);
@@ -220,12 +228,14 @@ mod tests {
             end: base + Vector3::y(),
             thickness: 0.01,
             leaves: 0,
+            bends: Vec::new(),
+            parent_segment: 0,
         };
-        let owned = |branch: u32, n: usize| vec![PointOwner { branch, to_parent: 0.0 }; n];
+        let owned = |branch: u32, n: usize| vec![PointOwner { branch, segment: 0, to_parent: 0.0 }; n];
         let graph = PlantGraph {
             height: 1.1,
             branches: vec![branch(None, Vector3::zeros()), branch(Some(0), Vector3::new(0.05, 1.0, 0.0))],
-            owners: vec![owned(0, 4), owned(1, 4), owned(0, 3)],
+            owners: vec![owned(0, 4), owned(0, 4), owned(1, 3)],
             pieces: vec![vec![0; 4], vec![1; 4], vec![2; 3]],
             leaf_pieces: vec![false, true, false],
             piece_parents: vec![None, Some(0), Some(0)],
@@ -254,6 +264,17 @@ mod tests {
         // 5 of 11 points move by 0.1: the 95th percentile is one of them.
         assert!((w.motion_p95 - 0.1 / h).abs() < 1e-7, "{w:?}");
         assert_eq!(w.branches_moving, 1.0);
+    }
+
+    #[test]
+    fn a_leaf_carried_by_another_branch_does_not_part_from_wood_it_only_brushes() {
+        // The same slide, the leaf carried by the triangle's branch: where it touches the
+        // trunk's wood it brushes bark of another branch, which it may leave.
+        let (model, mut graph) = plant();
+        graph.owners[1] = vec![PointOwner { branch: 1, segment: 0, to_parent: 0.0 }; 4];
+        let weights = [on(&[0; 4]), on(&[1; 4]), on(&[0, 1, 0])];
+        let w = measure_wholeness(&model, &sliding(&[0.0, 0.05, 0.1]), &weights, &graph);
+        assert_eq!(w.separation_p99, 0.0, "{w:?}");
     }
 
     #[test]

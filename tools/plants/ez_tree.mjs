@@ -6,8 +6,9 @@
 // PRESET is one of ez-tree's presets ('Oak Medium', 'Bush 1', 'Ash Small', 'Pine Medium', ...). The
 // branches are one object (a tube per branch, each its own piece), the leaves another (a quad
 // per leaf, two crossed where the preset says so). truth.json beside it holds the generator's own
-// hierarchy: each branch's points (first, count, in the OBJ's order), its parent (-1 for the
-// trunk), and each leaf quad's points and the branch carrying it.
+// hierarchy: each branch's points (first, count, in the OBJ's order: `rings` rings of `ring`
+// points, the last of each the first again), its parent (-1 for the trunk), and each leaf quad's
+// points and the branch carrying it.
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -36,7 +37,13 @@ tree.generateBranch = function (branch) {
   const first = this.branches.verts.length / 3;
   const queued = this.branchQueue.length;
   const leaves = this.leaves.verts.length / 3;
-  truth.branches.push({ first, count: 0, parent: ids.has(branch) ? ids.get(branch) : -1 });
+  truth.branches.push({
+    first,
+    count: 0,
+    parent: ids.has(branch) ? ids.get(branch) : -1,
+    rings: branch.sectionCount + 1,
+    ring: branch.segmentCount + 1,
+  });
   grow.call(this, branch);
   truth.branches[id].count = this.branches.verts.length / 3 - first;
   for (const child of this.branchQueue.slice(queued)) ids.set(child, id);
