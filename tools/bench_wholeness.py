@@ -2,7 +2,7 @@
 seeds of their generator, judged against its record as tools/tests/test_wholeness.py judges.
 
     .venv/bin/python tools/bench_wholeness.py [--windcap PATH] [--out DIR] [--seeds 1 2]
-        [--presets 'Oak Medium' ...] [--skeletons default tree.avi]
+        [--presets 'Oak Medium' ...] [--skeletons default tree.avi] [--welded]
 
 Every ez-tree preset (tools/plants/ez_tree.mjs) at each of `--seeds` (1 and 2, chosen before any
 result was seen), and the four plants the issue that asked for this measured (Oak Medium 314, Ash
@@ -15,6 +15,12 @@ which piece hangs from which), edges' stretch (p99), the foot's motion, the poin
 the share of windcap's branches that move, and windcap's own parting figure (its summary's, by
 the pieces it hangs from which). Then how many plants part by 0.5% or less. Plants, skeletons and
 binds are kept in `--out`, binds until windcap is rebuilt.
+
+With `--welded`, each plant's wood is first welded into one manifold piece (tools/plants/weld.py)
+and judged against the welder's record (tools/wholeness_truth.py's `measure_one_piece`): each
+leaf's stalk off its own stem (p99), wood edges' stretch (p99), the foot, the crown's motion (p95)
+beside `--retarget capture`'s, the share of long stems with a joint at their pivot, and bones off
+their axes (p90).
 """
 
 import argparse
@@ -26,7 +32,7 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
-from wholeness_truth import measure  # noqa: E402
+from wholeness_truth import measure, measure_one_piece  # noqa: E402
 
 PRESETS = ["Ash Small", "Ash Medium", "Ash Large", "Aspen Small", "Aspen Medium", "Aspen Large", "Bush 1",
            "Bush 2", "Bush 3", "Oak Small", "Oak Medium", "Oak Large", "Pine Small", "Pine Medium", "Pine Large",
@@ -62,7 +68,8 @@ def skeletons(windcap, out, names):
 
 def plant(out, preset, seed):
     folder = out / "plants" / f"{preset.replace(' ', '-')}-{seed}"
-    if not (folder / "truth.json").is_file():
+    # A record from before ez_tree.mjs kept each branch's rings is made again.
+    if not (folder / "truth.json").is_file() or '"rings"' not in (folder / "truth.json").read_text()[:2000]:
         run("node", ROOT / "tools" / "plants" / "ez_tree.mjs", preset, seed, folder)
     return folder
 
@@ -81,6 +88,35 @@ def bind(windcap, folder, skeleton_name, skeleton):
     return measure(path, truth), counts
 
 
+def welded(windcap, folder, skeletons):
+    """The plant welded into one piece, bound by its structure and by the capture to each
+    skeleton, judged against the welder's record."""
+    out = folder / "welded"
+    if not (out / "weld.json").is_file():
+        run(sys.executable, ROOT / "tools" / "plants" / "weld.py", folder, out)
+    rows = {}
+    for name, sk in skeletons.items():
+        for retarget in ["structure", "capture"]:
+            path = out / f"bind-{name}-{retarget}" / "plant.usda"
+            if not path.is_file() or path.stat().st_mtime < pathlib.Path(windcap).stat().st_mtime:
+                run(windcap, "bind", "--skeleton", sk, "--mesh", out / "tree.obj", "--out", path, "--retarget", retarget)
+            rows[name, retarget] = measure_one_piece(path, out)
+    return rows
+
+
+def main_welded(args, sks, plants):
+    print("| plant | skeleton | stalk p99 | wood stretch p99 | foot | crown p95 (capture's) | pivots found "
+          "| bones off axis p90 |")
+    print("|---|---|---|---|---|---|---|---|")
+    for preset, seed in plants:
+        rows = welded(args.windcap, plant(args.out, preset, seed), sks)
+        for name in sks:
+            o, c = rows[name, "structure"], rows[name, "capture"]
+            print(f"| {preset} {seed} | {name} | {100 * o['stalk_p99']:.2f}% | {100 * o['wood_stretch_p99']:.1f}% | "
+                  f"{100 * o['foot']:.2f}% | {100 * o['crown_p95']:.1f}% ({100 * c['crown_p95']:.1f}%) | "
+                  f"{100 * o['pivots_found']:.0f}% | {100 * o['bone_off_p90']:.2f}% |", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--windcap", default=ROOT / "target" / "release" / "windcap", type=pathlib.Path)
@@ -88,9 +124,12 @@ def main():
     ap.add_argument("--seeds", nargs="*", type=int, default=[1, 2])
     ap.add_argument("--presets", nargs="*", default=PRESETS)
     ap.add_argument("--skeletons", nargs="*", default=["default", "tree.avi"])
+    ap.add_argument("--welded", action="store_true", help="weld each plant's wood into one piece first")
     args = ap.parse_args()
     sks = skeletons(args.windcap, args.out, args.skeletons)
     plants = [(p, s) for p in args.presets for s in args.seeds] + [c for c in ISSUE + TESTS if c[0] in args.presets]
+    if args.welded:
+        return main_welded(args, sks, plants)
     print("| plant | skeleton | points | branches | parting p99 (record) | windcap's parting | stretch p99 | foot "
           "| motion p95 | branches moving |")
     print("|---|---|---|---|---|---|---|---|---|---|")

@@ -264,7 +264,14 @@ pub fn compute_plant_graph(model: &Model) -> Result<PlantGraph> {
     for a in &attach {
         piece_parents[a.piece] = a.parent.map(|q| pieces_of[q.mesh][q.point as usize]);
     }
-    for (leaf, owner, q) in hang_leaves(&pieces, &branch_pieces, &meshes, &centre_lines, &owners, height) {
+    for (leaf, owner, q) in hang_leaves(
+        &pieces,
+        &branch_pieces,
+        &meshes,
+        &owners,
+        &Stems { axes: &centre_lines, branches: &branches, bending: &bending },
+        height,
+    ) {
         piece_parents[leaf] = Some(pieces_of[q.mesh][q.point as usize]);
         for &k in &pieces[leaf].points {
             owners[pieces[leaf].mesh][k as usize] = owner;
@@ -457,19 +464,40 @@ fn flat_axis(points: &[V3], height: f64) -> Option<V3> {
     flat.then(|| eigen.eigenvectors.column(order[0]).into_owned())
 }
 
-/// Hangs every leaf piece by its stalk, carried as the branch point nearest it is, so that the
-/// stalk stays on its stem however the stem bends. The stalk: of the leaf's points and the
-/// midpoints between them, the one nearest the branches' `axes` (their centre lines as found,
-/// not the bones: a twig's axis runs through its tube, its leaves' stalks on it, where a leaf's
-/// corners may brush another twig's bark). Each leaf piece, what carries it, and that point.
+/// The branches leaves hang from: their centre lines as found, the branches, and whether each
+/// is welded wood that bends.
+struct Stems<'a> {
+    axes: &'a [Vec<V3>],
+    branches: &'a [PlantBranch],
+    bending: &'a [bool],
+}
+
+/// The one joint of the two carrying a point that carries it more: a leaf on it moves rigidly.
+fn rigid(o: PointOwner, branches: &[PlantBranch]) -> PointOwner {
+    let b = &branches[o.branch as usize];
+    match (o.to_parent > 0.5, o.segment, b.parent) {
+        (false, _, _) => PointOwner { to_parent: 0.0, ..o },
+        (true, 0, Some(p)) => PointOwner { branch: p as u32, segment: b.parent_segment as u16, to_parent: 0.0 },
+        (true, 0, None) => PointOwner { to_parent: 1.0, ..o },
+        (true, s, _) => PointOwner { segment: s - 1, to_parent: 0.0, ..o },
+    }
+}
+
+/// Hangs every leaf piece by its stalk, rigidly on the joint carrying most of the branch point
+/// nearest it, so that the stalk stays on its stem however the stem bends. The stalk: the leaf's
+/// point nearest the bark; on welded (`bending`) wood, of the leaf's points and the midpoints
+/// between them, the one nearest the branches' `axes` (their centre lines as found, not the
+/// bones: a twig's axis runs through its tube, its leaves' stalks on it, where a leaf's corners
+/// may brush another twig's bark). Each leaf piece, what carries it, and that point.
 fn hang_leaves(
     pieces: &[Piece],
     branch_pieces: &[usize],
     meshes: &[Vec<V3>],
-    axes: &[Vec<V3>],
     owners: &[Vec<PointOwner>],
+    stems: &Stems,
     height: f64,
 ) -> Vec<(usize, PointOwner, PointRef)> {
+    let Stems { axes, branches, bending } = *stems;
     let step = AXIS_STEP * height;
     let samples: Vec<(usize, V3)> = axes
         .iter()
@@ -507,9 +535,20 @@ fn hang_leaves(
                 .map(|q| (nearest_axis(&q), q))
                 .min_by(|a, b| a.0.0.total_cmp(&b.0.0).then(a.0.1.cmp(&b.0.1)))
                 .expect("a point");
-            let q: [f64; 3] = stalk.1.into();
-            let wood = wood_tree.query(&q).nearest_one::<SquaredEuclidean<f64>>().execute().item;
-            (i, owners[carriers[wood as usize].0][carriers[wood as usize].1 as usize], wood)
+            let nearest_wood = |q: &V3| {
+                let n = wood_tree.query(&(*q).into()).nearest_one::<SquaredEuclidean<f64>>().execute();
+                (n.distance, n.item)
+            };
+            let by_bark = corners.iter().map(nearest_wood).min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let by_bark = by_bark.expect("a point").1;
+            let welded =
+                |w: u32| bending[owners[carriers[w as usize].0][carriers[w as usize].1 as usize].branch as usize];
+            // Bark modelled as pieces is exact: a leaf grows where it comes nearest. Welded
+            // wood's bark is an envelope (a remesh thickens twigs and joins those that touch):
+            // its stalk is on a centre line.
+            let wood = if welded(by_bark) { nearest_wood(&stalk.1).1 } else { by_bark };
+            let carrier = carriers[wood as usize];
+            (i, rigid(owners[carrier.0][carrier.1 as usize], branches), wood)
         })
         .collect();
     hung.into_iter()

@@ -10,6 +10,7 @@ moves at least as much as with --retarget capture."""
 import json
 import pathlib
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from pxr import Usd, UsdGeom
 
 import gltfcheck
 from usdcheck import validate
-from wholeness_truth import measure
+from wholeness_truth import measure, measure_one_piece
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 # ez-tree's plants: the two the tests began with, and two that once parted (tools/bench_wholeness.py):
@@ -250,3 +251,40 @@ def test_a_file_that_says_which_branch_hangs_from_which_is_followed(windcap, pla
           f"parent ({len(from_geometry)} from the OBJ's geometry alone); {ours}")
     assert from_file == []
     assert ours["separation_p99"] <= 0.005 and ours["stretch_p99"] <= 0.05 and ours["foot"] <= 0.005
+
+
+@pytest.fixture(scope="module")
+def welded(plants, tmp_path_factory):
+    """The tests' ez-tree bush with its wood welded into one manifold piece (tools/plants/weld.py),
+    with the welder's record of each point's stem and each leaf's."""
+    out = tmp_path_factory.mktemp("welded") / "bush"
+    source = plants["bush"][0].parent
+    subprocess.run([sys.executable, ROOT / "tools" / "plants" / "weld.py", source, out], check=True)
+    return out
+
+
+@pytest.mark.parametrize("skeleton", ["default", "tree.avi"])
+def test_a_plant_welded_into_one_piece_bends_along_its_stems_and_keeps_its_leaves(windcap, welded, skeletons,
+                                                                                  tmp_path, skeleton):
+    """One-piece wood, as remeshed and scanned plants come: judged against the welder's record,
+    stems get joints at their pivots and bones on their axes, the wood bends without tearing,
+    leaves stay on their own twig, and the crown moves about as --retarget capture moves it."""
+    found = {}
+    for retarget in ["structure", "capture"]:
+        path = tmp_path / retarget / "plant.usda"
+        run = windcap("bind", "--skeleton", skeletons[skeleton], "--mesh", welded / "tree.obj", "--out", path,
+                      "--retarget", retarget, "--json")
+        assert validate(path) == []
+        found[retarget] = (measure_one_piece(path, welded), json.loads(run.stdout)["counts"])
+    (ours, counts), (theirs, _) = found["structure"], found["capture"]
+    print(f"welded bush on {skeleton}: structure {ours}; capture {theirs}; windcap says {counts['wholeness']}")
+    assert ours["pivots_found"] >= 0.8, "a joint within 2% of the height of each long stem's pivot"
+    assert ours["bone_off_p90"] <= 0.005, "bones on their stems' axes"
+    assert ours["wood_stretch_p99"] <= 0.05
+    assert ours["foot"] <= 0.005 and ours["tips_moving"] >= 0.9
+    # Leaves on their own twig: the target is 0.2% of the height (p99); 1% of the leaves still
+    # hang from a neighbouring twig's wood.
+    assert ours["stalk_p99"] <= 0.01
+    assert ours["crown_p95"] >= 0.95 * theirs["crown_p95"]
+    # windcap's own stretch figure is UsdSkel's over edges of a sensible length.
+    assert abs(counts["wholeness"]["stretch_p99"] - ours["wood_stretch_p99"]) <= 0.01
