@@ -39,10 +39,13 @@ mod arborescence;
 mod attach;
 mod axis;
 mod carry;
+mod leaves;
 pub(crate) mod level_sets;
+mod stems;
 
-use attach::{Attachment, BranchPieces, PointRef, attach_pieces};
-use level_sets::level_set_branches;
+use attach::{BranchPieces, attach_pieces};
+use leaves::{Stems, hang_leaves};
+use stems::{Grown, grow_branches};
 
 type V3 = Vector3<f64>;
 
@@ -112,9 +115,9 @@ pub struct PlantGraph {
 
 /// A connected piece: its mesh and its points there.
 pub(super) struct Piece {
-    mesh: usize,
-    points: Vec<u32>,
-    leaf: bool,
+    pub(super) mesh: usize,
+    pub(super) points: Vec<u32>,
+    pub(super) leaf: bool,
 }
 
 /// How small and how flat a leaf is: its extent under this share of the plant's height, and its
@@ -137,17 +140,12 @@ const BLEND_SHARE: f64 = 0.3;
 const BAND_SHARE: f64 = 0.01;
 /// A piece's base: its points within this share of the height of its contact, and nearly as
 /// near its parent.
-const BASE_SHARE: f64 = 0.02;
+pub(super) const BASE_SHARE: f64 = 0.02;
 /// A contact is looked for this far from a piece, as a share of the height.
 const CONTACT_SHARE: f64 = 0.06;
 /// A mesh the file nests under another comes within this share of the height of it, for the
 /// nesting to be the plant's.
 const NESTED_SHARE: f64 = 0.25;
-/// A branch's parent gets a joint where it grows, unless one is this near, as a share of the
-/// height.
-const JUNCTION_GAP: f64 = 0.02;
-/// Branch axes are sampled this far apart, as a share of the height, to find leaves' stalks.
-const AXIS_STEP: f64 = 0.001;
 /// Points of a piece tried for its contact, at most.
 const CONTACT_SAMPLES: usize = 256;
 
@@ -195,71 +193,8 @@ pub fn compute_plant_graph(model: &Model) -> Result<PlantGraph> {
     };
     let edges = piece_edges(model, &pieces_of, &pieces, &meshes);
     let attach = attach_pieces(&BranchPieces::new(&pieces, &branch_pieces, &meshes, &edges, height), &mesh_parent);
-    let mut owners: Vec<Vec<PointOwner>> = model
-        .meshes
-        .iter()
-        .map(|m| vec![PointOwner { branch: 0, segment: 0, to_parent: 0.0 }; m.points.len()])
-        .collect();
-    let mut branches: Vec<PlantBranch> = Vec::new();
-    // Per branch: its axis as found (the leaves hang from it), and whether it is a piece of its
-    // own hanging from another: rigid at its base, where it touches its parent and barely moves;
-    // blending it into a parent that turns otherwise would stretch it.
-    let mut centre_lines: Vec<Vec<V3>> = Vec::new();
-    let mut rigid_base: Vec<bool> = Vec::new();
-    let mut bending: Vec<bool> = Vec::new();
-    for &Attachment { piece, root, parent: parent_point } in &attach {
-        let parent_owner = parent_point.map(|q| owners[q.mesh][q.point as usize]);
-        let p = &pieces[piece];
-        // The trunk grows from its whole foot; another piece from where it touches its parent.
-        let roots: Vec<usize> = match parent_point {
-            Some(q) => {
-                // Its base: its points about as near its parent as the nearest.
-                let contact = meshes[p.mesh][root as usize];
-                let gap = (contact - meshes[q.mesh][q.point as usize]).norm();
-                let reach = 2.0 * gap + BASE_SHARE * height;
-                let base =
-                    (0..p.points.len()).filter(|&i| (meshes[p.mesh][p.points[i] as usize] - contact).norm() <= reach);
-                base.collect()
-            }
-            None => {
-                let lowest = meshes[p.mesh][root as usize].y;
-                let low: Vec<bool> =
-                    p.points.iter().map(|&k| meshes[p.mesh][k as usize].y < lowest + FOOT * height).collect();
-                largest_part(&edges[piece], &low)
-            }
-        };
-        let sub = level_set_branches(&meshes[p.mesh], &edges[piece], &p.points, &roots, height);
-        let first = branches.len();
-        centre_lines.extend(sub.branches.iter().map(|b| b.centre_line.clone()));
-        rigid_base.extend((0..sub.branches.len()).map(|b| b == 0 && parent_point.is_some()));
-        // A piece that is one stem is modelled to move as one (a rigid piece on its pivot, as
-        // the plant's own leaves lie along it); wood welded from several bends along its stems.
-        let welded = sub.branches.len() > 1;
-        bending.extend(std::iter::repeat_n(welded, sub.branches.len()));
-        for b in &sub.branches {
-            let (parent, parent_segment) = match b.parent {
-                Some(q) => (Some(first + q), b.branch.parent_segment),
-                None => (parent_owner.map(|o| o.branch as usize), parent_owner.map_or(0, |o| o.segment as usize)),
-            };
-            let order = parent.map_or(0, |q| branches[q].order + 1);
-            let bends = if welded { b.branch.bends.clone() } else { Vec::new() };
-            branches.push(PlantBranch { parent, order, parent_segment, bends, ..b.branch.clone() });
-        }
-        for (&v, &b) in p.points.iter().zip(&sub.carriers) {
-            owners[p.mesh][v as usize].branch = (first + b as usize) as u32;
-        }
-    }
-    add_junction_joints(&mut branches, &bending, height);
-    let stems: Vec<carry::StemCarrier> = (branches.iter().enumerate())
-        .map(|(k, b)| carry::StemCarrier::new(b, k as u32, rigid_base[k], height))
-        .collect();
-    for &i in &branch_pieces {
-        let p = &pieces[i];
-        for &v in &p.points {
-            let o = &mut owners[p.mesh][v as usize];
-            *o = stems[o.branch as usize].carry(&meshes[p.mesh][v as usize]);
-        }
-    }
+    let Grown { mut branches, mut owners, centre_lines, bending } =
+        grow_branches(model, &pieces, &branch_pieces, &meshes, &edges, &attach, height);
     let mut piece_parents: Vec<Option<u32>> = vec![None; pieces.len()];
     for a in &attach {
         piece_parents[a.piece] = a.parent.map(|q| pieces_of[q.mesh][q.point as usize]);
@@ -280,52 +215,6 @@ pub fn compute_plant_graph(model: &Model) -> Result<PlantGraph> {
     }
     let leaf_pieces = pieces.iter().map(|p| p.leaf).collect();
     Ok(PlantGraph { height, branches, owners, pieces: pieces_of, leaf_pieces, piece_parents })
-}
-
-/// A joint on each `bending` parent's axis where a branch grows from it (unless one is near
-/// already), so that the branch's pivot turns with the wood around it however the parent bends;
-/// and each branch's segment of its parent's axis.
-fn add_junction_joints(branches: &mut [PlantBranch], bending: &[bool], height: f64) {
-    let gap = JUNCTION_GAP * height;
-    for k in 0..branches.len() {
-        let Some(p) = branches[k].parent.filter(|&p| bending[p]) else { continue };
-        let axis = branches[p].axis();
-        let (segment, arc) = axis::project(&axis, &branches[k].base);
-        let arcs: Vec<f64> = std::iter::once(0.0)
-            .chain(axis.windows(2).scan(0.0, |a, w| {
-                *a += (w[1] - w[0]).norm();
-                Some(*a)
-            }))
-            .collect();
-        if arcs.iter().all(|&a| (a - arc).abs() >= gap) {
-            let w = (arc - arcs[segment]) / (arcs[segment + 1] - arcs[segment]).max(1e-300);
-            let at = axis[segment] + w * (axis[segment + 1] - axis[segment]);
-            branches[p].bends.insert(segment, at);
-        }
-    }
-    for k in 0..branches.len() {
-        if let Some(p) = branches[k].parent {
-            branches[k].parent_segment = axis::project(&branches[p].axis(), &branches[k].base).0;
-        }
-    }
-}
-
-/// The largest connected part of the points marked `on` (the first, of parts as large): a
-/// piece's foot, not a stem trailing on the ground beside it.
-fn largest_part(edges: &[Vec<(usize, f64)>], on: &[bool]) -> Vec<usize> {
-    let mut parts = crate::unionfind::UnionFind::new(on.len());
-    for (v, e) in edges.iter().enumerate().filter(|(v, _)| on[*v]) {
-        for &(w, _) in e.iter().filter(|(w, _)| on[*w]) {
-            parts.union(v, w);
-        }
-    }
-    let part = parts.roots();
-    let mut size = vec![0usize; on.len()];
-    for v in (0..on.len()).filter(|&v| on[v]) {
-        size[part[v]] += 1;
-    }
-    let largest = (0..on.len()).filter(|&v| on[v]).max_by_key(|&v| (size[part[v]], Reverse(part[v])));
-    largest.map_or_else(Vec::new, |l| (0..on.len()).filter(|&v| on[v] && part[v] == part[l]).collect())
 }
 
 /// Whether most meshes the file nests under another come within [`NESTED_SHARE`] of the height
@@ -462,98 +351,6 @@ fn flat_axis(points: &[V3], height: f64) -> Option<V3> {
     // Flat: thin across its face, which is not itself thin (as a twig's tube would be).
     let flat = e[1] > 0.0 && (e[0] / e[1]).sqrt() < LEAF_FLATNESS && (e[1] / e[2]).sqrt() > LEAF_FLATNESS;
     flat.then(|| eigen.eigenvectors.column(order[0]).into_owned())
-}
-
-/// The branches leaves hang from: their centre lines as found, the branches, and whether each
-/// is welded wood that bends.
-struct Stems<'a> {
-    axes: &'a [Vec<V3>],
-    branches: &'a [PlantBranch],
-    bending: &'a [bool],
-}
-
-/// The one joint of the two carrying a point that carries it more: a leaf on it moves rigidly.
-fn rigid(o: PointOwner, branches: &[PlantBranch]) -> PointOwner {
-    let b = &branches[o.branch as usize];
-    match (o.to_parent > 0.5, o.segment, b.parent) {
-        (false, _, _) => PointOwner { to_parent: 0.0, ..o },
-        (true, 0, Some(p)) => PointOwner { branch: p as u32, segment: b.parent_segment as u16, to_parent: 0.0 },
-        (true, 0, None) => PointOwner { to_parent: 1.0, ..o },
-        (true, s, _) => PointOwner { segment: s - 1, to_parent: 0.0, ..o },
-    }
-}
-
-/// Hangs every leaf piece by its stalk, rigidly on the joint carrying most of the branch point
-/// nearest it, so that the stalk stays on its stem however the stem bends. The stalk: the leaf's
-/// point nearest the bark; on welded (`bending`) wood, of the leaf's points and the midpoints
-/// between them, the one nearest the branches' `axes` (their centre lines as found, not the
-/// bones: a twig's axis runs through its tube, its leaves' stalks on it, where a leaf's corners
-/// may brush another twig's bark). Each leaf piece, what carries it, and that point.
-fn hang_leaves(
-    pieces: &[Piece],
-    branch_pieces: &[usize],
-    meshes: &[Vec<V3>],
-    owners: &[Vec<PointOwner>],
-    stems: &Stems,
-    height: f64,
-) -> Vec<(usize, PointOwner, PointRef)> {
-    let Stems { axes, branches, bending } = *stems;
-    let step = AXIS_STEP * height;
-    let samples: Vec<(usize, V3)> = axes
-        .iter()
-        .enumerate()
-        .flat_map(|(b, axis)| {
-            axis.windows(2).flat_map(move |w| {
-                let n = ((w[1] - w[0]).norm() / step).ceil().clamp(1.0, 1024.0) as usize;
-                (0..=n).map(move |i| (b, w[0] + (i as f64 / n as f64) * (w[1] - w[0])))
-            })
-        })
-        .collect();
-    let coords: Vec<[f64; 3]> = samples.iter().map(|(_, p)| (*p).into()).collect();
-    let axis_tree = ImmutableKdTree::<f64, 3>::new_from_slice(&coords).expect("a branch has an axis");
-    let nearest_axis = |q: &V3| {
-        let n = axis_tree.query(&(*q).into()).nearest_one::<SquaredEuclidean<f64>>().execute();
-        (n.distance, n.item as usize)
-    };
-    let carriers: Vec<(usize, u32)> =
-        branch_pieces.iter().flat_map(|&i| pieces[i].points.iter().map(move |&k| (pieces[i].mesh, k))).collect();
-    let coords: Vec<[f64; 3]> = carriers.iter().map(|&(m, k)| meshes[m][k as usize].into()).collect();
-    let wood_tree = ImmutableKdTree::<f64, 3>::new_from_slice(&coords).expect("a branch piece has points");
-    let hung: Vec<(usize, PointOwner, u32)> = pieces
-        .par_iter()
-        .enumerate()
-        .filter(|(_, p)| p.leaf)
-        .map(|(i, p)| {
-            let step = p.points.len().div_ceil(16).max(1);
-            let corners: Vec<V3> = p.points.iter().step_by(step).map(|&k| meshes[p.mesh][k as usize]).collect();
-            let mids =
-                corners.iter().enumerate().flat_map(|(a, &x)| corners[a + 1..].iter().map(move |&y| 0.5 * (x + y)));
-            let stalk = corners
-                .iter()
-                .copied()
-                .chain(mids)
-                .map(|q| (nearest_axis(&q), q))
-                .min_by(|a, b| a.0.0.total_cmp(&b.0.0).then(a.0.1.cmp(&b.0.1)))
-                .expect("a point");
-            let nearest_wood = |q: &V3| {
-                let n = wood_tree.query(&(*q).into()).nearest_one::<SquaredEuclidean<f64>>().execute();
-                (n.distance, n.item)
-            };
-            let by_bark = corners.iter().map(nearest_wood).min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            let by_bark = by_bark.expect("a point").1;
-            let welded =
-                |w: u32| bending[owners[carriers[w as usize].0][carriers[w as usize].1 as usize].branch as usize];
-            // Bark modelled as pieces is exact: a leaf grows where it comes nearest. Welded
-            // wood's bark is an envelope (a remesh thickens twigs and joins those that touch):
-            // its stalk is on a centre line.
-            let wood = if welded(by_bark) { nearest_wood(&stalk.1).1 } else { by_bark };
-            let carrier = carriers[wood as usize];
-            (i, rigid(owners[carrier.0][carrier.1 as usize], branches), wood)
-        })
-        .collect();
-    hung.into_iter()
-        .map(|(i, owner, c)| (i, owner, PointRef { mesh: carriers[c as usize].0, point: carriers[c as usize].1 }))
-        .collect()
 }
 
 #[cfg(test)]

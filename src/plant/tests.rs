@@ -303,7 +303,7 @@ fn a_branch_grown_from_welded_wood_gets_a_joint_on_its_parent_where_it_grows() {
         stem(Some(0), V3::new(0.0, 0.61, 0.0), V3::new(-0.4, 0.9, 0.0)),
         stem(Some(1), V3::new(0.2, 0.75, 0.0), V3::new(0.3, 1.0, 0.0)),
     ];
-    super::add_junction_joints(&mut branches, &[true, false, false, false], 1.0);
+    super::stems::add_junction_joints(&mut branches, &[true, false, false, false], 1.0);
     assert_eq!(branches[0].bends, [V3::new(0.0, 0.6, 0.0)]);
     assert!(branches[1].bends.is_empty(), "a stem of its own moves as one");
     assert_eq!(branches.iter().map(|b| b.parent_segment).collect::<Vec<_>>(), [0, 0, 1, 0]);
