@@ -47,6 +47,7 @@ pub(super) fn hang_leaves(
     let samples: Vec<(usize, V3)> = axes
         .iter()
         .enumerate()
+        .filter(|(b, _)| bending[*b])
         .flat_map(|(b, axis)| {
             axis.windows(2).flat_map(move |w| {
                 let n = ((w[1] - w[0]).norm() / step).ceil().clamp(1.0, 1024.0) as usize;
@@ -55,9 +56,11 @@ pub(super) fn hang_leaves(
         })
         .collect();
     let coords: Vec<[f64; 3]> = samples.iter().map(|(_, p)| (*p).into()).collect();
-    let axis_tree = ImmutableKdTree::<f64, 3>::new_from_slice(&coords).expect("a branch has an axis");
+    // Only welded wood's centre lines: a leaf on it looks among them alone.
+    let axis_tree = ImmutableKdTree::<f64, 3>::new_from_slice(&coords).ok();
     let nearest_axis = |q: &V3| {
-        let n = axis_tree.query(&(*q).into()).nearest_one::<SquaredEuclidean<f64>>().execute();
+        let tree = axis_tree.as_ref().expect("welded wood has centre lines");
+        let n = tree.query(&(*q).into()).nearest_one::<SquaredEuclidean<f64>>().execute();
         (n.distance, n.item as usize)
     };
     let carriers: Vec<(usize, u32)> =
@@ -71,15 +74,6 @@ pub(super) fn hang_leaves(
         .map(|(i, p)| {
             let step = p.points.len().div_ceil(16).max(1);
             let corners: Vec<V3> = p.points.iter().step_by(step).map(|&k| meshes[p.mesh][k as usize]).collect();
-            let mids =
-                corners.iter().enumerate().flat_map(|(a, &x)| corners[a + 1..].iter().map(move |&y| 0.5 * (x + y)));
-            let stalk = corners
-                .iter()
-                .copied()
-                .chain(mids)
-                .map(|q| (nearest_axis(&q), q))
-                .min_by(|a, b| a.0.0.total_cmp(&b.0.0).then(a.0.1.cmp(&b.0.1)))
-                .expect("a point");
             let nearest_wood = |q: &V3| {
                 let n = wood_tree.query(&(*q).into()).nearest_one::<SquaredEuclidean<f64>>().execute();
                 (n.distance, n.item)
@@ -91,7 +85,20 @@ pub(super) fn hang_leaves(
             // Bark modelled as pieces is exact: a leaf grows where it comes nearest. Welded
             // wood's bark is an envelope (a remesh thickens twigs and joins those that touch):
             // its stalk is on a centre line.
-            let wood = if welded(by_bark) { nearest_wood(&stalk.1).1 } else { by_bark };
+            let wood = match welded(by_bark) {
+                false => by_bark,
+                true => {
+                    let mids = corners
+                        .iter()
+                        .enumerate()
+                        .flat_map(|(a, &x)| corners[a + 1..].iter().map(move |&y| 0.5 * (x + y)));
+                    let stalk = (corners.iter().copied().chain(mids))
+                        .map(|q| (nearest_axis(&q), q))
+                        .min_by(|a, b| a.0.0.total_cmp(&b.0.0).then(a.0.1.cmp(&b.0.1)))
+                        .expect("a point");
+                    nearest_wood(&stalk.1).1
+                }
+            };
             let carrier = carriers[wood as usize];
             (i, rigid(owners[carrier.0][carrier.1 as usize], branches), wood)
         })
