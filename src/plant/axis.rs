@@ -29,6 +29,15 @@ pub(super) fn simplify(points: &[V3], tolerance: f64, most: usize) -> Vec<V3> {
     kept.into_iter().map(|i| points[i]).collect()
 }
 
+/// Each point's arc length along `axis` from its start.
+pub(super) fn arcs(axis: &[V3]) -> Vec<f64> {
+    let along = axis.windows(2).scan(0.0, |a, w| {
+        *a += (w[1] - w[0]).norm();
+        Some(*a)
+    });
+    std::iter::once(0.0).chain(along).collect()
+}
+
 /// Where `p` falls along `axis`: the segment nearest it and the arc length from the axis's
 /// start of its nearest point there.
 pub(super) fn project(axis: &[V3], p: &V3) -> (usize, f64) {

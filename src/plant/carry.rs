@@ -38,15 +38,9 @@ impl StemCarrier {
 /// Each joint's arc length along `axis` (its first at 0) and how far either side of it points
 /// blend across it: half the shorter of its two segments, so that a bend spreads over them.
 fn joint_arcs(axis: &[V3]) -> Vec<(f64, f64)> {
-    let lengths: Vec<f64> = axis.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
-    let mut arc = 0.0;
-    let mut joints = Vec::with_capacity(lengths.len());
-    for (i, &l) in lengths.iter().enumerate() {
-        let reach = if i == 0 { 0.0 } else { 0.5 * l.min(lengths[i - 1]) };
-        joints.push((arc, reach));
-        arc += l;
-    }
-    joints
+    let arcs = axis::arcs(axis);
+    let length = |i: usize| arcs[i + 1] - arcs[i];
+    (0..arcs.len() - 1).map(|i| (arcs[i], if i == 0 { 0.0 } else { 0.5 * length(i).min(length(i - 1)) })).collect()
 }
 
 /// What carries a point at `arc` along branch `branch`'s axis with `joints` (from

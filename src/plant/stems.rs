@@ -112,12 +112,7 @@ pub(super) fn add_junction_joints(branches: &mut [PlantBranch], bending: &[bool]
         let Some(p) = branches[k].parent.filter(|&p| bending[p]) else { continue };
         let axis = branches[p].axis();
         let (segment, arc) = axis::project(&axis, &branches[k].base);
-        let arcs: Vec<f64> = std::iter::once(0.0)
-            .chain(axis.windows(2).scan(0.0, |a, w| {
-                *a += (w[1] - w[0]).norm();
-                Some(*a)
-            }))
-            .collect();
+        let arcs = axis::arcs(&axis);
         if arcs.iter().all(|&a| (a - arc).abs() >= gap) {
             let w = (arc - arcs[segment]) / (arcs[segment + 1] - arcs[segment]).max(1e-300);
             let at = axis[segment] + w * (axis[segment + 1] - axis[segment]);
