@@ -107,7 +107,7 @@ impl fmt::Display for BindSummary {
         let pct = |x: f64| 100.0 * x;
         write!(
             f,
-            "\nbind: {} branches and {} leaves, retargeted by {}; as it moves, touching pieces part by {:.2}% of its height (99th percentile), edges stretch {:.2}% (leaves {:.2}%), the foot moves {:.2}%, points move {:.2}% (95th percentile), {:.0}% of the branches move",
+            "\nbind: {} branches and {} leaves, retargeted by {}; as it moves, touching pieces part by {:.2}% of its height (99th percentile), edges stretch {:.2}% (leaves {:.2}%), leaves move {:.2}% off the wood they grow from (99th percentile), the foot moves {:.2}%, points move {:.2}% (95th percentile), {:.0}% of the branches move",
             self.branches,
             self.leaves,
             match self.retarget {
@@ -117,6 +117,7 @@ impl fmt::Display for BindSummary {
             pct(w.separation_p99),
             pct(w.stretch_p99),
             pct(w.leaf_stretch_p99),
+            pct(w.stalk_p99),
             pct(w.foot),
             pct(w.motion_p95),
             pct(w.branches_moving)

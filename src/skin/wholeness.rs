@@ -41,6 +41,10 @@ pub struct Wholeness {
     pub stretch_p99: f64,
     /// The same over the leaves' edges.
     pub leaf_stretch_p99: f64,
+    /// Each leaf's stalk (its point nearest the wood of the branch carrying it, near or not) and
+    /// that wood: the 99th percentile over the leaves of how far the two part. On wood in one
+    /// piece, where leaves are cards near (not on) the twigs, this is how far they move off it.
+    pub stalk_p99: f64,
     /// How far the foot's points move, at most.
     pub foot: f64,
     /// The 95th percentile of how far the points move.
@@ -79,10 +83,12 @@ pub fn measure_wholeness(model: &Model, skeleton: &Skeleton, weights: &[Weights]
     let mut sampled: Vec<f64> = moved.iter().step_by(step).copied().collect();
     let (mut all, mut leaves) = edge_stretch(model, graph, &frames);
     let mut separation = separations(model, graph, &refs, &frames, step);
+    let mut stalks = stalk_gaps(model, graph, &refs, &frames);
     Wholeness {
         separation_p99: percentile(&mut separation, 0.99) / h,
         stretch_p99: percentile(&mut all, 0.99),
         leaf_stretch_p99: percentile(&mut leaves, 0.99),
+        stalk_p99: percentile(&mut stalks, 0.99) / h,
         foot: foot_motion(model, graph, &refs, &moved) / h,
         motion_p95: percentile(&mut sampled, 0.95) / h,
         branches_moving: branches_moving(graph, &refs, &moved),
@@ -185,6 +191,51 @@ fn separations(model: &Model, graph: &PlantGraph, refs: &[PointRef], frames: &Fr
         .collect()
 }
 
+/// A leaf's points looked at for its stalk, at most (evenly spaced through it).
+const STALK_POINTS: usize = 16;
+
+/// Per leaf piece, how far its stalk and the wood it grows from part, at most: the stalk its
+/// (sampled) point nearest at rest to the wood of the branch carrying it, the wood that nearest
+/// point of it.
+fn stalk_gaps(model: &Model, graph: &PlantGraph, refs: &[PointRef], frames: &Frames) -> Vec<f64> {
+    let piece = |r: &PointRef| graph.pieces[r.0][r.1] as usize;
+    let branch = |r: &PointRef| graph.owners[r.0][r.1].branch as usize;
+    let mut leaves: Vec<Vec<PointRef>> = vec![Vec::new(); graph.leaf_pieces.len()];
+    let mut wood: Vec<Vec<PointRef>> = vec![Vec::new(); graph.branches.len()];
+    for r in refs {
+        match graph.leaf_pieces[piece(r)] {
+            true => leaves[piece(r)].push(*r),
+            false => wood[branch(r)].push(*r),
+        }
+    }
+    let at = |r: &PointRef| -> [f64; 3] { v(&model.meshes[r.0].points[r.1]).into() };
+    let mut carrying = vec![false; wood.len()];
+    for l in leaves.iter().filter_map(|l| l.first()) {
+        carrying[branch(l)] = true;
+    }
+    let trees: Vec<Option<ImmutableKdTree<f64, 3>>> = (wood.par_iter().zip(&carrying))
+        .map(|(w, &c)| {
+            let points: Vec<[f64; 3]> = w.iter().map(at).collect();
+            c.then(|| ImmutableKdTree::new_from_slice(&points).ok()).flatten()
+        })
+        .collect();
+    leaves
+        .par_iter()
+        .filter(|l| !l.is_empty())
+        .filter_map(|l| {
+            let b = branch(&l[0]);
+            let tree = trees[b].as_ref()?;
+            let (leaf, near) = (l.iter().step_by(l.len().div_ceil(STALK_POINTS).max(1)))
+                .map(|r| (r, tree.query(&at(r)).nearest_one::<SquaredEuclidean<f64>>().execute()))
+                .min_by(|a, b| a.1.distance.total_cmp(&b.1.distance).then(a.1.item.cmp(&b.1.item)))?;
+            let bark = wood[b][near.item as usize];
+            let apart = |f: &Vec<Vec<[f32; 3]>>| (v(&f[leaf.0][leaf.1]) - v(&f[bark.0][bark.1])).norm();
+            let first = apart(&frames[0]);
+            Some(frames.iter().map(|f| (apart(f) - first).abs()).fold(0.0, f64::max))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use nalgebra::UnitQuaternion;
@@ -256,6 +307,8 @@ mod tests {
         let h = 1.1;
         // Only the leaf's corner touches the trunk: it parts by the whole slide.
         assert!((w.separation_p99 - 0.1 / h).abs() < 1e-7, "{w:?}");
+        // The leaf's stalk is that corner, on the trunk's: it leaves it by the slide.
+        assert!((w.stalk_p99 - 0.1 / h).abs() < 1e-7, "{w:?}");
         // The triangle's sides from 0.2 to 0.3 long (+50%) and from 0.283 to 0.361; no other
         // side changes.
         assert!((w.stretch_p99 - 0.5).abs() < 1e-6, "{w:?}");
@@ -275,6 +328,11 @@ mod tests {
         let weights = [on(&[0; 4]), on(&[1; 4]), on(&[0, 1, 0])];
         let w = measure_wholeness(&model, &sliding(&[0.0, 0.05, 0.1]), &weights, &graph);
         assert_eq!(w.separation_p99, 0.0, "{w:?}");
+        // Its stalk is the corner nearest the triangle's wood, (0.05, 1) by its still apex
+        // (0, 0.7): as the leaf slides 0.1 along +X that corner's distance grows from
+        // sqrt(0.05² + 0.3²) to sqrt(0.15² + 0.3²).
+        let gap = (0.15f64.hypot(0.3) - 0.05f64.hypot(0.3)) / 1.1;
+        assert!((w.stalk_p99 - gap).abs() < 1e-6, "{w:?} {gap}");
     }
 
     #[test]
@@ -283,6 +341,7 @@ mod tests {
         let weights = [on(&[1; 4]), on(&[1; 4]), on(&[1; 3])];
         let w = measure_wholeness(&model, &sliding(&[0.0, 0.02, -0.03]), &weights, &graph);
         assert!(w.separation_p99 < 1e-7 && w.stretch_p99 < 1e-6 && w.leaf_stretch_p99 < 1e-6, "{w:?}");
+        assert!(w.stalk_p99 < 1e-7, "{w:?}");
         assert!((w.foot - 0.03 / 1.1).abs() < 1e-7, "{w:?}");
         let still = measure_wholeness(&model, &sliding(&[0.0, 0.0]), &weights, &graph);
         assert_eq!((still.motion_p95, still.branches_moving), (0.0, 0.0));

@@ -68,8 +68,8 @@ def test_every_subcommand_reports_its_run_as_json(check, small_shot, default_ext
     assert bind["counts"]["meshes"] == 2 and bind["counts"]["retarget"] == "structure"
     assert sorted(bind["outputs"]) == sorted(str(t / "b" / n) for n in [
         "plant.usda", "plant_skeleton.usda", "plant_skeleton.json", "plant_retarget.png", "plant.glb"])
-    assert set(bind["counts"]["wholeness"]) == {"separation_p99", "stretch_p99", "leaf_stretch_p99", "foot",
-                                                "motion_p95", "branches_moving"}
+    assert set(bind["counts"]["wholeness"]) == {"separation_p99", "stretch_p99", "leaf_stretch_p99", "stalk_p99",
+                                                "foot", "motion_p95", "branches_moving"}
     check("loop", default_extract / "skeleton.usda", "--length", 40, "--out", t / "l" / "loop.usda")
     check("retime", t / "l" / "loop.usda", "--strength", 1.5, "--out", t / "l" / "gusty.usda")
     check("bind", "--skeleton", t / "l" / "loop.usda", "--mesh", t / "mesh" / "shrub.glb",

@@ -286,5 +286,7 @@ def test_a_plant_welded_into_one_piece_bends_along_its_stems_and_keeps_its_leave
     # hang from a neighbouring twig's wood.
     assert ours["stalk_p99"] <= 0.01
     assert ours["crown_p95"] >= 0.95 * theirs["crown_p95"]
-    # windcap's own stretch figure is UsdSkel's over edges of a sensible length.
+    # windcap's own stretch figure is UsdSkel's over edges of a sensible length, and its stalk
+    # figure the record's, though it knows each leaf's stem only by where it grows.
     assert abs(counts["wholeness"]["stretch_p99"] - ours["wood_stretch_p99"]) <= 0.01
+    assert abs(counts["wholeness"]["stalk_p99"] - ours["stalk_p99"]) <= 0.003
