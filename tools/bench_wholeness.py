@@ -2,7 +2,7 @@
 seeds of their generator, judged against its record as tools/tests/test_wholeness.py judges.
 
     .venv/bin/python tools/bench_wholeness.py [--windcap PATH] [--out DIR] [--seeds 1 2]
-        [--presets 'Oak Medium' ...] [--skeletons default tree.avi] [--welded]
+        [--presets 'Oak Medium' ...] [--skeletons default tree.avi] [--welded | --blender]
 
 Every ez-tree preset (tools/plants/ez_tree.mjs) at each of `--seeds` (1 and 2, chosen before any
 result was seen), and the four plants the issue that asked for this measured (Oak Medium 314, Ash
@@ -20,7 +20,9 @@ With `--welded`, each plant's wood is first welded into one manifold piece (tool
 and judged against the welder's record (tools/wholeness_truth.py's `measure_one_piece`): each
 leaf's stalk off its own stem (p99), wood edges' stretch (p99), the foot, the crown's motion (p95)
 beside `--retarget capture`'s, the share of long stems with a joint at their pivot, and bones off
-their axes (p90).
+their axes (p90). With `--blender`, the same over plants made in Blender (tools/plants/blender_plant.py,
+each of its presets at each of `--seeds`; .venv-blender, as tools/test.sh prepares it with
+WINDCAP_BLENDER_TESTS=1).
 """
 
 import argparse
@@ -40,6 +42,8 @@ PRESETS = ["Ash Small", "Ash Medium", "Ash Large", "Aspen Small", "Aspen Medium"
 ISSUE = [("Oak Medium", 314), ("Ash Small", 99), ("Pine Medium", 2024), ("Bush 1", 5)]
 TESTS = [("Oak Medium", 7), ("Bush 1", 7)]
 PARTING = 0.005
+# tools/plants/blender_plant.py's presets.
+BLENDER_PRESETS = ["sapling", "shrub"]
 
 
 def run(*args):
@@ -88,12 +92,26 @@ def bind(windcap, folder, skeleton_name, skeleton):
     return measure(path, truth), counts
 
 
-def welded(windcap, folder, skeletons):
-    """The plant welded into one piece, bound by its structure and by the capture to each
-    skeleton, judged against the welder's record."""
+def welded(folder):
+    """The plant with its wood welded into one piece, and the welder's record."""
     out = folder / "welded"
     if not (out / "weld.json").is_file():
         run(sys.executable, ROOT / "tools" / "plants" / "weld.py", folder, out)
+    return out
+
+
+def blender_plant(out, preset, seed):
+    """A plant made in Blender (tools/plants/blender_plant.py), wood in one piece, and its record."""
+    folder = out / "blender" / f"{preset}-{seed}"
+    if not (folder / "weld.json").is_file():
+        run(ROOT / ".venv-blender" / "bin" / "python", ROOT / "tools" / "plants" / "blender_plant.py", folder,
+            "--preset", preset, "--seed", seed)
+    return folder
+
+
+def one_piece(windcap, out, skeletons):
+    """A one-piece plant bound by its structure and by the capture to each skeleton, judged
+    against its maker's record."""
     rows = {}
     for name, sk in skeletons.items():
         for retarget in ["structure", "capture"]:
@@ -104,15 +122,16 @@ def welded(windcap, folder, skeletons):
     return rows
 
 
-def main_welded(args, sks, plants):
+def main_one_piece(args, sks, plants):
+    """`plants`: each one-piece plant's name and folder."""
     print("| plant | skeleton | stalk p99 | wood stretch p99 | foot | crown p95 (capture's) | pivots found "
           "| bones off axis p90 |")
     print("|---|---|---|---|---|---|---|---|")
-    for preset, seed in plants:
-        rows = welded(args.windcap, plant(args.out, preset, seed), sks)
+    for label, folder in plants:
+        rows = one_piece(args.windcap, folder, sks)
         for name in sks:
             o, c = rows[name, "structure"], rows[name, "capture"]
-            print(f"| {preset} {seed} | {name} | {100 * o['stalk_p99']:.2f}% | {100 * o['wood_stretch_p99']:.1f}% | "
+            print(f"| {label} | {name} | {100 * o['stalk_p99']:.2f}% | {100 * o['wood_stretch_p99']:.1f}% | "
                   f"{100 * o['foot']:.2f}% | {100 * o['crown_p95']:.1f}% ({100 * c['crown_p95']:.1f}%) | "
                   f"{100 * o['pivots_found']:.0f}% | {100 * o['bone_off_p90']:.2f}% |", flush=True)
 
@@ -125,11 +144,16 @@ def main():
     ap.add_argument("--presets", nargs="*", default=PRESETS)
     ap.add_argument("--skeletons", nargs="*", default=["default", "tree.avi"])
     ap.add_argument("--welded", action="store_true", help="weld each plant's wood into one piece first")
+    ap.add_argument("--blender", action="store_true",
+                    help="plants made in Blender instead, wood in one piece, each preset at each seed")
     args = ap.parse_args()
     sks = skeletons(args.windcap, args.out, args.skeletons)
     plants = [(p, s) for p in args.presets for s in args.seeds] + [c for c in ISSUE + TESTS if c[0] in args.presets]
+    if args.blender:
+        made = [(f"{p} {seed}", blender_plant(args.out, p, seed)) for p in BLENDER_PRESETS for seed in args.seeds]
+        return main_one_piece(args, sks, made)
     if args.welded:
-        return main_welded(args, sks, plants)
+        return main_one_piece(args, sks, [(f"{p} {seed}", welded(plant(args.out, p, seed))) for p, seed in plants])
     print("| plant | skeleton | points | branches | parting p99 (record) | windcap's parting | stretch p99 | foot "
           "| motion p95 | branches moving |")
     print("|---|---|---|---|---|---|---|---|---|---|")
