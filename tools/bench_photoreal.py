@@ -41,6 +41,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 from cluster_truth import cut_agreement  # noqa: E402
 from photoreal_truth import SCENERY, Shot  # noqa: E402
+from shared import ez_tree  # noqa: E402
 
 # The sweep: plants, wind, light, distance, resolution, codec. `from` shots are made from a
 # rendered one: `codec` re-encodes it, `scale` resizes it.
@@ -68,8 +69,7 @@ SMALL = {
 def plant_dir(cache, preset, seed):
     out = cache / "plants" / f"{preset.replace(' ', '_')}-{seed}"
     if not (out / "truth.json").is_file():
-        subprocess.run(["node", str(HERE / "plants" / "ez_tree.mjs"), preset, str(seed), str(out)], check=True,
-                       capture_output=True)
+        ez_tree(preset, seed, out)
     return out
 
 

@@ -34,6 +34,7 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
+from shared import default_extract_args, ez_tree  # noqa: E402
 from wholeness_truth import measure, measure_one_piece  # noqa: E402
 
 PRESETS = ["Ash Small", "Ash Medium", "Ash Large", "Aspen Small", "Aspen Medium", "Aspen Large", "Bush 1",
@@ -58,8 +59,7 @@ def skeletons(windcap, out, names):
         sk = out / "skeletons" / "default"
         if not (sk / "skeleton.usda").is_file():
             run(windcap, "synth", "--out", out / "skeletons" / "synth")
-            run(windcap, "extract", out / "skeletons" / "synth" / "frames", "--background",
-                out / "skeletons" / "synth" / "background", "--out", sk, "--lod", "3,6", "--start-frame", 1001)
+            run(windcap, *default_extract_args(out / "skeletons" / "synth", sk))
         found["default"] = sk / "skeleton.usda"
     clip = pathlib.Path(os.environ.get("WINDCAP_REAL_FOOTAGE", ROOT / "target" / "real-footage")) / "tree.avi"
     if "tree.avi" in names and clip.is_file():
@@ -74,7 +74,7 @@ def plant(out, preset, seed):
     folder = out / "plants" / f"{preset.replace(' ', '-')}-{seed}"
     # A record from before ez_tree.mjs kept each branch's rings is made again.
     if not (folder / "truth.json").is_file() or '"rings"' not in (folder / "truth.json").read_text()[:2000]:
-        run("node", ROOT / "tools" / "plants" / "ez_tree.mjs", preset, seed, folder)
+        ez_tree(preset, seed, folder)
     return folder
 
 

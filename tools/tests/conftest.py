@@ -11,6 +11,7 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 # The truth helpers (tools/track_truth.py, tools/cluster_truth.py) are modules of tools/.
 sys.path.insert(0, str(ROOT / "tools"))
+from shared import default_extract_args  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -59,6 +60,5 @@ def default_extract(windcap, default_synth, tmp_path_factory):
     """`windcap extract` on the default shot, with levels of detail and the studio frame
     numbering; returns the output folder."""
     out = tmp_path_factory.mktemp("extract")
-    windcap("extract", default_synth / "frames", "--background", default_synth / "background", "--out", out,
-            "--lod", "3,6", "--start-frame", 1001)
+    windcap(*default_extract_args(default_synth, out))
     return out

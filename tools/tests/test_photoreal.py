@@ -22,6 +22,7 @@ import pytest
 from bench_grade import truth_grade
 from bench_photoreal import score
 from photoreal_truth import SCENERY, Shot, check
+from shared import ez_tree
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SHOT = ROOT / "tests" / "data" / "photoreal" / "bush-small"
@@ -111,8 +112,7 @@ def test_blender_rebuilds_the_kept_shots_truth(tmp_path):
     meta = json.loads((SHOT / "truth.json").read_text())
     p = meta["parameters"]
     plant = tmp_path / "plant"
-    subprocess.run(["node", str(ROOT / "tools" / "plants" / "ez_tree.mjs"), *meta["ez_tree"], str(plant)], check=True,
-                   capture_output=True)
+    ez_tree(*meta["ez_tree"], plant)
     args = [str(ROOT / ".venv-blender" / "bin" / "python"), str(ROOT / "tools" / "photoreal.py"), str(plant),
             str(tmp_path / "shot"), "--truth-only"]
     for k in ("wind", "toward_camera", "frames", "fps", "width", "height", "samples", "distance", "height_m",

@@ -19,6 +19,7 @@ from pxr import Usd, UsdGeom
 
 import gltfcheck
 from usdcheck import validate
+from shared import ez_tree
 from wholeness_truth import measure, measure_one_piece
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -38,7 +39,7 @@ def plants(windcap, tmp_path_factory):
     out = tmp_path_factory.mktemp("plants")
     found = {}
     for name, (preset, seed) in EZ_TREE.items():
-        subprocess.run(["node", ROOT / "tools" / "plants" / "ez_tree.mjs", preset, str(seed), out / name], check=True)
+        ez_tree(preset, seed, out / name)
         truth = json.loads((out / name / "truth.json").read_text())
         found[name] = (out / name / "tree.obj", truth)
     windcap("synth-mesh", "--out", out / "shrub")
