@@ -42,6 +42,7 @@ pub mod error;
 pub mod farm;
 pub mod ffmpeg;
 pub mod footage;
+pub mod json_layout;
 pub mod mask;
 pub mod mesh;
 pub mod model;

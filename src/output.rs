@@ -163,10 +163,15 @@ fn remove_stale(dir: &Path) {
     }
 }
 
-/// Writes `value` as pretty-printed JSON with a trailing newline, atomically.
+/// Writes `value` as JSON with a trailing newline, atomically: an object's fields and an
+/// array's objects and arrays each on a line of their own, indented, and arrays of plain values
+/// (numbers, strings) on one line, as a person reads them and a diff shows them.
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     // Serialised first, so that a failing write reports the file system's own error.
-    let mut bytes = serde_json::to_vec_pretty(value)
+    let mut bytes = Vec::new();
+    let mut serializer = serde_json::Serializer::with_formatter(&mut bytes, crate::json_layout::Layout::default());
+    value
+        .serialize(&mut serializer)
         .map_err(|e| Error::invalid(path.display(), format!("cannot be written as JSON: {e}")))?;
     // Every object file records where it came from, as its last field, the others in their
     // own order.

@@ -82,7 +82,7 @@ fn cluster_refuses_more_groups_than_features_and_broken_tracks() {
     // A NaN in a track is refused when the file is read.
     let text = std::fs::read_to_string(&tracks).unwrap();
     let broken = dir.path().join("broken.json");
-    let at = text.find("\"positions\": [\n        [\n          ").map(|i| i + 35).unwrap();
+    let at = text.find("\"positions\": [").and_then(|i| text[i + 14..].find('[').map(|j| i + 14 + j + 1)).unwrap();
     let mut bad = text.clone();
     bad.replace_range(at..at + 1, "NaN, ");
     std::fs::write(&broken, bad).unwrap();

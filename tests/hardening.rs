@@ -142,12 +142,12 @@ fn a_full_disk_is_reported_and_leaves_no_partial_file() {
     inputs(dir.path());
     let out = dir.path().join("full");
     let (_, args) = commands(dir.path(), &out).remove(0);
-    // 64 KiB is room for the small files, not for tracks.json.
-    let line = "ulimit -f 64; exec \"$0\" \"$@\"";
+    // 16 KiB is room for the small files, not for tracks.json.
+    let line = "ulimit -f 16; exec \"$0\" \"$@\"";
     let run = Command::new("sh").arg("-c").arg(line).arg(env!("CARGO_BIN_EXE_windcap")).args(&args).output().unwrap();
     assert_eq!(run.status.code(), Some(5), "{}", stderr(&run));
     assert!(stderr(&run).contains("the disk is full, or a quota or file-size limit is reached"), "{}", stderr(&run));
-    let limit = 64 * 1024;
+    let limit = 16 * 1024;
     for (rel, bytes) in files(&out) {
         assert!(bytes.len() <= limit, "{} is larger than the limit allows", rel.display());
         assert!(!rel.to_string_lossy().contains(".windcap-"), "{} left behind", rel.display());

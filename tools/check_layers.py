@@ -22,7 +22,7 @@ SRC = ROOT / "src"
 
 # Top-level modules from the bottom layer up. A module may import its own layer or a lower one.
 LAYERS = [
-    {"error", "output", "numeric", "similarity", "palette", "provenance", "progress", "ffmpeg",
+    {"error", "output", "json_layout", "numeric", "similarity", "palette", "provenance", "progress", "ffmpeg",
      "farm", "colour", "unionfind", "bounds"},
     {"model"},
     {"usd"},

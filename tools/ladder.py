@@ -45,6 +45,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 from cluster_truth import cut_agreement  # noqa: E402
 from photoreal_truth import SCENERY, Shot  # noqa: E402
+from skel_poses import skel_world  # noqa: E402
 
 DENSE = 750
 WINDOWS = [("a perfect 21 px window tracker", 10), ("a perfect 7 px window tracker", 3)]
@@ -208,18 +209,15 @@ def rig_predictions(work):
     sk, report = load(work / "skeleton.json"), load(work / "report.json")
     upp, base = sk["scene_units_per_pixel"], np.array(sk["base_px"], np.float64)
     tips = {j["terminal_label"]: k for k, j in enumerate(sk["joints"]) if j["kind"] == "tip"}
+    rotations, positions = skel_world(work / "skeleton.usda", sk["frames"])
     out = {}
     for f in report["per_feature"]:
         k = tips[f["group"]]
         bind = sk["bind_transforms"][k]
         at = np.array(sk["joints"][k]["replica_points"][f["point"]], np.float64)
         local = quaternion_matrix(bind["rotation"]).T @ (at - np.array(bind["translation"]))
-        path = []
-        for frame in sk["animation"]:
-            w = frame["world"][k]
-            p = quaternion_matrix(w["rotation"]) @ local + np.array(w["translation"])
-            path.append([p[0] / upp + base[0], base[1] - p[1] / upp])
-        out[f["id"]] = np.array(path)
+        p = np.einsum("fab,b->fa", rotations[:, k], local) + positions[:, k]
+        out[f["id"]] = np.stack([p[:, 0] / upp + base[0], base[1] - p[:, 1] / upp], axis=1)
     return out
 
 

@@ -17,27 +17,15 @@ import pathlib
 import sys
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from cluster_truth import true_branches
-
-
-def world_transforms(skeleton):
-    """Every joint's rotation and position at every frame (frames x joints x 3 x 3, and frames x
-    joints x 3, scene units), from `skeleton.json`'s animation."""
-    frames = skeleton["animation"]
-    # skeleton.json writes [w, x, y, z]; scipy reads [x, y, z, w].
-    quaternions = np.array([[w["rotation"] for w in f["world"]] for f in frames])
-    rotations = Rotation.from_quat(np.roll(quaternions, -1, axis=-1).reshape(-1, 4)).as_matrix()
-    rotations = rotations.reshape(*quaternions.shape[:2], 3, 3)
-    positions = np.array([[w["translation"] for w in f["world"]] for f in frames])
-    return rotations, positions
+from skel_poses import skel_world
 
 
 def largest_tilt(rotations):
     """How far any joint turns out of the image plane from its first frame's orientation (the
     angle its turn takes the view axis through), degrees, at most; `rotations` as
-    `world_transforms` gives them."""
+    `skel_poses.skel_world` gives them."""
     relative = np.einsum("tjab,jcb->tjac", rotations, rotations[0])
     # The view axis turned: the third column. Its angle from the axis by arctan2, which stays
     # exact near 0 where arccos of its third entry would not.
@@ -60,7 +48,7 @@ def depth_agreement(shot, extract):
     camera = np.array(truth["camera"]["image_from_world"])
     toward = -np.cross(camera[0, :3], camera[1, :3])
     toward /= np.linalg.norm(toward)
-    rotations, positions = world_transforms(skeleton)
+    rotations, positions = skel_world(extract / "skeleton.usda", skeleton["frames"])
     world = positions / skeleton["scene_units_per_pixel"]
     rig, true = [], []
     for j, joint in enumerate(skeleton["joints"]):

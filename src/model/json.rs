@@ -1,26 +1,24 @@
-//! `skeleton.json`, the [`Skeleton`] for tools that do not read USD (schema
-//! `schemas/skeleton.schema.json`): written by serialising the model, read by
+//! `skeleton.json`, what a skeleton asset's USD does not hold (schema
+//! `schemas/skeleton.schema.json`): the joints' kinds, lengths, groups, image positions and
+//! replicas, the levels of detail, a loop's cycle. Written by serialising the model, read by
 //! [`read_skeleton_json`].
 //!
-//! The file holds each frame's world transforms beside its local ones, for readers that do not
-//! compose a joint tree; windcap writes them from the local ones and reads the local ones only.
+//! The default level's animation is the USD's alone (the `.usda` beside the file, named after
+//! it): the file is not a second copy of every sample. The other levels of detail each hold their
+//! own, as local transforms per frame. Files of version 1, which held every level's animation
+//! with each frame's world transforms beside its local ones, are read too.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::model::{Cycle, Depth, Joint, Skeleton, Transform, compute_world_transforms};
+use crate::model::{Cycle, Depth, Joint, Skeleton, Transform};
 
 /// The identifier in `skeleton.json`'s `format` field.
 pub const FORMAT: &str = "windcap-skeleton";
-
-/// One frame as the file writes it.
-#[derive(Debug, Serialize, Deserialize)]
-struct Frame<T> {
-    local: T,
-    world: Vec<Transform>,
-}
+/// The version written.
+pub const VERSION: u32 = 2;
 
 /// `skeleton.json` as written: the model's fields in the file's order, with its fixed ones.
 #[derive(Debug, Serialize)]
@@ -40,42 +38,77 @@ struct SkeletonOut<'a> {
     joints: &'a [Joint],
     rest_transforms: &'a [Transform],
     bind_transforms: &'a [Transform],
-    animation: Vec<Frame<&'a [Transform]>>,
+    /// A level of detail's own animation, `[frame][joint]` local transforms as
+    /// [`packed`]; none for the default level, whose animation is the USD's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    animation: Option<Vec<Vec<[f32; 7]>>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     cycle: &'a Option<Cycle>,
-    #[serde(skip_serializing_if = "<[Skeleton]>::is_empty")]
-    levels_of_detail: &'a [Skeleton],
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    levels_of_detail: Vec<SkeletonOut<'a>>,
+}
+
+impl<'a> SkeletonOut<'a> {
+    fn of(s: &'a Skeleton, animation: bool) -> Self {
+        SkeletonOut {
+            format: FORMAT,
+            version: VERSION,
+            fps: s.fps,
+            start_time_code: s.start_time_code,
+            frames: s.local.len(),
+            meters_per_unit: 1.0,
+            up_axis: "Y",
+            scene_units_per_pixel: s.scene_units_per_pixel,
+            base_px: s.base_px,
+            depth: s.depth,
+            groups: s.groups,
+            variant: &s.variant,
+            joints: &s.joints,
+            rest_transforms: &s.rest_transforms,
+            bind_transforms: &s.bind_transforms,
+            animation: animation.then(|| s.local.iter().map(|pose| pose.iter().map(packed).collect()).collect()),
+            cycle: &s.cycle,
+            levels_of_detail: s.levels_of_detail.iter().map(|l| SkeletonOut::of(l, true)).collect(),
+        }
+    }
+}
+
+/// A transform as a level of detail's animation holds it: its translation and its rotation
+/// `[w, x, y, z]` in one row, to single precision (the USD's).
+fn packed(t: &Transform) -> [f32; 7] {
+    let (v, q) = (t.translation, t.rotation.quaternion());
+    [v.x, v.y, v.z, q.w, q.i, q.j, q.k].map(|x| x as f32)
 }
 
 impl Serialize for Skeleton {
     fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
-        let parents = self.parents();
-        SkeletonOut {
-            format: FORMAT,
-            version: 1,
-            fps: self.fps,
-            start_time_code: self.start_time_code,
-            frames: self.local.len(),
-            meters_per_unit: 1.0,
-            up_axis: "Y",
-            scene_units_per_pixel: self.scene_units_per_pixel,
-            base_px: self.base_px,
-            depth: self.depth,
-            groups: self.groups,
-            variant: &self.variant,
-            joints: &self.joints,
-            rest_transforms: &self.rest_transforms,
-            bind_transforms: &self.bind_transforms,
-            animation: self
-                .local
-                .iter()
-                .map(|l| Frame { local: l.as_slice(), world: compute_world_transforms(&parents, l) })
-                .collect(),
-            cycle: &self.cycle,
-            levels_of_detail: &self.levels_of_detail,
-        }
-        .serialize(s)
+        SkeletonOut::of(self, false).serialize(s)
     }
+}
+
+/// One frame as a file holds it: a packed local transform per joint (version 2), or local and
+/// world transforms (version 1, whose world transforms are not read).
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum FrameIn {
+    Packed(Vec<[f64; 7]>),
+    LocalAndWorld { local: Vec<Transform> },
+}
+
+impl FrameIn {
+    fn local(self) -> Vec<Transform> {
+        match self {
+            FrameIn::Packed(p) => p.iter().map(|&[x, y, z, w, i, j, k]| unpacked([x, y, z], [w, i, j, k])).collect(),
+            FrameIn::LocalAndWorld { local } => local,
+        }
+    }
+}
+
+/// A packed transform, its rotation taken as written ([`read_skeleton_json`] checks that it is
+/// a unit rotation, to single precision).
+fn unpacked(t: [f64; 3], [w, i, j, k]: [f64; 4]) -> Transform {
+    let rotation = nalgebra::UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(w, i, j, k));
+    Transform { translation: nalgebra::Vector3::from(t), rotation }
 }
 
 /// `skeleton.json` as read.
@@ -93,7 +126,8 @@ struct SkeletonIn {
     joints: Vec<Joint>,
     rest_transforms: Vec<Transform>,
     bind_transforms: Vec<Transform>,
-    animation: Vec<Frame<Vec<Transform>>>,
+    #[serde(default)]
+    animation: Vec<FrameIn>,
     #[serde(default)]
     cycle: Option<Cycle>,
     #[serde(default)]
@@ -113,22 +147,20 @@ impl SkeletonIn {
             joints: self.joints,
             rest_transforms: self.rest_transforms,
             bind_transforms: self.bind_transforms,
-            local: self.animation.into_iter().map(|f| f.local).collect(),
+            local: self.animation.into_iter().map(FrameIn::local).collect(),
             cycle: self.cycle,
             levels_of_detail: self.levels_of_detail.into_iter().map(SkeletonIn::into_model).collect(),
         }
     }
-
-    fn variants(&self) -> impl Iterator<Item = &SkeletonIn> {
-        std::iter::once(self).chain(&self.levels_of_detail)
-    }
 }
 
 /// Reads a skeleton file (`skeleton.json`) and checks that every level of detail is whole: a
-/// transform per joint at every frame, parents before children, unit rotations, the same frames
-/// throughout. A skeleton asset is read with [`crate::usd::skel_read::read_skeleton_asset`],
-/// which takes the joints and poses from its USD and the rest from this file.
-pub fn read_skeleton_json(json: &Path) -> Result<Skeleton> {
+/// transform per joint at every frame it holds, parents before children, unit rotations, the
+/// same frames throughout. Returns the skeleton and the frames the file says it has: the default
+/// level's animation is empty where the file leaves it to the USD beside it. A skeleton asset is
+/// read with [`crate::usd::skel_read::read_skeleton_asset`], which takes the joints and poses
+/// from its USD and the rest from this file.
+pub fn read_skeleton_json(json: &Path) -> Result<(Skeleton, usize)> {
     let bytes = std::fs::read(json).map_err(|e| Error::io(json, "read", e))?;
     let file: SkeletonIn = serde_json::from_slice(&bytes)
         .map_err(|e| Error::invalid(json.display(), format!("not a windcap skeleton file: {e}")))?;
@@ -136,31 +168,30 @@ pub fn read_skeleton_json(json: &Path) -> Result<Skeleton> {
     if file.format != FORMAT {
         return Err(bad(format!("format is '{}', expected '{FORMAT}'", file.format)));
     }
-    for v in file.variants() {
+    let (frames, fps) = (file.frames, file.fps);
+    let skeleton = file.into_model();
+    for (k, v) in skeleton.variants().enumerate() {
         let n = v.joints.len();
         let name = &v.variant;
-        if n == 0 || v.bind_transforms.len() != n || v.rest_transforms.len() != n || v.animation.is_empty() {
+        if n == 0 || v.bind_transforms.len() != n || v.rest_transforms.len() != n || frames == 0 {
             return Err(bad(format!(
-                "level of detail '{name}': {n} joints with {} bind and {} rest transforms over {} frames",
+                "level of detail '{name}': {n} joints with {} bind and {} rest transforms over {frames} frames",
                 v.bind_transforms.len(),
                 v.rest_transforms.len(),
-                v.animation.len()
             )));
         }
-        if v.animation.len() != file.animation.len() || v.frames != v.animation.len() || v.fps != file.fps {
+        // The default level's animation may be the USD's; every other level holds its own.
+        let held = v.local.len();
+        if (held != frames && (k > 0 || held > 0)) || v.fps != fps {
             return Err(bad(format!(
-                "level of detail '{name}' has {} frames (says {}) at {} fps, the file {} at {} fps",
-                v.animation.len(),
-                v.frames,
-                v.fps,
-                file.animation.len(),
-                file.fps
+                "level of detail '{name}' holds {held} frames at {} fps, the file {frames} at {fps} fps",
+                v.fps
             )));
         }
         if !(v.fps.is_finite() && v.fps > 0.0) {
             return Err(bad(format!("{} frames per second", v.fps)));
         }
-        if let Some((f, _)) = v.animation.iter().enumerate().find(|(_, a)| a.local.len() != n || a.world.len() != n) {
+        if let Some((f, _)) = v.local.iter().enumerate().find(|(_, a)| a.len() != n) {
             return Err(bad(format!(
                 "level of detail '{name}': frame {f} lacks a transform for some of its {n} joints"
             )));
@@ -172,8 +203,7 @@ pub fn read_skeleton_json(json: &Path) -> Result<Skeleton> {
                 j.parent.map_or(-1, |p| p as i64)
             )));
         }
-        let poses = v.animation.iter().flat_map(|a| a.local.iter().chain(&a.world));
-        let all = poses.chain(&v.bind_transforms).chain(&v.rest_transforms);
+        let all = v.local.iter().flatten().chain(&v.bind_transforms).chain(&v.rest_transforms);
         if let Some(t) = all.into_iter().find(|t| !t.is_sound()) {
             let q = t.rotation.quaternion();
             return Err(bad(format!(
@@ -183,5 +213,63 @@ pub fn read_skeleton_json(json: &Path) -> Result<Skeleton> {
             )));
         }
     }
-    Ok(file.into_model())
+    Ok((skeleton, frames))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn written(s: &Skeleton) -> (tempfile::TempDir, std::path::PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("skeleton.json");
+        crate::output::write_json(&path, s).unwrap();
+        (dir, path)
+    }
+
+    #[test]
+    fn the_default_levels_animation_is_left_to_the_usd_and_each_other_level_keeps_its_own() {
+        let mut s = crate::model::skeleton::tests::swinging_file(4, |t| 0.3 * t);
+        let mut coarse = crate::model::skeleton::tests::swinging_file(4, |t| -0.2 * t);
+        coarse.variant = "groups2".into();
+        s.levels_of_detail = vec![coarse.clone()];
+        let (_dir, path) = written(&s);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let file: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(file["version"], 2);
+        assert!(file.get("animation").is_none(), "the default level's animation is the USD's");
+        let (read, frames) = read_skeleton_json(&path).unwrap();
+        assert_eq!((frames, read.local.len()), (4, 0));
+        // The other level's, to single precision (the USD's), a row per joint and frame.
+        let lod = &read.levels_of_detail[0];
+        assert_eq!(lod.local.len(), 4);
+        for (a, b) in lod.local.iter().flatten().zip(coarse.local.iter().flatten()) {
+            assert!((a.translation - b.translation).norm() < 1e-7 && a.rotation.angle_to(&b.rotation) < 1e-6);
+            assert_eq!(packed(a), packed(b), "single precision, kept bit for bit");
+        }
+        assert_eq!(file["levels_of_detail"][0]["animation"][0][0].as_array().unwrap().len(), 7);
+    }
+
+    #[test]
+    fn a_version_1_file_with_world_transforms_is_read_and_a_level_short_of_frames_is_refused() {
+        let s = crate::model::skeleton::tests::swinging_file(3, |t| 0.1 * t);
+        let (_dir, path) = written(&s);
+        let mut file: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let frame = |pose: &[Transform]| {
+            let pose = serde_json::to_value(pose).unwrap();
+            serde_json::json!({"local": pose, "world": pose})
+        };
+        file["version"] = 1.into();
+        file["animation"] = s.local.iter().map(|p| frame(p)).collect();
+        std::fs::write(&path, file.to_string()).unwrap();
+        let (read, frames) = read_skeleton_json(&path).unwrap();
+        assert_eq!((frames, read.local), (3, s.local.clone()));
+        // A level of detail must hold every frame.
+        let mut lod = serde_json::to_value(&s).unwrap();
+        lod["animation"] = serde_json::json!([]);
+        file["levels_of_detail"] = serde_json::json!([lod]);
+        std::fs::write(&path, file.to_string()).unwrap();
+        let e = read_skeleton_json(&path).unwrap_err().to_string();
+        assert!(e.contains("holds 0 frames") && e.contains("skeleton.json"), "{e}");
+    }
 }

@@ -103,9 +103,7 @@ pub fn read_skeleton_prim(
             .zip(&t)
             .map(|(q, t)| Transform {
                 translation: Vector3::new(t.x as f64, t.y as f64, t.z as f64),
-                rotation: UnitQuaternion::from_quaternion(Quaternion::new(
-                    q.w as f64, q.x as f64, q.y as f64, q.z as f64,
-                )),
+                rotation: unit(Quaternion::new(q.w as f64, q.x as f64, q.y as f64, q.z as f64)),
             })
             .collect();
         if !pose.iter().all(Transform::is_sound) {
@@ -114,6 +112,16 @@ pub fn read_skeleton_prim(
         local.push(pose);
     }
     Ok(UsdSkeleton { joints, bind_transforms, rest_transforms, local })
+}
+
+/// `q` as a rotation: as it is where it is a unit quaternion to single precision (as windcap
+/// writes them: read back and written again, it keeps its bits), else normalised (as others may
+/// write them).
+fn unit(q: Quaternion<f64>) -> UnitQuaternion<f64> {
+    match (q.norm() - 1.0).abs() < 1e-7 {
+        true => UnitQuaternion::new_unchecked(q),
+        false => UnitQuaternion::from_quaternion(q),
+    }
 }
 
 /// How far a pose read back from USD (single-precision floats) may be from the skeleton file's
@@ -153,16 +161,18 @@ pub fn read_skeleton_asset(path: &Path) -> Result<Skeleton> {
         false => None,
     };
     match file {
-        Some(mut s) if s.joint_names() == usd.joints && usd.local.len() >= s.frames() => {
+        Some((mut s, frames)) if s.joint_names() == usd.joints && usd.local.len() >= frames => {
             if !same_poses(&s.bind_transforms, &usd.bind_transforms) {
                 s.bind_transforms = usd.bind_transforms;
             }
             if let Some(rest) = usd.rest_transforms.filter(|r| !same_poses(&s.rest_transforms, r)) {
                 s.rest_transforms = rest;
             }
-            // A loop's file holds one cycle; USD repeats it.
-            let frames = s.frames();
-            if s.local.iter().zip(&usd.local).any(|(a, b)| !same_poses(a, b)) {
+            // A loop's file says one cycle; USD repeats it. The file holds no animation of its
+            // default level (version 2) or the same as the USD's, unless it was edited there.
+            if s.local.is_empty() {
+                s.local = usd.local[..frames].to_vec();
+            } else if s.local.iter().zip(&usd.local).any(|(a, b)| !same_poses(a, b)) {
                 s.set_local_poses(usd.local[..frames].to_vec());
             }
             Ok(s)

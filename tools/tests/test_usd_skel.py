@@ -1,5 +1,5 @@
 """Oracle tests: Pixar's own library (PyPI usd-core) reads windcap's skeleton.usda, finds no
-validation errors, and evaluates it as windcap does (skeleton.json)."""
+validation errors, and evaluates it as windcap does (skeleton.json's levels of detail)."""
 
 import json
 
@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from pxr import Usd, UsdGeom, UsdSkel
 
+from skel_poses import compose
 from usdcheck import validate
 
 PLANT_HEIGHT = 0.5  # metres, windcap's default --plant-height
@@ -89,16 +90,28 @@ def test_every_level_of_detail_has_its_groups(asset):
 
 
 def test_usdskel_world_transforms_equal_windcaps_at_every_frame(asset):
+    """Each level of detail's animation as skeleton.json holds it (local transforms), composed
+    down its joints, is what UsdSkel composes from that lod variant of the .usda; the default
+    level's animation is the .usda's alone."""
     stage, skeleton, _ = asset
     _, query = skel_query(stage)
-    names = [j["name"] for j in skeleton["joints"]]
-    assert list(query.GetJointOrder()) == names
+    assert list(query.GetJointOrder()) == [j["name"] for j in skeleton["joints"]]
+    assert "animation" not in skeleton and skeleton["version"] == 2
+    lod = stage.GetDefaultPrim().GetVariantSets().GetVariantSet("lod")
+    assert skeleton["levels_of_detail"]
     worst = 0.0
-    for t, frame in enumerate(skeleton["animation"]):
-        ours = [affine(w) for w in frame["world"]]
-        theirs = world_transforms(query, t)
-        for a, b in zip(ours, theirs):
-            worst = max(worst, np.abs(a[:3, 3] - b[:3, 3]).max(), np.abs(a[:3, :3] - b[:3, :3]).max() * PLANT_HEIGHT)
+    for level in skeleton["levels_of_detail"]:
+        lod.SetVariantSelection(level["variant"])
+        _, query = skel_query(stage)
+        assert list(query.GetJointOrder()) == [j["name"] for j in level["joints"]]
+        assert len(level["animation"]) == skeleton["frames"]
+        rotations, positions = compose(level["joints"], level["animation"])
+        for t in range(skeleton["frames"]):
+            theirs = world_transforms(query, t)
+            for j, b in enumerate(theirs):
+                worst = max(worst, np.abs(positions[t, j] - b[:3, 3]).max(),
+                            np.abs(rotations[t, j] - b[:3, :3]).max() * PLANT_HEIGHT)
+    lod.SetVariantSelection(skeleton["variant"])
     print(f"largest difference between UsdSkel's and windcap's world transforms: {worst:.2e}")
     assert worst <= TOLERANCE
 
@@ -142,7 +155,7 @@ def test_replica_skinned_by_usdskel_equals_windcaps(asset):
             ok = skinning.ComputeSkinnedPoints(xforms, points, time)
             assert ok
             theirs = np.array(points, dtype=np.float64)
-            m = affine(skeleton["animation"][t]["world"][joint]) @ np.linalg.inv(bind[joint])
+            m = world_transforms(query, t)[joint] @ np.linalg.inv(bind[joint])
             ours = rest_points @ m[:3, :3].T + m[:3, 3]
             worst = max(worst, np.abs(ours - theirs).max())
     print(f"largest difference between UsdSkel's and windcap's skinned replica points: {worst:.2e}")
