@@ -166,9 +166,19 @@ fn separations(model: &Model, graph: &PlantGraph, refs: &[PointRef], frames: &Fr
     let reach2 = (TOUCHING * graph.height).powi(2);
     let hangs = |a: usize, b: usize| graph.piece_parents[a] == Some(b as u32);
     let branch = |r: PointRef| graph.owners[r.0][r.1].branch;
+    // The pieces that touch a branch piece they hang from or that hangs from them: only their
+    // points are looked at (wood in one piece touches none but its leaves, which look at it).
+    let mut related = vec![false; graph.leaf_pieces.len()];
+    for (a, parent) in graph.piece_parents.iter().enumerate() {
+        if let Some(b) = parent.map(|b| b as usize) {
+            related[a] |= !graph.leaf_pieces[b];
+            related[b] |= !graph.leaf_pieces[a];
+        }
+    }
     (0..refs.len())
         .into_par_iter()
         .step_by(step)
+        .filter(|&k| related[piece(refs[k])])
         .filter_map(|k| {
             let own = piece(refs[k]);
             let leaf = graph.leaf_pieces[own];
