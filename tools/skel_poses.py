@@ -1,10 +1,9 @@
 """A skeleton asset's poses as Pixar's UsdSkel composes them, for the tests and benchmarks that
-follow windcap's joints: skeleton.json holds the default level's animation no more (the .usda's
-SkelAnimation is the one copy), and a level of detail's as local transforms only."""
+follow windcap's joints: skeleton.json holds no animation (the .usda's SkelAnimation, each level
+in its lod variant, is the one copy)."""
 
 import numpy as np
 from pxr import Usd, UsdSkel
-from scipy.spatial.transform import Rotation
 
 
 def skel_world(usda, frames=None):
@@ -20,21 +19,3 @@ def skel_world(usda, frames=None):
     m = np.array([np.array(query.ComputeJointSkelTransforms(Usd.TimeCode(start + t))) for t in range(count)])
     return np.swapaxes(m[:, :, :3, :3], -1, -2), m[:, :, 3, :3]
 
-
-def compose(joints, animation):
-    """A level of detail's animation from skeleton.json (per frame, each joint's local transform
-    as [tx, ty, tz, w, x, y, z]) composed down its joints: rotations and positions as
-    `skel_world` gives them."""
-    frames, n = len(animation), len(joints)
-    rotations, positions = np.zeros((frames, n, 3, 3)), np.zeros((frames, n, 3))
-    for f, pose in enumerate(animation):
-        for j, (joint, trs) in enumerate(zip(joints, pose)):
-            tx, ty, tz, w, x, y, z = trs
-            r, t = Rotation.from_quat([x, y, z, w]).as_matrix(), np.array([tx, ty, tz])
-            p = joint["parent"]
-            if p < 0:
-                rotations[f, j], positions[f, j] = r, t
-            else:
-                rotations[f, j] = rotations[f, p] @ r
-                positions[f, j] = rotations[f, p] @ t + positions[f, p]
-    return rotations, positions

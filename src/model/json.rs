@@ -3,10 +3,10 @@
 //! replicas, the levels of detail, a loop's cycle. Written by serialising the model, read by
 //! [`read_skeleton_json`].
 //!
-//! The default level's animation is the USD's alone (the `.usda` beside the file, named after
-//! it): the file is not a second copy of every sample. The other levels of detail each hold their
-//! own, as local transforms per frame. Files of version 1, which held every level's animation
-//! with each frame's world transforms beside its local ones, are read too.
+//! Every level's animation is the USD's alone (the `.usda` beside the file, named after it, the
+//! other levels in its `lod` variants): the file is not a second copy of every sample. Files of
+//! version 1, which held every level's animation with each frame's world transforms beside its
+//! local ones, are read too.
 
 use std::path::Path;
 
@@ -38,10 +38,6 @@ struct SkeletonOut<'a> {
     joints: &'a [Joint],
     rest_transforms: &'a [Transform],
     bind_transforms: &'a [Transform],
-    /// A level of detail's own animation, `[frame][joint]` local transforms as
-    /// [`packed`]; none for the default level, whose animation is the USD's.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    animation: Option<Vec<Vec<[f32; 7]>>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     cycle: &'a Option<Cycle>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -49,7 +45,7 @@ struct SkeletonOut<'a> {
 }
 
 impl<'a> SkeletonOut<'a> {
-    fn of(s: &'a Skeleton, animation: bool) -> Self {
+    fn of(s: &'a Skeleton) -> Self {
         SkeletonOut {
             format: FORMAT,
             version: VERSION,
@@ -66,49 +62,28 @@ impl<'a> SkeletonOut<'a> {
             joints: &s.joints,
             rest_transforms: &s.rest_transforms,
             bind_transforms: &s.bind_transforms,
-            animation: animation.then(|| s.local.iter().map(|pose| pose.iter().map(packed).collect()).collect()),
             cycle: &s.cycle,
-            levels_of_detail: s.levels_of_detail.iter().map(|l| SkeletonOut::of(l, true)).collect(),
+            levels_of_detail: s.levels_of_detail.iter().map(SkeletonOut::of).collect(),
         }
     }
-}
-
-/// A transform as a level of detail's animation holds it: its translation and its rotation
-/// `[w, x, y, z]` in one row, to single precision (the USD's).
-fn packed(t: &Transform) -> [f32; 7] {
-    let (v, q) = (t.translation, t.rotation.quaternion());
-    [v.x, v.y, v.z, q.w, q.i, q.j, q.k].map(|x| x as f32)
 }
 
 impl Serialize for Skeleton {
     fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
-        SkeletonOut::of(self, false).serialize(s)
+        SkeletonOut::of(self).serialize(s)
     }
 }
 
-/// One frame as a file holds it: a packed local transform per joint (version 2), or local and
-/// world transforms (version 1, whose world transforms are not read).
+/// One frame as a version 1 file holds it: local and world transforms (the world ones not read).
 #[derive(Debug, Deserialize)]
-#[serde(untagged)]
-enum FrameIn {
-    Packed(Vec<[f64; 7]>),
-    LocalAndWorld { local: Vec<Transform> },
+struct FrameIn {
+    local: Vec<Transform>,
 }
 
 impl FrameIn {
     fn local(self) -> Vec<Transform> {
-        match self {
-            FrameIn::Packed(p) => p.iter().map(|&[x, y, z, w, i, j, k]| unpacked([x, y, z], [w, i, j, k])).collect(),
-            FrameIn::LocalAndWorld { local } => local,
-        }
+        self.local
     }
-}
-
-/// A packed transform, its rotation taken as written ([`read_skeleton_json`] checks that it is
-/// a unit rotation, to single precision).
-fn unpacked(t: [f64; 3], [w, i, j, k]: [f64; 4]) -> Transform {
-    let rotation = nalgebra::UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(w, i, j, k));
-    Transform { translation: nalgebra::Vector3::from(t), rotation }
 }
 
 /// `skeleton.json` as read.
@@ -156,8 +131,8 @@ impl SkeletonIn {
 
 /// Reads a skeleton file (`skeleton.json`) and checks that every level of detail is whole: a
 /// transform per joint at every frame it holds, parents before children, unit rotations, the
-/// same frames throughout. Returns the skeleton and the frames the file says it has: the default
-/// level's animation is empty where the file leaves it to the USD beside it. A skeleton asset is
+/// same frames throughout. Returns the skeleton and the frames the file says it has: a level's
+/// animation is empty where the file leaves it to the USD beside it. A skeleton asset is
 /// read with [`crate::usd::skel_read::read_skeleton_asset`], which takes the joints and poses
 /// from its USD and the rest from this file.
 pub fn read_skeleton_json(json: &Path) -> Result<(Skeleton, usize)> {
@@ -170,7 +145,7 @@ pub fn read_skeleton_json(json: &Path) -> Result<(Skeleton, usize)> {
     }
     let (frames, fps) = (file.frames, file.fps);
     let skeleton = file.into_model();
-    for (k, v) in skeleton.variants().enumerate() {
+    for v in skeleton.variants() {
         let n = v.joints.len();
         let name = &v.variant;
         if n == 0 || v.bind_transforms.len() != n || v.rest_transforms.len() != n || frames == 0 {
@@ -180,9 +155,9 @@ pub fn read_skeleton_json(json: &Path) -> Result<(Skeleton, usize)> {
                 v.rest_transforms.len(),
             )));
         }
-        // The default level's animation may be the USD's; every other level holds its own.
+        // A level's animation is the USD's (version 2) or every frame of it (version 1).
         let held = v.local.len();
-        if (held != frames && (k > 0 || held > 0)) || v.fps != fps {
+        if (held != frames && held > 0) || v.fps != fps {
             return Err(bad(format!(
                 "level of detail '{name}' holds {held} frames at {} fps, the file {frames} at {fps} fps",
                 v.fps
@@ -228,26 +203,18 @@ mod tests {
     }
 
     #[test]
-    fn the_default_levels_animation_is_left_to_the_usd_and_each_other_level_keeps_its_own() {
+    fn every_levels_animation_is_left_to_the_usd() {
         let mut s = crate::model::skeleton::tests::swinging_file(4, |t| 0.3 * t);
         let mut coarse = crate::model::skeleton::tests::swinging_file(4, |t| -0.2 * t);
         coarse.variant = "groups2".into();
-        s.levels_of_detail = vec![coarse.clone()];
+        s.levels_of_detail = vec![coarse];
         let (_dir, path) = written(&s);
-        let text = std::fs::read_to_string(&path).unwrap();
-        let file: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let file: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
         assert_eq!(file["version"], 2);
-        assert!(file.get("animation").is_none(), "the default level's animation is the USD's");
+        assert!(file.get("animation").is_none() && file["levels_of_detail"][0].get("animation").is_none());
         let (read, frames) = read_skeleton_json(&path).unwrap();
-        assert_eq!((frames, read.local.len()), (4, 0));
-        // The other level's, to single precision (the USD's), a row per joint and frame.
-        let lod = &read.levels_of_detail[0];
-        assert_eq!(lod.local.len(), 4);
-        for (a, b) in lod.local.iter().flatten().zip(coarse.local.iter().flatten()) {
-            assert!((a.translation - b.translation).norm() < 1e-7 && a.rotation.angle_to(&b.rotation) < 1e-6);
-            assert_eq!(packed(a), packed(b), "single precision, kept bit for bit");
-        }
-        assert_eq!(file["levels_of_detail"][0]["animation"][0][0].as_array().unwrap().len(), 7);
+        assert_eq!((frames, read.local.len(), read.levels_of_detail[0].local.len()), (4, 0, 0));
+        assert_eq!(read.levels_of_detail[0].joints, s.levels_of_detail[0].joints);
     }
 
     #[test]
@@ -264,12 +231,12 @@ mod tests {
         std::fs::write(&path, file.to_string()).unwrap();
         let (read, frames) = read_skeleton_json(&path).unwrap();
         assert_eq!((frames, read.local), (3, s.local.clone()));
-        // A level of detail must hold every frame.
+        // A level of detail that holds an animation holds every frame of it.
         let mut lod = serde_json::to_value(&s).unwrap();
-        lod["animation"] = serde_json::json!([]);
+        lod["animation"] = serde_json::json!([frame(&s.local[0])]);
         file["levels_of_detail"] = serde_json::json!([lod]);
         std::fs::write(&path, file.to_string()).unwrap();
         let e = read_skeleton_json(&path).unwrap_err().to_string();
-        assert!(e.contains("holds 0 frames") && e.contains("skeleton.json"), "{e}");
+        assert!(e.contains("holds 1 frames") && e.contains("skeleton.json"), "{e}");
     }
 }

@@ -16,7 +16,8 @@ use crate::model::parents_from_paths;
 use crate::model::{Joint, JointKind, Skeleton, Transform};
 use crate::usd::read::{frame_range, matrix, open_stage, value, well_formed};
 use crate::usd::tokens::{
-    ANIMATION_PRIM, ANIMATION_SOURCE, BIND_TRANSFORMS, JOINTS, REST_TRANSFORMS, ROTATIONS, SKELETON_PRIM, TRANSLATIONS,
+    ANIMATION_PRIM, ANIMATION_SOURCE, BIND_TRANSFORMS, JOINTS, LOD_VARIANT_SET, REST_TRANSFORMS, ROTATIONS,
+    SKELETON_PRIM, TRANSLATIONS,
 };
 
 /// A `Skeleton` prim as USD holds it.
@@ -114,6 +115,23 @@ pub fn read_skeleton_prim(
     Ok(UsdSkeleton { joints, bind_transforms, rest_transforms, local })
 }
 
+/// The stage `path` with its default prim `root`'s `lod` variant `variant` selected: opened
+/// over a session layer that selects it, as a USD tool switches levels of detail.
+fn level_stage(path: &Path, root: &str, variant: &str) -> Result<Stage> {
+    let dir = tempfile::tempdir().map_err(|e| Error::io(path, "open a scratch folder to read", e))?;
+    let session = dir.path().join("session.usda");
+    let text = format!(
+        "#usda 1.0\n\nover \"{root}\" (\n    variants = {{\n        string {LOD_VARIANT_SET} = \"{variant}\"\n    }}\n)\n{{\n}}\n"
+    );
+    std::fs::write(&session, text).map_err(|e| Error::io(&session, "write", e))?;
+    let (Some(name), Some(session)) = (path.to_str(), session.to_str()) else {
+        return Err(Error::invalid(path.display(), "the path is not UTF-8"));
+    };
+    Stage::builder().session_layer(session).open(name).map_err(|e| {
+        Error::invalid(path.display(), format!("not a readable USD stage with its lod variant '{variant}': {e}"))
+    })
+}
+
 /// `q` as a rotation: as it is where it is a unit quaternion to single precision (as windcap
 /// writes them: read back and written again, it keeps its bits), else normalised (as others may
 /// write them).
@@ -162,6 +180,37 @@ pub fn read_skeleton_asset(path: &Path) -> Result<Skeleton> {
     };
     match file {
         Some((mut s, frames)) if s.joint_names() == usd.joints && usd.local.len() >= frames => {
+            // Each other level's animation, where the file leaves it to the USD's variant. An
+            // edit made with the default level selected is written over every variant: a
+            // coarser level it leaves unreadable (other joints, poses of another length) is left
+            // out, said on standard error.
+            let mut kept = Vec::with_capacity(s.levels_of_detail.len());
+            for mut level in std::mem::take(&mut s.levels_of_detail) {
+                if level.local.is_empty() {
+                    let stage = level_stage(path, root.as_str(), &level.variant)?;
+                    match read_skeleton_prim(&stage, &skeleton, (start as f64, frames), path) {
+                        Ok(found) if found.joints == level.joint_names() => level.local = found.local,
+                        Ok(_) => {
+                            eprintln!(
+                                "windcap: warning: {}: its lod variant '{}' holds other joints than {} says: that level of detail is left out",
+                                path.display(),
+                                level.variant,
+                                json.display()
+                            );
+                            continue;
+                        }
+                        Err(e) => {
+                            eprintln!(
+                                "windcap: warning: its lod variant '{}' is not whole ({e}): that level of detail is left out",
+                                level.variant
+                            );
+                            continue;
+                        }
+                    }
+                }
+                kept.push(level);
+            }
+            s.levels_of_detail = kept;
             if !same_poses(&s.bind_transforms, &usd.bind_transforms) {
                 s.bind_transforms = usd.bind_transforms;
             }

@@ -96,11 +96,9 @@ def test_skeleton_json_validates(schema, small_shot):
     s = json.loads((small_shot / "skeleton" / "skeleton.json").read_text())
     v = validator(schema, "skeleton.schema.json")
     v.validate(s)
-    # The default level's animation is the .usda's alone; each other level holds its own.
-    assert "animation" not in s and s["frames"] == 6 and s["levels_of_detail"]
-    for level in s["levels_of_detail"]:
-        n = len(level["joints"])
-        assert len(level["animation"]) == s["frames"] and all(len(pose) == n for pose in level["animation"])
+    # Every level's animation is the .usda's alone.
+    assert s["frames"] == 6 and s["levels_of_detail"]
+    assert all("animation" not in level for level in [s, *s["levels_of_detail"]])
     assert s["joints"][0]["parent"] == -1 and all(0 <= j["parent"] < i for i, j in enumerate(s["joints"]) if i)
     tips = [j for j in s["joints"] if j["kind"] == "tip"]
     assert tips and all(len(j["ellipses"]) == 6 and j["ellipses"][0][2] >= j["ellipses"][0][3] > 0 for j in tips)

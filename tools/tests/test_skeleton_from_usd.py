@@ -10,10 +10,12 @@ import pytest
 from pxr import Gf, Sdf, Usd, UsdSkel, Vt
 
 
-def animation(stage_path):
+def animation(stage_path, variant=None):
     """The bound plant's (or skeleton's) joints and local rotations at every time code, as
-    UsdSkel's query composes them."""
+    UsdSkel's query composes them (with its `lod` variant `variant` selected, if given)."""
     stage = Usd.Stage.Open(str(stage_path))
+    if variant is not None:
+        stage.GetDefaultPrim().GetVariantSets().GetVariantSet("lod").SetVariantSelection(variant)
     root = UsdSkel.Root(stage.GetDefaultPrim())
     cache = UsdSkel.Cache()
     cache.Populate(root, Usd.TraverseInstanceProxies())
@@ -94,3 +96,19 @@ def test_a_skeleton_edited_with_usd_core_binds_with_the_edits(windcap, assets, w
     assert bound_joints == joints
     # To single precision: USD holds the rotations as quatf.
     np.testing.assert_allclose(bound[:, :, :3, :3], edited[:, :, :3, :3], atol=2e-5)
+
+
+def test_every_level_of_detail_is_read_from_its_usd_variant(windcap, assets):
+    """skeleton.json holds no animation: bound to the asset itself (its joints then the plant's),
+    each lod variant of the bound plant turns its joints as the same variant of the asset does,
+    so windcap read every level from its variant."""
+    plant = bind(windcap, assets, assets["source"], "b_levels")
+    stage = Usd.Stage.Open(str(assets["source"]))
+    names = stage.GetDefaultPrim().GetVariantSets().GetVariantSet("lod").GetVariantNames()
+    assert len(names) >= 3
+    for name in names:
+        joints, source = animation(assets["source"], name)
+        bound_joints, bound = animation(plant, name)
+        assert bound_joints == joints, name
+        # The fit scales translations; the rotations are the skeleton's (single precision).
+        np.testing.assert_allclose(bound[:, 1:, :3, :3], source[:, 1:, :3, :3], atol=2e-6, err_msg=name)

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from pxr import Usd, UsdGeom, UsdSkel
 
-from skel_poses import compose
 from usdcheck import validate
 
 PLANT_HEIGHT = 0.5  # metres, windcap's default --plant-height
@@ -89,31 +88,20 @@ def test_every_level_of_detail_has_its_groups(asset):
     lod.SetVariantSelection(f"groups{hierarchy['cuts'][0]['groups']}")
 
 
-def test_usdskel_world_transforms_equal_windcaps_at_every_frame(asset):
-    """Each level of detail's animation as skeleton.json holds it (local transforms), composed
-    down its joints, is what UsdSkel composes from that lod variant of the .usda; the default
-    level's animation is the .usda's alone."""
-    stage, skeleton, _ = asset
-    _, query = skel_query(stage)
-    assert list(query.GetJointOrder()) == [j["name"] for j in skeleton["joints"]]
-    assert "animation" not in skeleton and skeleton["version"] == 2
+def test_skeleton_json_holds_what_usd_does_not_and_no_second_copy_of_the_animation(asset):
+    """Every level's joints as the .usda's lod variant names them, and no animation: the .usda
+    holds it (tools/tests/test_skeleton_from_usd.py reads each level back through windcap)."""
+    stage, skeleton, hierarchy = asset
+    assert skeleton["version"] == 2
     lod = stage.GetDefaultPrim().GetVariantSets().GetVariantSet("lod")
-    assert skeleton["levels_of_detail"]
-    worst = 0.0
-    for level in skeleton["levels_of_detail"]:
+    levels = [skeleton, *skeleton["levels_of_detail"]]
+    assert len(levels) == len(hierarchy["cuts"])
+    for level in levels:
+        assert "animation" not in level
         lod.SetVariantSelection(level["variant"])
         _, query = skel_query(stage)
         assert list(query.GetJointOrder()) == [j["name"] for j in level["joints"]]
-        assert len(level["animation"]) == skeleton["frames"]
-        rotations, positions = compose(level["joints"], level["animation"])
-        for t in range(skeleton["frames"]):
-            theirs = world_transforms(query, t)
-            for j, b in enumerate(theirs):
-                worst = max(worst, np.abs(positions[t, j] - b[:3, 3]).max(),
-                            np.abs(rotations[t, j] - b[:3, :3]).max() * PLANT_HEIGHT)
     lod.SetVariantSelection(skeleton["variant"])
-    print(f"largest difference between UsdSkel's and windcap's world transforms: {worst:.2e}")
-    assert worst <= TOLERANCE
 
 
 def test_branches_keep_their_length_in_usd(asset):
