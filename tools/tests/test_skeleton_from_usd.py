@@ -15,7 +15,10 @@ def animation(stage_path, variant=None):
     UsdSkel's query composes them (with its `lod` variant `variant` selected, if given)."""
     stage = Usd.Stage.Open(str(stage_path))
     if variant is not None:
-        stage.GetDefaultPrim().GetVariantSets().GetVariantSet("lod").SetVariantSelection(variant)
+        # In the stage's own session layer: the file's layer, which every stage opening it in
+        # this process shares, stays as it is.
+        with Usd.EditContext(stage, stage.GetSessionLayer()):
+            stage.GetDefaultPrim().GetVariantSets().GetVariantSet("lod").SetVariantSelection(variant)
     root = UsdSkel.Root(stage.GetDefaultPrim())
     cache = UsdSkel.Cache()
     cache.Populate(root, Usd.TraverseInstanceProxies())

@@ -96,12 +96,13 @@ def test_skeleton_json_holds_what_usd_does_not_and_no_second_copy_of_the_animati
     lod = stage.GetDefaultPrim().GetVariantSets().GetVariantSet("lod")
     levels = [skeleton, *skeleton["levels_of_detail"]]
     assert len(levels) == len(hierarchy["cuts"])
-    for level in levels:
-        assert "animation" not in level
-        lod.SetVariantSelection(level["variant"])
-        _, query = skel_query(stage)
-        assert list(query.GetJointOrder()) == [j["name"] for j in level["joints"]]
-    lod.SetVariantSelection(skeleton["variant"])
+    with Usd.EditContext(stage, stage.GetSessionLayer()):
+        for level in levels:
+            assert "animation" not in level
+            lod.SetVariantSelection(level["variant"])
+            _, query = skel_query(stage)
+            assert list(query.GetJointOrder()) == [j["name"] for j in level["joints"]]
+        lod.ClearVariantSelection()
 
 
 def test_branches_keep_their_length_in_usd(asset):
