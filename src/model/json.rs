@@ -80,11 +80,6 @@ struct FrameIn {
     local: Vec<Transform>,
 }
 
-impl FrameIn {
-    fn local(self) -> Vec<Transform> {
-        self.local
-    }
-}
 
 /// `skeleton.json` as read.
 #[derive(Debug, Deserialize)]
@@ -122,7 +117,7 @@ impl SkeletonIn {
             joints: self.joints,
             rest_transforms: self.rest_transforms,
             bind_transforms: self.bind_transforms,
-            local: self.animation.into_iter().map(FrameIn::local).collect(),
+            local: self.animation.into_iter().map(|f| f.local).collect(),
             cycle: self.cycle,
             levels_of_detail: self.levels_of_detail.into_iter().map(SkeletonIn::into_model).collect(),
         }
