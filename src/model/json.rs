@@ -80,7 +80,6 @@ struct FrameIn {
     local: Vec<Transform>,
 }
 
-
 /// `skeleton.json` as read.
 #[derive(Debug, Deserialize)]
 struct SkeletonIn {
