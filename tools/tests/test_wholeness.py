@@ -265,20 +265,28 @@ def welded(plants, tmp_path_factory):
     return out
 
 
+def bound_one_piece(windcap, skeleton, folder, out):
+    """The one-piece plant in `folder` (its `tree.obj` and its maker's `weld.json`) bound to
+    `skeleton` by its structure and by the capture, each validated by usd-core: the structure's
+    figures against the record, windcap's own counts, and the capture's figures."""
+    found = {}
+    for retarget in ["structure", "capture"]:
+        path = out / retarget / "plant.usda"
+        run = windcap("bind", "--skeleton", skeleton, "--mesh", folder / "tree.obj", "--out", path,
+                      "--retarget", retarget, "--json")
+        assert validate(path) == []
+        found[retarget] = (measure_one_piece(path, folder), json.loads(run.stdout)["counts"])
+    (ours, counts), (theirs, _) = found["structure"], found["capture"]
+    return ours, counts, theirs
+
+
 @pytest.mark.parametrize("skeleton", ["default", "tree.avi"])
 def test_a_plant_welded_into_one_piece_bends_along_its_stems_and_keeps_its_leaves(windcap, welded, skeletons,
                                                                                   tmp_path, skeleton):
     """One-piece wood, as remeshed and scanned plants come: judged against the welder's record,
     stems get joints at their pivots and bones on their axes, the wood bends without tearing,
     leaves stay on their own twig, and the crown moves about as --retarget capture moves it."""
-    found = {}
-    for retarget in ["structure", "capture"]:
-        path = tmp_path / retarget / "plant.usda"
-        run = windcap("bind", "--skeleton", skeletons[skeleton], "--mesh", welded / "tree.obj", "--out", path,
-                      "--retarget", retarget, "--json")
-        assert validate(path) == []
-        found[retarget] = (measure_one_piece(path, welded), json.loads(run.stdout)["counts"])
-    (ours, counts), (theirs, _) = found["structure"], found["capture"]
+    ours, counts, theirs = bound_one_piece(windcap, skeletons[skeleton], welded, tmp_path)
     print(f"welded bush on {skeleton}: structure {ours}; capture {theirs}; windcap says {counts['wholeness']}")
     assert ours["pivots_found"] >= 0.8, "a joint within 2% of the height of each long stem's pivot"
     assert ours["bone_off_p90"] <= 0.005, "bones on their stems' axes"
@@ -317,14 +325,7 @@ def test_a_plant_made_in_blender_in_one_piece_bends_along_its_stems(windcap, ble
     """A one-piece plant no test here shaped its mesh, judged against its maker's record as the
     welded bush is. Short of the issue's targets where noted, at the figures measured."""
     folder = blender_plants / name
-    found = {}
-    for retarget in ["structure", "capture"]:
-        path = tmp_path / retarget / "plant.usda"
-        run = windcap("bind", "--skeleton", skeletons[skeleton], "--mesh", folder / "tree.obj", "--out", path,
-                      "--retarget", retarget, "--json")
-        assert validate(path) == []
-        found[retarget] = (measure_one_piece(path, folder), json.loads(run.stdout)["counts"])
-    (ours, counts), (theirs, _) = found["structure"], found["capture"]
+    ours, counts, theirs = bound_one_piece(windcap, skeletons[skeleton], folder, tmp_path)
     print(f"{name} on {skeleton}: structure {ours}; capture {theirs}; windcap says {counts['wholeness']}")
     assert ours["pivots_found"] >= 0.8
     assert ours["foot"] <= 0.005 and ours["tips_moving"] >= 0.9
