@@ -51,6 +51,7 @@ pub mod output;
 pub mod palette;
 pub mod pipeline;
 pub mod plant;
+pub mod profile;
 pub mod progress;
 pub mod provenance;
 pub mod render;
@@ -64,3 +65,8 @@ pub mod unionfind;
 pub mod usd;
 
 pub use error::{Error, ErrorKind, Result};
+
+// The unit tests count allocations as the program does (the profile's peaks).
+#[cfg(test)]
+#[global_allocator]
+static ALLOCATOR: profile::Counting = profile::Counting;

@@ -3,6 +3,10 @@
 
 use clap::Parser;
 
+// Counts what is allocated, for the peaks of `--json`'s profile.
+#[global_allocator]
+static ALLOCATOR: windcap::profile::Counting = windcap::profile::Counting;
+
 fn main() {
     // Past a file-size limit (`ulimit -f`) a write should fail with an error windcap reports,
     // not kill the process half way.

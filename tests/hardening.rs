@@ -30,6 +30,13 @@ fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
             }
             if p.is_dir() {
                 stack.push(p);
+            } else if rel.file_name().is_some_and(|n| n == "profile.json") {
+                // Timings differ run by run: the file is compared by being whole.
+                let bytes = std::fs::read(&p).unwrap();
+                let profile: serde_json::Value =
+                    serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("{} is not whole: {e}", p.display()));
+                assert_eq!(profile["format"], "windcap-profile", "{}", p.display());
+                out.insert(rel, b"a whole profile".to_vec());
             } else {
                 out.insert(rel, std::fs::read(&p).unwrap());
             }

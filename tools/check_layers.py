@@ -23,7 +23,7 @@ SRC = ROOT / "src"
 # Top-level modules from the bottom layer up. A module may import its own layer or a lower one.
 LAYERS = [
     {"error", "output", "json_layout", "numeric", "similarity", "palette", "provenance", "progress", "ffmpeg",
-     "farm", "colour", "unionfind", "bounds"},
+     "farm", "colour", "unionfind", "bounds", "profile"},
     {"model"},
     {"usd"},
     {"footage"},

@@ -40,14 +40,14 @@ pub fn run(cli: args::Cli) -> Result<()> {
         _ => std::env::args().skip(1).filter(|a| a != "--json").collect(),
     };
     crate::provenance::set(arguments, cli.command.source().map(|p| p.display().to_string()));
-    let result = execute(cli.command, json);
+    let (result, profile) = crate::profile::record(|| execute(cli.command, json));
     let seconds = started.elapsed().as_secs_f64();
     match result {
         Ok(Done { text, outcome, failure }) => {
             warn(&outcome.warnings);
             if json {
                 eprintln!("{text}");
-                println!("{}", outcome::run_json(&outcome, seconds, failure.as_ref()));
+                println!("{}", outcome::run_json(&outcome, seconds, &profile, failure.as_ref()));
             } else {
                 println!("{text}");
             }
@@ -56,7 +56,7 @@ pub fn run(cli: args::Cli) -> Result<()> {
         Err(e) => {
             if json {
                 let empty = crate::pipeline::outcome::Outcome { command: name, ..Default::default() };
-                println!("{}", outcome::run_json(&empty, seconds, Some(&e)));
+                println!("{}", outcome::run_json(&empty, seconds, &profile, Some(&e)));
             }
             Err(e)
         }

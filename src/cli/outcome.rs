@@ -1,24 +1,25 @@
 //! The `--json` object of a run (`schemas/run.schema.json`): the outcome of the command, or its
-//! error, with what ran and how long it took.
+//! error, with what ran, how long it took and where the time went.
 
 use serde_json::{Value, json};
 
 use crate::error::Error;
 use crate::pipeline::outcome::Outcome;
+use crate::profile::Profile;
 
 /// The run's JSON object, one line: `status` is `ok`, `failed` (the command wrote what it could
 /// and ends with `error`, as a render with failed frames does) or `error` (nothing done).
-pub fn run_json(o: &Outcome, seconds: f64, error: Option<&Error>) -> String {
+pub fn run_json(o: &Outcome, seconds: f64, profile: &Profile, error: Option<&Error>) -> String {
     let error = error.map(|e| (e.render(super::flag), e.exit_code()));
-    run_object(o, seconds, error)
+    run_object(o, seconds, profile, error)
 }
 
 /// The run's JSON object for a command line clap refused (no subcommand ran).
 pub fn usage_json(message: &str, exit_code: i32) -> String {
-    run_object(&Outcome::default(), 0.0, Some((message.to_string(), exit_code)))
+    run_object(&Outcome::default(), 0.0, &Profile::default(), Some((message.to_string(), exit_code)))
 }
 
-fn run_object(o: &Outcome, seconds: f64, error: Option<(String, i32)>) -> String {
+fn run_object(o: &Outcome, seconds: f64, profile: &Profile, error: Option<(String, i32)>) -> String {
     let status = match error {
         None => "ok",
         Some(_) if o.outputs.is_empty() => "error",
@@ -37,6 +38,7 @@ fn run_object(o: &Outcome, seconds: f64, error: Option<(String, i32)>) -> String
         "warnings": o.warnings.iter().map(|w| crate::error::render_options(w, super::flag)).collect::<Vec<_>>(),
         "failed_frames": o.failed_frames,
         "seconds": seconds,
+        "profile": profile,
         "error": error,
     });
     run.to_string()

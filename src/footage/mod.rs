@@ -187,16 +187,23 @@ impl Clip {
         &self.names
     }
 
-    /// Streams the frames in order; each is decoded when the iterator reaches it.
+    /// Streams the frames in order; each is decoded when the iterator reaches it (timed as
+    /// `decode` by the profile of the thread that asks for them, on whichever thread decodes).
     pub fn frames(&self) -> Result<Frames> {
+        let recorder = crate::profile::current();
         let inner: Box<dyn Iterator<Item = Result<Frame>> + Send> = match &self.source {
             Source::Images(paths) => Box::new(ImageFrames {
                 files: paths.iter().cloned().zip(self.source_names.iter().cloned()).collect(),
                 size: (self.info.width, self.info.height),
                 next: 0,
                 decoded: std::collections::VecDeque::new(),
+                recorder,
             }),
-            Source::Video(v) => Box::new(v.decode()?),
+            // ffmpeg decodes in a process of its own: what is timed is reading its frames.
+            Source::Video(v) => {
+                let mut decoding = v.decode()?;
+                Box::new(std::iter::from_fn(move || recorder.alongside("decode", || decoding.next())))
+            }
         };
         let inner = match self.deinterlace {
             Some(order) => Box::new(fields::Fields::new(inner, order)),
@@ -285,12 +292,13 @@ struct ImageFrames {
     size: (usize, usize),
     next: usize,
     decoded: std::collections::VecDeque<Result<Frame>>,
+    recorder: crate::profile::Recorder,
 }
 
 impl ImageFrames {
     fn decode(&self, index: usize) -> Result<Frame> {
         let (path, name) = &self.files[index];
-        let frame = image::read_image(path)?;
+        let frame = self.recorder.alongside("decode", || image::read_image(path))?;
         let (w, h) = self.size;
         if (frame.width, frame.height) != (w, h) {
             return Err(Error::invalid(

@@ -155,12 +155,14 @@ impl Summary for BindSummary {
 /// Reads the skeleton and the mesh `o` names and binds them.
 pub fn bind(o: &BindOptions) -> Result<BindSummary> {
     usda_output(&o.out, "out", "the bound plant")?;
+    let read = crate::profile::begin("read");
     let skeleton = crate::usd::skel_read::read_skeleton_asset(&o.skeleton)?;
     let mut model = crate::mesh::read_mesh(&o.mesh)?;
     // Placed here, in the model read, so that bind_loaded has nothing to copy.
     let (out_dir, folder) = texture_folder(o);
     crate::output::create_dir(&out_dir)?;
     crate::mesh::images::place_images_in(&mut model, &out_dir, &folder)?;
+    drop(read);
     bind_loaded(&skeleton, &model, o)
 }
 
@@ -195,14 +197,17 @@ fn bind_levels(
     Ok(match o.retarget {
         Retarget::Capture => {
             let levels: Vec<Skeleton> = placed.variants().map(Skeleton::level_alone).collect();
+            let _weights = crate::profile::begin("weights");
             let weights = levels.iter().map(|s| bind_model(s, model, &o.weights)).collect::<Result<_>>()?;
             (levels, weights, None)
         }
         Retarget::Structure => {
             // One structure, one binding; each level of detail drives it by its own joints.
+            let retargeting = crate::profile::begin("retarget");
             let drives: Vec<Vec<Drive>> = placed.variants().map(|s| match_branches(graph, s)).collect();
             let levels: Vec<Skeleton> = placed.variants().zip(&drives).map(|(s, d)| retarget(graph, s, d)).collect();
-            let weights = vec![compute_structure_weights(graph); levels.len()];
+            drop(retargeting);
+            let weights = crate::profile::stage("weights", || vec![compute_structure_weights(graph); levels.len()]);
             (levels, weights, Some(drives))
         }
     })
@@ -222,10 +227,13 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
             "not a similarity: windcap bakes the fit into the joints, which turn, move and scale evenly only",
         )
     })?;
-    let graph = compute_plant_graph(model)?;
+    let graph = crate::profile::stage("graph", || compute_plant_graph(model))?;
     let (levels, weights, drives) = bind_levels(&placed, model, &graph, o)?;
+    let measure = crate::profile::begin("measure");
     let wholeness = measure_wholeness(model, &levels[0], &weights[0], &graph);
     let motion_kept = drives.as_ref().map(|d| motion_kept(&graph, &levels[0], &placed, &d[0]));
+    drop(measure);
+    let _write = crate::profile::begin("write");
     let (out_dir, folder) = texture_folder(o);
     crate::output::create_dir(&out_dir)?;
     let model = &*crate::mesh::images::place_images(model, &out_dir, &folder)?;

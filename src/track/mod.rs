@@ -15,6 +15,7 @@
 
 pub mod camera;
 pub mod detect;
+mod frames;
 pub mod lk;
 mod overlay;
 pub mod pyramid;
@@ -30,8 +31,8 @@ use crate::error::{Error, Result, option_ref};
 use crate::footage::Clip;
 use crate::mask::{self, Background, MaskOptions, Masker};
 use detect::{DetectOptions, good_features};
-use pyramid::Pyramid;
-use tracks::{Feature, Loss, StepOptions, choose_tracks, luma_plane, near_plant, start_features, step_features};
+use frames::{Prepared, decode_ahead};
+use tracks::{Feature, Loss, StepOptions, choose_tracks, near_plant, start_features, step_features};
 
 pub use overlay::write_overlays;
 use tracks_file::stabilize_path;
@@ -144,30 +145,12 @@ fn check(o: &TrackOptions) -> Result<()> {
     Ok(())
 }
 
-/// A frame made ready for tracking: its pyramid and its plant mask; for the first frame, also
-/// where the plant may be, to keep the camera's references off it.
-struct Prepared {
-    pyramid: Pyramid,
-    mask: Vec<u8>,
-    extent: Option<mask::PlantExtent>,
-    may_be_plant: Option<Vec<u8>>,
-}
-
-fn prepare(frame: &crate::footage::Frame, masker: &Masker, o: &TrackOptions) -> Result<Prepared> {
-    let plant = masker.mask(frame, o.mask.clean_radius)?;
-    let min_size = 2 * o.step.lk.half_window + 3;
-    let extent = mask::plant_extent(&plant, frame.width);
-    let may_be_plant =
-        (frame.index == 0 && o.stabilize == Stabilize::Auto).then(|| masker.may_be_plant(frame)).transpose()?;
-    Ok(Prepared { pyramid: Pyramid::build(luma_plane(frame), o.levels, min_size), mask: plant, extent, may_be_plant })
-}
-
 /// Tracks features over `clip`, keeping them on the plant as `background` separates it.
 pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Result<Tracks> {
     check(o)?;
     let info = clip.info().clone();
     check_frames(info.frame_count)?;
-    let masker = Masker::fit(clip, background, &o.mask)?;
+    let masker = crate::profile::stage("background model", || Masker::fit(clip, background, &o.mask))?;
     let (w, h) = (info.width, info.height);
     let bar = crate::progress::bar(info.frame_count, "track");
     let (sender, receiver) = std::sync::mpsc::sync_channel::<Result<Prepared>>(2);
@@ -176,20 +159,22 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     let mut plant_pixels = 0usize;
     // Complete tracks, and partial ones tracked in at least this many frames, carry motion.
     let least = min_tracked_frames(info.frame_count);
+    let recorder = crate::profile::current();
+    let wait = || crate::profile::stage("wait for frames", || receiver.recv());
     let followed = std::thread::scope(|scope| -> Result<Followed> {
-        scope.spawn(|| decode_ahead(frames, &sender, &masker, o));
-        let mut prev = receiver.recv().map_err(|_| Error::invalid("footage", "the clip has no frames"))??;
+        scope.spawn(|| decode_ahead(frames, &sender, &masker, o, &recorder));
+        let mut prev = wait().map_err(|_| Error::invalid("footage", "the clip has no frames"))??;
         let foreground = prev.mask.iter().filter(|&&m| m != 0).count();
         plant_pixels += foreground;
         plant_extent.push(prev.extent);
-        let spacing = DetectOptions {
-            min_distance: CANDIDATE_SPACING * o.detect.min_distance,
-            max_features: o.candidates_factor.max(1) * o.features,
-            ..o.detect.clone()
-        };
-        let mut features = plant_features(&prev, &spacing, w, info.frame_count, o);
-        // Background corners, well clear of the plant, for the camera's motion.
-        let mut references = background_references(&prev, (w, h), info.frame_count, o);
+        let spacing = candidate_spacing(o);
+        let (mut features, mut references) = crate::profile::stage("detect", || {
+            // Background corners, well clear of the plant, for the camera's motion.
+            (
+                plant_features(&prev, &spacing, w, info.frame_count, o),
+                background_references(&prev, (w, h), info.frame_count, o),
+            )
+        });
         bar.inc(1);
         let redetect_every = (info.frame_count / REDETECTIONS).max(1);
         let mut redetected = 0;
@@ -197,7 +182,7 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
         // asked for.
         let step = StepOptions { reanchor_below: if o.reanchor { 2 * o.features } else { 0 }, ..o.step };
         for frame in 1..info.frame_count {
-            let next = receiver.recv().map_err(|_| {
+            let next = wait().map_err(|_| {
                 Error::invalid("footage", format!("the clip ended at frame {frame} of {}", info.frame_count))
             })??;
             let on_plant = |x: f32, y: f32| near_plant(&next.mask, w, h, x, y);
@@ -206,7 +191,9 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
             // Where features were lost, new ones, early enough to be followed over enough of
             // the clip to be used.
             if o.redetect && frame % redetect_every == 0 && frame + least <= info.frame_count {
-                redetected += redetect(&mut features, &next, &spacing, (w, h), (frame, info.frame_count), o);
+                let frames = (frame, info.frame_count);
+                redetected +=
+                    crate::profile::stage("detect", || redetect(&mut features, &next, &spacing, (w, h), frames, o));
             }
             plant_pixels += next.mask.iter().filter(|&&m| m != 0).count();
             plant_extent.push(next.extent);
@@ -218,14 +205,10 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     })?;
     let Followed { features, references, foreground, redetected } = followed;
     let candidates = features.len() - redetected;
-    let (camera, camera_rms_px, camera_references) = camera_motion(references, &features, info.frame_count);
-    let usable: Vec<&tracks::Feature> = features.iter().filter(|f| f.tracked_frames() >= least).collect();
-    let paths: Vec<Vec<Option<[f32; 2]>>> =
-        usable.iter().map(|f| stabilize_path(camera.as_deref(), &f.positions)).collect();
-    let stillness = still::find_still(&paths);
-    let mut still_ids: Vec<usize> =
-        usable.iter().zip(&stillness.still).filter(|(_, s)| **s).map(|(f, _)| f.id).collect();
-    still_ids.sort_unstable();
+    let (camera, camera_rms_px, camera_references) =
+        crate::profile::stage("camera", || camera_motion(references, &features, info.frame_count));
+    let _select = crate::profile::begin("select");
+    let (stillness, still_ids) = find_still_features(&features, camera.as_deref(), least);
     let chosen = choose_tracks(&features, &still_ids, o.features, o.detect.min_distance, (w, h), least);
     if chosen.len() < 10 {
         return Err(too_few(chosen.len(), foreground, candidates, w * h));
@@ -262,28 +245,28 @@ pub fn track_clip(clip: &Clip, background: &Background, o: &TrackOptions) -> Res
     })
 }
 
-/// Decodes and prepares `frames` (grey pyramid, mask) a batch at a time, in parallel, ahead of
-/// the tracking loop, which takes them in order from `sender`'s channel.
-fn decode_ahead(
-    mut frames: impl Iterator<Item = Result<crate::footage::Frame>>,
-    sender: &std::sync::mpsc::SyncSender<Result<Prepared>>,
-    masker: &Masker,
-    o: &TrackOptions,
-) {
-    use rayon::prelude::*;
-    let batch = rayon::current_num_threads();
-    loop {
-        let chunk: Vec<Result<crate::footage::Frame>> = frames.by_ref().take(batch).collect();
-        if chunk.is_empty() {
-            break;
-        }
-        let prepared: Vec<Result<Prepared>> =
-            chunk.into_par_iter().map(|f| f.and_then(|f| prepare(&f, masker, o))).collect();
-        for p in prepared {
-            if sender.send(p).is_err() {
-                return;
-            }
-        }
+/// Which of the features tracked in at least `least` frames are static structure (their
+/// paths stabilised by `camera`): the measure, and their ids, sorted.
+fn find_still_features(
+    features: &[Feature],
+    camera: Option<&[crate::similarity::Similarity]>,
+    least: usize,
+) -> (still::Stillness, Vec<usize>) {
+    let usable: Vec<&tracks::Feature> = features.iter().filter(|f| f.tracked_frames() >= least).collect();
+    let paths: Vec<Vec<Option<[f32; 2]>>> = usable.iter().map(|f| stabilize_path(camera, &f.positions)).collect();
+    let stillness = still::find_still(&paths);
+    let mut still_ids: Vec<usize> =
+        usable.iter().zip(&stillness.still).filter(|(_, s)| **s).map(|(f, _)| f.id).collect();
+    still_ids.sort_unstable();
+    (stillness, still_ids)
+}
+
+/// How candidates are detected: closer together than the kept tracks, several per track.
+fn candidate_spacing(o: &TrackOptions) -> DetectOptions {
+    DetectOptions {
+        min_distance: CANDIDATE_SPACING * o.detect.min_distance,
+        max_features: o.candidates_factor.max(1) * o.features,
+        ..o.detect.clone()
     }
 }
 

@@ -113,7 +113,9 @@ pub fn start_features_at(
         .collect()
 }
 
-/// Moves every live feature from `prev` to `next` (frame `frame`), marking lost ones.
+/// Moves every live feature from `prev` to `next` (frame `frame`), marking lost ones: the
+/// frame-to-frame match of every feature (the profile's `track`), then the refinement of each
+/// against its template (`refine`).
 pub fn step_features(
     features: &mut [Feature],
     prev: &Pyramid,
@@ -125,29 +127,35 @@ pub fn step_features(
     // Features found after the first frame do not count: they are what re-detection adds.
     let reanchor = o.reanchor_below > 0
         && features.iter().filter(|f| f.is_complete() && f.reanchored == 0).count() < o.reanchor_below;
-    features.par_iter_mut().for_each_init(Scratch::default, |scratch, f| {
-        if f.lost.is_some() {
-            f.positions.push(None);
-            return;
-        }
-        let outcome = step_one(f, prev, next, on_plant, o, reanchor, scratch);
-        match outcome {
-            Ok(p) => f.positions.push(Some([p.0, p.1])),
-            Err(loss) => {
-                f.lost = Some((frame, loss));
+    let matched: Vec<Option<Result<(f32, f32), Loss>>> = crate::profile::stage("track", || {
+        features
+            .par_iter()
+            .map_init(Scratch::default, |scratch, f| f.lost.is_none().then(|| match_one(f, prev, next, o, scratch)))
+            .collect()
+    });
+    crate::profile::stage("refine", || {
+        features.par_iter_mut().zip(matched).for_each(|(f, matched)| {
+            let Some(matched) = matched else {
                 f.positions.push(None);
+                return;
+            };
+            match matched.and_then(|to| refine_one(f, to, next, on_plant, o, reanchor)) {
+                Ok(p) => f.positions.push(Some([p.0, p.1])),
+                Err(loss) => {
+                    f.lost = Some((frame, loss));
+                    f.positions.push(None);
+                }
             }
-        }
+        })
     });
 }
 
-fn step_one(
-    f: &mut Feature,
+/// Where the live feature `f` moved from `prev` to `next`, checked forward and back.
+fn match_one(
+    f: &Feature,
     prev: &Pyramid,
     next: &Pyramid,
-    on_plant: &(dyn Fn(f32, f32) -> bool + Sync),
     o: &StepOptions,
-    reanchor: bool,
     scratch: &mut Scratch,
 ) -> Result<(f32, f32), Loss> {
     let from = f.position();
@@ -156,6 +164,19 @@ fn step_one(
     if (back.0 - from.0).powi(2) + (back.1 - from.1).powi(2) > o.fb_threshold * o.fb_threshold {
         return Err(Loss::ForwardBackward);
     }
+    Ok(to)
+}
+
+/// Where `f`, matched at `to` in `next`, lies by its template (its warp and bias kept); lost
+/// where it no longer fits, or off the plant.
+fn refine_one(
+    f: &mut Feature,
+    to: (f32, f32),
+    next: &Pyramid,
+    on_plant: &(dyn Fn(f32, f32) -> bool + Sync),
+    o: &StepOptions,
+    reanchor: bool,
+) -> Result<(f32, f32), Loss> {
     let at = match (&f.template, &o.refine) {
         (Some(template), Some(ro)) => {
             let start = Warp { tx: to.0, ty: to.1, ..f.warp };

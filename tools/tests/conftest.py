@@ -34,6 +34,24 @@ def schema():
 
 
 @pytest.fixture(scope="session")
+def schema_validator(schema):
+    """A validator of the schema `name` that resolves references to the other schemas."""
+    import jsonschema
+    import referencing
+
+    resources = [(f"windcap/{p.name}", referencing.Resource.from_contents(json.loads(p.read_text())))
+                 for p in (ROOT / "schemas").glob("*.schema.json")]
+    registry = referencing.Registry().with_resources(resources)
+
+    def make(name):
+        s = schema(name)
+        jsonschema.Draft202012Validator.check_schema(s)
+        return jsonschema.Draft202012Validator(s, registry=registry)
+
+    return make
+
+
+@pytest.fixture(scope="session")
 def small_shot(windcap, tmp_path_factory):
     """A small synthetic shot and its masks."""
     out = tmp_path_factory.mktemp("shot")

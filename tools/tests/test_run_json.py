@@ -6,7 +6,6 @@ import os
 import pathlib
 import subprocess
 
-import jsonschema
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -14,8 +13,8 @@ EXE = os.environ.get("WINDCAP", str(ROOT / "target" / "release" / "windcap"))
 
 
 @pytest.fixture(scope="module")
-def check(schema):
-    v = jsonschema.Draft202012Validator(schema("run.schema.json"))
+def check(schema_validator):
+    v = schema_validator("run.schema.json")
     seen = set()
 
     def run(*args, code=0):

@@ -104,8 +104,12 @@ impl Stage {
         }
         let said = match self {
             Stage::Extract => {
-                let (clip, background) = open_clip_and_background(&plan.input)?;
-                vec![extract(&clip, &background, &plan.extract, &plan.out.join("extract"))?.to_string()]
+                // A profile of the clip's own (`profile.json`), whichever thread runs it.
+                let (summary, _) = crate::profile::record(|| {
+                    let (clip, background) = open_clip_and_background(&plan.input)?;
+                    extract(&clip, &background, &plan.extract, &plan.out.join("extract"))
+                });
+                vec![summary?.to_string()]
             }
             Stage::Loop => match &plan.looping {
                 Some(o) => {

@@ -42,6 +42,7 @@ pub struct ClipInput {
 /// Opens the plant clip and its background (the same reading options, all its frames); with
 /// neither a background nor a matte, windcap segments the plant itself.
 pub fn open_clip_and_background(input: &ClipInput) -> Result<(Clip, Background)> {
+    let _open = crate::profile::begin("open");
     let open = &input.open;
     let plant = Clip::open(&input.clip, open)?;
     let background = match (&input.background, &input.matte) {
@@ -135,6 +136,7 @@ pub fn track(
     overlay: Option<&Path>,
 ) -> Result<TrackSummary> {
     let mut tracks = track_clip(clip, background, options)?;
+    let _write = crate::profile::begin("write");
     crate::output::create_dir(out)?;
     if let Some(dir) = overlay {
         write_overlays(clip, &tracks, dir)?;
@@ -195,7 +197,8 @@ impl fmt::Display for ClusterSummary {
 /// first frame of `clip`, or black).
 pub fn cluster(tracks: &Tracks, options: &ClusterOptions, out: &Path, clip: Option<&Clip>) -> Result<ClusterSummary> {
     crate::output::create_dir(out)?;
-    let h = cluster_tracks(tracks, options)?;
+    let h = crate::profile::stage("cluster", || cluster_tracks(tracks, options))?;
+    let _write = crate::profile::begin("write");
     let file = out.join("hierarchy.json");
     crate::output::write_json(&file, &h)?;
     let merges = h.merges();
@@ -290,6 +293,7 @@ pub fn skeleton(
         None => hierarchy.cuts.clone(),
     };
     let bar = crate::progress::bar(cuts.len(), "skeleton");
+    let fitting = crate::profile::begin("skeleton");
     let mut fits = Vec::new();
     for cut in &cuts {
         fits.push(build_skeleton(tracks, hierarchy, cut, &o.build)?);
@@ -298,17 +302,21 @@ pub fn skeleton(
     bar.finish_and_clear();
     let start = o.start_time_code.unwrap_or(crate::footage::STUDIO_FIRST_FRAME);
     let skeleton = skeleton_from_fits(&fits, tracks.fps, start, o.build.depth);
+    drop(fitting);
+    let write = crate::profile::begin("write");
     crate::output::create_dir(out)?;
     let file = out.join("skeleton.usda");
     write_skeleton_asset(&file, &o.name, &skeleton)?;
     let chosen = &fits[0];
     let first = first_frame_or_black(clip, tracks)?;
     crate::skeleton::picture::write_skeleton_png(&out.join("skeleton.png"), first.clone(), chosen)?;
-    let report = crate::report::capture_report(tracks, hierarchy, chosen, &skeleton);
+    let report =
+        crate::profile::stage("report", || crate::report::capture_report(tracks, hierarchy, chosen, &skeleton));
     crate::output::write_json(&out.join("report.json"), &report)?;
     let by_id: std::collections::HashMap<usize, [f32; 2]> =
         tracks.features.iter().filter_map(|t| Some((t.id, t.positions[0]?))).collect();
     crate::report::picture::write_report_png(&out.join("report.png"), first, &report, &|id| by_id.get(&id).copied())?;
+    drop(write);
     let mut warnings = Vec::new();
     if o.build.base_px.is_none() && runs_off_the_bottom(tracks) {
         warnings.push(format!(
@@ -401,7 +409,7 @@ fn camera_words(c: &crate::report::CameraReport) -> String {
 }
 
 /// The files `windcap extract` writes into its folder.
-pub const EXTRACT_FILES: [&str; 9] = [
+pub const EXTRACT_FILES: [&str; 10] = [
     "tracks.json",
     "hierarchy.json",
     "dendrogram.svg",
@@ -411,12 +419,20 @@ pub const EXTRACT_FILES: [&str; 9] = [
     "skeleton.png",
     "report.json",
     "report.png",
+    "profile.json",
 ];
+
+/// `profile.json`'s object (`schemas/profile.schema.json`).
+fn profile_file(p: &crate::profile::Profile) -> serde_json::Value {
+    serde_json::json!({ "format": "windcap-profile", "version": 1, "profile": p })
+}
 
 /// Tracks, clusters and builds the skeleton of `clip` into `out`.
 pub fn extract(clip: &Clip, background: &Background, o: &ExtractOptions, out: &Path) -> Result<ExtractSummary> {
     let track = track(clip, background, &o.track, out, None)?;
     let cluster = cluster(&track.tracks, &o.cluster, out, Some(clip))?;
     let skeleton = skeleton(&track.tracks, &cluster.hierarchy, &o.skeleton, out, Some(clip))?;
+    // Where the time went, beside the report: unlike every other file here it differs run by run.
+    crate::output::write_json(&out.join("profile.json"), &profile_file(&crate::profile::current().snapshot()))?;
     Ok(ExtractSummary { track, cluster, skeleton, out: out.to_path_buf() })
 }
