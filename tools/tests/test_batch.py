@@ -52,7 +52,13 @@ def tree(out):
     writes again as frame.NNNN.exr), nor the farm's scripts."""
     def windcaps(rel):
         return not ({"logs", "slurm"} & set(rel.parts)) and not ("scenes" in rel.parts and rel.name == "render.exr")
-    return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*"))
+
+    def content(p):
+        # A profile's timings differ run by run: it is compared by being one.
+        if p.name == "profile.json":
+            return json.loads(p.read_text())["format"].encode()
+        return p.read_bytes()
+    return {str(p.relative_to(out)): content(p) for p in sorted(out.rglob("*"))
             if p.is_file() and windcaps(p.relative_to(out))}
 
 
