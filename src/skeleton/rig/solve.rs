@@ -5,6 +5,7 @@
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Rotation3, Unit, Vector2, Vector3};
 use rayon::prelude::*;
 
+use super::damping::{Damping, condition};
 use super::{Turn, turn_matrix, xy};
 use crate::skeleton::topology::{Node, NodeKind};
 
@@ -217,28 +218,6 @@ pub(super) fn solve_turns(c: &Carried, points: &[Vector3<f64>], turns: &mut [Vec
     }
 }
 
-/// Levenberg-Marquardt's damping: lowered after a step that lowers the cost, raised after one
-/// that does not.
-struct Damping(f64);
-
-impl Damping {
-    fn new() -> Self {
-        Damping(1e-4)
-    }
-
-    /// Whether to take a step from the cost `current` to `tried`, and whether the search is
-    /// over (the step gained next to nothing, or no damping finds a lower cost).
-    fn judge(&mut self, current: f64, tried: f64) -> (bool, bool) {
-        if tried < current {
-            self.0 = (self.0 * 0.3).max(1e-9);
-            (true, current - tried <= 1e-12 * tried.max(1e-300))
-        } else {
-            self.0 *= 10.0;
-            (false, self.0 > 1e8)
-        }
-    }
-}
-
 /// Adds one feature's derivatives with respect to the turns, and its residual, to one frame's
 /// normal equations.
 fn add_turn_terms(
@@ -252,17 +231,6 @@ fn add_turn_terms(
         for &(b, db) in columns {
             jtj[(a, b)] += da.dot(&db);
         }
-    }
-}
-
-/// Damps normal equations (Levenberg-Marquardt) and floors their diagonal at a millionth of
-/// its mean, so a turn nothing measures (a tilt of a branch in the image plane) stays put
-/// rather than making them singular.
-fn condition(a: &mut DMatrix<f64>, damping: f64) {
-    let n = a.nrows();
-    let floor = 1e-6 * (0..n).map(|i| a[(i, i)]).sum::<f64>() / n.max(1) as f64 + 1e-15;
-    for i in 0..n {
-        a[(i, i)] = a[(i, i)] * (1.0 + damping) + floor;
     }
 }
 
@@ -299,27 +267,9 @@ pub(super) fn solve_jointly(c: &Carried, points: &mut [Vector3<f64>], turns: &mu
     for _ in 0..ITERATIONS {
         // Each frame's own normal equations in parallel; the shared points' sums in frame and
         // feature order, as one loop over the frames would add them.
-        let frames: Vec<FrameTerms> =
+        let mut frames: Vec<FrameTerms> =
             (1..turns.len()).into_par_iter().map(|t| frame_terms(c, &slot, points, &turns[t], t, (m, n))).collect();
-        let mut d = DMatrix::<f64>::zeros(n, n);
-        let mut gp = DVector::<f64>::zeros(n);
-        for frame in &frames {
-            for (dp, res) in &frame.point_terms {
-                for &(s, b) in dp {
-                    let g2 = b.transpose() * res;
-                    gp[2 * s] += g2.x;
-                    gp[2 * s + 1] += g2.y;
-                    for &(q, e) in dp {
-                        let block = b.transpose() * e;
-                        for (x, y) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-                            d[(2 * s + x, 2 * q + y)] += block[(x, y)];
-                        }
-                    }
-                }
-            }
-        }
-        let mut frames: Vec<(usize, DMatrix<f64>, DMatrix<f64>, DVector<f64>)> =
-            frames.into_iter().map(|f| (f.t, f.a, f.cross, f.ga)).collect();
+        let (mut d, mut gp) = point_sums(&frames, n);
         let ridge = RIDGE * (0..n).map(|i| d[(i, i)]).sum::<f64>() / n.max(1) as f64 + 1e-12;
         for (k, &i) in unknown.iter().enumerate() {
             for x in 0..2 {
@@ -336,11 +286,16 @@ pub(super) fn solve_jointly(c: &Carried, points: &mut [Vector3<f64>], turns: &mu
         // frame order.
         let eliminated: Option<Vec<Eliminated>> = frames
             .par_iter_mut()
-            .map(|(_, a, cross, ga)| {
-                condition(a, damping.0);
-                let inv = a.clone().cholesky().map(|ch| ch.inverse())?;
-                let ic = &inv * &*cross;
-                Some(Eliminated { schur: cross.transpose() * &ic, rhs: cross.transpose() * (&inv * &*ga), inv, ic })
+            .map(|f| {
+                condition(&mut f.a, damping.0);
+                let inv = f.a.clone().cholesky().map(|ch| ch.inverse())?;
+                let ic = &inv * &f.cross;
+                Some(Eliminated {
+                    schur: f.cross.transpose() * &ic,
+                    rhs: f.cross.transpose() * (&inv * &f.ga),
+                    inv,
+                    ic,
+                })
             })
             .collect();
         let Some(eliminated) = eliminated else { return };
@@ -367,14 +322,14 @@ pub(super) fn solve_jointly(c: &Carried, points: &mut [Vector3<f64>], turns: &mu
         let stepped: Vec<Vec<Turn>> = frames
             .par_iter()
             .zip(&inverses)
-            .map(|((t, _, _, ga), (inv, ic))| {
-                let step = -(inv * ga) - ic * &dp;
-                let v: Vec<f64> = c.vector_of(&turns[*t]).iter().zip(step.iter()).map(|(a, s)| a + s).collect();
+            .map(|(f, (inv, ic))| {
+                let step = -(inv * &f.ga) - ic * &dp;
+                let v: Vec<f64> = c.vector_of(&turns[f.t]).iter().zip(step.iter()).map(|(a, s)| a + s).collect();
                 c.turns_of(&v)
             })
             .collect();
-        for ((t, ..), u) in frames.iter().zip(stepped) {
-            tried_turns[*t] = u;
+        for (f, u) in frames.iter().zip(stepped) {
+            tried_turns[f.t] = u;
         }
         let tried = c.cost(&tried_points, &tried_turns);
         let (take, done) = damping.judge(current, tried);
@@ -397,7 +352,35 @@ struct FrameTerms {
     a: DMatrix<f64>,
     cross: DMatrix<f64>,
     ga: DVector<f64>,
-    point_terms: Vec<(Vec<(usize, Matrix2<f64>)>, Vector2<f64>)>,
+    point_terms: Vec<PointTerms>,
+}
+
+/// One feature's derivatives with respect to the intermediate points on its chain, and its
+/// residual.
+struct PointTerms {
+    blocks: Vec<(usize, Matrix2<f64>)>,
+    residual: Vector2<f64>,
+}
+
+/// The points' normal equations over `n` coordinates: the features' terms of every frame,
+/// added in frame and feature order.
+fn point_sums(frames: &[FrameTerms], n: usize) -> (DMatrix<f64>, DVector<f64>) {
+    let mut d = DMatrix::<f64>::zeros(n, n);
+    let mut gp = DVector::<f64>::zeros(n);
+    for PointTerms { blocks, residual } in frames.iter().flat_map(|f| &f.point_terms) {
+        for &(s, b) in blocks {
+            let g2 = b.transpose() * residual;
+            gp[2 * s] += g2.x;
+            gp[2 * s + 1] += g2.y;
+            for &(q, e) in blocks {
+                let block = b.transpose() * e;
+                for (x, y) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    d[(2 * s + x, 2 * q + y)] += block[(x, y)];
+                }
+            }
+        }
+    }
+    (d, gp)
 }
 
 /// Frame `t`'s terms, with `m` turn parameters per frame and `n` point coordinates.
@@ -425,7 +408,7 @@ fn frame_terms(
                 cross[(i, 2 * s + 1)] += row[1];
             }
         }
-        point_terms.push((dp, res));
+        point_terms.push(PointTerms { blocks: dp, residual: res });
     }
     price_tilts(c, u, &[], &mut a, &mut ga);
     FrameTerms { t, a, cross, ga, point_terms }
