@@ -45,28 +45,111 @@ fn combine(dst: &mut [u8], src: &[u8], op: impl Fn(u8, u8) -> u8) {
     }
 }
 
-/// The 8-connected pieces of `mask`'s plant pixels (`width` x `height`): per pixel its piece's
-/// label (0 off the plant), and per label its size in pixels (`sizes[0]` counts the rest).
+/// The 8-connected pieces of `mask`'s plant pixels (`width` x `height`; neighbours of one
+/// value, as imageproc's `connected_components` has them): per pixel its piece's label (0 off
+/// the plant; numbered in the order the pieces first appear, row by row), and per label its
+/// size in pixels (`sizes[0]` counts the rest). Each row's runs of one value are joined to the
+/// runs they touch in the row above, so the work grows with the runs, not the pixels.
 pub fn pieces(mask: &[u8], width: usize, height: usize) -> (Vec<u32>, Vec<usize>) {
-    let Some(image) = image::GrayImage::from_raw(width as u32, height as u32, mask[..width * height].to_vec()) else {
-        return (vec![0; width * height], vec![width * height]);
-    };
-    let labels: Vec<u32> = imageproc::region_labelling::connected_components(
-        &image,
-        imageproc::region_labelling::Connectivity::Eight,
-        image::Luma([0u8]),
-    )
-    .into_raw();
-    let mut sizes = vec![0usize; labels.iter().copied().max().unwrap_or(0) as usize + 1];
-    for &l in &labels {
-        sizes[l as usize] += 1;
+    let (runs, rows) = row_runs(&mask[..width * height], width);
+    let mut sets = crate::unionfind::UnionFind::new(runs.len());
+    for y in 1..height {
+        let (above, here) = (rows[y - 1]..rows[y], rows[y]..rows[y + 1]);
+        let mut first = above.start;
+        for i in here {
+            let r = runs[i];
+            // Runs above that end before this one's left neighbour touch none after it either.
+            while first < above.end && runs[first].end < r.start {
+                first += 1;
+            }
+            for a in first..above.end {
+                if runs[a].start > r.end {
+                    break;
+                }
+                if runs[a].value == r.value {
+                    sets.union(a, i);
+                }
+            }
+        }
     }
+    let mut labels = vec![0u32; width * height];
+    let mut sizes = vec![0usize];
+    let mut label_of = vec![0u32; runs.len()];
+    for (i, r) in runs.iter().enumerate() {
+        let root = sets.find(i);
+        if label_of[root] == 0 {
+            label_of[root] = sizes.len() as u32;
+            sizes.push(0);
+        }
+        let label = label_of[root];
+        labels[r.row * width + r.start..r.row * width + r.end].fill(label);
+        sizes[label as usize] += r.end - r.start;
+    }
+    sizes[0] = width * height - sizes[1..].iter().sum::<usize>();
     (labels, sizes)
+}
+
+/// A run of one non-zero value along a row, `start..end`.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    row: usize,
+    start: usize,
+    end: usize,
+    value: u8,
+}
+
+/// The runs of `mask` (`width` wide) in raster order, and where each row's begin (one more
+/// entry than rows, the last the count).
+fn row_runs(mask: &[u8], width: usize) -> (Vec<Run>, Vec<usize>) {
+    let mut runs = Vec::new();
+    let mut rows = vec![0];
+    for (row, line) in mask.chunks_exact(width.max(1)).enumerate() {
+        let mut x = 0;
+        while x < line.len() {
+            let value = line[x];
+            let start = x;
+            while x < line.len() && line[x] == value {
+                x += 1;
+            }
+            if value != 0 {
+                runs.push(Run { row, start, end: x, value });
+            }
+        }
+        rows.push(runs.len());
+    }
+    (runs, rows)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// imageproc's labelling, the oracle.
+    fn imageproc_pieces(mask: &[u8], width: usize, height: usize) -> Vec<u32> {
+        let image = image::GrayImage::from_raw(width as u32, height as u32, mask.to_vec()).unwrap();
+        let eight = imageproc::region_labelling::Connectivity::Eight;
+        imageproc::region_labelling::connected_components(&image, eight, image::Luma([0u8])).into_raw()
+    }
+
+    #[test]
+    fn pieces_are_imageprocs_on_random_masks() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for case in 0..300 {
+            let (w, h) = (rng.random_range(1..40), rng.random_range(1..30));
+            let density = rng.random_range(0.05..0.8);
+            // Some masks of two plant values, whose pieces do not join.
+            let values: &[u8] = if case % 3 == 0 { &[255, 128] } else { &[255] };
+            let mask: Vec<u8> = (0..w * h)
+                .map(|_| if rng.random_bool(density) { values[rng.random_range(0..values.len())] } else { 0 })
+                .collect();
+            let (labels, sizes) = pieces(&mask, w, h);
+            assert_eq!(labels, imageproc_pieces(&mask, w, h), "case {case}: {w}x{h}");
+            for (l, &n) in sizes.iter().enumerate() {
+                assert_eq!(labels.iter().filter(|&&k| k as usize == l).count(), n, "case {case}");
+            }
+        }
+    }
 
     #[test]
     fn opening_removes_specks_and_keeps_blobs() {
