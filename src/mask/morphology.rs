@@ -62,12 +62,12 @@ pub fn pieces(mask: &[u8], width: usize, height: usize) -> (Vec<u32>, Vec<usize>
             while first < above.end && runs[first].end < r.start {
                 first += 1;
             }
-            for a in first..above.end {
-                if runs[a].start > r.end {
+            for (a, up) in runs[first..above.end].iter().enumerate() {
+                if up.start > r.end {
                     break;
                 }
-                if runs[a].value == r.value {
-                    sets.union(a, i);
+                if up.value == r.value {
+                    sets.union(first + a, i);
                 }
             }
         }
