@@ -19,6 +19,7 @@ command -v ffmpeg >/dev/null && command -v ffprobe >/dev/null || packages+=(ffmp
 python3 -c "import venv, ensurepip" 2>/dev/null || packages+=(python3-venv)
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 command -v povray >/dev/null || packages+=(povray)
+[[ -x /usr/bin/time ]] || packages+=(time)
 # A throw-away single-node Slurm cluster for the farm tests (tools/tests/test_slurm.py).
 # Headless Chromium loads the batch summary page (tools/tests/test_batch.py).
 for tool in slurmctld:slurmctld slurmd:slurmd sbatch:slurm-client munged:munge chromium:chromium; do

@@ -1,12 +1,11 @@
 """Where a run's time goes (`--json`'s profile, extract's profile.json) against what the
-operating system counted for the same process: its wall time, its CPU time (`wait4`'s rusage)
-and its resident peak."""
+operating system counted for the same process, as GNU time reports it: its wall time, its CPU
+time and its resident peak."""
 
 import json
 import os
 import pathlib
 import subprocess
-import time
 
 from shared import default_extract_args
 
@@ -14,22 +13,21 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 EXE = os.environ.get("WINDCAP", str(ROOT / "target" / "release" / "windcap"))
 
 
-def run_counted(args):
-    """Runs windcap with `args`; its run object, and the wall seconds, CPU seconds and peak
-    resident MiB the system counted for it."""
-    started = time.monotonic()
-    child = subprocess.Popen([EXE, *map(str, args), "--json"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
-    stdout = child.stdout.read()
-    _, status, usage = os.wait4(child.pid, 0)
-    wall = time.monotonic() - started
-    child.returncode = os.waitstatus_to_exitcode(status)
-    assert child.returncode == 0
-    return json.loads(stdout), wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
+def run_counted(args, tmp_path):
+    """Runs windcap with `args` under GNU time; its run object, and the wall seconds, CPU
+    seconds and peak resident MiB the system counted for it. (time forks windcap from a small
+    process: a child forked from this one would count this interpreter's memory as its own.)"""
+    counts = tmp_path / "time.txt"
+    out = subprocess.run(["/usr/bin/time", "-f", "%e %U %S %M", "-o", str(counts), EXE, *map(str, args), "--json"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    wall, user, system, kb = counts.read_text().split()[-4:]
+    return json.loads(out.stdout), float(wall), float(user) + float(system), int(kb) / 1024
 
 
 def test_extract_profile_accounts_for_its_run_as_the_system_counts_it(schema_validator, default_synth, tmp_path):
     out = tmp_path / "x"
-    run, wall, cpu, resident = run_counted(default_extract_args(default_synth, out))
+    run, wall, cpu, resident = run_counted(default_extract_args(default_synth, out), tmp_path)
     schema_validator("run.schema.json").validate(run)
     p = run["profile"]
     stages = {s["stage"]: s for s in p["stages"]}
@@ -38,9 +36,9 @@ def test_extract_profile_accounts_for_its_run_as_the_system_counts_it(schema_val
     assert expected <= set(stages), sorted(stages)
     assert {s["stage"] for s in p["stages"] if s["alongside"]} == {"decode", "mask", "pyramid"}
     # The run's figures are the process's: a little less than the system's, which include
-    # starting and ending the process and printing the summary.
-    assert 0.9 * wall - 0.1 <= p["wall_s"] <= wall
-    assert 0.9 * cpu - 0.1 <= p["cpu_s"] <= cpu + 0.02
+    # starting and ending the process and printing the summary (time's to 10 ms).
+    assert 0.9 * wall - 0.1 <= p["wall_s"] <= wall + 0.01
+    assert 0.9 * cpu - 0.1 <= p["cpu_s"] <= cpu + 0.03
     assert 0.95 * resident <= p["peak_resident_mib"] <= resident + 0.5
     # Every second of the main thread is some stage's, and no CPU second is counted twice.
     main_wall = sum(s["wall_s"] for s in p["stages"] if not s["alongside"])
@@ -64,8 +62,9 @@ def test_bind_profile_names_its_stages(schema_validator, default_extract, tmp_pa
     for retarget, middle in [("structure", "retarget"), ("capture", "weights")]:
         run, wall, _, _ = run_counted(["bind", "--skeleton", default_extract / "skeleton.usda", "--mesh",
                                        tmp_path / "mesh" / "shrub.obj", "--retarget", retarget,
-                                       "--out", tmp_path / retarget / "plant.usda"])
+                                       "--out", tmp_path / retarget / "plant.usda"], tmp_path)
         schema_validator("run.schema.json").validate(run)
         names = [s["stage"] for s in run["profile"]["stages"]]
         assert names[0] == "read" and middle in names and "measure" in names and "write" in names, names
-        assert ("graph" in names) and sum(s["wall_s"] for s in run["profile"]["stages"]) <= wall
+        # time gives its wall seconds to 10 ms.
+        assert ("graph" in names) and sum(s["wall_s"] for s in run["profile"]["stages"]) <= wall + 0.01
