@@ -41,7 +41,6 @@
 //! the depths. Out: a [`FittedRig`]: the points, the turns, every group's point at every frame
 //! and every feature's relief.
 
-mod damping;
 mod solve;
 
 use nalgebra::{DMatrix, Matrix3, Rotation3, Unit, UnitQuaternion, Vector2, Vector3};

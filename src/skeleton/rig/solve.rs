@@ -3,9 +3,7 @@
 //! ([`solve_jointly`]), both Levenberg-Marquardt on the features' image residuals.
 
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Rotation3, Unit, Vector2, Vector3};
-use rayon::prelude::*;
 
-use super::damping::{Damping, condition};
 use super::{Turn, turn_matrix, xy};
 use crate::skeleton::topology::{Node, NodeKind};
 
@@ -94,11 +92,8 @@ impl Carried<'_> {
                 .sum::<f64>()
     }
 
-    /// Every frame's cost, summed in frame order (the frames measured in parallel).
     pub(super) fn cost(&self, points: &[Vector3<f64>], turns: &[Vec<Turn>]) -> f64 {
-        let costs: Vec<f64> =
-            turns.par_iter().enumerate().skip(1).map(|(t, u)| self.frame_cost(points, u, t)).collect();
-        costs.into_iter().sum()
+        turns.iter().enumerate().skip(1).map(|(t, u)| self.frame_cost(points, u, t)).sum()
     }
 
     /// The derivatives of one feature's image position at one frame: `(parameter, d x)` for
@@ -218,6 +213,28 @@ pub(super) fn solve_turns(c: &Carried, points: &[Vector3<f64>], turns: &mut [Vec
     }
 }
 
+/// Levenberg-Marquardt's damping: lowered after a step that lowers the cost, raised after one
+/// that does not.
+struct Damping(f64);
+
+impl Damping {
+    fn new() -> Self {
+        Damping(1e-4)
+    }
+
+    /// Whether to take a step from the cost `current` to `tried`, and whether the search is
+    /// over (the step gained next to nothing, or no damping finds a lower cost).
+    fn judge(&mut self, current: f64, tried: f64) -> (bool, bool) {
+        if tried < current {
+            self.0 = (self.0 * 0.3).max(1e-9);
+            (true, current - tried <= 1e-12 * tried.max(1e-300))
+        } else {
+            self.0 *= 10.0;
+            (false, self.0 > 1e8)
+        }
+    }
+}
+
 /// Adds one feature's derivatives with respect to the turns, and its residual, to one frame's
 /// normal equations.
 fn add_turn_terms(
@@ -231,6 +248,17 @@ fn add_turn_terms(
         for &(b, db) in columns {
             jtj[(a, b)] += da.dot(&db);
         }
+    }
+}
+
+/// Damps normal equations (Levenberg-Marquardt) and floors their diagonal at a millionth of
+/// its mean, so a turn nothing measures (a tilt of a branch in the image plane) stays put
+/// rather than making them singular.
+fn condition(a: &mut DMatrix<f64>, damping: f64) {
+    let n = a.nrows();
+    let floor = 1e-6 * (0..n).map(|i| a[(i, i)]).sum::<f64>() / n.max(1) as f64 + 1e-15;
+    for i in 0..n {
+        a[(i, i)] = a[(i, i)] * (1.0 + damping) + floor;
     }
 }
 
@@ -265,11 +293,40 @@ pub(super) fn solve_jointly(c: &Carried, points: &mut [Vector3<f64>], turns: &mu
     let mut damping = Damping::new();
     let mut current = c.cost(points, turns);
     for _ in 0..ITERATIONS {
-        // Each frame's own normal equations in parallel; the shared points' sums in frame and
-        // feature order, as one loop over the frames would add them.
-        let mut frames: Vec<FrameTerms> =
-            (1..turns.len()).into_par_iter().map(|t| frame_terms(c, &slot, points, &turns[t], t, (m, n))).collect();
-        let (mut d, mut gp) = point_sums(&frames, n);
+        let mut d = DMatrix::<f64>::zeros(n, n);
+        let mut gp = DVector::<f64>::zeros(n);
+        let mut frames = Vec::with_capacity(turns.len());
+        for (t, u) in turns.iter().enumerate().skip(1) {
+            let placed = c.place(points, u);
+            let mut a = DMatrix::<f64>::zeros(m, m);
+            let mut cross = DMatrix::<f64>::zeros(m, n);
+            let mut ga = DVector::<f64>::zeros(m);
+            for &(g, f) in &c.members {
+                let Some(seen) = c.paths[f][t] else { continue };
+                let (da, dp, res) = c.terms(&slot, points, &placed, u, (g, f), seen);
+                add_turn_terms(&da, res, &mut a, &mut ga);
+                for &(i, w) in &da {
+                    for &(s, b) in &dp {
+                        let row = w.transpose() * b;
+                        cross[(i, 2 * s)] += row[0];
+                        cross[(i, 2 * s + 1)] += row[1];
+                    }
+                }
+                for &(s, b) in &dp {
+                    let g2 = b.transpose() * res;
+                    gp[2 * s] += g2.x;
+                    gp[2 * s + 1] += g2.y;
+                    for &(q, e) in &dp {
+                        let block = b.transpose() * e;
+                        for (x, y) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                            d[(2 * s + x, 2 * q + y)] += block[(x, y)];
+                        }
+                    }
+                }
+            }
+            price_tilts(c, u, &[], &mut a, &mut ga);
+            frames.push((t, a, cross, ga));
+        }
         let ridge = RIDGE * (0..n).map(|i| d[(i, i)]).sum::<f64>() / n.max(1) as f64 + 1e-12;
         for (k, &i) in unknown.iter().enumerate() {
             for x in 0..2 {
@@ -282,28 +339,14 @@ pub(super) fn solve_jointly(c: &Carried, points: &mut [Vector3<f64>], turns: &mu
         }
         let mut schur = d;
         let mut rhs = -gp;
-        // Each frame eliminated in parallel, its share of the Schur complement taken off in
-        // frame order.
-        let eliminated: Option<Vec<Eliminated>> = frames
-            .par_iter_mut()
-            .map(|f| {
-                condition(&mut f.a, damping.0);
-                let inv = f.a.clone().cholesky().map(|ch| ch.inverse())?;
-                let ic = &inv * &f.cross;
-                Some(Eliminated {
-                    schur: f.cross.transpose() * &ic,
-                    rhs: f.cross.transpose() * (&inv * &f.ga),
-                    inv,
-                    ic,
-                })
-            })
-            .collect();
-        let Some(eliminated) = eliminated else { return };
         let mut inverses = Vec::with_capacity(frames.len());
-        for e in eliminated {
-            schur -= e.schur;
-            rhs += e.rhs;
-            inverses.push((e.inv, e.ic));
+        for (_, a, cross, ga) in &mut frames {
+            condition(a, damping.0);
+            let Some(inv) = a.clone().cholesky().map(|ch| ch.inverse()) else { return };
+            let ic = &inv * &*cross;
+            schur -= cross.transpose() * &ic;
+            rhs += cross.transpose() * (&inv * &*ga);
+            inverses.push((inv, ic));
         }
         let dp = if n > 0 {
             match schur.cholesky() {
@@ -319,17 +362,10 @@ pub(super) fn solve_jointly(c: &Carried, points: &mut [Vector3<f64>], turns: &mu
             tried_points[i].y += dp[2 * k + 1];
         }
         let mut tried_turns = turns.to_vec();
-        let stepped: Vec<Vec<Turn>> = frames
-            .par_iter()
-            .zip(&inverses)
-            .map(|(f, (inv, ic))| {
-                let step = -(inv * &f.ga) - ic * &dp;
-                let v: Vec<f64> = c.vector_of(&turns[f.t]).iter().zip(step.iter()).map(|(a, s)| a + s).collect();
-                c.turns_of(&v)
-            })
-            .collect();
-        for (f, u) in frames.iter().zip(stepped) {
-            tried_turns[f.t] = u;
+        for ((t, _, _, ga), (inv, ic)) in frames.iter().zip(&inverses) {
+            let step = -(inv * ga) - ic * &dp;
+            let v: Vec<f64> = c.vector_of(&turns[*t]).iter().zip(step.iter()).map(|(a, s)| a + s).collect();
+            tried_turns[*t] = c.turns_of(&v);
         }
         let tried = c.cost(&tried_points, &tried_turns);
         let (take, done) = damping.judge(current, tried);
@@ -342,83 +378,4 @@ pub(super) fn solve_jointly(c: &Carried, points: &mut [Vector3<f64>], turns: &mu
             break;
         }
     }
-}
-
-/// One frame's share of the joint normal equations: its turns' block `a`, their coupling to the
-/// points `cross`, their gradient `ga`, and each feature's point derivatives and residual, for
-/// the points' sums.
-struct FrameTerms {
-    t: usize,
-    a: DMatrix<f64>,
-    cross: DMatrix<f64>,
-    ga: DVector<f64>,
-    point_terms: Vec<PointTerms>,
-}
-
-/// One feature's derivatives with respect to the intermediate points on its chain, and its
-/// residual.
-struct PointTerms {
-    blocks: Vec<(usize, Matrix2<f64>)>,
-    residual: Vector2<f64>,
-}
-
-/// The points' normal equations over `n` coordinates: the features' terms of every frame,
-/// added in frame and feature order.
-fn point_sums(frames: &[FrameTerms], n: usize) -> (DMatrix<f64>, DVector<f64>) {
-    let mut d = DMatrix::<f64>::zeros(n, n);
-    let mut gp = DVector::<f64>::zeros(n);
-    for PointTerms { blocks, residual } in frames.iter().flat_map(|f| &f.point_terms) {
-        for &(s, b) in blocks {
-            let g2 = b.transpose() * residual;
-            gp[2 * s] += g2.x;
-            gp[2 * s + 1] += g2.y;
-            for &(q, e) in blocks {
-                let block = b.transpose() * e;
-                for (x, y) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-                    d[(2 * s + x, 2 * q + y)] += block[(x, y)];
-                }
-            }
-        }
-    }
-    (d, gp)
-}
-
-/// Frame `t`'s terms, with `m` turn parameters per frame and `n` point coordinates.
-fn frame_terms(
-    c: &Carried,
-    slot: &[Option<usize>],
-    points: &[Vector3<f64>],
-    u: &[Turn],
-    t: usize,
-    (m, n): (usize, usize),
-) -> FrameTerms {
-    let placed = c.place(points, u);
-    let mut a = DMatrix::<f64>::zeros(m, m);
-    let mut cross = DMatrix::<f64>::zeros(m, n);
-    let mut ga = DVector::<f64>::zeros(m);
-    let mut point_terms = Vec::with_capacity(c.members.len());
-    for &(g, f) in &c.members {
-        let Some(seen) = c.paths[f][t] else { continue };
-        let (da, dp, res) = c.terms(slot, points, &placed, u, (g, f), seen);
-        add_turn_terms(&da, res, &mut a, &mut ga);
-        for &(i, w) in &da {
-            for &(s, b) in &dp {
-                let row = w.transpose() * b;
-                cross[(i, 2 * s)] += row[0];
-                cross[(i, 2 * s + 1)] += row[1];
-            }
-        }
-        point_terms.push(PointTerms { blocks: dp, residual: res });
-    }
-    price_tilts(c, u, &[], &mut a, &mut ga);
-    FrameTerms { t, a, cross, ga, point_terms }
-}
-
-/// One frame eliminated from the joint normal equations: its share of the Schur complement and
-/// of its right-hand side, its block's inverse, and that times its coupling.
-struct Eliminated {
-    schur: DMatrix<f64>,
-    rhs: DVector<f64>,
-    inv: DMatrix<f64>,
-    ic: DMatrix<f64>,
 }
