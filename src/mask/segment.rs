@@ -175,7 +175,9 @@ pub fn fit_segmentation(clip: &Clip) -> Result<Segmentation> {
     let dilated = crate::mask::dilate(&motion, width, height, reach);
     let moving_regions = moving_green_regions(&ever_green, &moving, width, height);
     let near_motion = dilated.iter().zip(&moving_regions).map(|(&m, &region)| m == PLANT || region).collect();
-    let trunk = find_trunk(&median_luminance, &moving, width, height, noise_sigma, lum.len());
+    let trunk = crate::profile::stage("trunk", || {
+        find_trunk(&median_luminance, &moving, width, height, noise_sigma, lum.len())
+    });
     Ok(Segmentation { width, height, green_threshold, noise_sigma, moving, median_luminance, near_motion, trunk })
 }
 

@@ -205,7 +205,7 @@ pub fn build_skeleton(
     let ellipses = terminal_ellipses(&nodes, &paths, frames);
     let depth = match o.depth {
         Depth::Plane => None,
-        Depth::Auto => Some(ellipse_depths(&nodes, &ellipses, &paths, frames)),
+        Depth::Auto => Some(crate::profile::stage("depth", || ellipse_depths(&nodes, &ellipses, &paths, frames))),
     };
     let base = Vector3::new(base_px[0], base_px[1], 0.0);
     let mut image = initial_positions(&nodes, &ellipses, depth.as_deref(), base, frames);
@@ -234,7 +234,9 @@ pub fn build_skeleton(
             let guess: Vec<Vector2<f64>> = image.iter().map(|p| to_scene(&p[0]).xy()).collect();
             let depth: Vec<f64> = image.iter().map(|p| p[0].z * units_per_pixel).collect();
             let depth = (o.depth == Depth::Auto).then_some(depth.as_slice());
-            let fitted = rig::fit_rig(&nodes, &seen, &rest, Vector2::zeros(), &guess, depth, o.plant_height);
+            let fitted = crate::profile::stage("rig", || {
+                rig::fit_rig(&nodes, &seen, &rest, Vector2::zeros(), &guess, depth, o.plant_height)
+            });
             let relief: Vec<f64> = fitted.relief.iter().map(|z| z / units_per_pixel).collect();
             let (animation, image) = rig::animate_fitted(&nodes, named, fitted, &o.plane_edits)?;
             let to_pixels = |p: &Vector3<f64>| {

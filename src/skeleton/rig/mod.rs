@@ -176,7 +176,7 @@ pub fn fit_rig(
         solve_turns(&carried, &points, &mut turns, true);
         solve_jointly(&carried, &mut points, &mut turns, &guess3);
         solve_turns(&carried, &points, &mut turns, true);
-        relief = factorised_relief(&carried, &points, &turns);
+        relief = crate::profile::stage("relief", || factorised_relief(&carried, &points, &turns));
         if relief.iter().any(|&z| z != 0.0) {
             for (f, z) in relief.iter().enumerate() {
                 carried.rest[f].z += z;
