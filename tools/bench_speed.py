@@ -54,11 +54,11 @@ def counted(args, cwd=None):
 def opencv_track(shot, out):
     """The OpenCV pipeline for windcap track's job on `shot`, in this process: written to `out`."""
     import cv2
+    from shared import lk_forward_backward
 
     files = sorted((shot / "frames").glob("*.png"))
     plate = np.stack([cv2.imread(str(p)).astype(np.float32) for p in sorted((shot / "background").glob("*.png"))])
     mean, sigma = plate.mean(0), plate.std(0) + 2.0
-    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
 
     def load(path):
         colour = cv2.imread(str(path))
@@ -73,9 +73,7 @@ def opencv_track(shot, out):
         nxt, mask = load(path)
         idx = np.where(alive)[0]
         c = cur[idx]
-        to, st, _ = cv2.calcOpticalFlowPyrLK(prev, nxt, c, None, winSize=(21, 21), maxLevel=3, criteria=crit)
-        back, st2, _ = cv2.calcOpticalFlowPyrLK(nxt, prev, to, None, winSize=(21, 21), maxLevel=3, criteria=crit)
-        ok = (st[:, 0] == 1) & (st2[:, 0] == 1) & (np.linalg.norm(back - c, axis=1) < 1.0)
+        to, ok = lk_forward_backward(prev, nxt, c)
         alive[idx[~ok]] = False
         cur[idx] = to
         prev = nxt

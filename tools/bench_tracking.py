@@ -29,6 +29,7 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import track_truth  # noqa: E402
+from shared import lk_forward_backward  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -46,7 +47,6 @@ def run_windcap(exe, shot, out, threads, features, candidates, min_distance, ref
 def run_opencv(shot, points, threads, frames_count):
     cv2.setNumThreads(threads)
     files = sorted((shot / "frames").glob("*.png"))[:frames_count]
-    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
     t0 = time.perf_counter()
     prev = cv2.cvtColor(cv2.imread(str(files[0])), cv2.COLOR_BGR2GRAY)
     n = len(points)
@@ -58,9 +58,7 @@ def run_opencv(shot, points, threads, frames_count):
         nxt_img = cv2.cvtColor(cv2.imread(str(files[t])), cv2.COLOR_BGR2GRAY)
         idx = np.where(alive)[0]
         c = cur[idx]
-        nxt, st, _ = cv2.calcOpticalFlowPyrLK(prev, nxt_img, c, None, winSize=(21, 21), maxLevel=3, criteria=crit)
-        back, st2, _ = cv2.calcOpticalFlowPyrLK(nxt_img, prev, nxt, None, winSize=(21, 21), maxLevel=3, criteria=crit)
-        ok = (st[:, 0] == 1) & (st2[:, 0] == 1) & (np.linalg.norm(back - c, axis=1) < 1.0)
+        nxt, ok = lk_forward_backward(prev, nxt_img, c)
         alive[idx[~ok]] = False
         cur[idx] = nxt
         pos[t, alive] = cur[alive]
