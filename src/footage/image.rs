@@ -81,15 +81,15 @@ pub fn read_image(path: &Path) -> Result<Frame> {
         | image::DynamicImage::ImageLumaA8(_)
         | image::DynamicImage::ImageRgb8(_)
         | image::DynamicImage::ImageRgba8(_) => {
-            (SampleDepth::U8, img.to_rgb8().into_raw().into_iter().map(|v| v as f32 / 255.0).collect())
+            (SampleDepth::U8, img.into_rgb8().into_raw().into_iter().map(|v| v as f32 / 255.0).collect())
         }
         image::DynamicImage::ImageLuma16(_)
         | image::DynamicImage::ImageLumaA16(_)
         | image::DynamicImage::ImageRgb16(_)
         | image::DynamicImage::ImageRgba16(_) => {
-            (SampleDepth::U16, img.to_rgb16().into_raw().into_iter().map(|v| v as f32 / 65535.0).collect())
+            (SampleDepth::U16, img.into_rgb16().into_raw().into_iter().map(|v| v as f32 / 65535.0).collect())
         }
-        _ => (SampleDepth::F32, img.to_rgb32f().into_raw()),
+        _ => (SampleDepth::F32, img.into_rgb32f().into_raw()),
     };
     Ok(Frame { index: 0, name, width, height, depth, rgb })
 }
