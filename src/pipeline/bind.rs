@@ -245,7 +245,8 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
             let path = own_skeleton_asset(&o.out);
             let mut own = levels[0].clone();
             own.levels_of_detail = levels[1..].to_vec();
-            crate::usd::skel::write_skeleton_asset(&path, &format!("{}Skeleton", o.name), &own)?;
+            let name = format!("{}Skeleton", o.name);
+            crate::profile::stage("skeleton asset", || crate::usd::skel::write_skeleton_asset(&path, &name, &own))?;
             (path, Matrix4::identity())
         }
     };
@@ -270,17 +271,19 @@ pub fn bind_loaded(skeleton: &Skeleton, model: &Model, o: &BindOptions) -> Resul
         out_dir: &out_dir,
         reach,
     };
-    write_bound_usda(&o.out, &usd)?;
+    crate::profile::stage("usda", || write_bound_usda(&o.out, &usd))?;
     if let Some(glb) = &o.gltf {
         let skin = GltfSkin { skeleton: &levels[0], weights: &weights[0] };
-        write_glb(glb, model, Some(&skin))?;
+        crate::profile::stage("glb", || write_glb(glb, model, Some(&skin)))?;
     }
     let bake_dir = o.bake_dir.clone().unwrap_or_else(|| out_dir.clone());
     let baked = crate::skin::bake::write_baked_frames(&levels[0], model, &weights[0], &o.bake_frames, &bake_dir)?;
     let picture = match &drives {
         Some(d) => {
             let path = beside(&o.out, "retarget.png");
-            crate::skin::pictures::write_retarget_picture(&path, &graph, model, &placed, &d[0])?;
+            crate::profile::stage("picture", || {
+                crate::skin::pictures::write_retarget_picture(&path, &graph, model, &placed, &d[0])
+            })?;
             Some(path)
         }
         None => None,
