@@ -173,7 +173,7 @@ pub fn stage<T>(stage: &'static str, work: impl FnOnce() -> T) -> T {
 /// Begins the stage `stage` of this thread's recorder, which ends when the span is dropped.
 pub fn begin(stage: &'static str) -> Span {
     let recorder = current();
-    let Some(record) = recorder.0 else { return Span(None) };
+    let Some(record) = recorder.0 else { return Span(None, std::marker::PhantomData) };
     let slot = open_peak();
     OPEN.with(|o| {
         let mut open = o.borrow_mut();
@@ -182,12 +182,12 @@ pub fn begin(stage: &'static str) -> Span {
         }
         open.push(Open { record, stage, wall: Instant::now(), cpu: net_cpu_s() });
     });
-    Span(Some(slot))
+    Span(Some(slot), std::marker::PhantomData)
 }
 
-/// A stage running on this thread, until it is dropped.
+/// A stage running on this thread, until it is dropped (on the same thread: it is not `Send`).
 #[must_use = "the stage ends when its span is dropped"]
-pub struct Span(Option<u64>);
+pub struct Span(Option<u64>, std::marker::PhantomData<*const ()>);
 
 impl Drop for Span {
     fn drop(&mut self) {
