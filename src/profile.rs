@@ -177,10 +177,12 @@ pub fn begin(stage: &'static str) -> Span {
     let slot = open_peak();
     OPEN.with(|o| {
         let mut open = o.borrow_mut();
+        // The outer stage pauses where this one starts: one reading of the clocks for both.
+        let (wall, cpu) = (Instant::now(), net_cpu_s());
         if let Some(outer) = open.last_mut() {
-            close_span(outer, None);
+            close_span(outer, None, (wall, cpu));
         }
-        open.push(Open { record, stage, wall: Instant::now(), cpu: net_cpu_s() });
+        open.push(Open { record, stage, wall, cpu });
     });
     Span(Some(slot), std::marker::PhantomData)
 }
@@ -195,25 +197,26 @@ impl Drop for Span {
         let peak = close_peak(slot);
         OPEN.with(|o| {
             let mut open = o.borrow_mut();
+            // The outer stage resumes where this one ends.
+            let now = (Instant::now(), net_cpu_s());
             if let Some(mut this) = open.pop() {
-                close_span(&mut this, Some(peak));
+                close_span(&mut this, Some(peak), now);
             }
             if let Some(outer) = open.last_mut() {
-                outer.wall = Instant::now();
-                outer.cpu = net_cpu_s();
+                (outer.wall, outer.cpu) = now;
             }
         });
     }
 }
 
-/// Adds `span`'s time since its (re)start to the record, and restarts it.
-fn close_span(span: &mut Open, peak: Option<f64>) {
+/// Adds `span`'s time from its (re)start to `now` (a wall instant and [`net_cpu_s`]) to the
+/// record, and restarts it there.
+fn close_span(span: &mut Open, peak: Option<f64>, (wall, cpu): (Instant, f64)) {
     // Unclamped: work alongside that began before the span and ended in it takes out a little
     // more than the span's share, which the next span of the stage gives back.
-    let (wall_s, cpu_s) = (span.wall.elapsed().as_secs_f64(), net_cpu_s() - span.cpu);
+    let (wall_s, cpu_s) = (wall.duration_since(span.wall).as_secs_f64(), cpu - span.cpu);
     lock(&span.record).add(span.stage, wall_s, cpu_s, peak, false);
-    span.wall = Instant::now();
-    span.cpu = net_cpu_s();
+    (span.wall, span.cpu) = (wall, cpu);
 }
 
 /// The process's CPU seconds less those spent alongside.
