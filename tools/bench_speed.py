@@ -99,8 +99,9 @@ def make_inputs(exe, work):
     return {name: path for name, (path, _, _) in clips.items()}, tracks
 
 
-def job_commands(job, clips, tracks, scratch):
-    """For `job`: windcap's arguments (after the program) and the reference's command line."""
+def job_commands(job, exe, clips, tracks, scratch):
+    """For `job`: windcap's arguments (after the program) and the reference's command line (the
+    cluster job's is the build under test, `exe`, cutting by the rigid distance)."""
     if job == "track":
         shot = clips["extract"]
         windcap = ["track", shot / "frames", "--background", shot / "background", "--out", scratch / "t"]
@@ -113,15 +114,14 @@ def job_commands(job, clips, tracks, scratch):
                      "-f", "null", "-"]
         return windcap, reference, "ffmpeg decoding"
     windcap = ["cluster", tracks, "--distance", "subspace", "--out", scratch / "subspace"]
-    return windcap, None, "rigid"
+    reference = [exe, "cluster", tracks, "--distance", "rigid", "--out", scratch / "rigid"]
+    return windcap, reference, "rigid"
 
 
 def run_job(job, builds, clips, tracks, repeat, scratch):
     """Alternates the builds and the reference `repeat` times; the medians, and the last run's
     --json of each build."""
-    args, reference, ref_name = job_commands(job, clips, tracks, scratch)
-    if reference is None:  # the cluster job's reference is windcap's own rigid cut
-        reference = [builds[0][1], "cluster", tracks, "--distance", "rigid", "--out", scratch / "rigid"]
+    args, reference, ref_name = job_commands(job, builds[0][1], clips, tracks, scratch)
     walls = {name: [] for name, _ in builds}
     cpus = {name: [] for name, _ in builds}
     ref_wall, ref_cpu, last = [], [], {}
