@@ -12,6 +12,7 @@
 pub mod cycle;
 pub mod retime;
 pub mod scatter;
+pub mod wind;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 

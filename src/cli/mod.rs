@@ -11,11 +11,12 @@ pub mod values;
 
 use crate::author::cycle::LoopOptions;
 use crate::author::retime::RetimeOptions;
+use crate::author::wind::WindOptions;
 use crate::cluster::hierarchy::ClusterOptions;
 use crate::error::{Error, Result};
 use crate::footage::{Clip, OpenOptions};
 use crate::mask::MaskOptions;
-use crate::pipeline::authoring::{SkeletonInOut, make_loop_asset, retime_asset, scatter_plant};
+use crate::pipeline::authoring::{SkeletonInOut, make_loop_asset, retime_asset, scatter_plant, wind_asset};
 use crate::pipeline::bind::{bind, synth_mesh};
 use crate::pipeline::extract::ExtractOptions;
 use crate::pipeline::outcome::Summary;
@@ -159,6 +160,18 @@ fn execute(command: Command, json: bool) -> Result<Done> {
             let io = SkeletonInOut { skeleton: a.skeleton, out: a.out, name: a.name };
             let o = RetimeOptions { strength: a.strength, mirror: a.mirror, speed: a.speed };
             done(&retime_asset(&io, &o)?)
+        }
+        Command::Wind(a) => {
+            let io = SkeletonInOut { skeleton: a.skeleton, out: a.out, name: a.name };
+            let o = WindOptions {
+                seconds: a.seconds,
+                strength: a.strength,
+                direction_deg: a.direction,
+                gustiness: a.gustiness,
+                seed: a.seed,
+                looped: a.looped,
+            };
+            done(&wind_asset(&io, a.model.as_deref(), &o)?)
         }
         Command::Scatter(a) => done(&scatter_plant(&a.plant, &scatter_options(&a), &a.out, &a.name)?),
         Command::Demo(a) => {

@@ -52,6 +52,7 @@ pub(super) fn synth_options(a: &SynthArgs) -> crate::synth::SynthOptions {
         terminals: a.terminals,
         leaves_per_terminal: a.leaves,
         wind: a.wind,
+        wind_direction_deg: a.wind_direction,
         toward_camera: a.toward_camera,
         noise_sigma: a.noise,
         filming: crate::synth::Filming::chosen(a.as_filmed, a.shake, a.flicker, a.scenery),

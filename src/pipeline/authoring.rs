@@ -9,6 +9,7 @@ use serde_json::json;
 use crate::author::cycle::{LoopOptions, LoopReport, make_loop};
 use crate::author::retime::{RetimeOptions, retime};
 use crate::author::scatter::{Patch, PlantSource, ScatterOptions, scatter};
+use crate::author::wind::{WindModel, WindOptions, fit, read_model, synthesize};
 use crate::error::{Error, Result};
 use crate::output::relative_path;
 use crate::pipeline::outcome::{Outcome, Summary, outcome, with_json};
@@ -165,6 +166,119 @@ pub fn retime_asset(io: &SkeletonInOut, o: &RetimeOptions) -> Result<RetimeSumma
         is_loop: skeleton.cycle.is_some(),
         out: io.out.clone(),
     })
+}
+
+/// What `windcap wind` did.
+pub struct WindSummary {
+    pub model: WindModel,
+    /// Where the model is: written beside the output, or read.
+    pub model_path: PathBuf,
+    pub fitted: bool,
+    pub options: WindOptions,
+    pub frames: usize,
+    /// The largest step a joint makes between frames, and across a loop's seam.
+    pub steps: (f64, f64),
+    pub out: PathBuf,
+}
+
+impl WindSummary {
+    /// The frequency each of the model's tip joints sways at most: the lowest and the highest.
+    fn tip_modes(&self) -> (f64, f64) {
+        let level = &self.model.levels[0];
+        let tips =
+            level.joints.iter().filter(|j| !level.joints.iter().any(|k| k.joint.starts_with(&format!("{}/", j.joint))));
+        let (lo, hi) = tips.fold((f64::INFINITY, 0.0f64), |(lo, hi), j| (lo.min(j.peak_hz), hi.max(j.peak_hz)));
+        (if lo.is_finite() { lo } else { 0.0 }, hi)
+    }
+}
+
+impl fmt::Display for WindSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (m, o, g) = (&self.model, &self.options, &self.model.gusts);
+        let (lo, hi) = self.tip_modes();
+        write!(
+            f,
+            "wind: {} {} joints on {} frames ({:.1} s): the fit explains {:.0}% of the sway a frame ahead, the tips sway most at {lo:.2}-{hi:.2} Hz, {} gust{} ({:.2} a second, peaks {:.2} times the wind between them) -> {}; {:.1} s of new wind ({} frames), strength {}, direction {} deg, gustiness {}, seed {}{} -> {}",
+            if self.fitted { "fitted" } else { "read" },
+            m.levels[0].joints.len(),
+            m.frames,
+            m.frames as f64 / m.fps,
+            100.0 * m.explained,
+            g.count,
+            if g.count == 1 { "" } else { "s" },
+            g.rate_hz,
+            1.0 + g.peak / g.base.max(1e-12),
+            self.model_path.display(),
+            o.seconds,
+            self.frames,
+            o.strength,
+            o.direction_deg,
+            o.gustiness,
+            o.seed,
+            if o.looped {
+                format!(", a loop (seam {:.5} m, largest step {:.5} m)", self.steps.1, self.steps.0)
+            } else {
+                String::new()
+            },
+            self.out.display()
+        )
+    }
+}
+
+impl Summary for WindSummary {
+    fn outcome(&self) -> Outcome {
+        let (m, o, g) = (&self.model, &self.options, &self.model.gusts);
+        let (lo, hi) = self.tip_modes();
+        let counts = json!({
+            "fitted": self.fitted,
+            "joints": m.levels[0].joints.len(),
+            "capture_frames": m.frames,
+            "explained": m.explained,
+            "gusts": g.count,
+            "gust_rate_hz": g.rate_hz,
+            "tip_peak_hz": [lo, hi],
+            "frames": self.frames,
+            "seconds": o.seconds,
+            "strength": o.strength,
+            "direction_deg": o.direction_deg,
+            "gustiness": o.gustiness,
+            "seed": o.seed,
+            "loop": o.looped,
+            "largest_step": self.steps.0,
+            "seam_step": self.steps.1,
+        });
+        let mut outputs = with_json(&self.out);
+        if self.fitted {
+            outputs.push(self.model_path.clone());
+        }
+        outcome("wind", outputs, counts)
+    }
+}
+
+/// The wind model written beside `out`: `gale.usda` gives `gale_wind.json`.
+pub fn wind_model_path(out: &std::path::Path) -> PathBuf {
+    let stem = out.file_stem().map_or_else(|| "wind".into(), |s| s.to_string_lossy().into_owned());
+    out.with_file_name(format!("{stem}_wind.json"))
+}
+
+/// New wind for the skeleton asset `io.skeleton` by `o`, from `model` (a `wind.json`) or a
+/// model fitted on the asset's own animation (written beside the output), written as `io.out`.
+pub fn wind_asset(io: &SkeletonInOut, model: Option<&std::path::Path>, o: &WindOptions) -> Result<WindSummary> {
+    usda_output(&io.out, "out", "a skeleton asset")?;
+    let mut skeleton = read_skeleton_asset(&io.skeleton)?;
+    let (model, model_path, fitted) = match model {
+        Some(path) => (read_model(path)?, path.to_path_buf(), false),
+        None => (fit(&skeleton).map_err(|e| e.context(io.skeleton.display()))?, wind_model_path(&io.out), true),
+    };
+    let steps = synthesize(&mut skeleton, &model, o).map_err(|e| match model_path.is_file() && !fitted {
+        true if e.kind() == crate::error::ErrorKind::Invalid => e.context(model_path.display()),
+        _ => e,
+    })?;
+    if fitted {
+        crate::output::write_json(&model_path, &model)?;
+    }
+    write_skeleton_asset(&io.out, &io.name, &skeleton)?;
+    Ok(WindSummary { model, model_path, fitted, options: *o, frames: skeleton.frames(), steps, out: io.out.clone() })
 }
 
 /// What `windcap scatter` did.

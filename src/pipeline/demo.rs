@@ -1,6 +1,7 @@
 //! `windcap demo`: every stage on a synthetic clip, end to end, into one folder: the shrub
 //! synthesised, masked, tracked, clustered, made a skeleton, a different shrub bound to it and
-//! rendered, the motion looped and bound again, and a patch of 16 plants rendered from above.
+//! rendered, the motion looped and bound again, new wind played through the plant's fitted
+//! response, and a patch of 16 plants rendered from above.
 
 use std::path::{Path, PathBuf};
 
@@ -43,20 +44,20 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary>
     let out = &o.out;
     let synth_dir = out.join("synth");
     let options = SynthOptions { seed: o.seed, frames: o.frames, ..SynthOptions::default() };
-    say(format!("demo 1/10: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display()));
+    say(format!("demo 1/11: synthesising a wind-blown shrub ({} frames) into {}", options.frames, synth_dir.display()));
     write_synth(&options, &synth_dir)?;
-    say("demo 2/10: masking the plant against its background".into());
+    say("demo 2/11: masking the plant against its background".into());
     let clip = Clip::open(&synth_dir.join("frames"), &OpenOptions::default())?;
     let background = Background::Clip(Clip::open(&synth_dir.join("background"), &OpenOptions::default())?);
     say(mask(&clip, &background, &MaskOptions::default(), out)?.to_string());
-    say("demo 3/10: tracking features over the clip".into());
+    say("demo 3/11: tracking features over the clip".into());
     let tracked = track(&clip, &background, &TrackOptions::default(), out, Some(&out.join("tracks")))?;
     say(tracked.to_string());
-    say("demo 4/10: clustering the features into branches".into());
+    say("demo 4/11: clustering the features into branches".into());
     let lods = ClusterOptions { lod: vec![3, 6], ..ClusterOptions::default() };
     let clustered = cluster(&tracked.tracks, &lods, out, Some(&clip))?;
     say(clustered.to_string());
-    say("demo 5/10: building the skeleton and writing it as UsdSkel".into());
+    say("demo 5/11: building the skeleton and writing it as UsdSkel".into());
     let stage = SkeletonStageOptions {
         build: SkeletonOptions::default(),
         max_joints: None,
@@ -64,10 +65,10 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary>
         name: "Plant".into(),
     };
     say(skeleton(&tracked.tracks, &clustered.hierarchy, &stage, out, Some(&clip))?.to_string());
-    say("demo 6/10: making a target shrub mesh, different from the filmed one".into());
+    say("demo 6/11: making a target shrub mesh, different from the filmed one".into());
     let target = out.join("target");
     say(synth_mesh(&crate::synth::target::TargetOptions::default(), &target, false)?.to_string());
-    say("demo 7/10: binding it to the skeleton: plant_anim.usda and plant_anim.glb".into());
+    say("demo 7/11: binding it to the skeleton: plant_anim.usda and plant_anim.glb".into());
     let bind = BindOptions {
         gltf: Some(out.join("plant_anim.glb")),
         ..BindOptions::new(out.join("skeleton.usda"), target.join("shrub.glb"), out.join("plant_anim.usda"))
@@ -75,12 +76,12 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary>
     let model = crate::mesh::read_mesh(&bind.mesh)?;
     let extracted = crate::usd::skel_read::read_skeleton_asset(&bind.skeleton)?;
     say(bind_loaded(&extracted, &model, &bind)?.to_string());
-    say("demo 8/10: rendering every tenth frame through POV-Ray: a contact sheet".into());
-    let rendered = demo_render(&bind.out, CameraMove::Fixed, &out.join("renders"), "8/10", say)?;
+    say("demo 8/11: rendering every tenth frame through POV-Ray: a contact sheet".into());
+    let rendered = demo_render(&bind.out, CameraMove::Fixed, &out.join("renders"), "8/11", say)?;
     // 120 frames blended over 12 on the default 150-frame clip; what fits of a shorter one.
     let blend = (o.frames / 12).clamp(1, 12);
     let length = 120.min(o.frames.saturating_sub(blend + 2)).max(2);
-    say(format!("demo 9/10: a seamless {length}-frame loop of the motion, the mesh bound to it: plant_loop.usda"));
+    say(format!("demo 9/11: a seamless {length}-frame loop of the motion, the mesh bound to it: plant_loop.usda"));
     let io =
         SkeletonInOut { skeleton: out.join("skeleton.usda"), out: out.join("loop.usda"), name: "PlantLoop".into() };
     let tolerance = if length < 120 { 0 } else { length / 10 };
@@ -94,7 +95,8 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary>
     };
     let looped = crate::usd::skel_read::read_skeleton_asset(&loop_bind.skeleton)?;
     say(bind_loaded(&looped, &model, &loop_bind)?.to_string());
-    say("demo 10/10: a patch of 16 plants, each with its own place, timing and sway: patch.usda".into());
+    demo_wind(out, o.frames as f64 / options.fps, say)?;
+    say("demo 11/11: a patch of 16 plants, each with its own place, timing and sway: patch.usda".into());
     let area = [4.0, 4.0];
     let scatter = ScatterOptions {
         count: 16,
@@ -106,9 +108,27 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary>
     let patch = out.join("patch.usda");
     say(scatter_plant(&loop_bind.out, &scatter, &patch, crate::pipeline::authoring::PATCH_NAME)?.to_string());
     if rendered {
-        demo_render(&patch, CameraMove::Overview, &out.join("renders_patch"), "10/10", say)?;
+        demo_render(&patch, CameraMove::Overview, &out.join("renders_patch"), "11/11", say)?;
     }
     Ok(DemoSummary { out: out.clone() })
+}
+
+/// The demo's tenth step: 30 s of new wind from the plant's response fitted on the clip
+/// (`wind.usda`, `wind_wind.json`), where the clip of `seconds` is long enough to fit.
+fn demo_wind(out: &Path, seconds: f64, say: &mut dyn FnMut(String)) -> Result<()> {
+    use crate::author::wind::{MIN_SECONDS, WindOptions};
+    if seconds < MIN_SECONDS {
+        say(format!(
+            "demo 10/11: new wind skipped: the clip's {seconds:.1} s are too short to fit (at least {MIN_SECONDS} s)"
+        ));
+        return Ok(());
+    }
+    say("demo 10/11: 30 s of new wind from the plant's response to the clip's: wind.usda".into());
+    let io =
+        SkeletonInOut { skeleton: out.join("skeleton.usda"), out: out.join("wind.usda"), name: "PlantWind".into() };
+    let o = WindOptions { seconds: 30.0, ..WindOptions::default() };
+    say(crate::pipeline::authoring::wind_asset(&io, None, &o)?.to_string());
+    Ok(())
 }
 
 /// What `windcap demo` did: every output is in `out`.
@@ -124,8 +144,15 @@ impl std::fmt::Display for DemoSummary {
 
 impl Summary for DemoSummary {
     fn outcome(&self) -> Outcome {
-        let names =
-            ["skeleton.usda", "plant_anim.usda", "plant_anim.glb", "loop.usda", "plant_loop.usda", "patch.usda"];
+        let names = [
+            "skeleton.usda",
+            "plant_anim.usda",
+            "plant_anim.glb",
+            "loop.usda",
+            "wind.usda",
+            "plant_loop.usda",
+            "patch.usda",
+        ];
         outcome("demo", files_in(&self.out, &names), serde_json::json!({}))
     }
 }

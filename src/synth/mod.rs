@@ -48,6 +48,8 @@ pub struct SynthOptions {
     pub leaves_per_terminal: usize,
     /// The wind's strength, a multiple of the default breeze and gusts.
     pub wind: f64,
+    /// Where the wind blows, degrees about +Y from +X (to the right on screen).
+    pub wind_direction_deg: f64,
     /// The chance that a split leans one child towards the camera and one away (the others
     /// spread their children at random around the parent).
     pub toward_camera: f64,
@@ -71,6 +73,7 @@ impl Default for SynthOptions {
             terminals: 8,
             leaves_per_terminal: 36,
             wind: 1.0,
+            wind_direction_deg: 0.0,
             toward_camera: 0.5,
             noise_sigma: 0.01,
             filming: Filming::default(),
@@ -139,7 +142,8 @@ impl Shot {
             },
             &mut rng,
         );
-        let wind = Wind::generate(options.frames, options.fps, options.wind, &mut rng);
+        let mut wind = Wind::generate(options.frames, options.fps, options.wind, &mut rng);
+        wind.direction_deg = options.wind_direction_deg;
         let poses = simulate(&plant, &wind, options.frames, options.fps, &mut rng);
         let camera = frame_camera(&plant, &poses, options.width, options.height);
         let centre = ((options.width as f64 - 1.0) / 2.0, (options.height as f64 - 1.0) / 2.0);
@@ -302,6 +306,9 @@ fn check(o: &SynthOptions) -> Result<()> {
     }
     if !(o.wind.is_finite() && (0.0..=4.0).contains(&o.wind)) {
         return bad("wind", format!("{} is outside 0 to 4 times the default wind", o.wind));
+    }
+    if !o.wind_direction_deg.is_finite() {
+        return bad("wind_direction_deg", format!("{} is not an angle", o.wind_direction_deg));
     }
     if !(o.toward_camera.is_finite() && (0.0..=1.0).contains(&o.toward_camera)) {
         return bad("toward_camera", format!("{} is not a chance between 0 and 1", o.toward_camera));

@@ -20,6 +20,8 @@ pub struct Wind {
     breeze_phase: [f64; 2],
     /// What every strength is multiplied by (1 for the default breeze and gusts).
     scale: f64,
+    /// Where the wind blows, degrees about +Y from +X (0: to the right on screen).
+    pub direction_deg: f64,
     calm: (f64, f64),
     gusts: Vec<(f64, f64)>,
 }
@@ -50,6 +52,7 @@ impl Wind {
             gust_frames: Vec::new(),
             breeze_phase,
             scale,
+            direction_deg: 0.0,
             calm,
             gusts,
         };
@@ -81,9 +84,14 @@ impl Wind {
     }
 
     /// The wind's direction at time `t`: mostly along +X (to the right on screen), swinging a
-    /// little towards and away from the camera.
+    /// little towards and away from the camera; all of it turned about +Y by `direction_deg`.
     pub fn direction(&self, t: f64) -> Vector3<f64> {
-        Vector3::new(1.0, 0.0, 0.35 * (std::f64::consts::TAU * t / 4.3 + self.breeze_phase[1]).sin()).normalize()
+        let d =
+            Vector3::new(1.0, 0.0, 0.35 * (std::f64::consts::TAU * t / 4.3 + self.breeze_phase[1]).sin()).normalize();
+        if self.direction_deg == 0.0 {
+            return d;
+        }
+        UnitQuaternion::from_axis_angle(&Vector3::y_axis(), self.direction_deg.to_radians()) * d
     }
 }
 

@@ -71,6 +71,9 @@ def test_every_subcommand_reports_its_run_as_json(check, small_shot, default_ext
                                                 "foot", "motion_p95", "branches_moving"}
     check("loop", default_extract / "skeleton.usda", "--length", 40, "--out", t / "l" / "loop.usda")
     check("retime", t / "l" / "loop.usda", "--strength", 1.5, "--out", t / "l" / "gusty.usda")
+    wind = check("wind", default_extract / "skeleton.usda", "--seconds", 8, "--out", t / "w" / "gale.usda")
+    assert sorted(wind["outputs"]) == sorted(str(t / "w" / n) for n in ["gale.usda", "gale.json", "gale_wind.json"])
+    assert wind["counts"]["frames"] == 200 and wind["counts"]["fitted"] is True
     check("bind", "--skeleton", t / "l" / "loop.usda", "--mesh", t / "mesh" / "shrub.glb",
           "--out", t / "l" / "plant_loop.usda")
     scatter = check("scatter", t / "l" / "plant_loop.usda", "--count", 4, "--area", "2x2",
@@ -90,7 +93,7 @@ def test_every_subcommand_reports_its_run_as_json(check, small_shot, default_ext
     batch = check("batch", manifest, "--out", t / "batch")
     assert batch["counts"] == {"clips": 1, "failed": 0}
     assert check.seen == {"synth", "mask", "track", "cluster", "skeleton", "extract", "synth-mesh", "bind", "loop",
-                          "retime", "scatter", "render", "demo", "batch"}
+                          "retime", "wind", "scatter", "render", "demo", "batch"}
 
 
 def test_errors_are_json_objects_with_their_exit_code(check, tmp_path):

@@ -8,6 +8,7 @@ use clap::Args;
 use crate::author::cycle::LoopOptions;
 use crate::author::retime::RetimeOptions;
 use crate::author::scatter::ScatterOptions;
+use crate::author::wind::WindOptions;
 use crate::pipeline::authoring::{DEFAULT_NAME, PATCH_NAME};
 use crate::render::frames::RenderOptions;
 use crate::render::{mitsuba, povray};
@@ -250,6 +251,38 @@ pub struct RetimeArgs {
     #[arg(long, default_value_t = RetimeOptions::default().speed)]
     pub speed: f64,
     /// The retimed skeleton asset, .usda (a .json of the same name is written beside it).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The asset's root prim name (made a valid USD identifier).
+    #[arg(long, default_value = DEFAULT_NAME)]
+    pub name: String,
+}
+
+#[derive(Debug, Args)]
+pub struct WindArgs {
+    /// The skeleton asset (.usda from extract, skeleton, bind's plant skeleton, loop or retime).
+    pub skeleton: PathBuf,
+    /// A response model (wind.json) to use instead of fitting one on the asset's animation.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// How long the new motion is, seconds.
+    #[arg(long, default_value_t = WindOptions::default().seconds)]
+    pub seconds: f64,
+    /// The mean wind relative to the capture's: the sway and the lean scale with it.
+    #[arg(long, default_value_t = WindOptions::default().strength)]
+    pub strength: f64,
+    /// Where the wind blows, degrees about +Y from the capture's wind.
+    #[arg(long, allow_hyphen_values = true, default_value_t = WindOptions::default().direction_deg)]
+    pub direction: f64,
+    /// The wind's spread about its mean (gusts and lulls) relative to the capture's: 0 is steady.
+    #[arg(long, default_value_t = WindOptions::default().gustiness)]
+    pub gustiness: f64,
+    #[arg(long, default_value_t = WindOptions::default().seed)]
+    pub seed: u64,
+    /// Make the motion a seamless loop: the last frame leads into the first.
+    #[arg(long = "loop", id = "looped")]
+    pub looped: bool,
+    /// The new skeleton asset, .usda (its .json beside it; the fitted model as NAME_wind.json).
     #[arg(long)]
     pub out: PathBuf,
     /// The asset's root prim name (made a valid USD identifier).

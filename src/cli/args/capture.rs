@@ -45,6 +45,9 @@ pub struct SynthArgs {
     /// The wind's strength, a multiple of the default breeze and gusts (0 to 4).
     #[arg(long, default_value_t = SynthOptions::default().wind)]
     pub wind: f64,
+    /// Where the wind blows, degrees about +Y from +X (0: to the right on screen, 180: to the left).
+    #[arg(long, id = "wind_direction_deg", allow_hyphen_values = true, default_value_t = SynthOptions::default().wind_direction_deg)]
+    pub wind_direction: f64,
     /// The chance that a split leans one child towards the camera and one away (0 to 1).
     #[arg(long, default_value_t = SynthOptions::default().toward_camera)]
     pub toward_camera: f64,

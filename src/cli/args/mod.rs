@@ -45,6 +45,7 @@ impl Command {
             Command::Render(a) => Some(&a.asset),
             Command::Loop(a) => Some(&a.skeleton),
             Command::Retime(a) => Some(&a.skeleton),
+            Command::Wind(a) => Some(&a.skeleton),
             Command::Scatter(a) => Some(&a.plant),
             Command::Batch(a) => Some(&a.manifest),
             Command::Synth(_) | Command::SynthMesh(_) | Command::Demo(_) => None,
@@ -64,6 +65,7 @@ impl Command {
             Command::Render(_) => "render",
             Command::Loop(_) => "loop",
             Command::Retime(_) => "retime",
+            Command::Wind(_) => "wind",
             Command::Scatter(_) => "scatter",
             Command::Extract(_) => "extract",
             Command::Demo(_) => "demo",
@@ -94,6 +96,9 @@ pub enum Command {
     Loop(LoopArgs),
     /// Scale, mirror or retime a skeleton's animation.
     Retime(RetimeArgs),
+    /// New wind for a skeleton: its response fitted on its capture, driven by wind of any length,
+    /// strength, direction and gustiness.
+    Wind(WindArgs),
     /// Plant many instances of a bound plant on the ground, each with its own timing and sway.
     Scatter(ScatterArgs),
     /// Footage to a USD asset in one go: mask, track, cluster and skeleton.
