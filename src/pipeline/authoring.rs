@@ -179,6 +179,8 @@ pub struct WindSummary {
     /// The largest step a joint makes between frames, and across a loop's seam.
     pub steps: (f64, f64),
     pub out: PathBuf,
+    /// The capture's and the new wind's spectra, with the modes.
+    pub picture: PathBuf,
 }
 
 impl WindSummary {
@@ -198,7 +200,7 @@ impl fmt::Display for WindSummary {
         let (lo, hi) = self.tip_modes();
         write!(
             f,
-            "wind: {} {} joints on {} frames ({:.1} s): the fit explains {:.0}% of the sway a frame ahead, the tips sway most at {lo:.2}-{hi:.2} Hz, {} gust{} ({:.2} a second, peaks {:.2} times the wind between them) -> {}; {:.1} s of new wind ({} frames), strength {}, direction {} deg, gustiness {}, seed {}{} -> {}",
+            "wind: {} {} joints on {} frames ({:.1} s): the fit explains {:.0}% of the sway a frame ahead, the tips sway most at {lo:.2}-{hi:.2} Hz, {} gust{} ({:.2} a second, peaks {:.2} times the wind between them) -> {}; {:.1} s of new wind ({} frames), strength {}, direction {} deg, gustiness {}, seed {}{} -> {} (spectra: {})",
             if self.fitted { "fitted" } else { "read" },
             m.levels[0].joints.len(),
             m.frames,
@@ -220,7 +222,8 @@ impl fmt::Display for WindSummary {
             } else {
                 String::new()
             },
-            self.out.display()
+            self.out.display(),
+            self.picture.display()
         )
     }
 }
@@ -251,34 +254,67 @@ impl Summary for WindSummary {
         if self.fitted {
             outputs.push(self.model_path.clone());
         }
+        outputs.push(self.picture.clone());
         outcome("wind", outputs, counts)
     }
 }
 
 /// The wind model written beside `out`: `gale.usda` gives `gale_wind.json`.
 pub fn wind_model_path(out: &std::path::Path) -> PathBuf {
+    beside(out, "_wind.json")
+}
+
+/// The spectra's picture written beside `out`: `gale.usda` gives `gale_wind.png`.
+pub fn wind_picture_path(out: &std::path::Path) -> PathBuf {
+    beside(out, "_wind.png")
+}
+
+/// `out`'s file stem with `suffix`, in its folder.
+fn beside(out: &std::path::Path, suffix: &str) -> PathBuf {
     let stem = out.file_stem().map_or_else(|| "wind".into(), |s| s.to_string_lossy().into_owned());
-    out.with_file_name(format!("{stem}_wind.json"))
+    out.with_file_name(format!("{stem}{suffix}"))
 }
 
 /// New wind for the skeleton asset `io.skeleton` by `o`, from `model` (a `wind.json`) or a
 /// model fitted on the asset's own animation (written beside the output), written as `io.out`.
 pub fn wind_asset(io: &SkeletonInOut, model: Option<&std::path::Path>, o: &WindOptions) -> Result<WindSummary> {
+    use crate::profile::stage;
     usda_output(&io.out, "out", "a skeleton asset")?;
-    let mut skeleton = read_skeleton_asset(&io.skeleton)?;
+    let mut skeleton = stage("read", || read_skeleton_asset(&io.skeleton))?;
     let (model, model_path, fitted) = match model {
         Some(path) => (read_model(path)?, path.to_path_buf(), false),
-        None => (fit(&skeleton).map_err(|e| e.context(io.skeleton.display()))?, wind_model_path(&io.out), true),
+        None => {
+            let fitted = stage("fit", || fit(&skeleton)).map_err(|e| e.context(io.skeleton.display()))?;
+            (fitted, wind_model_path(&io.out), true)
+        }
     };
-    let steps = synthesize(&mut skeleton, &model, o).map_err(|e| match model_path.is_file() && !fitted {
-        true if e.kind() == crate::error::ErrorKind::Invalid => e.context(model_path.display()),
-        _ => e,
+    let capture = skeleton.level_alone();
+    let steps = stage("synthesize", || synthesize(&mut skeleton, &model, o)).map_err(|e| {
+        match model_path.is_file() && !fitted {
+            true if e.kind() == crate::error::ErrorKind::Invalid => e.context(model_path.display()),
+            _ => e,
+        }
     })?;
-    if fitted {
-        crate::output::write_json(&model_path, &model)?;
-    }
-    write_skeleton_asset(&io.out, &io.name, &skeleton)?;
-    Ok(WindSummary { model, model_path, fitted, options: *o, frames: skeleton.frames(), steps, out: io.out.clone() })
+    let picture = wind_picture_path(&io.out);
+    stage("write", || -> Result<()> {
+        if fitted {
+            crate::output::write_json(&model_path, &model)?;
+        }
+        stage("picture", || {
+            crate::author::wind::picture::write_wind_png(&picture, &capture, &skeleton.level_alone(), &model)
+        })?;
+        stage("skeleton asset", || write_skeleton_asset(&io.out, &io.name, &skeleton))
+    })?;
+    Ok(WindSummary {
+        model,
+        model_path,
+        fitted,
+        options: *o,
+        frames: skeleton.frames(),
+        steps,
+        out: io.out.clone(),
+        picture,
+    })
 }
 
 /// What `windcap scatter` did.

@@ -95,7 +95,7 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary>
     };
     let looped = crate::usd::skel_read::read_skeleton_asset(&loop_bind.skeleton)?;
     say(bind_loaded(&looped, &model, &loop_bind)?.to_string());
-    demo_wind(out, o.frames as f64 / options.fps, say)?;
+    let wind = demo_wind(out, o.frames as f64 / options.fps, say)?;
     say("demo 11/11: a patch of 16 plants, each with its own place, timing and sway: patch.usda".into());
     let area = [4.0, 4.0];
     let scatter = ScatterOptions {
@@ -110,30 +110,33 @@ pub fn demo(o: &DemoOptions, say: &mut dyn FnMut(String)) -> Result<DemoSummary>
     if rendered {
         demo_render(&patch, CameraMove::Overview, &out.join("renders_patch"), "11/11", say)?;
     }
-    Ok(DemoSummary { out: out.clone() })
+    Ok(DemoSummary { out: out.clone(), wind })
 }
 
 /// The demo's tenth step: 30 s of new wind from the plant's response fitted on the clip
-/// (`wind.usda`, `wind_wind.json`), where the clip of `seconds` is long enough to fit.
-fn demo_wind(out: &Path, seconds: f64, say: &mut dyn FnMut(String)) -> Result<()> {
+/// (`wind.usda`, `wind_wind.json`), where the clip of `seconds` is long enough to fit; whether
+/// it was.
+fn demo_wind(out: &Path, seconds: f64, say: &mut dyn FnMut(String)) -> Result<bool> {
     use crate::author::wind::{MIN_SECONDS, WindOptions};
     if seconds < MIN_SECONDS {
         say(format!(
             "demo 10/11: new wind skipped: the clip's {seconds:.1} s are too short to fit (at least {MIN_SECONDS} s)"
         ));
-        return Ok(());
+        return Ok(false);
     }
     say("demo 10/11: 30 s of new wind from the plant's response to the clip's: wind.usda".into());
     let io =
         SkeletonInOut { skeleton: out.join("skeleton.usda"), out: out.join("wind.usda"), name: "PlantWind".into() };
     let o = WindOptions { seconds: 30.0, ..WindOptions::default() };
     say(crate::pipeline::authoring::wind_asset(&io, None, &o)?.to_string());
-    Ok(())
+    Ok(true)
 }
 
 /// What `windcap demo` did: every output is in `out`.
 pub struct DemoSummary {
     pub out: PathBuf,
+    /// Whether the clip was long enough for new wind.
+    pub wind: bool,
 }
 
 impl std::fmt::Display for DemoSummary {
@@ -144,15 +147,11 @@ impl std::fmt::Display for DemoSummary {
 
 impl Summary for DemoSummary {
     fn outcome(&self) -> Outcome {
-        let names = [
-            "skeleton.usda",
-            "plant_anim.usda",
-            "plant_anim.glb",
-            "loop.usda",
-            "wind.usda",
-            "plant_loop.usda",
-            "patch.usda",
-        ];
+        let mut names = vec!["skeleton.usda", "plant_anim.usda", "plant_anim.glb", "loop.usda", "plant_loop.usda"];
+        if self.wind {
+            names.push("wind.usda");
+        }
+        names.push("patch.usda");
         outcome("demo", files_in(&self.out, &names), serde_json::json!({}))
     }
 }

@@ -72,7 +72,8 @@ def test_every_subcommand_reports_its_run_as_json(check, small_shot, default_ext
     check("loop", default_extract / "skeleton.usda", "--length", 40, "--out", t / "l" / "loop.usda")
     check("retime", t / "l" / "loop.usda", "--strength", 1.5, "--out", t / "l" / "gusty.usda")
     wind = check("wind", default_extract / "skeleton.usda", "--seconds", 8, "--out", t / "w" / "gale.usda")
-    assert sorted(wind["outputs"]) == sorted(str(t / "w" / n) for n in ["gale.usda", "gale.json", "gale_wind.json"])
+    assert sorted(wind["outputs"]) == sorted(str(t / "w" / n) for n in ["gale.usda", "gale.json", "gale_wind.json",
+                                                                                     "gale_wind.png"])
     assert wind["counts"]["frames"] == 200 and wind["counts"]["fitted"] is True
     check("bind", "--skeleton", t / "l" / "loop.usda", "--mesh", t / "mesh" / "shrub.glb",
           "--out", t / "l" / "plant_loop.usda")

@@ -58,6 +58,14 @@ def test_new_wind_sways_as_the_capture_and_never_replays_it(capture, blown):
 
 def test_the_result_is_valid_usd_keeps_lengths_and_its_model_its_schema(capture, blown, schema_validator):
     assert validate(blown / "gale.usda") == []
+    # The spectra's picture: a panel for each leaf joint (4 a row, 220 x 130 px), drawn on.
+    from PIL import Image
+    a, _ = leaf_sway(capture / "x" / "skeleton.usda")
+    picture = np.asarray(Image.open(blown / "gale_wind.png").convert("RGB"))
+    rows = -(-a.shape[1] // 4)
+    assert picture.shape == (130 * rows, 220 * min(4, a.shape[1]), 3)
+    blue = (picture[..., 2] > 180) & (picture[..., 0] < 80)
+    assert blue.sum() > 100 * a.shape[1] ** 0.5, "the new wind's spectra are drawn"
     model = json.loads((blown / "gale_wind.json").read_text())
     schema_validator("wind.schema.json").validate(model)
     assert model["frames"] == 500 and len(model["envelope"]) == 500

@@ -147,7 +147,7 @@ fn fit_level(level: &Skeleton, given: Option<&[f64]>) -> Result<(LevelResponse, 
     // are its parent's.
     for j in 0..joints.len() {
         if let Some(p) =
-            parents[j].filter(|_| joints[j].components.iter().all(|c| c.sigma <= 1e-9 * joints[j].sway_rms))
+            parents[j].filter(|_| joints[j].components.iter().all(|c| c.sigma <= 1e-3 * joints[j].sway_rms))
         {
             joints[j].peak_hz = joints[p].peak_hz;
             joints[j].modes = joints[p].modes.clone();

@@ -24,6 +24,7 @@
 pub mod arx;
 mod fit;
 pub mod gusts;
+pub mod picture;
 
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::SeedableRng;
