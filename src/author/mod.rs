@@ -27,16 +27,24 @@ pub type Poses = Vec<Vec<Transform>>;
 /// frame's translation.
 pub fn mean_pose(poses: &[Vec<Transform>]) -> Vec<Transform> {
     (0..poses[0].len())
-        .map(|j| {
-            let first = poses[0][j].rotation.into_inner();
-            let mut sum = Quaternion::new(0.0, 0.0, 0.0, 0.0);
-            for p in poses {
-                let q = p[j].rotation.into_inner();
-                sum += if q.dot(&first) < 0.0 { -q } else { q };
-            }
-            Transform { translation: poses[0][j].translation, rotation: UnitQuaternion::from_quaternion(sum) }
+        .map(|j| Transform {
+            translation: poses[0][j].translation,
+            rotation: mean_rotation(poses.iter().map(|p| p[j].rotation)),
         })
         .collect()
+}
+
+/// The mean of `rotations`: each sign-aligned to the first (`q` and `-q` are one rotation),
+/// summed in order and normalised.
+pub fn mean_rotation(rotations: impl Iterator<Item = UnitQuaternion<f64>>) -> UnitQuaternion<f64> {
+    let mut first = None;
+    let mut sum = Quaternion::new(0.0, 0.0, 0.0, 0.0);
+    for q in rotations {
+        let q = q.into_inner();
+        let f = *first.get_or_insert(q);
+        sum += if q.dot(&f) < 0.0 { -q } else { q };
+    }
+    UnitQuaternion::from_quaternion(sum)
 }
 
 /// The positions of every joint (its world translation) in the pose `local`.

@@ -2,7 +2,8 @@
 fitted and new wind played through it, judged as Pixar's own library (PyPI usd-core) composes
 the result and against the capture's own sway (tools/wind_measure.py, scipy's spectra): the new
 motion sways as much and as fast as the capture, in the same direction, never replays it, loops
-seamlessly, keeps every branch's length, and `wind.json` validates against its schema."""
+seamlessly, keeps every branch's length, binds to a plant as any skeleton asset does, and
+`wind.json` validates against its schema."""
 
 import json
 import os
@@ -13,6 +14,7 @@ import numpy as np
 import pytest
 from pxr import Usd, UsdSkel
 
+import gltfcheck
 from skel_poses import skel_world
 from usdcheck import validate
 from wind_measure import autocorrelation_peak, figures, leaf_sway
@@ -81,6 +83,18 @@ def test_the_result_is_valid_usd_keeps_lengths_and_its_model_its_schema(capture,
         if parent >= 0:
             lengths = np.linalg.norm(p[:, k] - p[:, parent], axis=1)
             assert np.allclose(lengths, np.linalg.norm(q[0, k] - q[0, parent]), atol=1e-5)
+
+
+def test_a_plant_binds_to_the_new_wind_and_moves_with_it(windcap, blown, tmp_path):
+    """The result is a skeleton asset like any other: a shrub binds to it, valid USD (Pixar's
+    validators) and glTF (Khronos's), the bound plant as long as the new wind."""
+    windcap("synth-mesh", "--out", tmp_path / "mesh", "--triangles", 2000)
+    windcap("bind", "--skeleton", blown / "gale.usda", "--mesh", tmp_path / "mesh" / "shrub.glb",
+            "--out", tmp_path / "plant.usda", "--gltf", tmp_path / "plant.glb")
+    assert validate(tmp_path / "plant.usda") == []
+    stage = Usd.Stage.Open(str(tmp_path / "plant.usda"))
+    assert stage.GetEndTimeCode() - stage.GetStartTimeCode() + 1 == 60 * 25
+    assert gltfcheck.issues(tmp_path / "plant.glb") == []
 
 
 def test_a_model_read_back_gives_the_same_bytes_and_a_loop_is_seamless(windcap, capture, blown, tmp_path):

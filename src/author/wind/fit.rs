@@ -1,11 +1,12 @@
 //! Fitting the response model: each joint's sway, its principal axes, its ARX models, the
 //! wind's envelope from their innovations, and the lean.
 
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 
 use super::arx::{self, Arx};
 use super::gusts;
 use super::{JointResponse, LevelResponse, MIN_SECONDS, STILL_BELOW, VERSION, WIND_FORMAT, WindModel};
+use crate::author::mean_rotation;
 use crate::error::{Error, Result};
 use crate::model::{Skeleton, compute_world_transforms};
 
@@ -16,18 +17,6 @@ type Fitted = [(Arx, Vec<f64>); 3];
 fn world_rotations(level: &Skeleton) -> Vec<Vec<UnitQuaternion<f64>>> {
     let parents = level.parents();
     level.local.iter().map(|p| compute_world_transforms(&parents, p).iter().map(|w| w.rotation).collect()).collect()
-}
-
-/// The mean of `rotations` (signs aligned to the first, averaged, normalised).
-fn mean_rotation(rotations: impl Iterator<Item = UnitQuaternion<f64>>) -> UnitQuaternion<f64> {
-    let mut first = None;
-    let mut sum = Quaternion::new(0.0, 0.0, 0.0, 0.0);
-    for q in rotations {
-        let q = q.into_inner();
-        let f = *first.get_or_insert(q);
-        sum += if q.dot(&f) < 0.0 { -q } else { q };
-    }
-    UnitQuaternion::from_quaternion(sum)
 }
 
 /// `[joint][frame]` sway of `level` from each joint's mean world rotation (rotation vectors),
