@@ -300,9 +300,7 @@ pub fn wind_asset(io: &SkeletonInOut, model: Option<&std::path::Path>, o: &WindO
         if fitted {
             crate::output::write_json(&model_path, &model)?;
         }
-        stage("picture", || {
-            crate::author::wind::picture::write_wind_png(&picture, &capture, &skeleton.level_alone(), &model)
-        })?;
+        stage("picture", || crate::author::wind::picture::write_wind_png(&picture, &capture, &skeleton, &model))?;
         stage("skeleton asset", || write_skeleton_asset(&io.out, &io.name, &skeleton))
     })?;
     Ok(WindSummary {

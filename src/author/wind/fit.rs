@@ -182,8 +182,8 @@ pub fn fit(skeleton: &Skeleton) -> Result<WindModel> {
     })
 }
 
-/// The median over `joints`, each weighted by its sway, of their components' explained share
-/// (each component weighted by its innovation-free variance share).
+/// The median over `joints`, each weighted by its sway, of the mean of its three components'
+/// explained shares.
 fn weighted_median(joints: &[JointResponse]) -> f64 {
     let mut pairs: Vec<(f64, f64)> =
         joints.iter().map(|j| (j.components.iter().map(|c| c.explained).sum::<f64>() / 3.0, j.sway_rms)).collect();

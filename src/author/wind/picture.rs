@@ -61,8 +61,8 @@ fn leaves(s: &Skeleton) -> Vec<usize> {
     (0..s.joints.len()).filter(|&j| !s.joints.iter().any(|k| k.parent == Some(j))).collect()
 }
 
-/// Writes the picture of `capture` (the skeleton fitted) beside `made` (its new wind) and the
-/// `model`'s modes.
+/// Writes the picture of `capture` (the skeleton fitted) beside `made` (its new wind; its own
+/// level, the first) and the `model`'s modes.
 pub fn write_wind_png(path: &Path, capture: &Skeleton, made: &Skeleton, model: &WindModel) -> Result<()> {
     let joints: Vec<usize> = leaves(capture).into_iter().take(MOST_PANELS).collect();
     let rows = joints.len().div_ceil(COLUMNS).max(1);
