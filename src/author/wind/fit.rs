@@ -24,9 +24,19 @@ fn world_rotations(level: &Skeleton) -> Vec<Vec<UnitQuaternion<f64>>> {
 pub(super) fn sways(level: &Skeleton) -> (Vec<Vec<Vector3<f64>>>, Vec<UnitQuaternion<f64>>) {
     let world = world_rotations(level);
     let joints = level.joints.len();
-    let means: Vec<UnitQuaternion<f64>> = (0..joints).map(|j| mean_rotation(world.iter().map(|w| w[j]))).collect();
+    let means = means_of(&world, joints);
     let sway = (0..joints).map(|j| world.iter().map(|w| (w[j] * means[j].inverse()).scaled_axis()).collect()).collect();
     (sway, means)
+}
+
+/// Each of `joints` joints' mean over `world` (`[frame][joint]` rotations).
+fn means_of(world: &[Vec<UnitQuaternion<f64>>], joints: usize) -> Vec<UnitQuaternion<f64>> {
+    (0..joints).map(|j| mean_rotation(world.iter().map(|w| w[j]))).collect()
+}
+
+/// Each joint's mean world rotation over `level`'s frames.
+pub(super) fn mean_world_rotations(level: &Skeleton) -> Vec<UnitQuaternion<f64>> {
+    means_of(&world_rotations(level), level.joints.len())
 }
 
 /// The principal axes of `sway`, the one it sways most along first, each signed so that its

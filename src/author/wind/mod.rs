@@ -37,7 +37,7 @@ use crate::error::{Error, Result};
 use crate::model::{Cycle, Skeleton, Transform};
 use arx::{Arx, Mode};
 pub use fit::fit;
-use fit::{along, sways};
+use fit::{along, mean_world_rotations};
 use gusts::Gusts;
 
 /// `wind.json`'s format and version.
@@ -248,7 +248,7 @@ pub fn synthesize(skeleton: &mut Skeleton, model: &WindModel, o: &WindOptions) -
         let parents = level.parents();
         let mut level_rng = ChaCha8Rng::seed_from_u64(level_seed(o.seed, li));
         let sway = drive(response, &parents, &envelope, o.strength, periods, &mut level_rng);
-        let (_, means) = sways(level);
+        let means = mean_world_rotations(level);
         let translations: Vec<Vector3<f64>> = (0..level.joints.len())
             .map(|j| level.local.iter().map(|p| p[j].translation).sum::<Vector3<f64>>() / level.frames() as f64)
             .collect();
@@ -262,11 +262,10 @@ pub fn synthesize(skeleton: &mut Skeleton, model: &WindModel, o: &WindOptions) -
         let poses: Vec<Vec<Transform>> = (0..frames)
             .map(|f| {
                 let t = skip + f;
+                let push = o.strength * envelope[(pre_roll + f).min(envelope.len() - 1)];
                 let world: Vec<UnitQuaternion<f64>> = (0..response.joints.len())
                     .map(|j| {
-                        let e = envelope[(pre_roll + f).min(envelope.len() - 1)];
-                        let g = Vector3::from(response.joints[j].lean);
-                        let v = sway[j][t] + g * (o.strength * e);
+                        let v = sway[j][t] + Vector3::from(response.joints[j].lean) * push;
                         UnitQuaternion::from_scaled_axis(turn * v) * neutral[j]
                     })
                     .collect();
